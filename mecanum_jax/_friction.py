@@ -1,0 +1,64 @@
+"""Rolling-friction torques, eqs. (3.20)-(3.23), (3.47) and the sigmoid (4.2) of [HR2017].
+
+``smoothing`` selects the approximation of ``sgn(dphi)``:
+
+* ``"paper"`` (default): the bipolar sigmoid (4.2), ``2 / (1 + exp(-10 dphi)) - 1``;
+* ``"sign"``: the exact sign function (its derivative is zero, also at dphi = 0);
+* a number ``k`` (Python float or traced array): the same sigmoid with sharpness ``k``,
+  ``2 / (1 + exp(-k dphi)) - 1 = tanh(k dphi / 2)``. Raising ``k`` makes the fourth wheel
+  mode stiff (rate about ``N f k / (2 C)``): shrink the step accordingly.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import jax.numpy as jnp
+
+from ._params import ModelParams, normal_force
+
+PAPER_SHARPNESS = 10.0  # the constant 10 of (4.2)
+
+Smoothing = Any  # "paper" | "sign" | float | array
+
+
+def split_smoothing(smoothing: Smoothing) -> tuple[str, Any]:
+    """(kind, sharpness): kind is static ("sign" or "sigmoid"), sharpness may be traced."""
+    if isinstance(smoothing, str):
+        if smoothing == "paper":
+            return "sigmoid", PAPER_SHARPNESS
+        if smoothing == "sign":
+            return "sign", None
+        raise ValueError(f"smoothing must be 'paper', 'sign' or a sharpness, got {smoothing!r}")
+    return "sigmoid", smoothing
+
+
+def sgn(dphi, smoothing: Smoothing = "paper"):
+    """The sign of dphi or its sigmoid approximation (4.2)."""
+    kind, k = split_smoothing(smoothing)
+    if kind == "sign":
+        return jnp.sign(dphi)
+    # 2 / (1 + exp(-k x)) - 1 == tanh(k x / 2): same function as (4.2), no overflow.
+    return jnp.tanh(0.5 * k * dphi)
+
+
+def friction_torque(p: ModelParams, dphi, smoothing: Smoothing = "paper"):
+    """Resisting wheel torques ``N_i f_i sgn(dphi_i) (+ b_i dphi_i)``, (3.20)-(3.23), (3.47).
+
+    Args:
+        p: parameters; ``f`` scalar or per wheel (leading axis 4); optional viscous ``b``.
+        dphi: wheel rates, leading axis 4.
+        smoothing: see the module docstring.
+
+    Returns:
+        The torques that (3.28) adds to ``M ddphi``; the generalised forces are
+        ``Q = tau - friction_torque``.
+
+    Note:
+        The viscous term ``b dphi`` is an extension beyond the paper; with ``b=None`` it costs
+        nothing.
+    """
+    out = normal_force(p) * p.f * sgn(dphi, smoothing)  # N_i f_i sgn(dphi_i), (3.47)
+    if p.b is not None:
+        out = out + p.b * dphi
+    return out

@@ -1,0 +1,54 @@
+"""The in-memory log: what ``mecanum_jax.logs.read_log`` returns and identification consumes.
+
+NumPy only (no JAX, no mcap), so identification and tests can build logs directly.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+
+
+@dataclasses.dataclass
+class Log:
+    """Uniform-time wheel data of one robot, wheels in paper order 1 FL, 2 FR, 3 RL, 4 RR.
+
+    Attributes:
+        t: (T,) seconds from the log's start, uniform spacing ``dt``.
+        phi, dphi: (T, 4) wheel angles [rad] and rates [rad/s].
+        tau: (T, 4) wheel torques [N m], or None when the log has no usable effort.
+        dt: sample period [s].
+        hold: how tau acted between samples: 'zoh', 'linear', or None when unknown
+            (foreign logs).
+        geometry: {'R', 'r', 'sx', 'sy'} [m] from metadata, or None.
+        mass: total mass m_pc [kg] from metadata, or None.
+        truth: true parameters of a simulated log ({'A','B','C','f','model', ...}), or None.
+        odom: optional dict of (T,) arrays 'x', 'y', 'beta', 'vx', 'vy', 'w' (body twist).
+        joint_names: the four joint names found, in wheel order.
+        effort_kind: 'torque', 'current' (already multiplied by kt if given) or 'absent'.
+        source: path of the file (or bag directory) read.
+        warnings: human-readable one-line warnings gathered while reading.
+        metadata: all MCAP metadata records, {name: {key: value}}.
+    """
+
+    t: np.ndarray
+    phi: np.ndarray
+    dphi: np.ndarray
+    tau: np.ndarray | None
+    dt: float
+    hold: str | None = None
+    geometry: dict[str, float] | None = None
+    mass: float | None = None
+    truth: dict[str, Any] | None = None
+    odom: dict[str, np.ndarray] | None = None
+    joint_names: tuple[str, ...] = ()
+    effort_kind: str = "torque"
+    source: str = ""
+    warnings: list[str] = dataclasses.field(default_factory=list)
+    metadata: dict[str, dict[str, str]] = dataclasses.field(default_factory=dict)
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1] - self.t[0]) if len(self.t) else 0.0

@@ -1,0 +1,180 @@
+"""Physical and lumped parameters of the robot, eqs. (3.7)-(3.11) and (3.47) of [HR2017].
+
+Both classes are JAX pytrees: every number is a data leaf, so ``jax.grad``, ``jax.vmap`` and
+optax act on any field. No validation happens in ``__init__`` (JAX rebuilds these objects from
+tracers); use :meth:`ModelParams.checked` where Python values enter.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+
+ArrayLike = Any
+
+_GEOMETRY = ("R", "r", "sx", "sy", "g")
+
+
+@functools.partial(
+    jax.tree_util.register_dataclass,
+    data_fields=["m_p", "m_k", "I_k", "I_pzp", "I_kzp", "f", "R", "r", "sx", "sy", "g"],
+    meta_fields=[],
+)
+@dataclasses.dataclass(frozen=True)
+class PhysicalParams:
+    """Physical parameters of Section 4 of [HR2017].
+
+    Attributes:
+        m_p: platform mass [kg].
+        m_k: mass of one mecanum wheel [kg].
+        I_k: wheel inertia about its own axle [kg m^2].
+        I_pzp: platform inertia about the vertical axis through S [kg m^2].
+        I_kzp: one wheel's inertia about the vertical axis through S [kg m^2].
+        f: rolling-friction arm [m], scalar or one per wheel (3.16).
+        R, r: hub and roller radius [m]; R + r is the rolling radius.
+        sx, sy: half wheelbase and half track [m].
+        g: gravity [m/s^2] (the paper does not state it).
+    """
+
+    m_p: ArrayLike
+    m_k: ArrayLike
+    I_k: ArrayLike
+    I_pzp: ArrayLike
+    I_kzp: ArrayLike
+    f: ArrayLike
+    R: ArrayLike
+    r: ArrayLike
+    sx: ArrayLike
+    sy: ArrayLike
+    g: ArrayLike = 9.81
+
+    @classmethod
+    def paper(cls) -> PhysicalParams:
+        """The values of Section 4 of [HR2017], with g = 9.81 m/s^2."""
+        return cls(
+            m_p=2.0, m_k=0.4, I_k=5e-4, I_pzp=0.0178, I_kzp=0.0139, f=0.002,
+            R=0.035, r=0.015, sx=0.095, sy=0.158, g=9.81,
+        )
+
+    def to_model(self) -> ModelParams:
+        """Lumped parameters by eqs. (3.7)-(3.11)."""
+        k = self.R + self.r
+        s = self.sx + self.sy
+        m_pc = self.m_p + 4.0 * self.m_k  # (3.7)
+        I_pc = self.I_pzp + 4.0 * self.I_kzp  # (3.8)
+        return ModelParams(
+            A=m_pc * k**2 / 8.0,  # (3.9)
+            B=I_pc * k**2 / (16.0 * s**2),  # (3.10)
+            C=self.I_k,  # (3.11)
+            f=self.f, R=self.R, r=self.r, sx=self.sx, sy=self.sy, g=self.g,
+        )
+
+
+@functools.partial(
+    jax.tree_util.register_dataclass,
+    data_fields=["A", "B", "C", "f", "R", "r", "sx", "sy", "g", "b"],
+    meta_fields=[],
+)
+@dataclasses.dataclass(frozen=True)
+class ModelParams:
+    """Lumped parameters (3.9)-(3.11) of [HR2017] plus geometry.
+
+    Attributes:
+        A: m_pc (R+r)^2 / 8, eq. (3.9) [kg m^2].
+        B: I_pc (R+r)^2 / (16 (sx+sy)^2), eq. (3.10) [kg m^2].
+        C: I_k, eq. (3.11) [kg m^2].
+        f: rolling-friction arm [m]; a scalar, or shape (4,) for one value per wheel (3.16).
+        R, r, sx, sy: geometry [m]. g: gravity [m/s^2].
+        b: optional viscous wheel friction [N m s/rad], scalar or (4,); ``None`` (the
+            default) means none and costs nothing. An extension beyond the paper.
+
+    The normal force per wheel is derived, ``N = m_pc g / 4`` (3.47) with
+    ``m_pc = 8 A / (R+r)^2``; see :func:`normal_force`.
+    """
+
+    A: ArrayLike
+    B: ArrayLike
+    C: ArrayLike
+    f: ArrayLike
+    R: ArrayLike
+    r: ArrayLike
+    sx: ArrayLike
+    sy: ArrayLike
+    g: ArrayLike = 9.81
+    b: ArrayLike | None = None
+
+    @classmethod
+    def paper(cls) -> ModelParams:
+        """Lumped parameters of the paper's robot (Section 4): A=1.125e-3, B=1.7917e-4, C=5e-4."""
+        return PhysicalParams.paper().to_model()
+
+    @classmethod
+    def checked(cls, **fields: Any) -> ModelParams:
+        """Build from Python numbers, raising ``ValueError`` naming any bad field."""
+        p = cls(**fields)
+        for name in ("A", "B", "C", "R", "sx", "sy", "g"):
+            _check_positive(name, getattr(p, name))
+        for name in ("f", "r"):
+            _check_positive(name, getattr(p, name), allow_zero=True)
+        if p.b is not None:
+            _check_positive("b", p.b, allow_zero=True)
+        return p
+
+    def astype(self, dtype: Any) -> ModelParams:
+        """All leaves cast to ``dtype``."""
+        return jax.tree.map(lambda x: jnp.asarray(x, dtype=dtype), self)
+
+    def replace(self, **changes: Any) -> ModelParams:
+        """A copy with some fields replaced."""
+        return dataclasses.replace(self, **changes)
+
+
+def _check_positive(name: str, value: Any, allow_zero: bool = False) -> None:
+    import numpy as np
+
+    v = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(v)):
+        raise ValueError(f"parameter {name} must be finite, got {value!r}")
+    if np.any(v < 0) or (not allow_zero and np.any(v == 0)):
+        kind = "non-negative" if allow_zero else "positive"
+        raise ValueError(f"parameter {name} must be {kind}, got {value!r}")
+
+
+def rolling_radius(p: ModelParams) -> ArrayLike:
+    """k = R + r, the effective rolling radius (PAPER_NOTES)."""
+    return p.R + p.r
+
+
+def half_sum(p: ModelParams) -> ArrayLike:
+    """s = sx + sy, which always appears as a sum."""
+    return p.sx + p.sy
+
+
+def platform_mass(p: ModelParams) -> ArrayLike:
+    """m_pc = 8 A / (R+r)^2, inverting (3.9)."""
+    return 8.0 * p.A / rolling_radius(p) ** 2
+
+
+def normal_force(p: ModelParams) -> ArrayLike:
+    """Normal force per wheel N = G_r / 4 = m_pc g / 4, eq. (3.47)."""
+    return platform_mass(p) * p.g / 4.0
+
+
+def effective_mass(p: ModelParams) -> ArrayLike:
+    """m_e = m_pc + 4 I_k / (R+r)^2 = 4 (2A + C) / (R+r)^2, left side of (3.48)-(3.49)."""
+    return 4.0 * (2.0 * p.A + p.C) / rolling_radius(p) ** 2
+
+
+def effective_inertia(p: ModelParams) -> ArrayLike:
+    """I_e = I_pc + 4 I_k s^2 / (R+r)^2 = 4 s^2 (4B + C) / (R+r)^2, left side of (3.50)."""
+    s = half_sum(p)
+    return 4.0 * s**2 * (4.0 * p.B + p.C) / rolling_radius(p) ** 2
+
+
+PAPER_SECTION5_ALPHA = math.pi / 6
+PAPER_SECTION5_BETA = -math.pi / 4

@@ -1,0 +1,354 @@
+"""Fixed-step integration in ``lax.scan``: ``vector_field``, ``step``, ``simulate``,
+``simulate_platform``.
+
+Integrators: ``"rk4"`` (classical, 4th order), ``"heun"`` (2nd order), ``"euler"`` (1st order).
+
+Torque input, ``tau``:
+
+* a callable ``tau(t, state)`` (or ``tau(t, state, tau_args)``), evaluated at every integrator
+  stage: a controller can be closed around the robot, and a smooth torque keeps RK4's 4th order;
+* an array of samples of shape (n_samples, 4) at period ``sample_dt`` (default ``dt``), sample
+  ``j`` applying from ``t0 + j sample_dt``, with ``hold="zoh"`` (each sample held until the next,
+  as a motor controller applies a command: exactly what a log records) or ``hold="linear"``;
+* a constant (4,) array.
+
+Accuracy of a hold: a zero-order hold of a smoothly varying torque is a different input, off by
+``O(sample_dt)``, so against the smooth torque the error of any integrator is first order in the
+sample period (PERFORMANCE_NOTES measured 2.5e-4 m on the Section 5 path at 1 kHz against
+1.4e-12 m with the torque as a function). A linear hold is second order. Integrating a held
+input is itself exact to the integrator's order when the steps do not straddle a sample edge
+(choose ``sample_dt`` a multiple of ``dt``).
+
+Callables and other non-array leaves of ``tau`` are static for ``jax.jit``: define the torque
+function once and reuse it; a new lambda per call compiles anew.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax import lax
+
+from ._dynamics import check_model, forward_dynamics, platform_rates
+from ._friction import Smoothing, split_smoothing
+from ._kinematics import body_to_world, forward_kinematics, inverse_kinematics, world_to_body
+from ._params import ModelParams
+from ._state import State, Trajectory
+
+INTEGRATORS = ("rk4", "heun", "euler")
+HOLDS = ("zoh", "linear")
+_TABLEAU = {  # (stage times c, weights b); explicit methods whose stage i uses stage i-1 only
+    "euler": ((0.0,), (1.0,)),
+    "heun": ((0.0, 1.0), (0.5, 0.5)),
+    "rk4": ((0.0, 0.5, 0.5, 1.0), (1 / 6, 1 / 3, 1 / 3, 1 / 6)),
+}
+_ZOH_NUDGE = 1e-3  # fraction of a step: stages at a step's end see the held value of that step
+
+
+def _axpy(a, x, y):
+    return jax.tree.map(lambda xi, yi: yi + a * xi, x, y)
+
+
+def _explicit_step(rates, y, n, dt, integrator):
+    """One explicit Runge-Kutta step; also returns the aux of the first stage (at y)."""
+    cs, bs = _TABLEAU[integrator]
+    k, aux0 = rates(y, n, cs[0])
+    acc = jax.tree.map(lambda ki: bs[0] * ki, k)
+    for c, b in zip(cs[1:], bs[1:], strict=True):
+        k, _ = rates(_axpy(c * dt, k, y), n, c)
+        acc = _axpy(b, k, acc)
+    return _axpy(dt, acc, y), aux0
+
+
+def _is_array(x) -> bool:
+    return isinstance(x, (jax.Array, np.ndarray, np.generic, float, int)) and not isinstance(x, bool)
+
+
+def _partition(tree):
+    leaves, treedef = jax.tree.flatten(tree)
+    dyn = [x if _is_array(x) else None for x in leaves]
+    static = tuple(None if _is_array(x) else x for x in leaves)
+    return dyn, (treedef, static)
+
+
+def _combine(dyn, static):
+    treedef, st = static
+    return jax.tree.unflatten(treedef, [d if s is None else s for d, s in zip(dyn, st, strict=True)])
+
+
+def _torque_source(tau, tau_args, hold, sample_dt, dt, t0, dtype):
+    """A function (n, c, y) -> tau at the stage time t0 + (n + c) dt."""
+    if callable(tau):
+        if tau_args is None:
+            return lambda n, c, y: tau(t0 + (n.astype(dtype) + c) * dt, y)
+        return lambda n, c, y: tau(t0 + (n.astype(dtype) + c) * dt, y, tau_args)
+    tau = jnp.asarray(tau)
+    if tau.ndim == 1:
+        return lambda n, c, y: tau
+    ns = tau.shape[0]
+    ratio = dt / sample_dt
+    if hold == "zoh":
+
+        def zoh(n, c, y):
+            u = (n.astype(dtype) + c + (0.5 - c) * _ZOH_NUDGE) * ratio
+            return tau[jnp.clip(jnp.floor(u).astype(jnp.int32), 0, ns - 1)]
+
+        return zoh
+
+    def linear(n, c, y):
+        u = (n.astype(dtype) + c) * ratio
+        i = jnp.clip(jnp.floor(u).astype(jnp.int32), 0, max(ns - 2, 0))
+        w = jnp.clip(u - i.astype(dtype), 0.0, 1.0)
+        return (1.0 - w) * tau[i] + w * tau[jnp.minimum(i + 1, ns - 1)]
+
+    return linear
+
+
+def _wheel_rates(p, y: State, tau, model, smoothing):
+    ddphi = forward_dynamics(p, y.dphi, tau, model, smoothing)  # (3.29) or the rolling model
+    vw = body_to_world(y.beta, forward_kinematics(p, y.dphi))  # (2.15), (3.31)-(3.32)
+    return State(y.dphi, ddphi, vw[0], vw[1], vw[2]), ddphi
+
+
+def vector_field(t, y: State, args, *, model: str = "paper", smoothing: Smoothing = "paper"):
+    """Right-hand side ``dy/dt`` of the wheel-space model, in the form diffrax takes.
+
+    Args:
+        t: time.
+        y: a :class:`State`.
+        args: ``(p, tau)`` with ``tau`` a (4,) array or a callable ``tau(t, y)``.
+        model, smoothing: keywords; bind them with ``functools.partial``.
+
+    Returns:
+        A :class:`State` of rates (``phi`` slot holds dphi, ``dphi`` slot holds ddphi, ...).
+
+    Example:
+        ``diffrax.ODETerm(functools.partial(vector_field, model="rolling"))``.
+    """
+    p, tau = args
+    tau_t = tau(t, y) if callable(tau) else tau
+    return _wheel_rates(p, y, tau_t, check_model(model), smoothing)[0]
+
+
+def _resolve_dtype(state0) -> Any:
+    return jnp.result_type(*jax.tree.leaves(state0))
+
+
+def step(
+    p: ModelParams, state: State, t, dt, tau, *, model: str = "paper", integrator: str = "rk4",
+    smoothing: Smoothing = "paper", tau_args=None,
+) -> State:
+    """One integrator step of the wheel-space model from time t (pure; jit or vmap it).
+
+    ``tau`` is a (4,) array held over the step or a callable ``tau(t, state[, tau_args])``.
+    ``jax.jacfwd`` of this function with respect to ``state`` linearises the dynamics (LQR, MPC).
+    """
+    _check_options(model, integrator, "zoh")
+    dtype = _resolve_dtype(state)
+    source = _torque_source(tau, tau_args, "zoh", dt, dt, t, dtype)
+
+    def rates(y, n, c):
+        return _wheel_rates(p, y, source(n, c, y), model, smoothing)
+
+    return _explicit_step(rates, state, jnp.zeros((), jnp.int32), dt, integrator)[0]
+
+
+def _check_options(model, integrator, hold):
+    check_model(model)
+    if integrator not in INTEGRATORS:
+        raise ValueError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}")
+    if hold not in HOLDS:
+        raise ValueError(f"hold must be one of {HOLDS}, got {hold!r}")
+
+
+def _prepare(tau, dt, n_steps, hold, sample_dt, save_every):
+    """Validate the torque input at the Python boundary and settle n_steps."""
+    if not callable(tau):
+        shape = jnp.shape(tau)
+        if shape not in ((4,),) and not (len(shape) == 2 and shape[1] == 4 and shape[0] >= 1):
+            raise ValueError(f"tau must be a callable, a (4,) array or (n_samples, 4) samples; got shape {shape}")
+    sample_dt = dt if sample_dt is None else sample_dt
+    if n_steps is None:
+        if callable(tau) or jnp.ndim(tau) == 1:
+            raise ValueError("n_steps is required when tau is a callable or a constant")
+        try:
+            span = (jnp.shape(tau)[0] - (1 if hold == "linear" else 0)) * float(sample_dt)
+            n_steps = int(round(span / float(dt)))
+        except (TypeError, jax.errors.ConcretizationTypeError) as e:
+            raise ValueError("pass n_steps when dt or sample_dt is traced") from e
+    n_steps = int(n_steps)
+    if n_steps < 1:
+        raise ValueError(f"n_steps must be >= 1, got {n_steps}")
+    if save_every < 1 or n_steps % save_every:
+        raise ValueError(f"save_every ({save_every}) must divide n_steps ({n_steps})")
+    return n_steps, sample_dt
+
+
+def _integrate(rates, y0, n_steps, dt, integrator, save_every, remat):
+    """Scan the step; returns saved states (time leading, n_steps/save_every + 1) and aux."""
+
+    def one(y, n):
+        return _explicit_step(rates, y, n, dt, integrator)
+
+    if remat:
+        one = jax.checkpoint(one)
+
+    def block(carry, _):
+        y, n = carry
+        y1, aux = one(y, n)
+        if save_every > 1:
+
+            def inner(c, _):
+                return (one(c[0], c[1])[0], c[1] + 1), None
+
+            (y1, _), _ = lax.scan(inner, (y1, n + 1), None, length=save_every - 1)
+        return (y1, n + save_every), (y, aux)
+
+    if remat and save_every > 1:
+        block = jax.checkpoint(block)
+    n0 = jnp.zeros((), jnp.int32)
+    (y_end, n_end), (ys, auxs) = lax.scan(block, (y0, n0), None, length=n_steps // save_every)
+    _, aux_end = rates(y_end, n_end, 0.0)
+    cat = lambda a, b: jnp.concatenate([a, b[None]], axis=0)  # noqa: E731
+    return jax.tree.map(cat, ys, y_end), jax.tree.map(cat, auxs, aux_end)
+
+
+def simulate(
+    p: ModelParams, state0: State, tau, dt, n_steps: int | None = None, *, model: str = "paper",
+    integrator: str = "rk4", smoothing: Smoothing = "paper", hold: str = "zoh", sample_dt=None,
+    save_every: int = 1, remat: bool = False, tau_args=None, t0=0.0,
+) -> Trajectory:
+    """Integrate the wheel-space dynamics (3.29) (or the rolling model) with the pose of S.
+
+    Args:
+        p: parameters (pytree; vmap over it for many robots).
+        state0: initial :class:`State`. For ``model="rolling"`` its dphi is projected onto the
+            range of J (the rolling model has three degrees of freedom).
+        tau: torque input, see the module docstring.
+        dt: integrator step [s].
+        n_steps: number of steps (default for samples: their span divided by dt).
+        model: 'paper' or 'rolling'.
+        integrator: 'rk4', 'heun' or 'euler'.
+        smoothing: sgn approximation (``friction_torque``); a number is traced, so changing it
+            does not recompile.
+        hold: 'zoh' or 'linear' for sampled torques.
+        sample_dt: sample period of ``tau`` samples (default dt).
+        save_every: save every k-th step (k must divide n_steps).
+        remat: ``jax.checkpoint`` each step (and each block of ``save_every`` steps), so a
+            reverse-mode gradient stores only the saved states, not every stage.
+        tau_args: pytree passed as the third argument of a callable ``tau`` (vmap over it).
+        t0: start time [s].
+
+    Returns:
+        A :class:`Trajectory` with ``n_steps // save_every + 1`` instants, the first at t0.
+
+    Raises:
+        ValueError: bad option or torque shape (checked before tracing).
+    """
+    _check_options(model, integrator, hold)
+    n_steps, sample_dt = _prepare(tau, dt, n_steps, hold, sample_dt, save_every)
+    kind, sharp = split_smoothing(smoothing)
+    dyn, static = _partition((tau, tau_args))
+    return _simulate_jit(
+        p, state0, dyn, dt, sample_dt, t0, sharp,
+        static=static, n_steps=n_steps, model=model, integrator=integrator, kind=kind,
+        hold=hold, save_every=save_every, remat=remat,
+    )
+
+
+_STATIC = ("static", "n_steps", "model", "integrator", "kind", "hold", "save_every", "remat")
+
+
+def _smoothing_of(kind, sharp):
+    return "sign" if kind == "sign" else sharp
+
+
+def _simulate_jit_impl(p, state0, dyn, dt, sample_dt, t0, sharp, *, static, n_steps, model,
+                  integrator, kind, hold, save_every, remat):
+    tau, tau_args = _combine(dyn, static)
+    smoothing = _smoothing_of(kind, sharp)
+    dtype = _resolve_dtype(state0)
+    if model == "rolling":
+        state0 = State(state0.phi, inverse_kinematics(p, forward_kinematics(p, state0.dphi)),
+                       state0.x_S, state0.y_S, state0.beta)
+    source = _torque_source(tau, tau_args, hold, sample_dt, dt, t0, dtype)
+
+    def rates(y, n, c):
+        tau_nc = source(n, c, y)
+        dy, ddphi = _wheel_rates(p, y, tau_nc, model, smoothing)
+        return dy, (ddphi, tau_nc)
+
+    ys, (ddphi, taus) = _integrate(rates, state0, n_steps, dt, integrator, save_every, remat)
+    n_saved = n_steps // save_every + 1
+    t = t0 + dt * (save_every * jnp.arange(n_saved)).astype(dtype)
+    return _trajectory(p, t, ys, ddphi, taus)
+
+
+_simulate_jit = jax.jit(_simulate_jit_impl, static_argnames=_STATIC)
+
+
+def _trajectory(p, t, ys: State, ddphi, taus) -> Trajectory:
+    def velocities(dphi, beta):
+        v = forward_kinematics(p, dphi)
+        return v, body_to_world(beta, v)
+
+    v_body, v_world = jax.vmap(velocities)(ys.dphi, ys.beta)
+    return Trajectory(t=t, phi=ys.phi, dphi=ys.dphi, ddphi=ddphi, tau=taus, x_S=ys.x_S,
+                      y_S=ys.y_S, beta=ys.beta, v_body=v_body, v_world=v_world)
+
+
+def simulate_platform(
+    p: ModelParams, state0: State, tau, dt, n_steps: int | None = None, *, model: str = "paper",
+    integrator: str = "rk4", smoothing: Smoothing = "paper", hold: str = "zoh", sample_dt=None,
+    save_every: int = 1, remat: bool = False, tau_args=None, t0=0.0,
+) -> Trajectory:
+    """Integrate the world-frame platform form (3.48)-(3.50): pose and world velocity of S.
+
+    The wheel rates follow from inverse kinematics (3.31)-(3.32), (2.9) and the wheel angles
+    are integrated from them; this form has three degrees of freedom (no e4 mode). Arguments as
+    :func:`simulate`; ``state0.dphi`` gives the initial velocity through (2.15). Torque
+    callables receive the equivalent wheel-space :class:`State`.
+    """
+    _check_options(model, integrator, hold)
+    n_steps, sample_dt = _prepare(tau, dt, n_steps, hold, sample_dt, save_every)
+    kind, sharp = split_smoothing(smoothing)
+    dyn, static = _partition((tau, tau_args))
+    return _platform_jit(
+        p, state0, dyn, dt, sample_dt, t0, sharp,
+        static=static, n_steps=n_steps, model=model, integrator=integrator, kind=kind,
+        hold=hold, save_every=save_every, remat=remat,
+    )
+
+
+def _platform_jit_impl(p, state0, dyn, dt, sample_dt, t0, sharp, *, static, n_steps, model,
+                       integrator, kind, hold, save_every, remat):
+    tau, tau_args = _combine(dyn, static)
+    smoothing = _smoothing_of(kind, sharp)
+    dtype = _resolve_dtype(state0)
+    source = _torque_source(tau, tau_args, hold, sample_dt, dt, t0, dtype)
+    pose0 = jnp.stack([state0.x_S, state0.y_S, state0.beta])
+    vel0 = body_to_world(state0.beta, forward_kinematics(p, state0.dphi))
+    y0 = (pose0, vel0, state0.phi)
+
+    def rates(y, n, c):
+        pose, vel, phi = y
+        dphi = inverse_kinematics(p, world_to_body(pose[2], vel))
+        tau_nc = source(n, c, State(phi, dphi, pose[0], pose[1], pose[2]))
+        acc, a_body, dphi = platform_rates(p, pose[2], vel, tau_nc, model, smoothing)
+        return (vel, acc, dphi), (inverse_kinematics(p, a_body), tau_nc)
+
+    (poses, vels, phis), (ddphi, taus) = _integrate(
+        rates, y0, n_steps, dt, integrator, save_every, remat
+    )
+    dphis = jax.vmap(lambda b, v: inverse_kinematics(p, world_to_body(b, v)))(poses[:, 2], vels)
+    ys = State(phis, dphis, poses[:, 0], poses[:, 1], poses[:, 2])
+    n_saved = n_steps // save_every + 1
+    t = t0 + dt * (save_every * jnp.arange(n_saved)).astype(dtype)
+    return _trajectory(p, t, ys, ddphi, taus)
+
+
+_platform_jit = jax.jit(_platform_jit_impl, static_argnames=_STATIC)

@@ -1,0 +1,155 @@
+"""Reference trajectories and excitation signals.
+
+* :func:`speed_profile`: the speed profile (4.1) of [HR2017].
+* :func:`section5_path`: the Section 5 check, a straight line at angle alpha with constant beta.
+* :class:`Multisine`, :class:`Chirp`: exciting wheel torques for identification experiments,
+  seeded by a ``jax.random`` key; each is a pytree and a pure function of time.
+
+The paper does not give the constants of (4.1); the defaults here are
+``v_ust = 0.5 m/s``, ``c = 5 1/s``, ``t_r = 2 s``, ``t_h = 8 s`` over 10 s (PAPER_NOTES).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+
+from ._kinematics import inverse_kinematics, world_to_body
+from ._params import ModelParams
+
+V_UST, C_PROFILE, T_R, T_H, DURATION = 0.5, 5.0, 2.0, 8.0, 10.0
+
+
+def speed_profile(t, v_ust=V_UST, c=C_PROFILE, t_r=T_R, t_h=T_H):
+    """Speed of the point S, eq. (4.1): ``v_ust (sigma(c(t-t_r)) - sigma(c(t-t_h)))``."""
+    return v_ust * (jax.nn.sigmoid(c * (t - t_r)) - jax.nn.sigmoid(c * (t - t_h)))
+
+
+def _distance(t, v_ust, c, t_r, t_h):
+    """Integral of (4.1) from 0 to t (softplus is the integral of the logistic sigmoid)."""
+
+    def prim(t):
+        return v_ust / c * (jax.nn.softplus(c * (t - t_r)) - jax.nn.softplus(c * (t - t_h)))
+
+    return prim(t) - prim(jnp.zeros_like(t))
+
+
+@dataclasses.dataclass(frozen=True)
+class PathPoint:
+    """Set kinematics at time t: world pose, world velocity and acceleration (each [x, y, beta])."""
+
+    pose: Any
+    vel: Any
+    acc: Any
+
+
+def section5_path(
+    t, alpha=math.pi / 6, beta=-math.pi / 4, v_ust=V_UST, c=C_PROFILE, t_r=T_R, t_h=T_H
+) -> PathPoint:
+    """The Section 5 path: S moves from the origin along ``y = tan(alpha) x`` (5.1) with speed
+    (4.1), the platform angle stays ``beta``. Exact derivatives by forward-mode AD."""
+
+    def s_of(t):
+        return _distance(t, v_ust, c, t_r, t_h)
+
+    s, v = jax.jvp(s_of, (t,), (jnp.ones_like(t),))
+    a = jax.jvp(lambda t: jax.jvp(s_of, (t,), (jnp.ones_like(t),))[1], (t,), (jnp.ones_like(t),))[1]
+    ca, sa = math.cos(alpha), math.sin(alpha)
+    b = jnp.full_like(s, beta)
+    z = jnp.zeros_like(s)
+    return PathPoint(
+        pose=jnp.stack([s * ca, s * sa, b]),
+        vel=jnp.stack([v * ca, v * sa, z]),
+        acc=jnp.stack([a * ca, a * sa, z]),
+    )
+
+
+def path_wheel_kinematics(p: ModelParams, point: PathPoint):
+    """Wheel rates and accelerations along a path with constant beta, from (3.31)-(3.32), (2.9).
+
+    Valid for paths whose beta is constant (as in Section 5), where the body-frame acceleration is
+    the rotated world acceleration.
+    """
+    beta = point.pose[2]
+    dphi = inverse_kinematics(p, world_to_body(beta, point.vel))
+    ddphi = inverse_kinematics(p, world_to_body(beta, point.acc))
+    return dphi, ddphi
+
+
+@functools.partial(
+    jax.tree_util.register_dataclass, data_fields=["amplitude", "freq", "phase", "offset"], meta_fields=[]
+)
+@dataclasses.dataclass(frozen=True)
+class Multisine:
+    """Sum of sinusoids per wheel: ``tau_i(t) = offset_i + sum_j a_ij sin(2 pi f_j t + phi_ij)``.
+
+    Attributes: amplitude (4, K) [N m], freq (K,) [Hz], phase (4, K) [rad], offset (4,) [N m].
+    """
+
+    amplitude: Any
+    freq: Any
+    phase: Any
+    offset: Any
+
+    def __call__(self, t, state=None):
+        arg = 2.0 * jnp.pi * self.freq * t + self.phase
+        return self.offset + jnp.sum(self.amplitude * jnp.sin(arg), axis=-1)
+
+
+def multisine(
+    key, amplitude=0.05, f_min=0.1, f_max=2.0, n_freqs=8, offset=0.0, dtype=None
+) -> Multisine:
+    """A random-phase multi-sine per wheel with independent phases on each wheel.
+
+    Independent phases excite all four wheel modes, including ``[1, 1, -1, -1]`` (the fourth
+    mode that only the printed model has), so logs made with it can separate A, B and C.
+
+    Args:
+        key: ``jax.random`` key.
+        amplitude: total RMS-like amplitude per wheel [N m]; split evenly over the frequencies.
+        f_min, f_max: frequency band [Hz], log-spaced.
+        n_freqs: number of sinusoids.
+        offset: constant torque per wheel [N m] (scalar or (4,)).
+        dtype: float dtype of the leaves (default: JAX's default float).
+    """
+    dtype = dtype or jnp.zeros(()).dtype
+    freq = jnp.geomspace(f_min, f_max, n_freqs).astype(dtype)
+    phase = jax.random.uniform(key, (4, n_freqs), dtype, 0.0, 2.0 * jnp.pi)
+    amp = jnp.full((4, n_freqs), amplitude * math.sqrt(2.0 / n_freqs), dtype)
+    return Multisine(amp, freq, phase, jnp.broadcast_to(jnp.asarray(offset, dtype), (4,)))
+
+
+@functools.partial(
+    jax.tree_util.register_dataclass,
+    data_fields=["amplitude", "f0", "f1", "duration", "phase"],
+    meta_fields=[],
+)
+@dataclasses.dataclass(frozen=True)
+class Chirp:
+    """Linear chirp per wheel from f0 to f1 Hz over ``duration``: ``a_i sin(2 pi (f0 t + (f1-f0)
+    t^2 / (2 T)) + phase_i)``."""
+
+    amplitude: Any
+    f0: Any
+    f1: Any
+    duration: Any
+    phase: Any
+
+    def __call__(self, t, state=None):
+        tc = jnp.clip(t, 0.0, self.duration)
+        arg = 2.0 * jnp.pi * (self.f0 * tc + (self.f1 - self.f0) * tc**2 / (2.0 * self.duration))
+        return self.amplitude * jnp.sin(arg + self.phase)
+
+
+def chirp(key, amplitude=0.05, f0=0.1, f1=3.0, duration=10.0, dtype=None) -> Chirp:
+    """A chirp with a random phase per wheel (so the four wheel modes are all excited)."""
+    dtype = dtype or jnp.zeros(()).dtype
+    phase = jax.random.uniform(key, (4,), dtype, 0.0, 2.0 * jnp.pi)
+    amp = jnp.full((4,), amplitude, dtype)
+    c = functools.partial(jnp.asarray, dtype=dtype)
+    return Chirp(amp, c(f0), c(f1), c(duration), phase)
