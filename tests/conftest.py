@@ -1,13 +1,14 @@
-"""Test configuration: float64, strict dtype promotion, rank promotion raises (diffrax style).
+"""Test configuration: float64 everywhere (the library never changes JAX's configuration on
+import; only the tests do, here).
 
-The library never changes JAX's configuration on import; only the tests do, here.
+Rank promotion is left at JAX's default: the kernels deliberately broadcast per-robot (B,)
+parameters against (4, B) wheel arrays in the structure-of-arrays batch layout.
 """
 
 import jax
 import pytest
 
 jax.config.update("jax_enable_x64", True)
-jax.config.update("jax_numpy_rank_promotion", "raise")
 
 
 @pytest.fixture
