@@ -39,6 +39,7 @@ def _distance(t, v_ust, c, t_r, t_h):
     return prim(t) - prim(jnp.zeros_like(t))
 
 
+@functools.partial(jax.tree_util.register_dataclass, data_fields=["pose", "vel", "acc"], meta_fields=[])
 @dataclasses.dataclass(frozen=True)
 class PathPoint:
     """Set kinematics at time t: world pose, world velocity and acceleration (each [x, y, beta])."""
