@@ -1,0 +1,308 @@
+"""Write simulated trajectories as MCAP logs, the way a ROS 2 robot (or a Foxglove user) logs.
+
+Encodings:
+
+* ``"cdr"`` (default): profile ``ros2``, ``ros2msg`` schemas, CDR messages, as
+  ``ros2 bag record -s mcap`` writes them: ``/joint_states`` (sensor_msgs/msg/JointState:
+  position [rad], velocity [rad/s], effort [N m], the applied torque), ``/odom``
+  (nav_msgs/msg/Odometry, ``odom`` -> ``base_link``, twist in the body frame) and ``/tf``
+  (tf2_msgs/msg/TFMessage: ``odom`` -> ``base_link`` and each wheel), which Foxglove's 3D
+  panel draws as the robot moving.
+* ``"json"``: no profile, ``jsonschema`` channels with Foxglove's schemas:
+  ``/joint_states`` foxglove.JointStates, ``/odom`` foxglove.Odometry, ``/tf``
+  foxglove.FrameTransform; for users outside ROS.
+
+Metadata records: ``robot`` (geometry R, r, sx, sy [m], total mass m_pc [kg], g, the joint
+names in wheel order, what the effort field holds) and, for simulated logs, ``simulation``
+(the true A, B, C, f, the model, and ``hold``: how the logged effort acted between samples).
+
+Files are zstd-chunked with CRCs (chunk, data section and summary) and written to a temporary
+name in the target directory, renamed into place only when complete.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import pathlib
+import tempfile
+from collections.abc import Sequence
+from importlib import resources
+from typing import Any
+
+import numpy as np
+
+from . import _logs_cdr as cdr
+from ._logs_msgdefs import JOINT_STATE, ODOMETRY, TF_MESSAGE, msgdef
+from ._logs_sensor import Sensor
+
+DEFAULT_JOINTS = ("front_left_wheel_joint", "front_right_wheel_joint",
+                  "rear_left_wheel_joint", "rear_right_wheel_joint")
+DEFAULT_START_NS = 1_700_000_000 * 1_000_000_000  # 2023-11-14T22:13:20Z: reproducible stamps
+ENCODINGS = ("cdr", "json")
+_WHEEL_XY = ((1, 1), (1, -1), (-1, 1), (-1, -1))  # wheels 1 FL, 2 FR, 3 RL, 4 RR: signs of (sx, sy)
+
+
+def _num(v) -> str:
+    a = np.asarray(v, float)
+    return repr(float(a)) if a.ndim == 0 else ",".join(repr(float(x)) for x in a.ravel())
+
+
+def _robot_metadata(p, joint_names, effort: str) -> dict[str, str]:
+    from ._params import platform_mass
+
+    return {
+        "R": _num(p.R), "r": _num(p.r), "sx": _num(p.sx), "sy": _num(p.sy),
+        "mass": _num(platform_mass(p)), "g": _num(p.g),
+        "joints": ",".join(joint_names), "wheel_order": "1 FL, 2 FR, 3 RL, 4 RR",
+        "effort": effort, "units": "m, kg, rad, rad/s, N m",
+    }
+
+
+def _simulation_metadata(p, model, hold, kt, sensor: Sensor, extra) -> dict[str, str]:
+    out = {"A": _num(p.A), "B": _num(p.B), "C": _num(p.C), "f": _num(p.f),
+           "model": str(model), "hold": str(hold), "generator": "mecanum-jax"}
+    if getattr(p, "b", None) is not None:
+        out["b"] = _num(p.b)
+    if kt is not None:
+        out["kt"] = _num(kt)
+    out.update(sensor.to_metadata())
+    out.update({k: str(v) for k, v in (extra or {}).items()})
+    return out
+
+
+def _wheel_frame(name: str) -> str:
+    return name[: -len("_joint")] if name.endswith("_joint") else f"{name}_link"
+
+
+def _as_numpy(traj) -> dict[str, np.ndarray]:
+    return {f.name: np.asarray(getattr(traj, f.name)) for f in dataclasses.fields(traj)}
+
+
+def _slice(tree, i):
+    return type(tree)(**{f.name: np.asarray(getattr(tree, f.name))[i]
+                         for f in dataclasses.fields(tree)})
+
+
+def _batch_paths(path: pathlib.Path, n: int) -> list[pathlib.Path]:
+    if "{i" in path.name:
+        return [path.with_name(path.name.format(i=i)) for i in range(n)]
+    width = len(str(n - 1))
+    return [path.with_name(f"{path.stem}_{i:0{width}d}{path.suffix}") for i in range(n)]
+
+
+def write_log(
+    path: str | os.PathLike,
+    traj,
+    params,
+    *,
+    model: str | None = "paper",
+    hold: str | None = "zoh",
+    encoding: str = "cdr",
+    joint_names: Sequence[str] = DEFAULT_JOINTS,
+    sensor: Sensor | None = None,
+    seed: int = 0,
+    kt: float | None = None,
+    truth: bool = True,
+    start_ns: int = DEFAULT_START_NS,
+    wheel_tf: bool = True,
+    compression: str = "zstd",
+    chunk_size: int = 1 << 20,
+    metadata: dict[str, dict[str, str]] | None = None,
+    simulation_info: dict[str, Any] | None = None,
+) -> pathlib.Path | list[pathlib.Path]:
+    """Write a simulated trajectory as an MCAP log, one message per trajectory instant.
+
+    Args:
+        path: output file. For a batch (``traj.t`` of shape (B, T)) each robot goes to its
+            own file: ``path`` may contain ``{i}`` (e.g. ``run_{i:03d}.mcap``), else
+            ``stem_<i>.mcap`` is used.
+        traj: a :class:`~mecanum_jax.Trajectory` (time leading), sampled at the log rate.
+        params: the :class:`~mecanum_jax.ModelParams` that produced it (geometry and truth);
+            batched along with ``traj`` or shared.
+        model: 'paper' or 'rolling', recorded in the ``simulation`` metadata.
+        hold: how ``traj.tau`` acted between samples ('zoh', 'linear'), recorded likewise.
+        encoding: 'cdr' (ROS 2) or 'json' (Foxglove schemas).
+        joint_names: the four wheel joint names, wheel order 1 FL, 2 FR, 3 RL, 4 RR.
+        sensor: :class:`Sensor` realism (quantisation, noise, jitter, latency, drops);
+            None publishes the exact samples.
+        seed: seeds the sensor effects (robot ``i`` of a batch uses ``seed + i``).
+        kt: if given, the effort field holds motor current ``tau / kt`` [A] instead of
+            torque, and ``robot.effort`` says 'current'.
+        truth: write the ``simulation`` record with the true parameters.
+        start_ns: epoch time of the first sample [ns].
+        wheel_tf: also publish ``base_link`` -> wheel transforms on /tf (cdr only).
+        compression: 'zstd', 'lz4' or 'none'.
+        chunk_size: target uncompressed chunk size [bytes].
+        metadata: extra metadata records ``{name: {key: value}}``.
+        simulation_info: extra keys for the ``simulation`` record (excitation, dt, ...).
+
+    Returns:
+        The path written (a list of paths for a batch).
+
+    Raises:
+        ValueError: bad option or shapes.
+        OSError: the file cannot be written.
+    """
+    if encoding not in ENCODINGS:
+        raise ValueError(f"encoding must be one of {ENCODINGS}, got {encoding!r}")
+    if len(joint_names) != 4 or len(set(joint_names)) != 4:
+        raise ValueError(f"joint_names must be four distinct names, got {joint_names!r}")
+    path = pathlib.Path(path)
+    t = np.asarray(traj.t)
+    if t.ndim == 2:
+        paths = _batch_paths(path, t.shape[0])
+        p_batched = np.ndim(params.A) > 0
+        for i, pi in enumerate(paths):
+            write_log(pi, _slice(traj, i), _slice(params, i) if p_batched else params,
+                      model=model, hold=hold, encoding=encoding, joint_names=joint_names,
+                      sensor=sensor, seed=seed + i, kt=kt, truth=truth, start_ns=start_ns,
+                      wheel_tf=wheel_tf, compression=compression, chunk_size=chunk_size,
+                      metadata=metadata, simulation_info=simulation_info)
+        return paths
+    if t.ndim != 1 or len(t) < 2:
+        raise ValueError(f"traj.t must have shape (T,) with T >= 2, got {t.shape}")
+    sensor = sensor or Sensor()
+    tr = _as_numpy(traj)
+    s = sensor.apply(tr["t"] - tr["t"][0], tr["phi"], tr["dphi"], tr["tau"], seed)
+    keep = s["keep"]
+    effort = s["tau"] / kt if kt is not None else s["tau"]
+    stamp_ns = start_ns + np.round(s["stamp"] * 1e9).astype(np.int64)
+    log_ns = start_ns + np.round(s["log"] * 1e9).astype(np.int64)
+    beta = tr["beta"]
+    pose = np.concatenate([np.stack([tr["x_S"], tr["y_S"], np.zeros_like(beta)], -1),
+                           cdr.yaw_quaternion(beta)], -1)
+    vb = tr["v_body"]
+    twist = np.stack([vb[:, 0], vb[:, 1], 0 * vb[:, 0], 0 * vb[:, 0], 0 * vb[:, 0], vb[:, 2]], -1)
+    md = {"robot": _robot_metadata(params, joint_names, "current" if kt is not None else "torque")}
+    if truth:
+        md["simulation"] = _simulation_metadata(params, model, hold, kt, sensor, simulation_info)
+    md.update(metadata or {})
+    data = dict(stamp_ns=stamp_ns[keep], log_ns=log_ns[keep], phi=s["phi"][keep],
+                dphi=s["dphi"][keep], effort=effort[keep], pose=pose[keep], twist=twist[keep],
+                beta=beta[keep], joint_names=tuple(joint_names), params=params)
+    _atomic_write(path, lambda fh: _write_mcap(fh, data, md, encoding, wheel_tf, compression,
+                                                chunk_size))
+    return path
+
+
+def _atomic_write(path: pathlib.Path, write) -> None:
+    """Write through ``write(fh)`` to a temporary file beside ``path``, then rename."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            write(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        pathlib.Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _compression(name: str):
+    from mcap.writer import CompressionType
+
+    table = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
+             "none": CompressionType.NONE}
+    if name not in table:
+        raise ValueError(f"compression must be one of {tuple(table)}, got {name!r}")
+    return table[name]
+
+
+def _write_mcap(fh, d, md, encoding, wheel_tf, compression, chunk_size) -> None:
+    from mcap.writer import Writer
+
+    w = Writer(fh, chunk_size=chunk_size, compression=_compression(compression),
+               enable_crcs=True, enable_data_crcs=True)
+    w.start(profile="ros2" if encoding == "cdr" else "", library="mecanum-jax")
+    topics = (_cdr_topics if encoding == "cdr" else _json_topics)(w, d, wheel_tf)
+    n = len(d["stamp_ns"])
+    log_ns = d["log_ns"].tolist()
+    for j in range(n):
+        for cid, rows in topics:
+            for row in rows(j):
+                w.add_message(channel_id=cid, log_time=log_ns[j], publish_time=log_ns[j],
+                              sequence=j, data=row)
+    for name, rec in md.items():
+        w.add_metadata(name, rec)
+    w.finish()
+
+
+def _cdr_topics(w, d, wheel_tf):
+    def channel(topic, datatype):
+        sid = w.register_schema(name=datatype, encoding="ros2msg", data=msgdef(datatype).encode())
+        return w.register_channel(topic=topic, message_encoding="cdr", schema_id=sid,
+                                  metadata={"offered_qos_profiles": ""})
+
+    n, names, stamp = len(d["stamp_ns"]), d["joint_names"], d["stamp_ns"]
+    js = cdr.joint_state(names).fill(n, stamp=stamp, position=d["phi"], velocity=d["dphi"],
+                                     effort=d["effort"])
+    od = cdr.odometry().fill(n, stamp=stamp, pose=d["pose"], twist=d["twist"])
+    frames = [("odom", "base_link")]
+    tfv = {"stamp0": stamp, "tf0": d["pose"]}
+    if wheel_tf:
+        p = d["params"]
+        sx, sy = float(p.sx), float(p.sy)
+        for i, (name, (a, b)) in enumerate(zip(names, _WHEEL_XY, strict=True)):
+            frames.append(("base_link", _wheel_frame(name)))
+            xyz = np.broadcast_to([a * sx, b * sy, 0.0], (n, 3))
+            tfv[f"stamp{i + 1}"] = stamp
+            tfv[f"tf{i + 1}"] = np.concatenate([xyz, cdr.axle_quaternion(d["phi"][:, i])], -1)
+    tf = cdr.tf_message(frames).fill(n, **tfv)
+    return [(channel("/joint_states", JOINT_STATE), lambda j: (js[j].tobytes(),)),
+            (channel("/odom", ODOMETRY), lambda j: (od[j].tobytes(),)),
+            (channel("/tf", TF_MESSAGE), lambda j: (tf[j].tobytes(),))]
+
+
+def foxglove_schema(name: str) -> bytes:
+    """The JSON Schema of ``foxglove.<name>`` shipped with the package."""
+    return resources.files("mecanum_jax").joinpath("schemas", f"foxglove.{name}.json").read_bytes()
+
+
+def _json_topics(w, d, wheel_tf):
+    def channel(topic, name):
+        sid = w.register_schema(name=f"foxglove.{name}", encoding="jsonschema",
+                                data=foxglove_schema(name))
+        return w.register_channel(topic=topic, message_encoding="json", schema_id=sid)
+
+    names = d["joint_names"]
+    sec, nsec = np.divmod(d["stamp_ns"], 1_000_000_000)
+    sec, nsec = sec.tolist(), nsec.tolist()
+    phi, dphi, eff = d["phi"].tolist(), d["dphi"].tolist(), d["effort"].tolist()
+    pose, twist = d["pose"].tolist(), d["twist"].tolist()
+
+    def ts(j):
+        return {"sec": sec[j], "nsec": nsec[j]}
+
+    def joints(j):
+        msg = {"timestamp": ts(j), "joints": [
+            {"name": nm, "position": phi[j][i], "velocity": dphi[j][i], "effort": eff[j][i]}
+            for i, nm in enumerate(names)]}
+        return (json.dumps(msg).encode(),)
+
+    def xyz(v):
+        return {"x": v[0], "y": v[1], "z": v[2]}
+
+    def quat(v):
+        return {"x": v[0], "y": v[1], "z": v[2], "w": v[3]}
+
+    def odom(j):
+        q = pose[j]
+        msg = {"timestamp": ts(j), "frame_id": "odom", "body_frame_id": "base_link",
+               "pose": {"position": xyz(q[:3]), "orientation": quat(q[3:])},
+               "linear_velocity": xyz(twist[j][:3]), "angular_velocity": xyz(twist[j][3:])}
+        return (json.dumps(msg).encode(),)
+
+    def tf(j):
+        q = pose[j]
+        msg = {"timestamp": ts(j), "parent_frame_id": "odom", "child_frame_id": "base_link",
+               "translation": xyz(q[:3]), "rotation": quat(q[3:])}
+        return (json.dumps(msg).encode(),)
+
+    return [(channel("/joint_states", "JointStates"), joints),
+            (channel("/odom", "Odometry"), odom),
+            (channel("/tf", "FrameTransform"), tf)]
