@@ -1,0 +1,94 @@
+import subprocess
+import sys
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from helpers import random_model
+
+import mecanum_jax as mj
+
+
+def batch(ps):
+    return jax.tree.map(lambda *xs: jnp.stack(xs), *ps)
+
+
+@pytest.mark.parametrize("model", ["paper", "rolling"])
+def test_vmap_over_robots_equals_loop(model, key):
+    ks = jax.random.split(key, 4)
+    ps = [random_model(k) for k in ks]
+    taus = [mj.multisine(k, amplitude=0.03) for k in ks]
+    s0s = [mj.State.from_body(p, jnp.array([0.1 * i, 0.05, 0.2])) for i, p in enumerate(ps)]
+
+    def run(p, s0, tau):
+        return mj.simulate(p, s0, tau, 1e-3, 200, model=model, save_every=20)
+
+    out = jax.jit(jax.vmap(run))(batch(ps), batch(s0s), batch(taus))
+    for i in range(4):
+        ref = run(ps[i], s0s[i], taus[i])
+        for a, b in zip(jax.tree.leaves(ref), jax.tree.leaves(out), strict=True):
+            np.testing.assert_allclose(b[i], a, rtol=1e-12, atol=1e-14)
+
+
+def test_vmap_any_mix_of_batched_arguments(paper_params, key):
+    """One parameter set, many initial states; many parameters, one shared torque."""
+    s0s = batch([mj.State.from_body(paper_params, jnp.array([v, 0.0, 0.0])) for v in (0.1, 0.2, 0.3)])
+    tau = mj.multisine(key)
+    run = jax.vmap(lambda s0: mj.simulate(paper_params, s0, tau, 1e-3, 50))
+    assert run(s0s).x_S.shape == (3, 51)
+    As = jnp.array([1e-3, 1.1e-3])
+    run2 = jax.vmap(lambda A: mj.simulate(paper_params.replace(A=A), mj.State.zeros(), tau, 1e-3, 50))
+    tr = run2(As)
+    assert tr.dphi.shape == (2, 51, 4) and not np.allclose(tr.dphi[0], tr.dphi[1])
+
+
+def test_same_shapes_do_not_retrace(paper_params, key):
+    traces = []
+
+    def tau(t, state, args):
+        traces.append(1)  # Python side effect runs once per trace
+        return args * jnp.sin(t) * jnp.ones(4)
+
+    s0 = mj.State.zeros()
+    for amp in (0.1, 0.2, 0.3):
+        mj.simulate(paper_params, s0, tau, 1e-3, 20, tau_args=jnp.asarray(amp))
+    mj.simulate(paper_params.replace(A=2e-3), s0, tau, 1e-3, 20, tau_args=jnp.asarray(0.5), smoothing=20.0)
+    n_first = len(traces)
+    mj.simulate(paper_params.replace(A=3e-3), s0, tau, 1e-3, 20, tau_args=jnp.asarray(0.7), smoothing=30.0)
+    assert len(traces) == n_first  # new values of params, args and sharpness: no retrace
+    mj.simulate(paper_params, s0, tau, 1e-3, 40, tau_args=jnp.asarray(0.7))  # new length: retrace
+    assert len(traces) > n_first
+
+
+def test_float32_in_float32_out(key):
+    p = mj.ModelParams.paper().astype(jnp.float32)
+    s0 = jax.tree.map(lambda x: jnp.asarray(x, jnp.float32), mj.State.zeros())
+    tau = mj.multisine(key, dtype=jnp.float32)
+    for sim in (mj.simulate, mj.simulate_platform):
+        tr = sim(p, s0, tau, 1e-3, 20)
+        assert all(x.dtype == jnp.float32 for x in jax.tree.leaves(tr)), jax.tree.map(lambda x: x.dtype, tr)
+    samples = jnp.zeros((10, 4), jnp.float32)
+    tr = mj.simulate(p, s0, samples, 1e-3, hold="linear")
+    assert tr.dphi.dtype == jnp.float32
+    assert mj.forward_dynamics(p, jnp.ones(4, jnp.float32), jnp.ones(4, jnp.float32), "rolling").dtype == jnp.float32
+    assert mj.mass_matrix_inv(p).dtype == jnp.float32
+
+
+def test_pytrees_have_every_number_as_leaf():
+    p = mj.ModelParams.paper()
+    assert len(jax.tree.leaves(p)) == 9  # b=None is an empty subtree
+    assert len(jax.tree.leaves(p.replace(b=0.1))) == 10
+    assert len(jax.tree.leaves(mj.PhysicalParams.paper())) == 11
+    g = jax.grad(lambda p: mj.normal_force(p.to_model()) * p.f)(mj.PhysicalParams.paper())
+    np.testing.assert_allclose(g.m_p, 9.81 / 4 * 0.002, rtol=1e-12)
+
+
+def test_import_is_light_and_leaves_config_alone():
+    code = (
+        "import sys, jax; import mecanum_jax;"
+        "assert not jax.config.jax_enable_x64, 'x64 changed';"
+        "bad = [m for m in ('mcap', 'optax', 'mcap_ros2', 'matplotlib') if m in sys.modules];"
+        "assert not bad, bad"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
