@@ -1,0 +1,395 @@
+"""Batched rollouts of many robots in the structure-of-arrays layout, optionally sharded.
+
+:func:`rollout` integrates B robots at once with the same kernels as :func:`simulate`
+(``forward_dynamics`` (3.29) or the rolling model, ``forward_kinematics`` (2.15)-(2.18), the
+rotation (3.31)-(3.32)), but lays the batch out as the *minor* axis: each state component is one
+``(B,)`` array (``(4, B)`` for wheel quantities), which the kernels accept by broadcasting, so
+XLA vectorises across robots (PERFORMANCE_NOTES measured 6-10x over a ``(B, 11)`` state).
+
+Inputs and outputs use the per-robot convention of ``jax.vmap(simulate)``: the robot index
+leads (``(B,)`` scalars, ``(B, 4)`` wheel quantities); the transposition to and from the
+internal layout happens once, outside the time loop. A leaf of the parameters, the initial state
+or the torque arguments whose leading dimension is B is per robot; any other leaf is shared.
+
+Nothing of size ``B x n_steps`` is kept: per-robot summaries (:class:`Summary`, e.g. peak wheel
+rate, path deviation) are reduced on the fly in the scan carry, and the poses of a few robots
+(``n_paths``) are saved every ``path_every`` steps. With more than one JAX device, the batch is
+split over a 1-D mesh of all devices (``NamedSharding``); every robot's arithmetic is the same
+as in a single-device run.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Sequence
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+from jax import lax
+from jax.sharding import NamedSharding
+from jax.sharding import PartitionSpec as P
+
+from ._dynamics import forward_dynamics
+from ._friction import split_smoothing
+from ._kinematics import forward_kinematics, inverse_kinematics
+from ._params import ModelParams
+from ._simulate import _check_options, _combine, _explicit_step, _partition
+from ._sincos import sincos
+from ._state import State
+
+OK, DIVERGED, LIMIT = 0, 1, 2  # per-robot status codes
+REDUCTIONS = ("max", "min", "mean", "final")
+AXIS = "robots"  # name of the mesh axis the batch is split over
+
+
+@dataclasses.dataclass(frozen=True)
+class Summary:
+    """A per-robot outcome reduced over the instants ``t0, t0 + dt, ..., t0 + n_steps dt``.
+
+    Attributes:
+        name: key in :attr:`RolloutResult.summaries`.
+        fn: ``fn(t, state, tau) -> scalar`` for one robot (``state`` a :class:`State` with
+            (4,) wheel leaves, ``tau`` the (4,) torque of the step's first stage). It is vmapped
+            over the batch; it must be a pure JAX function (it is static for ``jax.jit``: define
+            it once).
+        reduce: 'max', 'min', 'mean' or 'final'.
+    """
+
+    name: str
+    fn: Callable
+    reduce: str = "max"
+
+    def __post_init__(self):
+        if self.reduce not in REDUCTIONS:
+            raise ValueError(f"Summary {self.name!r}: reduce must be one of {REDUCTIONS}")
+
+
+class RolloutResult(NamedTuple):
+    """Result of :func:`rollout`, robot index leading.
+
+    Attributes:
+        final: the :class:`State` at ``t0 + n_steps dt`` (leaves (B, 4) and (B,)).
+        summaries: ``{name: (B,) array}`` for each :class:`Summary`.
+        status: (B,) int32: ``OK`` (0), ``DIVERGED`` (1: a non-finite state, or a wheel rate
+            above ``max_wheel_rate``).
+        peak_wheel_rate: (B,) max over time and wheels of ``|dphi|``.
+        t_paths: (n_saved,) times of the saved poses.
+        paths: (n_saved, n_paths, 3) ``[x_S, y_S, beta]`` of robots ``0 .. n_paths-1``.
+    """
+
+    final: State
+    summaries: dict
+    status: Any
+    peak_wheel_rate: Any
+    t_paths: Any
+    paths: Any
+
+
+def _robot_axes(tree, n: int):
+    """0 for each array leaf whose leading dimension is n (per robot), else -1 (shared)."""
+
+    def ax(x):
+        return 0 if (hasattr(x, "shape") and len(x.shape) >= 1 and x.shape[0] == n) else -1
+
+    return jax.tree.map(ax, tree)
+
+
+def _n_robots(p, state0, n_robots):
+    if n_robots is not None:
+        return int(n_robots)
+    if jnp.ndim(state0.x_S) == 1:
+        return int(jnp.shape(state0.x_S)[0])
+    if jnp.ndim(p.A) == 1:
+        return int(jnp.shape(p.A)[0])
+    raise ValueError("n_robots is required when neither state0 nor p is batched")
+
+
+def _to_soa(x, batched: bool):
+    """Per-robot leaf (B, ...) -> (..., B); shared leaf (...) -> (..., 1) (broadcasts)."""
+    x = jnp.asarray(x)
+    if batched:
+        return jnp.moveaxis(x, 0, -1)
+    return x if x.ndim == 0 else x[..., None]
+
+
+def _pad(x, n_pad: int):
+    if n_pad == 0:
+        return x
+    return jnp.concatenate([x, jnp.repeat(x[-1:], n_pad, axis=0)], axis=0)
+
+
+def _rotate(beta, v, fast_trig: bool):
+    """World velocity of S from the body velocity, the inverse of (3.31)-(3.32)."""
+    s, c = sincos(beta) if fast_trig else (jnp.sin(beta), jnp.cos(beta))
+    return v[0] * c - v[1] * s, v[0] * s + v[1] * c
+
+
+def rollout(
+    p: ModelParams, state0: State, tau, dt, n_steps: int, *, n_robots: int | None = None,
+    model: str = "paper", integrator: str = "rk4", smoothing="paper", tau_args=None,
+    batched_tau: bool = False, summaries: Sequence[Summary] = (), n_paths: int = 0,
+    path_every: int | None = None, max_wheel_rate: float = float("inf"), shard: bool | None = None,
+    fast_trig: bool = True, t0=0.0,
+) -> RolloutResult:
+    """Integrate B robots in the structure-of-arrays layout; equal to ``vmap(simulate)``.
+
+    Args:
+        p: parameters; each leaf shared or per robot (leading dimension B).
+        state0: initial :class:`State`, shared (leaves (4,), ()) or per robot ((B, 4), (B,)).
+            For ``model="rolling"`` its dphi is projected onto the range of J, as in simulate.
+        tau: torque: a callable ``tau(t, state)`` or ``tau(t, state, tau_args)`` for ONE robot
+            (vmapped over the batch; a controller closes the loop through ``state``), or a
+            constant (4,) or (B, 4) array. Callables are static for jit; array leaves of a
+            pytree callable are traced (per robot if their leading dimension is B).
+        dt: step [s]. n_steps: number of steps.
+        n_robots: B; inferred from ``state0.x_S`` or ``p.A`` when they are batched.
+        model, integrator, smoothing: as in :func:`simulate`.
+        tau_args: pytree passed to a callable tau (leaves with leading dimension B per robot).
+        batched_tau: the callable already works on the internal layout (``state`` leaves
+            (4, B) and (B,), returns (4, B)); it then receives ``tau_args`` as given. Faster
+            when it can use cross-robot structure (see ``benchmarks/throughput.py``).
+        summaries: per-robot outcomes reduced in the scan carry (:class:`Summary`).
+        n_paths: save the poses of robots ``0 .. n_paths-1`` every ``path_every`` steps.
+        path_every: decimation of the saved paths (must divide n_steps; default n_steps // 100).
+        max_wheel_rate: a robot whose ``|dphi|`` exceeds this is marked ``DIVERGED``.
+        shard: split the batch over all JAX devices (default: when there is more than one).
+        fast_trig: rotate with the vectorisable :func:`sincos` polynomial (1 ulp of libm)
+            instead of ``jnp.sin``/``jnp.cos``, which XLA:CPU does not vectorise.
+        t0: start time [s].
+
+    Returns:
+        A :class:`RolloutResult` (robot index leading).
+
+    Raises:
+        ValueError: bad options or shapes (checked before tracing).
+    """
+    _check_options(model, integrator, "zoh")
+    n_steps = int(n_steps)
+    if n_steps < 1:
+        raise ValueError(f"n_steps must be >= 1, got {n_steps}")
+    b = _n_robots(p, state0, n_robots)
+    n_paths = min(int(n_paths), b)
+    path_every = max(1, n_steps // 100) if path_every is None else int(path_every)
+    if n_paths and n_steps % path_every:
+        raise ValueError(f"path_every ({path_every}) must divide n_steps ({n_steps})")
+    if not callable(tau):
+        shape = jnp.shape(tau)
+        if shape not in ((4,), (b, 4)):
+            raise ValueError(f"tau must be a callable, a (4,) or ({b}, 4) array; got shape {shape}")
+    names = [s.name for s in summaries]
+    if len(set(names)) != len(names):
+        raise ValueError(f"summary names must be unique, got {names}")
+    kind, sharp = split_smoothing(smoothing)
+    dyn, static = _partition((tau, tau_args))
+    dtype = jnp.result_type(*jax.tree.leaves(state0))
+    state0 = jax.tree.map(lambda x: jnp.asarray(x, dtype), state0)
+
+    devices = jax.devices()
+    shard = len(devices) > 1 if shard is None else bool(shard)
+    nd = len(devices) if shard else 1
+    n_pad = (-b) % nd
+    bp = b + n_pad
+    p_axes, s_axes, d_axes = (_robot_axes(t, b) for t in (p, state0, dyn))
+    full = lambda x, a: _pad(x if a == 0 else jnp.broadcast_to(x, (b, *jnp.shape(x))), n_pad)  # noqa: E731
+    state0 = jax.tree.map(full, state0, s_axes)  # the state is always per robot
+    pad_if = lambda x, a: _pad(jnp.asarray(x), n_pad) if a == 0 else x  # noqa: E731
+    p, dyn = jax.tree.map(pad_if, p, p_axes), jax.tree.map(pad_if, dyn, d_axes)
+    p_axes, d_axes = _robot_axes(p, bp), _robot_axes(dyn, bp)
+    if shard:
+        mesh = jax.make_mesh((nd,), (AXIS,), devices=devices)
+        put = lambda x, a: (  # noqa: E731
+            jax.device_put(x, NamedSharding(mesh, P(AXIS))) if a == 0 else x
+        )
+        state0 = jax.tree.map(lambda x: put(x, 0), state0)
+        p, dyn = jax.tree.map(put, p, p_axes), jax.tree.map(put, dyn, d_axes)
+    out = _rollout_jit(
+        p, state0, dyn, jnp.asarray(dt, dtype), jnp.asarray(t0, dtype), sharp,
+        jnp.asarray(max_wheel_rate, dtype),
+        static=static, p_axes=_freeze(p_axes), d_axes=_freeze(d_axes), n_steps=n_steps,
+        model=model, integrator=integrator, kind=kind, summaries=tuple(summaries),
+        n_paths=n_paths, path_every=path_every, fast_trig=fast_trig, batched_tau=batched_tau,
+    )
+    if n_pad:
+        out = out._replace(
+            final=jax.tree.map(lambda x: x[:b], out.final),
+            summaries={k: v[:b] for k, v in out.summaries.items()},
+            status=out.status[:b], peak_wheel_rate=out.peak_wheel_rate[:b],
+        )
+    return out
+
+
+class _Frozen(tuple):
+    """A hashable stand-in for a pytree of axes (static argument of jit)."""
+
+
+def _freeze(axes):
+    leaves, treedef = jax.tree.flatten(axes)
+    return _Frozen((treedef, tuple(leaves)))
+
+
+def _thaw(frozen):
+    treedef, leaves = frozen
+    return jax.tree.unflatten(treedef, list(leaves))
+
+
+def _reduce_init(reduce, like):
+    if reduce == "max":
+        return jnp.full_like(like, -jnp.inf)
+    if reduce == "min":
+        return jnp.full_like(like, jnp.inf)
+    return jnp.zeros_like(like)
+
+
+def _reduce_update(reduce, acc, x):
+    if reduce == "max":
+        return jnp.maximum(acc, x)
+    if reduce == "min":
+        return jnp.minimum(acc, x)
+    if reduce == "mean":
+        return acc + x
+    return x  # final
+
+
+def _rollout_impl(p, state0, dyn, dt, t0, sharp, max_rate, *, static, p_axes, d_axes, n_steps,
+                  model, integrator, kind, summaries, n_paths, path_every, fast_trig, batched_tau):
+    dtype = dt.dtype
+    p_axes, d_axes = _thaw(p_axes), _thaw(d_axes)
+    smoothing = "sign" if kind == "sign" else sharp
+    ps = jax.tree.map(lambda x, a: _to_soa(x, a == 0), p, p_axes)  # (B,), (4, B) or shared
+    y0 = jax.tree.map(lambda x: _to_soa(x, True), state0)
+    if model == "rolling":  # three degrees of freedom: dphi in the range of J, as in simulate
+        y0 = dataclasses.replace(y0, dphi=inverse_kinematics(ps, forward_kinematics(ps, y0.dphi)))
+    tau, tau_args = _combine(dyn, static)
+
+    if not callable(tau):
+        tau_soa = _to_soa(tau, jnp.ndim(tau) == 2)
+
+        def torque(t, y):
+            return jnp.broadcast_to(tau_soa, y.dphi.shape).astype(dtype)
+    elif batched_tau:
+
+        def torque(t, y):
+            return tau(t, y) if tau_args is None else tau(t, y, tau_args)
+    else:
+        # One robot's function, vmapped over the minor (robot) axis of the state and the
+        # leading axis of per-robot leaves of the torque pytree and its arguments.
+        def one(t, y, d):
+            tau1, args1 = _combine(d, static)
+            return tau1(t, y) if args1 is None else tau1(t, y, args1)
+
+        in_d = jax.tree.map(lambda a: None if a < 0 else 0, d_axes)
+        vm = jax.vmap(one, in_axes=(None, -1, in_d), out_axes=-1)
+
+        def torque(t, y):
+            return vm(t, y, dyn)
+
+    def rates(y, n, c):
+        tau_nc = torque(t0 + (n.astype(dtype) + c) * dt, y)
+        ddphi = forward_dynamics(ps, y.dphi, tau_nc, model, smoothing)  # (3.29) / rolling
+        v = forward_kinematics(ps, y.dphi)  # (2.15)-(2.18)
+        dx, dy = _rotate(y.beta, v, fast_trig)  # (3.31)-(3.32) inverted
+        return State(y.dphi, ddphi, dx, dy, v[2]), tau_nc
+
+    s_fns = [jax.vmap(s.fn, in_axes=(None, -1, -1)) for s in summaries]
+
+    def observe(acc, y, n, tau_n):
+        t = t0 + n.astype(dtype) * dt
+        peak, sums = acc
+        peak = jnp.maximum(peak, jnp.max(jnp.abs(y.dphi), axis=0))
+        sums = tuple(
+            _reduce_update(s.reduce, a, f(t, y, tau_n).astype(dtype))
+            for s, f, a in zip(summaries, s_fns, sums, strict=True)
+        )
+        return peak, sums
+
+    def one_step(carry, _):
+        y, n, acc = carry
+        y1, tau_n = _explicit_step(rates, y, n, dt, integrator)
+        return (y1, n + 1, observe(acc, y, n, tau_n)), None
+
+    n0 = jnp.zeros((), jnp.int32)
+    t_first = jnp.broadcast_to(t0, ())
+    tau_first = torque(t0 + jnp.zeros((), dtype), y0)
+    sums0 = tuple(
+        _reduce_init(s.reduce, f(t_first, y0, tau_first).astype(dtype))
+        for s, f in zip(summaries, s_fns, strict=True)
+    )
+    acc0 = (jnp.zeros_like(y0.x_S), sums0)
+    carry0 = (y0, n0, acc0)
+    pose = lambda y: jnp.stack([y.x_S[:n_paths], y.y_S[:n_paths], y.beta[:n_paths]], -1)  # noqa: E731
+    if n_paths:
+
+        def block(carry, _):
+            out, _ = lax.scan(one_step, carry, None, length=path_every)
+            return out, pose(carry[0])
+
+        carry, paths = lax.scan(block, carry0, None, length=n_steps // path_every)
+        paths = jnp.concatenate([paths, pose(carry[0])[None]], axis=0)
+        t_paths = t0 + dt * (path_every * jnp.arange(paths.shape[0])).astype(dtype)
+    else:
+        carry, _ = lax.scan(one_step, carry0, None, length=n_steps)
+        paths, t_paths = jnp.zeros((0, 0, 3), dtype), jnp.zeros((0,), dtype)
+    y_end, n_end, acc = carry
+    _, tau_end = rates(y_end, n_end, 0.0)
+    peak, sums = observe(acc, y_end, n_end, tau_end)  # the last instant, as simulate saves it
+    out = {}
+    for s, a in zip(summaries, sums, strict=True):
+        out[s.name] = a / (n_steps + 1) if s.reduce == "mean" else a
+    finite = jnp.isfinite(peak)
+    for leaf in jax.tree.leaves(y_end):
+        finite = finite & jnp.all(jnp.isfinite(leaf).reshape(-1, leaf.shape[-1]), axis=0)
+    status = jnp.where(finite & (peak <= max_rate), OK, DIVERGED).astype(jnp.int32)
+    final = jax.tree.map(lambda x: jnp.moveaxis(x, -1, 0), y_end)
+    return RolloutResult(final, out, status, peak, t_paths, paths)
+
+
+_rollout_jit = jax.jit(
+    _rollout_impl,
+    static_argnames=("static", "p_axes", "d_axes", "n_steps", "model", "integrator", "kind",
+                     "summaries", "n_paths", "path_every", "fast_trig", "batched_tau"),
+)
+
+
+def stack_params(params: Sequence[ModelParams]) -> ModelParams:
+    """Stack per-robot :class:`ModelParams` into one with a leading robot axis."""
+    return jax.tree.map(lambda *xs: jnp.stack([jnp.asarray(x) for x in xs]), *params)
+
+
+@dataclasses.dataclass(frozen=True)
+class _PositionError:
+    ref: Callable
+
+    def __call__(self, t, y, tau):
+        r = self.ref(t)
+        return jnp.hypot(y.x_S - r[0], y.y_S - r[1])
+
+
+@dataclasses.dataclass(frozen=True)
+class _HeadingError:
+    ref: Callable
+
+    def __call__(self, t, y, tau):
+        d = y.beta - self.ref(t)[2]
+        return jnp.abs(jnp.arctan2(jnp.sin(d), jnp.cos(d)))
+
+
+def position_error(ref: Callable, name: str = "path_deviation", reduce: str = "max") -> Summary:
+    """Distance of S from a reference ``ref(t) -> [x, y, beta]`` (max over time by default).
+
+    Summaries built from the same ``ref`` object compare equal, so jit does not recompile.
+    """
+    return Summary(name, _PositionError(ref), reduce)
+
+
+def heading_error(ref: Callable, name: str = "heading_deviation", reduce: str = "max") -> Summary:
+    """``|beta - beta_ref(t)|`` wrapped to [0, pi] (max over time by default)."""
+    return Summary(name, _HeadingError(ref), reduce)
+
+
+def _peak_torque(t, y, tau):
+    return jnp.max(jnp.abs(tau))
+
+
+PEAK_TORQUE = Summary("peak_torque", _peak_torque, "max")
+"""Max over time and wheels of ``|tau|`` [N m]."""
