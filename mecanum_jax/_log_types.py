@@ -31,6 +31,9 @@ class Log:
         source: path of the file (or bag directory) read.
         warnings: human-readable one-line warnings gathered while reading.
         metadata: all MCAP metadata records, {name: {key: value}}.
+        start_ns: epoch time [ns] of t = 0 on the clock used (0 when not from a file).
+        clock: the timestamps used: 'header' (header.stamp), 'log' (log time) or ''.
+        topic: the joint-state topic read ('' when not from a file).
     """
 
     t: np.ndarray
@@ -48,6 +51,9 @@ class Log:
     source: str = ""
     warnings: list[str] = dataclasses.field(default_factory=list)
     metadata: dict[str, dict[str, str]] = dataclasses.field(default_factory=dict)
+    start_ns: int = 0
+    clock: str = ""
+    topic: str = ""
 
     @property
     def duration(self) -> float:
