@@ -68,15 +68,24 @@ def _is_array(x) -> bool:
     return isinstance(x, (jax.Array, np.ndarray, np.generic, float, int)) and not isinstance(x, bool)
 
 
+def _node_types(treedef):
+    """The node types of a treedef, nested: PyTreeDefs of two register_dataclass classes with
+    the same fields compare equal in jax 0.10, so the static key of jit must name the types."""
+    data = treedef.node_data()
+    if data is None:
+        return None
+    return (data[0], tuple(_node_types(c) for c in treedef.children()))
+
+
 def _partition(tree):
     leaves, treedef = jax.tree.flatten(tree)
     dyn = [x if _is_array(x) else None for x in leaves]
     static = tuple(None if _is_array(x) else x for x in leaves)
-    return dyn, (treedef, static)
+    return dyn, (treedef, static, _node_types(treedef))
 
 
 def _combine(dyn, static):
-    treedef, st = static
+    treedef, st = static[:2]
     return jax.tree.unflatten(treedef, [d if s is None else s for d, s in zip(dyn, st, strict=True)])
 
 
