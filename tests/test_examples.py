@@ -1,0 +1,36 @@
+"""The README's quick start and the examples run as written."""
+
+import pathlib
+import re
+import subprocess
+import sys
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+def run(args, **kw):
+    return subprocess.run([sys.executable, *args], capture_output=True, text=True, check=True, cwd=ROOT, **kw).stdout
+
+
+def test_readme_quick_start():
+    text = (ROOT / "README.md").read_text()
+    block = re.search(r"## Install and quick start.*?```python\n(.*?)```", text, re.S).group(1)
+    out = run(["-c", block])
+    assert "(1000, 21)" in out
+
+
+def test_optimal_torques_reaches_target():
+    out = run(["examples/optimal_torques.py"])
+    err = float(re.search(r"error ([0-9.e-]+)", out).group(1))
+    assert err < 0.02, out  # 2 cm / rad of the target after 200 Adam steps
+
+
+def test_linearisation_predicts_perturbation():
+    out = run(["examples/linearise.py"])
+    assert float(re.search(r"prediction error: ([0-9.e-]+)", out).group(1)) < 1e-10
+
+
+def test_compare_models_figure(tmp_path):
+    out = run(["examples/compare_models.py", str(tmp_path / "f.png")])
+    assert (tmp_path / "f.png").stat().st_size > 10_000
+    assert float(re.search(r"differ by up to ([0-9.]+) m", out).group(1)) > 0.5
