@@ -1,0 +1,80 @@
+"""Opening what a user points at: one MCAP file, or a rosbag2 bag directory of split files.
+
+A rosbag2 bag is a directory with ``metadata.yaml`` and one or several storage files
+(``name_0.mcap``, ``name_1.mcap``, ... when ``ros2 bag record`` splits by size or duration).
+SQLite bags (``.db3``, the default storage before ROS 2 Iron) are not read: the error says how to
+convert them.
+"""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import re
+
+from ._logs_errors import LogError
+from ._logs_mcap import McapFile, scan
+
+SQLITE_MAGIC = b"SQLite format 3\x00"
+CONVERT_HINT = ("convert it to MCAP with `ros2 bag convert -i BAG -o out.yaml`, where out.yaml "
+                "holds `output_bags: [{uri: BAG_mcap, storage_id: mcap, all_topics: true}]`")
+
+
+def _natural(p: pathlib.Path):
+    return [int(s) if s.isdigit() else s for s in re.split(r"(\d+)", p.name)]
+
+
+def _yaml_files(meta: pathlib.Path) -> tuple[str | None, list[str]]:
+    """storage_identifier and relative_file_paths of a rosbag2 metadata.yaml (no YAML dep)."""
+    text = meta.read_text(errors="replace")
+    m = re.search(r"^\s*storage_identifier:\s*['\"]?([\w-]+)", text, re.M)
+    storage = m.group(1) if m else None
+    files = []
+    m = re.search(r"^(\s*)relative_file_paths:\s*\n((?:\1\s*-\s*.*\n?)*)", text, re.M)
+    if m:
+        files = [re.sub(r"^\s*-\s*", "", ln).strip().strip("'\"")
+                 for ln in m.group(2).splitlines() if ln.strip()]
+    return storage, files
+
+
+def bag_files(path: str | os.PathLike) -> list[pathlib.Path]:
+    """The MCAP files of ``path`` (a file, a bag directory or its metadata.yaml), in order.
+
+    Raises:
+        LogError: missing path, a SQLite bag, a bag without MCAP files or with missing splits.
+    """
+    p = pathlib.Path(path)
+    if p.name == "metadata.yaml" and p.is_file():
+        p = p.parent
+    if not p.exists():
+        raise LogError(p, "no such file or directory")
+    if p.is_file():
+        if p.suffix == ".db3" or _head(p) == SQLITE_MAGIC:
+            raise LogError(p, f"this is a SQLite (.db3) rosbag2 file, not MCAP; {CONVERT_HINT}")
+        return [p]
+    meta = p / "metadata.yaml"
+    storage, listed = _yaml_files(meta) if meta.is_file() else (None, [])
+    if storage == "sqlite3" or any(p.glob("*.db3")):
+        raise LogError(p, f"this is a SQLite (.db3) rosbag2 bag, not MCAP; {CONVERT_HINT}")
+    if listed:
+        files = [p / f for f in listed]
+        missing = [str(f.name) for f in files if not f.is_file()]
+        if missing:
+            raise LogError(p, f"bag lists files that are missing: {', '.join(missing)}")
+    else:
+        files = sorted(p.glob("*.mcap"), key=_natural)
+    if not files:
+        raise LogError(p, "directory holds no .mcap files (not a rosbag2 MCAP bag)")
+    return files
+
+
+def _head(p: pathlib.Path) -> bytes:
+    with open(p, "rb") as fh:
+        return fh.read(16)
+
+
+def open_source(path, *, validate_crcs: bool = True,
+                allow_truncated: bool = False) -> list[McapFile]:
+    """Scan every MCAP file of a file or bag directory (see :func:`bag_files`)."""
+    return [scan(f, validate_crcs=validate_crcs, allow_truncated=allow_truncated)
+            for f in bag_files(path)]

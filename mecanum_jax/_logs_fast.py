@@ -1,0 +1,191 @@
+"""Vectorised decoding of sensor_msgs/msg/JointState CDR messages.
+
+A JointState's byte layout depends only on its frame id, its joint names and its array
+lengths. Messages of one payload length are decoded against the first of them (the
+template): every byte except the stamp and the float64 arrays must equal the template's, which
+one NumPy comparison checks for the whole group; the numbers are then read with one gather.
+Messages that differ from their template become templates of their own; layouts the template
+parser does not know (big-endian CDR, anything malformed) fall back to mcap-ros2-support's
+generic decoder, which is the reference the tests compare against.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import struct
+
+import numpy as np
+
+from ._logs_mcap import MESSAGE_HEAD, Messages, _gather
+
+_BLOCK = 8192  # messages gathered at once (bounds the temporary (n, L) index array)
+
+
+@dataclasses.dataclass
+class JointGroup:
+    """Joint states sharing one list of joint names.
+
+    Attributes:
+        index: (n,) positions of these messages in the channel's message order.
+        names: the joint names, in message order.
+        sec, nanosec: (n,) header stamps.
+        position, velocity, effort: (n, k) arrays, k = len(names) or 0 when the message
+            leaves that array empty.
+    """
+
+    index: np.ndarray
+    names: tuple[str, ...]
+    sec: np.ndarray
+    nanosec: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    effort: np.ndarray
+
+
+class _Layout:
+    """Where the numbers of one JointState template are; None from :func:`_parse` if unknown."""
+
+    def __init__(self, names, arrays, structural, length):
+        self.names = names
+        self.arrays = arrays  # [(offset, count)] for position, velocity, effort
+        self.structural = structural  # bool mask of bytes that must equal the template
+        self.length = length
+
+
+def _parse(b: bytes) -> _Layout | None:
+    """Parse one little-endian CDR JointState; None when it is not one we can template."""
+    if len(b) < 12 or b[:4] != b"\x00\x01\x00\x00":
+        return None
+    pos = 12  # encapsulation, sec, nanosec
+
+    def align(p, n):
+        return p + (-(p - 4)) % n
+
+    def u32(p):
+        p = align(p, 4)
+        if p + 4 > len(b):
+            raise IndexError
+        return struct.unpack_from("<I", b, p)[0], p + 4
+
+    def string(p):
+        n, p = u32(p)
+        if n < 1 or p + n > len(b) or b[p + n - 1] != 0:
+            raise IndexError
+        return b[p : p + n - 1].decode("utf-8"), p + n
+
+    try:
+        _, pos = string(pos)
+        k, pos = u32(pos)
+        if k > 1000:
+            return None
+        names = []
+        for _ in range(k):
+            s, pos = string(pos)
+            names.append(s)
+        arrays = []
+        for _ in range(3):
+            m, pos = u32(pos)
+            if m:
+                pos = align(pos, 8)
+            if pos + 8 * m > len(b):
+                return None
+            arrays.append((pos, m))
+            pos += 8 * m
+    except (IndexError, UnicodeDecodeError):
+        return None
+    if len(b) - pos > 3:  # at most the padding some middlewares append
+        return None
+    mask = np.ones(len(b), bool)
+    mask[4:12] = False
+    for off, m in arrays:
+        mask[off : off + 8 * m] = False
+    return _Layout(tuple(names), arrays, mask, len(b))
+
+
+def decode_joint_states(msgs: Messages, generic=None) -> list[JointGroup]:
+    """Decode every JointState of one channel.
+
+    Args:
+        msgs: the channel's messages (from ``_logs_mcap.scan``).
+        generic: ``f(payload bytes) -> decoded message`` for the messages the fast path cannot
+            template (mcap-ros2-support's decoder); None raises ``ValueError`` instead.
+
+    Returns:
+        One :class:`JointGroup` per distinct list of joint names and array lengths, each in
+        channel order.
+    """
+    parts: dict[tuple, list] = {}  # (names, counts) -> [(index, sec, nsec, pos, vel, eff)]
+    slow: list[int] = []
+    base = 0
+    for buf, offs, _ in msgs.segments:
+        lens = _gather(buf, offs + 1, 8).view("<u8").ravel().astype(np.int64) - MESSAGE_HEAD
+        starts = offs + 9 + MESSAGE_HEAD
+        idx_all = np.arange(len(offs)) + base
+        base += len(offs)
+        for L in np.unique(lens).tolist():
+            sel = np.nonzero(lens == L)[0]
+            _decode_same_length(buf, starts[sel], idx_all[sel], L, parts, slow)
+    if slow:
+        if generic is None:
+            raise ValueError(f"{len(slow)} JointState messages have a layout the fast decoder "
+                             "does not handle")
+        _decode_generic(msgs, np.array(sorted(slow)), generic, parts)
+    groups = []
+    for (names, _), chunks in parts.items():
+        cat = [np.concatenate(c) for c in zip(*chunks, strict=True)]
+        order = np.argsort(cat[0], kind="stable")
+        groups.append(JointGroup(cat[0][order], names, *(a[order] for a in cat[1:])))
+    return groups
+
+
+def _decode_same_length(buf, starts, index, L, parts, slow):
+    todo = np.arange(len(starts))
+    while len(todo):
+        s0 = int(starts[todo[0]])
+        lay = _parse(bytes(buf[s0 : s0 + L]))
+        if lay is None:
+            slow.extend(index[todo].tolist())
+            return
+        template = buf[s0 : s0 + L]
+        cols = np.nonzero(lay.structural)[0]
+        ok = np.zeros(len(todo), bool)
+        for a in range(0, len(todo), _BLOCK):
+            blk = starts[todo[a : a + _BLOCK]]
+            ok[a : a + _BLOCK] = np.all(buf[blk[:, None] + cols] == template[cols], axis=1)
+        hit = todo[ok]
+        st = starts[hit]
+        stamp = _gather(buf, st + 4, 8)
+        sec = stamp[:, :4].copy().view("<i4").ravel()
+        nsec = stamp[:, 4:].copy().view("<u4").ravel()
+        arrays = []
+        for off, m in lay.arrays:
+            if m:
+                arrays.append(_gather(buf, st + off, 8 * m).view("<f8").reshape(len(st), m))
+            else:
+                arrays.append(np.zeros((len(st), 0)))
+        parts.setdefault((lay.names, tuple(m for _, m in lay.arrays)), []).append((index[hit], sec, nsec, *arrays))
+        todo = todo[~ok]
+
+
+def _decode_generic(msgs: Messages, wanted: np.ndarray, generic, parts):
+    payloads = msgs.payloads()
+    j = 0
+    for i, data in enumerate(payloads):
+        if j >= len(wanted):
+            break
+        if i != wanted[j]:
+            continue
+        j += 1
+        m = generic(data)
+        names = tuple(m.name)
+        k = len(names)
+
+        def arr(v, k=k):
+            a = np.asarray(list(v), float)
+            return a.reshape(1, len(a)) if len(a) else np.zeros((1, 0))
+
+        pos, vel, eff = arr(m.position), arr(m.velocity), arr(m.effort)
+        key = (names, (pos.shape[1], vel.shape[1], eff.shape[1]))
+        parts.setdefault(key, []).append((
+            np.array([i]), np.array([m.header.stamp.sec], np.int32),
+            np.array([m.header.stamp.nanosec], np.uint32), pos, vel, eff))

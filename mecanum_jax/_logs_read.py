@@ -1,0 +1,349 @@
+"""``read_log``: an MCAP file or rosbag2 bag -> :class:`~mecanum_jax._log_types.Log`.
+
+Parse (options), load (scan and validate every file, decode the joint states), check (joints,
+signs, effort, clock), grid (uniform samples, gaps), then attach odometry and metadata.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from collections.abc import Sequence
+
+import numpy as np
+
+from ._log_types import Log
+from ._logs_bag import open_source
+from ._logs_errors import LogError
+from ._logs_joints import (
+    FOXGLOVE_JOINT_STATES,
+    JOINT_STATE_TYPES,
+    channels_of,
+    find_channel,
+    read_joints,
+    ros2_decoder,
+)
+from ._logs_mcap import McapFile
+from ._logs_time import choose_clock, to_grid
+
+EFFORTS = ("auto", "torque", "current", "absent")
+ODOMETRY_TYPES = ("nav_msgs/msg/Odometry", "nav_msgs/Odometry", "foxglove.Odometry")
+EFFORT_MISSING = "effort missing: this log cannot identify dynamics"
+
+
+@dataclasses.dataclass(frozen=True)
+class ReadOptions:
+    """Options of :func:`read_log` (see there)."""
+
+    topic: str | None = None
+    joints: Sequence[str] | None = None
+    position_sign: Sequence[float] | float = 1.0
+    velocity_sign: Sequence[float] | float = 1.0
+    effort_sign: Sequence[float] | float = 1.0
+    effort: str = "auto"
+    kt: float | None = None
+    effort_topic: str | None = None
+    clock: str = "auto"
+    resample: str = "auto"
+    max_gap: float = 0.1
+    min_duration: float = 1.0
+    odom_topic: str | None = "auto"
+    validate_crcs: bool = True
+    allow_truncated: bool = False
+
+
+def _signs(v, name) -> np.ndarray:
+    a = np.broadcast_to(np.asarray(v, float), (4,)).copy()
+    if not np.all(np.isin(a, (-1.0, 1.0))):
+        raise ValueError(f"{name} must be +1 or -1 per wheel, got {v!r}")
+    return a
+
+
+def read_log_segments(path: str | os.PathLike, **options) -> list[Log]:
+    """Like :func:`read_log`, but a log with gaps longer than ``max_gap`` gives one
+    :class:`Log` per gap-free segment (each at least ``min_duration`` long)."""
+    return _read(path, ReadOptions(**options))
+
+
+def read_log(path: str | os.PathLike, **options) -> Log:
+    """Read the wheel data of one robot from an MCAP file or a rosbag2 bag directory.
+
+    Args:
+        path: an ``.mcap`` file, or a rosbag2 bag directory (``metadata.yaml`` and one or
+            several split ``.mcap`` files), read as one log.
+        **options:
+            topic: the JointState topic (default: ``/joint_states``, else the only
+                sensor_msgs/msg/JointState or foxglove.JointStates topic).
+            joints: the four wheel joint names in wheel order (1 FL, 2 FR, 3 RL, 4 RR);
+                default: recognised from the usual names, in any message order.
+            position_sign, velocity_sign, effort_sign: +1 or -1, scalar or one per wheel
+                (drivers flip some wheels, and some flip position and velocity independently).
+            effort: what the effort field holds: 'torque' [N m], 'current' [A] (multiplied by
+                ``kt`` when given), 'absent', or 'auto' (the ``robot`` metadata's ``effort``
+                entry, else torque).
+            kt: torque constant [N m / A] for ``effort='current'``.
+            effort_topic: take the effort from this topic instead (a JointState whose effort
+                holds the commanded torque, or a std_msgs/msg/Float64MultiArray in wheel
+                order), held between its messages.
+            clock: 'header' (header.stamp), 'log' (recorder log time) or 'auto' (header.stamp
+                when it passes the sanity check, else log time, with a warning).
+            resample: 'snap' (to the grid, samples must sit on it up to jitter), 'linear'
+                (interpolate onto it) or 'auto' (snap when the jitter is under 5% of the period).
+            max_gap: longest gap [s] filled by interpolation (default 0.1).
+            min_duration: shortest usable log [s] (default 1).
+            odom_topic: nav_msgs/msg/Odometry topic; 'auto' takes ``/odom`` or the only
+                odometry topic when there is one; None skips odometry.
+            validate_crcs: check every CRC in the file (default True).
+            allow_truncated: read a file without its end up to its last whole record.
+
+    Returns:
+        A :class:`~mecanum_jax._log_types.Log` with uniform time from 0.
+
+    Raises:
+        LogError: (a ValueError) the file or its content cannot give a usable log: the
+            message names the file and the problem, e.g. ``effort missing: this log cannot
+            identify dynamics``.
+        ValueError: a bad option.
+    """
+    segs = read_log_segments(path, **options)
+    if len(segs) > 1:
+        spans = ", ".join(f"{s.duration:.3g} s" for s in segs)
+        raise LogError(path, f"the log has {len(segs)} segments separated by gaps longer than "
+                             f"max_gap ({spans}); raise max_gap or use read_log_segments "
+                             "(CLI: --split)")
+    return segs[0]
+
+
+def _read(path, o: ReadOptions) -> list[Log]:
+    if o.effort not in EFFORTS:
+        raise ValueError(f"effort must be one of {EFFORTS}, got {o.effort!r}")
+    if o.joints is not None and (len(o.joints) != 4 or len(set(o.joints)) != 4):
+        raise ValueError(f"joints must be four distinct names, got {o.joints!r}")
+    psign, vsign, esign = (_signs(getattr(o, n), n) for n in
+                           ("position_sign", "velocity_sign", "effort_sign"))
+    files = open_source(path, validate_crcs=o.validate_crcs, allow_truncated=o.allow_truncated)
+    warnings = [w for f in files for w in f.warnings]
+    metadata = {}
+    for f in files:
+        for name, rec in f.metadata:
+            metadata.setdefault(name, {}).update(rec)
+    topic = find_channel(files, o.topic, path, JOINT_STATE_TYPES + (FOXGLOVE_JOINT_STATES,),
+                         "joint-state")
+    raw = read_joints(files, topic, path, o.joints)
+    t_ns, clock = choose_clock(raw.stamp_ns, raw.stamp_bad, raw.log_ns, o.clock, path, warnings)
+    phi, dphi = raw.phi * psign, raw.dphi * vsign
+    kind = o.effort
+    if kind == "auto":
+        kind = metadata.get("robot", {}).get("effort", "torque")
+        kind = kind if kind in ("torque", "current") else "torque"
+    hold = _hold(metadata)
+    effort = raw.effort
+    if o.effort_topic is not None and kind != "absent":
+        effort = _effort_from_topic(files, o.effort_topic, path, o.joints, t_ns, clock)
+    if kind == "absent":
+        tau = None
+    elif np.all(np.isnan(effort)):
+        raise LogError(path, EFFORT_MISSING + (f" (topic {topic!r} has no effort values; pass "
+                                               "effort_topic= or effort='absent')"))
+    else:
+        tau = effort * esign * (o.kt if (kind == "current" and o.kt is not None) else 1.0)
+        if kind == "current" and o.kt is None:
+            warnings.append("effort holds motor current: tau is in A (pass kt to convert)")
+    phi, dphi = _fill_missing_kinematics(phi, dphi, t_ns, path, warnings)
+    _check_signs(phi, dphi, t_ns, warnings)
+    t = (t_ns - t_ns[0]) * 1e-9
+    values = {"phi": phi, "dphi": dphi}
+    holds = {"phi": "linear", "dphi": "linear", "tau": "zoh" if hold == "zoh" else "linear"}
+    if tau is not None:
+        values["tau"] = tau
+    segs = to_grid(t, values, holds, resample=o.resample, max_gap=o.max_gap, path=path,
+                   warnings=warnings)
+    odom = _odometry(files, o.odom_topic, path, clock, warnings)
+    logs = []
+    for seg in segs:
+        n = len(seg.values["phi"])
+        dur = (n - 1) * seg.dt
+        if dur < o.min_duration:
+            if len(segs) == 1:
+                raise LogError(path, f"the log is {dur:.3g} s long; at least "
+                                     f"{o.min_duration:g} s is needed (min_duration)")
+            warnings.append(f"dropped a {dur:.3g} s segment (shorter than min_duration)")
+            continue
+        start_ns = int(t_ns[0] + round(seg.t0 * 1e9))
+        tt = seg.dt * np.arange(n)
+        logs.append(Log(
+            t=tt, phi=seg.values["phi"], dphi=seg.values["dphi"], tau=seg.values.get("tau"),
+            dt=seg.dt, hold=hold, geometry=_geometry(metadata), mass=_float(metadata, "mass"),
+            truth=_truth(metadata), odom=_odom_on(odom, start_ns, tt),
+            joint_names=raw.names, effort_kind=kind, source=str(path), warnings=warnings,
+            metadata=metadata, start_ns=start_ns, clock=clock, topic=topic))
+    if not logs:
+        raise LogError(path, f"no segment is at least {o.min_duration:g} s long")
+    for lg in logs:
+        lg.warnings = list(warnings)
+    return logs
+
+
+def _hold(md) -> str | None:
+    h = md.get("simulation", {}).get("hold")
+    return h if h in ("zoh", "linear") else None
+
+
+def _float(md, key, rec="robot") -> float | None:
+    try:
+        return float(md[rec][key])
+    except (KeyError, ValueError):
+        return None
+
+
+def _geometry(md) -> dict[str, float] | None:
+    g = {k: _float(md, k) for k in ("R", "r", "sx", "sy")}
+    return None if any(v is None for v in g.values()) else g
+
+
+def _truth(md) -> dict | None:
+    sim = md.get("simulation")
+    if not sim:
+        return None
+    out = {}
+    for k, v in sim.items():
+        try:
+            vals = [float(x) for x in v.split(",")]
+            out[k] = vals[0] if len(vals) == 1 else np.array(vals)
+        except ValueError:
+            out[k] = v
+    return out
+
+
+def _fill_missing_kinematics(phi, dphi, t_ns, path, warnings):
+    has_p = ~np.all(np.isnan(phi))
+    has_v = ~np.all(np.isnan(dphi))
+    t = (t_ns - t_ns[0]) * 1e-9
+    if not has_p and not has_v:
+        raise LogError(path, "the joint states carry neither position nor velocity")
+    if not has_v:
+        warnings.append("velocity missing: wheel rates differentiated from positions")
+        dphi = np.gradient(phi, t, axis=0)
+    if not has_p:
+        warnings.append("position missing: wheel angles integrated from rates")
+        steps = 0.5 * (dphi[1:] + dphi[:-1]) * np.diff(t)[:, None]
+        phi = np.concatenate([np.zeros((1, 4)), np.cumsum(steps, axis=0)])
+    d = np.diff(phi, axis=0)
+    if np.nanmax(np.abs(d), initial=0.0) > np.pi:
+        warnings.append("wheel angles wrap around: unwrapped")
+        ok = np.all(np.isfinite(phi), axis=1)
+        phi = phi.copy()
+        phi[ok] = np.unwrap(phi[ok], axis=0)
+    return phi, dphi
+
+
+def _check_signs(phi, dphi, t_ns, warnings):
+    ok = np.all(np.isfinite(phi) & np.isfinite(dphi), axis=1)
+    if ok.sum() < 10:
+        return
+    t = (t_ns[ok] - t_ns[ok][0]) * 1e-9
+    rate = np.gradient(phi[ok], t, axis=0)
+    for i in range(4):
+        a, b = rate[:, i], dphi[ok][:, i]
+        if np.std(a) > 0 and np.std(b) > 0 and np.corrcoef(a, b)[0, 1] < -0.5:
+            warnings.append(f"wheel {i + 1}: velocity has the opposite sign of the position's "
+                            "rate; check position_sign/velocity_sign")
+
+
+def _effort_from_topic(files, topic, path, joints, t_ns, clock):
+    """Effort [n, 4] from a command topic, held (zoh) onto the joint-state times."""
+    find_channel(files, topic, path, (), "effort")
+    times, vals = [], []
+    for f in files:
+        for ch in channels_of(f, topic):
+            s = f.schema_of(ch)
+            name = s.name if s else ""
+            if name in JOINT_STATE_TYPES:
+                raw = read_joints([f], topic, path, joints)
+                use_header = clock == "header" and not raw.stamp_bad
+                times.append(raw.stamp_ns if use_header else raw.log_ns)
+                vals.append(raw.effort)
+            elif name.endswith("MultiArray") and ch.message_encoding == "cdr":
+                dec = ros2_decoder(f, ch, path)
+                msgs = f.messages.get(ch.id)
+                if msgs is None:
+                    continue
+                rows = [np.asarray(list(dec(d).data), float) for d in msgs.payloads()]
+                if any(len(r) != 4 for r in rows):
+                    raise LogError(path, f"{topic!r} must carry 4 values (wheel order) per message")
+                times.append(msgs.log_time.astype(np.int64))
+                vals.append(np.array(rows).reshape(-1, 4))
+            else:
+                raise LogError(path, f"effort topic {topic!r} has type {name!r}; expected a "
+                                     "JointState or a Float64MultiArray")
+    if not times or sum(len(v) for v in vals) == 0:
+        raise LogError(path, f"effort topic {topic!r} has no messages; " + EFFORT_MISSING)
+    tc, vc = np.concatenate(times), np.concatenate(vals)
+    order = np.argsort(tc, kind="stable")
+    tc, vc = tc[order], vc[order]
+    j = np.searchsorted(tc, t_ns, side="right") - 1
+    out = np.where((j >= 0)[:, None], vc[np.clip(j, 0, None)], np.nan)
+    return out
+
+
+def _odometry(files: list[McapFile], topic, path, clock, warnings):
+    """(t_ns, x, y, beta, vx, vy, w) from an Odometry topic, or None."""
+    if topic is None:
+        return None
+    try:
+        topic = find_channel(files, None if topic == "auto" else topic, path, ODOMETRY_TYPES,
+                             "odometry")
+    except LogError:
+        if topic == "auto":
+            return None
+        raise
+    rows = []
+    for f in files:
+        for ch in channels_of(f, topic):
+            msgs = f.messages.get(ch.id)
+            if msgs is None:
+                continue
+            log_ns = msgs.log_time.astype(np.int64)
+            if ch.message_encoding == "json":
+                import json
+
+                for ln, d in zip(log_ns, msgs.payloads(), strict=True):
+                    m = json.loads(d)
+                    ts = m["timestamp"]
+                    p, q = m["pose"]["position"], m["pose"]["orientation"]
+                    lv, av = m["linear_velocity"], m["angular_velocity"]
+                    rows.append((ts["sec"] * 10**9 + ts["nsec"], ln, p["x"], p["y"], q["x"],
+                                 q["y"], q["z"], q["w"], lv["x"], lv["y"], av["z"]))
+            else:
+                dec = ros2_decoder(f, ch, path)
+                for ln, d in zip(log_ns, msgs.payloads(), strict=True):
+                    m = dec(d)
+                    st, p, q = m.header.stamp, m.pose.pose.position, m.pose.pose.orientation
+                    tw = m.twist.twist
+                    rows.append((st.sec * 10**9 + st.nanosec, ln, p.x, p.y, q.x, q.y, q.z, q.w,
+                                 tw.linear.x, tw.linear.y, tw.angular.z))
+    if len(rows) < 2:
+        return None
+    a = np.array(rows, float)
+    stamp, log = a[:, 0].astype(np.int64), a[:, 1].astype(np.int64)
+    t = stamp if clock == "header" and np.all(np.diff(stamp) > 0) else log
+    if not np.all(np.diff(t) > 0):
+        warnings.append(f"odometry on {topic!r} has non-increasing timestamps: ignored")
+        return None
+    qx, qy, qz, qw = a[:, 4], a[:, 5], a[:, 6], a[:, 7]
+    beta = np.unwrap(np.arctan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz)))
+    return t, {"x": a[:, 2], "y": a[:, 3], "beta": beta, "vx": a[:, 8], "vy": a[:, 9],
+               "w": a[:, 10]}
+
+
+def _odom_on(odom, start_ns, tt):
+    """Odometry interpolated onto the log's grid (NaN more than one period outside it)."""
+    if odom is None:
+        return None
+    t_ns, vals = odom
+    tq = (t_ns - start_ns) * 1e-9
+    dt = tt[1] - tt[0] if len(tt) > 1 else 0.0
+    outside = (tt < tq[0] - dt) | (tt > tq[-1] + dt)
+    if np.all(outside):
+        return None
+    return {k: np.where(outside, np.nan, np.interp(tt, tq, v)) for k, v in vals.items()}

@@ -1,0 +1,134 @@
+"""``simulate_log``: excite the simulated robot, integrate it, and write the run as a log.
+
+Excitations (torques sampled at the log rate and held as ``hold`` says, so the logged effort
+is exactly what drove the motion):
+
+* ``multisine``: independent random-phase multi-sines per wheel (``mecanum_jax.multisine``);
+  they excite all four wheel modes, the fourth ``[1, 1, -1, -1]`` included (paper model).
+* ``chirp``: a chirp per wheel with random phases (``mecanum_jax.chirp``).
+* ``paper``: the Section 5 path of [HR2017] (straight line at alpha = pi/6, beta = -pi/4, speed
+  profile (4.1) with braking 2 s before the end); torques by inverse dynamics (3.28).
+* ``turn``: translate and turn at once: slow sines in the forward and rotation modes plus a
+  small multi-sine, the motion where the printed and the corrected (rolling) model differ.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+
+from ._logs_sensor import Sensor
+from ._logs_write import write_log
+
+EXCITATIONS = ("multisine", "chirp", "paper", "turn")
+
+
+def excitation_torque(name: str, p, t, *, seed: int = 0, amplitude: float | None = None,
+                      model: str = "paper"):
+    """Torque samples (len(t), 4) [N m] and the initial state of one excitation."""
+    import jax
+    import jax.numpy as jnp
+
+    from ._dynamics import inverse_dynamics
+    from ._state import State
+    from ._trajectories import chirp, multisine, path_wheel_kinematics, section5_path
+
+    key = jax.random.key(seed)
+    t = jnp.asarray(t)
+    dtype = t.dtype
+    state0 = State.zeros(dtype)
+    if name == "multisine":
+        sig = multisine(key, amplitude=0.05 if amplitude is None else amplitude, dtype=dtype)
+        return np.asarray(jax.vmap(sig)(t)), state0
+    if name == "chirp":
+        sig = chirp(key, amplitude=0.05 if amplitude is None else amplitude,
+                    duration=float(t[-1]), dtype=dtype)
+        return np.asarray(jax.vmap(sig)(t)), state0
+    if name == "paper":
+        t_h = max(float(t[-1]) - 2.0, 2.5)
+
+        def tau_at(ti):
+            pt = section5_path(ti, t_r=2.0, t_h=t_h)
+            dphi, ddphi = path_wheel_kinematics(p, pt)
+            return inverse_dynamics(p, dphi, ddphi, model)
+
+        pt0 = section5_path(t[0], t_r=2.0, t_h=t_h)
+        dphi0, _ = path_wheel_kinematics(p, pt0)
+        state0 = State(jnp.zeros(4, dtype), dphi0, pt0.pose[0], pt0.pose[1], pt0.pose[2])
+        return np.asarray(jax.vmap(tau_at)(t)), state0
+    if name == "turn":
+        a = 0.04 if amplitude is None else amplitude
+        sig = multisine(key, amplitude=0.25 * a, dtype=dtype)
+        fwd = np.array([1.0, 1.0, 1.0, 1.0])
+        rot = np.array([-1.0, 1.0, -1.0, 1.0])
+        tn = np.asarray(t)
+        base = (a * np.sin(2 * math.pi * tn / 8.0)[:, None] * fwd
+                + 0.75 * a * np.sin(2 * math.pi * tn / 5.0 + 1.0)[:, None] * rot)
+        return base + np.asarray(jax.vmap(sig)(t)), state0
+    raise ValueError(f"excitation must be one of {EXCITATIONS}, got {name!r}")
+
+
+def simulate_log(
+    path: str | os.PathLike,
+    *,
+    excitation: str = "multisine",
+    duration: float = 20.0,
+    rate: float = 200.0,
+    substeps: int = 5,
+    model: str = "paper",
+    params=None,
+    seed: int = 0,
+    amplitude: float | None = None,
+    hold: str = "zoh",
+    sensor: Sensor | None = None,
+    **write_options,
+):
+    """Simulate one excitation and write it as an MCAP log (see :func:`write_log`).
+
+    Args:
+        path: output ``.mcap``.
+        excitation: one of ``EXCITATIONS``.
+        duration: length [s]; rate: log (and torque sample) rate [Hz].
+        substeps: integrator steps per log sample (RK4 at ``1 / (rate * substeps)``).
+        model: 'paper' or 'rolling'.
+        params: :class:`~mecanum_jax.ModelParams` (default: the paper's, Section 4).
+        seed: seeds the excitation and the sensor effects.
+        amplitude: excitation amplitude [N m] (default per excitation).
+        hold: 'zoh' or 'linear': how the torque samples act between samples.
+        sensor: :class:`Sensor` realism, or None.
+        **write_options: passed to :func:`write_log` (encoding, joint_names, kt, ...).
+
+    Returns:
+        ``(path, trajectory)``: the file written and the simulated
+        :class:`~mecanum_jax.Trajectory` (at the log rate).
+
+    Note:
+        Simulates in the default JAX float type: enable ``jax_enable_x64`` for float64 logs
+        (the ``mecanum-jax simulate`` command does).
+    """
+    import jax.numpy as jnp
+
+    from ._params import ModelParams
+    from ._simulate import simulate
+
+    if not (duration > 0 and rate > 0 and substeps >= 1):
+        raise ValueError(f"need duration > 0, rate > 0, substeps >= 1; got {duration}, {rate}, "
+                         f"{substeps}")
+    n = int(round(duration * rate))
+    if n < 2:
+        raise ValueError(f"duration * rate must give at least 2 samples, got {n}")
+    p = ModelParams.paper() if params is None else params
+    t = jnp.arange(n + 1) / rate
+    tau, state0 = excitation_torque(excitation, p, t, seed=seed, amplitude=amplitude, model=model)
+    tau = jnp.asarray(tau, t.dtype)
+    traj = simulate(p, state0, tau, 1.0 / (rate * substeps), n * substeps, model=model,
+                    hold=hold, sample_dt=1.0 / rate, save_every=substeps)
+    info = {"excitation": excitation, "duration": repr(float(duration)),
+            "rate": repr(float(rate)), "dt": repr(1.0 / (rate * substeps)),
+            "integrator": "rk4", "seed": str(seed), "dtype": str(t.dtype)}
+    info.update(write_options.pop("simulation_info", None) or {})
+    out = write_log(path, traj, p, model=model, hold=hold, sensor=sensor, seed=seed,
+                    simulation_info=info, **write_options)
+    return out, traj
