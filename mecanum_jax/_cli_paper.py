@@ -64,7 +64,8 @@ def run(args) -> int:
             e = r.errors[form]
             print(f"{name + ', ' + label:<50}" + "".join(f"{e[c]:>15.3e}" for c in cols))
     print()
-    print(f"the paper reports errors of order 1e-5 m; profile (4.1) at t=0: {float(res.set_vel[0, 0] / math.cos(spec.alpha)):.2e} m/s")
+    v0 = float(res.set_vel[0, 0] / math.cos(spec.alpha))
+    print(f"the paper reports errors of order 1e-5 m; profile (4.1) at t=0: {v0:.2e} m/s")
     try:
         from ._paper_figure import paper_figure
     except ImportError:

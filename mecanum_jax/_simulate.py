@@ -25,7 +25,6 @@ function once and reuse it; a new lambda per call compiles anew.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any
 
 import jax

@@ -12,7 +12,7 @@ def tree_allclose(a, b, rtol=1e-10, atol=1e-12) -> bool:
     lb, tb = jax.tree.flatten(b)
     if ta != tb:
         return False
-    return all(np.allclose(np.asarray(x), np.asarray(y), rtol=rtol, atol=atol) for x, y in zip(la, lb))
+    return all(np.allclose(np.asarray(x), np.asarray(y), rtol=rtol, atol=atol) for x, y in zip(la, lb, strict=True))
 
 
 def random_physical(key) -> mj.PhysicalParams:

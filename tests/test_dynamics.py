@@ -55,7 +55,10 @@ def test_models_agree_without_rotation_or_translation(seed):
     for v in ([0.3, -0.2, 0.0], [0.0, 0.0, 1.5]):
         dphi = mj.inverse_kinematics(p, jnp.array(v))
         np.testing.assert_allclose(
-            mj.forward_dynamics(p0, dphi, tau, "rolling"), mj.forward_dynamics(p0, dphi, tau, "paper"), rtol=1e-10, atol=1e-12
+            mj.forward_dynamics(p0, dphi, tau, "rolling"),
+            mj.forward_dynamics(p0, dphi, tau, "paper"),
+            rtol=1e-10,
+            atol=1e-12,
         )
     dphi = mj.inverse_kinematics(p, jnp.array([0.3, -0.2, 1.0]))  # both at once: they differ
     assert not np.allclose(mj.forward_dynamics(p0, dphi, tau, "rolling"), mj.forward_dynamics(p0, dphi, tau, "paper"))

@@ -44,7 +44,9 @@ def test_section5_zero_order_hold_is_first_order():
     spec = PathSpec(duration=3.0)
     e = [section5_check(mj.ModelParams.paper(), spec, dt=dt, hold="zoh").errors["wheel"]["x_S"] for dt in (2e-3, 1e-3)]
     assert 1.7 < e[0] / e[1] < 2.3, e
-    lin = [section5_check(mj.ModelParams.paper(), spec, dt=dt, hold="linear").errors["wheel"]["x_S"] for dt in (2e-3, 1e-3)]
+    lin = [
+        section5_check(mj.ModelParams.paper(), spec, dt=dt, hold="linear").errors["wheel"]["x_S"] for dt in (2e-3, 1e-3)
+    ]
     assert 3.0 < lin[0] / lin[1] < 5.0, lin  # linear hold: second order
 
 
@@ -82,7 +84,7 @@ def test_free_robot_moves_straight_in_rolling_model_only(paper_params):
     out = {}
     for model in ("rolling", "paper"):
         tr = mj.simulate(p, s0, jnp.zeros(4), 1e-3, 3000, model=model)
-        x, y = np.asarray(tr.x_S), np.asarray(tr.y_S)
+        y = np.asarray(tr.y_S)
         out[model] = np.max(np.abs(y - 0.0)), np.ptp(np.hypot(*np.asarray(tr.v_world[:, :2]).T))
         assert np.ptp(np.asarray(tr.v_world[:, 2])) < 1e-9  # spin rate constant in both
     assert out["rolling"][0] < 1e-6 and out["rolling"][1] < 1e-6  # straight, constant speed
@@ -127,7 +129,9 @@ def test_step_matches_simulate(paper_params, key):
     for n in range(5):
         s = mj.step(paper_params, s, n * 1e-3, 1e-3, tau)
     tr = mj.simulate(paper_params, s0, tau, 1e-3, 5)
-    np.testing.assert_allclose(jax.flatten_util.ravel_pytree(s)[0], jax.flatten_util.ravel_pytree(tr.final_state())[0], rtol=1e-13)
+    np.testing.assert_allclose(
+        jax.flatten_util.ravel_pytree(s)[0], jax.flatten_util.ravel_pytree(tr.final_state())[0], rtol=1e-13
+    )
 
 
 def test_sampled_torque_hold_semantics(paper_params):
