@@ -53,6 +53,7 @@ from ._params import (
     platform_mass,
     rolling_radius,
 )
+from ._types import Body, Scalar, Wheels
 
 MODELS = ("paper", "rolling")
 
@@ -66,7 +67,7 @@ def check_model(model: str) -> str:
     return model
 
 
-def body_acceleration(p: ModelParams, v_body, Q, model: str = "paper"):
+def body_acceleration(p: ModelParams, v_body: Body, Q: Wheels, model: str = "paper") -> Body:
     """Body-frame acceleration ``d/dt [v_x, v_y, w]`` from generalised forces Q.
 
     ``model="paper"``: (3.48)-(3.50) read in the body frame, ``J_od M^-1 Q``.
@@ -89,8 +90,8 @@ def body_acceleration(p: ModelParams, v_body, Q, model: str = "paper"):
 
 
 def forward_dynamics(
-    p: ModelParams, dphi, tau, model: str = "paper", smoothing: Smoothing = "paper"
-):
+    p: ModelParams, dphi: Wheels, tau: Wheels, model: str = "paper", smoothing: Smoothing = "paper"
+) -> Wheels:
     """Wheel accelerations from wheel rates and torques.
 
     ``model="paper"``: eq. (3.29) ``ddphi = M^-1 (tau - N f sgn(dphi))``, with M^-1 applied
@@ -116,8 +117,8 @@ def forward_dynamics(
 
 
 def inverse_dynamics(
-    p: ModelParams, dphi, ddphi, model: str = "paper", smoothing: Smoothing = "paper"
-):
+    p: ModelParams, dphi: Wheels, ddphi: Wheels, model: str = "paper", smoothing: Smoothing = "paper"
+) -> Wheels:
     """Wheel torques that produce ``ddphi`` at rates ``dphi``.
 
     ``model="paper"``: eq. (3.28) ``tau = M ddphi + N f sgn(dphi)``.
@@ -143,8 +144,8 @@ def inverse_dynamics(
 
 
 def platform_dynamics(
-    p: ModelParams, beta, vel_world, tau, model: str = "paper", smoothing: Smoothing = "paper"
-):
+    p: ModelParams, beta: Scalar, vel_world: Body, tau: Wheels, model: str = "paper", smoothing: Smoothing = "paper"
+) -> Body:
     """World-frame accelerations ``[ddx_S, ddy_S, ddbeta]``, eqs. (3.48)-(3.50).
 
     Wheel rates for the friction follow from (3.31)-(3.32) and (2.9).
@@ -168,7 +169,7 @@ def platform_rates(p: ModelParams, beta, vel_world, tau, model: str, smoothing: 
     return acc, a, dphi
 
 
-def kinetic_energy(p: ModelParams, dphi, model: str = "paper"):
+def kinetic_energy(p: ModelParams, dphi: Wheels, model: str = "paper") -> Scalar:
     """Kinetic energy: (3.13) ``dphi^T M dphi / 2``; the rolling model drops the e4 mode."""
     l1, l2, l3, l4 = eigenvalues(p)
     u1, u2, u3, u4 = modal(dphi)
@@ -178,7 +179,7 @@ def kinetic_energy(p: ModelParams, dphi, model: str = "paper"):
     return T
 
 
-def power(p: ModelParams, dphi, tau, smoothing: Smoothing = "paper"):
+def power(p: ModelParams, dphi: Wheels, tau: Wheels, smoothing: Smoothing = "paper") -> Scalar:
     """Power of the torques minus friction, ``dphi . Q`` (rate of change of kinetic energy)."""
     Q = tau - friction_torque(p, dphi, smoothing)
     return jnp.sum(dphi * Q, axis=0)

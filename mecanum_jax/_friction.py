@@ -16,6 +16,7 @@ from typing import Any
 import jax.numpy as jnp
 
 from ._params import ModelParams, normal_force
+from ._types import Wheels
 
 PAPER_SHARPNESS = 10.0  # the constant 10 of (4.2)
 
@@ -33,7 +34,7 @@ def split_smoothing(smoothing: Smoothing) -> tuple[str, Any]:
     return "sigmoid", smoothing
 
 
-def sgn(dphi, smoothing: Smoothing = "paper"):
+def sgn(dphi: Wheels, smoothing: Smoothing = "paper") -> Wheels:
     """The sign of dphi or its sigmoid approximation (4.2)."""
     kind, k = split_smoothing(smoothing)
     if kind == "sign":
@@ -42,7 +43,7 @@ def sgn(dphi, smoothing: Smoothing = "paper"):
     return jnp.tanh(0.5 * k * dphi)
 
 
-def friction_torque(p: ModelParams, dphi, smoothing: Smoothing = "paper"):
+def friction_torque(p: ModelParams, dphi: Wheels, smoothing: Smoothing = "paper") -> Wheels:
     """Resisting wheel torques ``N_i f_i sgn(dphi_i) (+ b_i dphi_i)``, (3.20)-(3.23), (3.47).
 
     Args:

@@ -16,8 +16,10 @@ the fourth, ``e4 = [1,1,-1,-1]``, spans the null space of ``J^T``.
 from __future__ import annotations
 
 import jax.numpy as jnp
+from jaxtyping import Array, Float
 
 from ._params import ModelParams, half_sum, rolling_radius
+from ._types import Body, Scalar, Wheels
 
 # Modal vectors: e1 forward, e2 sideways, e3 rotation, e4 the wheel motion that moves no platform.
 E = ((1.0, 1.0, 1.0, 1.0), (-1.0, 1.0, 1.0, -1.0), (-1.0, 1.0, -1.0, 1.0), (1.0, 1.0, -1.0, -1.0))
@@ -34,7 +36,7 @@ def from_modal(u1, u2, u3, u4):
     return jnp.stack([u1 - u2 - u3 + u4, u1 + u2 + u3 + u4, u1 + u2 - u3 - u4, u1 - u2 + u3 - u4])
 
 
-def jacobian(p: ModelParams):
+def jacobian(p: ModelParams) -> Float[Array, "4 3 *batch"]:
     """The (4, 3) matrix J of eq. (2.11): dphi = J v_body."""
     k = rolling_radius(p)
     s = half_sum(p)
@@ -49,7 +51,7 @@ def jacobian(p: ModelParams):
     ) / k
 
 
-def jacobian_pinv(p: ModelParams):
+def jacobian_pinv(p: ModelParams) -> Float[Array, "3 4 *batch"]:
     """The (3, 4) Moore-Penrose inverse J_od of eq. (2.14); J_od J = I3."""
     k = rolling_radius(p)
     s = half_sum(p)
@@ -63,7 +65,7 @@ def jacobian_pinv(p: ModelParams):
     )
 
 
-def inverse_kinematics(p: ModelParams, v_body):
+def inverse_kinematics(p: ModelParams, v_body: Body) -> Wheels:
     """Wheel rates from body velocity, eqs. (2.5)-(2.9).
 
     Args:
@@ -86,7 +88,7 @@ def inverse_kinematics(p: ModelParams, v_body):
     ) / k
 
 
-def forward_kinematics(p: ModelParams, dphi):
+def forward_kinematics(p: ModelParams, dphi: Wheels) -> Body:
     """Body velocity from wheel rates, eqs. (2.15)-(2.18) (the least-squares fit, J_od dphi)."""
     k = rolling_radius(p)
     s = half_sum(p)
@@ -94,14 +96,14 @@ def forward_kinematics(p: ModelParams, dphi):
     return jnp.stack([k / 4.0 * u1, k / 4.0 * u2, k / (4.0 * s) * u3])  # (2.16)-(2.18)
 
 
-def world_to_body(beta, vel_world):
+def world_to_body(beta: Scalar, vel_world: Body) -> Body:
     """World velocity ``[dx_S, dy_S, dbeta]`` to body ``[v_Sxp, v_Syp, dbeta]``, (3.31)-(3.32)."""
     c, sn = jnp.cos(beta), jnp.sin(beta)
     xd, yd, bd = vel_world[0], vel_world[1], vel_world[2]
     return jnp.stack([xd * c + yd * sn, -xd * sn + yd * c, bd])  # (3.31), (3.32)
 
 
-def body_to_world(beta, v_body):
+def body_to_world(beta: Scalar, v_body: Body) -> Body:
     """Inverse rotation of :func:`world_to_body`."""
     c, sn = jnp.cos(beta), jnp.sin(beta)
     vx, vy, w = v_body[0], v_body[1], v_body[2]

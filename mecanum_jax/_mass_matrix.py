@@ -13,6 +13,7 @@ import jax.numpy as jnp
 
 from ._kinematics import from_modal, modal
 from ._params import ModelParams
+from ._types import Matrix4, Wheels
 
 
 def eigenvalues(p: ModelParams):
@@ -21,7 +22,7 @@ def eigenvalues(p: ModelParams):
     return lt, lt, 4.0 * p.B + p.C, p.C
 
 
-def mass_matrix(p: ModelParams):
+def mass_matrix(p: ModelParams) -> Matrix4:
     """Wheel-space mass matrix M, eq. (3.27) of [HR2017].
 
     Args:
@@ -43,7 +44,7 @@ def mass_matrix(p: ModelParams):
     )
 
 
-def mass_matrix_inv(p: ModelParams):
+def mass_matrix_inv(p: ModelParams) -> Matrix4:
     """Closed-form inverse of M, eq. (3.30) of [HR2017].
 
     Note:
@@ -64,14 +65,14 @@ def mass_matrix_inv(p: ModelParams):
     )
 
 
-def apply_mass_matrix(p: ModelParams, x):
+def apply_mass_matrix(p: ModelParams, x: Wheels) -> Wheels:
     """M x through the eigen-decomposition (no matrix formed)."""
     l1, l2, l3, l4 = eigenvalues(p)
     u1, u2, u3, u4 = modal(x)
     return from_modal(l1 * u1 / 4.0, l2 * u2 / 4.0, l3 * u3 / 4.0, l4 * u4 / 4.0)
 
 
-def solve_mass_matrix(p: ModelParams, q):
+def solve_mass_matrix(p: ModelParams, q: Wheels) -> Wheels:
     """M^-1 q through the eigen-decomposition, equal to (3.30) applied to q."""
     l1, l2, l3, l4 = eigenvalues(p)
     u1, u2, u3, u4 = modal(q)
