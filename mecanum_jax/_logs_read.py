@@ -324,8 +324,9 @@ def _odometry(files: list[McapFile], topic, path, clock, warnings):
                                  tw.linear.x, tw.linear.y, tw.angular.z))
     if len(rows) < 2:
         return None
-    a = np.array(rows, float)
-    stamp, log = a[:, 0].astype(np.int64), a[:, 1].astype(np.int64)
+    stamp = np.array([r[0] for r in rows], np.int64)  # int64: float64 would lose the ns
+    log = np.array([r[1] for r in rows], np.int64)
+    a = np.array(rows, object)[:, :].astype(float)
     t = stamp if clock == "header" and np.all(np.diff(stamp) > 0) else log
     if not np.all(np.diff(t) > 0):
         warnings.append(f"odometry on {topic!r} has non-increasing timestamps: ignored")
