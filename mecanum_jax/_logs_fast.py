@@ -102,13 +102,15 @@ def _parse(b: bytes) -> _Layout | None:
     return _Layout(tuple(names), arrays, mask, len(b))
 
 
-def decode_joint_states(msgs: Messages, generic=None) -> list[JointGroup]:
+def decode_joint_states(msgs: Messages, generic=None, fast: bool = True) -> list[JointGroup]:
     """Decode every JointState of one channel.
 
     Args:
         msgs: the channel's messages (from ``_logs_mcap.scan``).
         generic: ``f(payload bytes) -> decoded message`` for the messages the fast path cannot
             template (mcap-ros2-support's decoder); None raises ``ValueError`` instead.
+        fast: False decodes every message with ``generic`` (for schemas that are not the
+            standard JointState).
 
     Returns:
         One :class:`JointGroup` per distinct list of joint names and array lengths, each in
@@ -122,6 +124,9 @@ def decode_joint_states(msgs: Messages, generic=None) -> list[JointGroup]:
         starts = offs + 9 + MESSAGE_HEAD
         idx_all = np.arange(len(offs)) + base
         base += len(offs)
+        if not fast:
+            slow.extend(idx_all.tolist())
+            continue
         for L in np.unique(lens).tolist():
             sel = np.nonzero(lens == L)[0]
             _decode_same_length(buf, starts[sel], idx_all[sel], L, parts, slow)

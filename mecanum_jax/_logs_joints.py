@@ -10,7 +10,9 @@ whose name says ``wheel``.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import io
 import json
 import re
 
@@ -144,8 +146,9 @@ def ros2_decoder(f: McapFile, ch: Channel, path):
         raise LogError(path, f"topic {ch.topic!r} has schema encoding "
                              f"{s.encoding if s else 'none'!r}; only ros2msg CDR is decoded")
     try:
-        dec = DecoderFactory().decoder_for(ch.message_encoding, McapSchema(
-            id=s.id, name=s.name, encoding=s.encoding, data=s.data))
+        with contextlib.redirect_stderr(io.StringIO()):  # the parser also prints its error
+            dec = DecoderFactory().decoder_for(ch.message_encoding, McapSchema(
+                id=s.id, name=s.name, encoding=s.encoding, data=s.data))
     except Exception as e:  # the ros2msg parser raises several types
         raise LogError(path, f"the ROS 2 parser rejects the schema {s.name!r} of "
                              f"{ch.topic!r}: {str(e).splitlines()[0] if str(e) else type(e).__name__}"
@@ -163,6 +166,23 @@ def ros2_decoder(f: McapFile, ch: Channel, path):
     return safe
 
 
+_STANDARD_FIELDS = ("header", "string[] name", "float64[] position", "float64[] velocity",
+                    "float64[] effort")
+
+
+def is_standard_joint_state(schema_text: bytes) -> bool:
+    """Whether a ros2msg schema's own fields are exactly sensor_msgs/msg/JointState's (the
+    layout the fast decoder assumes)."""
+    own = schema_text.decode("utf-8", "replace").split("\n" + "=" * 10)[0]
+    lines = [ln.split("#")[0].split() for ln in own.splitlines()]
+    lines = [ln for ln in lines if ln]
+    if len(lines) != 5 or lines[0][-1] != "header" or lines[0][0] not in (
+            "std_msgs/Header", "std_msgs/msg/Header", "Header"):
+        return False
+    return all(" ".join(ln) == want for ln, want in zip(lines[1:], _STANDARD_FIELDS[1:],
+                                                       strict=True))
+
+
 def decode_groups(f: McapFile, ch: Channel, path) -> list[JointGroup]:
     """All JointState messages of one channel, as groups (fast CDR, generic or JSON)."""
     msgs = f.messages.get(ch.id)
@@ -172,6 +192,8 @@ def decode_groups(f: McapFile, ch: Channel, path) -> list[JointGroup]:
     if enc == "cdr":
         generic = ros2_decoder(f, ch, path)
         try:
+            if not is_standard_joint_state(f.schema_of(ch).data):
+                return decode_joint_states(msgs, generic, fast=False)
             return decode_joint_states(msgs, generic)
         except (ValueError, TypeError, AttributeError) as e:
             if isinstance(e, LogError):
