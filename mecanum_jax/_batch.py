@@ -21,6 +21,7 @@ as in a single-device run.
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable, Sequence
 from typing import Any, NamedTuple
 
@@ -356,7 +357,7 @@ def stack_params(params: Sequence[ModelParams]) -> ModelParams:
     return jax.tree.map(lambda *xs: jnp.stack([jnp.asarray(x) for x in xs]), *params)
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, eq=False)  # hashed by identity: ref may hold arrays
 class _PositionError:
     ref: Callable
 
@@ -365,19 +366,19 @@ class _PositionError:
         return jnp.hypot(y.x_S - r[0], y.y_S - r[1])
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, eq=False)
 class _HeadingError:
     ref: Callable
 
     def __call__(self, t, y, tau):
         d = y.beta - self.ref(t)[2]
-        return jnp.abs(jnp.arctan2(jnp.sin(d), jnp.cos(d)))
+        return jnp.abs(d - (2.0 * math.pi) * jnp.round(d / (2.0 * math.pi)))
 
 
 def position_error(ref: Callable, name: str = "path_deviation", reduce: str = "max") -> Summary:
     """Distance of S from a reference ``ref(t) -> [x, y, beta]`` (max over time by default).
 
-    Summaries built from the same ``ref`` object compare equal, so jit does not recompile.
+    ``ref`` is baked into the compiled program; reuse the returned Summary to reuse it.
     """
     return Summary(name, _PositionError(ref), reduce)
 

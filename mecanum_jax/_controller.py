@@ -39,6 +39,7 @@ import jax.numpy as jnp
 from ._dynamics import check_model, inverse_dynamics
 from ._kinematics import inverse_kinematics, world_to_body
 from ._params import ModelParams
+from ._sincos import sincos
 from ._trajectories import C_PROFILE, T_H, T_R, V_UST, _distance
 
 _PROFILE = ["v_ust", "c", "t_r", "t_h"]
@@ -131,6 +132,11 @@ class FigureEight(_Reference):
 REFERENCES = {"line": Line, "circle": Circle, "eight": FigureEight}
 
 
+def wrap_angle(d):
+    """d wrapped to [-pi, pi] (multiply-adds only, so it vectorises)."""
+    return d - (2.0 * math.pi) * jnp.round(d / (2.0 * math.pi))
+
+
 def _body_reference(beta_r, vel_r, acc_r):
     """Body velocity and acceleration of a world-frame reference (3.31)-(3.32) and d/dt."""
     v = world_to_body(beta_r, vel_r)
@@ -171,10 +177,11 @@ class ComputedTorque:
         if not self.feedback:
             tau = inverse_dynamics(p, inverse_kinematics(p, v_r), ddphi_ff, check_model(self.model))
         else:
-            d_beta = pose_r[2] - state.beta
             e = jnp.stack([pose_r[0] - state.x_S, pose_r[1] - state.y_S,
-                           jnp.arctan2(jnp.sin(d_beta), jnp.cos(d_beta))])
-            v_cmd = world_to_body(state.beta, vel_r + self.kp * e)  # (3.31)-(3.32)
+                           wrap_angle(pose_r[2] - state.beta)])
+            w = vel_r + self.kp * e
+            sn, cs = sincos(state.beta)  # vectorises over robots, unlike jnp.sin (_sincos)
+            v_cmd = jnp.stack([w[0] * cs + w[1] * sn, -w[0] * sn + w[1] * cs, w[2]])  # (3.31)-(3.32)
             dphi_ref = inverse_kinematics(p, v_cmd)  # (2.9)
             ddphi = ddphi_ff + self.kd * (dphi_ref - state.dphi)
             tau = inverse_dynamics(p, state.dphi, ddphi, check_model(self.model))  # (3.28)
