@@ -135,6 +135,9 @@ def parse_spread(text: str, nominal: ModelParams) -> ParamSampler:
             rel = float(val[:-1]) / 100.0 if val.endswith("%") else float(val)
         except ValueError:
             raise ValueError(f"bad --spread item {item!r}: {val!r} is not a number") from None
+        if not val.endswith("%") and rel > 1:
+            raise ValueError(f"bad --spread item {item!r}: write a percentage ({val}%) or a "
+                             f"fraction <= 1 ({rel / 100:g})")
         if not (rel >= 0 and math.isfinite(rel)):
             raise ValueError(f"bad --spread item {item!r}: the spread must be >= 0")
         mean = float(np.mean(np.asarray(getattr(nominal, name))))
