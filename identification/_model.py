@@ -1,0 +1,129 @@
+"""What is fitted, and the residual of one shooting window (a pure, unbatched kernel).
+
+Global parameters are held as a vector ``z`` of O(1) coordinates: ``value = ref * exp(z)`` for
+positive quantities (A, B, C, N f, the torque constant: log coordinates, so they stay positive)
+and ``value = ref * z`` for signed ones (effort biases, viscous friction). ``ref`` is the
+starting value (or a scale), so every coordinate starts near 0 or 1 whatever the robot's size.
+
+The friction parameter fitted is ``N f`` [N m] (the torque the friction applies), as in the
+regressor ``theta = (A, B, C, N f)``; ``f = N f / N`` with ``N = m_pc g / 4 = 2 A g / k^2``
+(3.47) is derived from it.
+
+Window residual: simulate the chosen model from the window's start rates ``x0`` (estimated with
+the parameters; the rolling model's are 3 modal rates, its state lies in range(J)) with the
+logged effort held as the log says, ``n_sub`` RK4 substeps per sample, and return
+``(simulated - measured) / sigma`` for the wheel rates of all L samples.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import jax.numpy as jnp
+
+import mecanum_jax as mj
+from mecanum_jax._kinematics import from_modal
+
+LOG_PARAMS = ("A", "B", "C", "Nf", "Nf1", "Nf2", "Nf3", "Nf4", "kt")
+
+
+@dataclasses.dataclass(frozen=True)
+class Spec:
+    """Static structure of a fit (hashable: part of the jit cache key).
+
+    Attributes:
+        model: 'paper' or 'rolling'.
+        names: free global parameters, in the order of ``z``.
+        fixed: names of parameters held at given values.
+        hold: 'zoh' or 'linear'.
+        n_sub: RK4 substeps per log sample.
+        L: samples per window.
+    """
+
+    model: str
+    names: tuple[str, ...]
+    fixed: tuple[str, ...]
+    hold: str
+    n_sub: int
+    L: int
+
+    @property
+    def nx(self) -> int:
+        """Window start-state size: 4 wheel rates, or 3 modal rates for the rolling model."""
+        return 3 if self.model == "rolling" else 4
+
+    @property
+    def is_log(self) -> tuple[bool, ...]:
+        return tuple(n in LOG_PARAMS for n in self.names)
+
+    def has(self, name: str) -> bool:
+        return name in self.names or name in self.fixed
+
+
+def values_of(z, refs, fixed_vals, spec: Spec) -> dict[str, Any]:
+    """Physical values of all parameters (free from z, fixed as given)."""
+    out = {}
+    for i, (name, lg) in enumerate(zip(spec.names, spec.is_log, strict=True)):
+        out[name] = refs[i] * jnp.exp(z[i]) if lg else refs[i] * z[i]
+    for j, name in enumerate(spec.fixed):
+        out[name] = fixed_vals[j]
+    return out
+
+
+def model_of(v: dict[str, Any], geo) -> tuple[mj.ModelParams, Any, Any]:
+    """``(ModelParams, effort scale, effort bias (4,))`` from parameter values.
+
+    Args:
+        v: values by name (``values_of``).
+        geo: (R, r, sx, sy, g).
+    """
+    R, r, sx, sy, g = geo[0], geo[1], geo[2], geo[3], geo[4]
+    k = R + r
+    N = 2.0 * v["A"] * g / k**2  # (3.47) with m_pc = 8 A / k^2
+    if "Nf" in v:
+        f = v["Nf"] / N
+    else:
+        f = jnp.stack([v[f"Nf{i}"] for i in range(1, 5)]) / N
+    if "b" in v:
+        b = v["b"]
+    elif "b1" in v:
+        b = jnp.stack([v[f"b{i}"] for i in range(1, 5)])
+    else:
+        b = None
+    kt = v.get("kt", 1.0)
+    if "bias1" in v:
+        bias = jnp.stack([v[f"bias{i}"] for i in range(1, 5)])
+    else:
+        bias = jnp.zeros(4, dtype=jnp.result_type(v["A"]))
+    p = mj.ModelParams(A=v["A"], B=v["B"], C=v["C"], f=f, R=R, r=r, sx=sx, sy=sy, g=g, b=b)
+    return p, kt, bias
+
+
+def start_rates(x0, model: str):
+    """Wheel rates at a window's start from its state coordinates."""
+    if model == "rolling":
+        return from_modal(x0[0], x0[1], x0[2], 0.0 * x0[0]) / 4.0  # in range(J)
+    return x0
+
+
+def simulate_window(z, x0, tau, refs, fixed_vals, geo, dt, sharp, spec: Spec):
+    """Simulated wheel rates (L, 4) of one window."""
+    v = values_of(z, refs, fixed_vals, spec)
+    p, kt, bias = model_of(v, geo)
+    u = kt * tau + bias  # (L, 4) effort samples in torque units
+    if spec.hold == "zoh":
+        u = u[: spec.L - 1]
+    dphi0 = start_rates(x0, spec.model)
+    state0 = mj.State(jnp.zeros_like(dphi0), dphi0, 0.0 * dphi0[0], 0.0 * dphi0[0], 0.0 * dphi0[0])
+    traj = mj.simulate(
+        p, state0, u, dt / spec.n_sub, n_steps=(spec.L - 1) * spec.n_sub, model=spec.model,
+        smoothing=sharp, hold=spec.hold, sample_dt=dt, save_every=spec.n_sub,
+    )
+    return traj.dphi
+
+
+def window_residual(z, x0, y, tau, weight, refs, fixed_vals, geo, dt, sharp, spec: Spec):
+    """Weighted wheel-rate residuals of one window, flattened to (4 L,)."""
+    sim = simulate_window(z, x0, tau, refs, fixed_vals, geo, dt, sharp, spec)
+    return ((sim - y) * weight[:, None]).reshape(-1)

@@ -1,0 +1,106 @@
+"""Uncertainty of the fitted parameters: Gauss-Newton covariance, corrected for correlated residuals.
+
+At the solution, with whitened residuals ``r`` (divided by the estimated sensor noise) and the
+exact Jacobian ``J = [J_g, J_l]`` (global parameters, window start states):
+
+* The window states are profiled out: per window ``J~_g = J_g - J_l (J_l^T J_l)^-1 J_l^T J_g``,
+  and the information about the global parameters is ``S = sum_w J~_g^T J~_g`` (the Schur
+  complement, eq. of the Gauss-Newton arrow system). A window's start state estimated with the
+  parameters costs its degrees of freedom, so the noise in the start states is accounted for.
+* Residual variance ``s^2 = sum r^2 / (n - P - W nx)``; the naive covariance is
+  ``s^2 (S + prior)^-1``.
+* Residuals are correlated in time (effort noise is integrated by the dynamics; model error is
+  smooth), which makes the naive intervals too narrow. The reported covariance is the
+  cluster-robust sandwich ``S^-1 (sum_w g_w g_w^T) S^-1 W/(W-1)`` with ``g_w = J~_g^T r_w``
+  (the windows are the clusters: correlation within a window is allowed, of any shape), never
+  below the naive variance on the diagonal. With fewer than ``MIN_CLUSTERS_PER_PARAM`` windows
+  per parameter the sandwich is too noisy and the naive covariance is inflated by the
+  residuals' integrated autocorrelation (Bartlett-weighted, within windows) instead.
+
+Intervals: positive parameters are fitted in log coordinates, so their 95% intervals are
+``value * exp(+-1.96 std_log)``; signed ones ``value +- 1.96 std``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from ._lm import PRIOR_LOG_STD
+
+Z95 = 1.959963984540054  # two-sided 95% quantile of the standard normal
+MIN_CLUSTERS_PER_PARAM = 3  # below this many windows per parameter the sandwich is too noisy
+
+
+@dataclasses.dataclass
+class Covariance:
+    """Covariance of z (the fit coordinates) and its diagnostics.
+
+    Attributes:
+        cov: reported covariance of z (P, P). cov_naive: the white-noise Gauss-Newton one.
+        information: profiled Gauss-Newton information S / s^2 (no prior).
+        s2: residual variance in units of the estimated sensor-noise variance.
+        dof: residual degrees of freedom. rho1: lag-1 autocorrelation of the residuals.
+        method: 'cluster-robust' or 'autocorrelation-inflated'.
+        inflation: diag(cov) / diag(cov_naive).
+    """
+
+    cov: np.ndarray
+    cov_naive: np.ndarray
+    information: np.ndarray
+    s2: float
+    dof: int
+    rho1: float
+    method: str
+    inflation: np.ndarray
+
+
+def covariance(r: np.ndarray, J: np.ndarray, pad: np.ndarray, P: int, n_obs: int) -> Covariance:
+    """Covariance of the global parameters from the residuals and Jacobian at the solution.
+
+    Args:
+        r: (W, n) whitened residuals. J: (W, n, P + nx) Jacobian. pad: (W,) 1 for padding.
+        P: number of global parameters. n_obs: number of real residuals.
+    """
+    Jg, Jl = J[..., :P], J[..., P:]
+    nx = Jl.shape[-1]
+    Hll = np.einsum("wnp,wnq->wpq", Jl, Jl) + pad[:, None, None] * np.eye(nx)
+    proj = np.linalg.solve(Hll, np.einsum("wnp,wnq->wpq", Jl, Jg))  # (W, nx, P)
+    Jt = Jg - np.einsum("wnx,wxp->wnp", Jl, proj)
+    S = np.einsum("wnp,wnq->pq", Jt, Jt)
+    W = int(round(np.sum(1 - pad)))
+    dof = max(n_obs - P - W * nx, 1)
+    s2 = float(np.sum(r**2) / dof)
+    prior = np.eye(P) / PRIOR_LOG_STD**2
+    Sinv = np.linalg.inv(S + prior * s2)
+    cov_naive = s2 * Sinv
+    # lag-1 autocorrelation within windows (per wheel channel, residuals stored (L, 4) per window)
+    r3 = r.reshape(r.shape[0], -1, 4)
+    den = np.sum(r3**2)
+    rho1 = float(np.sum(r3[:, 1:] * r3[:, :-1]) / den) if den > 0 else 0.0
+    if W >= MIN_CLUSTERS_PER_PARAM * P and W > 1:
+        g = np.einsum("wnp,wn->wp", Jt, r)
+        meat = g.T @ g * W / (W - 1)
+        cov = Sinv @ meat @ Sinv
+        method = "cluster-robust"
+    else:
+        L = r3.shape[1]
+        rhos = [np.sum(r3[:, k:] * r3[:, :-k]) / den if den > 0 else 0.0 for k in range(1, L)]
+        factor = 1.0 + 2.0 * sum((1 - k / L) * rho for k, rho in enumerate(rhos, 1))
+        cov = cov_naive * max(1.0, factor)
+        method = "autocorrelation-inflated"
+    d_n, d_c = np.diag(cov_naive), np.diag(cov)
+    D = np.sqrt(np.maximum(1.0, d_n / np.maximum(d_c, 1e-300)))
+    cov = cov * np.outer(D, D)
+    return Covariance(cov, cov_naive, S / s2 if s2 > 0 else S, s2, dof, rho1, method,
+                      np.diag(cov) / np.maximum(d_n, 1e-300))
+
+
+def interval(value: float, std_log: float | None, std: float | None, log: bool) -> list[float] | None:
+    """95% interval: log-normal for positive parameters, normal for signed ones."""
+    if log and std_log is not None and np.isfinite(std_log):
+        return [value * float(np.exp(-Z95 * std_log)), value * float(np.exp(Z95 * std_log))]
+    if not log and std is not None and np.isfinite(std):
+        return [value - Z95 * std, value + Z95 * std]
+    return None
