@@ -16,7 +16,7 @@ import struct
 
 import numpy as np
 
-from ._logs_mcap import MESSAGE_HEAD, Messages, _gather
+from ._logs_mcap import MESSAGE_HEAD, Messages, _gather, _rows
 
 _BLOCK = 8192  # messages gathered at once (bounds the temporary (n, L) index array)
 
@@ -138,9 +138,17 @@ def decode_joint_states(msgs: Messages, generic=None, fast: bool = True) -> list
     groups = []
     for (names, _), chunks in parts.items():
         cat = [np.concatenate(c) for c in zip(*chunks, strict=True)]
-        order = np.argsort(cat[0], kind="stable")
-        groups.append(JointGroup(cat[0][order], names, *(a[order] for a in cat[1:])))
+        if np.any(np.diff(cat[0]) < 0):
+            order = np.argsort(cat[0], kind="stable")
+            cat = [a[order] for a in cat]
+        groups.append(JointGroup(cat[0], names, *cat[1:]))
     return groups
+
+
+def _ranges(mask: np.ndarray) -> list[tuple[int, int]]:
+    """Contiguous [a, b) runs of True in a bool mask."""
+    d = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    return list(zip(np.nonzero(d == 1)[0].tolist(), np.nonzero(d == -1)[0].tolist(), strict=True))
 
 
 def _decode_same_length(buf, starts, index, L, parts, slow):
@@ -152,23 +160,26 @@ def _decode_same_length(buf, starts, index, L, parts, slow):
             slow.extend(index[todo].tolist())
             return
         template = buf[s0 : s0 + L]
-        cols = np.nonzero(lay.structural)[0]
-        ok = np.zeros(len(todo), bool)
+        ok = np.empty(len(todo), bool)
         for a in range(0, len(todo), _BLOCK):
-            blk = starts[todo[a : a + _BLOCK]]
-            ok[a : a + _BLOCK] = np.all(buf[blk[:, None] + cols] == template[cols], axis=1)
+            rows = _rows(buf, starts[todo[a : a + _BLOCK]], L)
+            blk = np.ones(len(rows), bool)
+            for lo, hi in _ranges(lay.structural):
+                blk &= np.all(rows[:, lo:hi] == template[lo:hi], axis=1)
+            ok[a : a + _BLOCK] = blk
         hit = todo[ok]
-        st = starts[hit]
-        stamp = _gather(buf, st + 4, 8)
-        sec = stamp[:, :4].copy().view("<i4").ravel()
-        nsec = stamp[:, 4:].copy().view("<u4").ravel()
+        rows = _rows(buf, starts[hit], L)
+        # views into the chunk (the last axis is contiguous); the final concatenate copies once
+        sec = rows[:, 4:8].view("<i4")[:, 0]
+        nsec = rows[:, 8:12].view("<u4")[:, 0]
         arrays = []
         for off, m in lay.arrays:
             if m:
-                arrays.append(_gather(buf, st + off, 8 * m).view("<f8").reshape(len(st), m))
+                arrays.append(rows[:, off : off + 8 * m].view("<f8"))
             else:
-                arrays.append(np.zeros((len(st), 0)))
-        parts.setdefault((lay.names, tuple(m for _, m in lay.arrays)), []).append((index[hit], sec, nsec, *arrays))
+                arrays.append(np.zeros((len(hit), 0)))
+        parts.setdefault((lay.names, tuple(m for _, m in lay.arrays)), []).append(
+            (index[hit], sec, nsec, *arrays))
         todo = todo[~ok]
 
 

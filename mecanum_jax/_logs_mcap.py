@@ -172,11 +172,25 @@ def _message_at(buf: np.ndarray, o: int):
     return seq, lt, pt, bytes(mv[o + 9 + MESSAGE_HEAD : o + 9 + n])
 
 
-def _gather(buf: np.ndarray, starts: np.ndarray, size: int) -> np.ndarray:
-    """(n, size) uint8 bytes of ``buf`` at ``starts`` (vectorised)."""
-    if len(starts) == 0:
+def _rows(buf: np.ndarray, starts: np.ndarray, size: int) -> np.ndarray:
+    """(n, size) uint8 bytes of ``buf`` at ``starts``: a zero-copy strided view when the
+    starts are evenly spaced (one channel, or channels interleaved in a fixed pattern),
+    else a gathered copy."""
+    n = len(starts)
+    if n == 0:
         return np.zeros((0, size), np.uint8)
+    s0 = int(starts[0])
+    if n == 1 or (np.all(np.diff(starts) == starts[1] - s0) and starts[1] > s0):
+        stride = int(starts[1] - s0) if n > 1 else size
+        if s0 + (n - 1) * stride + size <= len(buf):
+            return np.lib.stride_tricks.as_strided(buf[s0:], (n, size), (stride, 1),
+                                                   writeable=False)
     return buf[starts[:, None] + np.arange(size)]
+
+
+def _gather(buf: np.ndarray, starts: np.ndarray, size: int) -> np.ndarray:
+    """(n, size) uint8 contiguous copy of the bytes of ``buf`` at ``starts``."""
+    return np.ascontiguousarray(_rows(buf, starts, size))
 
 
 class _Fields:
@@ -234,6 +248,7 @@ class _Scanner:
         self.pending = None  # (file offset, decompressed body) of the last chunk
         self.pending_index = []  # MessageIndex entries that followed it
         self.top = {}  # channel id -> record offsets of messages outside chunks
+        self.bodies = {}  # chunk file offset -> decompressed records
 
     def fail(self, problem: str):
         raise LogError(self.path, problem)
@@ -284,21 +299,27 @@ class _Scanner:
         truncated = limit is None
         end = len(self.data) if truncated else limit
         data_end_at = None
+        recs, cut = [], None
         try:
-            try:
-                for op, start, c0, c1 in self.records(self.mv, len(MAGIC), end, "file"):
+            for op, start, c0, c1 in self.records(self.mv, len(MAGIC), end, "file"):
+                if op in (OP_DATA_END, OP_FOOTER):
+                    data_end_at = start if op == OP_DATA_END else None
                     if op == OP_DATA_END:
-                        data_end_at = start
-                        self.data_end(c0, c1)
-                        break
-                    if op == OP_FOOTER:
-                        break
+                        recs.append((op, start, c0, c1))
+                    break
+                recs.append((op, start, c0, c1))
+        except _Truncated as e:
+            cut = e
+        try:
+            self.bodies = self.decompress_all([r for r in recs if r[0] == OP_CHUNK])
+            for op, start, c0, c1 in recs:
+                if op == OP_DATA_END:
+                    self.data_end(c0, c1)
+                else:
                     self.top_record(op, start, c0, c1)
-            except _Truncated as e:
-                if not truncated:
-                    self.fail(f"corrupt MCAP: record at byte {e.pos} runs past the end of the "
-                              f"{e.where}")
-                self.flush_chunk()
+            if cut is not None and not truncated:
+                self.fail(f"corrupt MCAP: record at byte {cut.pos} runs past the end of the "
+                          f"{cut.where}")
             self.flush_chunk()
             self.flush_top()
             if data_end_at is not None and not truncated:
@@ -310,6 +331,15 @@ class _Scanner:
         if not truncated and data_end_at is None:
             self.fail("corrupt MCAP: no DataEnd record before the footer")
         return self.out
+
+    def decompress_all(self, chunk_recs) -> dict[int, bytes]:
+        """Decompress and CRC-check every chunk, in threads (zstd, lz4, zlib release the GIL)."""
+        if len(chunk_recs) < 4:
+            return dict(self.decompress(r) for r in chunk_recs)
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(max_workers=min(8, os.cpu_count() or 1)) as pool:
+            return dict(pool.map(self.decompress, chunk_recs))
 
     def data_end(self, c0, c1):
         crc = _Fields(self.mv, c0, c1).u32()
@@ -364,7 +394,9 @@ class _Scanner:
             self.flush_chunk()
             self.inner_record(op, f, start, self.mv, self.top)
 
-    def chunk(self, f: _Fields, start: int):
+    def decompress(self, rec) -> tuple[int, bytes]:
+        _, start, c0, c1 = rec
+        f = _Fields(self.mv, c0, c1)
         f.u64(), f.u64()
         size = f.u64()
         crc = f.u32()
@@ -392,7 +424,10 @@ class _Scanner:
             self.fail(f"chunk at byte {start} decompresses to {len(body)} bytes, not {size}")
         if self.validate and crc and zlib.crc32(body) != crc:
             self.fail(f"CRC mismatch in the chunk at byte {start}: the file is corrupted")
-        self.pending = (start, body)
+        return start, body
+
+    def chunk(self, f: _Fields, start: int):
+        self.pending = (start, self.bodies[start])
         self.pending_index = []
 
     def flush_chunk(self):

@@ -238,6 +238,8 @@ def _fill_missing_kinematics(phi, dphi, t_ns, path, warnings):
 
 
 def _check_signs(phi, dphi, t_ns, warnings):
+    step = max(1, len(phi) // 20000)  # a sign flip shows on a subsample
+    phi, dphi, t_ns = phi[::step], dphi[::step], t_ns[::step]
     ok = np.all(np.isfinite(phi) & np.isfinite(dphi), axis=1)
     if ok.sum() < 10:
         return

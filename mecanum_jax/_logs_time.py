@@ -138,6 +138,9 @@ def to_grid(t, values, holds, *, resample, max_gap, path, warnings) -> list[Segm
         n = int(np.floor(s[-1] + 1e-9)) + 1
         grid = np.arange(n, dtype=float)
         out = {}
+        if mode == "snap" and n == len(idx):  # no missing slot: the samples are the grid
+            segs.append(Segment(float(t[idx[0]] - t[0]), dt, {k: v[idx] for k, v in values.items()}))
+            continue
         for name, v in values.items():
             v = v[idx]
             flat = v.reshape(len(idx), -1)
