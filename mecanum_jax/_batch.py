@@ -136,7 +136,8 @@ def rollout(
     """Integrate B robots in the structure-of-arrays layout; equal to ``vmap(simulate)``.
 
     Args:
-        p: parameters; each leaf shared or per robot (leading dimension B).
+        p: parameters; each leaf shared or per robot (leading dimension B); cast to the
+            dtype of ``state0``, which sets the precision of the run.
         state0: initial :class:`State`, shared (leaves (4,), ()) or per robot ((B, 4), (B,)).
             For ``model="rolling"`` its dphi is projected onto the range of J, as in simulate.
         tau: torque: a callable ``tau(t, state)`` or ``tau(t, state, tau_args)`` for ONE robot
@@ -185,6 +186,7 @@ def rollout(
     dyn, static = _partition((tau, tau_args))
     dtype = jnp.result_type(*jax.tree.leaves(state0))
     state0 = jax.tree.map(lambda x: jnp.asarray(x, dtype), state0)
+    p = jax.tree.map(lambda x: jnp.asarray(x, dtype), p)  # the state's dtype is the caller's
 
     devices = jax.devices()
     shard = len(devices) > 1 if shard is None else bool(shard)
@@ -198,7 +200,8 @@ def rollout(
     p, dyn = jax.tree.map(pad_if, p, p_axes), jax.tree.map(pad_if, dyn, d_axes)
     p_axes, d_axes = _robot_axes(p, bp), _robot_axes(dyn, bp)
     if shard:
-        mesh = jax.make_mesh((nd,), (AXIS,), devices=devices)
+        mesh = jax.make_mesh((nd,), (AXIS,), devices=devices,
+                             axis_types=(jax.sharding.AxisType.Auto,))  # GSPMD propagation
         put = lambda x, a: (  # noqa: E731
             jax.device_put(x, NamedSharding(mesh, P(AXIS))) if a == 0 else x
         )
@@ -271,7 +274,7 @@ def _rollout_impl(p, state0, dyn, dt, t0, sharp, max_rate, *, static, p_axes, d_
     elif batched_tau:
 
         def torque(t, y):
-            return tau(t, y) if tau_args is None else tau(t, y, tau_args)
+            return (tau(t, y) if tau_args is None else tau(t, y, tau_args)).astype(dtype)
     else:
         # One robot's function, vmapped over the minor (robot) axis of the state and the
         # leading axis of per-robot leaves of the torque pytree and its arguments.
@@ -283,7 +286,7 @@ def _rollout_impl(p, state0, dyn, dt, t0, sharp, max_rate, *, static, p_axes, d_
         vm = jax.vmap(one, in_axes=(None, -1, in_d), out_axes=-1)
 
         def torque(t, y):
-            return vm(t, y, dyn)
+            return vm(t, y, dyn).astype(dtype)
 
     def rates(y, n, c):
         tau_nc = torque(t0 + (n.astype(dtype) + c) * dt, y)

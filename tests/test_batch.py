@@ -1,0 +1,180 @@
+"""Batched SoA rollout: equal to vmap(simulate), sharded equal to unsharded, summaries, status."""
+
+import os
+import subprocess
+import sys
+import textwrap
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import mecanum_jax as mj
+from mecanum_jax import montecarlo as mc
+
+B, N, DT = 6, 200, 1e-3
+
+
+def _tau(t, y, m):
+    return m(t)
+
+
+def _batch(key, per_wheel_f=False):
+    p = mj.ModelParams.paper()
+    k1, k2, k3 = jax.random.split(key, 3)
+    f = p.f * (1 + 0.3 * jax.random.uniform(k2, (B, 4) if per_wheel_f else (B,)))
+    pb = p.replace(A=p.A * (1 + 0.2 * jax.random.normal(k1, (B,))), f=f)
+    ms = jax.vmap(lambda k: mj.multisine(k, amplitude=0.2, f_max=5.0))(jax.random.split(k3, B))
+    return pb, ms
+
+
+def _vmap_simulate(pb, s0, ms, model, integrator="rk4"):
+    axes = jax.tree.map(lambda x: 0 if jnp.ndim(x) >= 1 else None, pb)
+    s_axes = jax.tree.map(lambda x: 0 if jnp.ndim(x) >= 1 and jnp.ndim(x) != 1 or
+                          (jnp.ndim(x) == 1 and jnp.shape(x)[0] == B and x is not s0.phi) else None, s0)
+    del s_axes
+
+    def one(p, m):
+        return mj.simulate(p, s0, _tau, DT, N, tau_args=m, model=model, integrator=integrator)
+
+    return jax.vmap(one, in_axes=(axes, 0))(pb, ms)
+
+
+@pytest.mark.parametrize("model", ["paper", "rolling"])
+@pytest.mark.parametrize("fast_trig", [False, True])
+def test_rollout_equals_vmap_simulate(key, model, fast_trig):
+    pb, ms = _batch(key, per_wheel_f=model == "paper")
+    s0 = mj.State.from_body(mj.ModelParams.paper(), jnp.array([0.2, -0.1, 0.5]), beta=0.3)
+    ref = mc.Line()
+    summaries = (mc.PEAK_TORQUE, mc.position_error(ref, "dev", "max"),
+                 mc.position_error(ref, "mean_dev", "mean"), mc.position_error(ref, "end", "final"))
+    r = mc.rollout(pb, s0, _tau, DT, N, model=model, tau_args=ms, summaries=summaries,
+                   n_paths=3, path_every=20, fast_trig=fast_trig)
+    tr = _vmap_simulate(pb, s0, ms, model)
+    tol = dict(rtol=1e-12, atol=1e-14) if fast_trig else dict(rtol=0, atol=0)
+    for name in ("phi", "dphi", "x_S", "y_S", "beta"):
+        np.testing.assert_allclose(getattr(r.final, name), getattr(tr, name)[:, -1], **tol)
+    dev = np.hypot(tr.x_S - jax.vmap(ref)(tr.t)[:, 0], tr.y_S - jax.vmap(ref)(tr.t)[:, 1])
+    np.testing.assert_allclose(r.summaries["dev"], dev.max(axis=1), rtol=1e-10)
+    np.testing.assert_allclose(r.summaries["mean_dev"], dev.mean(axis=1), rtol=1e-10)
+    np.testing.assert_allclose(r.summaries["end"], dev[:, -1], rtol=1e-10)
+    np.testing.assert_allclose(r.summaries["peak_torque"], np.abs(tr.tau).max(axis=(1, 2)), rtol=1e-12)
+    np.testing.assert_allclose(r.peak_wheel_rate, np.abs(tr.dphi).max(axis=(1, 2)), rtol=1e-12)
+    np.testing.assert_allclose(r.paths[:, :, 0], tr.x_S[:3, ::20].T, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(r.paths[:, :, 2], tr.beta[:3, ::20].T, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(r.t_paths, tr.t[0, ::20], rtol=1e-14)
+    assert r.paths.shape == (N // 20 + 1, 3, 3)
+    assert np.all(r.status == mc.OK)
+
+
+def test_heun_and_batched_state0_and_constant_torque():
+    p = mj.ModelParams.paper()
+    x0 = jnp.linspace(0.0, 1.0, B)
+    s0 = mj.State(jnp.zeros((B, 4)), jnp.tile(jnp.array([1.0, 2.0, -1.0, 0.5]), (B, 1)), x0,
+                  jnp.zeros(B), jnp.linspace(-1, 1, B))
+    tau = jnp.array([0.05, -0.02, 0.01, 0.03])
+    r = mc.rollout(p, s0, tau, DT, N, integrator="heun")
+    tr = jax.vmap(lambda s: mj.simulate(p, s, tau, DT, N, integrator="heun"))(s0)
+    np.testing.assert_allclose(r.final.dphi, tr.dphi[:, -1], rtol=1e-12)
+    np.testing.assert_allclose(r.final.x_S, tr.x_S[:, -1], rtol=1e-12)
+
+
+def test_batched_tau_equals_per_robot(key):
+    pb, ms = _batch(key)
+    s0 = mj.State.zeros(jnp.float64)
+    amp, freq, phase = ms.amplitude, ms.freq[0], ms.phase  # (B, 4, K), (K,), (B, 4, K)
+
+    def soa(t, y, args):  # works on (4, B) directly
+        a, f, ph = args
+        return jnp.sum(a * jnp.sin(2 * jnp.pi * f * t + ph), axis=-1)
+
+    args = (jnp.moveaxis(amp, 0, 1), freq, jnp.moveaxis(phase, 0, 1))
+    r1 = mc.rollout(pb, s0, soa, DT, N, tau_args=args, batched_tau=True)
+    r2 = mc.rollout(pb, s0, _tau, DT, N, tau_args=ms)
+    np.testing.assert_allclose(r1.final.x_S, r2.final.x_S, rtol=1e-12, atol=1e-16)
+
+
+def test_divergence_and_float32(key):
+    p = mj.ModelParams.paper()
+    pb = p.replace(A=jnp.array([p.A, p.A, jnp.nan]))
+    r = mc.rollout(pb, mj.State.zeros(jnp.float32), jnp.full(4, 0.05), DT, 50, max_wheel_rate=1e3)
+    assert r.final.x_S.dtype == jnp.float32 and r.summaries == {}
+    np.testing.assert_array_equal(r.status, [mc.OK, mc.OK, mc.DIVERGED])
+    r = mc.rollout(pb.replace(A=jnp.array([p.A, p.A, p.A])), mj.State.zeros(jnp.float32),
+                   jnp.full(4, 0.05), DT, 50, max_wheel_rate=0.1)
+    np.testing.assert_array_equal(r.status, [mc.DIVERGED] * 3)
+
+
+def test_bad_inputs():
+    p = mj.ModelParams.paper()
+    s0 = mj.State.zeros()
+    with pytest.raises(ValueError, match="n_robots"):
+        mc.rollout(p, s0, jnp.zeros(4), DT, 10)
+    with pytest.raises(ValueError, match="tau must be"):
+        mc.rollout(p, s0, jnp.zeros(3), DT, 10, n_robots=2)
+    with pytest.raises(ValueError, match="path_every"):
+        mc.rollout(p, s0, jnp.zeros(4), DT, 10, n_robots=2, n_paths=1, path_every=3)
+    with pytest.raises(ValueError, match="model"):
+        mc.rollout(p, s0, jnp.zeros(4), DT, 10, n_robots=2, model="slip")
+    with pytest.raises(ValueError, match="reduce"):
+        mc.Summary("x", lambda t, y, tau: y.x_S, "median")
+
+
+def test_torque_classes_with_equal_fields_do_not_share_a_compilation():
+    """Two pytree torque classes with the same fields must not reuse each other's program."""
+    p = mj.ModelParams.paper()
+    s0 = mj.State.zeros()
+    a = mc.ComputedTorque(p, mc.Circle(radius=1.0))
+    b = mc.ComputedTorque(p, mc.FigureEight(size=1.0))
+    ya = mc.rollout(p, s0, a, 1e-2, 800, n_robots=1).final.y_S  # circle: 1 - cos(3)
+    yb = mc.rollout(p, s0, b, 1e-2, 800, n_robots=1).final.y_S  # eight: sin(6) / 2
+    assert abs(float(ya[0] - yb[0])) > 1.0
+
+
+def test_sincos_matches_libm():
+    for dtype, tol in ((np.float64, 4e-16), (np.float32, 2e-7)):
+        x = np.linspace(-200.0, 200.0, 400_001).astype(dtype)
+        s, c = mc.sincos(jnp.asarray(x))
+        assert s.dtype == dtype
+        xs = x.astype(np.float64)
+        assert np.max(np.abs(np.asarray(s, np.float64) - np.sin(xs))) < tol
+        assert np.max(np.abs(np.asarray(c, np.float64) - np.cos(xs))) < tol
+
+
+SHARDED = textwrap.dedent("""
+    import jax
+    jax.config.update("jax_enable_x64", True)
+    import jax.numpy as jnp, numpy as np
+    import mecanum_jax as mj
+    from mecanum_jax import montecarlo as mc
+    assert len(jax.devices()) == 4, jax.devices()
+    B = 10  # not a multiple of 4: the batch is padded
+    p = mj.ModelParams.paper()
+    pb = p.replace(A=p.A * (1 + 0.1 * jnp.linspace(-1, 1, B)))
+    ms = jax.vmap(lambda k: mj.multisine(k, amplitude=0.2))(jax.random.split(jax.random.key(0), B))
+    tau = lambda t, y, m: m(t)
+    kw = dict(tau_args=ms, summaries=(mc.PEAK_TORQUE,), n_paths=3, path_every=10, model="rolling")
+    a = mc.rollout(pb, mj.State.zeros(), tau, 1e-3, 100, shard=True, **kw)
+    b = mc.rollout(pb, mj.State.zeros(), tau, 1e-3, 100, shard=False, **kw)
+    for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)):
+        np.testing.assert_allclose(x, y, rtol=1e-13, atol=1e-16)
+    assert a.final.x_S.shape == (B,)
+    c = mc.rollout(p.replace(A=pb.A[:8]), mj.State.zeros(), jnp.full(4, 0.05), 1e-3, 10)
+    assert len(c.final.x_S.sharding.device_set) == 4  # the batch really is split
+    res = mc.run_study(10, mc.parse_spread("A=10%", p), duration=0.2, chunk_size=7, dtype=jnp.float64)
+    print("SHARDED-OK", repr(res.robots["path_deviation"].tolist()))
+""")
+
+
+def test_sharded_equals_unsharded():
+    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=4", JAX_PLATFORMS="cpu")
+    out = subprocess.run([sys.executable, "-c", SHARDED], capture_output=True, text=True, env=env,
+                         timeout=300)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert "SHARDED-OK" in out.stdout
+    # the 4-device study gives every robot the same outcome as this 1-device process
+    p = mj.ModelParams.paper()
+    res = mc.run_study(10, mc.parse_spread("A=10%", p), duration=0.2, chunk_size=10, dtype=jnp.float64)
+    sharded = np.array(eval(out.stdout.split("SHARDED-OK", 1)[1]))
+    np.testing.assert_allclose(sharded, res.robots["path_deviation"], rtol=1e-12)
