@@ -176,3 +176,16 @@ def test_bad_inputs_raise_clear_errors(paper_params):
         mj.simulate(paper_params, s0, jnp.zeros(4), 1e-3, 10, integrator="rk45")
     with pytest.raises(ValueError, match="hold"):
         mj.simulate(paper_params, s0, jnp.zeros((5, 4)), 1e-3, 10, hold="cubic")
+
+
+def test_rolling_model_wheel_and_platform_forms_agree(paper_params, key):
+    """The rolling model has three degrees of freedom in both forms: same motion for any torque."""
+    tau = mj.multisine(key, amplitude=0.08)
+    s0 = mj.State.from_body(paper_params, jnp.array([0.2, -0.1, 0.8]), beta=0.3)
+    a = mj.simulate(paper_params, s0, tau, 1e-3, 2000, model="rolling")
+    b = mj.simulate_platform(paper_params, s0, tau, 1e-3, 2000, model="rolling")
+    assert float(jnp.max(jnp.abs(a.beta))) > 0.5  # it turned and translated
+    # different coordinates, so agreement to RK4's truncation error at dt = 1e-3 (~1e-8 relative,
+    # see test_integrator_order), not to round-off
+    for name in ("x_S", "y_S", "beta", "dphi", "phi", "v_world", "ddphi"):
+        np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=1e-6, atol=1e-8)
