@@ -151,11 +151,11 @@ def _ranges(mask: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(np.nonzero(d == 1)[0].tolist(), np.nonzero(d == -1)[0].tolist(), strict=True))
 
 
-def _decode_same_length(buf, starts, index, L, parts, slow):
+def _decode_same_length(buf, starts, index, L, parts, slow, parse=_parse):
     todo = np.arange(len(starts))
     while len(todo):
         s0 = int(starts[todo[0]])
-        lay = _parse(bytes(buf[s0 : s0 + L]))
+        lay = parse(bytes(buf[s0 : s0 + L]))
         if lay is None:
             slow.extend(index[todo].tolist())
             return
@@ -205,3 +205,62 @@ def _decode_generic(msgs: Messages, wanted: np.ndarray, generic, parts):
         parts.setdefault(key, []).append((
             np.array([i]), np.array([m.header.stamp.sec], np.int32),
             np.array([m.header.stamp.nanosec], np.uint32), pos, vel, eff))
+
+
+def _parse_odometry(b: bytes) -> _Layout | None:
+    """Layout of one little-endian CDR nav_msgs/msg/Odometry: stamp, frame ids, then 85
+    float64 (pose 7, pose covariance 36, twist 6, twist covariance 36)."""
+    if len(b) < 12 or b[:4] != b"\x00\x01\x00\x00":
+        return None
+    pos, names = 12, []
+    for _ in range(2):
+        pos += (-(pos - 4)) % 4
+        if pos + 4 > len(b):
+            return None
+        n = struct.unpack_from("<I", b, pos)[0]
+        pos += 4
+        if n < 1 or pos + n > len(b) or b[pos + n - 1] != 0:
+            return None
+        names.append(b[pos : pos + n - 1].decode("utf-8", "replace"))
+        pos += n
+    pos += (-(pos - 4)) % 8
+    if not 0 <= len(b) - (pos + 8 * 85) <= 3:
+        return None
+    mask = np.ones(len(b), bool)
+    mask[4:12] = False
+    mask[pos : pos + 8 * 85] = False
+    return _Layout(tuple(names), [(pos, 85)], mask, len(b))
+
+
+def decode_odometry(msgs: Messages, generic):
+    """All Odometry messages of a channel: ``(sec, nanosec, values (n, 85))`` in channel
+    order, fast where the layout templates, else with ``generic``."""
+    parts: dict = {}
+    slow: list[int] = []
+    base = 0
+    for buf, offs, _ in msgs.segments:
+        lens = _gather(buf, offs + 1, 8).view("<u8").ravel().astype(np.int64) - MESSAGE_HEAD
+        starts = offs + 9 + MESSAGE_HEAD
+        idx_all = np.arange(len(offs)) + base
+        base += len(offs)
+        for L in np.unique(lens).tolist():
+            sel = np.nonzero(lens == L)[0]
+            _decode_same_length(buf, starts[sel], idx_all[sel], L, parts, slow, _parse_odometry)
+    n = base
+    sec, nsec, vals = np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros((n, 85))
+    for rows in parts.values():
+        for idx, s, ns, v in rows:
+            sec[idx], nsec[idx], vals[idx] = s, ns, v
+    if slow:
+        want = set(slow)
+        for i, data in enumerate(msgs.payloads()):
+            if i in want:
+                m = generic(data)
+                pp, tw = m.pose, m.twist
+                p, q = pp.pose.position, pp.pose.orientation
+                sec[i], nsec[i] = m.header.stamp.sec, m.header.stamp.nanosec
+                vals[i] = [p.x, p.y, p.z, q.x, q.y, q.z, q.w, *pp.covariance,
+                           tw.twist.linear.x, tw.twist.linear.y, tw.twist.linear.z,
+                           tw.twist.angular.x, tw.twist.angular.y, tw.twist.angular.z,
+                           *tw.covariance]
+    return sec, nsec, vals

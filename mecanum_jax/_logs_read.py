@@ -299,44 +299,42 @@ def _odometry(files: list[McapFile], topic, path, clock, warnings):
         if topic == "auto":
             return None
         raise
-    rows = []
+    parts = []  # (stamp_ns, log_ns, (n, 9): x y qx qy qz qw vx vy w)
     for f in files:
         for ch in channels_of(f, topic):
             msgs = f.messages.get(ch.id)
-            if msgs is None:
+            if msgs is None or msgs.count == 0:
                 continue
             log_ns = msgs.log_time.astype(np.int64)
             if ch.message_encoding == "json":
                 import json
 
-                for ln, d in zip(log_ns, msgs.payloads(), strict=True):
+                rows, stamps = [], []
+                for d in msgs.payloads():
                     m = json.loads(d)
                     ts = m["timestamp"]
                     p, q = m["pose"]["position"], m["pose"]["orientation"]
                     lv, av = m["linear_velocity"], m["angular_velocity"]
-                    rows.append((ts["sec"] * 10**9 + ts["nsec"], ln, p["x"], p["y"], q["x"],
-                                 q["y"], q["z"], q["w"], lv["x"], lv["y"], av["z"]))
+                    stamps.append(ts["sec"] * 10**9 + ts["nsec"])
+                    rows.append((p["x"], p["y"], q["x"], q["y"], q["z"], q["w"], lv["x"],
+                                 lv["y"], av["z"]))
+                parts.append((np.array(stamps, np.int64), log_ns, np.array(rows, float)))
             else:
-                dec = ros2_decoder(f, ch, path)
-                for ln, d in zip(log_ns, msgs.payloads(), strict=True):
-                    m = dec(d)
-                    st, p, q = m.header.stamp, m.pose.pose.position, m.pose.pose.orientation
-                    tw = m.twist.twist
-                    rows.append((st.sec * 10**9 + st.nanosec, ln, p.x, p.y, q.x, q.y, q.z, q.w,
-                                 tw.linear.x, tw.linear.y, tw.angular.z))
-    if len(rows) < 2:
+                from ._logs_fast import decode_odometry
+
+                sec, nsec, v = decode_odometry(msgs, ros2_decoder(f, ch, path))
+                parts.append((sec * 10**9 + nsec, log_ns, v[:, [0, 1, 3, 4, 5, 6, 43, 44, 48]]))
+    if not parts or sum(len(p[0]) for p in parts) < 2:
         return None
-    stamp = np.array([r[0] for r in rows], np.int64)  # int64: float64 would lose the ns
-    log = np.array([r[1] for r in rows], np.int64)
-    a = np.array(rows, object)[:, :].astype(float)
+    stamp, log, a = (np.concatenate(c) for c in zip(*parts, strict=True))
     t = stamp if clock == "header" and np.all(np.diff(stamp) > 0) else log
     if not np.all(np.diff(t) > 0):
         warnings.append(f"odometry on {topic!r} has non-increasing timestamps: ignored")
         return None
-    qx, qy, qz, qw = a[:, 4], a[:, 5], a[:, 6], a[:, 7]
+    qx, qy, qz, qw = a[:, 2], a[:, 3], a[:, 4], a[:, 5]
     beta = np.unwrap(np.arctan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz)))
-    return t, {"x": a[:, 2], "y": a[:, 3], "beta": beta, "vx": a[:, 8], "vy": a[:, 9],
-               "w": a[:, 10]}
+    return t, {"x": a[:, 0], "y": a[:, 1], "beta": beta, "vx": a[:, 6], "vy": a[:, 7],
+               "w": a[:, 8]}
 
 
 def _odom_on(odom, start_ns, tt):
