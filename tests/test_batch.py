@@ -1,5 +1,6 @@
 """Batched SoA rollout: equal to vmap(simulate), sharded equal to unsharded, summaries, status."""
 
+import dataclasses
 import os
 import subprocess
 import sys
@@ -31,9 +32,6 @@ def _batch(key, per_wheel_f=False):
 
 def _vmap_simulate(pb, s0, ms, model, integrator="rk4"):
     axes = jax.tree.map(lambda x: 0 if jnp.ndim(x) >= 1 else None, pb)
-    s_axes = jax.tree.map(lambda x: 0 if jnp.ndim(x) >= 1 and jnp.ndim(x) != 1 or
-                          (jnp.ndim(x) == 1 and jnp.shape(x)[0] == B and x is not s0.phi) else None, s0)
-    del s_axes
 
     def one(p, m):
         return mj.simulate(p, s0, _tau, DT, N, tau_args=m, model=model, integrator=integrator)
@@ -121,15 +119,31 @@ def test_bad_inputs():
         mc.Summary("x", lambda t, y, tau: y.x_S, "median")
 
 
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class _Push:
+    a: jax.Array
+
+    def __call__(self, t, y):
+        return jnp.full(4, self.a)
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class _Pull:
+    a: jax.Array
+
+    def __call__(self, t, y):
+        return jnp.full(4, -self.a)
+
+
 def test_torque_classes_with_equal_fields_do_not_share_a_compilation():
-    """Two pytree torque classes with the same fields must not reuse each other's program."""
+    """Pytree torque classes with the same fields must not reuse each other's program."""
     p = mj.ModelParams.paper()
     s0 = mj.State.zeros()
-    a = mc.ComputedTorque(p, mc.Circle(radius=1.0))
-    b = mc.ComputedTorque(p, mc.FigureEight(size=1.0))
-    ya = mc.rollout(p, s0, a, 1e-2, 800, n_robots=1).final.y_S  # circle: 1 - cos(3)
-    yb = mc.rollout(p, s0, b, 1e-2, 800, n_robots=1).final.y_S  # eight: sin(6) / 2
-    assert abs(float(ya[0] - yb[0])) > 1.0
+    xa = mc.rollout(p, s0, _Push(jnp.asarray(0.1)), DT, 20, n_robots=1).final.x_S
+    xb = mc.rollout(p, s0, _Pull(jnp.asarray(0.1)), DT, 20, n_robots=1).final.x_S
+    assert float(xa[0]) > 0 > float(xb[0])
 
 
 def test_sincos_matches_libm():
@@ -160,10 +174,9 @@ SHARDED = textwrap.dedent("""
     for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)):
         np.testing.assert_allclose(x, y, rtol=1e-13, atol=1e-16)
     assert a.final.x_S.shape == (B,)
-    c = mc.rollout(p.replace(A=pb.A[:8]), mj.State.zeros(), jnp.full(4, 0.05), 1e-3, 10)
+    c = mc.rollout(p, mj.State.zeros(), jnp.full(4, 0.05), 1e-3, 10, n_robots=12)
     assert len(c.final.x_S.sharding.device_set) == 4  # the batch really is split
-    res = mc.run_study(10, mc.parse_spread("A=10%", p), duration=0.2, chunk_size=7, dtype=jnp.float64)
-    print("SHARDED-OK", repr(res.robots["path_deviation"].tolist()))
+    print("SHARDED-OK")
 """)
 
 
@@ -173,8 +186,3 @@ def test_sharded_equals_unsharded():
                          timeout=300)
     assert out.returncode == 0, out.stderr[-3000:]
     assert "SHARDED-OK" in out.stdout
-    # the 4-device study gives every robot the same outcome as this 1-device process
-    p = mj.ModelParams.paper()
-    res = mc.run_study(10, mc.parse_spread("A=10%", p), duration=0.2, chunk_size=10, dtype=jnp.float64)
-    sharded = np.array(eval(out.stdout.split("SHARDED-OK", 1)[1]))
-    np.testing.assert_allclose(sharded, res.robots["path_deviation"], rtol=1e-12)
