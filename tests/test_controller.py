@@ -69,7 +69,7 @@ def test_controller_keeps_float32():
     ref = jax.tree.map(lambda x: jnp.asarray(x, jnp.float32), mc.Line())
     ctrl = mc.ComputedTorque(p, ref)
     s0 = mc.reference_state(p, ref, 0.0, jnp.float32)
-    tau = jax.jit(ctrl)(jnp.float32(3.0), s0)
+    tau = jax.jit(lambda c, t, s: c(t, s))(ctrl, jnp.float32(3.0), s0)
     assert tau.dtype == jnp.float32 and s0.x_S.dtype == jnp.float32
 
 
