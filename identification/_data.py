@@ -23,7 +23,8 @@ from mecanum_jax._log_types import Log
 SG_WINDOW_S = 0.1  # Savitzky-Golay window [s]: passes the < 5 Hz content of a robot's motion
 SG_ORDER = 3  # cubic: a second-order-accurate derivative with zero phase
 MIN_DURATION_S = 1.0  # shorter logs cannot separate inertia from friction
-NOISE_FLOOR_REL = 1e-7  # noise-free logs: weight residuals as if noise were 1e-7 x RMS rate
+NOISE_FLOOR_REL = 1e-4  # noise-free logs: weigh (and judge identifiability) as if the rates
+# had noise of 1e-4 x their RMS, so sensitivities at rounding level never count as information
 GEOMETRY_KEYS = ("R", "r", "sx", "sy")
 
 

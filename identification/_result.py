@@ -30,7 +30,6 @@ from ._model import LOG_PARAMS, model_of, values_of
 from ._uncertainty import Z95, covariance, interval
 from ._verdict import (
     IDENTIFIED_REL_STD,
-    LOCK_LEAK,
     excitation_notes,
     misfit,
     principal_directions,
@@ -266,9 +265,7 @@ def build_results(*, solver, groups, setup, windows, model, reason, sharp, n_sub
         sd = np.sqrt(np.maximum(np.diag(covq), 0.0))
         truth = _truth(gr)
         fixed_q = _fixed_quantities(spec, st)
-        Vl = solver.locked[gi]  # (P, k) directions held at the start
-        gn = np.linalg.norm(Jq, axis=1)
-        leak = np.linalg.norm(Jq @ Vl, axis=1) / np.maximum(gn, 1e-300) if Vl.size else np.zeros(len(qnames))
+        rel_ids = _identifiability(cv, Jq, qnames, spec, refs)
         est = {}
         for i, n in enumerate(qnames):
             lg = _is_log(n)
@@ -277,7 +274,7 @@ def build_results(*, solver, groups, setup, windows, model, reason, sharp, n_sub
             if n in fixed_q:
                 est[n] = Estimate(val, 0.0, [val, val], True, truth.get(n), fixed=True, rel_std=0.0)
                 continue
-            ident = bool(rel < IDENTIFIED_REL_STD and leak[i] < LOCK_LEAK)
+            ident = bool(rel_ids[i] < IDENTIFIED_REL_STD and rel < IDENTIFIED_REL_STD)
             if lg:
                 std = val * float(sd[i])
             else:
@@ -333,6 +330,29 @@ def build_results(*, solver, groups, setup, windows, model, reason, sharp, n_sub
             regression=fitd["initial"], plot_data={"t": t_win, "measured": y, "simulated": sim},
         ))
     return out
+
+
+def _identifiability(cv, Jq, qnames, spec, refs) -> np.ndarray:
+    """Relative standard deviation of each quantity for the identifiability verdict.
+
+    Judged on the data's information at the solution, at no less than the (floored) sensor
+    noise (a noise-free log's tiny residuals do not make a rounding-level sensitivity count),
+    with every direction known to worse than ``_lm.LOCK_REL_STD`` (the directions the fit holds
+    at their start) treated as unknown (its variance the weak prior's): a quantity is
+    identified only if it does not lean on such a direction.
+    """
+    S = np.asarray(cv.information) * cv.s2  # whitened Gauss-Newton information, data only
+    info = S / max(cv.s2, 1.0)
+    ev, V = np.linalg.eigh(0.5 * (info + info.T))
+    weak = ev < 1.0 / _lm.LOCK_REL_STD**2
+    proj = Jq @ V  # (Q, P): components of each quantity's gradient on the eigen-directions
+    var = (np.sum(proj[:, ~weak] ** 2 / ev[~weak], axis=1)
+           + np.sum(proj[:, weak] ** 2, axis=1) * _lm.PRIOR_LOG_STD**2)
+    rel = np.sqrt(var)
+    for i, n in enumerate(qnames):
+        if not _is_log(n) and n in spec.names:  # signed: relative to the parameter's scale
+            rel[i] = rel[i] / abs(float(refs[spec.names.index(n)]))
+    return rel
 
 
 def _truth(group) -> dict[str, float]:

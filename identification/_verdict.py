@@ -19,8 +19,6 @@ from __future__ import annotations
 import numpy as np
 
 IDENTIFIED_REL_STD = 0.25  # 95% interval within a factor ~1.6 of the value
-LOCK_LEAK = 0.5  # a quantity depending (by more than half of its gradient) on a
-# direction held at the start (``_lm.lock_precision``) is not identified, whatever its std says
 MISFIT_RATIO = 3.0  # residual RMS / sensor noise above this: the model structure does not fit
 MISFIT_MIN_REL = 1e-3  # ... and residual RMS above this fraction of the RMS wheel rate
 EXCITATION_REL = 0.02  # a mode with RMS rate under 2% of the largest counts as not excited
