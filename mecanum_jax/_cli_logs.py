@@ -39,7 +39,9 @@ def _signs(text: str) -> tuple[float, ...]:
     return v if len(v) == 4 else v * 4
 
 
-def _common_read_args(p):
+def add_read_arguments(p) -> None:
+    """Add the ``read_log`` flags (topic, joints, signs, effort, clock, gaps) to a parser;
+    :func:`read_options` turns the parsed flags back into keyword arguments."""
     p.add_argument("--topic", help="JointState topic (default: /joint_states or the only one)")
     p.add_argument("--joints", type=_names, metavar="FL,FR,RL,RR",
                    help="wheel joint names in wheel order (default: recognised)")
@@ -110,7 +112,7 @@ def add_parser(sub) -> None:
         "mapping, effort, time base problems, and whether the log can feed identification "
         "(exit status 1 when it cannot, 2 when it cannot be read).")
     i.add_argument("log", type=pathlib.Path, metavar="FILE.mcap|BAG_DIR")
-    _common_read_args(i)
+    add_read_arguments(i)
     i.set_defaults(func=run_log_info)
 
 

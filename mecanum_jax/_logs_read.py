@@ -109,8 +109,8 @@ def read_log(path: str | os.PathLike, **options) -> Log:
     if len(segs) > 1:
         spans = ", ".join(f"{s.duration:.3g} s" for s in segs)
         raise LogError(path, f"the log has {len(segs)} segments separated by gaps longer than "
-                             f"max_gap ({spans}); raise max_gap or use read_log_segments "
-                             "(CLI: --split)")
+                             f"max_gap ({spans}); raise max_gap, or read them with "
+                             "read_log_segments")
     return segs[0]
 
 
