@@ -81,8 +81,12 @@ def _as_numpy(traj) -> dict[str, np.ndarray]:
 
 
 def _slice(tree, i):
-    return type(tree)(**{f.name: np.asarray(getattr(tree, f.name))[i]
-                         for f in dataclasses.fields(tree)})
+    """Robot ``i`` of a batched dataclass pytree (unbatched leaves, e.g. a shared scalar g or
+    a None viscous friction, are kept as they are)."""
+    def one(v):
+        return v if v is None or np.ndim(v) == 0 else np.asarray(v)[i]
+
+    return type(tree)(**{f.name: one(getattr(tree, f.name)) for f in dataclasses.fields(tree)})
 
 
 def _batch_paths(path: pathlib.Path, n: int) -> list[pathlib.Path]:

@@ -121,15 +121,23 @@ def test_batch_written_to_one_file_each(tmp_path):
     keys = jax.random.split(jax.random.key(0), 2)
     t = np.arange(301) / RATE
 
-    def one(k):
-        tau = jax.vmap(mj.multisine(k))(t)
-        return mj.simulate(p, mj.State.zeros(), tau, 1 / RATE, 300, sample_dt=1 / RATE)
+    A = np.array([1.0e-3, 1.2e-3])  # one parameter set per robot
 
-    batch = jax.vmap(one)(keys)
-    paths = write_log(tmp_path / "robot_{i:02d}.mcap", batch, p)
+    def one(k, a):
+        tau = jax.vmap(mj.multisine(k))(t)
+        return mj.simulate(p.replace(A=a), mj.State.zeros(), tau, 1 / RATE, 300,
+                           sample_dt=1 / RATE)
+
+    batch = jax.vmap(one)(keys, A)
+    paths = write_log(tmp_path / "robot_{i:02d}.mcap", batch, p.replace(A=A))
     assert [x.name for x in paths] == ["robot_00.mcap", "robot_01.mcap"]
     for i, f in enumerate(paths):
-        np.testing.assert_array_equal(read_log(f).tau, np.asarray(batch.tau[i]))
+        lg = read_log(f)
+        np.testing.assert_array_equal(lg.tau, np.asarray(batch.tau[i]))
+        assert lg.truth["A"] == A[i] and lg.truth["B"] == float(p.B)
+    shared = write_log(tmp_path / "shared.mcap", batch, p)  # one parameter set for all
+    assert [x.name for x in shared] == ["shared_0.mcap", "shared_1.mcap"]
+    assert read_log(shared[1]).truth["A"] == float(p.A)
 
 
 def test_write_is_atomic(tmp_path, run, monkeypatch):
