@@ -259,3 +259,56 @@ def test_velocity_missing_differentiated(tmp_path):
     lg = read_log(f)
     assert any("velocity missing" in w for w in lg.warnings)
     assert np.max(np.abs(lg.dphi[5:-5] - dphi[5:-5])) < 1e-3
+
+
+def _json_log(f, make_msg, n=N):
+    t, phi, dphi, tau = wheel_signals(n)
+    ns = START + np.round(t * 1e9).astype(np.int64)
+    import json
+
+    with open(f, "wb") as fh:
+        w = Writer(fh)
+        w.start("", "test")
+        sid = w.register_schema("JointStateJson", "jsonschema", b"{}")
+        cid = w.register_channel("/joint_states_json", "json", sid)
+        for j in range(n):
+            msg = make_msg(int(ns[j]), phi[j].tolist(), dphi[j].tolist(), tau[j].tolist())
+            w.add_message(cid, int(ns[j]), json.dumps(msg).encode(), int(ns[j]), j)
+        w.finish()
+    return phi, tau
+
+
+def test_json_ros_style_joint_states(tmp_path):
+    names = ["fl_wheel", "fr_wheel", "rl_wheel", "rr_wheel"]
+
+    def ros(ns, p, v, e):
+        return {"header": {"stamp": {"sec": ns // 10**9, "nanosec": ns % 10**9}},
+                "name": names, "position": p, "velocity": v, "effort": e}
+
+    f = tmp_path / "x.mcap"
+    phi, tau = _json_log(f, ros)
+    lg = read_log(f, topic="/joint_states_json")
+    np.testing.assert_array_equal(lg.phi, phi)
+    np.testing.assert_array_equal(lg.tau, tau)
+    with pytest.raises(LogError, match="no joint-state topic"):
+        read_log(f)  # the schema name says nothing: the topic must be named
+
+
+def test_json_foxglove_without_effort(tmp_path):
+    def fox(ns, p, v, e):
+        return {"timestamp": {"sec": ns // 10**9, "nsec": ns % 10**9},
+                "joints": [{"name": n, "position": p[i], "velocity": v[i]}
+                           for i, n in enumerate(["fl", "fr", "rl", "rr"])]}
+
+    f = tmp_path / "x.mcap"
+    _json_log(f, fox)
+    with pytest.raises(LogError, match="effort missing: this log cannot identify dynamics"):
+        read_log(f, topic="/joint_states_json")
+    assert read_log(f, topic="/joint_states_json", effort="absent").tau is None
+
+
+def test_json_garbage_message(tmp_path):
+    f = tmp_path / "x.mcap"
+    _json_log(f, lambda ns, p, v, e: {"something": "else"})
+    with pytest.raises(LogError, match="not a JSON joint state"):
+        read_log(f, topic="/joint_states_json")
