@@ -27,6 +27,7 @@ from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jax import lax
 from jax.sharding import NamedSharding
 from jax.sharding import PartitionSpec as P
@@ -35,7 +36,7 @@ from ._dynamics import forward_dynamics
 from ._friction import split_smoothing
 from ._kinematics import forward_kinematics, inverse_kinematics
 from ._params import ModelParams
-from ._simulate import _check_options, _combine, _explicit_step, _partition
+from ._simulate import _check_options, _combine, _explicit_step, _node_types, _partition
 from ._sincos import sincos
 from ._state import State
 
@@ -360,19 +361,37 @@ def stack_params(params: Sequence[ModelParams]) -> ModelParams:
     return jax.tree.map(lambda *xs: jnp.stack([jnp.asarray(x) for x in xs]), *params)
 
 
-@dataclasses.dataclass(frozen=True, eq=False)  # hashed by identity: ref may hold arrays
-class _PositionError:
-    ref: Callable
+def _value_key(tree):
+    """A hashable key of a pytree by value (treedef, node types and leaf bytes)."""
+    leaves, treedef = jax.tree.flatten(tree)
+    vals = []
+    for x in leaves:
+        a = np.asarray(x)
+        vals.append((a.dtype.str, a.shape, a.tobytes()) if a.dtype != object else x)
+    return treedef, _node_types(treedef), tuple(vals)
 
+
+class _RefSummary:
+    """Base of summaries of a reference: equal (one compilation) when the references are equal."""
+
+    def __init__(self, ref):
+        self.ref = ref
+        self._key = (type(self), _value_key(ref))
+
+    def __eq__(self, other):
+        return isinstance(other, _RefSummary) and self._key == other._key
+
+    def __hash__(self):
+        return hash(self._key)
+
+
+class _PositionError(_RefSummary):
     def __call__(self, t, y, tau):
         r = self.ref(t)
         return jnp.hypot(y.x_S - r[0], y.y_S - r[1])
 
 
-@dataclasses.dataclass(frozen=True, eq=False)
-class _HeadingError:
-    ref: Callable
-
+class _HeadingError(_RefSummary):
     def __call__(self, t, y, tau):
         d = y.beta - self.ref(t)[2]
         return jnp.abs(d - (2.0 * math.pi) * jnp.round(d / (2.0 * math.pi)))
@@ -381,7 +400,8 @@ class _HeadingError:
 def position_error(ref: Callable, name: str = "path_deviation", reduce: str = "max") -> Summary:
     """Distance of S from a reference ``ref(t) -> [x, y, beta]`` (max over time by default).
 
-    ``ref`` is baked into the compiled program; reuse the returned Summary to reuse it.
+    ``ref`` (a pytree of concrete numbers) is baked into the compiled program; summaries of
+    equal references compare equal, so they reuse it.
     """
     return Summary(name, _PositionError(ref), reduce)
 
