@@ -39,6 +39,18 @@ def _signs(text: str) -> tuple[float, ...]:
     return v if len(v) == 4 else v * 4
 
 
+def _smoothing(text: str):
+    if text in ("paper", "sign"):
+        return text
+    try:
+        v = float(text)
+    except ValueError:
+        v = float("nan")
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"need 'paper', 'sign' or a positive sharpness: {text!r}")
+    return v
+
+
 def add_read_arguments(p) -> None:
     """Add the ``read_log`` flags (topic, joints, signs, effort, clock, gaps) to a parser;
     :func:`read_options` turns the parsed flags back into keyword arguments."""
@@ -92,6 +104,8 @@ def add_parser(sub) -> None:
     s.add_argument("--amplitude", type=float, help="excitation amplitude [N m]")
     s.add_argument("--hold", choices=("zoh", "linear"), default="zoh",
                    help="how the torque acts between samples")
+    s.add_argument("--smoothing", type=_smoothing, default="paper",
+                   help="friction sgn: 'paper' (sigmoid, sharpness 10), 'sign', or a sharpness")
     s.add_argument("--noise", choices=("none", "realistic"), default="none",
                    help="sensor realism preset (the flags below override it)")
     s.add_argument("--ticks", type=int, help="encoder ticks per revolution")
@@ -208,7 +222,8 @@ def run_simulate(args) -> int:
     out, traj = simulate_log(
         args.out, excitation=args.excitation, duration=args.duration, rate=args.rate,
         substeps=args.substeps, model=args.model, params=p, seed=args.seed,
-        amplitude=args.amplitude, hold=args.hold, sensor=_sensor(args), encoding=args.encoding,
+        amplitude=args.amplitude, hold=args.hold, smoothing=args.smoothing, sensor=_sensor(args),
+        encoding=args.encoding,
         **opts)
     n = len(traj.t)
     print(f"wrote {out}: {n} samples at {args.rate:g} Hz ({args.duration:g} s), {args.excitation} "

@@ -82,6 +82,7 @@ def simulate_log(
     seed: int = 0,
     amplitude: float | None = None,
     hold: str = "zoh",
+    smoothing="paper",
     sensor: Sensor | None = None,
     **write_options,
 ):
@@ -97,6 +98,8 @@ def simulate_log(
         seed: seeds the excitation and the sensor effects.
         amplitude: excitation amplitude [N m] (default per excitation).
         hold: 'zoh' or 'linear': how the torque samples act between samples.
+        smoothing: the friction sgn approximation ('paper': sigmoid of sharpness 10, 'sign',
+            or a sharpness), recorded as ``simulation.smoothing``.
         sensor: :class:`Sensor` realism, or None.
         **write_options: passed to :func:`write_log` (encoding, joint_names, kt, ...).
 
@@ -124,8 +127,9 @@ def simulate_log(
     tau, state0 = excitation_torque(excitation, p, t, seed=seed, amplitude=amplitude, model=model)
     tau = jnp.asarray(tau, t.dtype)
     traj = simulate(p, state0, tau, 1.0 / (rate * substeps), n * substeps, model=model,
-                    hold=hold, sample_dt=1.0 / rate, save_every=substeps)
-    info = {"excitation": excitation, "duration": repr(float(duration)),
+                    hold=hold, sample_dt=1.0 / rate, save_every=substeps, smoothing=smoothing)
+    sm = smoothing if isinstance(smoothing, str) else repr(float(smoothing))
+    info = {"excitation": excitation, "smoothing": sm, "duration": repr(float(duration)),
             "rate": repr(float(rate)), "dt": repr(1.0 / (rate * substeps)),
             "integrator": "rk4", "seed": str(seed), "dtype": str(t.dtype)}
     info.update(write_options.pop("simulation_info", None) or {})

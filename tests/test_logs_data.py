@@ -32,6 +32,7 @@ def test_common_content(name):
     assert lg.hold == "zoh" and lg.geometry == {"R": 0.035, "r": 0.015, "sx": 0.095,
                                                 "sy": 0.158}
     assert (lg.truth["A"], lg.truth["C"], lg.truth["f"]) == (0.0011250000000000003, 5e-4, 0.002)
+    assert lg.truth["smoothing"] == "paper" and lg.truth["integrator"] == "rk4"
 
 
 def test_multisine_excites_fourth_mode():
