@@ -330,6 +330,12 @@ class _Scanner:
             self.fail("corrupt MCAP: a string field is not valid UTF-8")
         if not truncated and data_end_at is None:
             self.fail("corrupt MCAP: no DataEnd record before the footer")
+        if self.out.messages and not truncated:
+            if not self.out.indexed:
+                self.out.warnings.append("unindexed MCAP (no summary section): read by a full "
+                                         "scan")
+            if not self.out.chunked:
+                self.out.warnings.append("unchunked MCAP: messages carry no chunk CRCs")
         return self.out
 
     def decompress_all(self, chunk_recs) -> dict[int, bytes]:

@@ -2,6 +2,7 @@
 
 import json
 import pathlib
+import shutil
 
 import numpy as np
 import pytest
@@ -97,6 +98,8 @@ def test_layouts_match_library_and_read(tmp_path, kw):
     lg = read_log(f)
     np.testing.assert_array_equal(lg.phi, phi)
     np.testing.assert_array_equal(lg.tau, tau)
+    assert any("unindexed" in w for w in lg.warnings) == (not kw.get("indexed", True))
+    assert any("unchunked" in w for w in lg.warnings) == (not kw.get("chunked", True))
 
 
 @pytest.fixture(scope="module")
@@ -179,3 +182,27 @@ def test_unknown_compression(good_file, tmp_path):
     f.write_bytes(data[:i] + b"zzzz" + data[i + 4:])
     with pytest.raises(LogError, match="unknown compression 'zzzz'"):
         read_log(f, validate_crcs=False)
+
+
+@pytest.mark.parametrize("name, topic, match", [
+    ("wrong_rmw_test_0", "/test_topic", "message encoding 'wrong_format'"),
+    ("bag_with_topics_and_service_events", "/test_service1/_service_event",
+     "ROS 2 parser rejects"),
+    ("cdr_test_0", "/test_topic", "do not decode"),  # decodes, but is no JointState
+    ("talker", "/nope", "topic '/nope' not found"),
+])
+def test_rosbag2_topics_forced_give_clear_errors(name, topic, match):
+    path = DATA / "rosbag2" / f"{name}.mcap"
+    with pytest.raises(LogError, match=match) as e:
+        read_log(path, topic=topic)
+    assert "\n" not in str(e.value) and str(path) in str(e.value)
+
+
+def test_rosbag2_bag_directory(tmp_path):
+    bag = tmp_path / "talker"
+    bag.mkdir()
+    shutil.copy(DATA / "rosbag2" / "talker.mcap", bag / "talker.mcap")
+    shutil.copy(DATA / "rosbag2" / "talker_metadata.yaml", bag / "metadata.yaml")
+    with pytest.raises(LogError, match="no joint-state topic") as e:
+        read_log(bag)
+    assert "/topic [std_msgs/msg/String]" in str(e.value)
