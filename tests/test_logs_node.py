@@ -27,7 +27,7 @@ DATA = pathlib.Path(__file__).parents[1] / "data"
 
 
 @pytest.fixture(scope="module")
-def node_reader():
+def node_reader(tmp_path_factory):
     node, npm = shutil.which("node"), shutil.which("npm")
     if not node or not npm:
         pytest.skip("node/npm not installed: independent TypeScript reader not run")
@@ -37,7 +37,11 @@ def node_reader():
                                        pathlib.Path.home() / ".cache" / "mecanum-jax-node"))
     cache = base / tag
     if not (cache / "node_modules" / "@mcap" / "core").is_dir():
-        cache.mkdir(parents=True, exist_ok=True)
+        try:
+            cache.mkdir(parents=True, exist_ok=True)
+        except OSError:  # no writable home: install for this session only
+            cache = tmp_path_factory.mktemp("node") / tag
+            cache.mkdir()
         for f in ("package.json", "package-lock.json"):
             shutil.copy(NODE_DIR / f, cache / f)
         try:
