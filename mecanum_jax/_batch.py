@@ -88,11 +88,15 @@ class RolloutResult(NamedTuple):
     paths: Any
 
 
-def _robot_axes(tree, n: int):
-    """0 for each array leaf whose leading dimension is n (per robot), else -1 (shared)."""
+def _robot_axes(tree, n: int, trailing: bool = False):
+    """Per leaf: 0 if its leading dimension is n (per robot), else -1 (shared). With
+    ``trailing``, the robot axis is the last one instead, and per-robot leaves get 1."""
 
     def ax(x):
-        return 0 if (hasattr(x, "shape") and len(x.shape) >= 1 and x.shape[0] == n) else -1
+        shape = getattr(x, "shape", ())
+        if trailing:
+            return 1 if len(shape) >= 1 and shape[-1] == n else -1
+        return 0 if len(shape) >= 1 and shape[0] == n else -1
 
     return jax.tree.map(ax, tree)
 
@@ -115,10 +119,18 @@ def _to_soa(x, batched: bool):
     return x if x.ndim == 0 else x[..., None]
 
 
-def _pad(x, n_pad: int):
+def _pad(x, n_pad: int, axis: int = 0):
+    """Repeat the last robot n_pad times along the robot axis (0 leading, 1 trailing)."""
     if n_pad == 0:
         return x
-    return jnp.concatenate([x, jnp.repeat(x[-1:], n_pad, axis=0)], axis=0)
+    ax = 0 if axis == 0 else x.ndim - 1
+    last = lax.slice_in_dim(x, x.shape[ax] - 1, x.shape[ax], axis=ax)
+    return jnp.concatenate([x, jnp.repeat(last, n_pad, axis=ax)], axis=ax)
+
+
+def _spec(x, axis: int):
+    """PartitionSpec splitting the robot axis of a leaf over the mesh."""
+    return P(AXIS) if axis == 0 else P(*([None] * (jnp.ndim(x) - 1)), AXIS)
 
 
 def _rotate(beta, v, fast_trig: bool):
@@ -150,7 +162,8 @@ def rollout(
         model, integrator, smoothing: as in :func:`simulate`.
         tau_args: pytree passed to a callable tau (leaves with leading dimension B per robot).
         batched_tau: the callable already works on the internal layout (``state`` leaves
-            (4, B) and (B,), returns (4, B)); it then receives ``tau_args`` as given. Faster
+            (4, B) and (B,), returns (4, B)); it receives ``tau_args`` as given, whose leaves
+            with *last* dimension B are per robot (padded and sharded on that axis). Faster
             when it can use cross-robot structure (see ``benchmarks/throughput.py``).
         summaries: per-robot outcomes reduced in the scan carry (:class:`Summary`).
         n_paths: save the poses of robots ``0 .. n_paths-1`` every ``path_every`` steps.
@@ -194,17 +207,18 @@ def rollout(
     nd = len(devices) if shard else 1
     n_pad = (-b) % nd
     bp = b + n_pad
-    p_axes, s_axes, d_axes = (_robot_axes(t, b) for t in (p, state0, dyn))
+    p_axes, s_axes = _robot_axes(p, b), _robot_axes(state0, b)
+    d_axes = _robot_axes(dyn, b, trailing=batched_tau)
     full = lambda x, a: _pad(x if a == 0 else jnp.broadcast_to(x, (b, *jnp.shape(x))), n_pad)  # noqa: E731
     state0 = jax.tree.map(full, state0, s_axes)  # the state is always per robot
-    pad_if = lambda x, a: _pad(jnp.asarray(x), n_pad) if a == 0 else x  # noqa: E731
+    pad_if = lambda x, a: _pad(jnp.asarray(x), n_pad, a) if a >= 0 else x  # noqa: E731
     p, dyn = jax.tree.map(pad_if, p, p_axes), jax.tree.map(pad_if, dyn, d_axes)
-    p_axes, d_axes = _robot_axes(p, bp), _robot_axes(dyn, bp)
+    p_axes, d_axes = _robot_axes(p, bp), _robot_axes(dyn, bp, trailing=batched_tau)
     if shard:
         mesh = jax.make_mesh((nd,), (AXIS,), devices=devices,
                              axis_types=(jax.sharding.AxisType.Auto,))  # GSPMD propagation
         put = lambda x, a: (  # noqa: E731
-            jax.device_put(x, NamedSharding(mesh, P(AXIS))) if a == 0 else x
+            jax.device_put(x, NamedSharding(mesh, _spec(x, a))) if a >= 0 else x
         )
         state0 = jax.tree.map(lambda x: put(x, 0), state0)
         p, dyn = jax.tree.map(put, p, p_axes), jax.tree.map(put, dyn, d_axes)
