@@ -36,7 +36,7 @@ from mecanum_jax._log_types import Log
 
 from . import _lm
 from ._data import LogData, make_windows, modal_excitation, validate_log
-from ._model import LOG_PARAMS, Spec, model_of, values_of
+from ._model import LOG_PARAMS, Spec
 from ._regression import regression
 
 H_LAMBDA = 0.25  # RK4 step x stiffest rate: local error ~ (0.25)^5 / 120 ~ 1e-5 of the mode
@@ -401,28 +401,20 @@ def _stack(win, setup, names, model, sharp, g):
 # same structure and shapes reuses the compiled code (the "warm" case of the benchmark).
 def _ne_one(z, X0, pr, spec):
     r, J = _lm.linearize(z, X0, pr, spec)
-    return _lm.normal_equations(z, r, J, pr, len(spec.names))
+    return _lm.normal_equations(z, r, J, pr, len(spec.names)), r, J
 
 
-def _step_one(ne, z, X0, lam, pr, spec):
+def _solve_one(ne, lam):
     dz, dX = _lm.schur_solve(ne, lam)
-    c_new = _lm.cost(z + dz, X0 + dX, pr, spec)
-    return dz, dX, c_new, _lm.predicted_decrease(ne, dz, dX)
+    return dz, dX, _lm.predicted_decrease(ne, dz, dX)
+
+
+_solve_batched = jax.jit(jax.vmap(_solve_one))
 
 
 @functools.partial(jax.jit, static_argnames="spec")
 def _ne_batched(z, X0, pr, spec):
     return jax.vmap(functools.partial(_ne_one, spec=spec))(z, X0, pr)
-
-
-@functools.partial(jax.jit, static_argnames="spec")
-def _step_batched(ne, z, X0, lam, pr, spec):
-    return jax.vmap(functools.partial(_step_one, spec=spec))(ne, z, X0, lam, pr)
-
-
-@functools.partial(jax.jit, static_argnames="spec")
-def _lin_batched(z, X0, pr, spec):
-    return jax.vmap(functools.partial(_lm.linearize, spec=spec))(z, X0, pr)
 
 
 @functools.partial(jax.jit, static_argnames="spec")
@@ -453,9 +445,9 @@ class _Solver:
 
     def _compile(self):
         spec = self.spec
-        self._ne = functools.partial(_ne_batched, spec=spec)
-        self._step = functools.partial(_step_batched, spec=spec)
-        self._lin = functools.partial(_lin_batched, spec=spec)
+        self._ne_full = functools.partial(_ne_batched, spec=spec)
+        self._ne = lambda z, X0, pr: self._ne_full(z, X0, pr)[0]  # noqa: E731
+        self._lin = lambda z, X0, pr: self._ne_full(z, X0, pr)[1:]  # noqa: E731
         self._cost = functools.partial(_cost_batched, spec=spec)
 
     def lock(self, sharp) -> np.ndarray:
@@ -469,9 +461,9 @@ class _Solver:
             Hgl = np.asarray(ne.Hgl[gi])
             info = (np.asarray(ne.Hgg[gi]) - np.asarray(pr.prior_prec[gi])
                     - np.einsum("wpx,wxq->pq", Hgl, np.linalg.solve(Hll, np.swapaxes(Hgl, 1, 2))))
-            prec, weak, V = _lm.lock_precision(jnp.asarray(info), P, _lm.LOCK_REL_STD, _lm.LOCK_STD)
-            precs.append(np.asarray(prec))
-            self.locked.append(np.asarray(V)[:, np.asarray(weak)])
+            prec, weak, V = _lm.lock_precision(info, P, _lm.LOCK_REL_STD, _lm.LOCK_STD)
+            precs.append(prec)
+            self.locked.append(V[:, weak])
             counts.append(int(np.sum(np.asarray(weak))))
         self.fields["prior_prec"] = precs
         return np.array(counts)
@@ -485,11 +477,15 @@ class _Solver:
         return new
 
     def values(self) -> list[dict[str, float]]:
+        """Physical values of all parameters of each group (NumPy)."""
         out = []
-        for gi in range(self.z.shape[0]):
-            v = values_of(self.z[gi], jnp.asarray(self.fields["refs"][gi]),
-                          jnp.asarray(self.fields["fixed"][gi]), self.spec)
-            out.append({k: float(np.mean(np.asarray(x))) for k, x in v.items()})
+        z = np.asarray(self.z)
+        for gi in range(z.shape[0]):
+            refs = self.fields["refs"][gi]
+            v = {n: float(refs[i] * (np.exp(z[gi, i]) if lg else z[gi, i]))
+                 for i, (n, lg) in enumerate(zip(self.names, self.spec.is_log, strict=True))}
+            v.update({n: float(self.fields["fixed"][gi][j]) for j, n in enumerate(self.fixed_names)})
+            out.append(v)
         return out
 
     def run(self, sharp, max_iter, rtol, prog, label, history):
@@ -507,14 +503,19 @@ class _Solver:
         done = np.zeros(G, bool)
         self.converged = False
         for it in range(1, max_iter + 1):
-            dz, dX, c_new, pred = self._step(ne, z, X0, lam, pr)
-            c_old = ne.cost
+            # the trial point is linearised at once: accepted steps (the usual case) need no
+            # second pass, and one compiled function serves both the cost and the Jacobian
+            dz, dX, pred = _solve_batched(ne, lam)
+            ne_t = self._ne(z + dz, X0 + dX, pr)
+            c_old, c_new = ne.cost, ne_t.cost
             ok = np.asarray(jnp.isfinite(c_new) & (c_new < c_old)) & ~done
             rel = np.asarray((c_old - c_new) / jnp.maximum(c_old, 1e-300))
             rho = np.asarray((c_old - c_new) / jnp.maximum(pred, 1e-300))
             okj = jnp.asarray(ok)
             z = jnp.where(okj[:, None], z + dz, z)
             X0 = jnp.where(okj[:, None, None], X0 + dX, X0)
+            ne = jax.tree.map(lambda a, b: jnp.where(okj.reshape((-1,) + (1,) * (a.ndim - 1)), a, b),
+                              ne_t, ne)
             lam_np = np.asarray(lam)
             # Nielsen's update on success, fourfold on failure
             shrink = np.maximum(1.0 / 3.0, 1.0 - (2.0 * np.clip(rho, 0, 1) - 1.0) ** 3)
@@ -523,8 +524,6 @@ class _Solver:
             self.iterations += 1
             step_small = np.asarray(jnp.max(jnp.abs(dz), axis=1)) < 1e-12
             done |= (ok & (rel < rtol)) | (lam_np > 1e10) | (~ok & step_small)
-            if ok.any():
-                ne = self._ne(z, X0, pr)
             c = float(np.sum(np.asarray(ne.cost)))
             history.append(c)
             prog.update(label, it, max_iter, c, float(np.max(lam_np)))

@@ -152,8 +152,13 @@ def profiled_information(ne: Normal, prior_prec):
 def lock_precision(info, P: int, rel_std: float, lock_std: float):
     """Prior precision: weak everywhere, strong along directions the information leaves with a
     relative standard deviation above ``rel_std`` (they then stay where they started instead of
-    drifting with the noise to where the log coordinates make them look determined)."""
-    ev, V = jnp.linalg.eigh(0.5 * (info + info.T))
+    drifting with the noise to where the log coordinates make them look determined).
+
+    NumPy in, NumPy out (runs once per fit, outside jit). Returns (precision, weak, eigvecs).
+    """
+    import numpy as np
+
+    ev, V = np.linalg.eigh(0.5 * (info + info.T))
     weak = ev < 1.0 / rel_std**2
-    lock = jnp.where(weak, 1.0 / lock_std**2, 0.0)
-    return jnp.eye(P, dtype=info.dtype) / PRIOR_LOG_STD**2 + (V * lock) @ V.T, weak, V
+    lock = np.where(weak, 1.0 / lock_std**2, 0.0)
+    return np.eye(P) / PRIOR_LOG_STD**2 + (V * lock) @ V.T, weak, V

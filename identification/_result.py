@@ -17,6 +17,7 @@ null: their value is the starting guess (or the prior's proportion), not an esti
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 from typing import Any
@@ -228,6 +229,24 @@ def _derived(z, refs, fixed, geo, spec, names_out):
     return jnp.stack([jnp.log(q[n]) if _is_log(n) else q[n] for n in names_out])
 
 
+@functools.partial(jax.jit, static_argnames=("spec", "names_out"))
+def _derived_and_jacobian(z, refs, fixed, geo, spec, names_out):
+    f = lambda zz: _derived(zz, refs, fixed, geo, spec, names_out)  # noqa: E731
+    return f(z), jax.jacfwd(f)(z)
+
+
+def _model_params(v: dict, geo: dict, g: float):
+    """The estimate as ModelParams (NumPy leaves), effort scale and bias left out."""
+    import mecanum_jax as mj
+
+    k = geo["R"] + geo["r"]
+    N = 2.0 * v["A"] * g / k**2
+    f = v["Nf"] / N if "Nf" in v else np.array([v[f"Nf{i}"] for i in range(1, 5)]) / N
+    b = v.get("b", np.array([v[f"b{i}"] for i in range(1, 5)]) if "b1" in v else None)
+    return mj.ModelParams(A=v["A"], B=v["B"], C=v["C"], f=f, R=geo["R"], r=geo["r"],
+                          sx=geo["sx"], sy=geo["sy"], g=g, b=b)
+
+
 def _is_log(name: str) -> bool:
     return not (name.startswith("bias") or name == "b" or (name[:1] == "b" and name[1:].isdigit()))
 
@@ -258,9 +277,8 @@ def build_results(*, solver, groups, setup, windows, model, reason, sharp, n_sub
                   any(d.effort_kind == "current" for d in gr)]
         combos = ["2A+C", "4B+C", "Nf"]
         qnames = base + extra + combos
-        fq = lambda zz: _derived(zz, refs, fixed, geo, spec, qnames)  # noqa: E731
-        qv = np.asarray(fq(z))
-        Jq = np.asarray(jax.jacfwd(fq)(z))
+        qv, Jq = _derived_and_jacobian(z, refs, fixed, geo, spec=spec, names_out=tuple(qnames))
+        qv, Jq = np.asarray(qv), np.asarray(Jq)
         covq = Jq @ cv.cov @ Jq.T
         sd = np.sqrt(np.maximum(np.diag(covq), 0.0))
         truth = _truth(gr)
@@ -307,8 +325,8 @@ def build_results(*, solver, groups, setup, windows, model, reason, sharp, n_sub
         verdict = _verdict(est, notes, model, bad, ratio, spec)
         info_dirs = _fisher_directions(cv.information, z, refs, fixed, geo, spec)
         t_win = np.stack([(win.start[w] + np.arange(win.L)) * gr[0].dt for w in range(W)])
-        v = {n: float(np.mean(np.asarray(x))) for n, x in values_of(z, refs, fixed, spec).items()}
-        p_est, _, _ = model_of({k: jnp.asarray(x) for k, x in values_of(z, refs, fixed, spec).items()}, geo)
+        v = solver.values()[gi]
+        p_est = _model_params(v, gr[0].geometry, g)
         fitd = {
             "rms_rate_error": rms, "r2": r2, "noise_std": noise, "residual_vs_noise": ratio,
             "misfit": bad, "residual_variance_ratio": cv.s2,
@@ -374,6 +392,10 @@ def _truth(group) -> dict[str, float]:
         out["4B+C"] = 4 * out["B"] + out["C"]
     if "Nf" in t0:
         out["Nf"] = float(t0["Nf"])
+    elif "A" in out and "f" in out:
+        gm = group[0].geometry
+        g = float(t0.get("g", 9.81)) if not isinstance(t0.get("g"), str) else 9.81
+        out["Nf"] = out["f"] * 2.0 * out["A"] * g / (gm["R"] + gm["r"]) ** 2  # N = 2 A g / k^2
     return out
 
 
