@@ -45,13 +45,17 @@ def node_reader(tmp_path_factory):
         for f in ("package.json", "package-lock.json"):
             shutil.copy(NODE_DIR / f, cache / f)
         try:
-            r = subprocess.run([npm, "ci", "--no-audit", "--no-fund", "--ignore-scripts"],
+            r = subprocess.run([npm, "ci", "--no-audit", "--no-fund", "--ignore-scripts",
+                                "--fetch-retries=1", "--fetch-retry-mintimeout=2000",
+                                "--fetch-retry-maxtimeout=5000"],
                                cwd=cache, capture_output=True, text=True, timeout=300)
         except subprocess.TimeoutExpired:
             pytest.skip("npm ci timed out (registry unreachable?)")
         if r.returncode != 0:
-            tail = (r.stderr or r.stdout).strip().splitlines()[-1:] or [""]
-            pytest.skip(f"npm ci failed (registry unreachable?): {tail[0]}")
+            lines = (r.stderr or r.stdout).strip().splitlines()
+            why = next((ln for ln in lines if "npm error" in ln and "log of this run" not in ln),
+                       lines[-1] if lines else "")
+            pytest.skip(f"npm ci failed (registry unreachable?): {why}")
     shutil.copy(NODE_DIR / "check.js", cache / "check.js")
 
     def run(*paths):
