@@ -145,6 +145,9 @@ def _read(path, o: ReadOptions) -> list[Log]:
     elif np.all(np.isnan(effort)):
         raise LogError(path, EFFORT_MISSING + (f" (topic {topic!r} has no effort values; pass "
                                                "effort_topic= or effort='absent')"))
+    elif np.all(effort[np.isfinite(effort)] == 0.0):
+        raise LogError(path, EFFORT_MISSING + (f" (the effort on {topic!r} is 0 in every "
+                                               "message: the driver does not report it)"))
     else:
         tau = effort * esign * (o.kt if (kind == "current" and o.kt is not None) else 1.0)
         if kind == "current" and o.kt is None:

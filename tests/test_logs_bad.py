@@ -55,6 +55,7 @@ CASES = {
         "several joints could be the front-left wheel"),
     "empty effort": (lambda f: write_joint_log(f, tau=False), EFFORT_MISSING),
     "nan effort": (_nan_effort, EFFORT_MISSING),
+    "zero effort": (lambda f: write_joint_log(f, tau=np.zeros((N, 4))), "0 in every message"),
     "nanosec >= 1e9": (_nanosec, "nanosec"),
     "backwards": (_backwards, "goes backwards"),
     "duplicate": (_duplicate, "repeats"),
@@ -69,7 +70,7 @@ CASES = {
     "wrong array length": (lambda f: write_joint_log(
         f, names=("front_left_wheel_joint", "front_right_wheel_joint", "rear_left_wheel_joint",
                   "rear_right_wheel_joint", "x"), phi=np.zeros((N, 5)), dphi=np.zeros((N, 5)),
-        tau=np.zeros((N, 5))), None),
+        tau=np.full((N, 5), 0.01)), None),
     "zero stamps and log times": (lambda f: _stamps(f, np.zeros(N), np.zeros(N)),
                                   "header.stamp is zero"),
 }
