@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-all paper lint clean
+.PHONY: demo test test-all paper data lint clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -12,10 +12,16 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[test,plot,dev]'
 	touch $(STAMP)
 
+# The main job: identify A, B, C and f from a shipped log (noisy sensors, as a robot records them).
 demo: $(STAMP)
+	mkdir -p out
+	$(BIN)/mecanum-jax identify data/multisine_paper_noisy.mcap --no-progress --json out/fit.json --plot out/fit.png
+
+paper: $(STAMP)
 	$(BIN)/mecanum-jax paper --out out/paper_check.png
 
-paper: demo
+data: $(STAMP)
+	$(BIN)/python data/generate.py
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q -m "not slow"
