@@ -23,11 +23,10 @@ from ._logs_joints import (
     read_joints,
     ros2_decoder,
 )
-from ._logs_mcap import McapFile
+from ._logs_odom import odom_on_grid, read_odometry
 from ._logs_time import choose_clock, to_grid
 
 EFFORTS = ("auto", "torque", "current", "absent")
-ODOMETRY_TYPES = ("nav_msgs/msg/Odometry", "nav_msgs/Odometry", "foxglove.Odometry")
 EFFORT_MISSING = "effort missing: this log cannot identify dynamics"
 
 
@@ -161,7 +160,7 @@ def _read(path, o: ReadOptions) -> list[Log]:
         values["tau"] = tau
     segs = to_grid(t, values, holds, resample=o.resample, max_gap=o.max_gap, path=path,
                    warnings=warnings)
-    odom = _odometry(files, o.odom_topic, path, clock, warnings)
+    odom = read_odometry(files, o.odom_topic, path, clock, warnings)
     logs = []
     for seg in segs:
         n = len(seg.values["phi"])
@@ -177,7 +176,7 @@ def _read(path, o: ReadOptions) -> list[Log]:
         logs.append(Log(
             t=tt, phi=seg.values["phi"], dphi=seg.values["dphi"], tau=seg.values.get("tau"),
             dt=seg.dt, hold=hold, geometry=_geometry(metadata), mass=_float(metadata, "mass"),
-            truth=_truth(metadata), odom=_odom_on(odom, start_ns, tt),
+            truth=_truth(metadata), odom=odom_on_grid(odom, start_ns, tt),
             joint_names=raw.names, effort_kind=kind, source=str(path), warnings=warnings,
             metadata=metadata, start_ns=start_ns, clock=clock, topic=topic))
     if not logs:
@@ -289,65 +288,3 @@ def _effort_from_topic(files, topic, path, joints, t_ns, clock):
     j = np.searchsorted(tc, t_ns, side="right") - 1
     out = np.where((j >= 0)[:, None], vc[np.clip(j, 0, None)], np.nan)
     return out
-
-
-def _odometry(files: list[McapFile], topic, path, clock, warnings):
-    """(t_ns, x, y, beta, vx, vy, w) from an Odometry topic, or None."""
-    if topic is None:
-        return None
-    try:
-        topic = find_channel(files, None if topic == "auto" else topic, path, ODOMETRY_TYPES,
-                             "odometry")
-    except LogError:
-        if topic == "auto":
-            return None
-        raise
-    parts = []  # (stamp_ns, log_ns, (n, 9): x y qx qy qz qw vx vy w)
-    for f in files:
-        for ch in channels_of(f, topic):
-            msgs = f.messages.get(ch.id)
-            if msgs is None or msgs.count == 0:
-                continue
-            log_ns = msgs.log_time.astype(np.int64)
-            if ch.message_encoding == "json":
-                import json
-
-                rows, stamps = [], []
-                for d in msgs.payloads():
-                    m = json.loads(d)
-                    ts = m["timestamp"]
-                    p, q = m["pose"]["position"], m["pose"]["orientation"]
-                    lv, av = m["linear_velocity"], m["angular_velocity"]
-                    stamps.append(ts["sec"] * 10**9 + ts["nsec"])
-                    rows.append((p["x"], p["y"], q["x"], q["y"], q["z"], q["w"], lv["x"],
-                                 lv["y"], av["z"]))
-                parts.append((np.array(stamps, np.int64), log_ns, np.array(rows, float)))
-            else:
-                from ._logs_fast import decode_odometry
-
-                sec, nsec, v = decode_odometry(msgs, ros2_decoder(f, ch, path))
-                parts.append((sec * 10**9 + nsec, log_ns, v[:, [0, 1, 3, 4, 5, 6, 43, 44, 48]]))
-    if not parts or sum(len(p[0]) for p in parts) < 2:
-        return None
-    stamp, log, a = (np.concatenate(c) for c in zip(*parts, strict=True))
-    t = stamp if clock == "header" and np.all(np.diff(stamp) > 0) else log
-    if not np.all(np.diff(t) > 0):
-        warnings.append(f"odometry on {topic!r} has non-increasing timestamps: ignored")
-        return None
-    qx, qy, qz, qw = a[:, 2], a[:, 3], a[:, 4], a[:, 5]
-    beta = np.unwrap(np.arctan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz)))
-    return t, {"x": a[:, 0], "y": a[:, 1], "beta": beta, "vx": a[:, 6], "vy": a[:, 7],
-               "w": a[:, 8]}
-
-
-def _odom_on(odom, start_ns, tt):
-    """Odometry interpolated onto the log's grid (NaN more than one period outside it)."""
-    if odom is None:
-        return None
-    t_ns, vals = odom
-    tq = (t_ns - start_ns) * 1e-9
-    dt = tt[1] - tt[0] if len(tt) > 1 else 0.0
-    outside = (tt < tq[0] - dt) | (tt > tq[-1] + dt)
-    if np.all(outside):
-        return None
-    return {k: np.where(outside, np.nan, np.interp(tt, tq, v)) for k, v in vals.items()}

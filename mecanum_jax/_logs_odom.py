@@ -1,0 +1,81 @@
+"""Odometry topics (nav_msgs/msg/Odometry in CDR, foxglove.Odometry in JSON) on a log's grid.
+
+The pose gives x, y and the yaw beta (unwrapped); the twist is the body-frame velocity
+(vx, vy, w), as our writer and ROS 2's odometry convention put it.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from ._logs_errors import LogError
+from ._logs_joints import channels_of, find_channel, ros2_decoder
+from ._logs_mcap import McapFile
+
+ODOMETRY_TYPES = ("nav_msgs/msg/Odometry", "nav_msgs/Odometry", "foxglove.Odometry")
+
+
+def read_odometry(files: list[McapFile], topic, path, clock, warnings):
+    """``(t_ns, {x, y, beta, vx, vy, w})`` from an Odometry topic, or None.
+
+    ``topic`` 'auto' takes ``/odom`` or the only odometry topic (None if there is none);
+    None skips odometry; a named topic must exist.
+    """
+    if topic is None:
+        return None
+    try:
+        topic = find_channel(files, None if topic == "auto" else topic, path, ODOMETRY_TYPES,
+                             "odometry")
+    except LogError:
+        if topic == "auto":
+            return None
+        raise
+    parts = []  # (stamp_ns, log_ns, (n, 9): x y qx qy qz qw vx vy w)
+    for f in files:
+        for ch in channels_of(f, topic):
+            msgs = f.messages.get(ch.id)
+            if msgs is None or msgs.count == 0:
+                continue
+            log_ns = msgs.log_time.astype(np.int64)
+            if ch.message_encoding == "json":
+                rows, stamps = [], []
+                for d in msgs.payloads():
+                    m = json.loads(d)
+                    ts = m["timestamp"]
+                    p, q = m["pose"]["position"], m["pose"]["orientation"]
+                    lv, av = m["linear_velocity"], m["angular_velocity"]
+                    stamps.append(ts["sec"] * 10**9 + ts["nsec"])
+                    rows.append((p["x"], p["y"], q["x"], q["y"], q["z"], q["w"], lv["x"],
+                                 lv["y"], av["z"]))
+                parts.append((np.array(stamps, np.int64), log_ns, np.array(rows, float)))
+            else:
+                from ._logs_fast import decode_odometry
+
+                sec, nsec, v = decode_odometry(msgs, ros2_decoder(f, ch, path))
+                parts.append((sec * 10**9 + nsec, log_ns, v[:, [0, 1, 3, 4, 5, 6, 43, 44, 48]]))
+    if not parts or sum(len(p[0]) for p in parts) < 2:
+        return None
+    stamp, log, a = (np.concatenate(c) for c in zip(*parts, strict=True))
+    t = stamp if clock == "header" and np.all(np.diff(stamp) > 0) else log
+    if not np.all(np.diff(t) > 0):
+        warnings.append(f"odometry on {topic!r} has non-increasing timestamps: ignored")
+        return None
+    qx, qy, qz, qw = a[:, 2], a[:, 3], a[:, 4], a[:, 5]
+    beta = np.unwrap(np.arctan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz)))
+    return t, {"x": a[:, 0], "y": a[:, 1], "beta": beta, "vx": a[:, 6], "vy": a[:, 7],
+               "w": a[:, 8]}
+
+
+def odom_on_grid(odom, start_ns, tt):
+    """Odometry interpolated onto the log's grid (NaN more than one period outside it)."""
+    if odom is None:
+        return None
+    t_ns, vals = odom
+    tq = (t_ns - start_ns) * 1e-9
+    dt = tt[1] - tt[0] if len(tt) > 1 else 0.0
+    outside = (tt < tq[0] - dt) | (tt > tq[-1] + dt)
+    if np.all(outside):
+        return None
+    return {k: np.where(outside, np.nan, np.interp(tt, tq, v)) for k, v in vals.items()}
