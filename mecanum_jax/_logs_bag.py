@@ -63,6 +63,9 @@ def bag_files(path: str | os.PathLike) -> list[pathlib.Path]:
             raise LogError(p, f"bag lists files that are missing: {', '.join(missing)}")
     else:
         files = sorted(p.glob("*.mcap"), key=_natural)
+        if len(files) > 1 and not meta.is_file():
+            raise LogError(p, f"directory holds {len(files)} .mcap files but no metadata.yaml, "
+                              "so it is not one rosbag2 bag; pass one file")
     if not files:
         raise LogError(p, "directory holds no .mcap files (not a rosbag2 MCAP bag)")
     return files

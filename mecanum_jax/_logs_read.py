@@ -152,6 +152,8 @@ def _read(path, o: ReadOptions) -> list[Log]:
         if kind == "current" and o.kt is None:
             warnings.append("effort holds motor current: tau is in A (pass kt to convert)")
     phi, dphi = _fill_missing_kinematics(phi, dphi, t_ns, path, warnings)
+    if not np.nanmax(np.abs(dphi), initial=0.0) > 0:
+        warnings.append("the wheels never move (every rate is 0)")
     _check_signs(phi, dphi, t_ns, warnings)
     t = (t_ns - t_ns[0]) * 1e-9
     values = {"phi": phi, "dphi": dphi}

@@ -221,6 +221,11 @@ def test_bag_directory_of_split_files(tmp_path):
     (bag / "bag_1.mcap").unlink()
     with pytest.raises(LogError, match="missing: bag_1.mcap"):
         read_log(bag)
+    (bag / "metadata.yaml").unlink()
+    with pytest.raises(LogError, match="2 .mcap files but no metadata.yaml"):
+        read_log(bag)
+    (bag / "bag_2.mcap").unlink()
+    np.testing.assert_array_equal(read_log(bag).phi, phi[:400])  # one file: read it
     shutil.rmtree(bag)
     bag.mkdir()
     with pytest.raises(LogError, match="no .mcap files"):
