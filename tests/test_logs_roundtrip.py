@@ -156,3 +156,67 @@ def test_write_is_atomic(tmp_path, run, monkeypatch):
     monkeypatch.undo()
     write_log(f, traj, mj.ModelParams.paper())
     assert os.listdir(tmp_path) == ["a.mcap"]
+
+
+def _channel_from_rows(tmp_path, rows):
+    from mcap.writer import Writer
+
+    from mecanum_jax._logs_msgdefs import JOINT_STATE, msgdef
+
+    f = tmp_path / "rows.mcap"
+    with open(f, "wb") as fh:
+        w = Writer(fh)
+        w.start("ros2", "test")
+        sid = w.register_schema(JOINT_STATE, "ros2msg", msgdef(JOINT_STATE).encode())
+        cid = w.register_channel("/joint_states", "cdr", sid)
+        for j, r in enumerate(rows):
+            w.add_message(cid, 10**18 + j * 5_000_000, r, 10**18 + j * 5_000_000, j)
+        w.finish()
+    m = scan(f)
+    return m.messages[cid]
+
+
+def test_fast_decoder_padding_and_mixed_layouts(tmp_path):
+    """Trailing middleware padding, varying frame ids and a corrupt message in one channel:
+    the fast path templates each layout, the generic decoder takes what it cannot."""
+    from mcap_ros2._dynamic import generate_dynamic
+
+    from mecanum_jax import _logs_cdr as cdr
+    from mecanum_jax._logs_msgdefs import JOINT_STATE, msgdef
+
+    names = ("fl", "fr", "rl", "rr")
+    rng = np.random.default_rng(0)
+    n = 30
+    pos, vel, eff = rng.normal(size=(3, n, 4))
+    ns = 10**18 + 5_000_000 * np.arange(n)
+    a = cdr.joint_state(names).fill(n, stamp=ns, position=pos, velocity=vel, effort=eff)
+    b = cdr.joint_state(names, frame_id="base").fill(n, stamp=ns, position=pos, velocity=vel,
+                                                     effort=eff)
+    rows = []
+    for j in range(n):
+        r = (a if j % 3 else b)[j].tobytes()
+        rows.append(r + b"\x00\x00" if j % 2 else r)  # some with 2 bytes of padding
+    msgs = _channel_from_rows(tmp_path, rows)
+    dec = generate_dynamic(JOINT_STATE, msgdef(JOINT_STATE))[JOINT_STATE]
+    calls = []
+
+    def generic(data):
+        calls.append(1)
+        return dec(data)
+
+    (g,) = decode_joint_states(msgs, generic)
+    assert not calls  # every layout templated
+    np.testing.assert_array_equal(g.position, pos)
+    np.testing.assert_array_equal(g.effort, eff)
+    np.testing.assert_array_equal(g.index, np.arange(n))
+    # a message the template parser cannot take goes to the generic decoder
+    rows[7] = rows[7][:4] + b"\x00" * 4 + rows[7][8:]  # stamp changed only: still fast
+    bad = bytearray(rows[11])
+    bad[12:16] = (999).to_bytes(4, "little")  # frame_id length runs past the end
+    rows[11] = bytes(bad)
+    msgs = _channel_from_rows(tmp_path, rows)
+    with pytest.raises(Exception):  # noqa: B017 - the generic decoder's own error
+        decode_joint_states(msgs, generic)
+    assert calls
+    with pytest.raises(ValueError, match="fast decoder does not handle"):
+        decode_joint_states(msgs, None)
