@@ -1,9 +1,28 @@
 """MCAP robot logs: write simulated runs as ROS 2 / Foxglove logs, read real and simulated ones.
 
-``from mecanum_jax.logs import write_log, read_log``. This is the only public module that
-imports ``mcap`` (``import mecanum_jax`` does not). See :func:`write_log`, :func:`read_log`,
-:func:`simulate_log` and :func:`inspect_log`; bad input raises :class:`LogError`, a
-``ValueError`` whose message names the file and the problem.
+This is the only public module that uses ``mcap`` (``import mecanum_jax`` does not import it,
+and even this module imports it lazily). Bad input raises :class:`LogError`, a ``ValueError``
+whose one-line message names the file and the problem.
+
+Example::
+
+    import jax
+    jax.config.update("jax_enable_x64", True)
+    from mecanum_jax.logs import Sensor, read_log, simulate_log
+
+    path, traj = simulate_log("run.mcap", excitation="multisine", duration=20.0, rate=200.0,
+                              model="paper", sensor=Sensor.realistic(), seed=0)
+    log = read_log("run.mcap")          # or a rosbag2 bag directory
+    log.phi, log.dphi, log.tau, log.dt  # (T, 4) arrays in wheel order 1 FL, 2 FR, 3 RL, 4 RR
+    log.hold, log.truth, log.geometry   # from the metadata ('zoh', {'A': ...}, {'R': ...})
+
+From the shell: ``mecanum-jax simulate --excitation multisine --out run.mcap`` and
+``mecanum-jax log-info run.mcap``.
+
+Writing: :func:`write_log` (a :class:`~mecanum_jax.Trajectory`, or a batch to one file per
+robot), :func:`simulate_log` (excite, integrate, write), :class:`Sensor` (realism).
+Reading: :func:`read_log`, :func:`read_log_segments` (split at gaps), :func:`inspect_log`
+(what ``log-info`` prints), :func:`wheel_of` (joint-name recognition).
 """
 
 from ._log_types import Log as Log
