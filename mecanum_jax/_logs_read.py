@@ -151,6 +151,7 @@ def _read(path, o: ReadOptions) -> list[Log]:
         tau = effort * esign * (o.kt if (kind == "current" and o.kt is not None) else 1.0)
         if kind == "current" and o.kt is None:
             warnings.append("effort holds motor current: tau is in A (pass kt to convert)")
+    phi, dphi, tau = _implausible_to_nan(phi, dphi, tau, warnings)
     phi, dphi = _fill_missing_kinematics(phi, dphi, t_ns, path, warnings)
     if not np.nanmax(np.abs(dphi), initial=0.0) > 0:
         warnings.append("the wheels never move (every rate is 0)")
@@ -216,6 +217,26 @@ def _truth(md) -> dict | None:
             out[k] = vals[0] if len(vals) == 1 else np.array(vals)
         except ValueError:
             out[k] = v
+    return out
+
+
+_LIMITS = {"wheel angle": 1e9, "wheel rate": 1e4, "effort": 1e6}  # [rad], [rad/s], [N m or A]
+
+
+def _implausible_to_nan(phi, dphi, tau, warnings):
+    """Samples beyond any physical robot's range (corrupt data) become NaN, i.e. dropped."""
+    out = []
+    for (name, lim), a in zip(_LIMITS.items(), (phi, dphi, tau), strict=True):
+        if a is None:
+            out.append(a)
+            continue
+        with np.errstate(invalid="ignore"):
+            bad = np.abs(a) > lim
+        if np.any(bad):
+            warnings.append(f"{int(bad.any(axis=1).sum())} sample(s) with a {name} beyond "
+                            f"{lim:g} treated as dropped")
+            a = np.where(bad, np.nan, a)
+        out.append(a)
     return out
 
 

@@ -159,3 +159,14 @@ def test_partial_nan_samples_are_gaps(tmp_path):
     write_joint_log(f, n=N, tau=tau)
     with pytest.raises(LogError, match="2 segments"):
         read_log(f, min_duration=0.4)
+
+
+def test_implausible_values_are_dropped(tmp_path):
+    _, phi, dphi, tau = write_joint_log(tmp_path / "ref.mcap", n=N)
+    dphi = dphi.copy()
+    dphi[50, 2] = 1e300  # a flipped exponent bit
+    f = tmp_path / "x.mcap"
+    write_joint_log(f, n=N, dphi=dphi)
+    lg = read_log(f)
+    assert any("wheel rate beyond" in w for w in lg.warnings)
+    assert np.all(np.abs(lg.dphi) < 10)

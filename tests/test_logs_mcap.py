@@ -133,6 +133,25 @@ def test_every_flipped_bit_detected_or_harmless(good_file, tmp_path):
     assert detected >= 0.9 * len(positions)
 
 
+def test_flipped_bits_without_crcs_never_crash(good_file, tmp_path):
+    """As in a rosbag2 file with zero CRCs: damage is an error line or changed numbers."""
+    data = good_file.read_bytes()
+    rng = np.random.default_rng(1)
+    outcomes = set()
+    for pos in rng.integers(0, len(data), 300):
+        bad = bytearray(data)
+        bad[pos] ^= 1 << int(rng.integers(0, 8))
+        f = tmp_path / "flip.mcap"
+        f.write_bytes(bytes(bad))
+        try:
+            read_log(f, validate_crcs=False)
+            outcomes.add("read")
+        except LogError as e:
+            assert "\n" not in str(e)
+            outcomes.add("error")
+    assert outcomes == {"read", "error"}
+
+
 def test_crc_mismatch_named(good_file, tmp_path):
     data = bytearray(good_file.read_bytes())
     data[len(data) // 3] ^= 0x10  # inside the (compressed) chunk
