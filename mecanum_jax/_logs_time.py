@@ -93,7 +93,8 @@ def to_grid(t, values, holds, *, resample, max_gap, path, warnings) -> list[Segm
     if n_bad:
         warnings.append(f"{n_bad} sample(s) with NaN/inf values treated as dropped")
     t_all = t
-    t, values = t[good], {k: v[good] for k, v in values.items()}
+    if n_bad:
+        t, values = t[good], {k: v[good] for k, v in values.items()}
     dt = _period(t_all, path)
     # slot numbers counted step by step (robust to a slightly wrong median period), then the
     # period refined by least squares on them (exact stamps give dt exactly)
@@ -139,7 +140,8 @@ def to_grid(t, values, holds, *, resample, max_gap, path, warnings) -> list[Segm
         grid = np.arange(n, dtype=float)
         out = {}
         if mode == "snap" and n == len(idx):  # no missing slot: the samples are the grid
-            segs.append(Segment(float(t[idx[0]] - t[0]), dt, {k: v[idx] for k, v in values.items()}))
+            sl = slice(int(idx[0]), int(idx[-1]) + 1)
+            segs.append(Segment(float(t[idx[0]] - t[0]), dt, {k: v[sl] for k, v in values.items()}))
             continue
         for name, v in values.items():
             v = v[idx]
