@@ -6,12 +6,17 @@ import numpy as np
 import pytest
 from _logs_util import START, wheel_signals, write_joint_log
 from mcap.writer import Writer
+from mcap_ros2._dynamic import serialize_dynamic
 
 from mecanum_jax import _logs_cdr as cdr
 from mecanum_jax._logs_msgdefs import JOINT_STATE, msgdef
 from mecanum_jax.logs import LogError, read_log, read_log_segments, wheel_of
 
 N = 400
+FLOAT64_MULTI_ARRAY = (
+    "std_msgs/MultiArrayLayout layout\nfloat64[] data\n" + "=" * 80
+    + "\nMSG: std_msgs/MultiArrayLayout\nstd_msgs/MultiArrayDimension[] dim\nuint32 data_offset\n"
+    + "=" * 80 + "\nMSG: std_msgs/MultiArrayDimension\nstring label\nuint32 size\nuint32 stride\n")
 
 
 @pytest.mark.parametrize("names", [
@@ -113,12 +118,14 @@ def _write_with_command_topic(f, kind):
         w.start("ros2", "test")
         sid = w.register_schema(JOINT_STATE, "ros2msg", msgdef(JOINT_STATE).encode())
         cid = w.register_channel("/joint_states", "cdr", sid)
-        if kind == "multiarray":
-            text = ("float64[] data\n")  # a minimal Float64MultiArray-like definition
-            sid2 = w.register_schema("std_msgs/msg/Float64MultiArray", "ros2msg", text.encode())
-            cmd = cdr.Template()
-            cmd.f64("data", 4, sequence=True)
-            crows = cmd.fill(N, data=tau)
+        if kind == "multiarray":  # what ros2_control's forward command controllers publish
+            sid2 = w.register_schema("std_msgs/msg/Float64MultiArray", "ros2msg",
+                                     FLOAT64_MULTI_ARRAY.encode())
+            enc = serialize_dynamic("std_msgs/msg/Float64MultiArray", FLOAT64_MULTI_ARRAY)[
+                "std_msgs/msg/Float64MultiArray"]
+            crows = [np.frombuffer(bytes(enc({"layout": {"dim": [], "data_offset": 0},
+                                              "data": tau[j].tolist()})), np.uint8)
+                     for j in range(N)]
         else:
             sid2 = sid
             crows = cdr.joint_state(("rr_wheel", "rl_wheel", "fr_wheel", "fl_wheel")).fill(
