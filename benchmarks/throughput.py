@@ -219,7 +219,6 @@ def c_case(exe, b, n_steps, tmp, threads, repeats):
 # --------------------------------------------------------------------------- solve_ivp
 def ivp_case(model, duration, n_robots=2):
     """Per-robot solve_ivp at the tolerance matching RK4 dt=1e-3; returns a dict."""
-    import jax
     import jax.numpy as jnp
     import numpy as np
     from scipy.integrate import solve_ivp
@@ -257,7 +256,7 @@ def ivp_case(model, duration, n_robots=2):
             t0 = time.perf_counter()
             errs, nfev = [], 0
             for r in range(n_robots):
-                sol = solve_ivp(lambda t, y: fn(y, tau_np(t, r)), (0.0, duration), np.zeros(11),
+                sol = solve_ivp(lambda t, y, r=r: fn(y, tau_np(t, r)), (0.0, duration), np.zeros(11),
                                 method=method, rtol=rtol, atol=rtol * 1e-3)
                 errs.append(math.hypot(sol.y[8, -1] - ref[r, 0], sol.y[9, -1] - ref[r, 1]))
                 nfev += sol.nfev
@@ -417,14 +416,16 @@ def main(argv=None):
                     res["rows"].append(row)
                     print(f"{label:<28}{dtype_name:<9}{model:<9}{b:>9}{n:>7}{comp:>11.2f}"
                           f"{row['msteps']:>17.2f}", flush=True)
-                if (dtype_name, model) in c_exes and b >= 10_000:
-                    c_s, c_final = c_case(c_exes[(dtype_name, model)], b, n, tmp, threads, repeats)
+                for th in sorted({threads, 1}, reverse=True):
+                    if (dtype_name, model) not in c_exes or b < 10_000:
+                        break
+                    c_s, c_final = c_case(c_exes[(dtype_name, model)], b, n, tmp, th, repeats)
                     jf = np.asarray([jax_final.x_S[0], jax_final.y_S[0], jax_final.beta[0],
                                      jax_final.dphi[0, 0], jax_final.x_S[-1], jax_final.y_S[-1],
                                      jax_final.beta[-1], jax_final.dphi[-1, 0]], float)
                     agree = float(np.max(np.abs(jf - np.asarray(c_final)) / (np.abs(jf) + 1e-6)))
-                    row = dict(impl=f"C {threads} threads", dtype=dtype_name, model=model, B=b,
-                               steps=n, run_s=c_s, msteps=b * n / c_s / 1e6, rel_diff_vs_jax=agree)
+                    row = dict(impl=f"C {th} thread{'s' if th > 1 else ''}", dtype=dtype_name,
+                               model=model, B=b, steps=n, run_s=c_s, msteps=b * n / c_s / 1e6, rel_diff_vs_jax=agree)
                     res["rows"].append(row)
                     print(f"{row['impl']:<28}{dtype_name:<9}{model:<9}{b:>9}{n:>7}{'':>11}"
                           f"{row['msteps']:>17.2f}   (final state vs JAX: rel diff {agree:.1e})",
