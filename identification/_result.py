@@ -28,7 +28,7 @@ import numpy as np
 
 from . import _lm
 from ._model import LOG_PARAMS, model_of, values_of
-from ._uncertainty import Z95, covariance, interval
+from ._uncertainty import Z95, covariance, interval, t_quantile
 from ._verdict import (
     IDENTIFIED_REL_STD,
     excitation_notes,
@@ -284,6 +284,7 @@ def build_results(*, solver, groups, setup, windows, model, reason, sharp, n_sub
         truth = _truth(gr)
         fixed_q = _fixed_quantities(spec, st)
         rel_ids = _identifiability(cv, Jq, qnames, spec, refs)
+        q95 = t_quantile(0.975, cv.t_dof)
         est = {}
         for i, n in enumerate(qnames):
             lg = _is_log(n)
@@ -298,7 +299,7 @@ def build_results(*, solver, groups, setup, windows, model, reason, sharp, n_sub
             else:
                 std = float(sd[i])
             if ident:
-                est[n] = Estimate(val, std, interval(val, float(sd[i]) if lg else None, std, lg), True,
+                est[n] = Estimate(val, std, interval(val, float(sd[i]) if lg else None, std, lg, q95), True,
                                   truth.get(n), rel_std=rel)
             else:
                 est[n] = Estimate(val, None, None, False, truth.get(n), rel_std=rel)

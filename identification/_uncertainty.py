@@ -17,8 +17,12 @@ exact Jacobian ``J = [J_g, J_l]`` (global parameters, window start states):
   per parameter the sandwich is too noisy and the naive covariance is inflated by the
   residuals' integrated autocorrelation (Bartlett-weighted, within windows) instead.
 
+The cluster scores are the CR3 (jackknife) ones, each window's score with its own leverage
+removed, which undoes most of the sandwich's known downward bias with few clusters.
+
 Intervals: positive parameters are fitted in log coordinates, so their 95% intervals are
-``value * exp(+-1.96 std_log)``; signed ones ``value +- 1.96 std``.
+``value * exp(+-q std_log)``; signed ones ``value +- q std``; ``q`` is Student's t quantile
+with W - 1 degrees of freedom for the cluster-robust covariance (W windows), else 1.96.
 """
 
 from __future__ import annotations
@@ -54,6 +58,7 @@ class Covariance:
     rho1: float
     method: str
     inflation: np.ndarray
+    t_dof: int = 10**9
 
 
 def covariance(r: np.ndarray, J: np.ndarray, pad: np.ndarray, P: int, n_obs: int) -> Covariance:
@@ -80,10 +85,15 @@ def covariance(r: np.ndarray, J: np.ndarray, pad: np.ndarray, P: int, n_obs: int
     den = np.sum(r3**2)
     rho1 = float(np.sum(r3[:, 1:] * r3[:, :-1]) / den) if den > 0 else 0.0
     if W >= MIN_CLUSTERS_PER_PARAM * P and W > 1:
+        # CR3 (jackknife) scores: each window's score with its own leverage removed,
+        # J~_w^T (I - J~_w S^-1 J~_w^T)^-1 r_w = S (S - A_w)^-1 g_w by Woodbury (A_w = J~_w^T J~_w)
         g = np.einsum("wnp,wn->wp", Jt, r)
-        meat = g.T @ g * W / (W - 1)
+        A = np.einsum("wnp,wnq->wpq", Jt, Jt)
+        Sp = S + prior * s2
+        g3 = np.einsum("pq,wq->wp", Sp, np.linalg.solve(Sp[None] - A, g[..., None])[..., 0])
+        meat = g3.T @ g3 * (W - 1) / W
         cov = Sinv @ meat @ Sinv
-        method = "cluster-robust"
+        method = "cluster-robust (CR3 jackknife)"
     else:
         L = r3.shape[1]
         rhos = [np.sum(r3[:, k:] * r3[:, :-k]) / den if den > 0 else 0.0 for k in range(1, L)]
@@ -94,13 +104,27 @@ def covariance(r: np.ndarray, J: np.ndarray, pad: np.ndarray, P: int, n_obs: int
     D = np.sqrt(np.maximum(1.0, d_n / np.maximum(d_c, 1e-300)))
     cov = cov * np.outer(D, D)
     return Covariance(cov, cov_naive, S / s2 if s2 > 0 else S, s2, dof, rho1, method,
-                      np.diag(cov) / np.maximum(d_n, 1e-300))
+                      np.diag(cov) / np.maximum(d_n, 1e-300),
+                      W - 1 if method.startswith("cluster") else max(dof, 1))
 
 
-def interval(value: float, std_log: float | None, std: float | None, log: bool) -> list[float] | None:
-    """95% interval: log-normal for positive parameters, normal for signed ones."""
+def t_quantile(p: float, dof: float) -> float:
+    """Quantile of Student's t (Cornish-Fisher expansion about the normal; < 1e-3 off for
+    dof >= 5, exact as dof -> infinity)."""
+    from statistics import NormalDist
+
+    z = NormalDist().inv_cdf(p)
+    v = float(dof)
+    return (z + (z**3 + z) / (4 * v) + (5 * z**5 + 16 * z**3 + 3 * z) / (96 * v**2)
+            + (3 * z**7 + 19 * z**5 + 17 * z**3 - 15 * z) / (384 * v**3))
+
+
+def interval(value: float, std_log: float | None, std: float | None, log: bool,
+             q: float = Z95) -> list[float] | None:
+    """95% interval (``q`` the two-sided quantile): log-normal for positive parameters,
+    normal for signed ones."""
     if log and std_log is not None and np.isfinite(std_log):
-        return [value * float(np.exp(-Z95 * std_log)), value * float(np.exp(Z95 * std_log))]
+        return [value * float(np.exp(-q * std_log)), value * float(np.exp(q * std_log))]
     if not log and std is not None and np.isfinite(std):
-        return [value - Z95 * std, value + Z95 * std]
+        return [value - q * std, value + q * std]
     return None
