@@ -117,6 +117,9 @@ def add_parser(sub) -> None:
     s.add_argument("--encoding", choices=("cdr", "json"), default="cdr")
     s.add_argument("--joints", type=_names, metavar="FL,FR,RL,RR", help="wheel joint names")
     s.add_argument("--kt", type=float, help="log motor current tau/kt instead of torque")
+    s.add_argument("--robots", type=int, default=1,
+                   help="simulate N robots (seeds SEED..SEED+N-1), one file each: FILE_<i>.mcap, "
+                   "or FILE may contain {i}")
     s.add_argument("--out", type=pathlib.Path, required=True, metavar="FILE.mcap")
     s.set_defaults(func=run_simulate)
 
@@ -219,15 +222,24 @@ def run_simulate(args) -> int:
         if not args.kt > 0:
             raise ValueError(f"--kt must be positive, got {args.kt}")
         opts["kt"] = args.kt
-    out, traj = simulate_log(
-        args.out, excitation=args.excitation, duration=args.duration, rate=args.rate,
-        substeps=args.substeps, model=args.model, params=p, seed=args.seed,
-        amplitude=args.amplitude, hold=args.hold, smoothing=args.smoothing, sensor=_sensor(args),
-        encoding=args.encoding,
-        **opts)
-    n = len(traj.t)
-    print(f"wrote {out}: {n} samples at {args.rate:g} Hz ({args.duration:g} s), {args.excitation} "
-          f"excitation, {args.model} model, {args.encoding}, noise {args.noise}")
+    if args.robots < 1:
+        raise ValueError(f"--robots must be >= 1, got {args.robots}")
+    if args.robots == 1 and "{i" not in args.out.name:
+        outs = [args.out]
+    else:
+        from ._logs_write import _batch_paths
+
+        outs = _batch_paths(args.out, args.robots)
+    sensor = _sensor(args)
+    for i, path in enumerate(outs):
+        out, traj = simulate_log(
+            path, excitation=args.excitation, duration=args.duration, rate=args.rate,
+            substeps=args.substeps, model=args.model, params=p, seed=args.seed + i,
+            amplitude=args.amplitude, hold=args.hold, smoothing=args.smoothing, sensor=sensor,
+            encoding=args.encoding, **opts)
+        print(f"wrote {out}: {len(traj.t)} samples at {args.rate:g} Hz ({args.duration:g} s), "
+              f"{args.excitation} excitation, {args.model} model, {args.encoding}, noise "
+              f"{args.noise}, seed {args.seed + i}")
     return 0
 
 

@@ -9,7 +9,7 @@ import pytest
 
 import mecanum_jax as mj
 from mecanum_jax import cli
-from mecanum_jax.logs import read_log
+from mecanum_jax.logs import read_log, write_log
 
 
 def test_simulate_then_log_info(tmp_path, capsys):
@@ -117,3 +117,29 @@ def test_simulate_rejects_bad_numbers(tmp_path, capsys):
     rc = cli.main(["simulate", "--drop", "1.5", "--out", str(tmp_path / "x.mcap")])
     assert rc == 2 and "--drop" in capsys.readouterr().err
     assert not np.any([p.name.endswith(".part") for p in tmp_path.iterdir()])
+
+
+def test_simulate_several_robots(tmp_path, capsys):
+    rc = cli.main(["simulate", "--robots", "2", "--duration", "1.2", "--seed", "7",
+                   "--out", str(tmp_path / "fleet.mcap")])
+    assert rc == 0
+    a, b = (read_log(tmp_path / f"fleet_{i}.mcap") for i in range(2))
+    assert (a.truth["seed"], b.truth["seed"]) == (7.0, 8.0)
+    assert not np.array_equal(a.tau, b.tau)  # different excitations
+    assert cli.main(["simulate", "--robots", "0", "--out", str(tmp_path / "x.mcap")]) == 2
+
+
+def test_float32_trajectory_round_trip(tmp_path):
+    """A float32 simulation (Monte Carlo style) is written and read back as float64 exactly."""
+    import jax
+
+    tau = 0.05 * np.sin(np.arange(301)[:, None] / 30.0 + np.arange(4))
+    traj = mj.simulate(mj.ModelParams.paper(), mj.State.zeros(), tau, 0.005, 300,
+                       sample_dt=0.005)
+    t32 = jax.tree.map(lambda x: x.astype(np.float32), traj)
+    f = tmp_path / "f32.mcap"
+    write_log(f, t32, mj.ModelParams.paper())
+    lg = read_log(f)
+    assert lg.phi.dtype == np.float64
+    np.testing.assert_array_equal(lg.phi, np.asarray(t32.phi, np.float64))
+    assert lg.dt == pytest.approx(0.005, rel=1e-6)
