@@ -207,11 +207,16 @@ def _geometry(md) -> dict[str, float] | None:
 
 
 def _truth(md) -> dict | None:
+    """The ``simulation`` record: numbers as floats (comma lists as arrays, e.g. a per-wheel
+    f), 'None' as None, other text as is."""
     sim = md.get("simulation")
     if not sim:
         return None
     out = {}
     for k, v in sim.items():
+        if v == "None":
+            out[k] = None
+            continue
         try:
             vals = [float(x) for x in v.split(",")]
             out[k] = vals[0] if len(vals) == 1 else np.array(vals)

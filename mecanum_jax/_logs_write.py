@@ -61,7 +61,7 @@ def _robot_metadata(p, joint_names, effort: str) -> dict[str, str]:
 
 
 def _simulation_metadata(p, model, hold, kt, sensor: Sensor, extra) -> dict[str, str]:
-    out = {"A": _num(p.A), "B": _num(p.B), "C": _num(p.C), "f": _num(p.f),
+    out = {"A": _num(p.A), "B": _num(p.B), "C": _num(p.C), "f": _num(p.f), "g": _num(p.g),
            "model": str(model), "hold": str(hold), "generator": "mecanum-jax"}
     if getattr(p, "b", None) is not None:
         out["b"] = _num(p.b)
