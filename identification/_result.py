@@ -251,11 +251,22 @@ def _is_log(name: str) -> bool:
     return not (name.startswith("bias") or name == "b" or (name[:1] == "b" and name[1:].isdigit()))
 
 
-def build_results(*, solver, groups, setup, windows, model, reason, sharp, n_sub, hold, warnings,
+def build_results(**kwargs) -> list[FitResult]:
+    """Estimates, intervals, verdict and metrics of every group (see :class:`FitResult`)."""
+    with np.errstate(all="ignore"):  # degenerate fits (a misfit model) give inf stds: fine
+        return _build_results(**kwargs)
+
+
+def _build_results(*, solver, groups, setup, windows, model, reason, sharp, n_sub, hold, warnings,
                   history, g, elapsed, method, excitation) -> list[FitResult]:
     pr = solver._problem(sharp)
     r_all, J_all = solver._lin(solver.z, solver.X0, pr)
     r_all, J_all = np.asarray(r_all), np.asarray(J_all)
+    if not np.all(np.isfinite(J_all)):
+        warnings = warnings + ["the Jacobian is not finite at the solution (parameters at extreme "
+                               "values): its non-finite entries count as no information"]
+        J_all = np.nan_to_num(J_all, nan=0.0, posinf=0.0, neginf=0.0)
+    r_all = np.nan_to_num(r_all, nan=0.0, posinf=0.0, neginf=0.0)
     spec = solver.spec
     P = len(spec.names)
     out = []
@@ -279,7 +290,9 @@ def build_results(*, solver, groups, setup, windows, model, reason, sharp, n_sub
         qnames = base + extra + combos
         qv, Jq = _derived_and_jacobian(z, refs, fixed, geo, spec=spec, names_out=tuple(qnames))
         qv, Jq = np.asarray(qv), np.asarray(Jq)
-        covq = Jq @ cv.cov @ Jq.T
+        Jq = np.nan_to_num(Jq)
+        covq = Jq @ np.nan_to_num(cv.cov, nan=np.inf) @ Jq.T if np.all(np.isfinite(cv.cov)) else (
+            np.full((len(qnames), len(qnames)), np.inf))
         sd = np.sqrt(np.maximum(np.diag(covq), 0.0))
         truth = _truth(gr)
         fixed_q = _fixed_quantities(spec, st)
@@ -360,7 +373,7 @@ def _identifiability(cv, Jq, qnames, spec, refs) -> np.ndarray:
     at their start) treated as unknown (its variance the weak prior's): a quantity is
     identified only if it does not lean on such a direction.
     """
-    S = np.asarray(cv.information) * cv.s2  # whitened Gauss-Newton information, data only
+    S = np.nan_to_num(np.asarray(cv.information) * cv.s2)  # whitened information, data only
     info = S / max(cv.s2, 1.0)
     ev, V = np.linalg.eigh(0.5 * (info + info.T))
     weak = ev < 1.0 / _lm.LOCK_REL_STD**2

@@ -71,14 +71,16 @@ def covariance(r: np.ndarray, J: np.ndarray, pad: np.ndarray, P: int, n_obs: int
     Jg, Jl = J[..., :P], J[..., P:]
     nx = Jl.shape[-1]
     Hll = np.einsum("wnp,wnq->wpq", Jl, Jl) + pad[:, None, None] * np.eye(nx)
-    proj = np.linalg.solve(Hll, np.einsum("wnp,wnq->wpq", Jl, Jg))  # (W, nx, P)
+    rhs = np.einsum("wnp,wnq->wpq", Jl, Jg)
+    proj = np.einsum("wxy,wyp->wxp", np.linalg.pinv(Hll, hermitian=True), rhs)  # (W, nx, P)
     Jt = Jg - np.einsum("wnx,wxp->wnp", Jl, proj)
     S = np.einsum("wnp,wnq->pq", Jt, Jt)
     W = int(round(np.sum(1 - pad)))
     dof = max(n_obs - P - W * nx, 1)
     s2 = float(np.sum(r**2) / dof)
     prior = np.eye(P) / PRIOR_LOG_STD**2
-    Sinv = np.linalg.inv(S + prior * s2)
+    S = np.where(np.isfinite(S), S, 0.0)
+    Sinv = np.linalg.pinv(S + prior * s2, hermitian=True)
     cov_naive = s2 * Sinv
     # lag-1 autocorrelation within windows (per wheel channel, residuals stored (L, 4) per window)
     r3 = r.reshape(r.shape[0], -1, 4)
@@ -90,10 +92,18 @@ def covariance(r: np.ndarray, J: np.ndarray, pad: np.ndarray, P: int, n_obs: int
         g = np.einsum("wnp,wn->wp", Jt, r)
         A = np.einsum("wnp,wnq->wpq", Jt, Jt)
         Sp = S + prior * s2
-        g3 = np.einsum("pq,wq->wp", Sp, np.linalg.solve(Sp[None] - A, g[..., None])[..., 0])
-        meat = g3.T @ g3 * (W - 1) / W
+        with np.errstate(all="ignore"):
+            try:
+                g3 = np.einsum("pq,wq->wp", Sp, np.linalg.solve(Sp[None] - A, g[..., None])[..., 0])
+            except np.linalg.LinAlgError:
+                g3 = np.full_like(g, np.nan)
+        if np.all(np.isfinite(g3)):
+            meat = g3.T @ g3 * (W - 1) / W
+            method = "cluster-robust (CR3 jackknife)"
+        else:  # a window carrying all the information about a direction: plain clusters
+            meat = g.T @ g * W / (W - 1)
+            method = "cluster-robust"
         cov = Sinv @ meat @ Sinv
-        method = "cluster-robust (CR3 jackknife)"
     else:
         L = r3.shape[1]
         rhos = [np.sum(r3[:, k:] * r3[:, :-k]) / den if den > 0 else 0.0 for k in range(1, L)]

@@ -14,7 +14,8 @@ import pytest
 import identification as idf
 import mecanum_jax as mj
 
-DURATION = 12.0  # s: 12 one-second windows, enough for the cluster-robust covariance (3 x 4)
+DURATION = 20.0  # s: 20 one-second windows (the cluster-robust covariance wants >= 3 x 4);
+# the shipped sample logs are 20 s too, so the CLI tests reuse the compiled fits
 NOISE_FREE_RTOL = 1e-4  # issue 4: noise-free log, from 3x off
 NOISY_RTOL = 0.02  # issue 4: realistic sensor noise
 COMBO_RTOL = 0.01  # issue 4: 2A+C, 4B+C, N f of a rolling log; torque constant with mass known
@@ -110,9 +111,9 @@ def test_no_rotation_log(other_robot):
     assert any("no rotation" in v for v in r.verdict)
 
 
-def test_current_with_mass_known(other_robot):
+def test_current_with_mass_known():
     kt = 0.0625
-    log = idf.synthetic_log(other_robot, duration=DURATION, model="rolling", effort_scale=kt,
+    log = idf.synthetic_log(duration=DURATION, model="rolling", effort_scale=kt,
                             noise=idf.SensorNoise.realistic(), seed=14)
     assert log.effort_kind == "current"
     r = idf.fit(log, mass="metadata")

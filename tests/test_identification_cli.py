@@ -42,7 +42,7 @@ def test_identify_current_log_with_mass(tmp_path, capsys):
     kt = 0.08
     path = tmp_path / "current.mcap"
     p = mj.ModelParams.paper()
-    simulate_log(path, excitation="multisine", duration=12.0, model="rolling", params=p, kt=kt,
+    simulate_log(path, excitation="multisine", duration=20.0, model="rolling", params=p, kt=kt,
                  sensor=Sensor.realistic(), seed=3)
     out = tmp_path / "fit.json"
     rc = cli.main(["identify", str(path), "--effort", "current", "--mass", "metadata",

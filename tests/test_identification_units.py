@@ -194,8 +194,8 @@ def test_synthetic_noise_model():
 def test_no_recompilation_for_a_second_log():
     from identification import _fit
 
-    logs = [idf.synthetic_log(duration=3.0, seed=s, noise=idf.SensorNoise.realistic()) for s in (5, 6)]
-    idf.fit(logs[0], window=0.5, continuation=False)
+    logs = [idf.synthetic_log(duration=20.0, seed=s, noise=idf.SensorNoise.realistic()) for s in (5, 6)]
+    idf.fit(logs[0])
     n = _fit._ne_batched._cache_size()
-    idf.fit(logs[1], window=0.5, continuation=False)
+    idf.fit(logs[1])
     assert _fit._ne_batched._cache_size() == n
