@@ -60,6 +60,7 @@ CASES = {
     "backwards": (_backwards, "goes backwards"),
     "duplicate": (_duplicate, "repeats"),
     "short": (lambda f: write_joint_log(f, n=150), "at least 1 s"),
+    "one message": (lambda f: write_joint_log(f, n=1), "only 1 message"),
     "unknown encoding": (lambda f: write_joint_log(f, message_encoding="protobuf"),
                          "message encoding 'protobuf'"),
     "schema rejected": (lambda f: write_joint_log(f, schema_text=msgdef(JOINT_STATE).replace(
