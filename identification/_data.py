@@ -82,6 +82,7 @@ class LogData:
         geometry: R, r, sx, sy [m].
         sigma: estimated wheel-rate noise std [rad/s] (floored, see ``NOISE_FLOOR_REL``).
         sigma_raw: the estimate before the floor.
+        tau_sigma: estimated effort noise std (same filter on the effort) [effort units].
         truth: the log's true parameters, if simulated.
         warnings: messages for the user.
     """
@@ -96,6 +97,7 @@ class LogData:
     geometry: dict[str, float]
     sigma: float
     sigma_raw: float
+    tau_sigma: float
     truth: dict | None
     mass: float | None
     effort_kind: str
@@ -172,7 +174,7 @@ def validate_log(log: Log, geometry: dict[str, float] | None = None) -> LogData:
     return LogData(
         name=name, t=t, phi=arrays["phi"], dphi=arrays["dphi"], tau=arrays["tau"], dt=dt,
         hold=hold, geometry={k: float(geo[k]) for k in GEOMETRY_KEYS}, sigma=sigma,
-        sigma_raw=raw, truth=log.truth, mass=log.mass, effort_kind=log.effort_kind,
+        sigma_raw=raw, tau_sigma=noise_std(arrays["tau"], dt), truth=log.truth, mass=log.mass, effort_kind=log.effort_kind,
         metadata=dict(log.metadata or {}), warnings=warnings,
     )
 

@@ -156,7 +156,8 @@ class FitResult:
         lines += [f"verdict: {v}" for v in self.verdict]
         lines.append(
             f"fit: RMS wheel-rate error {f['rms_rate_error']:.4g} rad/s, R^2 {f['r2']:.6f}, "
-            f"residual/noise {f['residual_vs_noise']:.3g} (noise {f['noise_std']:.3g} rad/s), "
+            f"residual/noise {f['residual_vs_noise']:.3g} (rate noise {f['noise_std']:.3g} rad/s, "
+            f"effort noise through the model {f['effort_noise_response']:.3g} rad/s), "
             f"lag-1 autocorrelation {f['residual_autocorrelation']:.2f}")
         lines.append(
             f"     {f['iterations']} iterations ({f['method']}), {f['time_s']:.2f} s, "
@@ -333,16 +334,20 @@ def _build_results(*, solver, groups, setup, windows, model, reason, sharp, n_su
         r2 = 1.0 - float(np.sum(res**2)) / sst
         noise = float(np.sqrt(np.mean([d.sigma_raw**2 for d in gr])))
         ratio = rms / noise if noise > 0 else math.inf
+        proc = _effort_noise_response(solver, pr, gi, W, gr, win)
+        expected = math.sqrt(noise**2 + proc**2)
+        ratio_exp = rms / expected if expected > 0 else math.inf
         rms_rate = float(np.sqrt(np.mean(y**2)))
-        bad = misfit(ratio, rms, rms_rate)
+        bad = misfit(ratio_exp, rms, rms_rate)
         notes = excitation_notes(excitation[gi], model)
-        verdict = _verdict(est, notes, model, bad, ratio, spec)
+        verdict = _verdict(est, notes, model, bad, ratio_exp, spec)
         info_dirs = _fisher_directions(cv.information, z, refs, fixed, geo, spec)
         t_win = np.stack([(win.start[w] + np.arange(win.L)) * gr[0].dt for w in range(W)])
         v = solver.values()[gi]
         p_est = _model_params(v, gr[0].geometry, g)
         fitd = {
             "rms_rate_error": rms, "r2": r2, "noise_std": noise, "residual_vs_noise": ratio,
+            "effort_noise_response": proc, "residual_vs_expected": ratio_exp,
             "misfit": bad, "residual_variance_ratio": cv.s2,
             "residual_autocorrelation": cv.rho1, "covariance_method": cv.method,
             "interval_inflation": dict(zip(spec.names, cv.inflation.tolist(), strict=True)),
@@ -362,6 +367,23 @@ def _build_results(*, solver, groups, setup, windows, model, reason, sharp, n_su
             regression=fitd["initial"], plot_data={"t": t_win, "measured": y, "simulated": sim},
         ))
     return out
+
+
+def _effort_noise_response(solver, pr, gi, W, group, win) -> float:
+    """RMS wheel-rate error [rad/s] that the logged effort's own noise causes through the fitted
+    model: the windows re-simulated with white noise of the estimated effort-noise level
+    (``LogData.tau_sigma``) added to the effort, minus the clean simulation."""
+    sig = np.array([group[i].tau_sigma for i in win.log_index], float)  # per window
+    if not np.any(sig > 0):
+        return 0.0
+    rng = np.random.default_rng(0)
+    tau = np.array(pr.tau)
+    e = np.zeros_like(tau)
+    e[gi, :W] = rng.normal(size=(W,) + tau.shape[2:]) * sig[:, None, None]
+    r0 = np.asarray(solver._lin(solver.z, solver.X0, pr)[0][gi, :W])
+    r1 = np.asarray(solver._lin(solver.z, solver.X0, pr._replace(tau=jnp.asarray(tau + e)))[0][gi, :W])
+    d = (r1 - r0).reshape(W, -1, 4) / win.weight[:, :, None]
+    return float(np.sqrt(np.mean(d**2)))
 
 
 def _identifiability(cv, Jq, qnames, spec, refs) -> np.ndarray:
@@ -445,12 +467,12 @@ def _verdict(est, notes, model, bad, ratio, spec) -> list[str]:
         out.append("NOT identified: kt (the torque constant scales A, B, C, Nf together: give "
                    "--mass or --fix C=...)")
     if bad:
-        out.append(f"MISFIT: residuals are {ratio:.3g} x the sensor noise: the {model!r} model "
+        out.append(f"MISFIT: residuals are {ratio:.3g} x what the sensor noise explains: the {model!r} model "
                    "does not describe this log" + (
                        " (a robot on the ground follows the 'rolling' model)"
                        if model == "paper" else ""))
     else:
-        out.append(f"model fits: residuals {ratio:.3g} x the sensor noise")
+        out.append(f"model fits: residuals {ratio:.3g} x what the sensor noise explains")
     return out
 
 

@@ -9,9 +9,10 @@ deviations, are reported too, so a user sees *which* combination is weak (e.g. `
 ``C`` in a rolling log). The reasons offered for what is missing come from the log's own
 excitation (RMS of the modal wheel rates).
 
-Misfit: the residuals' RMS over the sensor noise estimated independently of any model
-(``_data.noise_std``). Effort noise enters the residuals through the dynamics, so a good fit of
-a real log sits somewhat above 1; ``MISFIT_RATIO`` flags residuals several times the noise.
+Misfit: the residuals' RMS over what the sensors alone explain: the wheel-rate noise estimated
+independently of any model (``_data.noise_std``) combined with the effort noise (estimated the
+same way on the effort) carried through the fitted model (``_result._effort_noise_response``).
+A good fit sits near 1; ``MISFIT_RATIO`` flags residuals several times that.
 """
 
 from __future__ import annotations
