@@ -43,6 +43,7 @@ from ._state import State
 OK, DIVERGED, LIMIT = 0, 1, 2  # per-robot status codes
 REDUCTIONS = ("max", "min", "mean", "final")
 AXIS = "robots"  # name of the mesh axis the batch is split over
+DEFAULT_CPU_TILE = 4096  # robots per device per cache block (benchmarks/RESULTS.md)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -133,6 +134,17 @@ def _spec(x, axis: int):
     return P(AXIS) if axis == 0 else P(*([None] * (jnp.ndim(x) - 1)), AXIS)
 
 
+def _cdiv(a: int, b: int) -> int:
+    return -(-a // b)
+
+
+def _put(x, sharding):
+    """A global array from the same values on every process (also with several hosts, where
+    each process supplies only the shards its own devices hold)."""
+    x = np.asarray(x)
+    return jax.make_array_from_callback(x.shape, sharding, lambda idx: x[idx])
+
+
 def _rotate(beta, v, fast_trig: bool):
     """World velocity of S from the body velocity, the inverse of (3.31)-(3.32)."""
     s, c = sincos(beta) if fast_trig else (jnp.sin(beta), jnp.cos(beta))
@@ -144,7 +156,7 @@ def rollout(
     model: str = "paper", integrator: str = "rk4", smoothing="paper", tau_args=None,
     batched_tau: bool = False, summaries: Sequence[Summary] = (), n_paths: int = 0,
     path_every: int | None = None, max_wheel_rate: float = float("inf"), shard: bool | None = None,
-    fast_trig: bool = True, t0=0.0,
+    fast_trig: bool = True, tile: int | None = -1, t0=0.0,
 ) -> RolloutResult:
     """Integrate B robots in the structure-of-arrays layout; equal to ``vmap(simulate)``.
 
@@ -172,6 +184,10 @@ def rollout(
         shard: split the batch over all JAX devices (default: when there is more than one).
         fast_trig: rotate with the vectorisable :func:`sincos` polynomial (1 ulp of libm)
             instead of ``jnp.sin``/``jnp.cos``, which XLA:CPU does not vectorise.
+        tile: robots per device in one cache block: the time loop runs tile by tile (a
+            ``lax.map`` over tiles), so the state and the stage temporaries stay in cache
+            (2-2.5x at 100k-1M robots on a CPU). ``-1`` (default): 4096 on CPU devices, no
+            tiling on accelerators, which want the whole batch at once; ``None``: no tiling.
         t0: start time [s].
 
     Returns:
@@ -205,8 +221,12 @@ def rollout(
     devices = jax.devices()
     shard = len(devices) > 1 if shard is None else bool(shard)
     nd = len(devices) if shard else 1
-    n_pad = (-b) % nd
-    bp = b + n_pad
+    if tile == -1:
+        tile = DEFAULT_CPU_TILE if devices[0].platform == "cpu" else None
+    n_tiles = 1 if not tile or b <= tile * nd else _cdiv(b, int(tile) * nd)
+    per = _cdiv(_cdiv(b, n_tiles), nd) * nd  # robots per tile, a multiple of the device count
+    bp = n_tiles * per
+    n_pad = bp - b
     p_axes, s_axes = _robot_axes(p, b), _robot_axes(state0, b)
     d_axes = _robot_axes(dyn, b, trailing=batched_tau)
     full = lambda x, a: _pad(x if a == 0 else jnp.broadcast_to(x, (b, *jnp.shape(x))), n_pad)  # noqa: E731
@@ -217,9 +237,7 @@ def rollout(
     if shard:
         mesh = jax.make_mesh((nd,), (AXIS,), devices=devices,
                              axis_types=(jax.sharding.AxisType.Auto,))  # GSPMD propagation
-        put = lambda x, a: (  # noqa: E731
-            jax.device_put(x, NamedSharding(mesh, _spec(x, a))) if a >= 0 else x
-        )
+        put = lambda x, a: _put(x, NamedSharding(mesh, _spec(x, a))) if a >= 0 else x  # noqa: E731
         state0 = jax.tree.map(lambda x: put(x, 0), state0)
         p, dyn = jax.tree.map(put, p, p_axes), jax.tree.map(put, dyn, d_axes)
     out = _rollout_jit(
@@ -228,7 +246,12 @@ def rollout(
         static=static, p_axes=_freeze(p_axes), d_axes=_freeze(d_axes), n_steps=n_steps,
         model=model, integrator=integrator, kind=kind, summaries=tuple(summaries),
         n_paths=n_paths, path_every=path_every, fast_trig=fast_trig, batched_tau=batched_tau,
+        n_tiles=n_tiles,
     )
+    if jax.process_count() > 1:  # several hosts: every process gets the whole result
+        from jax.experimental import multihost_utils
+
+        out = multihost_utils.process_allgather(out, tiled=True)
     if n_pad:
         out = out._replace(
             final=jax.tree.map(lambda x: x[:b], out.final),
@@ -271,7 +294,8 @@ def _reduce_update(reduce, acc, x):
 
 
 def _rollout_impl(p, state0, dyn, dt, t0, sharp, max_rate, *, static, p_axes, d_axes, n_steps,
-                  model, integrator, kind, summaries, n_paths, path_every, fast_trig, batched_tau):
+                  model, integrator, kind, summaries, n_paths, path_every, fast_trig, batched_tau,
+                  n_tiles):
     dtype = dt.dtype
     p_axes, d_axes = _thaw(p_axes), _thaw(d_axes)
     smoothing = "sign" if kind == "sign" else sharp
@@ -279,79 +303,98 @@ def _rollout_impl(p, state0, dyn, dt, t0, sharp, max_rate, *, static, p_axes, d_
     y0 = jax.tree.map(lambda x: _to_soa(x, True), state0)
     if model == "rolling":  # three degrees of freedom: dphi in the range of J, as in simulate
         y0 = dataclasses.replace(y0, dphi=inverse_kinematics(ps, forward_kinematics(ps, y0.dphi)))
-    tau, tau_args = _combine(dyn, static)
+    def block(ps, y0, dyn, n_local):
+        """The whole time loop for one block of robots (all of them, or one tile)."""
+        tau, tau_args = _combine(dyn, static)
 
-    if not callable(tau):
-        tau_soa = _to_soa(tau, jnp.ndim(tau) == 2)
+        if not callable(tau):
+            tau_soa = _to_soa(tau, jnp.ndim(tau) == 2)
 
-        def torque(t, y):
-            return jnp.broadcast_to(tau_soa, y.dphi.shape).astype(dtype)
-    elif batched_tau:
+            def torque(t, y):
+                return jnp.broadcast_to(tau_soa, y.dphi.shape).astype(dtype)
+        elif batched_tau:
 
-        def torque(t, y):
-            return (tau(t, y) if tau_args is None else tau(t, y, tau_args)).astype(dtype)
-    else:
-        # One robot's function, vmapped over the minor (robot) axis of the state and the
-        # leading axis of per-robot leaves of the torque pytree and its arguments.
-        def one(t, y, d):
-            tau1, args1 = _combine(d, static)
-            return tau1(t, y) if args1 is None else tau1(t, y, args1)
+            def torque(t, y):
+                return (tau(t, y) if tau_args is None else tau(t, y, tau_args)).astype(dtype)
+        else:
+            # One robot's function, vmapped over the minor (robot) axis of the state and the
+            # leading axis of per-robot leaves of the torque pytree and its arguments.
+            def one(t, y, d):
+                tau1, args1 = _combine(d, static)
+                return tau1(t, y) if args1 is None else tau1(t, y, args1)
 
-        in_d = jax.tree.map(lambda a: None if a < 0 else 0, d_axes)
-        vm = jax.vmap(one, in_axes=(None, -1, in_d), out_axes=-1)
+            in_d = jax.tree.map(lambda a: None if a < 0 else 0, d_axes)
+            vm = jax.vmap(one, in_axes=(None, -1, in_d), out_axes=-1)
 
-        def torque(t, y):
-            return vm(t, y, dyn).astype(dtype)
+            def torque(t, y):
+                return vm(t, y, dyn).astype(dtype)
 
-    def rates(y, n, c):
-        tau_nc = torque(t0 + (n.astype(dtype) + c) * dt, y)
-        ddphi = forward_dynamics(ps, y.dphi, tau_nc, model, smoothing)  # (3.29) / rolling
-        v = forward_kinematics(ps, y.dphi)  # (2.15)-(2.18)
-        dx, dy = _rotate(y.beta, v, fast_trig)  # (3.31)-(3.32) inverted
-        return State(y.dphi, ddphi, dx, dy, v[2]), tau_nc
+        def rates(y, n, c):
+            tau_nc = torque(t0 + (n.astype(dtype) + c) * dt, y)
+            ddphi = forward_dynamics(ps, y.dphi, tau_nc, model, smoothing)  # (3.29) / rolling
+            v = forward_kinematics(ps, y.dphi)  # (2.15)-(2.18)
+            dx, dy = _rotate(y.beta, v, fast_trig)  # (3.31)-(3.32) inverted
+            return State(y.dphi, ddphi, dx, dy, v[2]), tau_nc
 
-    s_fns = [jax.vmap(s.fn, in_axes=(None, -1, -1)) for s in summaries]
+        s_fns = [jax.vmap(s.fn, in_axes=(None, -1, -1)) for s in summaries]
 
-    def observe(acc, y, n, tau_n):
-        t = t0 + n.astype(dtype) * dt
-        peak, sums = acc
-        peak = jnp.maximum(peak, jnp.max(jnp.abs(y.dphi), axis=0))
-        sums = tuple(
-            _reduce_update(s.reduce, a, f(t, y, tau_n).astype(dtype))
-            for s, f, a in zip(summaries, s_fns, sums, strict=True)
+        def observe(acc, y, n, tau_n):
+            t = t0 + n.astype(dtype) * dt
+            peak, sums = acc
+            peak = jnp.maximum(peak, jnp.max(jnp.abs(y.dphi), axis=0))
+            sums = tuple(
+                _reduce_update(s.reduce, a, f(t, y, tau_n).astype(dtype))
+                for s, f, a in zip(summaries, s_fns, sums, strict=True)
+            )
+            return peak, sums
+
+        def one_step(carry, _):
+            y, n, acc = carry
+            y1, tau_n = _explicit_step(rates, y, n, dt, integrator)
+            return (y1, n + 1, observe(acc, y, n, tau_n)), None
+
+        n0 = jnp.zeros((), jnp.int32)
+        t_first = jnp.broadcast_to(t0, ())
+        tau_first = torque(t0 + jnp.zeros((), dtype), y0)
+        sums0 = tuple(
+            _reduce_init(s.reduce, f(t_first, y0, tau_first).astype(dtype))
+            for s, f in zip(summaries, s_fns, strict=True)
         )
-        return peak, sums
+        acc0 = (jnp.zeros_like(y0.x_S), sums0)
+        carry0 = (y0, n0, acc0)
+        pose = lambda y: jnp.stack([y.x_S[:n_local], y.y_S[:n_local], y.beta[:n_local]], -1)  # noqa: E731
+        if n_local:
 
-    def one_step(carry, _):
-        y, n, acc = carry
-        y1, tau_n = _explicit_step(rates, y, n, dt, integrator)
-        return (y1, n + 1, observe(acc, y, n, tau_n)), None
+            def block(carry, _):
+                out, _ = lax.scan(one_step, carry, None, length=path_every)
+                return out, pose(carry[0])
 
-    n0 = jnp.zeros((), jnp.int32)
-    t_first = jnp.broadcast_to(t0, ())
-    tau_first = torque(t0 + jnp.zeros((), dtype), y0)
-    sums0 = tuple(
-        _reduce_init(s.reduce, f(t_first, y0, tau_first).astype(dtype))
-        for s, f in zip(summaries, s_fns, strict=True)
-    )
-    acc0 = (jnp.zeros_like(y0.x_S), sums0)
-    carry0 = (y0, n0, acc0)
-    pose = lambda y: jnp.stack([y.x_S[:n_paths], y.y_S[:n_paths], y.beta[:n_paths]], -1)  # noqa: E731
-    if n_paths:
+            carry, paths = lax.scan(block, carry0, None, length=n_steps // path_every)
+            paths = jnp.concatenate([paths, pose(carry[0])[None]], axis=0)
+            t_paths = t0 + dt * (path_every * jnp.arange(paths.shape[0])).astype(dtype)
+        else:
+            carry, _ = lax.scan(one_step, carry0, None, length=n_steps)
+            paths, t_paths = jnp.zeros((0, 0, 3), dtype), jnp.zeros((0,), dtype)
+        y_end, n_end, acc = carry
+        _, tau_end = rates(y_end, n_end, 0.0)
+        peak, sums = observe(acc, y_end, n_end, tau_end)  # the last instant, as simulate saves it
+        return y_end, peak, sums, paths, t_paths
 
-        def block(carry, _):
-            out, _ = lax.scan(one_step, carry, None, length=path_every)
-            return out, pose(carry[0])
-
-        carry, paths = lax.scan(block, carry0, None, length=n_steps // path_every)
-        paths = jnp.concatenate([paths, pose(carry[0])[None]], axis=0)
-        t_paths = t0 + dt * (path_every * jnp.arange(paths.shape[0])).astype(dtype)
+    if n_tiles == 1:
+        y_end, peak, sums, paths, t_paths = block(ps, y0, dyn, n_paths)
     else:
-        carry, _ = lax.scan(one_step, carry0, None, length=n_steps)
-        paths, t_paths = jnp.zeros((0, 0, 3), dtype), jnp.zeros((0,), dtype)
-    y_end, n_end, acc = carry
-    _, tau_end = rates(y_end, n_end, 0.0)
-    peak, sums = observe(acc, y_end, n_end, tau_end)  # the last instant, as simulate saves it
+        # Cache blocking: run the time loop tile by tile, so a tile's state and stage
+        # temporaries stay in cache. Tile i holds robots j * n_tiles + i (a reshape of the robot
+        # axis, which keeps each device's contiguous block of robots on that device).
+        n_local = -(-n_paths // n_tiles)
+        codes = (jax.tree.map(lambda a: 1 if a == 0 else -1, p_axes),
+                 jax.tree.map(lambda x: 1, y0), d_axes)
+        y_end, peak, sums, paths, t_paths = _tile_map(
+            lambda ps_, y0_, d_: block(ps_, y0_, d_, n_local), (ps, y0, dyn), codes, n_tiles)
+        if n_paths:  # (n_tiles, n_saved, n_local, 3) -> robots j * n_tiles + i, in order
+            paths = jnp.moveaxis(paths, 0, 2).reshape(paths.shape[1], -1, 3)[:, :n_paths]
+        t_paths = t_paths[0]
+
     out = {}
     for s, a in zip(summaries, sums, strict=True):
         out[s.name] = a / (n_steps + 1) if s.reduce == "mean" else a
@@ -366,8 +409,41 @@ def _rollout_impl(p, state0, dyn, dt, t0, sharp, max_rate, *, static, p_axes, d_
 _rollout_jit = jax.jit(
     _rollout_impl,
     static_argnames=("static", "p_axes", "d_axes", "n_steps", "model", "integrator", "kind",
-                     "summaries", "n_paths", "path_every", "fast_trig", "batched_tau"),
+                     "summaries", "n_paths", "path_every", "fast_trig", "batched_tau", "n_tiles"),
 )
+
+
+def _split(x, code: int, n_tiles: int):
+    """Per-robot leaf -> (n_tiles, ..., per) (code 1: robot axis last) or (n_tiles, per, ...)
+    (code 0: robot axis first); robot b goes to tile b % n_tiles at position b // n_tiles."""
+    if code == 1:
+        return jnp.moveaxis(x.reshape(x.shape[:-1] + (-1, n_tiles)), -1, 0)
+    return jnp.moveaxis(x.reshape((-1, n_tiles) + x.shape[1:]), 1, 0)
+
+
+def _merge(x):
+    """Inverse of ``_split`` for outputs with the robot axis last: (n_tiles, ..., per) -> (..., B)."""
+    x = jnp.moveaxis(x, 0, -1)
+    return x.reshape(x.shape[:-2] + (-1,))
+
+
+def _tile_map(fn, trees, codes, n_tiles):
+    """``lax.map`` of ``fn`` over tiles of the per-robot leaves of ``trees`` (shared leaves are
+    closed over); returns (y_end, peak, sums) merged back and the per-tile paths as they are."""
+    leaves, treedef = jax.tree.flatten(trees)
+    cl = jax.tree.leaves(codes)
+    mapped = [i for i, c in enumerate(cl) if c >= 0]
+
+    def one(xs):
+        full = list(leaves)
+        for i, x in zip(mapped, xs, strict=True):
+            full[i] = x
+        return fn(*jax.tree.unflatten(treedef, full))
+
+    y_end, peak, sums, paths, t_paths = lax.map(
+        one, [_split(leaves[i], cl[i], n_tiles) for i in mapped])
+    return (jax.tree.map(_merge, y_end), _merge(peak), tuple(_merge(a) for a in sums), paths,
+            t_paths)
 
 
 def stack_params(params: Sequence[ModelParams]) -> ModelParams:

@@ -329,6 +329,13 @@ def default_outcomes(reference) -> tuple[Summary, ...]:
     )
 
 
+def _name(fn) -> str | None:
+    """How a user function is named in the study's identity (its code is not hashed)."""
+    if fn is None:
+        return None
+    return f"{getattr(fn, '__module__', '?')}.{getattr(fn, '__qualname__', type(fn).__name__)}"
+
+
 def _config_hash(config: dict) -> str:
     return hashlib.sha256(json.dumps(config, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
@@ -422,6 +429,7 @@ def run_study(
         "smoothing": smoothing, "integrator": integrator, "sampler": sampler.describe(),
         "reference": repr(reference), "outcomes": [s.name for s in outcomes],
         "n_paths": n_paths, "path_every": path_every, "label": label,
+        "controller": _name(controller), "initial_state": _name(initial_state),
     }
     chunk_dir = None
     if out is not None:
@@ -465,7 +473,8 @@ def run_study(
     if out is not None:
         _save_npz(os.path.join(out, "robots.npz"), robots)
         _save_npz(os.path.join(out, "paths.npz"), {"t": t_paths, "paths": paths})
-        with open(os.path.join(out, "summary.json"), "w") as fh:
+        with open(os.path.join(out, "summary.json"), "w") if jax.process_index() == 0 \
+                else open(os.devnull, "w") as fh:
             json.dump({"config": config, "summary": summary}, fh, indent=1, default=str)
     return StudyResult(robots, summary, t_paths, paths, out)
 
@@ -489,16 +498,18 @@ def _prepare_out(out: str, config: dict, resume: bool) -> str:
         if old.get("hash") != h:
             raise ValueError(f"{out} holds a different study (settings differ); "
                              "choose another output directory")
-        if not resume:
+        if not resume and os.path.isdir(chunk_dir):
             for name in os.listdir(chunk_dir):
                 os.remove(os.path.join(chunk_dir, name))
     os.makedirs(chunk_dir, exist_ok=True)
-    with open(manifest, "w") as fh:
+    with open(manifest if jax.process_index() == 0 else os.devnull, "w") as fh:
         json.dump({"hash": h, "config": config}, fh, indent=1, default=str)
     return chunk_dir
 
 
 def _save_npz(path: str, arrays: dict) -> None:
+    if jax.process_index() != 0:  # several hosts: one writer (the directory must be shared)
+        return
     tmp = path + ".part"
     with open(tmp, "wb") as fh:
         np.savez_compressed(fh, **arrays)

@@ -72,10 +72,12 @@ def test_heun_and_batched_state0_and_constant_torque():
     s0 = mj.State(jnp.zeros((B, 4)), jnp.tile(jnp.array([1.0, 2.0, -1.0, 0.5]), (B, 1)), x0,
                   jnp.zeros(B), jnp.linspace(-1, 1, B))
     tau = jnp.array([0.05, -0.02, 0.01, 0.03])
-    r = mc.rollout(p, s0, tau, DT, N, integrator="heun")
     tr = jax.vmap(lambda s: mj.simulate(p, s, tau, DT, N, integrator="heun"))(s0)
-    np.testing.assert_allclose(r.final.dphi, tr.dphi[:, -1], rtol=1e-12)
-    np.testing.assert_allclose(r.final.x_S, tr.x_S[:, -1], rtol=1e-12)
+    for tile in (None, 4):  # also in cache blocks of 4 robots (2 tiles, 2 padded robots)
+        r = mc.rollout(p, s0, tau, DT, N, integrator="heun", tile=tile, n_paths=5, path_every=50)
+        np.testing.assert_allclose(r.final.dphi, tr.dphi[:, -1], rtol=1e-12)
+        np.testing.assert_allclose(r.final.x_S, tr.x_S[:, -1], rtol=1e-12)
+        np.testing.assert_allclose(r.paths[:, :, 0], tr.x_S[:5, ::50].T, rtol=1e-12)
 
 
 def test_batched_tau_equals_per_robot(key):
@@ -171,8 +173,10 @@ SHARDED = textwrap.dedent("""
     kw = dict(tau_args=ms, summaries=(mc.PEAK_TORQUE,), n_paths=3, path_every=10, model="rolling")
     a = mc.rollout(pb, mj.State.zeros(), tau, 1e-3, 100, shard=True, **kw)
     b = mc.rollout(pb, mj.State.zeros(), tau, 1e-3, 100, shard=False, **kw)
-    for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)):
+    c = mc.rollout(pb, mj.State.zeros(), tau, 1e-3, 100, shard=True, tile=2, **kw)  # + tiles
+    for x, y, z in zip(jax.tree.leaves(a), jax.tree.leaves(b), jax.tree.leaves(c)):
         np.testing.assert_allclose(x, y, rtol=1e-13, atol=1e-16)
+        np.testing.assert_allclose(z, y, rtol=1e-13, atol=1e-16)
     assert a.final.x_S.shape == (B,)
     c = mc.rollout(p, mj.State.zeros(), jnp.full(4, 0.05), 1e-3, 10, n_robots=12)
     assert len(c.final.x_S.sharding.device_set) == 4  # the batch really is split
