@@ -320,10 +320,16 @@ def _build_results(*, solver, groups, setup, windows, model, reason, sharp, n_su
         params = {n: est[n] for n in base + extra}
         comb = {n: est[n] for n in combos}
         # covariance (physical units) of the identified fitted quantities
-        cnames = [n for n in base + extra + ["Nf"] if est[n].identified and not est[n].fixed]
-        cidx = [qnames.index(n) for n in cnames]
-        scale = np.array([est[n].value if _is_log(n) else 1.0 for n in cnames])
-        cov_phys = covq[np.ix_(cidx, cidx)] * np.outer(scale, scale)
+        def phys_cov(names):
+            idx = [qnames.index(n) for n in names]
+            sc = np.array([est[n].value if _is_log(n) else 1.0 for n in names])
+            return covq[np.ix_(idx, idx)] * np.outer(sc, sc)
+
+        # the JSON's covariance holds model parameters only (what `montecarlo --from-fit`
+        # samples); the nuisance parameters' joint covariance goes to fit["covariance_all"]
+        cnames = [n for n in base if est[n].identified and not est[n].fixed]
+        cov_phys = phys_cov(cnames)
+        allnames = [n for n in base + extra + ["Nf"] if est[n].identified and not est[n].fixed]
         # metrics
         y = win.y
         wgt = win.weight
@@ -359,6 +365,7 @@ def _build_results(*, solver, groups, setup, windows, model, reason, sharp, n_su
             "initial": st["regression"].as_dict() if st["regression"] is not None else None,
             "fitted_values": v, "cost_history": [float(c) for c in history[-50:]],
             "excitation_rms": excitation[gi],
+            "covariance_all": {"names": allnames, "matrix": phys_cov(allnames).tolist()},
         }
         out.append(FitResult(
             model=model, model_reason=reason, geometry=dict(gr[0].geometry), params=params,

@@ -52,6 +52,11 @@ def test_identify_current_log_with_mass(tmp_path, capsys):
     d = json.loads(out.read_text())
     assert d["model"] == "rolling" and d["params"]["A"].get("fixed")
     assert abs(d["params"]["kt"]["value"] - kt) < KT_RTOL * kt, d["params"]["kt"]
+    # the Monte Carlo issue samples from this file (`montecarlo --from-fit`)
+    from mecanum_jax._montecarlo import FitSampler
+
+    s = FitSampler.from_json(str(out))
+    assert set(s.names) == {"B", "C", "f"}  # A fixed by the mass; kt is not a model parameter
 
 
 @pytest.mark.parametrize("case", [c for c in CASES if c != "wrong array length"])
