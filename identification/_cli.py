@@ -80,6 +80,8 @@ def add_parser(sub) -> None:
     p.add_argument("--bias", action="store_true", help="fit a constant effort bias per wheel")
     p.add_argument("--viscous", choices=("scalar", "wheel"), help="fit viscous friction b dphi")
     p.add_argument("--per-wheel-f", action="store_true", help="fit N f per wheel")
+    p.add_argument("--delay", action="store_true",
+                   help="fit a constant delay (up to one sample) between effort and motion")
     p.add_argument("--window", type=float, default=1.0, help="shooting window [s]")
     p.add_argument("--sharpness", type=float,
                    help="friction sigmoid sharpness (default: the log's, else the paper's 10)")
@@ -130,7 +132,7 @@ def run(args) -> int:
     result = fit(
         logs, model=args.model, geometry=args.geometry, mass=args.mass, fix=fix or None,
         init=init, initial=args.initial, window=args.window, sharpness=args.sharpness,
-        bias=args.bias, viscous=args.viscous, per_wheel_f=args.per_wheel_f,
+        bias=args.bias, viscous=args.viscous, per_wheel_f=args.per_wheel_f, delay=args.delay,
         per_log=args.per_log, method=args.method, max_iter=args.max_iter,
         progress=not args.no_progress and sys.stderr.isatty(),
     )

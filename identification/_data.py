@@ -184,7 +184,8 @@ class Windows:
     """Shooting windows of equal length L samples, stacked over logs.
 
     Attributes:
-        y: (W, L, 4) measured wheel rates. tau: (W, L, 4) effort samples.
+        y: (W, L, 4) measured wheel rates. tau: (W, L + 1, 4) effort samples, the first being
+            the sample before the window (the log's first sample for the first window).
         weight: (W, L) residual weight ``1 / sigma`` of the window's log.
         start: (W,) index of each window's first sample in its log. log_index: (W,).
         x0: (W, 4) smoothed wheel rates at each window's start.
@@ -224,7 +225,8 @@ def make_windows(logs: list[LogData], window_s: float) -> Windows:
         for w in range(n):
             s = w * L
             ys.append(lg.dphi[s:s + L])
-            taus.append(lg.tau[s:s + L])
+            prev = lg.tau[s - 1] if s > 0 else lg.tau[0]  # the sample before (for a delay)
+            taus.append(np.concatenate([prev[None], lg.tau[s:s + L]]))
             ws.append(np.full(L, 1.0 / lg.sigma))
             starts.append(s)
             idxs.append(i)

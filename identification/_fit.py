@@ -157,6 +157,7 @@ def fit(
     bias: bool = False,
     viscous: str | None = None,
     per_wheel_f: bool = False,
+    delay: bool = False,
     per_log: bool = False,
     method: str = "lm",
     max_iter: int = 100,
@@ -186,6 +187,8 @@ def fit(
         bias: fit a constant effort bias per wheel.
         viscous: None, 'scalar' or 'wheel': fit viscous friction b dphi.
         per_wheel_f: fit ``N f`` per wheel.
+        delay: fit a constant delay between the logged effort and the motion (0 to one sample
+            period).
         per_log: fleet mode: one parameter set per log, all logs in one vmapped run (returns
             a list); default one set shared by all logs.
         method: 'lm' (Levenberg-Marquardt, exact Jacobian), 'lbfgs' or 'adam' (optax).
@@ -226,7 +229,7 @@ def fit(
                 raise ValueError(f"{d.name}: geometry differs from {data[0].name}'s; fit them "
                                  "with per_log=True (--per-log) or pass --geometry")
     setup = [_setup(gr, chosen, mass, fix, init, initial, effort_scale, bias, viscous,
-                    per_wheel_f, sharp, g, warnings) for gr in groups]
+                    per_wheel_f, sharp, g, warnings, delay) for gr in groups]
     names, fixed_names = setup[0]["names"], setup[0]["fixed_names"]
     if any(s["names"] != names or s["fixed_names"] != fixed_names for s in setup):
         raise ValueError("per-log fits need the same free parameters in every log "
@@ -271,7 +274,7 @@ def fit(
 
 
 def _setup(group: list[LogData], model, mass, fix, init, initial, effort_scale, bias, viscous,
-           per_wheel_f, sharp, g, warnings):
+           per_wheel_f, sharp, g, warnings, delay=False):
     """Free and fixed parameters and the starting values of one group of logs."""
     geo = group[0].geometry
     k = geo["R"] + geo["r"]
@@ -319,6 +322,8 @@ def _setup(group: list[LogData], model, mass, fix, init, initial, effort_scale, 
         names.append("b")
     elif viscous == "wheel":
         names += [f"b{i}" for i in range(1, 5)]
+    if delay:
+        names.append("delay")
     if per_wheel_f and "Nf" in fixed:
         v = fixed.pop("Nf")
         for i in range(1, 5):
@@ -336,11 +341,12 @@ def _setup(group: list[LogData], model, mass, fix, init, initial, effort_scale, 
     rate_rms = float(np.sqrt(np.mean(np.concatenate([d.dphi for d in group]) ** 2)))
     scales = {f"bias{i}": tau_rms * prior.get("kt", 1.0) for i in range(1, 5)}
     scales.update({n: prior["Nf"] / max(rate_rms, 1e-9) for n in ["b"] + [f"b{i}" for i in range(1, 5)]})
+    scales["delay"] = group[0].dt
     start = {n: (prior[n] if n in LOG_PARAMS else 0.0) for n in names}
     reg = None
     if initial == "regression":
         absolute = any(n in fixed for n in ("A", "B", "C", "Nf"))
-        reg_names = [n for n in names if not (n == "kt" and not absolute)]
+        reg_names = [n for n in names if not (n == "kt" and not absolute) and n != "delay"]
         reg_fixed = dict(fixed)
         if "kt" in names and not absolute:
             reg_fixed["kt"] = prior["kt"]

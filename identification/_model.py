@@ -9,6 +9,11 @@ The friction parameter fitted is ``N f`` [N m] (the torque the friction applies)
 regressor ``theta = (A, B, C, N f)``; ``f = N f / N`` with ``N = m_pc g / 4 = 2 A g / k^2``
 (3.47) is derived from it.
 
+An optional effort delay ``delay`` [s] (between 0 and one sample period; signed coordinate)
+shifts the held effort: over a sample interval the delayed signal averages to
+``(1 - a) tau_j + a tau_(j-1)`` with ``a = delay / dt``, which is what the interval's
+integral of the delayed zero-order hold gives.
+
 Window residual: simulate the chosen model from the window's start rates ``x0`` (estimated with
 the parameters; the rolling model's are 3 modal rates, its state lies in range(J)) with the
 logged effort held as the log says, ``n_sub`` RK4 substeps per sample, and return
@@ -111,6 +116,13 @@ def simulate_window(z, x0, tau, refs, fixed_vals, geo, dt, sharp, spec: Spec):
     """Simulated wheel rates (L, 4) of one window."""
     v = values_of(z, refs, fixed_vals, spec)
     p, kt, bias = model_of(v, geo)
+    if "delay" in v:
+        # effort acting ``delay`` after it was logged, delay in [0, dt]: over each sample interval
+        # the delayed held effort averages to (1 - a) tau_j + a tau_(j-1), a = delay / dt
+        a = v["delay"] / dt
+        tau = (1.0 - a) * tau[1:] + a * tau[:-1]
+    else:
+        tau = tau[1:]
     u = kt * tau + bias  # (L, 4) effort samples in torque units
     if spec.hold == "zoh":
         u = u[: spec.L - 1]

@@ -38,7 +38,7 @@ from ._verdict import (
 
 UNITS = {"A": "kg m^2", "B": "kg m^2", "C": "kg m^2", "f": "m", "2A+C": "kg m^2",
          "4B+C": "kg m^2", "Nf": "N m", "kt": "N m per effort unit", "bias": "N m",
-         "b": "N m s/rad", "geometry": "m"}
+         "b": "N m s/rad", "delay": "s", "geometry": "m"}
 
 
 @dataclasses.dataclass
@@ -225,7 +225,7 @@ def _derived(z, refs, fixed, geo, spec, names_out):
         for i in range(4):
             q[f"f{i + 1}"] = f[i]
     for n in v:
-        if n.startswith("bias") or n.startswith("b") or n == "kt":
+        if n.startswith("bias") or n.startswith("b") or n in ("kt", "delay"):
             q[n] = v[n]
     return jnp.stack([jnp.log(q[n]) if _is_log(n) else q[n] for n in names_out])
 
@@ -249,7 +249,8 @@ def _model_params(v: dict, geo: dict, g: float):
 
 
 def _is_log(name: str) -> bool:
-    return not (name.startswith("bias") or name == "b" or (name[:1] == "b" and name[1:].isdigit()))
+    return not (name.startswith("bias") or name in ("b", "delay")
+                or (name[:1] == "b" and name[1:].isdigit()))
 
 
 def build_results(**kwargs) -> list[FitResult]:
@@ -284,7 +285,7 @@ def _build_results(*, solver, groups, setup, windows, model, reason, sharp, n_su
         base = ["A", "B", "C", "f"]
         per_wheel = "Nf1" in spec.names or "Nf1" in spec.fixed
         extra = [f"f{i}" for i in range(1, 5)] if per_wheel else []
-        extra += [n for n in spec.names if n.startswith("bias") or n.startswith("b") or n == "kt"]
+        extra += [n for n in spec.names if n.startswith("bias") or n.startswith("b") or n in ("kt", "delay")]
         extra += [n for n in ("kt",) if n in spec.fixed and n not in extra and
                   any(d.effort_kind == "current" for d in gr)]
         combos = ["2A+C", "4B+C", "Nf"]
@@ -424,7 +425,7 @@ def _truth(group) -> dict[str, float]:
     if any(t != t0 for t in truths[1:]):
         return {}
     out = {}
-    for k in ("A", "B", "C", "f", "kt"):
+    for k in ("A", "B", "C", "f", "kt", "delay"):
         if k in t0:
             try:
                 out[k] = float(t0[k])

@@ -146,6 +146,7 @@ def synthetic_log(
     sim_steps_per_sample: int = 5,
     smoothing: Any = "paper",
     effort_scale: float = 1.0,
+    effort_delay: float = 0.0,
 ) -> Log:
     """Simulate a multisine experiment and return its log.
 
@@ -166,6 +167,8 @@ def synthetic_log(
         smoothing: friction sgn approximation of the simulation.
         effort_scale: the log's effort is the torque divided by this (e.g. a torque constant
             [N m/A], giving a current log with ``effort_kind='current'``).
+        effort_delay: the motion is driven by the logged effort this much later [s] (rounded
+            to the simulation step), as a motor controller's latency would.
 
     Returns:
         The :class:`Log` (with ``truth``; ``truth['kt'] = effort_scale`` when not 1).
@@ -180,12 +183,20 @@ def synthetic_log(
     proj = sum(np.outer(_E[m - 1], _E[m - 1]) / 4.0 for m in modes)
     tau = tau @ proj.T
     dt = sample_dt / sim_steps_per_sample
-    traj = mj.simulate(p, mj.State.zeros(jnp.float64), jnp.asarray(tau), dt,
+    drive, drive_dt = tau, sample_dt
+    if effort_delay:
+        m = int(round(effort_delay / dt))
+        fine = np.repeat(tau, sim_steps_per_sample, axis=0)
+        drive = np.concatenate([np.repeat(fine[:1], m, axis=0), fine])[: len(fine)]
+        drive_dt = dt
+    traj = mj.simulate(p, mj.State.zeros(jnp.float64), jnp.asarray(drive), dt,
                        n_steps=(n - 1) * sim_steps_per_sample, model=model, smoothing=smoothing,
-                       hold="zoh", sample_dt=sample_dt)
+                       hold="zoh", sample_dt=drive_dt)
     log = log_from_trajectory(traj, p, decimate=sim_steps_per_sample, tau_samples=tau,
                               noise=noise, seed=seed + 1_000_003, model=model,
                               smoothing=smoothing, source=f"synthetic:{model}:seed{seed}")
+    if effort_delay:
+        log.truth["delay"] = float(int(round(effort_delay / dt)) * dt)
     if effort_scale != 1.0:
         log.tau = log.tau / effort_scale
         log.effort_kind = "current"

@@ -50,3 +50,27 @@ def test_optax_method_reaches_the_lm_solution(method):
     other = idf.fit(log, window=0.5, method=method, max_iter=500)
     for k in ("A", "B", "C", "f"):
         assert other.params[k].value == pytest.approx(lm.params[k].value, rel=1e-3), k
+
+
+def test_effort_delay_recovered():
+    log = idf.synthetic_log(duration=20.0, model="rolling", noise=idf.SensorNoise.realistic(),
+                            seed=21, effort_delay=0.002)
+    r = idf.fit(log, delay=True)
+    e = r.params["delay"]
+    assert e.identified and e.ci95[0] <= log.truth["delay"] <= e.ci95[1], e
+    for k in ("A", "B", "C", "f"):
+        assert abs(r.params[k].value / log.truth[k] - 1) < NOISY_RTOL, k
+
+
+def test_nuisance_options_run_and_keep_the_estimates():
+    """Effort bias, viscous friction and per-wheel friction on a log that has none: the fit
+    finds them near zero / equal and keeps A, B, C, f."""
+    log = idf.synthetic_log(duration=20.0, model="paper", noise=idf.SensorNoise.realistic(), seed=22)
+    r = idf.fit(log, bias=True, viscous="scalar", per_wheel_f=True)
+    for k in ("A", "B", "C", "f"):
+        assert abs(r.params[k].value / log.truth[k] - 1) < NOISY_RTOL, k
+    for i in range(1, 5):
+        assert abs(r.params[f"f{i}"].value / log.truth["f"] - 1) < 3 * NOISY_RTOL
+        b = r.params[f"bias{i}"]
+        assert b.ci95 is None or b.ci95[0] <= 0.0 <= b.ci95[1] or abs(b.value) < 1e-3
+    assert abs(r.params["b"].value) < 1e-4
