@@ -100,9 +100,9 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     """Read the logs, fit, print the table, write the JSON and figure. Returns 0."""
-    from mecanum_jax.logs import read_log
-
     import jax
+
+    from mecanum_jax.logs import read_log
 
     jax.config.update("jax_enable_x64", True)  # a command, not the library: fit in float64
     from ._fit import choose_model, fit

@@ -141,7 +141,7 @@ def validate_log(log: Log, geometry: dict[str, float] | None = None) -> LogData:
     dt = float(log.dt)
     if not (dt > 0 and math.isfinite(dt)):
         raise ValueError(f"{name}: sample period must be positive, got {dt}")
-    if len(t) > 1 and np.max(np.abs(np.diff(t) - dt)) > 1e-6 * max(dt, 1e-9) + 1e-9:
+    if len(t) > 1 and np.max(np.abs(np.diff(t) - dt)) > 1e-3 * dt:  # float32 stamps pass
         raise ValueError(f"{name}: samples must be uniform in time with period dt = {dt}")
     duration = dt * (len(t) - 1)
     if duration < MIN_DURATION_S:
@@ -174,7 +174,8 @@ def validate_log(log: Log, geometry: dict[str, float] | None = None) -> LogData:
     return LogData(
         name=name, t=t, phi=arrays["phi"], dphi=arrays["dphi"], tau=arrays["tau"], dt=dt,
         hold=hold, geometry={k: float(geo[k]) for k in GEOMETRY_KEYS}, sigma=sigma,
-        sigma_raw=raw, tau_sigma=noise_std(arrays["tau"], dt), truth=log.truth, mass=log.mass, effort_kind=log.effort_kind,
+        sigma_raw=raw, tau_sigma=noise_std(arrays["tau"], dt), truth=log.truth,
+        mass=log.mass, effort_kind=log.effort_kind,
         metadata=dict(log.metadata or {}), warnings=warnings,
     )
 

@@ -202,7 +202,23 @@ def fit(
 
     Raises:
         ValueError: bad logs or options (the message names the log or the option).
+
+    Note:
+        The fit always runs in float64, inside ``jax.enable_x64(True)`` (a context: JAX's
+        global configuration is left as it was). A float32 Gauss-Newton system of this
+        conditioning (information spanning ten decades) loses the weak directions.
     """
+    with jax.enable_x64(True):
+        return _fit(logs, model=model, geometry=geometry, mass=mass, fix=fix, init=init,
+                    initial=initial, window=window, sharpness=sharpness,
+                    continuation=continuation, effort_scale=effort_scale, bias=bias,
+                    viscous=viscous, per_wheel_f=per_wheel_f, delay=delay, per_log=per_log,
+                    method=method, max_iter=max_iter, rtol=rtol, g=g, progress=progress)
+
+
+def _fit(logs, *, model, geometry, mass, fix, init, initial, window, sharpness, continuation,
+         effort_scale, bias, viscous, per_wheel_f, delay, per_log, method, max_iter, rtol, g,
+         progress):
     t_start = time.perf_counter()
     logs = [logs] if isinstance(logs, Log) else list(logs)
     if not logs:
@@ -244,7 +260,7 @@ def fit(
                         "interpolation for all")
     problem, X0 = _stack(win, setup, names, chosen, sharp, g)
     solver = _Solver(problem, X0, names, fixed_names, chosen, hold, n_sub, win[0].L, method, dt)
-    locked = solver.lock(sharp)
+    solver.lock(sharp)
     stages = [sharp / CONTINUATION_FACTOR**2, sharp / CONTINUATION_FACTOR, sharp] if continuation else [sharp]
     prog = _Progress(progress)
     history = []
@@ -428,6 +444,11 @@ def _cost_batched(z, X0, pr, spec):
     return jax.vmap(functools.partial(_lm.cost, spec=spec))(z, X0, pr)
 
 
+def _select(ok, a, b):
+    """a where ok (per group, leading axis) else b."""
+    return jnp.where(ok.reshape((-1,) + (1,) * (a.ndim - 1)), a, b)
+
+
 class _Solver:
     """Runs the optimiser on the stacked problem; holds the current iterate."""
 
@@ -520,8 +541,7 @@ class _Solver:
             okj = jnp.asarray(ok)
             z = jnp.where(okj[:, None], z + dz, z)
             X0 = jnp.where(okj[:, None, None], X0 + dX, X0)
-            ne = jax.tree.map(lambda a, b: jnp.where(okj.reshape((-1,) + (1,) * (a.ndim - 1)), a, b),
-                              ne_t, ne)
+            ne = jax.tree.map(functools.partial(_select, okj), ne_t, ne)
             lam_np = np.asarray(lam)
             # Nielsen's update on success, fourfold on failure
             shrink = np.maximum(1.0 / 3.0, 1.0 - (2.0 * np.clip(rho, 0, 1) - 1.0) ** 3)

@@ -27,7 +27,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import _lm
-from ._model import LOG_PARAMS, model_of, values_of
+from ._model import model_of, values_of
 from ._uncertainty import Z95, covariance, interval, t_quantile
 from ._verdict import (
     IDENTIFIED_REL_STD,
@@ -321,7 +321,7 @@ def _build_results(*, solver, groups, setup, windows, model, reason, sharp, n_su
         params = {n: est[n] for n in base + extra}
         comb = {n: est[n] for n in combos}
         # covariance (physical units) of the identified fitted quantities
-        def phys_cov(names):
+        def phys_cov(names, qnames=qnames, est=est, covq=covq):
             idx = [qnames.index(n) for n in names]
             sc = np.array([est[n].value if _is_log(n) else 1.0 for n in names])
             return covq[np.ix_(idx, idx)] * np.outer(sc, sc)
