@@ -234,8 +234,6 @@ def _fit(logs, *, model, geometry, mass, fix, init, initial, window, sharpness, 
     chosen, reason = choose_model(logs, model)
     warnings: list[str] = []
     data = [validate_log(lg, geometry) for lg in logs]
-    for d in data:
-        warnings.extend(d.warnings)
     sharp = _sharpness(logs, sharpness, warnings)
     groups = [[d] for d in data] if per_log else [data]
     if not per_log:

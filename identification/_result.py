@@ -371,7 +371,8 @@ def _build_results(*, solver, groups, setup, windows, model, reason, sharp, n_su
         out.append(FitResult(
             model=model, model_reason=reason, geometry=dict(gr[0].geometry), params=params,
             combinations=comb, covariance_names=cnames, covariance=cov_phys, fit=fitd,
-            verdict=verdict, warnings=list(dict.fromkeys(warnings)), model_params=p_est,
+            verdict=verdict, warnings=list(dict.fromkeys([w for d in gr for w in d.warnings] + warnings)),
+            model_params=p_est,
             regression=fitd["initial"], plot_data={"t": t_win, "measured": y, "simulated": sim},
         ))
     return out
