@@ -53,11 +53,13 @@ def rolling_log(other_robot):
                              noise=idf.SensorNoise.realistic(), seed=12)
 
 
-def test_noise_free_paper_from_3x_off():
+def test_noise_free_paper_from_3x_off(capsys):
     log = idf.synthetic_log(duration=DURATION, model="paper", seed=10)
     t = log.truth
     init = {"A": 3 * t["A"], "B": 3 * t["B"], "C": 3 * t["C"], "Nf": 3 * t["Nf"]}
-    r = idf.fit(log, init=init, initial="given")
+    r = idf.fit(log, init=init, initial="given", progress=True)
+    err = capsys.readouterr().err
+    assert "stage 3/3 sharpness 10" in err and "loss" in err  # the progress line
     for k in ("A", "B", "C", "f"):
         assert _rel(r.params[k].value, t[k]) < NOISE_FREE_RTOL, (k, r.params[k].value, t[k])
         assert r.params[k].identified
