@@ -156,7 +156,9 @@ class FitSampler:
 
     ``names`` are fields of ModelParams or ``"Nf"`` (the friction torque N f; f then follows
     from the drawn A through N = m_pc g / 4, (3.47)). Parameters of the fit that were not
-    identified stay at their fitted value. Draws with a non-positive value are flagged
+    identified stay at their fitted value; the fit's nuisance quantities (torque constant,
+    effort biases, ...) are dropped, leaving the marginal distribution of the rest; the fit's
+    ``geometry`` (R, r, sx, sy), when present, replaces the nominal one. Draws with a non-positive value are flagged
     ``INVALID`` by :func:`run_study`.
     """
 
@@ -194,13 +196,18 @@ class FitSampler:
         if matrix.shape != (len(names), len(names)):
             raise ValueError(f"--from-fit {path}: covariance matrix of shape {matrix.shape} "
                              f"does not match its {len(names)} names")
+        geometry = fit.get("geometry")
+        if isinstance(geometry, dict):
+            nominal = nominal.replace(**{k: float(v) for k, v in geometry.items()
+                                         if k in ("R", "r", "sx", "sy", "g") and v is not None})
+        # Nuisance quantities of the fit (torque constant, biases, per-wheel arms) are not
+        # parameters of the model: drop them, which leaves the marginal normal of the rest.
         keep = [i for i, n in enumerate(names)
-                if params.get(n, {}).get("identified", True) is not False]
+                if (n in FIELDS or n == "Nf")
+                and params.get(n, {}).get("identified", True) is not False]
         names = [names[i] for i in keep]
         matrix = matrix[np.ix_(keep, keep)]
         for n in names:
-            if n not in FIELDS and n != "Nf":
-                raise ValueError(f"--from-fit {path}: cannot sample {n!r} (not a model parameter)")
             if n not in params or params[n].get("value") is None:
                 raise ValueError(f"--from-fit {path}: parameter {n!r} has no 'value'")
         if not names:

@@ -219,3 +219,15 @@ def test_example_script_runs():
     closed = float(re.search(r"closed loop: final position error median ([0-9.e+-]+)", out).group(1))
     opened = float(re.search(r"open loop\s*: final position error median ([0-9.e+-]+)", out).group(1))
     assert closed < 1e-3 < 0.05 < opened
+
+
+def test_fit_sampler_drops_nuisance_and_takes_geometry(tmp_path):
+    fit = {"geometry": {"R": 0.04, "r": 0.01, "sx": 0.1, "sy": 0.15},
+           "params": {"A": {"value": 1.2e-3, "identified": True},
+                      "kt": {"value": 0.9, "identified": True}},
+           "covariance": {"names": ["A", "kt"], "matrix": [[1e-10, 1e-6], [1e-6, 1e-2]]}}
+    path = tmp_path / "fit.json"
+    path.write_text(json.dumps(fit))
+    s = mc.FitSampler.from_json(str(path))
+    assert s.names == ("A",) and math.isclose(s.chol[0][0], 1e-5, rel_tol=1e-9)
+    assert float(s.nominal.R) == 0.04 and float(s.nominal.A) == 1.2e-3
