@@ -94,6 +94,9 @@ def add_parser(sub) -> None:
     p.add_argument("--plot", type=pathlib.Path, metavar="OUT.png",
                    help="figure of measured vs simulated wheel rates and residuals")
     p.add_argument("--no-progress", action="store_true", help="no progress line on stderr")
+    p.add_argument("--split", action="store_true",
+                   help="a log with gaps longer than --max-gap is fitted as its gap-free segments "
+                        "(one shared parameter set) instead of being refused")
     add_read_arguments(p)
     p.set_defaults(func=run)
 
@@ -102,7 +105,7 @@ def run(args) -> int:
     """Read the logs, fit, print the table, write the JSON and figure. Returns 0."""
     import jax
 
-    from mecanum_jax.logs import read_log
+    from mecanum_jax.logs import read_log, read_log_segments
 
     jax.config.update("jax_enable_x64", True)  # a command, not the library: fit in float64
     from ._fit import choose_model, fit
@@ -120,9 +123,13 @@ def run(args) -> int:
     opts["kt"] = opts_kt
     logs = []
     for path in args.logs:
-        lg = read_log(path, **opts)
-        lg.warnings = [w for w in lg.warnings if "pass kt to convert" not in w]
-        logs.append(lg)
+        segs = read_log_segments(path, **opts) if args.split else [read_log(path, **opts)]
+        for lg in segs:
+            lg.warnings = [w for w in lg.warnings if "pass kt to convert" not in w]
+            logs.append(lg)
+    if args.split and args.per_log:
+        raise ValueError("--split and --per-log together would fit each segment on its own; "
+                         "use one of them")
     fix = {}
     for d in args.fix or []:
         fix.update(d)

@@ -94,3 +94,19 @@ def test_bad_flags(argv, match, capsys):
         cli.main(["identify", str(DATA / "turn_rolling.mcap"), *argv])
     assert e.value.code == 2
     assert match in capsys.readouterr().err
+
+
+def test_split_gapped_log(tmp_path, capsys):
+    import numpy as np
+    from _logs_util import START
+
+    n = 800
+    ns = START + np.arange(n) * 5_000_000
+    ns[400:] += 500_000_000  # a 0.5 s gap: two 2 s segments
+    f = tmp_path / "gap.mcap"
+    write_joint_log(f, n=n, stamp_ns=ns)
+    assert cli.main(["identify", str(f)]) == 2
+    assert "segments" in capsys.readouterr().err
+    # with --split the segments reach the fit (which then asks for the geometry)
+    assert cli.main(["identify", str(f), "--split"]) == 2
+    assert "geometry unknown" in capsys.readouterr().err
