@@ -199,3 +199,14 @@ def test_no_recompilation_for_a_second_log():
     n = _fit._ne_batched._cache_size()
     idf.fit(logs[1])
     assert _fit._ne_batched._cache_size() == n
+
+
+def test_import_is_light():
+    """``import identification`` imports neither mcap (only the CLI reads logs) nor optax (only
+    the optax methods need it)."""
+    import subprocess
+    import sys
+
+    code = "import sys, identification; print('mcap' in sys.modules, 'optax' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "False"]
