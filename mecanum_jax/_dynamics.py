@@ -74,19 +74,18 @@ def body_acceleration(p: ModelParams, v_body: Body, Q: Wheels, model: str = "pap
     ``model="rolling"``: adds the terms ``+m_pc w v_y`` and ``-m_pc w v_x`` (module docstring).
     """
     check_model(model)
-    k = rolling_radius(p)
-    s = half_sum(p)
+    inv_k = 1.0 / rolling_radius(p)  # reciprocals: XLA keeps true divisions inside the fusion
     u1, u2, u3, _ = modal(Q)
-    fx = u1 / k  # (3.48) right side
-    fy = u2 / k  # (3.49) right side, sign of (3.41)
-    mz = s * u3 / k  # (3.50) right side
+    fx = u1 * inv_k  # (3.48) right side
+    fy = u2 * inv_k  # (3.49) right side, sign of (3.41)
+    mz = u3 * (half_sum(p) * inv_k)  # (3.50) right side
     if model == "rolling":
         m_pc = platform_mass(p)
         vx, vy, w = v_body[0], v_body[1], v_body[2]
         fx = fx + m_pc * w * vy
         fy = fy - m_pc * w * vx
-    m_e = effective_mass(p)
-    return jnp.stack([fx / m_e, fy / m_e, mz / effective_inertia(p)])
+    inv_me = 1.0 / effective_mass(p)
+    return jnp.stack([fx * inv_me, fy * inv_me, mz / effective_inertia(p)])
 
 
 def forward_dynamics(

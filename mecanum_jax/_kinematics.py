@@ -75,17 +75,17 @@ def inverse_kinematics(p: ModelParams, v_body: Body) -> Wheels:
     Returns:
         dphi, leading axis 4, in wheel order 1 FL, 2 FR, 3 RL, 4 RR.
     """
-    k = rolling_radius(p)
-    s = half_sum(p)
-    vx, vy, w = v_body[0], v_body[1], v_body[2]
+    inv_k = 1.0 / rolling_radius(p)  # one division per robot, not one per wheel
+    vx, vy = v_body[0] * inv_k, v_body[1] * inv_k
+    ws = v_body[2] * (half_sum(p) * inv_k)
     return jnp.stack(
         [
-            vx - vy - w * s,  # (2.5)
-            vx + vy + w * s,  # (2.6)
-            vx + vy - w * s,  # (2.7)
-            vx - vy + w * s,  # (2.8)
+            vx - vy - ws,  # (2.5)
+            vx + vy + ws,  # (2.6)
+            vx + vy - ws,  # (2.7)
+            vx - vy + ws,  # (2.8)
         ]
-    ) / k
+    )
 
 
 def forward_kinematics(p: ModelParams, dphi: Wheels) -> Body:
