@@ -50,7 +50,10 @@ def test_rollout_equals_vmap_simulate(key, model, fast_trig):
     r = mc.rollout(pb, s0, _tau, DT, N, model=model, tau_args=ms, summaries=summaries,
                    n_paths=3, path_every=20, fast_trig=fast_trig)
     tr = _vmap_simulate(pb, s0, ms, model)
-    tol = dict(rtol=1e-12, atol=1e-14) if fast_trig else dict(rtol=0, atol=0)
+    # the same arithmetic in another layout: XLA may fuse and contract it differently, so a few
+    # ulps (1e-15 relative) are allowed even with libm's sin/cos; the polynomial sincos differs
+    # from libm by about 1 ulp per step
+    tol = dict(rtol=1e-12, atol=1e-14) if fast_trig else dict(rtol=1e-14, atol=1e-15)
     for name in ("phi", "dphi", "x_S", "y_S", "beta"):
         np.testing.assert_allclose(getattr(r.final, name), getattr(tr, name)[:, -1], **tol)
     dev = np.hypot(tr.x_S - jax.vmap(ref)(tr.t)[:, 0], tr.y_S - jax.vmap(ref)(tr.t)[:, 1])
