@@ -257,11 +257,18 @@ def simulate(
     Raises:
         ValueError: bad option or torque shape (checked before tracing).
     """
+    return _run(_simulate_jit, p, state0, tau, dt, n_steps, model, integrator, smoothing, hold, sample_dt,
+                save_every, remat, tau_args, t0)
+
+
+def _run(jitted, p, state0, tau, dt, n_steps, model, integrator, smoothing, hold, sample_dt, save_every, remat,
+         tau_args, t0):
+    """Validate at the Python boundary, split static from traced, call the jitted integrator."""
     _check_options(model, integrator, hold)
     n_steps, sample_dt = _prepare(tau, dt, n_steps, hold, sample_dt, save_every)
     kind, sharp = split_smoothing(smoothing)
     dyn, static = _partition((tau, tau_args))
-    return _simulate_jit(
+    return jitted(
         p, state0, dyn, dt, sample_dt, t0, sharp,
         static=static, n_steps=n_steps, model=model, integrator=integrator, kind=kind,
         hold=hold, save_every=save_every, remat=remat,
@@ -321,15 +328,8 @@ def simulate_platform(
     :func:`simulate`; ``state0.dphi`` gives the initial velocity through (2.15). Torque
     callables receive the equivalent wheel-space :class:`State`.
     """
-    _check_options(model, integrator, hold)
-    n_steps, sample_dt = _prepare(tau, dt, n_steps, hold, sample_dt, save_every)
-    kind, sharp = split_smoothing(smoothing)
-    dyn, static = _partition((tau, tau_args))
-    return _platform_jit(
-        p, state0, dyn, dt, sample_dt, t0, sharp,
-        static=static, n_steps=n_steps, model=model, integrator=integrator, kind=kind,
-        hold=hold, save_every=save_every, remat=remat,
-    )
+    return _run(_platform_jit, p, state0, tau, dt, n_steps, model, integrator, smoothing, hold, sample_dt,
+                save_every, remat, tau_args, t0)
 
 
 def _platform_jit_impl(p, state0, dyn, dt, sample_dt, t0, sharp, *, static, n_steps, model,
