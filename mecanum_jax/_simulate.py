@@ -156,6 +156,8 @@ def step(
     ``jax.jacfwd`` of this function with respect to ``state`` linearises the dynamics (LQR, MPC).
     """
     _check_options(model, integrator, "zoh")
+    if not callable(tau) and jnp.shape(tau) != (4,):
+        raise ValueError(f"step: tau must be a callable or a (4,) array, got shape {jnp.shape(tau)}")
     dtype = _resolve_dtype(state)
     source = _torque_source(tau, tau_args, "zoh", dt, dt, t, dtype)
 

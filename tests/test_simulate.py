@@ -174,6 +174,8 @@ def test_bad_inputs_raise_clear_errors(paper_params):
         mj.simulate(paper_params, s0, jnp.zeros(4), 1e-3, 10, save_every=3)
     with pytest.raises(ValueError, match="integrator"):
         mj.simulate(paper_params, s0, jnp.zeros(4), 1e-3, 10, integrator="rk45")
+    with pytest.raises(ValueError, match="step: tau must be"):
+        mj.step(paper_params, s0, 0.0, 1e-3, jnp.zeros((3, 4)))
     with pytest.raises(ValueError, match="hold"):
         mj.simulate(paper_params, s0, jnp.zeros((5, 4)), 1e-3, 10, hold="cubic")
 
