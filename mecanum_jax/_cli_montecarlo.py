@@ -166,6 +166,7 @@ def plot_study(res, out: str) -> list[str]:
         x = x[np.isfinite(x)]
         ax.hist(x, bins=60)
         ax.set_title(f"{name} [{_UNITS.get(name, '-')}]", fontsize=9)
+        ax.xaxis.set_major_locator(plt.MaxNLocator(5))  # narrow spreads: keep tick labels apart
     for ax in axes.ravel()[len(names):]:
         ax.axis("off")
     fig.tight_layout()
