@@ -43,7 +43,8 @@ from ._state import State
 OK, DIVERGED, LIMIT = 0, 1, 2  # per-robot status codes
 REDUCTIONS = ("max", "min", "mean", "final")
 AXIS = "robots"  # name of the mesh axis the batch is split over
-DEFAULT_CPU_TILE = 4096  # robots per device per cache block (benchmarks/RESULTS.md)
+DEFAULT_CPU_TILE = 8192  # robots per device per cache block (benchmarks/RESULTS.md)
+_TILE_ALIGN = 64  # robots per device in a tile are a multiple of this
 
 
 @dataclasses.dataclass(frozen=True)
@@ -224,7 +225,10 @@ def rollout(
     if tile == -1:
         tile = DEFAULT_CPU_TILE if devices[0].platform == "cpu" else None
     n_tiles = 1 if not tile or b <= tile * nd else _cdiv(b, int(tile) * nd)
-    per = _cdiv(_cdiv(b, n_tiles), nd) * nd  # robots per tile, a multiple of the device count
+    # robots per tile: a multiple of the device count and, when tiled, of _TILE_ALIGN robots per
+    # device (odd tile sizes cost up to 2.5x: the vector loops lose their alignment)
+    align = nd * (_TILE_ALIGN if n_tiles > 1 else 1)
+    per = _cdiv(_cdiv(b, n_tiles), align) * align
     bp = n_tiles * per
     n_pad = bp - b
     p_axes, s_axes = _robot_axes(p, b), _robot_axes(state0, b)
