@@ -43,7 +43,7 @@ from ._state import State
 OK, DIVERGED, LIMIT = 0, 1, 2  # per-robot status codes
 REDUCTIONS = ("max", "min", "mean", "final")
 AXIS = "robots"  # name of the mesh axis the batch is split over
-DEFAULT_CPU_TILE = 8192  # robots per device per cache block (benchmarks/RESULTS.md)
+DEFAULT_CPU_TILE = 8192  # float32 robots per device per cache block (half in float64; benchmarks/RESULTS.md)
 _TILE_ALIGN = 64  # robots per device in a tile are a multiple of this
 
 
@@ -223,7 +223,8 @@ def rollout(
     shard = len(devices) > 1 if shard is None else bool(shard)
     nd = len(devices) if shard else 1
     if tile == -1:
-        tile = DEFAULT_CPU_TILE if devices[0].platform == "cpu" else None
+        # the same bytes per cache block in either precision
+        tile = DEFAULT_CPU_TILE * 4 // jnp.dtype(dtype).itemsize if devices[0].platform == "cpu" else None
     n_tiles = 1 if not tile or b <= tile * nd else _cdiv(b, int(tile) * nd)
     # robots per tile: a multiple of the device count and, when tiled, of _TILE_ALIGN robots per
     # device (odd tile sizes cost up to 2.5x: the vector loops lose their alignment)
