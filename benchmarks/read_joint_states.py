@@ -22,11 +22,11 @@ from mcap.reader import make_reader
 from mcap.writer import Writer
 from mcap_ros2.decoder import DecoderFactory
 
-from mecanum_jax import _logs_cdr as cdr
-from mecanum_jax._logs_fast import decode_joint_states
-from mecanum_jax._logs_mcap import scan
-from mecanum_jax._logs_msgdefs import JOINT_STATE, msgdef
 from mecanum_jax.logs import DEFAULT_JOINTS, read_log
+from mecanum_jax.logs import _cdr as cdr
+from mecanum_jax.logs._fast import decode_joint_states
+from mecanum_jax.logs._mcap import scan
+from mecanum_jax.logs._msgdefs import JOINT_STATE, msgdef
 
 
 def write(path: pathlib.Path, n: int, rate: float) -> None:

@@ -107,7 +107,7 @@ def jax_cost(b, dtype, model):
     import numpy as np
 
     import mecanum_jax as mj
-    from mecanum_jax import _batch
+    from mecanum_jax.montecarlo import _rollout as _batch
 
     ph = phases(b)
     args = (jnp.asarray(FREQ, dtype), jnp.asarray(np.cos(ph), dtype), jnp.asarray(np.sin(ph), dtype))

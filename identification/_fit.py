@@ -32,7 +32,7 @@ import numpy as np
 
 import mecanum_jax as mj
 from mecanum_jax._friction import PAPER_SHARPNESS
-from mecanum_jax._log_types import Log
+from mecanum_jax.logs._log import Log
 
 from . import _lm
 from ._data import LogData, make_windows, modal_excitation, validate_log
@@ -168,7 +168,7 @@ def fit(
     """Fit the dynamics parameters to one or more logs.
 
     Args:
-        logs: a :class:`~mecanum_jax._log_types.Log` or several (``read_log`` output).
+        logs: a :class:`~mecanum_jax.logs._log.Log` or several (``read_log`` output).
         model: 'paper' or 'rolling'; default: the model the log's metadata names, else 'rolling'.
         geometry: R, r, sx, sy [m], overriding the logs' metadata.
         mass: known total mass m_pc [kg] (fixes ``A = m_pc (R+r)^2 / 8``), or 'metadata' to take

@@ -1,6 +1,6 @@
 """Synthetic logs from the simulator, with realistic sensor noise (tests, benchmarks, demos).
 
-A :class:`~mecanum_jax._log_types.Log` built here looks like what ``read_log`` returns for a
+A :class:`~mecanum_jax.logs._log.Log` built here looks like what ``read_log`` returns for a
 simulated MCAP file: uniform time, wheel angles and rates sampled at the log rate, the effort
 samples that drove the motion held between samples (``hold="zoh"``), the geometry, and the
 true parameters in ``truth``. :class:`SensorNoise` adds what real sensors do:
@@ -24,7 +24,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import mecanum_jax as mj
-from mecanum_jax._log_types import Log
+from mecanum_jax.logs._log import Log
 
 
 @dataclasses.dataclass(frozen=True)

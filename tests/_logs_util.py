@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 from mcap.writer import CompressionType, IndexType, Writer
 
-from mecanum_jax import _logs_cdr as cdr
-from mecanum_jax._logs_msgdefs import JOINT_STATE, msgdef
-from mecanum_jax._logs_write import DEFAULT_JOINTS
+from mecanum_jax.logs import _cdr as cdr
+from mecanum_jax.logs._msgdefs import JOINT_STATE, msgdef
+from mecanum_jax.logs._write import DEFAULT_JOINTS
 
 START = 1_700_000_000 * 10**9
 

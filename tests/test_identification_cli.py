@@ -53,7 +53,7 @@ def test_identify_current_log_with_mass(tmp_path, capsys):
     assert d["model"] == "rolling" and d["params"]["A"].get("fixed")
     assert abs(d["params"]["kt"]["value"] - kt) < KT_RTOL * kt, d["params"]["kt"]
     # the Monte Carlo issue samples from this file (`montecarlo --from-fit`)
-    from mecanum_jax._montecarlo import FitSampler
+    from mecanum_jax.montecarlo._study import FitSampler
 
     s = FitSampler.from_json(str(out))
     assert set(s.names) == {"B", "C", "f"}  # A fixed by the mass; kt is not a model parameter

@@ -9,8 +9,8 @@ import pytest
 from _logs_util import write_joint_log
 from mcap.reader import make_reader
 
-from mecanum_jax._logs_mcap import scan
 from mecanum_jax.logs import LogError, read_log
+from mecanum_jax.logs._mcap import scan
 
 DATA = pathlib.Path(__file__).parent / "data"
 CONFORMANCE = sorted((DATA / "conformance").glob("*/*.mcap"))

@@ -9,9 +9,9 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 import mecanum_jax as mj
-from mecanum_jax._logs_fast import decode_joint_states
-from mecanum_jax._logs_mcap import scan
 from mecanum_jax.logs import Sensor, read_log, simulate_log, write_log
+from mecanum_jax.logs._fast import decode_joint_states
+from mecanum_jax.logs._mcap import scan
 
 RATE = 200.0
 JSON_TOL = 0.0  # json.dumps writes repr(float): exact
@@ -142,7 +142,7 @@ def test_batch_written_to_one_file_each(tmp_path):
 
 def test_write_is_atomic(tmp_path, run, monkeypatch):
     _, _, traj = run
-    import mecanum_jax._logs_write as w
+    import mecanum_jax.logs._write as w
 
     f = tmp_path / "a.mcap"
 
@@ -161,7 +161,7 @@ def test_write_is_atomic(tmp_path, run, monkeypatch):
 def _channel_from_rows(tmp_path, rows):
     from mcap.writer import Writer
 
-    from mecanum_jax._logs_msgdefs import JOINT_STATE, msgdef
+    from mecanum_jax.logs._msgdefs import JOINT_STATE, msgdef
 
     f = tmp_path / "rows.mcap"
     with open(f, "wb") as fh:
@@ -181,8 +181,8 @@ def test_fast_decoder_padding_and_mixed_layouts(tmp_path):
     the fast path templates each layout, the generic decoder takes what it cannot."""
     from mcap_ros2._dynamic import generate_dynamic
 
-    from mecanum_jax import _logs_cdr as cdr
-    from mecanum_jax._logs_msgdefs import JOINT_STATE, msgdef
+    from mecanum_jax.logs import _cdr as cdr
+    from mecanum_jax.logs._msgdefs import JOINT_STATE, msgdef
 
     names = ("fl", "fr", "rl", "rr")
     rng = np.random.default_rng(0)

@@ -6,10 +6,10 @@ import pytest
 from mcap_ros2._dynamic import serialize_dynamic
 
 import mecanum_jax as mj
-from mecanum_jax import _logs_cdr as cdr
-from mecanum_jax._logs_mcap import scan
-from mecanum_jax._logs_msgdefs import JOINT_STATE, ODOMETRY, TF_MESSAGE, msgdef
 from mecanum_jax.logs import Sensor, read_log, write_log
+from mecanum_jax.logs import _cdr as cdr
+from mecanum_jax.logs._mcap import scan
+from mecanum_jax.logs._msgdefs import JOINT_STATE, ODOMETRY, TF_MESSAGE, msgdef
 
 
 def _encoder(datatype):

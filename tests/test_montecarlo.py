@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 import mecanum_jax as mj
-from mecanum_jax import _montecarlo
 from mecanum_jax import montecarlo as mc
 from mecanum_jax.cli import main
+from mecanum_jax.montecarlo import _study as _montecarlo
 
 P = mj.ModelParams.paper()
 SHORT = dict(duration=0.3, dt=2e-3, reference=mc.Line(t_r=0.1, t_h=0.2), n_boot=20)

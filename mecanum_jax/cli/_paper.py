@@ -41,8 +41,8 @@ def run(args) -> int:
         jax.config.update("jax_enable_x64", True)  # the CLI is an application; the library never does this
     import jax.numpy as jnp
 
-    from ._paper_check import PathSpec, section5_check
-    from ._params import ModelParams
+    from .._paper_check import PathSpec, section5_check
+    from .._params import ModelParams
 
     if args.dt <= 0 or args.duration <= 0 or args.dt > args.duration:
         raise ValueError(f"need 0 < dt <= duration, got dt={args.dt}, duration={args.duration}")
@@ -67,7 +67,7 @@ def run(args) -> int:
     v0 = float(res.set_vel[0, 0] / math.cos(spec.alpha))
     print(f"the paper reports errors of order 1e-5 m; profile (4.1) at t=0: {v0:.2e} m/s")
     try:
-        from ._paper_figure import paper_figure
+        from .._paper_figure import paper_figure
     except ImportError:
         print("matplotlib not installed: no figure (pip install 'mecanum-jax[plot]')")
         return 0

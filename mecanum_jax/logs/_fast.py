@@ -16,7 +16,7 @@ import struct
 
 import numpy as np
 
-from ._logs_mcap import MESSAGE_HEAD, Messages, _gather, _rows
+from ._mcap import MESSAGE_HEAD, Messages, _gather, _rows
 
 _BLOCK = 8192  # messages gathered at once (bounds the temporary (n, L) index array)
 

@@ -12,8 +12,8 @@ import os
 import pathlib
 import re
 
-from ._logs_errors import LogError
-from ._logs_mcap import McapFile, scan
+from ._errors import LogError
+from ._mcap import McapFile, scan
 
 SQLITE_MAGIC = b"SQLite format 3\x00"
 CONVERT_HINT = ("convert it to MCAP with `ros2 bag convert -i BAG -o out.yaml`, where out.yaml "

@@ -32,13 +32,13 @@ from jax import lax
 from jax.sharding import NamedSharding
 from jax.sharding import PartitionSpec as P
 
-from ._dynamics import forward_dynamics
-from ._friction import split_smoothing
-from ._kinematics import forward_kinematics, inverse_kinematics
-from ._params import ModelParams
-from ._simulate import _check_options, _combine, _explicit_step, _node_types, _partition
+from .._dynamics import forward_dynamics
+from .._friction import split_smoothing
+from .._kinematics import forward_kinematics, inverse_kinematics
+from .._params import ModelParams
+from .._simulate import _check_options, _combine, _explicit_step, _node_types, _partition
+from .._state import State
 from ._sincos import sincos
-from ._state import State
 
 OK, DIVERGED, LIMIT = 0, 1, 2  # per-robot status codes
 REDUCTIONS = ("max", "min", "mean", "final")

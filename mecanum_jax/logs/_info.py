@@ -7,9 +7,9 @@ import os
 
 import numpy as np
 
-from ._logs_bag import bag_files, open_source
-from ._logs_errors import LogError
-from ._logs_joints import WHEELS
+from ._bag import bag_files, open_source
+from ._errors import LogError
+from ._joints import WHEELS
 
 
 @dataclasses.dataclass
@@ -100,7 +100,7 @@ def inspect_log(path: str | os.PathLike, **read_options) -> LogInfo:
     Raises:
         LogError: the file itself cannot be read (corrupt, truncated, not MCAP, a .db3 bag).
     """
-    from ._logs_read import read_log_segments
+    from ._read import read_log_segments
 
     files = open_source(path, validate_crcs=read_options.get("validate_crcs", True),
                         allow_truncated=read_options.get("allow_truncated", False))

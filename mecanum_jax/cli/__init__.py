@@ -14,11 +14,11 @@ from collections.abc import Sequence
 
 # subcommand modules, imported lazily so `mecanum-jax paper` does not import mcap or optax
 SUBCOMMANDS = {
-    "paper": "mecanum_jax._cli_paper",
-    "simulate": "mecanum_jax._cli_logs",
-    "log-info": "mecanum_jax._cli_logs",
-    "identify": "identification._cli",
-    "montecarlo": "mecanum_jax._cli_montecarlo",
+    "paper": "mecanum_jax.cli._paper",
+    "simulate": "mecanum_jax.cli._logs",
+    "log-info": "mecanum_jax.cli._logs",
+    "identify": "mecanum_jax.cli._identify",
+    "montecarlo": "mecanum_jax.cli._montecarlo",
 }
 
 

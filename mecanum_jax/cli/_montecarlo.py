@@ -111,9 +111,9 @@ def run(args) -> int:
         jax.config.update("jax_enable_x64", True)  # the CLI is an application; the library never does
     import jax.numpy as jnp
 
-    from ._controller import REFERENCES
-    from ._montecarlo import FitSampler, parse_spread, run_study
-    from ._params import ModelParams
+    from .._params import ModelParams
+    from ..montecarlo._controller import REFERENCES
+    from ..montecarlo._study import FitSampler, parse_spread, run_study
 
     nominal = ModelParams.paper()
     if args.from_fit:
@@ -181,7 +181,7 @@ def plot_study(res, out: str) -> list[str]:
     import matplotlib.pyplot as plt
     import numpy as np
 
-    from ._montecarlo import OK
+    from ..montecarlo._study import OK
 
     names = [n for n in res.summary if n != "status_counts"]
     ok = res.robots["status"] == OK

@@ -1,4 +1,4 @@
-"""``read_log``: an MCAP file or rosbag2 bag -> :class:`~mecanum_jax._log_types.Log`.
+"""``read_log``: an MCAP file or rosbag2 bag -> :class:`~mecanum_jax.logs._log.Log`.
 
 Parse (options), load (scan and validate every file, decode the joint states), check (joints,
 signs, effort, clock), grid (uniform samples, gaps), then attach odometry and metadata.
@@ -12,10 +12,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ._log_types import Log
-from ._logs_bag import open_source
-from ._logs_errors import LogError
-from ._logs_joints import (
+from ._bag import open_source
+from ._errors import LogError
+from ._joints import (
     FOXGLOVE_JOINT_STATES,
     JOINT_STATE_TYPES,
     channels_of,
@@ -23,8 +22,9 @@ from ._logs_joints import (
     read_joints,
     ros2_decoder,
 )
-from ._logs_odom import odom_on_grid, read_odometry
-from ._logs_time import choose_clock, to_grid
+from ._log import Log
+from ._odom import odom_on_grid, read_odometry
+from ._time import choose_clock, to_grid
 
 EFFORTS = ("auto", "torque", "current", "absent")
 EFFORT_MISSING = "effort missing: this log cannot identify dynamics"
@@ -96,7 +96,7 @@ def read_log(path: str | os.PathLike, **options) -> Log:
             allow_truncated: read a file without its end up to its last whole record.
 
     Returns:
-        A :class:`~mecanum_jax._log_types.Log` with uniform time from 0.
+        A :class:`~mecanum_jax.logs._log.Log` with uniform time from 0.
 
     Raises:
         LogError: (a ValueError) the file or its content cannot give a usable log: the

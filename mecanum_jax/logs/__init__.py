@@ -25,19 +25,19 @@ Reading: :func:`read_log`, :func:`read_log_segments` (split at gaps), :func:`ins
 (what ``log-info`` prints), :func:`wheel_of` (joint-name recognition).
 """
 
-from ._log_types import Log as Log
-from ._logs_errors import LogError as LogError
-from ._logs_info import LogInfo as LogInfo
-from ._logs_info import inspect_log as inspect_log
-from ._logs_joints import wheel_of as wheel_of
-from ._logs_read import EFFORT_MISSING as EFFORT_MISSING
-from ._logs_read import read_log as read_log
-from ._logs_read import read_log_segments as read_log_segments
-from ._logs_sensor import Sensor as Sensor
-from ._logs_sim import EXCITATIONS as EXCITATIONS
-from ._logs_sim import simulate_log as simulate_log
-from ._logs_write import DEFAULT_JOINTS as DEFAULT_JOINTS
-from ._logs_write import write_log as write_log
+from ._errors import LogError as LogError
+from ._info import LogInfo as LogInfo
+from ._info import inspect_log as inspect_log
+from ._joints import wheel_of as wheel_of
+from ._log import Log as Log
+from ._read import EFFORT_MISSING as EFFORT_MISSING
+from ._read import read_log as read_log
+from ._read import read_log_segments as read_log_segments
+from ._sensor import Sensor as Sensor
+from ._sim import EXCITATIONS as EXCITATIONS
+from ._sim import simulate_log as simulate_log
+from ._write import DEFAULT_JOINTS as DEFAULT_JOINTS
+from ._write import write_log as write_log
 
 __all__ = ["DEFAULT_JOINTS", "EFFORT_MISSING", "EXCITATIONS", "Log", "LogError", "LogInfo",
            "Sensor", "inspect_log", "read_log", "read_log_segments", "simulate_log",

@@ -56,7 +56,7 @@ def _mass(text: str):
 
 def add_parser(sub) -> None:
     """Register the ``identify`` subcommand."""
-    from mecanum_jax._cli_logs import add_read_arguments
+    from mecanum_jax.cli._logs import add_read_arguments
 
     p = sub.add_parser(
         "identify", formatter_class=_FMT,
@@ -108,7 +108,7 @@ def run(args) -> int:
     from mecanum_jax.logs import read_log, read_log_segments
 
     jax.config.update("jax_enable_x64", True)  # a command, not the library: fit in float64
-    from ._fit import choose_model, fit
+    from identification._fit import choose_model, fit
 
     if args.max_iter < 1:
         raise ValueError(f"--max-iter must be >= 1, got {args.max_iter}")
@@ -117,7 +117,7 @@ def run(args) -> int:
         opts_kt = None
     else:
         opts_kt = args.kt
-    from mecanum_jax._cli_logs import read_options
+    from mecanum_jax.cli._logs import read_options
 
     opts = read_options(args)
     opts["kt"] = opts_kt

@@ -30,9 +30,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._batch import DIVERGED, LIMIT, OK, PEAK_TORQUE, Summary, heading_error, position_error, rollout
+from .._params import ModelParams, normal_force
 from ._controller import ComputedTorque, Line, reference_state
-from ._params import ModelParams, normal_force
+from ._rollout import DIVERGED, LIMIT, OK, PEAK_TORQUE, Summary, heading_error, position_error, rollout
 
 INVALID = 3  # a draw with a non-positive parameter (possible with a fit's normal covariance)
 STATUS_NAMES = {OK: "ok", DIVERGED: "diverged", LIMIT: "torque_limit", INVALID: "invalid_params"}

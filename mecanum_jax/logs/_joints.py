@@ -18,9 +18,9 @@ import re
 
 import numpy as np
 
-from ._logs_errors import LogError
-from ._logs_fast import JointGroup, decode_joint_states
-from ._logs_mcap import Channel, McapFile
+from ._errors import LogError
+from ._fast import JointGroup, decode_joint_states
+from ._mcap import Channel, McapFile
 
 JOINT_STATE_TYPES = ("sensor_msgs/msg/JointState", "sensor_msgs/JointState")
 FOXGLOVE_JOINT_STATES = "foxglove.JointStates"

@@ -36,11 +36,11 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 
-from ._dynamics import check_model, inverse_dynamics
-from ._kinematics import inverse_kinematics, world_to_body
-from ._params import ModelParams
+from .._dynamics import check_model, inverse_dynamics
+from .._kinematics import inverse_kinematics, world_to_body
+from .._params import ModelParams
+from .._trajectories import C_PROFILE, T_H, T_R, V_UST, _distance
 from ._sincos import sincos
-from ._trajectories import C_PROFILE, T_H, T_R, V_UST, _distance
 
 _PROFILE = ["v_ust", "c", "t_r", "t_h"]
 
@@ -190,7 +190,7 @@ class ComputedTorque:
 
 def reference_state(p: ModelParams, reference, t0=0.0, dtype=None):
     """The :class:`State` on the reference at ``t0`` (the set state of Section 5), phi = 0."""
-    from ._state import State
+    from .._state import State
 
     pose_r, vel_r, _ = reference.kinematics(jnp.asarray(t0, dtype))
     dphi = inverse_kinematics(p, world_to_body(pose_r[2], vel_r))  # (3.31)-(3.32), (2.9)

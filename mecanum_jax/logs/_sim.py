@@ -19,8 +19,8 @@ import os
 
 import numpy as np
 
-from ._logs_sensor import Sensor
-from ._logs_write import write_log
+from ._sensor import Sensor
+from ._write import write_log
 
 EXCITATIONS = ("multisine", "chirp", "paper", "turn")
 
@@ -31,9 +31,9 @@ def excitation_torque(name: str, p, t, *, seed: int = 0, amplitude: float | None
     import jax
     import jax.numpy as jnp
 
-    from ._dynamics import inverse_dynamics
-    from ._state import State
-    from ._trajectories import chirp, multisine, path_wheel_kinematics, section5_path
+    from .._dynamics import inverse_dynamics
+    from .._state import State
+    from .._trajectories import chirp, multisine, path_wheel_kinematics, section5_path
 
     key = jax.random.key(seed)
     t = jnp.asarray(t)
@@ -113,8 +113,8 @@ def simulate_log(
     """
     import jax.numpy as jnp
 
-    from ._params import ModelParams
-    from ._simulate import simulate
+    from .._params import ModelParams
+    from .._simulate import simulate
 
     if not (duration > 0 and rate > 0 and substeps >= 1):
         raise ValueError(f"need duration > 0, rate > 0, substeps >= 1; got {duration}, {rate}, "

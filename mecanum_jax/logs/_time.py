@@ -15,7 +15,7 @@ import dataclasses
 
 import numpy as np
 
-from ._logs_errors import LogError
+from ._errors import LogError
 
 CLOCKS = ("auto", "header", "log")
 RESAMPLE = ("auto", "snap", "linear")

@@ -27,11 +27,11 @@ import zlib
 
 import numpy as np
 
-from ._logs_errors import LogError
-from ._logs_records import MESSAGE_HEAD as MESSAGE_HEAD
-from ._logs_records import Attachment, Channel, McapFile, Messages, Schema
-from ._logs_records import _gather as _gather
-from ._logs_records import _rows as _rows
+from ._errors import LogError
+from ._records import MESSAGE_HEAD as MESSAGE_HEAD
+from ._records import Attachment, Channel, McapFile, Messages, Schema
+from ._records import _gather as _gather
+from ._records import _rows as _rows
 
 MAGIC = b"\x89MCAP0\r\n"
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06

@@ -10,9 +10,9 @@ import json
 
 import numpy as np
 
-from ._logs_errors import LogError
-from ._logs_joints import channels_of, find_channel, ros2_decoder
-from ._logs_mcap import McapFile
+from ._errors import LogError
+from ._joints import channels_of, find_channel, ros2_decoder
+from ._mcap import McapFile
 
 ODOMETRY_TYPES = ("nav_msgs/msg/Odometry", "nav_msgs/Odometry", "foxglove.Odometry")
 
@@ -51,7 +51,7 @@ def read_odometry(files: list[McapFile], topic, path, clock, warnings):
                                  lv["y"], av["z"]))
                 parts.append((np.array(stamps, np.int64), log_ns, np.array(rows, float)))
             else:
-                from ._logs_fast import decode_odometry
+                from ._fast import decode_odometry
 
                 sec, nsec, v = decode_odometry(msgs, ros2_decoder(f, ch, path))
                 parts.append((sec * 10**9 + nsec, log_ns, v[:, [0, 1, 3, 4, 5, 6, 43, 44, 48]]))

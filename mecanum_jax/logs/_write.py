@@ -33,9 +33,9 @@ from typing import Any
 
 import numpy as np
 
-from . import _logs_cdr as cdr
-from ._logs_msgdefs import JOINT_STATE, ODOMETRY, TF_MESSAGE, msgdef
-from ._logs_sensor import Sensor
+from . import _cdr as cdr
+from ._msgdefs import JOINT_STATE, ODOMETRY, TF_MESSAGE, msgdef
+from ._sensor import Sensor
 
 DEFAULT_JOINTS = ("front_left_wheel_joint", "front_right_wheel_joint",
                   "rear_left_wheel_joint", "rear_right_wheel_joint")
@@ -50,7 +50,7 @@ def _num(v) -> str:
 
 
 def _robot_metadata(p, joint_names, effort: str) -> dict[str, str]:
-    from ._params import platform_mass
+    from .._params import platform_mass
 
     return {
         "R": _num(p.R), "r": _num(p.r), "sx": _num(p.sx), "sy": _num(p.sy),
@@ -264,7 +264,7 @@ def _cdr_topics(w, d, wheel_tf):
 
 def foxglove_schema(name: str) -> bytes:
     """The JSON Schema of ``foxglove.<name>`` shipped with the package."""
-    return resources.files("mecanum_jax").joinpath("schemas", f"foxglove.{name}.json").read_bytes()
+    return resources.files("mecanum_jax.logs").joinpath("schemas", f"foxglove.{name}.json").read_bytes()
 
 
 def _json_topics(w, d, wheel_tf):
