@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from mecanum_jax.logs._log import Log
+from mecanum_jax.logs import Log
 
 SG_WINDOW_S = 0.1  # Savitzky-Golay window [s]: passes the < 5 Hz content of a robot's motion
 SG_ORDER = 3  # cubic: a second-order-accurate derivative with zero phase

@@ -31,8 +31,8 @@ import jax.numpy as jnp
 import numpy as np
 
 import mecanum_jax as mj
-from mecanum_jax._friction import PAPER_SHARPNESS
-from mecanum_jax.logs._log import Log
+from mecanum_jax.internal import PAPER_SHARPNESS
+from mecanum_jax.logs import Log
 
 from . import _lm
 from ._data import LogData, make_windows, modal_excitation, validate_log

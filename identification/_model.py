@@ -28,7 +28,7 @@ from typing import Any
 import jax.numpy as jnp
 
 import mecanum_jax as mj
-from mecanum_jax._kinematics import from_modal
+from mecanum_jax.internal import from_modal
 
 LOG_PARAMS = ("A", "B", "C", "Nf", "Nf1", "Nf2", "Nf3", "Nf4", "kt")
 

@@ -24,7 +24,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import mecanum_jax as mj
-from mecanum_jax.logs._log import Log
+from mecanum_jax.logs import Log
 
 
 @dataclasses.dataclass(frozen=True)

@@ -15,6 +15,10 @@ from ._dynamics import inverse_dynamics as inverse_dynamics
 from ._dynamics import kinetic_energy as kinetic_energy
 from ._dynamics import platform_dynamics as platform_dynamics
 from ._dynamics import power as power
+from ._errors import DataError as DataError
+from ._errors import MecanumError as MecanumError
+from ._errors import OptionError as OptionError
+from ._errors import OutputError as OutputError
 from ._friction import friction_torque as friction_torque
 from ._friction import sgn as sgn
 from ._kinematics import body_to_world as body_to_world
@@ -26,6 +30,8 @@ from ._kinematics import world_to_body as world_to_body
 from ._mass_matrix import eigenvalues as eigenvalues
 from ._mass_matrix import mass_matrix as mass_matrix
 from ._mass_matrix import mass_matrix_inv as mass_matrix_inv
+from ._paper_check import PathSpec as PathSpec
+from ._paper_check import section5_check as section5_check
 from ._params import ModelParams as ModelParams
 from ._params import PhysicalParams as PhysicalParams
 from ._params import effective_inertia as effective_inertia

@@ -14,7 +14,6 @@ step size removes; ``from_rest=True`` shows it.
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Any
 
 import jax
@@ -24,15 +23,25 @@ from ._dynamics import inverse_dynamics
 from ._params import ModelParams
 from ._simulate import simulate, simulate_platform
 from ._state import State, Trajectory
-from ._trajectories import C_PROFILE, DURATION, T_H, T_R, V_UST, path_wheel_kinematics, section5_path
+from ._trajectories import (
+    ALPHA_SECTION5,
+    BETA_SECTION5,
+    C_PROFILE,
+    DURATION,
+    T_H,
+    T_R,
+    V_UST,
+    path_wheel_kinematics,
+    section5_path,
+)
 
 
 @dataclasses.dataclass(frozen=True)
 class PathSpec:
     """The Section 5 path and profile constants (defaults documented in ``_trajectories``)."""
 
-    alpha: float = math.pi / 6
-    beta: float = -math.pi / 4
+    alpha: float = ALPHA_SECTION5
+    beta: float = BETA_SECTION5
     v_ust: float = V_UST
     c: float = C_PROFILE
     t_r: float = T_R

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import math
 from typing import Any
 
 import jax
@@ -176,5 +175,3 @@ def effective_inertia(p: ModelParams) -> ArrayLike:
     return 4.0 * s**2 * (4.0 * p.B + p.C) / rolling_radius(p) ** 2
 
 
-PAPER_SECTION5_ALPHA = math.pi / 6
-PAPER_SECTION5_BETA = -math.pi / 4

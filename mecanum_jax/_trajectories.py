@@ -23,6 +23,8 @@ from ._kinematics import inverse_kinematics, world_to_body
 from ._params import ModelParams
 
 V_UST, C_PROFILE, T_R, T_H, DURATION = 0.5, 5.0, 2.0, 8.0, 10.0
+# Section 5 of [HR2017]: the line at alpha = pi/6 to the world x axis, constant beta = -pi/4
+ALPHA_SECTION5, BETA_SECTION5 = math.pi / 6, -math.pi / 4
 
 
 def speed_profile(t, v_ust=V_UST, c=C_PROFILE, t_r=T_R, t_h=T_H):
@@ -50,7 +52,7 @@ class PathPoint:
 
 
 def section5_path(
-    t, alpha=math.pi / 6, beta=-math.pi / 4, v_ust=V_UST, c=C_PROFILE, t_r=T_R, t_h=T_H
+    t, alpha=ALPHA_SECTION5, beta=BETA_SECTION5, v_ust=V_UST, c=C_PROFILE, t_r=T_R, t_h=T_H
 ) -> PathPoint:
     """The Section 5 path: S moves from the origin along ``y = tan(alpha) x`` (5.1) with speed
     (4.1), the platform angle stays ``beta``. Exact derivatives by forward-mode AD."""

@@ -108,7 +108,7 @@ def run(args) -> int:
     from mecanum_jax.logs import read_log, read_log_segments
 
     jax.config.update("jax_enable_x64", True)  # a command, not the library: fit in float64
-    from identification._fit import choose_model, fit
+    from identification import choose_model, fit
 
     if args.max_iter < 1:
         raise ValueError(f"--max-iter must be >= 1, got {args.max_iter}")

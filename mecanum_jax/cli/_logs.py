@@ -85,7 +85,7 @@ def read_options(args) -> dict:
 
 def add_parser(sub) -> None:
     """Register ``simulate`` and ``log-info``."""
-    from ..logs._sim import EXCITATIONS
+    from mecanum_jax.logs import EXCITATIONS
 
     s = sub.add_parser(
         "simulate", formatter_class=_FMT, help="simulate a run and write it as an MCAP log",
@@ -136,7 +136,7 @@ def add_parser(sub) -> None:
 def load_params(path: pathlib.Path):
     """ModelParams from a TOML file or an ``identify`` JSON result (missing geometry and g
     take the paper's values and are reported)."""
-    from .._params import ModelParams, PhysicalParams
+    from mecanum_jax import ModelParams, PhysicalParams
 
     try:
         text = path.read_bytes()
@@ -183,7 +183,7 @@ def load_params(path: pathlib.Path):
 
 
 def _sensor(args):
-    from ..logs._sensor import Sensor
+    from mecanum_jax.logs import Sensor
 
     s = Sensor.realistic() if args.noise == "realistic" else Sensor()
     over = {"ticks_per_rev": args.ticks, "velocity_std": args.velocity_noise,
@@ -205,14 +205,14 @@ def run_simulate(args) -> int:
     import jax
 
     jax.config.update("jax_enable_x64", True)  # the CLI is an application; the library never does
-    from ..logs._sim import simulate_log
+    from mecanum_jax.logs import simulate_log
 
     if args.params is not None:
         p, defaulted = load_params(args.params)
         if defaulted:
             print(f"{args.params}: {', '.join(defaulted)} not given: using the paper's values")
     else:
-        from .._params import ModelParams
+        from mecanum_jax import ModelParams
 
         p = ModelParams.paper()
     opts = {}
@@ -227,9 +227,9 @@ def run_simulate(args) -> int:
     if args.robots == 1 and "{i" not in args.out.name:
         outs = [args.out]
     else:
-        from ..logs._write import _batch_paths
+        from mecanum_jax.logs import batch_paths
 
-        outs = _batch_paths(args.out, args.robots)
+        outs = batch_paths(args.out, args.robots)
     sensor = _sensor(args)
     for i, path in enumerate(outs):
         out, traj = simulate_log(
@@ -245,7 +245,7 @@ def run_simulate(args) -> int:
 
 def run_log_info(args) -> int:
     """Print a log's summary; 0 if identification can use it, 1 if not."""
-    from ..logs._info import inspect_log
+    from mecanum_jax.logs import inspect_log
 
     info = inspect_log(args.log, **read_options(args))
     print(info.summary())

@@ -111,9 +111,8 @@ def run(args) -> int:
         jax.config.update("jax_enable_x64", True)  # the CLI is an application; the library never does
     import jax.numpy as jnp
 
-    from .._params import ModelParams
-    from ..montecarlo._controller import REFERENCES
-    from ..montecarlo._study import FitSampler, parse_spread, run_study
+    from mecanum_jax import ModelParams
+    from mecanum_jax.montecarlo import REFERENCES, FitSampler, parse_spread, run_study
 
     nominal = ModelParams.paper()
     if args.from_fit:
@@ -181,7 +180,7 @@ def plot_study(res, out: str) -> list[str]:
     import matplotlib.pyplot as plt
     import numpy as np
 
-    from ..montecarlo._study import OK
+    from mecanum_jax.montecarlo import OK
 
     names = [n for n in res.summary if n != "status_counts"]
     ok = res.robots["status"] == OK

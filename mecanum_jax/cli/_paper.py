@@ -7,6 +7,8 @@ import argparse
 import math
 import pathlib
 
+import mecanum_jax as mj
+
 
 def add_parser(sub) -> None:
     p = sub.add_parser(
@@ -20,8 +22,8 @@ def add_parser(sub) -> None:
     p.add_argument("--dt", type=float, default=1e-3, help="integrator step [s]")
     p.add_argument("--integrator", choices=("rk4", "heun", "euler"), default="rk4")
     p.add_argument("--precision", choices=("float64", "float32"), default="float64")
-    p.add_argument("--alpha", type=float, default=math.pi / 6, help="path angle [rad]")
-    p.add_argument("--beta", type=float, default=-math.pi / 4, help="platform angle [rad]")
+    p.add_argument("--alpha", type=float, default=mj.PathSpec.alpha, help="path angle [rad]")
+    p.add_argument("--beta", type=float, default=mj.PathSpec.beta, help="platform angle [rad]")
     p.add_argument("--v-ust", type=float, default=0.5, help="set speed of (4.1) [m/s]")
     p.add_argument("--c", type=float, default=5.0, help="rate constant of (4.1) [1/s]")
     p.add_argument("--t-r", type=float, default=2.0, help="acceleration time of (4.1) [s]")
@@ -41,8 +43,7 @@ def run(args) -> int:
         jax.config.update("jax_enable_x64", True)  # the CLI is an application; the library never does this
     import jax.numpy as jnp
 
-    from .._paper_check import PathSpec, section5_check
-    from .._params import ModelParams
+    from mecanum_jax import ModelParams, PathSpec, section5_check
 
     if args.dt <= 0 or args.duration <= 0 or args.dt > args.duration:
         raise ValueError(f"need 0 < dt <= duration, got dt={args.dt}, duration={args.duration}")
@@ -67,7 +68,7 @@ def run(args) -> int:
     v0 = float(res.set_vel[0, 0] / math.cos(spec.alpha))
     print(f"the paper reports errors of order 1e-5 m; profile (4.1) at t=0: {v0:.2e} m/s")
     try:
-        from .._paper_figure import paper_figure
+        from ._paper_figure import paper_figure
     except ImportError:
         print("matplotlib not installed: no figure (pip install 'mecanum-jax[plot]')")
         return 0

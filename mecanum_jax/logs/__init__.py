@@ -37,8 +37,9 @@ from ._sensor import Sensor as Sensor
 from ._sim import EXCITATIONS as EXCITATIONS
 from ._sim import simulate_log as simulate_log
 from ._write import DEFAULT_JOINTS as DEFAULT_JOINTS
+from ._write import batch_paths as batch_paths
 from ._write import write_log as write_log
 
 __all__ = ["DEFAULT_JOINTS", "EFFORT_MISSING", "EXCITATIONS", "Log", "LogError", "LogInfo",
-           "Sensor", "inspect_log", "read_log", "read_log_segments", "simulate_log",
+           "Sensor", "batch_paths", "inspect_log", "read_log", "read_log_segments", "simulate_log",
            "wheel_of", "write_log"]

@@ -31,9 +31,7 @@ def excitation_torque(name: str, p, t, *, seed: int = 0, amplitude: float | None
     import jax
     import jax.numpy as jnp
 
-    from .._dynamics import inverse_dynamics
-    from .._state import State
-    from .._trajectories import chirp, multisine, path_wheel_kinematics, section5_path
+    from mecanum_jax import State, chirp, inverse_dynamics, multisine, path_wheel_kinematics, section5_path
 
     key = jax.random.key(seed)
     t = jnp.asarray(t)
@@ -113,8 +111,7 @@ def simulate_log(
     """
     import jax.numpy as jnp
 
-    from .._params import ModelParams
-    from .._simulate import simulate
+    from mecanum_jax import ModelParams, simulate
 
     if not (duration > 0 and rate > 0 and substeps >= 1):
         raise ValueError(f"need duration > 0, rate > 0, substeps >= 1; got {duration}, {rate}, "

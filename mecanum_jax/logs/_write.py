@@ -50,7 +50,7 @@ def _num(v) -> str:
 
 
 def _robot_metadata(p, joint_names, effort: str) -> dict[str, str]:
-    from .._params import platform_mass
+    from mecanum_jax import platform_mass
 
     return {
         "R": _num(p.R), "r": _num(p.r), "sx": _num(p.sx), "sy": _num(p.sy),
@@ -89,7 +89,8 @@ def _slice(tree, i):
     return type(tree)(**{f.name: one(getattr(tree, f.name)) for f in dataclasses.fields(tree)})
 
 
-def _batch_paths(path: pathlib.Path, n: int) -> list[pathlib.Path]:
+def batch_paths(path: pathlib.Path, n: int) -> list[pathlib.Path]:
+    """The file names of a batch of n logs: ``run_{i}.mcap`` formatted, or ``run_0.mcap``, ... ."""
     if "{i" in path.name:
         return [path.with_name(path.name.format(i=i)) for i in range(n)]
     width = len(str(n - 1))
@@ -156,7 +157,7 @@ def write_log(
     path = pathlib.Path(path)
     t = np.asarray(traj.t)
     if t.ndim == 2:
-        paths = _batch_paths(path, t.shape[0])
+        paths = batch_paths(path, t.shape[0])
         p_batched = np.ndim(params.A) > 0
         for i, pi in enumerate(paths):
             write_log(pi, _slice(traj, i), _slice(params, i) if p_batched else params,

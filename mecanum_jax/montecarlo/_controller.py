@@ -36,10 +36,10 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 
-from .._dynamics import check_model, inverse_dynamics
-from .._kinematics import inverse_kinematics, world_to_body
-from .._params import ModelParams
-from .._trajectories import C_PROFILE, T_H, T_R, V_UST, _distance
+from mecanum_jax import ModelParams, inverse_dynamics, inverse_kinematics, world_to_body
+from mecanum_jax.internal import ALPHA_SECTION5, BETA_SECTION5, C_PROFILE, T_H, T_R, V_UST, check_model
+from mecanum_jax.internal import distance as _distance
+
 from ._sincos import sincos
 
 _PROFILE = ["v_ust", "c", "t_r", "t_h"]
@@ -81,8 +81,8 @@ class _Reference:
 class Line(_Reference):
     """The Section 5 path (5.1): ``y = tan(alpha) x`` from the origin, constant ``beta``."""
 
-    alpha: Any = math.pi / 6
-    beta: Any = -math.pi / 4
+    alpha: Any = ALPHA_SECTION5
+    beta: Any = BETA_SECTION5
     v_ust: Any = V_UST
     c: Any = C_PROFILE
     t_r: Any = T_R
@@ -190,7 +190,7 @@ class ComputedTorque:
 
 def reference_state(p: ModelParams, reference, t0=0.0, dtype=None):
     """The :class:`State` on the reference at ``t0`` (the set state of Section 5), phi = 0."""
-    from .._state import State
+    from mecanum_jax import State
 
     pose_r, vel_r, _ = reference.kinematics(jnp.asarray(t0, dtype))
     dphi = inverse_kinematics(p, world_to_body(pose_r[2], vel_r))  # (3.31)-(3.32), (2.9)

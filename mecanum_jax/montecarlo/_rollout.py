@@ -32,12 +32,14 @@ from jax import lax
 from jax.sharding import NamedSharding
 from jax.sharding import PartitionSpec as P
 
-from .._dynamics import forward_dynamics
-from .._friction import split_smoothing
-from .._kinematics import forward_kinematics, inverse_kinematics
-from .._params import ModelParams
-from .._simulate import _check_options, _combine, _explicit_step, _node_types, _partition
-from .._state import State
+from mecanum_jax import ModelParams, State, forward_dynamics, forward_kinematics, inverse_kinematics
+from mecanum_jax.internal import check_options as _check_options
+from mecanum_jax.internal import combine as _combine
+from mecanum_jax.internal import explicit_step as _explicit_step
+from mecanum_jax.internal import node_types as _node_types
+from mecanum_jax.internal import partition as _partition
+from mecanum_jax.internal import split_smoothing
+
 from ._sincos import sincos
 
 OK, DIVERGED, LIMIT = 0, 1, 2  # per-robot status codes

@@ -30,7 +30,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .._params import ModelParams, normal_force
+from mecanum_jax import ModelParams, normal_force
+
 from ._controller import ComputedTorque, Line, reference_state
 from ._rollout import DIVERGED, LIMIT, OK, PEAK_TORQUE, Summary, heading_error, position_error, rollout
 

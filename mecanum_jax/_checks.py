@@ -1,0 +1,97 @@
+"""Checks of concrete argument values where Python values enter (tier 1 of STYLE.md's errors).
+
+Each check raises :class:`~mecanum_jax._errors.OptionError`, one line naming the argument, the
+value and the allowed range. A traced value (inside ``jit``, ``vmap`` or ``grad``) passes
+unchecked: there is no exception inside a traced program, and the caller who traces owns it.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from typing import Any
+
+import jax
+import numpy as np
+
+from ._errors import OptionError
+
+
+def is_traced(x: Any) -> bool:
+    """True if ``x`` (or any leaf of it) is a JAX tracer."""
+    return any(isinstance(leaf, jax.core.Tracer) for leaf in jax.tree_util.tree_leaves(x))
+
+
+def _values(name: str, x: Any) -> np.ndarray | None:
+    if is_traced(x):
+        return None
+    try:
+        a = np.asarray(x, dtype=float)
+    except (TypeError, ValueError):
+        raise OptionError(name, x, "must be a number") from None
+    return a
+
+
+def check_finite(name: str, x: Any) -> Any:
+    """``x`` must be finite (no NaN, no inf); returns ``x``."""
+    a = _values(name, x)
+    if a is not None and not np.all(np.isfinite(a)):
+        raise OptionError(name, _show(x), "must be finite (not NaN or inf)")
+    return x
+
+
+def check_positive(name: str, x: Any, *, allow_zero: bool = False) -> Any:
+    """``x`` must be finite and > 0 (>= 0 with ``allow_zero``); returns ``x``."""
+    a = _values(name, x)
+    if a is not None:
+        bad = ~np.isfinite(a) | ((a < 0) if allow_zero else (a <= 0))
+        if np.any(bad):
+            raise OptionError(name, _show(x), "must be finite and " + (">= 0" if allow_zero else "> 0"))
+    return x
+
+
+def check_range(name: str, x: Any, low: float = -math.inf, high: float = math.inf, *,
+                low_open: bool = False, high_open: bool = False) -> Any:
+    """``x`` must be finite and within ``[low, high]`` (open ends as asked); returns ``x``."""
+    a = _values(name, x)
+    if a is not None:
+        ok = np.isfinite(a) & ((a > low) if low_open else (a >= low)) & ((a < high) if high_open else (a <= high))
+        if not np.all(ok):
+            lo = ("(" if low_open else "[") + f"{low:g}"
+            hi = f"{high:g}" + (")" if high_open else "]")
+            raise OptionError(name, _show(x), f"must be finite and in {lo}, {hi}")
+    return x
+
+
+def check_int(name: str, n: Any, minimum: int | None = None, maximum: int | None = None) -> int:
+    """``n`` must be an integer (an integral float is accepted) within the bounds; returns ``int(n)``."""
+    if isinstance(n, bool) or not isinstance(n, numbers.Real | np.integer | np.floating):
+        raise OptionError(name, n, "must be an integer")
+    if isinstance(n, float | np.floating) and not (math.isfinite(n) and float(n).is_integer()):
+        raise OptionError(name, n, "must be a whole number")
+    n = int(n)
+    if (minimum is not None and n < minimum) or (maximum is not None and n > maximum):
+        lo = "" if minimum is None else f">= {minimum}"
+        hi = "" if maximum is None else f"<= {maximum}"
+        raise OptionError(name, n, "must be an integer " + " and ".join(s for s in (lo, hi) if s))
+    return n
+
+
+def check_choice(name: str, x: Any, choices) -> Any:
+    """``x`` must be one of ``choices``; returns ``x``."""
+    if x not in choices:
+        raise OptionError(name, x, "must be one of " + ", ".join(repr(c) for c in choices))
+    return x
+
+
+def check_shape(name: str, x: Any, shape: tuple[int, ...]) -> Any:
+    """``x`` must have exactly ``shape`` (checked on concrete and traced arrays alike)."""
+    s = tuple(np.shape(x))
+    if s != tuple(shape):
+        raise OptionError(name, f"<array of shape {s}>", f"must have shape {tuple(shape)}")
+    return x
+
+
+def _show(x: Any) -> Any:
+    a = np.asarray(x)
+    return x if a.size <= 4 else f"<array with {np.count_nonzero(~np.isfinite(a))} non-finite of {a.size}>"

@@ -1,0 +1,89 @@
+"""What the sister packages (``logs``, ``montecarlo``, ``cli``, ``identification``) use of the core.
+
+**Unstable**: nothing here is public API. Names may change or go in any release without a
+deprecation period; import them only from this project's own packages (as diffrax imports
+``equinox.internal``). A user who needs one of them should ask for it to be made public.
+
+The rule this module serves (README, "Layout"; enforced by ``tests/test_layout.py``): no package
+imports another package's underscore modules.
+"""
+
+from ._checks import check_choice as check_choice
+from ._checks import check_finite as check_finite
+from ._checks import check_int as check_int
+from ._checks import check_positive as check_positive
+from ._checks import check_range as check_range
+from ._checks import check_shape as check_shape
+from ._checks import is_traced as is_traced
+from ._dynamics import MODELS as MODELS
+from ._dynamics import check_model as check_model
+from ._dynamics import platform_rates as platform_rates
+from ._errors import LogError as LogError
+from ._errors import one_line as one_line
+from ._friction import PAPER_SHARPNESS as PAPER_SHARPNESS
+from ._friction import split_smoothing as split_smoothing
+from ._io import atomic_write as atomic_write
+from ._io import check_output as check_output
+from ._io import write_bytes as write_bytes
+from ._io import write_text as write_text
+from ._kinematics import E as E
+from ._kinematics import from_modal as from_modal
+from ._kinematics import modal as modal
+from ._params import half_sum as half_sum
+from ._params import rolling_radius as rolling_radius
+from ._simulate import HOLDS as HOLDS
+from ._simulate import INTEGRATORS as INTEGRATORS
+from ._simulate import _check_options as check_options
+from ._simulate import _combine as combine
+from ._simulate import _explicit_step as explicit_step
+from ._simulate import _node_types as node_types
+from ._simulate import _partition as partition
+from ._trajectories import ALPHA_SECTION5 as ALPHA_SECTION5
+from ._trajectories import BETA_SECTION5 as BETA_SECTION5
+from ._trajectories import C_PROFILE as C_PROFILE
+from ._trajectories import DURATION as DURATION
+from ._trajectories import T_H as T_H
+from ._trajectories import T_R as T_R
+from ._trajectories import V_UST as V_UST
+from ._trajectories import _distance as distance
+
+__all__ = [
+    "ALPHA_SECTION5",
+    "BETA_SECTION5",
+    "C_PROFILE",
+    "DURATION",
+    "E",
+    "HOLDS",
+    "INTEGRATORS",
+    "LogError",
+    "MODELS",
+    "PAPER_SHARPNESS",
+    "T_H",
+    "T_R",
+    "V_UST",
+    "atomic_write",
+    "check_choice",
+    "check_finite",
+    "check_int",
+    "check_model",
+    "check_options",
+    "check_output",
+    "check_positive",
+    "check_range",
+    "check_shape",
+    "combine",
+    "distance",
+    "explicit_step",
+    "from_modal",
+    "half_sum",
+    "is_traced",
+    "modal",
+    "node_types",
+    "one_line",
+    "partition",
+    "platform_rates",
+    "rolling_radius",
+    "split_smoothing",
+    "write_bytes",
+    "write_text",
+]
