@@ -31,6 +31,9 @@ from ._kinematics import from_modal as from_modal
 from ._kinematics import modal as modal
 from ._params import half_sum as half_sum
 from ._params import rolling_radius as rolling_radius
+from ._progress import Progress as Progress
+from ._result_file import ResultFile as ResultFile
+from ._result_file import read_result_file as read_result_file
 from ._simulate import HOLDS as HOLDS
 from ._simulate import INTEGRATORS as INTEGRATORS
 from ._simulate import _check_options as check_options
@@ -58,6 +61,8 @@ __all__ = [
     "LogError",
     "MODELS",
     "PAPER_SHARPNESS",
+    "Progress",
+    "ResultFile",
     "T_H",
     "T_R",
     "V_UST",
@@ -82,6 +87,7 @@ __all__ = [
     "one_line",
     "partition",
     "platform_rates",
+    "read_result_file",
     "rolling_radius",
     "split_smoothing",
     "write_bytes",
