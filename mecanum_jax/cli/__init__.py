@@ -15,8 +15,8 @@ from collections.abc import Sequence
 # subcommand modules, imported lazily so `mecanum-jax paper` does not import mcap or optax
 SUBCOMMANDS = {
     "paper": "mecanum_jax.cli._paper",
-    "simulate": "mecanum_jax.cli._logs",
-    "log-info": "mecanum_jax.cli._logs",
+    "simulate": "mecanum_jax.cli._simulate",
+    "log-info": "mecanum_jax.cli._log_info",
     "identify": "mecanum_jax.cli._identify",
     "montecarlo": "mecanum_jax.cli._montecarlo",
 }

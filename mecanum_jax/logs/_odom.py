@@ -21,10 +21,12 @@ def read_odometry(files: list[McapFile], topic, path, clock, warnings):
     """``(t_ns, {x, y, beta, vx, vy, w})`` from an Odometry topic, or None.
 
     ``topic`` 'auto' takes ``/odom`` or the only odometry topic (None if there is none);
-    None skips odometry; a named topic must exist.
+    None, or a topic of another type, gives None.
     """
     if topic is None:
         return None
+    if topic != "auto" and _type_of(files, topic) not in ODOMETRY_TYPES:
+        return None  # another kind of ground truth (read by ._pose), or a missing topic
     try:
         topic = find_channel(files, None if topic == "auto" else topic, path, ODOMETRY_TYPES,
                              "odometry")
@@ -66,6 +68,14 @@ def read_odometry(files: list[McapFile], topic, path, clock, warnings):
     beta = np.unwrap(np.arctan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz)))
     return t, {"x": a[:, 0], "y": a[:, 1], "beta": beta, "vx": a[:, 6], "vy": a[:, 7],
                "w": a[:, 8]}
+
+
+def _type_of(files, topic) -> str:
+    for f in files:
+        for c in channels_of(f, topic):
+            s = f.schema_of(c)
+            return s.name if s else ""
+    return ""
 
 
 def odom_on_grid(odom, start_ns, tt):

@@ -6,9 +6,7 @@ signs, effort, clock), grid (uniform samples, gaps), then attach odometry and me
 
 from __future__ import annotations
 
-import dataclasses
 import os
-from collections.abc import Sequence
 
 import numpy as np
 
@@ -24,102 +22,54 @@ from ._joints import (
 )
 from ._log import Log
 from ._odom import odom_on_grid, read_odometry
+from ._options import ReadOptions, per_wheel, resolve
 from ._time import choose_clock, to_grid
+from ._units import wheel_kinematics
 
-EFFORTS = ("auto", "torque", "current", "absent")
 EFFORT_MISSING = "effort missing: this log cannot identify dynamics"
 
 
-@dataclasses.dataclass(frozen=True)
-class ReadOptions:
-    """Options of :func:`read_log` (see there)."""
-
-    topic: str | None = None
-    joints: Sequence[str] | None = None
-    position_sign: Sequence[float] | float = 1.0
-    velocity_sign: Sequence[float] | float = 1.0
-    effort_sign: Sequence[float] | float = 1.0
-    effort: str = "auto"
-    kt: float | None = None
-    effort_topic: str | None = None
-    clock: str = "auto"
-    resample: str = "auto"
-    max_gap: float = 0.1
-    min_duration: float = 1.0
-    odom_topic: str | None = "auto"
-    validate_crcs: bool = True
-    allow_truncated: bool = False
-
-
-def _signs(v, name) -> np.ndarray:
-    a = np.broadcast_to(np.asarray(v, float), (4,)).copy()
-    if not np.all(np.isin(a, (-1.0, 1.0))):
-        raise ValueError(f"{name} must be +1 or -1 per wheel, got {v!r}")
-    return a
-
-
-def read_log_segments(path: str | os.PathLike, **options) -> list[Log]:
+def read_log_segments(path: str | os.PathLike, options: ReadOptions | None = None,
+                      **kwargs) -> list[Log]:
     """Like :func:`read_log`, but a log with gaps longer than ``max_gap`` gives one
     :class:`Log` per gap-free segment (each at least ``min_duration`` long)."""
-    return _read(path, ReadOptions(**options))
+    return _read(path, resolve(options, kwargs))
 
 
-def read_log(path: str | os.PathLike, **options) -> Log:
+def read_log(path: str | os.PathLike, options: ReadOptions | None = None, **kwargs) -> Log:
     """Read the wheel data of one robot from an MCAP file or a rosbag2 bag directory.
 
     Args:
         path: an ``.mcap`` file, or a rosbag2 bag directory (``metadata.yaml`` and one or
             several split ``.mcap`` files), read as one log.
-        **options:
-            topic: the JointState topic (default: ``/joint_states``, else the only
-                sensor_msgs/msg/JointState or foxglove.JointStates topic).
-            joints: the four wheel joint names in wheel order (1 FL, 2 FR, 3 RL, 4 RR);
-                default: recognised from the usual names, in any message order.
-            position_sign, velocity_sign, effort_sign: +1 or -1, scalar or one per wheel
-                (drivers flip some wheels, and some flip position and velocity independently).
-            effort: what the effort field holds: 'torque' [N m], 'current' [A] (multiplied by
-                ``kt`` when given), 'absent', or 'auto' (the ``robot`` metadata's ``effort``
-                entry, else torque).
-            kt: torque constant [N m / A] for ``effort='current'``.
-            effort_topic: take the effort from this topic instead (a JointState whose effort
-                holds the commanded torque, or a std_msgs/msg/Float64MultiArray in wheel
-                order), held between its messages.
-            clock: 'header' (header.stamp), 'log' (recorder log time) or 'auto' (header.stamp
-                when it passes the sanity check, else log time, with a warning).
-            resample: 'snap' (to the grid, samples must sit on it up to jitter), 'linear'
-                (interpolate onto it) or 'auto' (snap when the jitter is under 5% of the period).
-            max_gap: longest gap [s] filled by interpolation (default 0.1).
-            min_duration: shortest usable log [s] (default 1).
-            odom_topic: nav_msgs/msg/Odometry topic; 'auto' takes ``/odom`` or the only
-                odometry topic when there is one; None skips odometry.
-            validate_crcs: check every CRC in the file (default True).
-            allow_truncated: read a file without its end up to its last whole record.
+        options: a :class:`ReadOptions` (default: all defaults).
+        **kwargs: fields of :class:`ReadOptions` (they override ``options``): the topic and
+            joints, signs, units (``position_unit``, ``velocity_unit``, ``counts_per_rev``,
+            ``gear_ratio``, ``encoder_side``, scales), effort, clock, grid (``resample``,
+            ``max_gap``, ``min_duration``), ground truth (``pose_topic``, ``pose_frames``,
+            ``imu_topic``), ``validate_crcs``, ``allow_truncated``. ``odom_topic`` is a
+            deprecated alias of ``pose_topic``.
 
     Returns:
-        A :class:`~mecanum_jax.logs._log.Log` with uniform time from 0.
+        A :class:`~mecanum_jax.logs.Log` with uniform time from 0, wheel angles in wheel
+        radians and rates in wheel rad/s.
 
     Raises:
         LogError: (a ValueError) the file or its content cannot give a usable log: the
             message names the file and the problem, e.g. ``effort missing: this log cannot
             identify dynamics``.
-        ValueError: a bad option.
+        OptionError: a bad option (one line naming it and the allowed values).
     """
-    segs = read_log_segments(path, **options)
+    segs = read_log_segments(path, resolve(options, kwargs))
     if len(segs) > 1:
         spans = ", ".join(f"{s.duration:.3g} s" for s in segs)
         raise LogError(path, f"the log has {len(segs)} segments separated by gaps longer than "
-                             f"max_gap ({spans}); raise max_gap, or read them with "
-                             "read_log_segments")
+                             f"max_gap ({spans}); raise max_gap (CLI: --max-gap), or read them "
+                             "with read_log_segments (identify: --split)")
     return segs[0]
 
 
 def _read(path, o: ReadOptions) -> list[Log]:
-    if o.effort not in EFFORTS:
-        raise ValueError(f"effort must be one of {EFFORTS}, got {o.effort!r}")
-    if o.joints is not None and (len(o.joints) != 4 or len(set(o.joints)) != 4):
-        raise ValueError(f"joints must be four distinct names, got {o.joints!r}")
-    psign, vsign, esign = (_signs(getattr(o, n), n) for n in
-                           ("position_sign", "velocity_sign", "effort_sign"))
     files = open_source(path, validate_crcs=o.validate_crcs, allow_truncated=o.allow_truncated)
     warnings = [w for f in files for w in f.warnings]
     metadata = {}
@@ -132,7 +82,6 @@ def _read(path, o: ReadOptions) -> list[Log]:
     if len(raw.log_ns) < 2:
         raise LogError(path, f"topic {topic!r} has only {len(raw.log_ns)} message")
     t_ns, clock = choose_clock(raw.stamp_ns, raw.stamp_bad, raw.log_ns, o.clock, path, warnings)
-    phi, dphi = raw.phi * psign, raw.dphi * vsign
     kind = o.effort
     if kind == "auto":
         kind = metadata.get("robot", {}).get("effort", "torque")
@@ -145,16 +94,19 @@ def _read(path, o: ReadOptions) -> list[Log]:
         tau = None
     elif np.all(np.isnan(effort)):
         raise LogError(path, EFFORT_MISSING + (f" (topic {topic!r} has no effort values; pass "
-                                               "effort_topic= or effort='absent')"))
+                                               "effort_topic= or effort='absent' (CLI: "
+                                               "--effort-topic or --effort absent))"))
     elif np.all(effort[np.isfinite(effort)] == 0.0):
         raise LogError(path, EFFORT_MISSING + (f" (the effort on {topic!r} is 0 in every "
                                                "message: the driver does not report it)"))
     else:
+        esign = per_wheel("effort_sign", o.effort_sign, signs=True)
         tau = effort * esign * (o.kt if (kind == "current" and o.kt is not None) else 1.0)
         if kind == "current" and o.kt is None:
-            warnings.append("effort holds motor current: tau is in A (pass kt to convert)")
+            warnings.append("effort holds motor current: tau is in A (pass kt to convert; "
+                            "CLI: --kt)")
+    phi, dphi = wheel_kinematics(raw.phi, raw.dphi, t_ns, o, path, warnings)
     phi, dphi, tau = _implausible_to_nan(phi, dphi, tau, warnings)
-    phi, dphi = _fill_missing_kinematics(phi, dphi, t_ns, path, warnings)
     if not np.nanmax(np.abs(dphi), initial=0.0) > 0:
         warnings.append("the wheels never move (every rate is 0)")
     _check_signs(phi, dphi, t_ns, warnings)
@@ -165,7 +117,7 @@ def _read(path, o: ReadOptions) -> list[Log]:
         values["tau"] = tau
     segs = to_grid(t, values, holds, resample=o.resample, max_gap=o.max_gap, path=path,
                    warnings=warnings)
-    odom = read_odometry(files, o.odom_topic, path, clock, warnings)
+    odom = read_odometry(files, o.pose_topic, path, clock, warnings)
     logs = []
     for seg in segs:
         n = len(seg.values["phi"])
@@ -173,7 +125,8 @@ def _read(path, o: ReadOptions) -> list[Log]:
         if dur < o.min_duration:
             if len(segs) == 1:
                 raise LogError(path, f"the log is {dur:.3g} s long; at least "
-                                     f"{o.min_duration:g} s is needed (min_duration)")
+                                     f"{o.min_duration:g} s is needed (min_duration; CLI: "
+                                     "--min-duration)")
             warnings.append(f"dropped a {dur:.3g} s segment (shorter than min_duration)")
             continue
         start_ns = int(t_ns[0] + round(seg.t0 * 1e9))
@@ -247,28 +200,6 @@ def _implausible_to_nan(phi, dphi, tau, warnings):
     return out
 
 
-def _fill_missing_kinematics(phi, dphi, t_ns, path, warnings):
-    has_p = ~np.all(np.isnan(phi))
-    has_v = ~np.all(np.isnan(dphi))
-    t = (t_ns - t_ns[0]) * 1e-9
-    if not has_p and not has_v:
-        raise LogError(path, "the joint states carry neither position nor velocity")
-    if not has_v:
-        warnings.append("velocity missing: wheel rates differentiated from positions")
-        dphi = np.gradient(phi, t, axis=0)
-    if not has_p:
-        warnings.append("position missing: wheel angles integrated from rates")
-        steps = 0.5 * (dphi[1:] + dphi[:-1]) * np.diff(t)[:, None]
-        phi = np.concatenate([np.zeros((1, 4)), np.cumsum(steps, axis=0)])
-    d = np.diff(phi, axis=0)
-    if np.nanmax(np.abs(d), initial=0.0) > np.pi:
-        warnings.append("wheel angles wrap around: unwrapped")
-        ok = np.all(np.isfinite(phi), axis=1)
-        phi = phi.copy()
-        phi[ok] = np.unwrap(phi[ok], axis=0)
-    return phi, dphi
-
-
 def _check_signs(phi, dphi, t_ns, warnings):
     step = max(1, len(phi) // 20000)  # a sign flip shows on a subsample
     phi, dphi, t_ns = phi[::step], dphi[::step], t_ns[::step]
@@ -281,7 +212,7 @@ def _check_signs(phi, dphi, t_ns, warnings):
         a, b = rate[:, i], dphi[ok][:, i]
         if np.std(a) > 0 and np.std(b) > 0 and np.corrcoef(a, b)[0, 1] < -0.5:
             warnings.append(f"wheel {i + 1}: velocity has the opposite sign of the position's "
-                            "rate; check position_sign/velocity_sign")
+                            "rate; check position_sign/velocity_sign (CLI: --position-sign, --velocity-sign)")
 
 
 def _effort_from_topic(files, topic, path, joints, t_ns, clock):

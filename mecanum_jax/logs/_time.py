@@ -16,9 +16,8 @@ import dataclasses
 import numpy as np
 
 from ._errors import LogError
+from ._options import CLOCKS, RESAMPLE
 
-CLOCKS = ("auto", "header", "log")
-RESAMPLE = ("auto", "snap", "linear")
 _SNAP_JITTER = 0.05  # RMS jitter, as a fraction of the period, up to which 'auto' snaps
 
 

@@ -1,0 +1,219 @@
+"""``mecanum-jax simulate``: excite the model, integrate it and write the run as an MCAP log.
+
+Every option is checked before anything is computed (one line naming the value and the allowed
+range, exit status 2), and so is the output: an existing file is refused unless ``--overwrite``
+is given, an input (``--params``) is never an output, and the file is written to a temporary
+beside the target and renamed when complete (``mecanum_jax.internal.atomic_write``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import pathlib
+import tomllib
+
+from mecanum_jax import OutputError
+from mecanum_jax.cli._read_flags import joint_names as _names
+from mecanum_jax.internal import check_int, check_output, check_positive, check_range
+
+_FMT = argparse.ArgumentDefaultsHelpFormatter
+_LUMPED = ("A", "B", "C", "f", "R", "r", "sx", "sy", "g")
+_PHYSICAL = ("m_p", "m_k", "I_k", "I_pzp", "I_kzp", "f", "R", "r", "sx", "sy", "g")
+MAX_SEED = 2**32 - 1  # jax.random.key and numpy's generators take it in float32 and float64
+
+
+class ParamsFileError(ValueError):
+    """A parameter file that cannot be used (names the file and the problem)."""
+
+
+def _smoothing(text: str):
+    if text in ("paper", "sign"):
+        return text
+    try:
+        v = float(text)
+    except ValueError:
+        v = float("nan")
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"need 'paper', 'sign' or a positive sharpness: {text!r}")
+    return v
+
+
+def add_parser(sub) -> None:
+    """Register ``simulate``."""
+    from mecanum_jax.logs import EXCITATIONS
+
+    s = sub.add_parser(
+        "simulate", formatter_class=_FMT, help="simulate a run and write it as an MCAP log",
+        description="Excite the robot, integrate the model (RK4) and write the run as a ROS 2 "
+        "MCAP log (/joint_states, /odom, /tf; metadata 'robot' and 'simulation'), or as a "
+        "Foxglove JSON log. The effort is sampled at the log rate and held as --hold says.")
+    s.add_argument("--excitation", choices=EXCITATIONS, default="multisine")
+    s.add_argument("--duration", type=float, default=20.0, help="[s]")
+    s.add_argument("--rate", type=float, default=200.0, help="log and torque sample rate [Hz]")
+    s.add_argument("--substeps", type=int, default=5, help="integrator steps per sample")
+    s.add_argument("--model", choices=("paper", "rolling"), default="paper")
+    s.add_argument("--params", type=pathlib.Path, metavar="FILE",
+                   help="parameters: TOML (A, B, C, f, R, r, sx, sy[, g] or the physical m_p, "
+                   "m_k, I_k, I_pzp, I_kzp, ...), or an `identify --json` result")
+    s.add_argument("--seed", type=int, default=0, help="seeds excitation and sensor noise")
+    s.add_argument("--amplitude", type=float, help="excitation amplitude [N m]")
+    s.add_argument("--hold", choices=("zoh", "linear"), default="zoh",
+                   help="how the torque acts between samples")
+    s.add_argument("--smoothing", type=_smoothing, default="paper",
+                   help="friction sgn: 'paper' (sigmoid, sharpness 10), 'sign', or a sharpness")
+    s.add_argument("--noise", choices=("none", "realistic"), default="none",
+                   help="sensor realism preset (the flags below override it)")
+    s.add_argument("--ticks", type=int, help="encoder ticks per revolution")
+    s.add_argument("--velocity-noise", type=float, help="rate noise std [rad/s]")
+    s.add_argument("--effort-noise", type=float, help="effort noise std, fraction of RMS")
+    s.add_argument("--stamp-jitter", type=float, help="header.stamp jitter std [s]")
+    s.add_argument("--latency", type=float, help="recorder latency [s]")
+    s.add_argument("--drop", type=float, help="probability of a dropped message")
+    s.add_argument("--encoding", choices=("cdr", "json"), default="cdr")
+    s.add_argument("--joints", type=_names, metavar="FL,FR,RL,RR", help="wheel joint names")
+    s.add_argument("--kt", type=float, help="log motor current tau/kt instead of torque")
+    s.add_argument("--robots", type=int, default=1,
+                   help="simulate N robots (seeds SEED..SEED+N-1), one file each: FILE_<i>.mcap, "
+                   "or FILE may contain {i}")
+    s.add_argument("--out", type=pathlib.Path, required=True, metavar="FILE.mcap")
+    s.add_argument("--overwrite", action="store_true",
+                   help="replace an existing --out file (refused otherwise)")
+    s.set_defaults(func=run_simulate)
+
+
+def load_params(path: pathlib.Path):
+    """ModelParams from a TOML file or an ``identify`` JSON result (missing geometry and g
+    take the paper's values and are reported)."""
+    from mecanum_jax import ModelParams, PhysicalParams
+    from mecanum_jax.internal import read_result_file
+
+    if path.suffix.lower() == ".json":
+        res = read_result_file(path, "--params")
+        src = {**res.values, **res.geometry}
+    else:
+        try:
+            d = tomllib.loads(path.read_bytes().decode())
+            src = d.get("params", d)
+        except OSError as e:
+            raise ParamsFileError(f"{path}: cannot read parameter file: {e.strerror}") from e
+        except (ValueError, UnicodeDecodeError) as e:
+            raise ParamsFileError(f"{path}: not a valid parameter file: {e}") from e
+        if not isinstance(src, dict):
+            raise ParamsFileError(f"{path}: not a valid parameter file: 'params' is not a table")
+    physical = "m_p" in src
+    want = _PHYSICAL if physical else _LUMPED
+    paper = PhysicalParams.paper() if physical else ModelParams.paper()
+    fields, defaulted = {}, []
+    for k in want:
+        if k in src:
+            try:
+                v = src[k]
+                fields[k] = [float(x) for x in v] if isinstance(v, list) else float(v)
+            except (TypeError, ValueError) as e:
+                raise ParamsFileError(f"{path}: parameter {k} is not a number: {src[k]!r}") from e
+        else:
+            fields[k] = getattr(paper, k)
+            defaulted.append(k)
+    needed = ("A", "B", "C", "f") if not physical else ("m_p", "m_k", "I_k", "I_pzp", "I_kzp", "f")
+    missing = [k for k in needed if k in defaulted]
+    if missing:
+        raise ParamsFileError(f"{path}: missing parameter(s) {', '.join(missing)}")
+    if physical:
+        p = PhysicalParams(**fields).to_model()
+        fields = {k: getattr(p, k) for k in _LUMPED}
+    try:
+        p = ModelParams.checked(**fields)
+    except ValueError as e:
+        raise ParamsFileError(f"{path}: {e}") from e
+    return p, defaulted
+
+
+def _sensor(args):
+    from mecanum_jax.logs import Sensor
+
+    s = Sensor.realistic() if args.noise == "realistic" else Sensor()
+    over = {"ticks_per_rev": args.ticks, "velocity_std": args.velocity_noise,
+            "effort_rel": args.effort_noise, "stamp_jitter": args.stamp_jitter,
+            "latency": args.latency, "drop": args.drop}
+    over = {k: v for k, v in over.items() if v is not None}
+    flag = {"ticks_per_rev": "--ticks", "velocity_std": "--velocity-noise",
+            "effort_rel": "--effort-noise", "stamp_jitter": "--stamp-jitter",
+            "latency": "--latency", "drop": "--drop"}
+    for k, v in over.items():
+        if k == "ticks_per_rev":
+            check_int(flag[k], v, minimum=1)
+        elif k == "drop":
+            check_range(flag[k], v, 0.0, 1.0, high_open=True)
+        else:
+            check_positive(flag[k], v, allow_zero=True)
+    return dataclasses.replace(s, **over)
+
+
+def check_args(args) -> list[pathlib.Path]:
+    """Check every option and the output paths before computing; return the outputs.
+
+    Raises:
+        OptionError: an option outside its range (one line naming it).
+        OutputError: an output that exists (without ``--overwrite``), is an input, or whose
+            folder is missing or not writable.
+    """
+    check_positive("--duration", args.duration)
+    check_positive("--rate", args.rate)
+    check_int("--substeps", args.substeps, minimum=1, maximum=100_000)
+    check_int("--robots", args.robots, minimum=1, maximum=100_000)
+    check_int("--seed", args.seed, minimum=0, maximum=MAX_SEED - (args.robots - 1))
+    if args.amplitude is not None:
+        check_positive("--amplitude", args.amplitude)
+    if args.kt is not None:
+        check_positive("--kt", args.kt)
+    n = args.duration * args.rate * args.substeps
+    if not n <= 1e9:
+        check_range("--duration * --rate * --substeps", n, 1, 1e9)
+    if args.robots == 1 and "{i" not in args.out.name:
+        outs = [args.out]
+    else:
+        from mecanum_jax.logs import batch_paths
+
+        outs = batch_paths(args.out, args.robots)
+    inputs = [args.params] if args.params is not None else []
+    for out in outs:
+        check_output(out, inputs, what="--out")
+        if out.exists() and not args.overwrite:
+            raise OutputError(out, "--out exists; pass --overwrite to replace it")
+    return outs
+
+
+def run_simulate(args) -> int:
+    """Simulate and write one log per robot; prints what was written."""
+    outs = check_args(args)
+    sensor = _sensor(args)
+    if args.params is not None:
+        p, defaulted = load_params(args.params)
+        if defaulted:
+            print(f"{args.params}: {', '.join(defaulted)} not given: using the paper's values")
+    else:
+        from mecanum_jax import ModelParams
+
+        p = ModelParams.paper()
+    import jax
+
+    jax.config.update("jax_enable_x64", True)  # the CLI is an application; the library never does
+    from mecanum_jax.logs import simulate_log
+
+    opts = {}
+    if args.joints:
+        opts["joint_names"] = args.joints
+    if args.kt is not None:
+        opts["kt"] = args.kt
+    for i, path in enumerate(outs):
+        out, traj = simulate_log(
+            path, excitation=args.excitation, duration=args.duration, rate=args.rate,
+            substeps=args.substeps, model=args.model, params=p, seed=args.seed + i,
+            amplitude=args.amplitude, hold=args.hold, smoothing=args.smoothing, sensor=sensor,
+            encoding=args.encoding, **opts)
+        print(f"wrote {out}: {len(traj.t)} samples at {args.rate:g} Hz ({args.duration:g} s), "
+              f"{args.excitation} excitation, {args.model} model, {args.encoding}, noise "
+              f"{args.noise}, seed {args.seed + i}")
+    return 0
