@@ -74,3 +74,60 @@ def write_joint_log(path, *, n=400, dt=0.005, names=DEFAULT_JOINTS, phi=None, dp
             extra(w)
         w.finish()
     return t, phi, dphi, tau
+
+
+_STAMPED = {
+    "geometry_msgs/msg/PoseStamped": (
+        "std_msgs/Header header\ngeometry_msgs/Pose pose\n",
+        ["std_msgs/Header", "builtin_interfaces/Time", "geometry_msgs/Pose",
+         "geometry_msgs/Point", "geometry_msgs/Quaternion"]),
+    "geometry_msgs/msg/PoseWithCovarianceStamped": (
+        "std_msgs/Header header\ngeometry_msgs/PoseWithCovariance pose\n",
+        ["std_msgs/Header", "builtin_interfaces/Time", "geometry_msgs/PoseWithCovariance",
+         "geometry_msgs/Pose", "geometry_msgs/Point", "geometry_msgs/Quaternion"]),
+    "sensor_msgs/msg/Imu": (
+        "std_msgs/Header header\ngeometry_msgs/Quaternion orientation\n"
+        "float64[9] orientation_covariance\ngeometry_msgs/Vector3 angular_velocity\n"
+        "float64[9] angular_velocity_covariance\ngeometry_msgs/Vector3 linear_acceleration\n"
+        "float64[9] linear_acceleration_covariance\n",
+        ["std_msgs/Header", "builtin_interfaces/Time", "geometry_msgs/Quaternion",
+         "geometry_msgs/Vector3"]),
+}
+
+
+def stamped_msgdef(msgtype: str) -> str:
+    """ros2msg text of PoseStamped, PoseWithCovarianceStamped or Imu (for test logs)."""
+    from mecanum_jax.logs._msgdefs import _DEFS, _SEP
+
+    own, deps = _STAMPED[msgtype]
+    return own + "".join(f"{_SEP}\nMSG: {d}\n{_DEFS[d]}" for d in deps)
+
+
+def pose_message(msgtype, stamp_ns, x, y, yaw, frame="world", yaw_rate=0.0) -> dict:
+    """A PoseStamped / PoseWithCovarianceStamped / Imu message as a dict for serialize_dynamic."""
+    sec, nsec = divmod(int(stamp_ns), 10**9)
+    header = {"stamp": {"sec": sec, "nanosec": nsec}, "frame_id": frame}
+    q = {"x": 0.0, "y": 0.0, "z": float(np.sin(yaw / 2)), "w": float(np.cos(yaw / 2))}
+    pose = {"position": {"x": float(x), "y": float(y), "z": 0.1}, "orientation": q}
+    if msgtype.endswith("Imu"):
+        v = {"x": 0.0, "y": 0.0, "z": float(yaw_rate)}
+        return {"header": header, "orientation": q, "orientation_covariance": [0.0] * 9,
+                "angular_velocity": v, "angular_velocity_covariance": [0.0] * 9,
+                "linear_acceleration": {"x": 0.0, "y": 0.0, "z": 9.81},
+                "linear_acceleration_covariance": [0.0] * 9}
+    if msgtype.endswith("CovarianceStamped"):
+        return {"header": header, "pose": {"pose": pose, "covariance": [0.0] * 36}}
+    return {"header": header, "pose": pose}
+
+
+def add_topic(w, topic, msgtype, messages, log_ns) -> None:
+    """Register ``topic`` on an mcap Writer and add ``messages`` (dicts) at ``log_ns``."""
+    from mcap_ros2._dynamic import serialize_dynamic
+
+    text = stamped_msgdef(msgtype)
+    enc = serialize_dynamic(msgtype, text)[msgtype]
+    sid = w.register_schema(name=msgtype, encoding="ros2msg", data=text.encode())
+    cid = w.register_channel(topic=topic, message_encoding="cdr", schema_id=sid)
+    for j, (m, lt) in enumerate(zip(messages, log_ns, strict=True)):
+        w.add_message(channel_id=cid, log_time=int(lt), publish_time=int(lt), sequence=j,
+                      data=bytes(enc(m)))

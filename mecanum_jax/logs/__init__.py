@@ -31,6 +31,7 @@ from ._info import inspect_log as inspect_log
 from ._joints import wheel_of as wheel_of
 from ._log import Log as Log
 from ._options import ReadOptions as ReadOptions
+from ._pose import Poses as Poses
 from ._read import EFFORT_MISSING as EFFORT_MISSING
 from ._read import read_log as read_log
 from ._read import read_log_segments as read_log_segments
@@ -42,5 +43,5 @@ from ._write import batch_paths as batch_paths
 from ._write import write_log as write_log
 
 __all__ = ["DEFAULT_JOINTS", "EFFORT_MISSING", "EXCITATIONS", "Log", "LogError", "LogInfo",
-           "ReadOptions", "Sensor", "batch_paths", "inspect_log", "read_log", "read_log_segments", "simulate_log",
-           "wheel_of", "write_log"]
+           "Poses", "ReadOptions", "Sensor", "batch_paths", "inspect_log", "read_log",
+           "read_log_segments", "simulate_log", "wheel_of", "write_log"]

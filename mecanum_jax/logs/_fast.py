@@ -207,37 +207,52 @@ def _decode_generic(msgs: Messages, wanted: np.ndarray, generic, parts):
             np.array([m.header.stamp.nanosec], np.uint32), pos, vel, eff))
 
 
-def _parse_odometry(b: bytes) -> _Layout | None:
-    """Layout of one little-endian CDR nav_msgs/msg/Odometry: stamp, frame ids, then 85
-    float64 (pose 7, pose covariance 36, twist 6, twist covariance 36)."""
-    if len(b) < 12 or b[:4] != b"\x00\x01\x00\x00":
-        return None
-    pos, names = 12, []
-    for _ in range(2):
-        pos += (-(pos - 4)) % 4
-        if pos + 4 > len(b):
+def fixed_parser(n_strings: int, n_floats: int):
+    """Parser of one little-endian CDR message laid out as a header stamp, ``n_strings``
+    strings (frame ids), then ``n_floats`` float64 (aligned to 8): Odometry (2, 85),
+    PoseStamped (1, 7), PoseWithCovarianceStamped (1, 43), Imu (1, 37)."""
+    def parse(b: bytes) -> _Layout | None:
+        if len(b) < 12 or b[:4] != b"\x00\x01\x00\x00":
             return None
-        n = struct.unpack_from("<I", b, pos)[0]
-        pos += 4
-        if n < 1 or pos + n > len(b) or b[pos + n - 1] != 0:
+        pos, names = 12, []
+        for _ in range(n_strings):
+            pos += (-(pos - 4)) % 4
+            if pos + 4 > len(b):
+                return None
+            n = struct.unpack_from("<I", b, pos)[0]
+            pos += 4
+            if n < 1 or pos + n > len(b) or b[pos + n - 1] != 0:
+                return None
+            names.append(b[pos : pos + n - 1].decode("utf-8", "replace"))
+            pos += n
+        pos += (-(pos - 4)) % 8
+        if not 0 <= len(b) - (pos + 8 * n_floats) <= 3:
             return None
-        names.append(b[pos : pos + n - 1].decode("utf-8", "replace"))
-        pos += n
-    pos += (-(pos - 4)) % 8
-    if not 0 <= len(b) - (pos + 8 * 85) <= 3:
-        return None
-    mask = np.ones(len(b), bool)
-    mask[4:12] = False
-    mask[pos : pos + 8 * 85] = False
-    return _Layout(tuple(names), [(pos, 85)], mask, len(b))
+        mask = np.ones(len(b), bool)
+        mask[4:12] = False
+        mask[pos : pos + 8 * n_floats] = False
+        return _Layout(tuple(names), [(pos, n_floats)], mask, len(b))
+
+    return parse
 
 
-def decode_odometry(msgs: Messages, generic):
-    """All Odometry messages of a channel: ``(sec, nanosec, values (n, 85))`` in channel
-    order, fast where the layout templates, else with ``generic``."""
+def decode_fixed(msgs: Messages, generic, n_strings: int, n_floats: int, values_of):
+    """All messages of a fixed-layout channel (see :func:`fixed_parser`).
+
+    Args:
+        msgs: the channel's messages.
+        generic: ``f(payload) -> decoded message`` for what the fast path cannot template.
+        n_strings, n_floats: the layout.
+        values_of: ``f(decoded message) -> (frame ids tuple, n_floats numbers)``.
+
+    Returns:
+        ``(sec, nanosec, values (n, n_floats), frame ids of the first message)``, in channel
+        order.
+    """
     parts: dict = {}
     slow: list[int] = []
     base = 0
+    parse = fixed_parser(n_strings, n_floats)
     for buf, offs, _ in msgs.segments:
         lens = _gather(buf, offs + 1, 8).view("<u8").ravel().astype(np.int64) - MESSAGE_HEAD
         starts = offs + 9 + MESSAGE_HEAD
@@ -245,22 +260,38 @@ def decode_odometry(msgs: Messages, generic):
         base += len(offs)
         for L in np.unique(lens).tolist():
             sel = np.nonzero(lens == L)[0]
-            _decode_same_length(buf, starts[sel], idx_all[sel], L, parts, slow, _parse_odometry)
+            _decode_same_length(buf, starts[sel], idx_all[sel], L, parts, slow, parse)
     n = base
-    sec, nsec, vals = np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros((n, 85))
-    for rows in parts.values():
+    sec, nsec, vals = np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros((n, n_floats))
+    first: tuple[int, tuple[str, ...]] | None = None
+    for (names, _), rows in parts.items():
         for idx, s, ns, v in rows:
             sec[idx], nsec[idx], vals[idx] = s, ns, v
+            if len(idx) and (first is None or idx[0] < first[0]):
+                first = (int(idx[0]), names)
     if slow:
         want = set(slow)
         for i, data in enumerate(msgs.payloads()):
             if i in want:
                 m = generic(data)
-                pp, tw = m.pose, m.twist
-                p, q = pp.pose.position, pp.pose.orientation
                 sec[i], nsec[i] = m.header.stamp.sec, m.header.stamp.nanosec
-                vals[i] = [p.x, p.y, p.z, q.x, q.y, q.z, q.w, *pp.covariance,
-                           tw.twist.linear.x, tw.twist.linear.y, tw.twist.linear.z,
-                           tw.twist.angular.x, tw.twist.angular.y, tw.twist.angular.z,
-                           *tw.covariance]
+                names, vals[i] = values_of(m)
+                if first is None or i < first[0]:
+                    first = (i, names)
+    return sec, nsec, vals, (first[1] if first else ())
+
+
+def _odometry_values(m):
+    pp, tw = m.pose, m.twist
+    p, q = pp.pose.position, pp.pose.orientation
+    return (m.header.frame_id, m.child_frame_id), [
+        p.x, p.y, p.z, q.x, q.y, q.z, q.w, *pp.covariance, tw.twist.linear.x, tw.twist.linear.y,
+        tw.twist.linear.z, tw.twist.angular.x, tw.twist.angular.y, tw.twist.angular.z,
+        *tw.covariance]
+
+
+def decode_odometry(msgs: Messages, generic):
+    """All nav_msgs/msg/Odometry messages of a channel: ``(sec, nanosec, values (n, 85))``
+    (pose 7, pose covariance 36, twist 6, twist covariance 36) in channel order."""
+    sec, nsec, vals, _ = decode_fixed(msgs, generic, 2, 85, _odometry_values)
     return sec, nsec, vals

@@ -25,7 +25,10 @@ class Log:
         geometry: {'R', 'r', 'sx', 'sy'} [m] from metadata, or None.
         mass: total mass m_pc [kg] from metadata, or None.
         truth: true parameters of a simulated log ({'A','B','C','f','model', ...}), or None.
-        odom: optional dict of (T,) arrays 'x', 'y', 'beta', 'vx', 'vy', 'w' (body twist).
+        odom: optional dict of (T,) arrays 'x', 'y', 'beta', 'vx', 'vy', 'w' (body twist)
+            from an Odometry topic, interpolated onto ``t`` (for simulated logs).
+        pose: ground-truth :class:`~mecanum_jax.logs.Poses` at their own times (not
+            resampled, held samples dropped), or None.
         joint_names: the four joint names found, in wheel order.
         effort_kind: 'torque', 'current' (already multiplied by kt if given) or 'absent'.
         source: path of the file (or bag directory) read.
@@ -46,6 +49,7 @@ class Log:
     mass: float | None = None
     truth: dict[str, Any] | None = None
     odom: dict[str, np.ndarray] | None = None
+    pose: Any = None
     joint_names: tuple[str, ...] = ()
     effort_kind: str = "torque"
     source: str = ""

@@ -23,6 +23,7 @@ from ._joints import (
 from ._log import Log
 from ._odom import odom_on_grid, read_odometry
 from ._options import ReadOptions, per_wheel, resolve
+from ._pose import poses_for, read_poses
 from ._time import choose_clock, to_grid
 from ._units import wheel_kinematics
 
@@ -118,6 +119,7 @@ def _read(path, o: ReadOptions) -> list[Log]:
     segs = to_grid(t, values, holds, resample=o.resample, max_gap=o.max_gap, path=path,
                    warnings=warnings)
     odom = read_odometry(files, o.pose_topic, path, clock, warnings)
+    poses = read_poses(files, o, path, clock, warnings)
     logs = []
     for seg in segs:
         n = len(seg.values["phi"])
@@ -135,6 +137,7 @@ def _read(path, o: ReadOptions) -> list[Log]:
             t=tt, phi=seg.values["phi"], dphi=seg.values["dphi"], tau=seg.values.get("tau"),
             dt=seg.dt, hold=hold, geometry=_geometry(metadata), mass=_float(metadata, "mass"),
             truth=_truth(metadata), odom=odom_on_grid(odom, start_ns, tt),
+            pose=poses_for(poses, start_ns, tt[-1]),
             joint_names=raw.names, effort_kind=kind, source=str(path), warnings=warnings,
             metadata=metadata, start_ns=start_ns, clock=clock, topic=topic))
     if not logs:
