@@ -56,3 +56,15 @@ def test_real_log_ticks_are_never_unwrapped():
     assert any("cumulative, so they are not unwrapped" in w for w in lg.warnings), lg.warnings
     ticks = read_log(f, POLIMI, pose_topic=None).phi * 42 * 5 / (2 * np.pi)
     np.testing.assert_allclose(lg.phi, ticks, atol=1e-6)
+
+
+def test_real_log_velocity_units_checked_against_the_ticks():
+    f = _bag("bag2")
+    wrong = read_log(f, POLIMI, velocity_unit="rad/s", pose_topic=None).rate_check
+    assert not wrong.consistent and "probably in rad/min, not rad/s" in wrong.message
+    right = read_log(f, POLIMI, pose_topic=None).rate_check
+    # this robot's speed field runs 12% fast against its ticks at the nominal N and T: flagged,
+    # and left for the calibration to sort out (it determines k/(N T) and k/T separately)
+    assert np.all((right.ratio > 1.08) & (right.ratio < 1.16)), right.ratio
+    assert not right.consistent and "is no unit" in right.message
+    assert 0.0 < right.lag_s < 0.1

@@ -1,7 +1,8 @@
 """``mecanum-jax log-info``: describe a log and say, per command, whether it can feed it.
 
-Exit status 0 when the log can feed ``identify``, 1 when it is readable but cannot (the
-reasons are printed), 2 when it cannot be read (one line, from the dispatcher).
+Exit status 0 when ``read_log`` with the options given reads the log (each command's verdict
+is printed), 1 when the file is readable but its content gives no log with those options (the
+reason is printed), 2 when the file cannot be read (one line, from the dispatcher).
 """
 
 from __future__ import annotations
@@ -20,16 +21,16 @@ def add_parser(sub) -> None:
         description="Print duration, topics with rates and types, the wheel joints and their "
         "mapping, units, effort, ground truth, time base problems, and per command "
         "(identify, calibrate, simulate) whether the log can feed it and why (exit status 1 "
-        "when it cannot feed identify, 2 when it cannot be read).")
+        "when its content gives no log, 2 when the file cannot be read).")
     i.add_argument("log", type=pathlib.Path, metavar="FILE.mcap|BAG_DIR|FILE.bag")
     add_read_arguments(i)
     i.set_defaults(func=run_log_info)
 
 
 def run_log_info(args) -> int:
-    """Print a log's summary; 0 if identification can use it, 1 if not."""
+    """Print a log's summary; 0 if its wheel data read into a log, 1 if not."""
     from mecanum_jax.logs import inspect_log
 
     info = inspect_log(args.log, **read_options(args))
     print(info.summary())
-    return 0 if info.usable else 1
+    return 0 if info.readable else 1

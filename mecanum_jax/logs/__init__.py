@@ -25,6 +25,7 @@ Reading: :func:`read_log`, :func:`read_log_segments` (split at gaps), :func:`ins
 (what ``log-info`` prints), :func:`wheel_of` (joint-name recognition).
 """
 
+from ._consistency import RateCheck as RateCheck
 from ._errors import LogError as LogError
 from ._info import LogInfo as LogInfo
 from ._info import inspect_log as inspect_log
@@ -43,5 +44,5 @@ from ._write import batch_paths as batch_paths
 from ._write import write_log as write_log
 
 __all__ = ["DEFAULT_JOINTS", "EFFORT_MISSING", "EXCITATIONS", "Log", "LogError", "LogInfo",
-           "Poses", "ReadOptions", "Sensor", "batch_paths", "inspect_log", "read_log",
+           "Poses", "RateCheck", "ReadOptions", "Sensor", "batch_paths", "inspect_log", "read_log",
            "read_log_segments", "simulate_log", "wheel_of", "write_log"]

@@ -1,9 +1,14 @@
-"""``inspect_log``: what a log holds and whether it can feed identification (``log-info``)."""
+"""``inspect_log``: what a log holds and, per command, whether it can feed it (``log-info``).
+
+``identify`` needs wheel rates and an effort; ``calibrate`` needs wheel angles and ground-truth
+poses; ``simulate`` takes the robot's geometry from a log's ``robot`` metadata.
+"""
 
 from __future__ import annotations
 
 import dataclasses
 import os
+from typing import Any
 
 import numpy as np
 
@@ -38,6 +43,12 @@ class LogInfo:
         usable: whether ``read_log`` gives a log identification can use; reason: why not.
         segments: durations of the usable segments [s]; dt: sample period [s].
         warnings: from reading.
+        commands: per command ('identify', 'calibrate', 'simulate'), ``(can, why)``.
+        readable: whether ``read_log`` with the options given reads the log (it may still
+            lack what a command needs: see ``commands``).
+        pose: the ground truth found (:class:`~mecanum_jax.logs.Poses`), or None.
+        rate_check: the velocity-vs-positions check of the first segment, or None.
+        units: the units the fields were read in, one line.
     """
 
     source: str
@@ -57,6 +68,11 @@ class LogInfo:
     dt: float = 0.0
     hold: str | None = None
     warnings: list[str] = dataclasses.field(default_factory=list)
+    commands: dict[str, tuple[bool, str]] = dataclasses.field(default_factory=dict)
+    readable: bool = False
+    pose: Any = None
+    rate_check: Any = None
+    units: str = ""
 
     def summary(self) -> str:
         """Human-readable multi-line report."""
@@ -75,12 +91,26 @@ class LogInfo:
         if self.joints:
             lines.append("joints:    " + ", ".join(
                 f"{i + 1} {WHEELS[i]} = {n}" for i, n in enumerate(self.joints)))
-        if self.usable:
+        if self.segments:
+            lines.append(f"units:     {self.units}")
             lines.append(f"effort:    {self.effort}; between samples: {self.hold or 'unknown'}")
             lines.append(f"time base: {self.clock} clock, dt = {self.dt * 1e3:.6g} ms, "
                          f"segments: {', '.join(f'{d:.3f} s' for d in self.segments)}")
+        rc = self.rate_check
+        if rc is not None:
+            ratio = ", ".join("-" if not np.isfinite(x) else f"{x:.4g}" for x in rc.ratio)
+            lag = "?" if not np.isfinite(rc.lag_s) else f"{rc.lag_s * 1e3:+.3g} ms"
+            lines.append(f"rates:     velocity / d(position)/dt = {ratio}; velocity lag {lag}"
+                         + ("" if rc.consistent else " (inconsistent: see warning)"))
+        p = self.pose
+        if p is not None:
+            lines.append(f"ground truth: {p.topic} [{p.msgtype}], frame {p.frame or '?'}, "
+                         f"{len(p)} poses ({p.n_held} held samples dropped)"
+                         + ("; IMU yaw rate" if p.yaw_rate is not None else ""))
         for msg in self.warnings:
             lines.append(f"warning:   {msg}")
+        for cmd, (ok, why) in self.commands.items():
+            lines.append(f"{cmd + ':':<10} {'yes' if ok else 'no'} ({why})")
         verdict = "yes" if self.usable else f"no: {self.reason}"
         lines.append(f"identification: {verdict}")
         return "\n".join(lines)
@@ -135,18 +165,58 @@ def inspect_log(path: str | os.PathLike, **read_options) -> LogInfo:
         topics=topics, metadata=md, warnings=[w for f in files for w in f.warnings])
     try:
         logs = read_log_segments(path, **read_options)
+        info.readable = True
     except LogError as e:
         info.reason = e.problem
-        if read_options.get("effort") != "absent":  # still report joints and time base
+        logs = None
+        if read_options.get("effort") != "absent":  # still report joints, time base, truth
             try:
-                lg = read_log_segments(path, **{**read_options, "effort": "absent"})[0]
-                info.joints, info.clock, info.dt = lg.joint_names, lg.clock, lg.dt
+                logs = read_log_segments(path, **{**read_options, "effort": "absent"})
             except LogError:
-                pass
-        return info
-    lg = logs[0]
-    info.usable = True
-    info.joints, info.effort, info.clock = lg.joint_names, lg.effort_kind, lg.clock
-    info.segments, info.dt, info.hold = [x.duration for x in logs], lg.dt, lg.hold
-    info.warnings = list(lg.warnings)
+                logs = None
+    if logs:
+        lg = logs[0]
+        info.joints, info.effort, info.clock = lg.joint_names, lg.effort_kind, lg.clock
+        info.segments, info.dt, info.hold = [x.duration for x in logs], lg.dt, lg.hold
+        info.warnings = list(lg.warnings)
+        info.pose, info.rate_check = lg.pose, lg.rate_check
+        info.units = _units(read_options)
+        if lg.tau is not None:
+            info.usable = True
+        elif not info.reason:
+            info.reason = "no effort (effort='absent'; CLI: --effort absent)"
+    info.commands = _commands(info, files, logs)
     return info
+
+
+def _units(o) -> str:
+    from ._options import ReadOptions
+
+    r = ReadOptions(**{k: v for k, v in o.items() if k in ReadOptions.__dataclass_fields__})
+    extra = [f"{r.encoder_side} side, gear ratio {r.gear_ratio:g}"] if r.gear_ratio != 1 else []
+    extra += [f"{r.counts_per_rev} counts/rev"] if r.counts_per_rev else []
+    return (f"position {r.position_unit}, velocity {r.velocity_unit}"
+            + (f" ({', '.join(extra)})" if extra else ""))
+
+
+def _commands(info, files, logs) -> dict[str, tuple[bool, str]]:
+    from ._pose import pose_like
+
+    out = {}
+    if info.usable:
+        out["identify"] = (True, f"{info.effort} effort")
+    elif logs:
+        out["identify"] = (False, "no effort")
+    else:
+        out["identify"] = (False, info.reason)
+    if not logs:
+        out["calibrate"] = (False, info.reason)
+    elif info.pose is None:
+        out["calibrate"] = (False, f"no ground truth; pose-like topics: {pose_like(files)}")
+    else:
+        out["calibrate"] = (True, f"wheel angles; ground truth {info.pose.topic}")
+    if logs and logs[0].geometry is not None:
+        out["simulate"] = (True, "robot geometry R, r, sx, sy from the metadata")
+    else:
+        out["simulate"] = (False, "no robot geometry in the metadata: give simulate --params")
+    return out

@@ -37,6 +37,11 @@ class Log:
         start_ns: epoch time [ns] of t = 0 on the clock used (0 when not from a file).
         clock: the timestamps used: 'header' (header.stamp), 'log' (log time) or ''.
         topic: the joint-state topic read ('' when not from a file).
+        rate_check: the velocity field checked against the rate of the positions
+            (:class:`~mecanum_jax.logs.RateCheck`), or None when one of them was missing (or
+            ``velocity_unit='derive'``); an inconsistent one is also in ``warnings``.
+        digest: SHA-256 of the wheel data on the grid (equal logs give equal digests).
+        meta_effort: what the log's metadata says the effort field holds, or None.
     """
 
     t: np.ndarray
@@ -58,6 +63,9 @@ class Log:
     start_ns: int = 0
     clock: str = ""
     topic: str = ""
+    rate_check: Any = None
+    digest: str = ""
+    meta_effort: str | None = None
 
     @property
     def duration(self) -> float:

@@ -11,6 +11,7 @@ import os
 import numpy as np
 
 from ._bag import open_source
+from ._consistency import digest, metadata_conflicts, rate_check
 from ._errors import LogError
 from ._joints import (
     FOXGLOVE_JOINT_STATES,
@@ -106,7 +107,8 @@ def _read(path, o: ReadOptions) -> list[Log]:
         if kind == "current" and o.kt is None:
             warnings.append("effort holds motor current: tau is in A (pass kt to convert; "
                             "CLI: --kt)")
-    phi, dphi = wheel_kinematics(raw.phi, raw.dphi, t_ns, o, path, warnings)
+    warnings += metadata_conflicts(o, metadata, raw.names)
+    phi, dphi, both = wheel_kinematics(raw.phi, raw.dphi, t_ns, o, path, warnings)
     phi, dphi, tau = _implausible_to_nan(phi, dphi, tau, warnings)
     if not np.nanmax(np.abs(dphi), initial=0.0) > 0:
         warnings.append("the wheels never move (every rate is 0)")
@@ -133,17 +135,23 @@ def _read(path, o: ReadOptions) -> list[Log]:
             continue
         start_ns = int(t_ns[0] + round(seg.t0 * 1e9))
         tt = seg.dt * np.arange(n)
+        rc = rate_check(seg.values["phi"], seg.values["dphi"], seg.dt, o) if both else None
+        seg_warnings = [] if rc is None or rc.consistent else [rc.message]
         logs.append(Log(
             t=tt, phi=seg.values["phi"], dphi=seg.values["dphi"], tau=seg.values.get("tau"),
             dt=seg.dt, hold=hold, geometry=_geometry(metadata), mass=_float(metadata, "mass"),
             truth=_truth(metadata), odom=odom_on_grid(odom, start_ns, tt),
             pose=poses_for(poses, start_ns, tt[-1]),
             joint_names=raw.names, effort_kind=kind, source=str(path), warnings=warnings,
-            metadata=metadata, start_ns=start_ns, clock=clock, topic=topic))
+            metadata=metadata, start_ns=start_ns, clock=clock, topic=topic, rate_check=rc,
+            digest=digest(seg.values["phi"], seg.values["dphi"], seg.values.get("tau"),
+                          dt=seg.dt),
+            meta_effort=metadata.get("robot", {}).get("effort")))
+        logs[-1].warnings = seg_warnings
     if not logs:
         raise LogError(path, f"no segment is at least {o.min_duration:g} s long")
     for lg in logs:
-        lg.warnings = list(warnings)
+        lg.warnings = list(warnings) + lg.warnings
     return logs
 
 

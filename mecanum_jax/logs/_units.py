@@ -106,7 +106,7 @@ def derive(phi: np.ndarray, t: np.ndarray, max_gap: float) -> np.ndarray:
     return out
 
 
-def wheel_kinematics(pos, vel, t_ns, o: ReadOptions, path, warnings) -> tuple[np.ndarray, np.ndarray]:
+def wheel_kinematics(pos, vel, t_ns, o: ReadOptions, path, warnings):
     """Wheel angles [rad] and rates [rad/s] (n, 4) from the raw fields (NaN where absent).
 
     Args:
@@ -114,6 +114,10 @@ def wheel_kinematics(pos, vel, t_ns, o: ReadOptions, path, warnings) -> tuple[np
         t_ns: (n,) the sample times [ns] on the chosen clock.
         o: the read options (units, signs, scales, ``max_gap``).
         path, warnings: for messages.
+
+    Returns:
+        ``(phi, dphi, both)``: ``both`` is True when the rates come from the velocity field
+        and the angles from the position field (so that one can be checked against the other).
 
     Raises:
         LogError: the joint states carry neither position nor velocity.
@@ -146,4 +150,4 @@ def wheel_kinematics(pos, vel, t_ns, o: ReadOptions, path, warnings) -> tuple[np
         warnings.append("position missing: wheel angles integrated from rates")
         steps = 0.5 * (dphi[1:] + dphi[:-1]) * np.diff(t)[:, None]
         phi = np.concatenate([np.zeros((1, 4)), np.cumsum(steps, axis=0)])
-    return phi, dphi
+    return phi, dphi, has_p and has_v
