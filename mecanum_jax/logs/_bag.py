@@ -1,4 +1,5 @@
-"""Opening what a user points at: one MCAP file, or a rosbag2 bag directory of split files.
+"""Opening what a user points at: one MCAP file, a rosbag2 bag directory of split files, or a
+ROS 1 ``.bag`` file (converted in memory by :mod:`mecanum_jax.logs._ros1`, the ``ros1`` extra).
 
 A rosbag2 bag is a directory with ``metadata.yaml`` and one or several storage files
 (``name_0.mcap``, ``name_1.mcap``, ... when ``ros2 bag record`` splits by size or duration).
@@ -14,6 +15,7 @@ import re
 
 from ._errors import LogError
 from ._mcap import McapFile, scan
+from ._ros1 import is_ros1, ros1_to_mcap
 
 SQLITE_MAGIC = b"SQLite format 3\x00"
 CONVERT_HINT = ("convert it to MCAP with `ros2 bag convert -i BAG -o out.yaml`, where out.yaml "
@@ -78,6 +80,11 @@ def _head(p: pathlib.Path) -> bytes:
 
 def open_source(path, *, validate_crcs: bool = True,
                 allow_truncated: bool = False) -> list[McapFile]:
-    """Scan every MCAP file of a file or bag directory (see :func:`bag_files`)."""
-    return [scan(f, validate_crcs=validate_crcs, allow_truncated=allow_truncated)
-            for f in bag_files(path)]
+    """Scan every MCAP file of a file or bag directory (see :func:`bag_files`); a ROS 1 bag
+    is converted to MCAP in memory first."""
+    out = []
+    for f in bag_files(path):
+        data = ros1_to_mcap(f) if is_ros1(_head(f)) else None
+        out.append(scan(f, validate_crcs=validate_crcs, allow_truncated=allow_truncated,
+                        data=data))
+    return out
