@@ -90,3 +90,11 @@ def test_corrupt_ros1_bag_is_one_line(tmp_path):
     with pytest.raises(LogError, match="ROS 1 bag") as e:
         read_log(f)
     assert "\n" not in str(e.value)
+
+
+def test_ros1_passive_joint_in_its_own_messages(tmp_path):
+    f = tmp_path / "lidar.bag"
+    _, _, dphi, ticks = _bag(f, lidar=True)
+    lg = read_log(f, effort="absent", position_unit="ticks", counts_per_rev=42, gear_ratio=5,
+                  velocity_unit="rad/min")
+    np.testing.assert_allclose(lg.dphi, dphi, rtol=1e-12)

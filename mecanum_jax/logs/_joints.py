@@ -120,7 +120,8 @@ class RawJoints:
         log_ns, stamp_ns: (n,) int64 log times and header stamps [ns]; stamp_bad a reason
             the header stamps are unusable ('' when they look fine per message).
         phi, dphi, effort: (n, 4).
-        names: the joint names in wheel order (from the first message).
+        names: the joint names in wheel order.
+        notes: one-line warnings about how the messages were merged.
     """
 
     log_ns: np.ndarray
@@ -130,6 +131,7 @@ class RawJoints:
     dphi: np.ndarray
     effort: np.ndarray
     names: tuple[str, ...]
+    notes: list[str] = dataclasses.field(default_factory=list)
 
 
 def channels_of(f: McapFile, topic: str) -> list[Channel]:
@@ -237,40 +239,118 @@ def _decode_json(msgs, ch, path) -> list[JointGroup]:
 
 
 def read_joints(files: list[McapFile], topic: str, path, joints=None) -> RawJoints:
-    """Decode ``topic`` from every file (a split bag in order) into wheel order."""
-    pieces = []
-    names_out = None
+    """Decode ``topic`` from every file (a split bag in order) into wheel order.
+
+    Joint states are merged by joint name and time: messages that name no wheel (a passive
+    joint such as a lidar's, in its own messages) are ignored, and wheels published in
+    separate messages (one per joint) are put together by time, see :func:`merge_wheels`.
+    """
+    pieces = []  # per (file, channel): (log_ns of its messages, groups)
     for f in files:
         for ch in channels_of(f, topic):
             groups = decode_groups(f, ch, path)
-            if not groups:
-                continue
-            log_ns = f.messages[ch.id].log_time.astype(np.int64)
-            n = len(log_ns)
-            phi, dphi, eff = (np.full((n, 4), np.nan) for _ in range(3))
-            sec = np.zeros(n, np.int64)
-            nsec = np.zeros(n, np.int64)
-            for g in groups:
-                cols = map_joints(g.names, path, joints)
-                if names_out is None:
-                    names_out = tuple(g.names[c] for c in cols)
-                sec[g.index], nsec[g.index] = g.sec, g.nanosec
-                for dst, src in ((phi, g.position), (dphi, g.velocity), (eff, g.effort)):
-                    if src.shape[1] == len(g.names):
-                        dst[g.index] = src[:, cols]
-                    elif src.shape[1]:
-                        raise LogError(path, f"joint states on {topic!r} have {src.shape[1]} "
-                                             f"values for {len(g.names)} joint names")
-            pieces.append((log_ns, sec, nsec, phi, dphi, eff))
+            if groups:
+                pieces.append((f.messages[ch.id].log_time.astype(np.int64), groups))
     if not pieces:
         raise LogError(path, f"topic {topic!r} has no messages")
-    log_ns, sec, nsec, phi, dphi, eff = (np.concatenate(c) for c in zip(*pieces, strict=True))
-    bad = ""
+    union = list(dict.fromkeys(n for _, gs in pieces for g in gs for n in g.names))
+    wheel_names = tuple(union[c] for c in map_joints(union, path, joints))
+    for _, gs in pieces:
+        for g in gs:
+            for src in (g.position, g.velocity, g.effort):
+                if src.shape[1] and src.shape[1] != len(g.names):
+                    raise LogError(path, f"joint states on {topic!r} have {src.shape[1]} values "
+                                         f"for {len(g.names)} joint names")
+    together = all(set(wheel_names) <= set(g.names) for _, gs in pieces for g in gs
+                   if set(wheel_names) & set(g.names))
+    notes = []
+    if together:
+        rows = [_rows_of(log_ns, gs, wheel_names, range(4)) for log_ns, gs in pieces]
+        log_ns, sec, nsec, phi, dphi, eff = (np.concatenate(c) for c in zip(*rows, strict=True))
+    else:
+        per_wheel = []
+        for w in range(4):
+            rows = [_rows_of(log_ns, gs, wheel_names, [w]) for log_ns, gs in pieces]
+            per_wheel.append([np.concatenate(c) for c in zip(*rows, strict=True)])
+        log_ns, sec, nsec, phi, dphi, eff, notes = merge_wheels(per_wheel, path)
+    if len(log_ns) == 0:
+        raise LogError(path, f"topic {topic!r} has no message with the wheel joints")
+    return RawJoints(log_ns, sec * 1_000_000_000 + nsec, _stamp_problem(sec, nsec), phi, dphi,
+                     eff, wheel_names, notes)
+
+
+def _rows_of(log_ns, groups, wheel_names, wheels):
+    """(log_ns, sec, nsec, phi, dphi, effort) of the messages of ``groups`` that carry the
+    ``wheels``' joints, in message order; the arrays have one column per wheel in ``wheels``."""
+    parts = []
+    want = [wheel_names[w] for w in wheels]
+    for g in groups:
+        if not set(want) <= set(g.names):
+            continue
+        cols = [g.names.index(n) for n in want]
+        vals = [src[:, cols] if src.shape[1] else np.full((len(g.index), len(cols)), np.nan)
+                for src in (g.position, g.velocity, g.effort)]
+        parts.append((g.index, log_ns[g.index], g.sec.astype(np.int64),
+                      g.nanosec.astype(np.int64), *vals))
+    if not parts:
+        k = len(wheels)
+        return (np.zeros(0, np.int64),) * 3 + (np.zeros((0, k)),) * 3
+    cat = [np.concatenate(c) for c in zip(*parts, strict=True)]
+    order = np.argsort(cat[0], kind="stable")
+    return tuple(a[order] for a in cat[1:])
+
+
+def merge_wheels(per_wheel, path):
+    """Wheels published in separate messages, put on one timeline.
+
+    The wheel with the most messages gives the timeline (its log times and header stamps);
+    another wheel whose messages have the same times (within 1% of the period) is taken
+    as it is, else it is interpolated linearly onto the timeline (NaN outside its own span).
+    Header stamps are the time base when they are usable, else log times.
+    """
+    ref = max(range(4), key=lambda w: (len(per_wheel[w][0]), -w))
+    log_r, sec_r, nsec_r = per_wheel[ref][:3]
+    if len(log_r) < 2:
+        raise LogError(path, "the wheel joints have fewer than 2 messages each")
+
+    def stamps(w):  # header stamps of wheel w, or None when unusable
+        _, sc, ns = per_wheel[w][:3]
+        st = sc * 1_000_000_000 + ns
+        return st if _stamp_problem(sc, ns) == "" and np.all(np.diff(st) > 0) else None
+
+    use_stamp = all(stamps(w) is not None for w in range(4))
+    t_ref = stamps(ref) if use_stamp else log_r
+    tol = 0.01 * float(np.median(np.diff(t_ref)))
+    out = [np.full((len(t_ref), 4), np.nan) for _ in range(3)]
+    moved = []
+    for w in range(4):
+        t_w = stamps(w) if use_stamp else per_wheel[w][0]
+        vals = per_wheel[w][3:]
+        if len(t_w) == len(t_ref) and np.all(np.abs(t_w - t_ref) <= tol):
+            for o, v in zip(out, vals, strict=True):
+                o[:, w] = v[:, 0]
+            continue
+        moved.append(w + 1)
+        order = np.argsort(t_w, kind="stable")
+        t_w = t_w[order].astype(float)
+        inside = (t_ref >= t_w[0]) & (t_ref <= t_w[-1])
+        for o, v in zip(out, vals, strict=True):
+            col = v[order, 0]
+            ok = np.isfinite(col)
+            if ok.sum() >= 2:
+                o[inside, w] = np.interp(t_ref[inside].astype(float), t_w[ok], col[ok])
+    notes = [f"the wheel joints come in separate messages: wheel(s) {moved} interpolated onto "
+             f"the times of wheel {ref + 1}"] if moved else []
+    return (log_r, sec_r, nsec_r, *out, notes)
+
+
+def _stamp_problem(sec, nsec) -> str:
+    """Why header stamps are unusable ('' when they look fine per message)."""
     if np.any(nsec >= 1_000_000_000) or np.any(nsec < 0):
         i = int(np.argmax((nsec >= 1_000_000_000) | (nsec < 0)))
-        bad = f"header.stamp nanosec = {int(nsec[i])} (>= 1e9) at message {i}"
-    elif np.any(sec < 0):
-        bad = f"negative header.stamp sec at message {int(np.argmax(sec < 0))}"
-    elif np.all(sec == 0) and np.all(nsec == 0):
-        bad = "header.stamp is zero in every message"
-    return RawJoints(log_ns, sec * 1_000_000_000 + nsec, bad, phi, dphi, eff, names_out)
+        return f"header.stamp nanosec = {int(nsec[i])} (>= 1e9) at message {i}"
+    if np.any(sec < 0):
+        return f"negative header.stamp sec at message {int(np.argmax(sec < 0))}"
+    if np.all(sec == 0) and np.all(nsec == 0):
+        return "header.stamp is zero in every message"
+    return ""

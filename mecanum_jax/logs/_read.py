@@ -81,6 +81,7 @@ def _read(path, o: ReadOptions) -> list[Log]:
     topic = find_channel(files, o.topic, path, JOINT_STATE_TYPES + (FOXGLOVE_JOINT_STATES,),
                          "joint-state")
     raw = read_joints(files, topic, path, o.joints)
+    warnings += raw.notes
     if len(raw.log_ns) < 2:
         raise LogError(path, f"topic {topic!r} has only {len(raw.log_ns)} message")
     t_ns, clock = choose_clock(raw.stamp_ns, raw.stamp_bad, raw.log_ns, o.clock, path, warnings)
