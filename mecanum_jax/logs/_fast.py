@@ -106,7 +106,7 @@ def decode_joint_states(msgs: Messages, generic=None, fast: bool = True) -> list
     """Decode every JointState of one channel.
 
     Args:
-        msgs: the channel's messages (from ``_logs_mcap.scan``).
+        msgs: the channel's messages (from ``logs/_mcap.py``'s ``scan``).
         generic: ``f(payload bytes) -> decoded message`` for the messages the fast path cannot
             template (mcap-ros2-support's decoder); None raises ``ValueError`` instead.
         fast: False decodes every message with ``generic`` (for schemas that are not the

@@ -81,7 +81,8 @@ def map_joints(names, path, joints=None) -> list[int]:
                                  "joints=(FL, FR, RL, RR) (CLI: --joints)")
         if len(c) > 1:
             raise LogError(path, f"several joints could be the {WHEELS[w]} wheel: "
-                                 f"{[names[i] for i in c]}; pass joints=(FL, FR, RL, RR)")
+                                 f"{[names[i] for i in c]}; pass joints=(FL, FR, RL, RR) (CLI: "
+                                 "--joints FL,FR,RL,RR)")
         cols.append(c[0])
     return cols
 
@@ -104,7 +105,7 @@ def find_channel(files: list[McapFile], topic: str | None, path, types, what: st
         if pref in found:
             return pref
     if len(found) > 1:
-        raise LogError(path, f"several {what} topics {found}; choose one with topic=")
+        raise LogError(path, f"several {what} topics {found}; choose one with topic= (CLI: --topic)")
     return found[0]
 
 

@@ -12,7 +12,7 @@ speed and for clear errors; the ``mcap`` package is the reference the tests comp
   (gathered with NumPy); records they do not cover (schemas, channels, messages of an
   incomplete index) are scanned one by one. Chunks without an index are scanned one by one.
 * Messages are kept as (buffer, record offset) pairs per channel, so a decoder can gather the
-  payloads of a whole channel with NumPy (``_logs_fast``) or one at a time.
+  payloads of a whole channel with NumPy (``logs/_fast.py``) or one at a time.
 
 Every problem (bad magic, truncation, a record running past its container, a CRC mismatch,
 an unknown compression, a message on an undefined channel) raises :class:`LogError` naming the
@@ -28,63 +28,31 @@ import zlib
 import numpy as np
 
 from ._errors import LogError
+from ._records import (
+    _U64,
+    MAGIC,
+    OP_ATTACHMENT,
+    OP_CHANNEL,
+    OP_CHUNK,
+    OP_DATA_END,
+    OP_FOOTER,
+    OP_HEADER,
+    OP_MESSAGE,
+    OP_MESSAGE_INDEX,
+    OP_METADATA,
+    OP_SCHEMA,
+    OP_STATISTICS,
+    Attachment,
+    Channel,
+    McapFile,
+    Messages,
+    Schema,
+    _Fields,
+    _Short,
+)
 from ._records import MESSAGE_HEAD as MESSAGE_HEAD
-from ._records import Attachment, Channel, McapFile, Messages, Schema
 from ._records import _gather as _gather
 from ._records import _rows as _rows
-
-MAGIC = b"\x89MCAP0\r\n"
-OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06
-OP_MESSAGE_INDEX, OP_ATTACHMENT, OP_STATISTICS, OP_METADATA, OP_DATA_END = 0x07, 0x09, 0x0B, 0x0C, 0x0F
-_U16, _U32, _U64 = struct.Struct("<H"), struct.Struct("<I"), struct.Struct("<Q")
-
-
-class _Short(Exception):
-    """A field runs past the end of its record (internal; becomes a LogError)."""
-
-
-class _Fields:
-    """Cursor over one record's content; raises _Short past its end."""
-
-    __slots__ = ("mv", "pos", "end")
-
-    def __init__(self, mv: memoryview, pos: int, end: int):
-        self.mv, self.pos, self.end = mv, pos, end
-
-    def take(self, n: int) -> int:
-        p = self.pos
-        if n < 0 or p + n > self.end:
-            raise _Short
-        self.pos = p + n
-        return p
-
-    def u16(self) -> int:
-        return _U16.unpack_from(self.mv, self.take(2))[0]
-
-    def u32(self) -> int:
-        return _U32.unpack_from(self.mv, self.take(4))[0]
-
-    def u64(self) -> int:
-        return _U64.unpack_from(self.mv, self.take(8))[0]
-
-    def raw(self, n: int) -> bytes:
-        p = self.take(n)
-        return bytes(self.mv[p : p + n])
-
-    def string(self) -> str:
-        return self.raw(self.u32()).decode("utf-8")
-
-    def bytes32(self) -> bytes:
-        return self.raw(self.u32())
-
-    def map(self) -> dict[str, str]:
-        n = self.u32()
-        sub = _Fields(self.mv, self.take(n), self.pos)
-        out = {}
-        while sub.pos < sub.end:
-            k = sub.string()
-            out[k] = sub.string()
-        return out
 
 
 class _Scanner:
@@ -119,7 +87,7 @@ class _Scanner:
                     f"file is truncated (no footer; {len(d)} bytes): read up to its last whole record")
                 return None
             self.fail(f"truncated MCAP file: no footer at the end ({len(d)} bytes); pass "
-                      "allow_truncated=True to read what is complete")
+                      "allow_truncated=True (CLI: --allow-truncated) to read what is complete")
         if _U64.unpack_from(self.mv, tail + 1)[0] != 20:
             self.fail("corrupt MCAP footer (bad record length)")
         summary_start, _, summary_crc = struct.unpack_from("<QQI", self.mv, tail + 9)

@@ -1,5 +1,6 @@
-"""MCAP records as the scanner returns them: schemas, channels, attachments, and the messages
-of each channel as (buffer, offset) segments that decoders gather from with NumPy."""
+"""MCAP records: the opcodes, a cursor over one record's fields (``_Fields``), and what the
+scanner (``logs/_mcap.py``) returns: schemas, channels, attachments, and the messages of each
+channel as (buffer, offset) segments that decoders gather from with NumPy."""
 
 from __future__ import annotations
 
@@ -9,7 +10,60 @@ import struct
 import numpy as np
 
 MESSAGE_HEAD = 22  # channel_id u16, sequence u32, log_time u64, publish_time u64
-_U64 = struct.Struct("<Q")
+MAGIC = b"\x89MCAP0\r\n"
+OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06
+OP_MESSAGE_INDEX, OP_ATTACHMENT, OP_STATISTICS, OP_METADATA, OP_DATA_END = 0x07, 0x09, 0x0B, 0x0C, 0x0F
+_U16, _U32, _U64 = struct.Struct("<H"), struct.Struct("<I"), struct.Struct("<Q")
+
+
+class _Short(Exception):
+    """A field runs past the end of its record (internal; becomes a LogError)."""
+
+
+class _Fields:
+    """Cursor over one record's content; raises _Short past its end."""
+
+    __slots__ = ("mv", "pos", "end")
+
+    def __init__(self, mv: memoryview, pos: int, end: int):
+        self.mv, self.pos, self.end = mv, pos, end
+
+    def take(self, n: int) -> int:
+        p = self.pos
+        if n < 0 or p + n > self.end:
+            raise _Short
+        self.pos = p + n
+        return p
+
+    def u16(self) -> int:
+        return _U16.unpack_from(self.mv, self.take(2))[0]
+
+    def u32(self) -> int:
+        return _U32.unpack_from(self.mv, self.take(4))[0]
+
+    def u64(self) -> int:
+        return _U64.unpack_from(self.mv, self.take(8))[0]
+
+    def raw(self, n: int) -> bytes:
+        p = self.take(n)
+        return bytes(self.mv[p : p + n])
+
+    def string(self) -> str:
+        return self.raw(self.u32()).decode("utf-8")
+
+    def bytes32(self) -> bytes:
+        return self.raw(self.u32())
+
+    def map(self) -> dict[str, str]:
+        n = self.u32()
+        sub = _Fields(self.mv, self.take(n), self.pos)
+        out = {}
+        while sub.pos < sub.end:
+            k = sub.string()
+            out[k] = sub.string()
+        return out
+
+
 
 
 @dataclasses.dataclass(frozen=True)

@@ -19,10 +19,14 @@ import os
 
 import numpy as np
 
+from mecanum_jax import OptionError
+from mecanum_jax.internal import check_choice, check_int, check_output, check_positive, check_range
+
 from ._sensor import Sensor
 from ._write import write_log
 
 EXCITATIONS = ("multisine", "chirp", "paper", "turn")
+MAX_STEPS = 1e9  # integrator steps of one simulated log (memory: a few GB of float64 state)
 
 
 def excitation_torque(name: str, p, t, *, seed: int = 0, amplitude: float | None = None,
@@ -105,6 +109,10 @@ def simulate_log(
         ``(path, trajectory)``: the file written and the simulated
         :class:`~mecanum_jax.Trajectory` (at the log rate).
 
+    Raises:
+        OptionError: an argument outside its range (one line naming it).
+        OutputError: the output cannot be written (checked before simulating).
+
     Note:
         Simulates in the default JAX float type: enable ``jax_enable_x64`` for float64 logs
         (the ``mecanum-jax simulate`` command does).
@@ -113,12 +121,18 @@ def simulate_log(
 
     from mecanum_jax import ModelParams, simulate
 
-    if not (duration > 0 and rate > 0 and substeps >= 1):
-        raise ValueError(f"need duration > 0, rate > 0, substeps >= 1; got {duration}, {rate}, "
-                         f"{substeps}")
+    check_choice("excitation", excitation, EXCITATIONS)
+    check_positive("duration", duration)
+    check_positive("rate", rate)
+    substeps = check_int("substeps", substeps, minimum=1)
+    check_int("seed", seed, minimum=0)
+    if amplitude is not None:
+        check_positive("amplitude", amplitude)
+    check_range("duration * rate * substeps", duration * rate * substeps, 2, MAX_STEPS)
     n = int(round(duration * rate))
     if n < 2:
-        raise ValueError(f"duration * rate must give at least 2 samples, got {n}")
+        raise OptionError("duration * rate", duration * rate, "must give at least 2 samples")
+    check_output(path)
     p = ModelParams.paper() if params is None else params
     t = jnp.arange(n + 1) / rate
     tau, state0 = excitation_torque(excitation, p, t, seed=seed, amplitude=amplitude, model=model)

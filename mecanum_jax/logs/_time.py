@@ -16,7 +16,6 @@ import dataclasses
 import numpy as np
 
 from ._errors import LogError
-from ._options import CLOCKS, RESAMPLE
 
 _SNAP_JITTER = 0.05  # RMS jitter, as a fraction of the period, up to which 'auto' snaps
 
@@ -35,8 +34,6 @@ def _monotonic_problem(t_ns: np.ndarray, what: str) -> str:
 
 def choose_clock(stamp_ns, stamp_bad, log_ns, clock, path, warnings) -> tuple[np.ndarray, str]:
     """The timestamps to use [ns] and the clock's name ('header' or 'log')."""
-    if clock not in CLOCKS:
-        raise ValueError(f"clock must be one of {CLOCKS}, got {clock!r}")
     header = stamp_bad or _monotonic_problem(stamp_ns, "header.stamp")
     log = _monotonic_problem(log_ns, "log time")
     if clock == "header" or (clock == "auto" and not header):
@@ -79,8 +76,6 @@ def to_grid(t, values, holds, *, resample, max_gap, path, warnings) -> list[Segm
         max_gap: longest gap [s] that is filled; longer ones split segments.
         path, warnings: for messages.
     """
-    if resample not in RESAMPLE:
-        raise ValueError(f"resample must be one of {RESAMPLE}, got {resample!r}")
     if len(t) < 2:
         raise LogError(path, f"only {len(t)} usable sample(s)")
     good = np.ones(len(t), bool)
@@ -115,7 +110,7 @@ def to_grid(t, values, holds, *, resample, max_gap, path, warnings) -> list[Segm
         mode = "snap" if snap_ok and jitter <= _SNAP_JITTER * dt else "linear"
     if mode == "snap" and not snap_ok:
         raise LogError(path, f"timestamps are not on a grid (jitter {jitter * 1e3:.3g} ms RMS "
-                             f"at a {dt * 1e3:.4g} ms period); use resample='linear'")
+                             f"at a {dt * 1e3:.4g} ms period); use resample='linear' (CLI: --resample linear)")
     if mode == "snap":
         if jitter > 1e-9 * max(1.0, dt * 1e3):
             warnings.append(f"timestamps jitter {jitter * 1e3:.3g} ms RMS about a "

@@ -16,8 +16,9 @@ Metadata records: ``robot`` (geometry R, r, sx, sy [m], total mass m_pc [kg], g,
 names in wheel order, what the effort field holds) and, for simulated logs, ``simulation``
 (the true A, B, C, f, the model, and ``hold``: how the logged effort acted between samples).
 
-Files are zstd-chunked with CRCs (chunk, data section and summary) and written to a temporary
-name in the target directory, renamed into place only when complete.
+Files are zstd-chunked with CRCs (chunk, data section and summary) and written through
+``mecanum_jax.internal.atomic_write`` (a temporary beside the target, renamed when complete);
+the output path is checked (``check_output``) before anything is encoded.
 """
 
 from __future__ import annotations
@@ -26,12 +27,14 @@ import dataclasses
 import json
 import os
 import pathlib
-import tempfile
 from collections.abc import Sequence
 from importlib import resources
 from typing import Any
 
 import numpy as np
+
+from mecanum_jax import OptionError
+from mecanum_jax.internal import atomic_write, check_choice, check_int, check_output, check_positive
 
 from . import _cdr as cdr
 from ._msgdefs import JOINT_STATE, ODOMETRY, TF_MESSAGE, msgdef
@@ -41,6 +44,7 @@ DEFAULT_JOINTS = ("front_left_wheel_joint", "front_right_wheel_joint",
                   "rear_left_wheel_joint", "rear_right_wheel_joint")
 DEFAULT_START_NS = 1_700_000_000 * 1_000_000_000  # 2023-11-14T22:13:20Z: reproducible stamps
 ENCODINGS = ("cdr", "json")
+COMPRESSIONS = ("zstd", "lz4", "none")
 _WHEEL_XY = ((1, 1), (1, -1), (-1, 1), (-1, -1))  # wheels 1 FL, 2 FR, 3 RL, 4 RR: signs of (sx, sy)
 
 
@@ -97,35 +101,11 @@ def batch_paths(path: pathlib.Path, n: int) -> list[pathlib.Path]:
     return [path.with_name(f"{path.stem}_{i:0{width}d}{path.suffix}") for i in range(n)]
 
 
-def write_log(
-    path: str | os.PathLike,
-    traj,
-    params,
-    *,
-    model: str | None = "paper",
-    hold: str | None = "zoh",
-    encoding: str = "cdr",
-    joint_names: Sequence[str] = DEFAULT_JOINTS,
-    sensor: Sensor | None = None,
-    seed: int = 0,
-    kt: float | None = None,
-    truth: bool = True,
-    start_ns: int = DEFAULT_START_NS,
-    wheel_tf: bool = True,
-    compression: str = "zstd",
-    chunk_size: int = 1 << 20,
-    metadata: dict[str, dict[str, str]] | None = None,
-    simulation_info: dict[str, Any] | None = None,
-) -> pathlib.Path | list[pathlib.Path]:
-    """Write a simulated trajectory as an MCAP log, one message per trajectory instant.
+@dataclasses.dataclass(frozen=True)
+class WriteOptions:
+    """How :func:`write_log` writes a log (every field has a default).
 
-    Args:
-        path: output file. For a batch (``traj.t`` of shape (B, T)) each robot goes to its
-            own file: ``path`` may contain ``{i}`` (e.g. ``run_{i:03d}.mcap``), else
-            ``stem_<i>.mcap`` is used.
-        traj: a :class:`~mecanum_jax.Trajectory` (time leading), sampled at the log rate.
-        params: the :class:`~mecanum_jax.ModelParams` that produced it (geometry and truth);
-            batched along with ``traj`` or shared.
+    Attributes:
         model: 'paper' or 'rolling', recorded in the ``simulation`` metadata.
         hold: how ``traj.tau`` acted between samples ('zoh', 'linear'), recorded likewise.
         encoding: 'cdr' (ROS 2) or 'json' (Foxglove schemas).
@@ -142,89 +122,122 @@ def write_log(
         chunk_size: target uncompressed chunk size [bytes].
         metadata: extra metadata records ``{name: {key: value}}``.
         simulation_info: extra keys for the ``simulation`` record (excitation, dt, ...).
+    """
+
+    model: str | None = "paper"
+    hold: str | None = "zoh"
+    encoding: str = "cdr"
+    joint_names: Sequence[str] = DEFAULT_JOINTS
+    sensor: Sensor | None = None
+    seed: int = 0
+    kt: float | None = None
+    truth: bool = True
+    start_ns: int = DEFAULT_START_NS
+    wheel_tf: bool = True
+    compression: str = "zstd"
+    chunk_size: int = 1 << 20
+    metadata: dict[str, dict[str, str]] | None = None
+    simulation_info: dict[str, Any] | None = None
+
+
+def _check(o: WriteOptions) -> None:
+    check_choice("encoding", o.encoding, ENCODINGS)
+    check_choice("compression", o.compression, COMPRESSIONS)
+    if isinstance(o.joint_names, str) or len(o.joint_names) != 4 or len(set(o.joint_names)) != 4:
+        raise OptionError("joint_names", o.joint_names, "must be four distinct names")
+    check_int("seed", o.seed, minimum=0)
+    check_int("chunk_size", o.chunk_size, minimum=1)
+    if o.kt is not None:
+        check_positive("kt", o.kt)
+
+
+def write_log(
+    path: str | os.PathLike,
+    traj,
+    params,
+    options: WriteOptions | None = None,
+    **kwargs,
+) -> pathlib.Path | list[pathlib.Path]:
+    """Write a simulated trajectory as an MCAP log, one message per trajectory instant.
+
+    Args:
+        path: output file (its folder must exist; an existing file is replaced atomically).
+            For a batch (``traj.t`` of shape (B, T)) each robot goes to its own file:
+            ``path`` may contain ``{i}`` (e.g. ``run_{i:03d}.mcap``), else ``stem_<i>.mcap``.
+        traj: a :class:`~mecanum_jax.Trajectory` (time leading), sampled at the log rate.
+        params: the :class:`~mecanum_jax.ModelParams` that produced it (geometry and truth);
+            batched along with ``traj`` or shared.
+        options: a :class:`WriteOptions` (default: all defaults).
+        **kwargs: fields of :class:`WriteOptions`; they override ``options``.
 
     Returns:
         The path written (a list of paths for a batch).
 
     Raises:
-        ValueError: bad option or shapes.
-        OSError: the file cannot be written.
+        OptionError: a bad option; ValueError: bad shapes.
+        OutputError: the output cannot be written (its folder is missing, ...).
     """
-    if encoding not in ENCODINGS:
-        raise ValueError(f"encoding must be one of {ENCODINGS}, got {encoding!r}")
-    if len(joint_names) != 4 or len(set(joint_names)) != 4:
-        raise ValueError(f"joint_names must be four distinct names, got {joint_names!r}")
+    names = {f.name for f in dataclasses.fields(WriteOptions)}
+    unknown = sorted(set(kwargs) - names)
+    if unknown:
+        raise OptionError(unknown[0], kwargs[unknown[0]], "is not a write option; the options "
+                                                          "are " + ", ".join(sorted(names)))
+    o = dataclasses.replace(options or WriteOptions(), **kwargs)
+    _check(o)
     path = pathlib.Path(path)
     t = np.asarray(traj.t)
     if t.ndim == 2:
         paths = batch_paths(path, t.shape[0])
+        for pi in paths:
+            check_output(pi)
         p_batched = np.ndim(params.A) > 0
         for i, pi in enumerate(paths):
             write_log(pi, _slice(traj, i), _slice(params, i) if p_batched else params,
-                      model=model, hold=hold, encoding=encoding, joint_names=joint_names,
-                      sensor=sensor, seed=seed + i, kt=kt, truth=truth, start_ns=start_ns,
-                      wheel_tf=wheel_tf, compression=compression, chunk_size=chunk_size,
-                      metadata=metadata, simulation_info=simulation_info)
+                      dataclasses.replace(o, seed=o.seed + i))
         return paths
     if t.ndim != 1 or len(t) < 2:
         raise ValueError(f"traj.t must have shape (T,) with T >= 2, got {t.shape}")
-    sensor = sensor or Sensor()
+    check_output(path)
+    sensor = o.sensor or Sensor()
     tr = _as_numpy(traj)
-    s = sensor.apply(tr["t"] - tr["t"][0], tr["phi"], tr["dphi"], tr["tau"], seed)
+    s = sensor.apply(tr["t"] - tr["t"][0], tr["phi"], tr["dphi"], tr["tau"], o.seed)
     keep = s["keep"]
-    effort = s["tau"] / kt if kt is not None else s["tau"]
-    stamp_ns = start_ns + np.round(s["stamp"] * 1e9).astype(np.int64)
-    log_ns = start_ns + np.round(s["log"] * 1e9).astype(np.int64)
+    effort = s["tau"] / o.kt if o.kt is not None else s["tau"]
+    stamp_ns = o.start_ns + np.round(s["stamp"] * 1e9).astype(np.int64)
+    log_ns = o.start_ns + np.round(s["log"] * 1e9).astype(np.int64)
     beta = tr["beta"]
     pose = np.concatenate([np.stack([tr["x_S"], tr["y_S"], np.zeros_like(beta)], -1),
                            cdr.yaw_quaternion(beta)], -1)
     vb = tr["v_body"]
     twist = np.stack([vb[:, 0], vb[:, 1], 0 * vb[:, 0], 0 * vb[:, 0], 0 * vb[:, 0], vb[:, 2]], -1)
-    md = {"robot": _robot_metadata(params, joint_names, "current" if kt is not None else "torque")}
-    if truth:
-        md["simulation"] = _simulation_metadata(params, model, hold, kt, sensor, simulation_info)
-    md.update(metadata or {})
+    md = {"robot": _robot_metadata(params, o.joint_names,
+                                   "current" if o.kt is not None else "torque")}
+    if o.truth:
+        md["simulation"] = _simulation_metadata(params, o.model, o.hold, o.kt, sensor,
+                                                o.simulation_info)
+    md.update(o.metadata or {})
     data = dict(stamp_ns=stamp_ns[keep], log_ns=log_ns[keep], phi=s["phi"][keep],
                 dphi=s["dphi"][keep], effort=effort[keep], pose=pose[keep], twist=twist[keep],
-                beta=beta[keep], joint_names=tuple(joint_names), params=params)
-    _atomic_write(path, lambda fh: _write_mcap(fh, data, md, encoding, wheel_tf, compression,
-                                                chunk_size))
+                beta=beta[keep], joint_names=tuple(o.joint_names), params=params)
+    with atomic_write(path) as fh:
+        _write_mcap(fh, data, md, o)
     return path
-
-
-def _atomic_write(path: pathlib.Path, write) -> None:
-    """Write through ``write(fh)`` to a temporary file beside ``path``, then rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        pathlib.Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def _compression(name: str):
     from mcap.writer import CompressionType
 
-    table = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
-             "none": CompressionType.NONE}
-    if name not in table:
-        raise ValueError(f"compression must be one of {tuple(table)}, got {name!r}")
-    return table[name]
+    return {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
+            "none": CompressionType.NONE}[name]
 
 
-def _write_mcap(fh, d, md, encoding, wheel_tf, compression, chunk_size) -> None:
+def _write_mcap(fh, d, md, o: WriteOptions) -> None:
     from mcap.writer import Writer
 
-    w = Writer(fh, chunk_size=chunk_size, compression=_compression(compression),
+    w = Writer(fh, chunk_size=o.chunk_size, compression=_compression(o.compression),
                enable_crcs=True, enable_data_crcs=True)
-    w.start(profile="ros2" if encoding == "cdr" else "", library="mecanum-jax")
-    topics = (_cdr_topics if encoding == "cdr" else _json_topics)(w, d, wheel_tf)
+    w.start(profile="ros2" if o.encoding == "cdr" else "", library="mecanum-jax")
+    topics = (_cdr_topics if o.encoding == "cdr" else _json_topics)(w, d, o.wheel_tf)
     n = len(d["stamp_ns"])
     log_ns = d["log_ns"].tolist()
     for j in range(n):
