@@ -8,21 +8,28 @@ Example::
 
     import jax
     jax.config.update("jax_enable_x64", True)
-    from mecanum_jax.logs import Sensor, read_log, simulate_log
+    from mecanum_jax.logs import ReadOptions, Sensor, read_log, simulate_log
 
     path, traj = simulate_log("run.mcap", excitation="multisine", duration=20.0, rate=200.0,
                               model="paper", sensor=Sensor.realistic(), seed=0)
-    log = read_log("run.mcap")          # or a rosbag2 bag directory
+    log = read_log("run.mcap")          # or a rosbag2 bag directory, or a ROS 1 .bag
     log.phi, log.dphi, log.tau, log.dt  # (T, 4) arrays in wheel order 1 FL, 2 FR, 3 RL, 4 RR
     log.hold, log.truth, log.geometry   # from the metadata ('zoh', {'A': ...}, {'R': ...})
+    log.pose, log.rate_check            # ground-truth Poses; velocity vs positions check
+
+    # a real robot's units: ticks of a motor encoder (N = 42, gear 5:1), motor rad/min
+    opts = ReadOptions(effort="absent", position_unit="ticks", counts_per_rev=42,
+                       gear_ratio=5, velocity_unit="rad/min", pose_topic="/robot/pose")
 
 From the shell: ``mecanum-jax simulate --excitation multisine --out run.mcap`` and
 ``mecanum-jax log-info run.mcap``.
 
 Writing: :func:`write_log` (a :class:`~mecanum_jax.Trajectory`, or a batch to one file per
-robot), :func:`simulate_log` (excite, integrate, write), :class:`Sensor` (realism).
-Reading: :func:`read_log`, :func:`read_log_segments` (split at gaps), :func:`inspect_log`
-(what ``log-info`` prints), :func:`wheel_of` (joint-name recognition).
+robot; settings :class:`WriteOptions`), :func:`simulate_log` (excite, integrate, write),
+:class:`Sensor` (realism). Reading: :func:`read_log`, :func:`read_log_segments` (split at
+gaps), settings :class:`ReadOptions`, ground truth :class:`Poses`, the velocity check
+:class:`RateCheck`, :func:`inspect_log` (what ``log-info`` prints), :func:`wheel_of`
+(joint-name recognition).
 """
 
 from ._consistency import RateCheck as RateCheck
@@ -40,9 +47,11 @@ from ._sensor import Sensor as Sensor
 from ._sim import EXCITATIONS as EXCITATIONS
 from ._sim import simulate_log as simulate_log
 from ._write import DEFAULT_JOINTS as DEFAULT_JOINTS
+from ._write import WriteOptions as WriteOptions
 from ._write import batch_paths as batch_paths
 from ._write import write_log as write_log
 
 __all__ = ["DEFAULT_JOINTS", "EFFORT_MISSING", "EXCITATIONS", "Log", "LogError", "LogInfo",
-           "Poses", "RateCheck", "ReadOptions", "Sensor", "batch_paths", "inspect_log", "read_log",
-           "read_log_segments", "simulate_log", "wheel_of", "write_log"]
+           "Poses", "RateCheck", "ReadOptions", "Sensor", "WriteOptions", "batch_paths",
+           "inspect_log", "read_log", "read_log_segments", "simulate_log", "wheel_of",
+           "write_log"]
