@@ -102,20 +102,20 @@ def _hint(field, unit, factor) -> str:
 
 
 def _candidates(o):
-    """(explanation, ratio it would cause): a field in another unit than the one assumed."""
+    """(explanation, ratio it would cause): a field in another unit than the one assumed.
+
+    A velocity field in unit u read as unit a gives a ratio a/u; a position field, u/a.
+    """
     out = []
-    if o.velocity_unit in _VELOCITY:
-        assumed = _VELOCITY[o.velocity_unit]
-        for u, f in _VELOCITY.items():
-            if u != o.velocity_unit:
-                out.append((f"the velocity field is probably in {u}, not {o.velocity_unit} "
-                            f"({_hint('velocity', u, f / assumed)})", assumed / f))
-    if o.position_unit in _POSITION:
-        assumed = _POSITION[o.position_unit]
-        for u, f in _POSITION.items():
-            if u != o.position_unit:
-                out.append((f"the position field is probably in {u}, not {o.position_unit} "
-                            f"({_hint('position', u, f / assumed)})", f / assumed))
+    for field, table, assumed_unit, power in (("velocity", _VELOCITY, o.velocity_unit, 1),
+                                              ("position", _POSITION, o.position_unit, -1)):
+        if assumed_unit not in table:
+            continue
+        assumed = table[assumed_unit]
+        for u, f in table.items():
+            if u != assumed_unit:
+                out.append((f"the {field} field is probably in {u}, not {assumed_unit} "
+                            f"({_hint(field, u, f / assumed)})", (assumed / f) ** power))
     return out
 
 
