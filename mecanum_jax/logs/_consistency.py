@@ -25,6 +25,7 @@ from ._options import POSITION_UNITS, VELOCITY_UNITS
 RATE_WINDOW = 0.5  # [s] windows over which velocity and positions are compared
 RATIO_TOL = 0.05  # a ratio within 5% of 1 is consistent (ticks, noise and slip stay inside)
 MAX_LAG = 0.5  # [s] largest lag searched
+LAG_SAMPLES = 1 << 15  # samples the lag is estimated on (the middle of a longer log)
 MAX_GEAR, GEAR_TOL = 30, 0.02  # gear ratios named as an explanation: 2..30, within 2%
 REST_TOL = 0.15  # a unit with a leftover factor within 15% is named, with the leftover
 # units a driver may use, with their factor to rad/s or rad
@@ -55,9 +56,10 @@ def _ratios(phi, dphi, dt) -> np.ndarray:
     out = np.full(4, np.nan)
     if len(phi) <= 2 * k:
         return out
-    dp = phi[k:] - phi[:-k]
     v = np.concatenate([np.zeros((1, 4)), np.cumsum(0.5 * (dphi[1:] + dphi[:-1]) * dt, axis=0)])
-    dv = v[k:] - v[:-k]
+    step = max(1, k // 4)  # windows overlapping by three quarters are enough
+    dp = (phi[k:] - phi[:-k])[::step]
+    dv = (v[k:] - v[:-k])[::step]
     for i in range(4):
         big = np.percentile(np.abs(dp[:, i]), 95)
         if not big > 0.05:  # the wheel turns less than 0.05 rad in most windows
@@ -68,22 +70,28 @@ def _ratios(phi, dphi, dt) -> np.ndarray:
 
 
 def _lag(phi, dphi, dt, ratio) -> float:
-    r = np.gradient(phi, dt, axis=0)
+    """Shift [s] of the rescaled velocity that best matches the positions' rate."""
     use = np.isfinite(ratio)
     if not np.any(use):
         return math.nan
-    v = dphi[:, use] / ratio[use]
-    r = r[:, use]
+    if len(phi) > LAG_SAMPLES:  # a constant of the driver: the middle of a long log suffices
+        a = (len(phi) - LAG_SAMPLES) // 2
+        phi, dphi = phi[a : a + LAG_SAMPLES], dphi[a : a + LAG_SAMPLES]
+    r = np.nan_to_num(np.gradient(phi[:, use], dt, axis=0))
+    v = np.nan_to_num(dphi[:, use] / ratio[use])
     n = len(r)
     m = min(int(MAX_LAG / dt), n // 4)
     if m < 2:
         return math.nan
-    ok = np.all(np.isfinite(v) & np.isfinite(r), axis=1)
-    def msd(s):  # mean square difference at a shift of s samples
-        both = ok[m : n - m] & ok[m + s : n - m + s]
-        return np.mean((v[m + s : n - m + s] - r[m : n - m])[both] ** 2)
-
-    c = np.array([msd(s) for s in range(-m, m + 1)])
+    # msd(s) = mean over t in [m, n-m) of (v[t+s] - r[t])^2, for s in [-m, m]: the v^2 sums by
+    # a cumulative sum, the cross term by one FFT correlation per wheel (O(n log n), not O(n m))
+    r_mid = r[m : n - m]
+    size = 1 << int(np.ceil(np.log2(n + len(r_mid))))
+    cross = np.fft.irfft(np.fft.rfft(v, size, axis=0) * np.conj(np.fft.rfft(r_mid, size, axis=0)),
+                         size, axis=0)[: 2 * m + 1].sum(1)
+    c2 = np.concatenate([[0.0], np.cumsum((v**2).sum(1))])
+    vv = c2[np.arange(2 * m + 1) + len(r_mid)] - c2[np.arange(2 * m + 1)]
+    c = vv - 2 * cross + (r_mid**2).sum()
     j = int(np.argmin(c))
     frac = 0.0
     if 0 < j < 2 * m:

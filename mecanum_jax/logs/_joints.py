@@ -297,6 +297,8 @@ def _rows_of(log_ns, groups, wheel_names, wheels):
         k = len(wheels)
         return (np.zeros(0, np.int64),) * 3 + (np.zeros((0, k)),) * 3
     cat = [np.concatenate(c) for c in zip(*parts, strict=True)]
+    if np.all(np.diff(cat[0]) > 0):
+        return tuple(cat[1:])
     order = np.argsort(cat[0], kind="stable")
     return tuple(a[order] for a in cat[1:])
 
