@@ -86,3 +86,13 @@ def test_log_info_says_per_command_why(tmp_path, capsys):
     assert cli.main(["log-info", str(f)]) == 0
     out = capsys.readouterr().out
     assert "identify:  yes (torque effort)" in out and "identification: yes" in out
+
+
+def test_a_wheel_that_never_turns_is_named(tmp_path):
+    _, phi, dphi, tau = wheel_signals(N)
+    phi[:, 2], dphi[:, 2] = 0.0, 0.0
+    f = tmp_path / "dead.mcap"
+    write_joint_log(f, n=N, phi=phi, dphi=dphi, tau=tau)
+    lg = read_log(f)
+    assert any("wheel(s) [3] never turn" in w for w in lg.warnings), lg.warnings
+    assert np.isnan(lg.rate_check.ratio[2]) and lg.rate_check.consistent

@@ -119,3 +119,10 @@ def test_simulated_odometry_and_tf_give_the_same_poses(tmp_path):
         read_log(f, pose_topic="/tf")
     with pytest.raises(LogError, match="no transform world->robot"):
         read_log(f, pose_frames=("world", "robot"))
+
+
+def test_gaps_in_the_ground_truth_are_counted(tmp_path):
+    f, t = _log(tmp_path, held=list(range(100, 160)))  # 60 held samples: a 0.36 s hole
+    lg = read_log(f, effort="absent")
+    assert lg.pose.n_held == 60
+    assert any("1 gap(s) longer than max_gap=0.1 s" in w for w in lg.warnings), lg.warnings

@@ -139,3 +139,20 @@ def test_read_options_property(small_log, kw):
     assert lg.phi.shape == lg.dphi.shape == (len(lg.t), 4)
     assert np.all(np.isfinite(lg.phi)) and np.all(np.isfinite(lg.dphi))
     assert lg.rate_check is None or len(lg.rate_check.ratio) == 4
+
+
+def test_simulate_geometry_from_values_or_a_result_file(tmp_path, capsys):
+    import json
+
+    out = tmp_path / "g.mcap"
+    assert cli.main(["simulate", *FAST, "--geometry", "R=0.05,r=0.02,sx=0.2,sy=0.15", "--out",
+                     str(out)]) == 0
+    assert read_log(out).geometry == {"R": 0.05, "r": 0.02, "sx": 0.2, "sy": 0.15}
+    calib = tmp_path / "calib.json"
+    calib.write_text(json.dumps({"kind": "calibration", "geometry": {"R": 0.055, "r": 0.015,
+                                 "sx": 0.2, "sy": 0.169}, "params": {}}))
+    assert cli.main(["simulate", *FAST, "--geometry", str(calib), "--overwrite", "--out",
+                     str(out)]) == 0
+    assert read_log(out).geometry["R"] == 0.055
+    _one_line_error(capsys, ["simulate", *FAST, "--geometry", str(calib), "--overwrite", "--out",
+                             str(calib)], "also an input")

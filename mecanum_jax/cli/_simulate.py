@@ -15,6 +15,7 @@ import pathlib
 import tomllib
 
 from mecanum_jax import OutputError
+from mecanum_jax.cli._options import geometry
 from mecanum_jax.cli._read_flags import joint_names as _names
 from mecanum_jax.internal import check_int, check_output, check_positive, check_range
 
@@ -57,6 +58,9 @@ def add_parser(sub) -> None:
     s.add_argument("--params", type=pathlib.Path, metavar="FILE",
                    help="parameters: TOML (A, B, C, f, R, r, sx, sy[, g] or the physical m_p, "
                    "m_k, I_k, I_pzp, I_kzp, ...), or an `identify --json` result")
+    s.add_argument("--geometry", type=lambda text: (text, geometry(text)), metavar="R=..,r=..,sx=..,sy=..|RESULT.json",
+                   help="wheel geometry [m] of the simulated robot, or an identify / calibrate "
+                   "result file (overrides --params' geometry; A, B, C, f stay as given)")
     s.add_argument("--seed", type=int, default=0, help="seeds excitation and sensor noise")
     s.add_argument("--amplitude", type=float, help="excitation amplitude [N m]")
     s.add_argument("--hold", choices=("zoh", "linear"), default="zoh",
@@ -178,6 +182,8 @@ def check_args(args) -> list[pathlib.Path]:
 
         outs = batch_paths(args.out, args.robots)
     inputs = [args.params] if args.params is not None else []
+    if args.geometry is not None and "=" not in args.geometry[0]:
+        inputs.append(args.geometry[0])  # a result file
     for out in outs:
         check_output(out, inputs, what="--out")
         if out.exists() and not args.overwrite:
@@ -197,6 +203,8 @@ def run_simulate(args) -> int:
         from mecanum_jax import ModelParams
 
         p = ModelParams.paper()
+    if args.geometry is not None:
+        p = p.replace(**args.geometry[1])
     import jax
 
     jax.config.update("jax_enable_x64", True)  # the CLI is an application; the library never does

@@ -111,8 +111,12 @@ def _read(path, o: ReadOptions) -> list[Log]:
     warnings += metadata_conflicts(o, metadata, raw.names)
     phi, dphi, both = wheel_kinematics(raw.phi, raw.dphi, t_ns, o, path, warnings)
     phi, dphi, tau = _implausible_to_nan(phi, dphi, tau, warnings)
-    if not np.nanmax(np.abs(dphi), initial=0.0) > 0:
+    moves = np.nanmax(np.abs(np.nan_to_num(dphi)), axis=0, initial=0.0) > 0
+    if not np.any(moves):
         warnings.append("the wheels never move (every rate is 0)")
+    elif not np.all(moves):
+        warnings.append(f"wheel(s) {[int(i) + 1 for i in np.nonzero(~moves)[0]]} never turn "
+                        "(their rate is 0 throughout): a dead encoder or a wrong joint?")
     _check_signs(phi, dphi, t_ns, warnings)
     t = (t_ns - t_ns[0]) * 1e-9
     values = {"phi": phi, "dphi": dphi}
