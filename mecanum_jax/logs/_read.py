@@ -1,7 +1,10 @@
-"""``read_log``: an MCAP file or rosbag2 bag -> :class:`~mecanum_jax.logs._log.Log`.
+"""``read_log``: an MCAP file, rosbag2 bag or ROS 1 bag -> :class:`~mecanum_jax.logs.Log`.
 
-Parse (options), load (scan and validate every file, decode the joint states), check (joints,
-signs, effort, clock), grid (uniform samples, gaps), then attach odometry and metadata.
+The stages, each visited once: parse the options (``logs/_options.py``), load (scan and
+validate every file, decode and merge the joint states), check (clock, effort, units, wraps and
+rollovers in ``logs/_units.py``, plausibility, signs, options against the metadata), grid
+(uniform samples, gaps), then attach per segment the velocity-vs-positions check and digest
+(``logs/_consistency.py``), the ground truth (``logs/_pose.py``), odometry and metadata.
 """
 
 from __future__ import annotations
