@@ -15,6 +15,7 @@ import numpy as np
 from ._bag import bag_files, open_source
 from ._errors import LogError
 from ._joints import WHEELS
+from ._options import resolve
 
 
 @dataclasses.dataclass
@@ -116,12 +117,12 @@ class LogInfo:
         return "\n".join(lines)
 
 
-def inspect_log(path: str | os.PathLike, **read_options) -> LogInfo:
+def inspect_log(path: str | os.PathLike, options=None, **kwargs) -> LogInfo:
     """Describe a log and try ``read_log_segments`` on it.
 
     Args:
         path: an MCAP file or rosbag2 bag directory.
-        **read_options: as :func:`read_log`.
+        options, **kwargs: the read options, as for :func:`read_log`.
 
     Returns:
         A :class:`LogInfo`; ``usable`` is False (with ``reason``) when the log cannot feed
@@ -132,8 +133,8 @@ def inspect_log(path: str | os.PathLike, **read_options) -> LogInfo:
     """
     from ._read import read_log_segments
 
-    files = open_source(path, validate_crcs=read_options.get("validate_crcs", True),
-                        allow_truncated=read_options.get("allow_truncated", False))
+    o = resolve(options, kwargs)
+    files = open_source(path, validate_crcs=o.validate_crcs, allow_truncated=o.allow_truncated)
     per_topic: dict[str, list] = {}
     t_min, t_max, total = None, None, 0
     for f in files:
@@ -164,14 +165,14 @@ def inspect_log(path: str | os.PathLike, **read_options) -> LogInfo:
         duration=(t_max - t_min) * 1e-9 if t_min is not None else 0.0, message_count=total,
         topics=topics, metadata=md, warnings=[w for f in files for w in f.warnings])
     try:
-        logs = read_log_segments(path, **read_options)
+        logs = read_log_segments(path, o)
         info.readable = True
     except LogError as e:
         info.reason = e.problem
         logs = None
-        if read_options.get("effort") != "absent":  # still report joints, time base, truth
+        if o.effort != "absent":  # still report joints, time base, ground truth
             try:
-                logs = read_log_segments(path, **{**read_options, "effort": "absent"})
+                logs = read_log_segments(path, dataclasses.replace(o, effort="absent"))
             except LogError:
                 logs = None
     if logs:
@@ -180,7 +181,7 @@ def inspect_log(path: str | os.PathLike, **read_options) -> LogInfo:
         info.segments, info.dt, info.hold = [x.duration for x in logs], lg.dt, lg.hold
         info.warnings = list(lg.warnings)
         info.pose, info.rate_check = lg.pose, lg.rate_check
-        info.units = _units(read_options)
+        info.units = _units(o)
         if lg.tau is not None:
             info.usable = True
         elif not info.reason:
@@ -189,10 +190,7 @@ def inspect_log(path: str | os.PathLike, **read_options) -> LogInfo:
     return info
 
 
-def _units(o) -> str:
-    from ._options import ReadOptions
-
-    r = ReadOptions(**{k: v for k, v in o.items() if k in ReadOptions.__dataclass_fields__})
+def _units(r) -> str:
     extra = [f"{r.encoder_side} side, gear ratio {r.gear_ratio:g}"] if r.gear_ratio != 1 else []
     extra += [f"{r.counts_per_rev} counts/rev"] if r.counts_per_rev else []
     return (f"position {r.position_unit}, velocity {r.velocity_unit}"
