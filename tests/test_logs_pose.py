@@ -115,6 +115,9 @@ def test_simulated_odometry_and_tf_give_the_same_poses(tmp_path):
     assert tf.topic == "/tf" and tf.frame == "odom"
     np.testing.assert_array_equal(tf.t, lg.pose.t)
     np.testing.assert_allclose(tf.x, lg.pose.x, atol=1e-15)
+    js = read_log(write_log(tmp_path / "sim_json.mcap", traj, p, encoding="json")).pose
+    assert js.msgtype == "foxglove.Odometry"
+    np.testing.assert_allclose(js.yaw, lg.pose.yaw, atol=1e-12)
     with pytest.raises(LogError, match="odom->base_link"):  # TF needs the frames; lists them
         read_log(f, pose_topic="/tf")
     with pytest.raises(LogError, match="no transform world->robot"):

@@ -133,6 +133,13 @@ def yaw_quaternion(beta) -> np.ndarray:
     return np.stack([z, z, np.sin(beta / 2), np.cos(beta / 2)], axis=-1)
 
 
+def yaw_of(q) -> np.ndarray:
+    """Heading [rad] (the rotation about z) of (n, 4) quaternions x, y, z, w; the inverse of
+    :func:`yaw_quaternion` for rotations about z."""
+    qx, qy, qz, qw = np.asarray(q, float).T
+    return np.arctan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
+
+
 def axle_quaternion(phi) -> np.ndarray:
     """(n, 4) quaternions of a wheel turned by ``phi`` about its axle (the body y axis; a
     positive angle rolls the robot forward)."""

@@ -290,8 +290,3 @@ def _odometry_values(m):
         *tw.covariance]
 
 
-def decode_odometry(msgs: Messages, generic):
-    """All nav_msgs/msg/Odometry messages of a channel: ``(sec, nanosec, values (n, 85))``
-    (pose 7, pose covariance 36, twist 6, twist covariance 36) in channel order."""
-    sec, nsec, vals, _ = decode_fixed(msgs, generic, 2, 85, _odometry_values)
-    return sec, nsec, vals

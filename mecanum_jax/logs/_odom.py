@@ -10,6 +10,7 @@ import json
 
 import numpy as np
 
+from ._cdr import yaw_of
 from ._errors import LogError
 from ._joints import channels_of, find_channel, ros2_decoder
 from ._mcap import McapFile
@@ -34,29 +35,8 @@ def read_odometry(files: list[McapFile], topic, path, clock, warnings):
         if topic == "auto":
             return None
         raise
-    parts = []  # (stamp_ns, log_ns, (n, 9): x y qx qy qz qw vx vy w)
-    for f in files:
-        for ch in channels_of(f, topic):
-            msgs = f.messages.get(ch.id)
-            if msgs is None or msgs.count == 0:
-                continue
-            log_ns = msgs.log_time.astype(np.int64)
-            if ch.message_encoding == "json":
-                rows, stamps = [], []
-                for d in msgs.payloads():
-                    m = json.loads(d)
-                    ts = m["timestamp"]
-                    p, q = m["pose"]["position"], m["pose"]["orientation"]
-                    lv, av = m["linear_velocity"], m["angular_velocity"]
-                    stamps.append(ts["sec"] * 10**9 + ts["nsec"])
-                    rows.append((p["x"], p["y"], q["x"], q["y"], q["z"], q["w"], lv["x"],
-                                 lv["y"], av["z"]))
-                parts.append((np.array(stamps, np.int64), log_ns, np.array(rows, float)))
-            else:
-                from ._fast import decode_odometry
-
-                sec, nsec, v = decode_odometry(msgs, ros2_decoder(f, ch, path))
-                parts.append((sec * 10**9 + nsec, log_ns, v[:, [0, 1, 3, 4, 5, 6, 43, 44, 48]]))
+    parts = [odometry_rows(f, ch, path) for f in files for ch in channels_of(f, topic)]
+    parts = [p[:3] for p in parts if len(p[0])]
     if not parts or sum(len(p[0]) for p in parts) < 2:
         return None
     stamp, log, a = (np.concatenate(c) for c in zip(*parts, strict=True))
@@ -64,10 +44,39 @@ def read_odometry(files: list[McapFile], topic, path, clock, warnings):
     if not np.all(np.diff(t) > 0):
         warnings.append(f"odometry on {topic!r} has non-increasing timestamps: ignored")
         return None
-    qx, qy, qz, qw = a[:, 2], a[:, 3], a[:, 4], a[:, 5]
-    beta = np.unwrap(np.arctan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz)))
-    return t, {"x": a[:, 0], "y": a[:, 1], "beta": beta, "vx": a[:, 6], "vy": a[:, 7],
-               "w": a[:, 8]}
+    beta = np.unwrap(yaw_of(a[:, 3:7]))
+    return t, {"x": a[:, 0], "y": a[:, 1], "beta": beta, "vx": a[:, 7], "vy": a[:, 8],
+               "w": a[:, 9]}
+
+
+def odometry_rows(f: McapFile, ch, path):
+    """``(stamp_ns, log_ns, (n, 10) x y z qx qy qz qw vx vy w, frame_id)`` of one Odometry
+    channel (CDR nav_msgs/msg/Odometry, or JSON foxglove.Odometry)."""
+    msgs = f.messages.get(ch.id)
+    if msgs is None or msgs.count == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 10)), ""
+    log_ns = msgs.log_time.astype(np.int64)
+    if ch.message_encoding == "json":
+        rows, stamps, frame = [], [], ""
+        for i, d in enumerate(msgs.payloads()):
+            try:
+                m = json.loads(d)
+                ts = m["timestamp"]
+                p, q = m["pose"]["position"], m["pose"]["orientation"]
+                lv, av = m["linear_velocity"], m["angular_velocity"]
+                stamps.append(ts["sec"] * 10**9 + ts.get("nsec", ts.get("nanosec", 0)))
+                rows.append((p["x"], p["y"], p.get("z", 0.0), q["x"], q["y"], q["z"], q["w"],
+                             lv["x"], lv["y"], av["z"]))
+                frame = frame or m.get("frame_id", "")
+            except (ValueError, KeyError, TypeError) as e:
+                raise LogError(path, f"message {i} on {ch.topic!r} is not a JSON "
+                                     f"foxglove.Odometry: {e}") from e
+        return np.array(stamps, np.int64), log_ns, np.array(rows, float), frame
+    from ._fast import _odometry_values, decode_fixed
+
+    sec, nsec, v, names = decode_fixed(msgs, ros2_decoder(f, ch, path), 2, 85, _odometry_values)
+    return (sec * 10**9 + nsec, log_ns, v[:, [0, 1, 2, 3, 4, 5, 6, 43, 44, 48]],
+            names[0] if names else "")
 
 
 def _type_of(files, topic) -> str:

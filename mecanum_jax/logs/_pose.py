@@ -1,12 +1,13 @@
 """Ground truth: the robot's pose from motion capture (or a simulator), at its own times.
 
 Read from ``geometry_msgs/msg/PoseStamped``, ``geometry_msgs/msg/PoseWithCovarianceStamped``,
-``nav_msgs/msg/Odometry`` or one (parent, child) transform of a ``tf2_msgs/msg/TFMessage``
-topic, plus the yaw rate of an optional ``sensor_msgs/msg/Imu``. The poses are not resampled:
-a capture system's samples are kept at their own (irregular) times. Samples a capture system
-held (the same pose again with a new stamp) are dropped and counted, NaN poses are dropped with
-a warning, gaps longer than ``max_gap`` are counted in a warning. Header stamps are used when
-the joint states use them and they pass the same checks (else the log time, with a warning).
+``nav_msgs/msg/Odometry`` (or Foxglove's JSON ``foxglove.Odometry``) or one (parent, child)
+transform of a ``tf2_msgs/msg/TFMessage`` topic, plus the yaw rate of an optional
+``sensor_msgs/msg/Imu``. The poses are not resampled: a capture system's samples are kept at
+their own (irregular) times. Samples a capture system held (the same pose again with a new
+stamp) are dropped and counted, NaN poses are dropped with a warning, gaps longer than
+``max_gap`` are counted in a warning. Header stamps are used when the joint states use them and
+they pass the same checks (else the log time, with a warning).
 """
 
 from __future__ import annotations
@@ -15,10 +16,12 @@ import dataclasses
 
 import numpy as np
 
+from ._cdr import yaw_of
 from ._errors import LogError
 from ._fast import decode_fixed
 from ._joints import channels_of, find_channel, ros2_decoder
 from ._mcap import McapFile
+from ._odom import ODOMETRY_TYPES, odometry_rows
 from ._time import _monotonic_problem
 
 # type -> (strings after the stamp, float64 numbers); the pose is the first 7 numbers
@@ -27,10 +30,9 @@ POSE_TYPES = {
     "geometry_msgs/PoseStamped": (1, 7),
     "geometry_msgs/msg/PoseWithCovarianceStamped": (1, 43),
     "geometry_msgs/PoseWithCovarianceStamped": (1, 43),
-    "nav_msgs/msg/Odometry": (2, 85),
-    "nav_msgs/Odometry": (2, 85),
 }
 TF_TYPES = ("tf2_msgs/msg/TFMessage", "tf2_msgs/TFMessage")
+GROUND_TRUTH_TYPES = (*POSE_TYPES, *ODOMETRY_TYPES)  # found automatically
 IMU_TYPES = ("sensor_msgs/msg/Imu", "sensor_msgs/Imu")
 _IMU_YAW_RATE = 15  # angular_velocity.z after orientation (4) and its covariance (9)
 _POSE_WORDS = ("pose", "odom", "tf", "transform", "imu")
@@ -107,7 +109,7 @@ def _choose(files, o, path, warnings) -> tuple[str, str] | None:
     if o.pose_topic != "auto":
         find_channel(files, o.pose_topic, path, (), "ground-truth")  # must exist
         ty = types[o.pose_topic]
-        if ty not in POSE_TYPES and ty not in TF_TYPES:
+        if ty not in GROUND_TRUTH_TYPES and ty not in TF_TYPES:
             raise LogError(path, f"pose_topic {o.pose_topic!r} has type {ty or 'no schema'!r}; "
                                  "ground truth must be a geometry_msgs/msg/PoseStamped, "
                                  "PoseWithCovarianceStamped, nav_msgs/msg/Odometry or "
@@ -122,7 +124,7 @@ def _choose(files, o, path, warnings) -> tuple[str, str] | None:
         raise LogError(path, f"pose_frames={tuple(o.pose_frames)} needs a TFMessage topic; "
                              + (f"several: {tf}; choose one with pose_topic= (CLI: --pose-topic)"
                                 if tf else f"pose-like topics: {pose_like(files)}"))
-    found = [t for t, ty in types.items() if ty in POSE_TYPES]
+    found = [t for t, ty in types.items() if ty in GROUND_TRUTH_TYPES]
     if len(found) == 1:
         return found[0], types[found[0]]
     if len(found) > 1:
@@ -170,10 +172,17 @@ def _decode(files, topic, msgtype, o, path):
             raise LogError(path, f"TF topic {topic!r}: {need}; its transforms: {shown}")
         return (np.array(stamps, np.int64), np.array(logs, np.int64), np.array(rows, float),
                 o.pose_frames[0])
+    if msgtype in ODOMETRY_TYPES:
+        parts = [odometry_rows(f, ch, path) for f in files for ch in channels_of(f, topic)]
+        parts = [p for p in parts if len(p[0])]
+        if not parts:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 7)), ""
+        return (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]),
+                np.concatenate([p[2][:, :7] for p in parts]), parts[0][3])
     n_str, n_f = POSE_TYPES[msgtype]
 
     def values_of(m):
-        pp = m.pose.pose if hasattr(m.pose, "pose") else m.pose
+        pp = m.pose.pose if n_f == 43 else m.pose  # PoseWithCovarianceStamped, PoseStamped
         p, q = pp.position, pp.orientation
         return (m.header.frame_id,), [p.x, p.y, p.z, q.x, q.y, q.z, q.w] + [0.0] * (n_f - 7)
 
@@ -294,12 +303,6 @@ def _read_imu(files, o, path, clock, warnings):
     ok = np.isfinite(w)
     order = np.argsort(t_ns[ok], kind="stable")
     return t_ns[ok][order], w[ok][order]
-
-
-def yaw_of(q: np.ndarray) -> np.ndarray:
-    """Heading [rad] (rotation about z) of (n, 4) quaternions x, y, z, w."""
-    qx, qy, qz, qw = q.T
-    return np.arctan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
 
 
 def poses_for(raw: _Raw | None, start_ns: int, duration: float, margin: float = 1.0):
