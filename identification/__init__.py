@@ -9,6 +9,9 @@ and an identifiability verdict from the Fisher information in the modal basis of
 This package imports optax (lazily, inside the optax path) but not mcap.
 """
 
+from ._calib_fit import calibrate as calibrate
+from ._calib_result import CalibrationResult as CalibrationResult
+from ._calib_synthetic import calibration_log as calibration_log
 from ._data import noise_std as noise_std
 from ._data import savgol as savgol
 from ._fit import choose_model as choose_model

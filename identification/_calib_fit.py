@@ -1,0 +1,213 @@
+"""``calibrate(logs, ...)``: the kinematic calibration of a real robot from ground-truth poses.
+
+Pipeline: check and window the logs (``_calib_data``), check the wheels against the ground
+truth (``_calib_checks``), then three Levenberg-Marquardt passes (``_calib_solve``):
+
+1. least squares with a guessed noise level; the profiled information then says which
+   directions of ``z`` the data determine, and those it leaves wider than ``LOCK_STD`` (in
+   scaled coordinates) are held at their nominal values from then on;
+2. and 3. the noise level of position and heading re-estimated from the residuals (median
+   absolute deviation) and Huber weights (``HUBER`` noise levels; zero beyond ``REJECT``), so a
+   capture outlier or a slipping instant cannot pull the fit.
+
+Identifiability, one rule for every parameter: identified when its standard deviation in
+scaled coordinates (the parameter over the uncertainty its owner starts with,
+``_calib_model.SCALE``) is below ``IDENTIFIED_STD``, i.e. the log narrows what was known by
+a factor 5. The reasons offered for what is not identified come from the log's motion.
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax.numpy as jnp
+import numpy as np
+
+from mecanum_jax import DataError, OptionError
+
+from . import _calib_checks, _calib_data, _calib_solve
+from ._calib_model import LOG_PARAMS, SCALE, Window, names
+
+IDENTIFIED_STD = 0.2  # std below 1/5 of the starting uncertainty (SCALE): identified
+LOCK_STD = 0.5  # directions the log leaves wider than this are held at nominal
+HUBER = 2.0  # Huber threshold, in noise levels
+REJECT = 8.0  # residuals beyond this many noise levels get no weight (capture outliers)
+SIGMA0 = (1e-3, math.radians(0.2))  # first-pass noise guess: position [m], heading [rad]
+MIN_TURN = math.radians(30.0)  # a heading range below this: s and the lever arm are weak
+MIN_SIDEWAYS = 0.1  # sideways RMS speed below 10% of the forward: the lateral scale is weak
+
+
+def nominal_of(logs, nominal) -> tuple[float, float]:
+    """(k_nom, s_nom) from ``nominal`` ({'k','s'} or {'R','r','sx','sy'}) or the first log's
+    geometry."""
+    g = nominal if nominal is not None else getattr(logs[0], "geometry", None)
+    if not g:
+        raise OptionError("nominal", None, "the log has no geometry metadata: give the nominal "
+                          "rolling radius and half-sum, nominal={'k': 0.07, 's': 0.369} "
+                          "(CLI --nominal k=..,s=.. or --geometry R=..,r=..,sx=..,sy=..)")
+    if "k" in g and "s" in g:
+        k, s = float(g["k"]), float(g["s"])
+    elif all(n in g for n in ("R", "r", "sx", "sy")):
+        k, s = float(g["R"]) + float(g["r"]), float(g["sx"]) + float(g["sy"])
+    else:
+        raise OptionError("nominal", g, "needs k and s, or R, r, sx and sy")
+    for name, v in (("nominal k", k), ("nominal s", s)):
+        if not (math.isfinite(v) and v > 0):
+            raise OptionError(name, v, "must be finite and > 0")
+    return k, s
+
+
+def _robust_sigma(r3: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    mad = lambda a: 1.4826 * np.median(np.abs(a)) if a.size else 1.0  # noqa: E731
+    pos = np.concatenate([r3[..., 0][valid], r3[..., 1][valid]])
+    return np.array([mad(pos), mad(r3[..., 2][valid])])
+
+
+def _huber(r3: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    e_pos = np.hypot(r3[..., 0], r3[..., 1]) / math.sqrt(2.0)
+    e_yaw = np.abs(r3[..., 2])
+    w = np.ones_like(r3)
+    for ch, e in ((slice(0, 2), e_pos), (slice(2, 3), e_yaw)):
+        h = np.where(e > HUBER, HUBER / np.maximum(e, 1e-300), 1.0)
+        h = np.where(e > REJECT, 0.0, h)
+        w[..., ch] = h[..., None]
+    return w * valid[..., None]
+
+
+def excitation(preps) -> dict[str, float]:
+    """What the logs' motion offers: largest heading range [rad], path [m], RMS body speeds [m/s]."""
+    turn = path = 0.0
+    vx2 = vy2 = n = 0.0
+    for pr in preps:  # heading range on a 0.5 s grid (capture noise would add to a sum of steps)
+        grid = np.arange(pr.tg[0], pr.tg[-1], 0.5)
+        turn = max(turn, float(np.ptp(np.interp(grid, pr.tg, pr.gyaw))) if len(grid) else 0.0)
+        dx, dy = np.diff(pr.gx), np.diff(pr.gy)
+        path += float(np.sum(np.hypot(dx, dy)))
+        dtg = np.maximum(np.diff(pr.tg), 1e-6)
+        ym = 0.5 * (pr.gyaw[1:] + pr.gyaw[:-1])
+        bx = (np.cos(ym) * dx + np.sin(ym) * dy) / dtg
+        by = (-np.sin(ym) * dx + np.cos(ym) * dy) / dtg
+        ok = dtg < 0.1
+        vx2 += float(np.sum(bx[ok] ** 2 * dtg[ok]))
+        vy2 += float(np.sum(by[ok] ** 2 * dtg[ok]))
+        n += float(np.sum(dtg[ok]))
+    n = max(n, 1e-9)
+    return {"turn": turn, "path": path, "vx_rms": math.sqrt(vx2 / n), "vy_rms": math.sqrt(vy2 / n)}
+
+
+def reasons(exc: dict[str, float]) -> dict[str, str]:
+    """Why the motion cannot determine a parameter (by name)."""
+    out = {}
+    if exc["turn"] < MIN_TURN:
+        why = (f"the heading spans only {math.degrees(exc['turn']):.0f} deg "
+               f"(s and the lever arm are seen through rotation)")
+        out.update(s=why, lever_x=why, lever_y=why, wheel_e2=why, wheel_e3=why, wheel_e4=why)
+    big = max(exc["vx_rms"], exc["vy_rms"])
+    if exc["vy_rms"] < MIN_SIDEWAYS * exc["vx_rms"]:
+        out["lateral"] = (f"little sideways motion (RMS {exc['vy_rms']:.3f} m/s against "
+                          f"{exc['vx_rms']:.3f} m/s forward)")
+    if big < 1e-3:
+        why = "the log hardly translates"
+        out.update(k=why, heading_offset=why, lateral=why)
+    return out
+
+
+def calibrate(
+    logs,
+    *,
+    nominal: dict | None = None,
+    window: float = 2.0,
+    per_wheel: bool = False,
+    max_gap: float = 0.1,
+    check_wheels: bool = True,
+    counts_per_rev: float | None = None,
+    gear_ratio: float | None = None,
+    max_iter: int = 50,
+):
+    """Calibrate the kinematics of a robot from logs with ground-truth poses.
+
+    Args:
+        logs: a :class:`~mecanum_jax.logs.Log` or a list of them (pooled into one calibration),
+            each with ``pose`` (ground truth) and wheel angles ``phi`` in wheel radians as read.
+        nominal: the nominal rolling radius and half-sum, ``{'k', 's'}`` or ``{'R', 'r', 'sx',
+            'sy'}`` [m]; default the first log's geometry metadata.
+        window: length of the fit windows [s] (each starts from a free pose).
+        per_wheel: fit a rolling radius per wheel (three relative scales besides ``k``).
+        max_gap: ground truth with no sample for longer than this [s] has no residuals there.
+        check_wheels: refuse logs whose wheels look swapped or reversed against the truth.
+        counts_per_rev, gear_ratio: the nominal encoder N and gear T the positions were read
+            with, if ticks: the result then says which combinations each field determines.
+        max_iter: Levenberg-Marquardt iterations per pass.
+
+    Returns:
+        A :class:`~identification.CalibrationResult`.
+
+    Raises:
+        OptionError: a bad argument. DataError: a log that cannot be calibrated (no ground
+            truth, no motion, a wheel that never moves or looks swapped/reversed, ...).
+    """
+    from ._calib_result import build_result
+
+    logs = list(logs) if isinstance(logs, list | tuple) else [logs]
+    if not logs:
+        raise OptionError("logs", logs, "give at least one log")
+    for name, v in (("window", window), ("max_gap", max_gap)):
+        if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+            raise OptionError(name, v, "must be finite and > 0")
+    if not (isinstance(max_iter, int) and max_iter >= 1):
+        raise OptionError("max_iter", max_iter, "must be an integer >= 1")
+    k_nom, s_nom = nominal_of(logs, nominal)
+    preps = [_calib_data.prepare(lg, (k_nom, s_nom), max_gap) for lg in logs]
+    flags = [m for pr in preps for m in _calib_checks.wheel_check(pr, k_nom, s_nom)]
+    if flags and check_wheels:
+        raise DataError(flags[0] + ": fix the joint order or signs when reading (joints=..., "
+                        "position_sign=...), or pass check_wheels=False")
+    dph, t, valid, gt, pad, items = _calib_data.windows(preps, window)
+    pnames = names(per_wheel)
+    P = len(pnames)
+    z0 = np.zeros(P)
+    lag0 = np.array([preps[li].lag0 for li, _, _ in items])
+    z0[pnames.index("time_offset")] = float(np.median(lag0)) / SCALE["time_offset"]
+    nom = jnp.asarray([k_nom, s_nom])
+    win = Window(jnp.asarray(dph), jnp.asarray(t), jnp.asarray(np.repeat(valid[..., None], 3, -1)),
+                 jnp.asarray(gt))  # valid: (W, G) capture samples inside each window
+    weak = np.eye(P) / _calib_solve._lm.PRIOR_LOG_STD**2
+    prior = _calib_solve.Prior(jnp.asarray(weak), jnp.asarray(pad), jnp.zeros(P))
+    sigma = jnp.asarray(SIGMA0)
+    z = jnp.asarray(z0)
+    X = _calib_solve.start_states(z, win, nom)
+    locked = np.zeros(P, bool)
+    mask = valid > 0
+    plain, ones = win, jnp.ones(2)  # unweighted residuals [m, rad], for noise level and weights
+    for it in range(3):
+        z, X, _, _ = _calib_solve.solve(z, X, win, nom, sigma, prior, max_iter=max_iter)
+        r3 = np.asarray(_calib_solve.residuals(z, X, plain, nom, ones)).reshape(len(pad), -1, 3)
+        if it == 0:
+            _, J = _calib_solve.linearize(z, X, win, nom, sigma)
+            Jt = _calib_solve.profiled(np.asarray(J), P)
+            info = np.einsum("wnp,wnq->pq", Jt[pad == 0], Jt[pad == 0])
+            r = r3 / np.asarray(sigma)[[0, 0, 1]]
+            s2 = float(np.sum(r**2) / max(np.count_nonzero(r) - P, 1))
+            prec, weak_dir, V = _calib_solve.lock(info / s2, LOCK_STD, 1e-3)
+            locked = np.any(np.abs(V[:, weak_dir]) > 0.3, axis=1) if weak_dir.any() else locked
+            prior = prior._replace(prior_prec=jnp.asarray(prec))
+        sig = _robust_sigma(r3, mask)
+        sigma = jnp.asarray(np.maximum(sig, [1e-6, 1e-6]))
+        win = win._replace(weight=jnp.asarray(_huber(r3 / np.asarray(sigma)[[0, 0, 1]], mask)))
+    z, X, cost, iters = _calib_solve.solve(z, X, win, nom, sigma, prior, max_iter=max_iter)
+    r, J = _calib_solve.linearize(z, X, win, nom, sigma)
+    r, J = np.asarray(r), np.asarray(J)
+    Jt = _calib_solve.profiled(J, P)
+    blocks = _calib_solve.block_of(items, len(pad))
+    cov, cov_naive, info, s2, B = _calib_solve.jackknife(r, Jt, blocks, np.asarray(prior.prior_prec))
+    std_free = np.sqrt(np.maximum(np.diag(np.linalg.pinv(info + weak, hermitian=True)), 0))
+    vel = _calib_checks.velocity_field(preps)
+    exc = excitation(preps)
+    return build_result(
+        logs=logs, preps=preps, names=pnames, z=np.asarray(z), cov=cov, cov_naive=cov_naive,
+        std_free=std_free, locked=locked, n_blocks=B, s2=s2, sigma=np.asarray(sigma),
+        nominal=(k_nom, s_nom), velocity=vel, excitation=exc, reasons=reasons(exc),
+        wheel_flags=flags, iterations=int(iters), window=window, n_windows=len(items),
+        encoder=(counts_per_rev, gear_ratio), identified_std=IDENTIFIED_STD,
+        log_params=LOG_PARAMS, max_gap=max_gap,
+    )
