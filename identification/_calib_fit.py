@@ -5,7 +5,8 @@ truth (``_calib_checks``), then three Levenberg-Marquardt passes (``_calib_solve
 
 1. least squares with a guessed noise level; the profiled information then says which
    directions of ``z`` the data determine, and those it leaves wider than ``LOCK_STD`` (in
-   scaled coordinates) are held at their nominal values from then on;
+   scaled coordinates: the identification threshold) are held at their nominal values from
+   then on;
 2. and 3. the noise level of position and heading re-estimated from the residuals (median
    absolute deviation) and Huber weights (``HUBER`` noise levels; zero beyond ``REJECT``), so a
    capture outlier or a slipping instant cannot pull the fit.
@@ -29,7 +30,8 @@ from . import _calib_checks, _calib_data, _calib_solve
 from ._calib_model import LOG_PARAMS, SCALE, Window, names
 
 IDENTIFIED_STD = 0.2  # std below 1/5 of the starting uncertainty (SCALE): identified
-LOCK_STD = 0.5  # directions the log leaves wider than this are held at nominal
+LOCK_STD = IDENTIFIED_STD  # directions not identified are held at nominal (a value the log
+# does not determine would otherwise drift with the noise and the model error)
 HUBER = 2.0  # Huber threshold, in noise levels
 REJECT = 8.0  # residuals beyond this many noise levels get no weight (capture outliers)
 SIGMA0 = (1e-3, math.radians(0.2))  # first-pass noise guess: position [m], heading [rad]

@@ -19,6 +19,7 @@ SUBCOMMANDS = {
     "log-info": "mecanum_jax.cli._log_info",
     "identify": "mecanum_jax.cli._identify",
     "montecarlo": "mecanum_jax.cli._montecarlo",
+    "calibrate": "mecanum_jax.cli._calibrate",
 }
 
 
