@@ -33,25 +33,39 @@ def _smooth_rate(pr: Prepared, width: float = 0.2) -> tuple[np.ndarray, np.ndarr
     return 0.5 * (pr.t[1:] + pr.t[:-1]), rate
 
 
-def wheel_check(pr: Prepared, k: float, s: float) -> list[str]:
-    """One line per wheel that looks swapped or reversed (empty when all match)."""
+def _match_errors(pr: Prepared, k: float, s: float, lag: float):
     tm, meas = _smooth_rate(pr)
-    tq = tm + pr.lag0
+    tq = tm + lag
     ok = (tq > pr.tg[0] + 0.2) & (tq < pr.tg[-1] - 0.2)
     if ok.sum() < 20:
-        return []
-    tm, tq, meas = tm[ok], tq[ok], meas[ok]
+        return None
+    tq, meas = tq[ok], meas[ok]
     h = 0.1
     a = [np.interp(tq + d, pr.tg, v) for d in (-h, h) for v in (pr.gx, pr.gy, pr.gyaw)]
     vxw, vyw, w = (a[3] - a[0]) / (2 * h), (a[4] - a[1]) / (2 * h), (a[5] - a[2]) / (2 * h)
     yaw = np.interp(tq, pr.tg, pr.gyaw)
     vx, vy = np.cos(yaw) * vxw + np.sin(yaw) * vyw, -np.sin(yaw) * vxw + np.cos(yaw) * vyw
     exp = np.stack([vx - vy - s * w, vx + vy + s * w, vx + vy - s * w, vx - vy + s * w], 1) / k
-    out = []
+    errs = []
     for i in range(4):
         norm = np.sqrt(np.mean(meas[:, i] ** 2)) + 1e-12
-        err = {(j, sg): np.sqrt(np.mean((meas[:, i] - sg * exp[:, j]) ** 2)) / norm
-               for j in range(4) for sg in (1, -1)}
+        errs.append({(j, sg): np.sqrt(np.mean((meas[:, i] - sg * exp[:, j]) ** 2)) / norm
+                     for j in range(4) for sg in (1, -1)})
+    return errs
+
+
+def wheel_check(pr: Prepared, k: float, s: float) -> list[str]:
+    """One line per wheel that looks swapped or reversed (empty when all match).
+
+    Compared at the coarse time offset and at none, whichever lets the wheels be matched
+    best (a swapped wheel also misleads the coarse offset, which matches yaw rates).
+    """
+    cands = [e for e in (_match_errors(pr, k, s, lag) for lag in {pr.lag0, 0.0}) if e is not None]
+    if not cands:
+        return []
+    errs = min(cands, key=lambda e: sum(min(d.values()) for d in e))
+    out = []
+    for i, err in enumerate(errs):
         best = min(err, key=err.get)
         if best != (i, 1) and err[best] < MATCH_BETTER * err[(i, 1)] and err[(i, 1)] > MATCH_BAD:
             j, sg = best
