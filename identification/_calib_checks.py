@@ -22,6 +22,7 @@ MATCH_BETTER = 0.5  # another (wheel, sign) explains a wheel this much better: f
 MATCH_BAD = 0.5  # ... and its own explains it worse than this (relative RMS error)
 LAG_SPAN = 0.3  # s: the velocity-field lag is searched in +-0.3 s
 JK_BLOCKS = 20
+DERIVED = 1e-3  # velocity within 0.1% RMS of the positions' gradient: derived from them
 SMOOTH = 0.25  # s: both fields are averaged over this before comparing (tick quantisation)
 
 
@@ -94,8 +95,10 @@ def velocity_field(preps: list[Prepared]) -> dict | None:
         n = max(1, int(round(SMOOTH / dt)))
         kern = np.ones(n) / n
         d = np.stack([np.convolve(pr.dph[:, i], kern, mode="same") for i in range(4)], 1) / dt
-        if np.allclose(np.interp(tm, pr.t, pr.dphi[:, 0]), d[:, 0], rtol=1e-9, atol=1e-12):
-            continue  # the velocity field is the positions' rate (velocity_unit="derive")
+        phi = np.concatenate([np.zeros((1, 4)), np.cumsum(pr.dph, axis=0)])
+        g = np.gradient(phi, pr.t, axis=0)
+        if np.sqrt(np.mean((g - pr.dphi) ** 2)) <= DERIVED * np.sqrt(np.mean(g**2)):
+            continue  # one field is the other's derivative or integral: nothing to compare
         parts.append((pr, tm, d, dt))
     if not parts:
         return None

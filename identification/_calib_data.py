@@ -216,7 +216,8 @@ def windows(preps: list[Prepared], window: float):
         lo, hi = pr.t[a] + pr.lag0 - MARGIN, pr.t[b] + pr.lag0 + MARGIN
         gsel.append(np.flatnonzero((pr.tg >= lo) & (pr.tg <= hi)))
     G = _bucket(max(len(s) for s in gsel) + 2, 64)
-    W = _bucket(len(items), 16)
+    W = max(16, 1 << (len(items) - 1).bit_length())  # powers of two: logs of similar length share
+    # one compiled fit
     dph = np.zeros((W, L, 4))
     t = np.zeros((W, L + 1))
     t[:] = np.arange(L + 1)  # padding windows: increasing times

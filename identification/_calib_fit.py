@@ -80,19 +80,22 @@ def excitation(preps) -> dict[str, float]:
     """What the logs' motion offers: largest heading range [rad], path [m], RMS body speeds [m/s]."""
     turn = path = 0.0
     vx2 = vy2 = n = 0.0
-    for pr in preps:  # heading range on a 0.5 s grid (capture noise would add to a sum of steps)
-        grid = np.arange(pr.tg[0], pr.tg[-1], 0.5)
-        turn = max(turn, float(np.ptp(np.interp(grid, pr.tg, pr.gyaw))) if len(grid) else 0.0)
-        dx, dy = np.diff(pr.gx), np.diff(pr.gy)
+    for pr in preps:  # on a 0.1 s grid (capture noise would dominate sample-to-sample steps)
+        grid = np.arange(pr.tg[0], pr.tg[-1], 0.1)
+        if len(grid) < 3:
+            continue
+        gx, gy, gyaw = (np.interp(grid, pr.tg, a) for a in (pr.gx, pr.gy, pr.gyaw))
+        turn = max(turn, float(np.ptp(gyaw)))
+        dx, dy = np.diff(gx), np.diff(gy)
         path += float(np.sum(np.hypot(dx, dy)))
-        dtg = np.maximum(np.diff(pr.tg), 1e-6)
-        ym = 0.5 * (pr.gyaw[1:] + pr.gyaw[:-1])
-        bx = (np.cos(ym) * dx + np.sin(ym) * dy) / dtg
-        by = (-np.sin(ym) * dx + np.cos(ym) * dy) / dtg
-        ok = dtg < 0.1
-        vx2 += float(np.sum(bx[ok] ** 2 * dtg[ok]))
-        vy2 += float(np.sum(by[ok] ** 2 * dtg[ok]))
-        n += float(np.sum(dtg[ok]))
+        ym = 0.5 * (gyaw[1:] + gyaw[:-1])
+        bx = (np.cos(ym) * dx + np.sin(ym) * dy) / 0.1
+        by = (-np.sin(ym) * dx + np.cos(ym) * dy) / 0.1
+        # no capture sample within a step: a gap, not motion
+        ok = np.diff(np.searchsorted(pr.tg, grid)) > 0
+        vx2 += float(np.sum(bx[ok] ** 2))
+        vy2 += float(np.sum(by[ok] ** 2))
+        n += float(np.sum(ok))
     n = max(n, 1e-9)
     return {"turn": turn, "path": path, "vx_rms": math.sqrt(vx2 / n), "vy_rms": math.sqrt(vy2 / n)}
 
@@ -185,8 +188,8 @@ def calibrate(
         z, X, _, _ = _calib_solve.solve(z, X, win, nom, sigma, prior, max_iter=max_iter)
         r3 = np.asarray(_calib_solve.residuals(z, X, plain, nom, ones)).reshape(len(pad), -1, 3)
         if it == 0:
-            _, J = _calib_solve.linearize(z, X, win, nom, sigma)
-            Jt = _calib_solve.profiled(np.asarray(J), P)
+            _, J, _ = _linearized(z, X, win, nom, sigma, per_wheel)
+            Jt = _calib_solve.profiled(J, P)
             info = np.einsum("wnp,wnq->pq", Jt[pad == 0], Jt[pad == 0])
             r = r3 / np.asarray(sigma)[[0, 0, 1]]
             s2 = float(np.sum(r**2) / max(np.count_nonzero(r) - P, 1))
@@ -197,12 +200,18 @@ def calibrate(
         sigma = jnp.asarray(np.maximum(sig, [1e-6, 1e-6]))
         win = win._replace(weight=jnp.asarray(_huber(r3 / np.asarray(sigma)[[0, 0, 1]], mask)))
     z, X, cost, iters = _calib_solve.solve(z, X, win, nom, sigma, prior, max_iter=max_iter)
-    r, J = _calib_solve.linearize(z, X, win, nom, sigma)
-    r, J = np.asarray(r), np.asarray(J)
+    r, J, J_all = _linearized(z, X, win, nom, sigma, per_wheel)
     Jt = _calib_solve.profiled(J, P)
     blocks = _calib_solve.block_of(items, len(pad))
     cov, cov_naive, info, s2, B = _calib_solve.jackknife(r, Jt, blocks, np.asarray(prior.prior_prec))
     std_free = np.sqrt(np.maximum(np.diag(np.linalg.pinv(info + weak, hermitian=True)), 0))
+    wheel_std = None
+    if not per_wheel:  # would the log support a radius per wheel? (all parameters free)
+        Ja = _calib_solve.profiled(J_all, len(names(True)))
+        info_all = np.einsum("wnp,wnq->pq", Ja[pad == 0], Ja[pad == 0]) / s2
+        cov_all = np.linalg.pinv(info_all + np.eye(len(info_all)) / _calib_solve._lm.PRIOR_LOG_STD**2,
+                                 hermitian=True)
+        wheel_std = np.sqrt(np.maximum(np.diag(cov_all)[P:], 0))
     vel = _calib_checks.velocity_field(preps)
     exc = excitation(preps)
     return build_result(
@@ -211,5 +220,18 @@ def calibrate(
         nominal=(k_nom, s_nom), velocity=vel, excitation=exc, reasons=reasons(exc),
         wheel_flags=flags, iterations=int(iters), window=window, n_windows=len(items),
         encoder=(counts_per_rev, gear_ratio), identified_std=IDENTIFIED_STD,
-        log_params=LOG_PARAMS, max_gap=max_gap,
+        log_params=LOG_PARAMS, max_gap=max_gap, wheel_std=wheel_std,
     )
+
+
+def _linearized(z, X, win, nom, sigma, per_wheel: bool):
+    """Residuals (W, n), the Jacobian of the fitted parameters and start poses (W, n, P + 3),
+    and the one with the per-wheel radii too (W, n, P_all + 3), at the solution; one compiled
+    linearisation serves both fits (the per-wheel directions at zero when not fitted)."""
+    P = z.shape[0]
+    P_all = len(names(True))
+    zf = z if per_wheel else jnp.concatenate([z, jnp.zeros(P_all - P, z.dtype)])
+    r, J = _calib_solve.linearize(zf, X, win, nom, sigma)
+    r, J = np.asarray(r), np.asarray(J)
+    cols = list(range(P)) + list(range(P_all, P_all + _calib_solve.NX))
+    return r, J[..., cols], J

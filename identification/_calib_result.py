@@ -27,12 +27,14 @@ from mecanum_jax.internal import write_text
 from ._calib_data import prepare
 from ._calib_model import SCALE, UNITS
 from ._calib_validate import dead_reckoning, summarize
-from ._result import Estimate
+from ._result import Estimate, _jsonable
 from ._uncertainty import t_quantile
 
-LABEL = {"k": "k = R + r", "s": "s = sx + sy", "lateral": "lateral scale", "heading_offset":
+LABEL = {"k": "k = R + r", "k1": "k1 (FL)", "k2": "k2 (FR)", "k3": "k3 (RL)", "k4": "k4 (RR)",
+          "s": "s = sx + sy", "lateral": "lateral scale", "heading_offset":
          "heading offset", "lever_x": "lever arm x", "lever_y": "lever arm y", "time_offset":
-         "time offset", "velocity_scale": "velocity scale", "velocity_lag": "velocity lag"}
+         "time offset", "velocity_scale": "velocity scale", "velocity_lag": "velocity lag",
+         "wheel_e2": "radius mode e2", "wheel_e3": "radius mode e3", "wheel_e4": "radius mode e4"}
 SHOW = {"heading_offset": (math.degrees(1.0), "deg"), "lever_x": (1e3, "mm"),
         "lever_y": (1e3, "mm"), "time_offset": (1e3, "ms"), "velocity_lag": (1e3, "ms")}
 
@@ -147,20 +149,6 @@ class CalibrationResult:
         plot(self, path)
 
 
-def _jsonable(x):
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    if isinstance(x, float | np.floating):
-        return float(x) if math.isfinite(float(x)) else None
-    if isinstance(x, np.integer | np.bool_):
-        return x.item()
-    return x
-
-
 def _physical(name, zi, nominal):
     sc = SCALE[name]
     if name in ("k", "s"):
@@ -172,7 +160,8 @@ def _physical(name, zi, nominal):
 
 def build_result(*, logs, preps, names, z, cov, cov_naive, std_free, locked, n_blocks, s2, sigma,
                  nominal, velocity, excitation, reasons, wheel_flags, iterations, window,
-                 n_windows, encoder, identified_std, log_params, max_gap=0.1) -> CalibrationResult:
+                 n_windows, encoder, identified_std, log_params, max_gap=0.1,
+                 wheel_std=None) -> CalibrationResult:
     """Assemble the result from the fit's numbers (``_calib_fit.calibrate``)."""
     truth = getattr(logs[0], "truth", None) or {}
     q = t_quantile(0.975, max(n_blocks - 1, 1))
@@ -204,6 +193,27 @@ def build_result(*, logs, preps, names, z, cov, cov_naive, std_free, locked, n_b
             verdict_no.append(f"{n}: {why}" + ("; held at its nominal value" if locked[i] else ""))
     ver = ["identified: " + (", ".join(verdict_yes) or "nothing")]
     ver += [f"not identified: {v}" for v in verdict_no]
+    E = np.array([[-1.0, 1.0, 1.0, -1.0], [-1.0, 1.0, -1.0, 1.0], [1.0, 1.0, -1.0, -1.0]])
+    if "wheel_e2" in names:  # per-wheel radii k_i = k exp(SCALE/2 (q . E)_i): delta method
+        i0 = names.index("wheel_e2")
+        ids = [names.index("k"), i0, i0 + 1, i0 + 2]
+        ok = all(params[names[i]].identified for i in ids)
+        for w in range(4):
+            g = np.array([SCALE["k"], *(0.5 * SCALE["wheel_e2"] * E[:, w])])
+            lv = math.log(params["k"].value) + 0.5 * SCALE["wheel_e2"] * float(E[:, w] @ z[i0:i0 + 3])
+            sd = float(np.sqrt(g @ cov[np.ix_(ids, ids)] @ g))
+            v = math.exp(lv)
+            tw = (truth["k"] * float(np.asarray(truth["wheel"])[w])
+                  if "wheel" in truth and "k" in truth else None)
+            params[f"k{w + 1}"] = Estimate(v, v * sd if ok else None,
+                                           [v * math.exp(-q * sd), v * math.exp(q * sd)] if ok else None,
+                                           ok, tw)
+    elif wheel_std is not None:
+        rel = 0.5 * SCALE["wheel_e2"] * float(np.max(np.abs(E).T @ wheel_std))  # a bound per wheel
+        ok = bool(np.all(wheel_std < identified_std))
+        ver.append(f"per-wheel radii: {'supported' if ok else 'not supported'} (the log would give "
+                   f"each wheel's radius relative to k to about +-{100 * rel:.2g}%)"
+                   + (": fit them with per_wheel=True (--per-wheel)" if ok else "; one common k"))
     notes = [n for pr in preps for n in pr.notes]
     vel_names = []
     if velocity is not None:
@@ -246,7 +256,9 @@ def build_result(*, logs, preps, names, z, cov, cov_naive, std_free, locked, n_b
                "residual_variance": s2, "turn_deg": math.degrees(excitation["turn"]),
                "path_m": excitation["path"], "vx_rms": excitation["vx_rms"], "vy_rms": excitation["vy_rms"],
                "inflation": (np.diag(cov) / np.maximum(np.diag(cov_naive), 1e-300)).tolist()}
-    nominal_out = {n: nominal_vals[n] for n in names if n in nominal_vals}
+    nominal_vals.update(wheel_e2=0.0, wheel_e3=0.0, wheel_e4=0.0, k1=nominal[0], k2=nominal[0],
+                        k3=nominal[0], k4=nominal[0])
+    nominal_out = {n: nominal_vals[n] for n in params if n in nominal_vals}
     if velocity is not None:
         nominal_out.update(velocity_scale=1.0, velocity_lag=0.0)
     return CalibrationResult(params, nominal_out, geometry, [names[i] for i in ids], covp, ver, notes,

@@ -65,6 +65,7 @@ def calibration_log(
     outliers: int = 0,
     truth: dict | None = None,
     speed: float = 0.3,
+    sideways: float = 0.4,
 ) -> Log:
     """A synthetic log of the real robot's kind with ground truth in ``Log.pose``.
 
@@ -77,8 +78,9 @@ def calibration_log(
         held: fraction of capture samples that repeat the previous pose.
         outliers: number of capture samples moved 5 cm (a marker swap).
         truth: true values overriding :data:`TRUTH` (k, s, lateral, heading_offset, lever_x,
-            lever_y, time_offset, velocity_lag).
+            lever_y, time_offset, velocity_lag; ``wheel``: four radii relative to k).
         speed: amplitude of the forward speed [m/s].
+        sideways: amplitude of the sideways speed, as a fraction of ``speed``.
 
     Returns:
         A :class:`~mecanum_jax.logs.Log` whose ``geometry`` is the nominal one (k 0.070 m,
@@ -89,7 +91,7 @@ def calibration_log(
     h = 1e-3
     tf = np.arange(-1.0, duration + 1.0, h)
     vx = _profile(rng, tf, speed)
-    vy = _profile(rng, tf, 0.4 * speed)
+    vy = _profile(rng, tf, sideways * speed)
     w = _profile(rng, tf, 0.6) if rotation else np.zeros_like(tf)
     beta = _cumtrapz(w, h)
     c, sn = np.cos(beta), np.sin(beta)
@@ -97,6 +99,7 @@ def calibration_log(
     k, s, lat = tr["k"], tr["s"], tr["lateral"]
     u1, u2, u3 = 4 * vx / k, 4 * vy / (k * lat), 4 * s * w / k
     dphi = np.stack([u1 - u2 - u3, u1 + u2 + u3, u1 + u2 - u3, u1 - u2 + u3], 1) / 4  # (2.5)-(2.8)
+    dphi = dphi / np.asarray(tr.get("wheel", np.ones(4)), float)  # wheel i's radius k wheel[i]
     phi = _cumtrapz(dphi, h) + rng.uniform(0, 50, 4)
     tw = np.arange(0.0, duration, 1.0 / rate)
     NT = counts_per_rev * gear_ratio

@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import math
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -72,6 +73,29 @@ def test_capture_outliers_do_not_pull_the_fit():
     check_accuracy(calibrate(log), log.truth)
 
 
+def test_per_wheel_radii_when_the_data_support_them():
+    wheel = np.array([1.004, 0.997, 1.0, 0.999])
+    wheel = wheel / np.exp(np.mean(np.log(wheel)))  # k is the radii's geometric mean
+    log = calibration_log(3, truth={"wheel": wheel})
+    common = calibrate(log)
+    assert any(v.startswith("per-wheel radii: supported") for v in common.verdict), common.verdict
+    r = calibrate(log, per_wheel=True)
+    for i in range(4):
+        e = r.params[f"k{i + 1}"]
+        assert e.identified and abs(e.value / (log.truth["k"] * wheel[i]) - 1) < 5e-4
+        assert e.ci95[0] <= e.truth <= e.ci95[1]
+
+
+
+def test_forward_only_motion_supports_neither_lateral_scale_nor_per_wheel_radii():
+    # (a wheel-radius pattern e4 = [1, 1, -1, -1] shows only as rotation during sideways motion)
+    r = calibrate(calibration_log(1, sideways=0.0))
+    assert not r.params["lateral"].identified
+    assert any(v.startswith("not identified: lateral: little sideways motion") for v in r.verdict)
+    assert any(v.startswith("per-wheel radii: not supported") for v in r.verdict), r.verdict
+    assert r.params["k"].identified and r.params["s"].identified
+
+
 def test_json_layout_feeds_geometry_options(turning, tmp_path):
     from mecanum_jax.cli._options import geometry
     from mecanum_jax.internal import read_result_file
@@ -107,7 +131,8 @@ def test_residual_gradients_in_scaled_coordinates():
     gt = jnp.stack([jnp.linspace(-0.05, 0.45, G), jnp.asarray(rng.normal(0, 0.01, G)),
                     jnp.asarray(rng.normal(0, 0.01, G)), jnp.asarray(rng.normal(0, 0.01, G))])
     w = Window(jnp.asarray(rng.normal(0.1, 0.05, (L, 4))), t, jnp.ones((G, 3)), gt)
-    f = lambda z, x0: window_residual(z, x0, w, jnp.asarray([0.07, 0.369]), jnp.asarray([1e-3, 3e-3]))  # noqa: E731
+    f = jax.jit(lambda z, x0: window_residual(z, x0, w, jnp.asarray([0.07, 0.369]),
+                                              jnp.asarray([1e-3, 3e-3])))
     check_grads(f, (jnp.asarray(rng.normal(0, 0.1, 10)), jnp.asarray([0.01, -0.02, 0.1])), order=1,
                 modes=("fwd", "rev"), eps=jnp.finfo(jnp.float64).resolution ** (1 / 3))
 

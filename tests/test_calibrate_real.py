@@ -3,7 +3,7 @@
 
 Acceptance of the issue: calibrated on ``bag2.mcap`` (translating and turning) and validated on
 ``bag1.mcap``, the 10 s dead-reckoning error is at most half the nominal values'; ``bag1.mcap``
-alone (its heading spans 11 deg) reports s not identified, or an interval holding bag2's value.
+alone (it hardly turns) reports s not identified, or an interval holding bag2's value.
 """
 
 import os
