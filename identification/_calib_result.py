@@ -95,10 +95,13 @@ class CalibrationResult:
     def summary(self) -> str:
         """The table, the verdict, notes and the validation (what the CLI prints)."""
         m = self.metrics
+        has_truth = any(e.truth is not None for e in self.params.values())
         lines = [f"calibration of {len(self.logs)} log(s): {', '.join(self.logs)}; "
                  f"{m['windows']} windows of {m['window_s']:g} s, {m['blocks']} jackknife blocks",
                  f"{'':22s}{'value':>12s}{'std':>11s}{'95% interval':>26s}{'nominal':>11s}"
-                 f"{'truth':>11s}  identified", "-" * 107]
+                 f"{'truth':>11s}  identified" if has_truth else
+                 f"{'':22s}{'value':>12s}{'std':>11s}{'95% interval':>26s}{'nominal':>11s}  identified",
+                 "-" * (107 if has_truth else 96)]
         for n, e in self.params.items():
             f, unit = SHOW.get(n, (1.0, UNITS.get(n, "")))
             ci = f"[{e.ci95[0] * f:10.5g}, {e.ci95[1] * f:10.5g}]" if e.ci95 else "-"
@@ -106,8 +109,9 @@ class CalibrationResult:
             lines.append(f"{LABEL.get(n, n) + ' [' + unit + ']':22s}{e.value * f:12.6g}"
                          f"{(e.std * f if e.std is not None else float('nan')):11.3g}{ci:>26s}"
                          f"{(nom * f if nom is not None else float('nan')):11.5g}"
-                         f"{(e.truth * f if e.truth is not None else float('nan')):11.5g}  "
-                         f"{'yes' if e.identified else 'no'}")
+                         + (f"{(e.truth * f if e.truth is not None else float('nan')):11.5g}"
+                            if has_truth else "")
+                         + f"  {'yes' if e.identified else 'no'}")
         lines += [f"verdict: {v}" for v in self.verdict]
         lines += [f"note: {v}" for v in self.notes]
         lines += [f"warning: {v}" for v in self.warnings]

@@ -68,6 +68,16 @@ def test_no_rotation_gives_s_not_identified():
     assert "s" not in r.covariance_names
 
 
+def test_logs_pool_into_one_calibration():
+    flat, turning = calibration_log(7, rotation=False, duration=30), calibration_log(8, duration=30)
+    alone = calibrate(flat)
+    pooled = calibrate([flat, turning])
+    assert not alone.params["s"].identified and pooled.params["s"].identified
+    check_accuracy(pooled, turning.truth)
+    assert pooled.logs == [flat.source, turning.source]
+    assert pooled.params["k"].std < alone.params["k"].std
+
+
 def test_capture_outliers_do_not_pull_the_fit():
     log = calibration_log(4, outliers=40)
     check_accuracy(calibrate(log), log.truth)
