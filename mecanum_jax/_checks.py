@@ -64,16 +64,23 @@ def check_range(name: str, x: Any, low: float = -math.inf, high: float = math.in
 
 
 def check_int(name: str, n: Any, minimum: int | None = None, maximum: int | None = None) -> int:
-    """``n`` must be an integer (an integral float is accepted) within the bounds; returns ``int(n)``."""
+    """``n`` must be an integer (an integral float or a 0-d integer array is accepted) within the
+    bounds; returns ``int(n)``."""
+    if is_traced(n):
+        raise OptionError(name, "<traced value>", "must be a concrete integer (it fixes the shape of the "
+                          "computation; mark it static)")
+    if isinstance(n, np.ndarray | jax.Array) and np.ndim(n) == 0:
+        n = np.asarray(n).item()
+    lo = "" if minimum is None else f">= {minimum}"
+    hi = "" if maximum is None else f"<= {maximum}"
+    bounds = "".join(" " + b for b in (" and ".join(b for b in (lo, hi) if b),) if b)
     if isinstance(n, bool) or not isinstance(n, numbers.Real | np.integer | np.floating):
-        raise OptionError(name, n, "must be an integer")
+        raise OptionError(name, n, "must be an integer" + bounds)
     if isinstance(n, float | np.floating) and not (math.isfinite(n) and float(n).is_integer()):
-        raise OptionError(name, n, "must be a whole number")
+        raise OptionError(name, n, "must be a whole number" + bounds)
     n = int(n)
     if (minimum is not None and n < minimum) or (maximum is not None and n > maximum):
-        lo = "" if minimum is None else f">= {minimum}"
-        hi = "" if maximum is None else f"<= {maximum}"
-        raise OptionError(name, n, "must be an integer " + " and ".join(s for s in (lo, hi) if s))
+        raise OptionError(name, n, "must be an integer" + bounds)
     return n
 
 
@@ -84,12 +91,24 @@ def check_choice(name: str, x: Any, choices) -> Any:
     return x
 
 
-def check_shape(name: str, x: Any, shape: tuple[int, ...]) -> Any:
-    """``x`` must have exactly ``shape`` (checked on concrete and traced arrays alike)."""
-    s = tuple(np.shape(x))
-    if s != tuple(shape):
-        raise OptionError(name, f"<array of shape {s}>", f"must have shape {tuple(shape)}")
+def check_shape(name: str, x: Any, *shapes: tuple[int, ...]) -> Any:
+    """``x`` must have one of ``shapes`` (checked on concrete and traced arrays alike).
+
+    A traced value has its shape at trace time, so this check also runs inside ``jit`` and
+    ``vmap`` (where each robot sees its unbatched shape). Returns ``x``.
+    """
+    try:
+        s = tuple(np.shape(x))
+    except (TypeError, ValueError):
+        raise OptionError(name, _describe(x), "must be an array") from None
+    if s not in [tuple(t) for t in shapes]:
+        allowed = " or ".join(str(tuple(t)) for t in shapes)
+        raise OptionError(name, f"<array of shape {s}>", f"must have shape {allowed}")
     return x
+
+
+def _describe(x: Any) -> str:
+    return f"<{type(x).__name__}>"
 
 
 def _show(x: Any) -> Any:

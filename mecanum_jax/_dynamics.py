@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
+from ._checks import check_choice
 from ._friction import Smoothing, friction_torque
 from ._kinematics import (
     body_to_world,
@@ -61,10 +62,8 @@ NULL_TORQUE = (1.0, 1.0, -1.0, -1.0)  # e4: moves no platform in the rolling mod
 
 
 def check_model(model: str) -> str:
-    """Raise ``ValueError`` unless ``model`` is 'paper' or 'rolling'."""
-    if model not in MODELS:
-        raise ValueError(f"model must be 'paper' or 'rolling', got {model!r}")
-    return model
+    """Raise ``OptionError`` (a ``ValueError``) unless ``model`` is 'paper' or 'rolling'."""
+    return check_choice("model", model, MODELS)
 
 
 def body_acceleration(p: ModelParams, v_body: Body, Q: Wheels, model: str = "paper") -> Body:

@@ -44,7 +44,9 @@ class OptionError(MecanumError, ValueError):
 
     def __init__(self, name: str, value: object, allowed: str):
         self.name, self.value, self.allowed = name, value, allowed
-        super().__init__(f"{name} = {value!r}: {allowed}")
+        # a description such as "<array of shape (2,)>" is shown as it is, a value by its repr
+        shown = value if isinstance(value, str) and value.startswith("<") and value.endswith(">") else repr(value)
+        super().__init__(f"{name} = {shown}: {allowed}")
 
 
 class LogError(MecanumError, ValueError):

@@ -15,6 +15,7 @@ from typing import Any
 
 import jax.numpy as jnp
 
+from ._errors import OptionError
 from ._params import ModelParams, normal_force
 from ._types import Wheels
 
@@ -24,13 +25,18 @@ Smoothing = Any  # "paper" | "sign" | float | array
 
 
 def split_smoothing(smoothing: Smoothing) -> tuple[str, Any]:
-    """(kind, sharpness): kind is static ("sign" or "sigmoid"), sharpness may be traced."""
+    """(kind, sharpness): kind is static ("sign" or "sigmoid"), sharpness may be traced.
+
+    Raises:
+        OptionError: a string other than 'paper' or 'sign' (a number is checked where it
+            enters, by ``simulate`` and ``step``: a kernel may run under ``jit``).
+    """
     if isinstance(smoothing, str):
         if smoothing == "paper":
             return "sigmoid", PAPER_SHARPNESS
         if smoothing == "sign":
             return "sign", None
-        raise ValueError(f"smoothing must be 'paper', 'sign' or a sharpness, got {smoothing!r}")
+        raise OptionError("smoothing", smoothing, "must be 'paper', 'sign' or a sharpness > 0")
     return "sigmoid", smoothing
 
 

@@ -2,28 +2,28 @@
 
 Both classes are JAX pytrees: every number is a data leaf, so ``jax.grad``, ``jax.vmap`` and
 optax act on any field. No validation happens in ``__init__`` (JAX rebuilds these objects from
-tracers); use :meth:`ModelParams.checked` where Python values enter.
+tracers); :meth:`ModelParams.checked`, :meth:`PhysicalParams.checked` and :func:`check_params`
+check concrete values where Python values enter, and let traced values pass.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import functools
 from typing import Any
 
 import jax
 import jax.numpy as jnp
 
+from ._checks import check_positive, check_shape
+
 ArrayLike = Any
 
-_GEOMETRY = ("R", "r", "sx", "sy", "g")
+GEOMETRY = ("R", "r", "sx", "sy")  # the geometry fields of both classes [m], as result files store them
+_NON_NEGATIVE = ("f", "r", "b")  # may be 0 (no friction, no rollers); every other field must be > 0
+_PER_WHEEL = ("f", "b")  # a scalar or one value per wheel, shape (4,); every other field is a scalar
 
 
-@functools.partial(
-    jax.tree_util.register_dataclass,
-    data_fields=["m_p", "m_k", "I_k", "I_pzp", "I_kzp", "f", "R", "r", "sx", "sy", "g"],
-    meta_fields=[],
-)
+@jax.tree_util.register_dataclass  # every field a data leaf, in field order
 @dataclasses.dataclass(frozen=True)
 class PhysicalParams:
     """Physical parameters of Section 4 of [HR2017].
@@ -53,6 +53,16 @@ class PhysicalParams:
     g: ArrayLike = 9.81
 
     @classmethod
+    def checked(cls, **fields: Any) -> PhysicalParams:
+        """Build from Python numbers, raising ``OptionError`` naming any bad field.
+
+        Raises:
+            OptionError: a field that is not finite, not > 0 (``f`` and ``r`` may be 0), or of
+                the wrong shape (``f`` is a scalar or one per wheel, every other field a scalar).
+        """
+        return check_params(cls(**fields), prefix="")
+
+    @classmethod
     def paper(cls) -> PhysicalParams:
         """The values of Section 4 of [HR2017], with g = 9.81 m/s^2."""
         return cls(
@@ -74,11 +84,7 @@ class PhysicalParams:
         )
 
 
-@functools.partial(
-    jax.tree_util.register_dataclass,
-    data_fields=["A", "B", "C", "f", "R", "r", "sx", "sy", "g", "b"],
-    meta_fields=[],
-)
+@jax.tree_util.register_dataclass  # every field a data leaf, in field order
 @dataclasses.dataclass(frozen=True)
 class ModelParams:
     """Lumped parameters (3.9)-(3.11) of [HR2017] plus geometry.
@@ -114,15 +120,14 @@ class ModelParams:
 
     @classmethod
     def checked(cls, **fields: Any) -> ModelParams:
-        """Build from Python numbers, raising ``ValueError`` naming any bad field."""
-        p = cls(**fields)
-        for name in ("A", "B", "C", "R", "sx", "sy", "g"):
-            _check_positive(name, getattr(p, name))
-        for name in ("f", "r"):
-            _check_positive(name, getattr(p, name), allow_zero=True)
-        if p.b is not None:
-            _check_positive("b", p.b, allow_zero=True)
-        return p
+        """Build from Python numbers, raising ``OptionError`` naming any bad field.
+
+        Raises:
+            OptionError: a field that is not finite, not > 0 (``f``, ``r`` and ``b`` may be 0),
+                or of the wrong shape (``f`` and ``b`` are scalars or one per wheel, every other
+                field a scalar).
+        """
+        return check_params(cls(**fields), prefix="")
 
     def astype(self, dtype: Any) -> ModelParams:
         """All leaves cast to ``dtype``."""
@@ -133,15 +138,27 @@ class ModelParams:
         return dataclasses.replace(self, **changes)
 
 
-def _check_positive(name: str, value: Any, allow_zero: bool = False) -> None:
-    import numpy as np
+def check_params(p: Any, prefix: str = "p.") -> Any:
+    """Check every field of a :class:`ModelParams` or :class:`PhysicalParams`; return ``p``.
 
-    v = np.asarray(value, dtype=float)
-    if not np.all(np.isfinite(v)):
-        raise ValueError(f"parameter {name} must be finite, got {value!r}")
-    if np.any(v < 0) or (not allow_zero and np.any(v == 0)):
-        kind = "non-negative" if allow_zero else "positive"
-        raise ValueError(f"parameter {name} must be {kind}, got {value!r}")
+    Shapes are checked always (a traced leaf has its shape at trace time; under ``vmap`` each
+    robot sees its own, unbatched shape); values only where they are concrete.
+
+    Args:
+        p: the parameters.
+        prefix: how messages name a field (``"p."`` gives ``p.A = -1.0: ...``).
+
+    Raises:
+        OptionError: a field that is not finite, not > 0 (``f``, ``r`` and ``b`` may be 0), or of
+            the wrong shape.
+    """
+    for field in dataclasses.fields(p):
+        value, name = getattr(p, field.name), prefix + field.name
+        if value is None and field.default is None:
+            continue
+        check_shape(name, value, (), (4,)) if field.name in _PER_WHEEL else check_shape(name, value, ())
+        check_positive(name, value, allow_zero=field.name in _NON_NEGATIVE)
+    return p
 
 
 def rolling_radius(p: ModelParams) -> ArrayLike:

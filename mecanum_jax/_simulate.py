@@ -14,13 +14,19 @@ Torque input, ``tau``:
 
 Accuracy of a hold: a zero-order hold of a smoothly varying torque is a different input, off by
 ``O(sample_dt)``, so against the smooth torque the error of any integrator is first order in the
-sample period (PERFORMANCE_NOTES measured 2.5e-4 m on the Section 5 path at 1 kHz against
-1.4e-12 m with the torque as a function). A linear hold is second order. Integrating a held
-input is itself exact to the integrator's order when the steps do not straddle a sample edge
-(choose ``sample_dt`` a multiple of ``dt``).
+sample period; a linear hold is second order (the README gives the figures on the Section 5
+path, which ``tests/test_simulate.py::test_hold_accuracy_on_section5_path`` checks). Integrating
+a held input is itself exact to the integrator's order when the steps do not straddle a sample
+edge (choose ``sample_dt`` a multiple of ``dt``).
 
 Callables and other non-array leaves of ``tau`` are static for ``jax.jit``: define the torque
 function once and reuse it; a new lambda per call compiles anew.
+
+Checks: ``step``, ``simulate`` and ``simulate_platform`` check their arguments where Python
+values enter (``OptionError``, one line naming the argument and its allowed range): the options,
+every shape, and every concrete number (``dt`` > 0, parameters > 0, finite state and torques,
+samples that cover the steps asked for). Traced values (under ``jit``, ``vmap``, ``grad``) pass
+unchecked: shapes are still checked at trace time, values are the tracer's owner's business.
 """
 
 from __future__ import annotations
@@ -32,11 +38,13 @@ import jax.numpy as jnp
 import numpy as np
 from jax import lax
 
+from ._checks import check_choice, check_finite, check_int, check_positive, check_shape, is_traced
 from ._dynamics import check_model, forward_dynamics, platform_rates
+from ._errors import OptionError
 from ._friction import Smoothing, split_smoothing
 from ._kinematics import body_to_world, forward_kinematics, inverse_kinematics, world_to_body
-from ._params import ModelParams
-from ._state import State, Trajectory
+from ._params import ModelParams, check_params
+from ._state import State, Trajectory, check_state
 
 INTEGRATORS = ("rk4", "heun", "euler")
 HOLDS = ("zoh", "linear")
@@ -46,6 +54,7 @@ _TABLEAU = {  # (stage times c, weights b); explicit methods whose stage i uses 
     "rk4": ((0.0, 0.5, 0.5, 1.0), (1 / 6, 1 / 3, 1 / 3, 1 / 6)),
 }
 _ZOH_NUDGE = 1e-3  # fraction of a step: stages at a step's end see the held value of that step
+_COVER_RTOL = 1e-9  # relative slack of "the samples cover the steps" (dt and sample_dt round off)
 
 
 def _axpy(a, x, y):
@@ -122,6 +131,17 @@ def _wheel_rates(p, y: State, tau, model, smoothing):
     return State(y.dphi, ddphi, vw[0], vw[1], vw[2]), ddphi
 
 
+def _wheel_stages(p, source, model, smoothing):
+    """The stage function ``(y, n, c) -> (dy/dt, (ddphi, tau))`` of the wheel-space model."""
+
+    def wheel_stage(y, n, c):
+        tau_nc = source(n, c, y)
+        dy, ddphi = _wheel_rates(p, y, tau_nc, model, smoothing)
+        return dy, (ddphi, tau_nc)
+
+    return wheel_stage
+
+
 def vector_field(t, y: State, args, *, model: str = "paper", smoothing: Smoothing = "paper"):
     """Right-hand side ``dy/dt`` of the wheel-space model, in the form diffrax takes.
 
@@ -154,47 +174,91 @@ def step(
 
     ``tau`` is a (4,) array held over the step or a callable ``tau(t, state[, tau_args])``.
     ``jax.jacfwd`` of this function with respect to ``state`` linearises the dynamics (LQR, MPC).
+
+    Raises:
+        OptionError: a bad option, shape or concrete value (``dt`` <= 0 or NaN, a parameter out
+            of range, a non-finite state or torque); traced values are not checked.
     """
     _check_options(model, integrator, "zoh")
-    if not callable(tau) and jnp.shape(tau) != (4,):
-        raise ValueError(f"step: tau must be a callable or a (4,) array, got shape {jnp.shape(tau)}")
+    _check_call(p, state, smoothing, "state")
+    _check_scalar_time("dt", dt, positive=True)
+    _check_scalar_time("t", t)
+    if not callable(tau):
+        check_finite("tau", check_shape("tau", tau, (4,)))
     dtype = _resolve_dtype(state)
     source = _torque_source(tau, tau_args, "zoh", dt, dt, t, dtype)
-
-    def rates(y, n, c):
-        return _wheel_rates(p, y, source(n, c, y), model, smoothing)
-
-    return _explicit_step(rates, state, jnp.zeros((), jnp.int32), dt, integrator)[0]
+    stage = _wheel_stages(p, source, model, smoothing)
+    return _explicit_step(stage, state, jnp.zeros((), jnp.int32), dt, integrator)[0]
 
 
 def _check_options(model, integrator, hold):
+    """The static options, by name (``OptionError`` naming the allowed values)."""
     check_model(model)
-    if integrator not in INTEGRATORS:
-        raise ValueError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}")
-    if hold not in HOLDS:
-        raise ValueError(f"hold must be one of {HOLDS}, got {hold!r}")
+    check_choice("integrator", integrator, INTEGRATORS)
+    check_choice("hold", hold, HOLDS)
+
+
+def _check_call(p, state, smoothing, state_name):
+    """Parameters, state and smoothing at the boundary (shapes always, concrete values)."""
+    if not isinstance(p, ModelParams):
+        raise OptionError("p", f"<{type(p).__name__}>", "must be a mecanum_jax.ModelParams "
+                          "(PhysicalParams.to_model() gives one)")
+    check_params(p)
+    check_state(state, state_name)
+    kind, sharp = split_smoothing(smoothing)
+    if kind == "sigmoid":
+        check_positive("smoothing", check_shape("smoothing", sharp, ()))
+
+
+def _check_scalar_time(name, x, *, positive=False):
+    """A time argument: a scalar, finite (and > 0 with ``positive``) where concrete."""
+    check_shape(name, x, ())
+    return check_positive(name, x) if positive else check_finite(name, x)
+
+
+def _shape_of(name, x):
+    try:
+        return tuple(np.shape(x))
+    except (TypeError, ValueError):
+        raise OptionError(name, f"<{type(x).__name__}>", "must be an array") from None
 
 
 def _prepare(tau, dt, n_steps, hold, sample_dt, save_every):
-    """Validate the torque input at the Python boundary and settle n_steps."""
+    """Check the time grid and the torque input at the Python boundary and settle n_steps.
+
+    Raises:
+        OptionError: a bad shape, a concrete ``dt`` or ``sample_dt`` that is not finite and
+            > 0, a fractional or non-positive ``n_steps``, a ``save_every`` that does not divide
+            it, non-finite torque samples, or more steps than the samples cover.
+    """
     if not callable(tau):
-        shape = jnp.shape(tau)
-        if shape not in ((4,),) and not (len(shape) == 2 and shape[1] == 4 and shape[0] >= 1):
-            raise ValueError(f"tau must be a callable, a (4,) array or (n_samples, 4) samples; got shape {shape}")
-    sample_dt = dt if sample_dt is None else sample_dt
+        shape = _shape_of("tau", tau)
+        if shape != (4,) and not (len(shape) == 2 and shape[0] >= 1 and shape[1] == 4):
+            raise OptionError("tau", f"<array of shape {shape}>",
+                              "must be a callable, a (4,) array or (n_samples, 4) samples")
+        check_finite("tau", tau)
+    _check_scalar_time("dt", dt, positive=True)
+    sample_dt = dt if sample_dt is None else _check_scalar_time("sample_dt", sample_dt, positive=True)
+    samples = not callable(tau) and jnp.ndim(tau) == 2
+    concrete = not is_traced((dt, sample_dt))
+    span = None  # time the samples cover [s]
+    if samples and concrete:
+        span = (jnp.shape(tau)[0] - (1 if hold == "linear" else 0)) * float(sample_dt)
     if n_steps is None:
-        if callable(tau) or jnp.ndim(tau) == 1:
-            raise ValueError("n_steps is required when tau is a callable or a constant")
-        try:
-            span = (jnp.shape(tau)[0] - (1 if hold == "linear" else 0)) * float(sample_dt)
-            n_steps = int(round(span / float(dt)))
-        except (TypeError, jax.errors.ConcretizationTypeError) as e:
-            raise ValueError("pass n_steps when dt or sample_dt is traced") from e
-    n_steps = int(n_steps)
-    if n_steps < 1:
-        raise ValueError(f"n_steps must be >= 1, got {n_steps}")
-    if save_every < 1 or n_steps % save_every:
-        raise ValueError(f"save_every ({save_every}) must divide n_steps ({n_steps})")
+        if not samples:
+            raise OptionError("n_steps", None, "is required when tau is a callable or a constant")
+        if span is None:
+            raise OptionError("n_steps", None, "is required when dt or sample_dt is traced")
+        n_steps = max(int(round(span / float(dt))), 1)
+    n_steps = check_int("n_steps", n_steps, minimum=1)
+    save_every = check_int("save_every", save_every, minimum=1)
+    if n_steps % save_every:
+        raise OptionError("save_every", save_every, f"must divide n_steps ({n_steps})")
+    if span is not None and n_steps * float(dt) > span * (1.0 + _COVER_RTOL):
+        raise OptionError("n_steps", n_steps, f"must be <= {int(span / float(dt) * (1 + _COVER_RTOL))}: "
+                          f"{jnp.shape(tau)[0]} samples at sample_dt = {float(sample_dt):g} s cover {span:g} s "
+                          f"with hold={hold!r}, {n_steps} steps of dt = {float(dt):g} s need "
+                          f"{n_steps * float(dt):g} s")
     return n_steps, sample_dt
 
 
@@ -257,7 +321,10 @@ def simulate(
         A :class:`Trajectory` with ``n_steps // save_every + 1`` instants, the first at t0.
 
     Raises:
-        ValueError: bad option or torque shape (checked before tracing).
+        OptionError: a bad option or shape, or a concrete value out of range: ``dt`` or
+            ``sample_dt`` not finite and > 0, ``n_steps`` not a whole number >= 1 or more steps
+            than the torque samples cover, a parameter of ``p`` out of range (A, B, C > 0, ...),
+            a non-finite state or torque (checked before tracing; traced values pass).
     """
     return _run(_simulate_jit, p, state0, tau, dt, n_steps, model, integrator, smoothing, hold, sample_dt,
                 save_every, remat, tau_args, t0)
@@ -265,8 +332,10 @@ def simulate(
 
 def _run(jitted, p, state0, tau, dt, n_steps, model, integrator, smoothing, hold, sample_dt, save_every, remat,
          tau_args, t0):
-    """Validate at the Python boundary, split static from traced, call the jitted integrator."""
+    """Check at the Python boundary, split static from traced, call the jitted integrator."""
     _check_options(model, integrator, hold)
+    _check_call(p, state0, smoothing, "state0")
+    _check_scalar_time("t0", t0)
     n_steps, sample_dt = _prepare(tau, dt, n_steps, hold, sample_dt, save_every)
     kind, sharp = split_smoothing(smoothing)
     dyn, static = _partition((tau, tau_args))
@@ -293,13 +362,8 @@ def _simulate_jit_impl(p, state0, dyn, dt, sample_dt, t0, sharp, *, static, n_st
         state0 = State(state0.phi, inverse_kinematics(p, forward_kinematics(p, state0.dphi)),
                        state0.x_S, state0.y_S, state0.beta)
     source = _torque_source(tau, tau_args, hold, sample_dt, dt, t0, dtype)
-
-    def rates(y, n, c):
-        tau_nc = source(n, c, y)
-        dy, ddphi = _wheel_rates(p, y, tau_nc, model, smoothing)
-        return dy, (ddphi, tau_nc)
-
-    ys, (ddphi, taus) = _integrate(rates, state0, n_steps, dt, integrator, save_every, remat)
+    stage = _wheel_stages(p, source, model, smoothing)
+    ys, (ddphi, taus) = _integrate(stage, state0, n_steps, dt, integrator, save_every, remat)
     n_saved = n_steps // save_every + 1
     t = t0 + dt * (save_every * jnp.arange(n_saved)).astype(dtype)
     return _trajectory(p, t, ys, ddphi, taus)
@@ -344,7 +408,7 @@ def _platform_jit_impl(p, state0, dyn, dt, sample_dt, t0, sharp, *, static, n_st
     vel0 = body_to_world(state0.beta, forward_kinematics(p, state0.dphi))
     y0 = (pose0, vel0, state0.phi)
 
-    def rates(y, n, c):
+    def platform_stage(y, n, c):
         pose, vel, phi = y
         dphi = inverse_kinematics(p, world_to_body(pose[2], vel))
         tau_nc = source(n, c, State(phi, dphi, pose[0], pose[1], pose[2]))
@@ -352,7 +416,7 @@ def _platform_jit_impl(p, state0, dyn, dt, sample_dt, t0, sharp, *, static, n_st
         return (vel, acc, dphi), (inverse_kinematics(p, a_body), tau_nc)
 
     (poses, vels, phis), (ddphi, taus) = _integrate(
-        rates, y0, n_steps, dt, integrator, save_every, remat
+        platform_stage, y0, n_steps, dt, integrator, save_every, remat
     )
     dphis = jax.vmap(lambda b, v: inverse_kinematics(p, world_to_body(b, v)))(poses[:, 2], vels)
     ys = State(phis, dphis, poses[:, 0], poses[:, 1], poses[:, 2])

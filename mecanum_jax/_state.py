@@ -1,4 +1,4 @@
-"""State and trajectory pytrees."""
+"""State and trajectory pytrees, and the check of a state where it enters from Python."""
 
 from __future__ import annotations
 
@@ -9,14 +9,14 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 
+from ._checks import check_finite, check_shape
+from ._errors import OptionError
 from ._params import ModelParams
 
+_WHEEL_FIELDS = ("phi", "dphi")  # shape (4,), in wheel order; the pose fields are scalars
 
-@functools.partial(
-    jax.tree_util.register_dataclass,
-    data_fields=["phi", "dphi", "x_S", "y_S", "beta"],
-    meta_fields=[],
-)
+
+@jax.tree_util.register_dataclass  # every field a data leaf, in field order
 @dataclasses.dataclass(frozen=True)
 class State:
     """State of one robot: wheel angles and rates (4,), pose of S in the world (scalars).
@@ -40,21 +40,32 @@ class State:
 
     @classmethod
     def from_body(cls, p: ModelParams, v_body, x_S=0.0, y_S=0.0, beta=0.0, phi=None) -> State:
-        """A state moving with body velocity ``[v_Sxp, v_Syp, dbeta]`` (wheel rates by (2.9))."""
+        """A state moving with body velocity ``[v_Sxp, v_Syp, dbeta]`` (wheel rates by (2.9)).
+
+        Raises:
+            OptionError: ``v_body`` is not a 3-vector, ``phi`` not a 4-vector, the pose not
+                scalars, or a concrete value is not finite.
+        """
         from ._kinematics import inverse_kinematics
 
+        check_finite("v_body", check_shape("v_body", v_body, (3,)))
         dphi = inverse_kinematics(p, jnp.asarray(v_body))
         dt = dphi.dtype
         phi = jnp.zeros_like(dphi) if phi is None else jnp.asarray(phi, dt)
         a = functools.partial(jnp.asarray, dtype=dt)
-        return cls(phi, dphi, a(x_S), a(y_S), a(beta))
+        return check_state(cls(phi, dphi, a(x_S), a(y_S), a(beta)), "")
+
+    def check(self, name: str = "state") -> State:
+        """Check shapes (always) and finiteness (of concrete values); returns ``self``.
+
+        Raises:
+            OptionError: a field of the wrong shape (phi, dphi (4,); x_S, y_S, beta scalars) or a
+                concrete non-finite value, named ``name.field``.
+        """
+        return check_state(self, name)
 
 
-@functools.partial(
-    jax.tree_util.register_dataclass,
-    data_fields=["t", "phi", "dphi", "ddphi", "tau", "x_S", "y_S", "beta", "v_body", "v_world"],
-    meta_fields=[],
-)
+@jax.tree_util.register_dataclass  # every field a data leaf, in field order
 @dataclasses.dataclass(frozen=True)
 class Trajectory:
     """A simulated trajectory, time on the leading axis.
@@ -81,3 +92,14 @@ class Trajectory:
     def final_state(self) -> State:
         """The last saved state (to continue a simulation)."""
         return State(self.phi[-1], self.dphi[-1], self.x_S[-1], self.y_S[-1], self.beta[-1])
+
+
+def check_state(state: Any, name: str = "state0") -> Any:
+    """Check a :class:`State` at the Python boundary (see :meth:`State.check`); returns it."""
+    if not isinstance(state, State):
+        raise OptionError(name or "state", f"<{type(state).__name__}>", "must be a mecanum_jax.State")
+    for field in dataclasses.fields(state):
+        full = f"{name}.{field.name}" if name else field.name
+        value = getattr(state, field.name)
+        check_finite(full, check_shape(full, value, (4,) if field.name in _WHEEL_FIELDS else ()))
+    return state

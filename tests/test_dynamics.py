@@ -106,7 +106,7 @@ def test_friction_options(paper_params):
     np.testing.assert_allclose(mj.friction_torque(p, d), N_f * paper, rtol=1e-12)
     sharp = 2 / (1 + np.exp(-50 * np.asarray(d))) - 1
     np.testing.assert_allclose(mj.friction_torque(p, d, 50.0), N_f * sharp, rtol=1e-12)
-    with pytest.raises(ValueError, match="smoothing"):
+    with pytest.raises(mj.OptionError, match="^smoothing = 'tanh': must be 'paper', 'sign' or a sharpness"):
         mj.friction_torque(p, d, "tanh")
 
 
@@ -119,14 +119,14 @@ def test_per_wheel_friction_and_viscous(paper_params):
 
 
 def test_model_name_checked(paper_params):
-    with pytest.raises(ValueError, match="model"):
+    with pytest.raises(mj.OptionError, match="^model = 'ideal': must be one of 'paper', 'rolling'"):
         mj.forward_dynamics(paper_params, jnp.zeros(4), jnp.zeros(4), model="ideal")
 
 
 def test_checked_constructor_names_field():
     good = dict(A=1e-3, B=2e-4, C=5e-4, f=0.002, R=0.035, r=0.015, sx=0.095, sy=0.158)
     mj.ModelParams.checked(**good)
-    with pytest.raises(ValueError, match="parameter B"):
+    with pytest.raises(mj.OptionError, match=r"^B = -1.0: must be finite and > 0"):
         mj.ModelParams.checked(**{**good, "B": -1.0})
-    with pytest.raises(ValueError, match="parameter C"):
+    with pytest.raises(mj.OptionError, match=r"^C = nan: must be finite and > 0"):
         mj.ModelParams.checked(**{**good, "C": float("nan")})

@@ -166,17 +166,17 @@ def test_save_every_and_remat_give_the_same(paper_params, key):
 
 def test_bad_inputs_raise_clear_errors(paper_params):
     s0 = mj.State.zeros()
-    with pytest.raises(ValueError, match="tau must be"):
+    with pytest.raises(mj.OptionError, match=r"^tau = <array of shape \(10, 3\)>: must be a callable"):
         mj.simulate(paper_params, s0, jnp.zeros((10, 3)), 1e-3, 10)
-    with pytest.raises(ValueError, match="n_steps is required"):
+    with pytest.raises(mj.OptionError, match="^n_steps = None: is required"):
         mj.simulate(paper_params, s0, jnp.zeros(4), 1e-3)
-    with pytest.raises(ValueError, match="save_every"):
+    with pytest.raises(mj.OptionError, match=r"^save_every = 3: must divide n_steps \(10\)"):
         mj.simulate(paper_params, s0, jnp.zeros(4), 1e-3, 10, save_every=3)
-    with pytest.raises(ValueError, match="integrator"):
+    with pytest.raises(mj.OptionError, match="^integrator = 'rk45': must be one of 'rk4', 'heun', 'euler'"):
         mj.simulate(paper_params, s0, jnp.zeros(4), 1e-3, 10, integrator="rk45")
-    with pytest.raises(ValueError, match="step: tau must be"):
+    with pytest.raises(mj.OptionError, match=r"^tau = <array of shape \(3, 4\)>: must have shape \(4,\)"):
         mj.step(paper_params, s0, 0.0, 1e-3, jnp.zeros((3, 4)))
-    with pytest.raises(ValueError, match="hold"):
+    with pytest.raises(mj.OptionError, match="^hold = 'cubic'"):
         mj.simulate(paper_params, s0, jnp.zeros((5, 4)), 1e-3, 10, hold="cubic")
 
 
