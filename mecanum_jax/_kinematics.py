@@ -96,15 +96,21 @@ def forward_kinematics(p: ModelParams, dphi: Wheels) -> Body:
     return jnp.stack([k / 4.0 * u1, k / 4.0 * u2, k / (4.0 * s) * u3])  # (2.16)-(2.18)
 
 
+def _rotate(c: Scalar, sn: Scalar, v: Body) -> Body:
+    """``[x c - y sn, x sn + y c, w]``: the planar part of ``v`` turned by the angle (c, sn)."""
+    x, y, w = v[0], v[1], v[2]
+    return jnp.stack([x * c - y * sn, x * sn + y * c, w])
+
+
 def world_to_body(beta: Scalar, vel_world: Body) -> Body:
     """World velocity ``[dx_S, dy_S, dbeta]`` to body ``[v_Sxp, v_Syp, dbeta]``, (3.31)-(3.32)."""
-    c, sn = jnp.cos(beta), jnp.sin(beta)
-    xd, yd, bd = vel_world[0], vel_world[1], vel_world[2]
-    return jnp.stack([xd * c + yd * sn, -xd * sn + yd * c, bd])  # (3.31), (3.32)
+    return _rotate(jnp.cos(beta), -jnp.sin(beta), vel_world)  # (3.31), (3.32): turned by -beta
 
 
 def body_to_world(beta: Scalar, v_body: Body) -> Body:
-    """Inverse rotation of :func:`world_to_body`."""
-    c, sn = jnp.cos(beta), jnp.sin(beta)
-    vx, vy, w = v_body[0], v_body[1], v_body[2]
-    return jnp.stack([vx * c - vy * sn, vx * sn + vy * c, w])
+    """Inverse rotation of :func:`world_to_body`: body ``[v_Sxp, v_Syp, dbeta]`` to world.
+
+    Any planar vector in body coordinates (a point of the platform, relative to S) is turned
+    into world coordinates the same way; the third component passes unchanged.
+    """
+    return _rotate(jnp.cos(beta), jnp.sin(beta), v_body)

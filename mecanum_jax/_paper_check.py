@@ -14,12 +14,15 @@ step size removes; ``from_rest=True`` shows it.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from typing import Any
 
 import jax
 import jax.numpy as jnp
 
+from ._checks import check_finite, check_positive
 from ._dynamics import inverse_dynamics
+from ._errors import OptionError
 from ._params import ModelParams
 from ._simulate import simulate, simulate_platform
 from ._state import State, Trajectory
@@ -50,6 +53,38 @@ class PathSpec:
 
     def point(self, t):
         return section5_path(t, self.alpha, self.beta, self.v_ust, self.c, self.t_r, self.t_h)
+
+
+MAX_STEPS = 1_000_000  # duration / dt; each step keeps about 1 kB of trajectories (float64)
+
+
+def check_section5(spec: PathSpec, dt: float, name: Callable[[str], str] | None = None) -> int:
+    """Check the path constants and the step of a Section 5 check; return the number of steps.
+
+    Args:
+        spec: the path and profile constants.
+        dt: the integrator step [s].
+        name: how messages name a field of ``spec`` or ``"dt"`` (default ``spec.alpha``,
+            ``dt``; the ``paper`` command passes its flags, ``--alpha``, ``--dt``).
+
+    Raises:
+        OptionError: ``dt``, ``v_ust``, ``c`` or ``duration`` not finite and > 0, an angle or
+            time not finite, ``t_h <= t_r`` (braking must follow acceleration), or ``duration``
+            not between ``dt`` and ``MAX_STEPS`` steps.
+    """
+    name = name or (lambda f: f if f == "dt" else f"spec.{f}")
+    check_positive(name("dt"), dt)
+    for f in ("v_ust", "c", "duration"):
+        check_positive(name(f), getattr(spec, f))
+    for f in ("alpha", "beta", "t_r", "t_h"):
+        check_finite(name(f), getattr(spec, f))
+    if not spec.t_h > spec.t_r:
+        raise OptionError(name("t_h"), spec.t_h, f"must be > {name('t_r')} ({spec.t_r:g} s): braking follows "
+                          "acceleration")
+    if not dt <= spec.duration <= dt * MAX_STEPS:
+        raise OptionError(name("duration"), spec.duration, f"must be between {name('dt')} ({dt:g} s) and "
+                          f"{MAX_STEPS:,} steps of it ({dt * MAX_STEPS:g} s)")
+    return max(int(round(spec.duration / dt)), 1)
 
 
 @dataclasses.dataclass
@@ -93,10 +128,14 @@ def section5_check(
         hold: None to give the torque as a function of time (evaluated at every stage); 'zoh' or
             'linear' to sample it at dt and hold it (cannot reach the function's accuracy).
         smoothing: sgn approximation in both inverse and forward dynamics.
+
+    Raises:
+        OptionError: a constant of ``spec`` or ``dt`` out of range (:func:`check_section5`), or a
+            bad option or parameter (as :func:`simulate`).
     """
+    n = check_section5(spec, dt)
     dtype = dtype or jnp.zeros(()).dtype
     p = p.astype(dtype)
-    n = int(round(spec.duration / dt))
     t = jnp.arange(n + 1, dtype=dtype) * jnp.asarray(dt, dtype)
     pt = jax.vmap(spec.point)(t)
     dphi, ddphi = jax.vmap(lambda q: path_wheel_kinematics(p, q))(pt)

@@ -29,6 +29,9 @@ from ._io import write_text as write_text
 from ._kinematics import E as E
 from ._kinematics import from_modal as from_modal
 from ._kinematics import modal as modal
+from ._paper_check import MAX_STEPS as SECTION5_MAX_STEPS
+from ._paper_check import check_section5 as check_section5
+from ._params import GEOMETRY as GEOMETRY
 from ._params import half_sum as half_sum
 from ._params import rolling_radius as rolling_radius
 from ._progress import Progress as Progress
@@ -56,6 +59,7 @@ __all__ = [
     "C_PROFILE",
     "DURATION",
     "E",
+    "GEOMETRY",
     "HOLDS",
     "INTEGRATORS",
     "LogError",
@@ -63,6 +67,7 @@ __all__ = [
     "PAPER_SHARPNESS",
     "Progress",
     "ResultFile",
+    "SECTION5_MAX_STEPS",
     "T_H",
     "T_R",
     "V_UST",
@@ -75,6 +80,7 @@ __all__ = [
     "check_output",
     "check_positive",
     "check_range",
+    "check_section5",
     "check_shape",
     "combine",
     "distance",

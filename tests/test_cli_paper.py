@@ -17,8 +17,11 @@ def test_paper_check_cli(tmp_path, capsys):
     assert out.stat().st_size > 50_000
 
 
-@pytest.mark.parametrize("argv", [["paper", "--dt", "-1"], ["paper", "--dt", "5", "--duration", "1"]])
-def test_paper_cli_bad_input_is_one_line(argv, capsys):
+@pytest.mark.parametrize(("argv", "start"), [
+    (["paper", "--dt", "-1"], "--dt = -1.0: must be finite and > 0"),
+    (["paper", "--dt", "5", "--duration", "1"], "--duration = 1.0: must be between --dt (5 s)"),
+])
+def test_paper_cli_bad_input_is_one_line(argv, start, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("mecanum-jax paper: error: need 0 < dt")
+    assert len(err) == 1 and err[0].startswith("mecanum-jax paper: error: " + start), err

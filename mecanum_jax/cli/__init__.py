@@ -1,16 +1,28 @@
 """The ``mecanum-jax`` command: ``mecanum-jax SUBCOMMAND ...``.
 
 Each subcommand lives in its own module exposing ``add_parser(subparsers)`` (which registers
-the subcommand and sets ``func`` to a ``run(args) -> int``). Errors a user can cause
-(``ValueError``, ``OSError``) print one line and exit 2; ``--debug`` shows the traceback.
+the subcommand and sets ``func`` to a ``run(args) -> int``).
+
+Errors: a :class:`mecanum_jax.MecanumError` (an error the user can cause: a bad option, an
+unreadable log, data that cannot support the computation, an output that cannot be written) or
+an ``OSError`` prints as one line, exit status 2. Any other exception is a bug: one line saying
+so, exit status 1. ``mecanum-jax --debug ...`` shows the traceback instead. Ctrl-C (SIGINT) and
+SIGTERM both unwind as ``KeyboardInterrupt``, so every writer removes its temporary files;
+they exit with 130 and 143.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
+import signal
 import sys
-from collections.abc import Sequence
+import threading
+from collections.abc import Iterator, Sequence
+
+from mecanum_jax import MecanumError
+from mecanum_jax.internal import one_line
 
 # subcommand modules, imported lazily so `mecanum-jax paper` does not import mcap or optax
 SUBCOMMANDS = {
@@ -21,9 +33,31 @@ SUBCOMMANDS = {
     "montecarlo": "mecanum_jax.cli._montecarlo",
 }
 
+EXIT_USER_ERROR, EXIT_BUG, EXIT_SIGINT, EXIT_SIGTERM = 2, 1, 128 + signal.SIGINT, 128 + signal.SIGTERM
 
-def main(argv: Sequence[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the program is, so that it unwinds (and cleans up) as Ctrl-C does."""
+
+
+def _raise_terminated(signum, frame):
+    raise Terminated()
+
+
+@contextlib.contextmanager
+def _sigterm_unwinds() -> Iterator[None]:
+    """While inside, SIGTERM raises :class:`Terminated` (main thread only; restored after)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _build_parser(argv: list[str]) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="mecanum-jax",
         description="Dynamics of a four-wheeled mecanum robot (Hendzel & Rykala 2017) in JAX.",
@@ -47,21 +81,42 @@ def main(argv: Sequence[str] | None = None) -> int:
         except ModuleNotFoundError as e:
             if not (e.name and module.startswith(e.name)):
                 raise
+    return parser
+
+
+def _first_line(e: BaseException, limit: int | None = None) -> str:
+    """The first non-empty line of ``e``'s message (cut at ``limit`` characters)."""
+    line = next((one_line(x) for x in str(e).splitlines() if x.strip()), "") or type(e).__name__
+    return line if limit is None or len(line) <= limit else line[: limit - 3] + "..."
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``mecanum-jax`` with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = _build_parser(argv)
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
-        return 2
+        return EXIT_USER_ERROR
+    prog = f"mecanum-jax {args.command}"
     try:
-        return int(args.func(args) or 0)
-    except (ValueError, OSError, KeyError) as e:
+        with _sigterm_unwinds():
+            return int(args.func(args) or 0)
+    except KeyboardInterrupt as e:
+        terminated = isinstance(e, Terminated)
+        print(f"{prog}: {'terminated' if terminated else 'interrupted'}", file=sys.stderr)
+        return EXIT_SIGTERM if terminated else EXIT_SIGINT
+    except (MecanumError, OSError) as e:
         if args.debug:
             raise
-        msg = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-        print(f"mecanum-jax {args.command}: error: {msg}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"mecanum-jax {args.command}: interrupted", file=sys.stderr)
-        return 130
+        print(f"{prog}: error: {_first_line(e)}", file=sys.stderr)
+        return EXIT_USER_ERROR
+    except Exception as e:
+        if args.debug:
+            raise
+        print(f"{prog}: internal error (a bug, please report it): {type(e).__name__}: {_first_line(e, 200)}; "
+              f"run with --debug for the traceback", file=sys.stderr)
+        return EXIT_BUG
 
 
 if __name__ == "__main__":
