@@ -5,7 +5,7 @@ Printed model ("paper"), [HR2017]:
   forward dynamics (3.29) ``ddphi = M^-1 (tau - N f sgn(dphi))``,
   world-frame platform form (3.48)-(3.50) (friction signs of (3.41); (3.37) is misprinted).
 
-Corrected rolling-without-slip model ("rolling"), derived here (PAPER_NOTES). With
+Corrected rolling-without-slip model ("rolling"), derived here (Lagrange-d'Alembert). With
 ``k = R + r``, ``s = sx + sy``, body velocity ``v = [v_x, v_y, w]`` and ``dphi = J v`` (2.9):
 
 1. Each wheel spins about its axle: ``I_k ddphi = Q + lam``, where ``Q = tau - N f sgn(dphi)``

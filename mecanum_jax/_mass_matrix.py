@@ -1,6 +1,6 @@
 """Wheel-space mass matrix M and its inverse, eqs. (3.13), (3.27) and (3.30) of [HR2017].
 
-M is diagonalised by fixed vectors, independent of A, B, C (PAPER_NOTES):
+M is diagonalised by fixed vectors, independent of A, B, C (``tests/test_mass_matrix.py`` checks it):
 ``e1 = [1,1,1,1]`` and ``e2 = [-1,1,1,-1]`` with eigenvalue ``2A + C`` (forward, sideways),
 ``e3 = [-1,1,-1,1]`` with ``4B + C`` (rotation), ``e4 = [1,1,-1,-1]`` with ``C`` (the wheel
 motion that moves no platform). Hence ``M = sum_i lambda_i e_i e_i^T / 4`` and applying

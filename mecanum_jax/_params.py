@@ -162,7 +162,7 @@ def check_params(p: Any, prefix: str = "p.") -> Any:
 
 
 def rolling_radius(p: ModelParams) -> ArrayLike:
-    """k = R + r, the effective rolling radius (PAPER_NOTES)."""
+    """k = R + r, the effective rolling radius (R and r enter the model only through it)."""
     return p.R + p.r
 
 

@@ -24,8 +24,7 @@ from typing import Any
 import numpy as np
 
 from ._errors import OptionError
-
-GEOMETRY = ("R", "r", "sx", "sy")
+from ._params import GEOMETRY
 
 
 @dataclasses.dataclass(frozen=True)

@@ -6,7 +6,7 @@
   seeded by a ``jax.random`` key; each is a pytree and a pure function of time.
 
 The paper does not give the constants of (4.1); the defaults here are
-``v_ust = 0.5 m/s``, ``c = 5 1/s``, ``t_r = 2 s``, ``t_h = 8 s`` over 10 s (PAPER_NOTES).
+``v_ust = 0.5 m/s``, ``c = 5 1/s``, ``t_r = 2 s``, ``t_h = 8 s`` over 10 s (README, "The paper's check").
 """
 
 from __future__ import annotations
@@ -19,6 +19,8 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 
+from ._checks import check_finite, check_int, check_positive, check_shape, is_traced
+from ._errors import OptionError
 from ._kinematics import inverse_kinematics, world_to_body
 from ._params import ModelParams
 
@@ -41,7 +43,7 @@ def _distance(t, v_ust, c, t_r, t_h):
     return prim(t) - prim(jnp.zeros_like(t))
 
 
-@functools.partial(jax.tree_util.register_dataclass, data_fields=["pose", "vel", "acc"], meta_fields=[])
+@jax.tree_util.register_dataclass  # every field a data leaf, in field order
 @dataclasses.dataclass(frozen=True)
 class PathPoint:
     """Set kinematics at time t: world pose, world velocity and acceleration (each [x, y, beta])."""
@@ -84,9 +86,7 @@ def path_wheel_kinematics(p: ModelParams, point: PathPoint):
     return dphi, ddphi
 
 
-@functools.partial(
-    jax.tree_util.register_dataclass, data_fields=["amplitude", "freq", "phase", "offset"], meta_fields=[]
-)
+@jax.tree_util.register_dataclass  # every field a data leaf, in field order
 @dataclasses.dataclass(frozen=True)
 class Multisine:
     """Sum of sinusoids per wheel: ``tau_i(t) = offset_i + sum_j a_ij sin(2 pi f_j t + phi_ij)``.
@@ -119,7 +119,18 @@ def multisine(
         n_freqs: number of sinusoids.
         offset: constant torque per wheel [N m] (scalar or (4,)).
         dtype: float dtype of the leaves (default: JAX's default float).
+
+    Raises:
+        OptionError: ``n_freqs`` not an integer >= 1, a band that is not ``0 < f_min <= f_max``,
+            an amplitude that is not finite and >= 0, or an offset that is not finite, scalar or (4,).
     """
+    n_freqs = check_int("n_freqs", n_freqs, minimum=1)
+    check_positive("f_min", f_min)
+    check_positive("f_max", f_max)
+    if not is_traced((f_min, f_max)) and not f_max >= f_min:
+        raise OptionError("f_max", f_max, f"must be >= f_min ({f_min:g})")
+    check_positive("amplitude", amplitude, allow_zero=True)
+    check_finite("offset", check_shape("offset", offset, (), (4,)))
     dtype = dtype or jnp.zeros(()).dtype
     freq = jnp.geomspace(f_min, f_max, n_freqs).astype(dtype)
     phase = jax.random.uniform(key, (4, n_freqs), dtype, 0.0, 2.0 * jnp.pi)
@@ -127,11 +138,7 @@ def multisine(
     return Multisine(amp, freq, phase, jnp.broadcast_to(jnp.asarray(offset, dtype), (4,)))
 
 
-@functools.partial(
-    jax.tree_util.register_dataclass,
-    data_fields=["amplitude", "f0", "f1", "duration", "phase"],
-    meta_fields=[],
-)
+@jax.tree_util.register_dataclass  # every field a data leaf, in field order
 @dataclasses.dataclass(frozen=True)
 class Chirp:
     """Linear chirp per wheel from f0 to f1 Hz over ``duration``: ``a_i sin(2 pi (f0 t + (f1-f0)
@@ -150,7 +157,15 @@ class Chirp:
 
 
 def chirp(key, amplitude=0.05, f0=0.1, f1=3.0, duration=10.0, dtype=None) -> Chirp:
-    """A chirp with a random phase per wheel (so the four wheel modes are all excited)."""
+    """A chirp with a random phase per wheel (so the four wheel modes are all excited).
+
+    Raises:
+        OptionError: ``amplitude``, ``f0`` or ``f1`` not finite and >= 0, or ``duration`` not
+            finite and > 0.
+    """
+    for name, value in (("amplitude", amplitude), ("f0", f0), ("f1", f1)):
+        check_positive(name, value, allow_zero=True)
+    check_positive("duration", duration)
     dtype = dtype or jnp.zeros(()).dtype
     phase = jax.random.uniform(key, (4,), dtype, 0.0, 2.0 * jnp.pi)
     amp = jnp.full((4,), amplitude, dtype)

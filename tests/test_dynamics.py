@@ -46,7 +46,7 @@ def test_rolling_inverse_undoes_forward_up_to_null_torque(seed):
 
 @pytest.mark.parametrize("seed", range(2))
 def test_models_agree_without_rotation_or_translation(seed):
-    """Printed and rolling models agree for pure translation and for pure rotation (PAPER_NOTES)."""
+    """Printed and rolling models agree for pure translation and for pure rotation (``_dynamics`` docstring)."""
     k1, k2 = jax.random.split(jax.random.key(seed))
     p = random_model(k1)
     tau = jax.random.normal(k2, (4,))
@@ -65,7 +65,7 @@ def test_models_agree_without_rotation_or_translation(seed):
 
 
 def test_rolling_matches_newton_euler_in_body_frame(paper_params, key):
-    """Newton in the rotating body frame: m dv_x/dt - m w v_y = F_x (PAPER_NOTES) with I_k -> 0."""
+    """Newton in the rotating body frame: m dv_x/dt - m w v_y = F_x (``_dynamics`` docstring, step 3) with I_k -> 0."""
     p = paper_params.replace(C=1e-12, f=0.0)
     v = jnp.array([0.4, -0.1, 1.2])
     tau = jax.random.normal(key, (4,)) * 0.01

@@ -27,7 +27,7 @@ def test_mass_matrix_is_hessian_of_kinetic_energy(seed):
 
 
 def test_kinetic_energy_313_bracketed_reading(paper_params, key):
-    """(3.13) read with brackets (PAPER_NOTES) equals dphi^T M dphi / 2."""
+    """(3.13) read with brackets equals dphi^T M dphi / 2."""
     A, B, C = paper_params.A, paper_params.B, paper_params.C
     d1, d2, d3, d4 = jax.random.normal(key, (4,))
     e313 = (0.5 * (A + B + C) * (d1**2 + d2**2 + d3**2 + d4**2) + (A - B) * (d1 * d4 + d2 * d3)
@@ -43,7 +43,7 @@ def test_inverse_closed_form_and_spd(seed):
     np.testing.assert_allclose(M @ Mi, np.eye(4), atol=EXACT)
     np.testing.assert_allclose(M, M.T)
     assert np.all(np.linalg.eigvalsh(np.asarray(M)) > 0)
-    # (3.30)'s denominator factorises (PAPER_NOTES)
+    # (3.30)'s denominator factorises: (2A + C)(4B + C)
     A, B, C = p.A, p.B, p.C
     np.testing.assert_allclose(8 * A * B + 2 * A * C + 4 * B * C + C**2, (2 * A + C) * (4 * B + C), rtol=1e-12)
 
@@ -59,7 +59,7 @@ def test_fixed_eigenvectors(paper_params):
 
 
 def test_paper_lumped_values(paper_params):
-    """Derived values quoted in PAPER_NOTES from Section 4."""
+    """Derived values of the Section 4 robot (A, B and the eigenvalues of M)."""
     np.testing.assert_allclose(
         [paper_params.A, paper_params.B, paper_params.C], [1.125e-3, 1.7917e-4, 5e-4], rtol=1e-4
     )

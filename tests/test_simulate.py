@@ -10,7 +10,7 @@ from scipy.integrate import simpson, solve_ivp
 import mecanum_jax as mj
 from mecanum_jax._paper_check import PathSpec, section5_check
 
-# Section 5 acceptance thresholds (issue 2): RK4, dt = 1e-3, 10 s, from the set state
+# Section 5 acceptance thresholds: RK4, dt = 1e-3, 10 s, from the set state
 POS_TOL, VEL_TOL = 1e-10, 1e-9
 
 

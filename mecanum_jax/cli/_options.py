@@ -10,19 +10,27 @@ import argparse
 import math
 import pathlib
 
-GEOMETRY = ("R", "r", "sx", "sy")
+from mecanum_jax.internal import GEOMETRY as GEOMETRY  # R, r, sx, sy: the geometry fields of ModelParams
 
 
-def number(text: str, what: str, *, positive: bool = False, allow_zero: bool = False) -> float:
-    """A finite float (``> 0`` with ``positive``, ``>= 0`` with ``allow_zero`` too)."""
+def number(text: str, what: str = "", *, positive: bool = False, allow_zero: bool = False) -> float:
+    """A finite float (``> 0`` with ``positive``, ``>= 0`` with ``allow_zero`` too).
+
+    Args:
+        text: the option's value.
+        what: how messages name it (``"--fix A"``); leave it empty in an argparse ``type=``
+            (``type=lambda s: number(s, positive=True)``), whose message names the option.
+        positive, allow_zero: the allowed range.
+    """
+    head = f"{what}: " if what else ""
     try:
         x = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{what}: {text!r} is not a number") from None
+    except (TypeError, ValueError):
+        raise argparse.ArgumentTypeError(f"{head}{text!r} is not a number") from None
     if not math.isfinite(x):
-        raise argparse.ArgumentTypeError(f"{what}: {text!r} must be finite")
+        raise argparse.ArgumentTypeError(f"{head}{text!r} must be finite")
     if positive and not (x > 0 or (allow_zero and x == 0)):
-        raise argparse.ArgumentTypeError(f"{what}: {text!r} must be {'>= 0' if allow_zero else '> 0'}")
+        raise argparse.ArgumentTypeError(f"{head}{text!r} must be {'>= 0' if allow_zero else '> 0'}")
     return x
 
 
