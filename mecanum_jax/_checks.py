@@ -112,5 +112,10 @@ def _describe(x: Any) -> str:
 
 
 def _show(x: Any) -> Any:
+    """``x`` as a message shows it: a number or a short list as itself, a long array summarised."""
+    if isinstance(x, int | float | str):
+        return x
     a = np.asarray(x)
-    return x if a.size <= 4 else f"<array with {np.count_nonzero(~np.isfinite(a))} non-finite of {a.size}>"
+    if a.size <= 4:
+        return a.item() if a.ndim == 0 else a.tolist()
+    return f"<array with {np.count_nonzero(~np.isfinite(a))} non-finite of {a.size}>"

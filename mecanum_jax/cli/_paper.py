@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import pathlib
 
 import mecanum_jax as mj
 from mecanum_jax.internal import SECTION5_MAX_STEPS, check_section5
@@ -37,7 +36,7 @@ def add_parser(sub) -> None:
                    help=f"simulated time [s], from one step to {SECTION5_MAX_STEPS:,} steps")
     p.add_argument("--hold", choices=("function", "zoh", "linear"), default="function",
                    help="torque as a function of time, or sampled at dt and held")
-    p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("paper_check.png"),
+    p.add_argument("--out", default="paper_check.png",
                    help="figure file (png, pdf, svg, ...: the extension gives the format)")
     p.set_defaults(func=run)
 
