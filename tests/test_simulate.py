@@ -30,6 +30,20 @@ def test_section5_check(section5, form):
     np.testing.assert_allclose(section5.tau[:, 1], section5.tau[:, 2], rtol=1e-12)
 
 
+# the README's figures for held torques ("What is implemented"): max position error on the
+# Section 5 path, RK4 at dt = 1e-3 s, torques sampled at dt
+HOLD_ERRORS = {"zoh": 2.2e-4, "linear": 3.7e-7}
+
+
+@pytest.mark.parametrize("hold", sorted(HOLD_ERRORS))
+def test_hold_accuracy_on_section5_path(hold):
+    """A held torque is another input: its error is that of the hold, not of the integrator."""
+    res = section5_check(mj.ModelParams.paper(), hold=hold)
+    for form in ("wheel", "platform"):
+        err = max(res.errors[form]["x_S"], res.errors[form]["y_S"])
+        assert f"{err:.1e}" == f"{HOLD_ERRORS[hold]:.1e}", (form, err)  # the README's two digits
+
+
 def test_section5_from_rest_leaves_profile_offset():
     """Starting from rest misses v_S(0) ~ 2.3e-5 m/s: an offset of order 1e-6 m remains."""
     spec = PathSpec(duration=4.0)

@@ -92,3 +92,42 @@ def test_import_is_light_and_leaves_config_alone():
         "assert not bad, bad"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_checked_entry_points_pass_traced_values_and_do_not_retrace(paper_params, key):
+    """The boundary checks (tests/test_bad_inputs.py) look at concrete values only: under jit,
+    vmap and grad the same entry points take traced dt, parameters, states and torques, and new
+    values of them compile nothing new."""
+    traces = []
+    tau = mj.multisine(key, amplitude=0.05)
+
+    @jax.jit
+    def final_x(p, v_body, dt, samples):
+        traces.append(1)  # Python side effect: runs once per trace
+        s0 = mj.State.from_body(p, v_body)
+        a = mj.simulate(p, s0, tau, dt, 20, smoothing=p.g)  # traced sharpness too
+        b = mj.simulate_platform(p, s0, samples, dt, 20, sample_dt=dt)
+        c = mj.step(p, s0, 0.0, dt, samples[0])
+        return a.x_S[-1] + b.x_S[-1] + c.x_S
+
+    v = jnp.array([0.2, 0.1, 0.3])
+    samples = jnp.zeros((20, 4))
+    x1 = final_x(paper_params, v, 1e-3, samples)
+    x2 = final_x(paper_params.replace(A=2e-3), 0.5 * v, 2e-3, samples + 0.01)
+    assert len(traces) == 1 and x1 != x2  # new values, same shapes: no retrace
+
+    many = jax.vmap(final_x, in_axes=(None, 0, 0, None))(paper_params, jnp.stack([v, 2 * v]),
+                                                         jnp.array([1e-3, 2e-3]), samples)
+    np.testing.assert_allclose(many[0], x1, rtol=1e-12)
+
+    g = jax.grad(lambda A, dt: final_x(paper_params.replace(A=A), v, dt, samples), argnums=(0, 1))(
+        paper_params.A, 1e-3)
+    assert all(np.isfinite(x) and x != 0 for x in g)
+
+
+def test_shapes_are_checked_under_jit(paper_params):
+    """A shape is known at trace time: a wrong one is refused inside jit as well."""
+    with pytest.raises(mj.OptionError, match=r"^v_body = <array of shape \(2,\)>"):
+        jax.jit(lambda v: mj.State.from_body(paper_params, v).dphi)(jnp.zeros(2))
+    with pytest.raises(mj.OptionError, match=r"^dt = <array of shape \(2,\)>"):
+        jax.jit(lambda dt: mj.simulate(paper_params, mj.State.zeros(), jnp.zeros(4), dt, 5).x_S)(jnp.ones(2))
