@@ -1,5 +1,7 @@
 """Shared test helpers (diffrax ``test/helpers.py`` style)."""
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -17,9 +19,9 @@ def tree_allclose(a, b, rtol=1e-10, atol=1e-12) -> bool:
 
 def random_physical(key) -> mj.PhysicalParams:
     """Random positive physical parameters and geometry around the paper's robot."""
-    u = jax.random.uniform(key, (10,), minval=0.5, maxval=2.0)
+    names = [f.name for f in dataclasses.fields(mj.PhysicalParams) if f.name != "g"]  # g stays 9.81
+    u = jax.random.uniform(key, (len(names),), minval=0.5, maxval=2.0)
     base = mj.PhysicalParams.paper()
-    names = ["m_p", "m_k", "I_k", "I_pzp", "I_kzp", "f", "R", "r", "sx", "sy"]
     return mj.PhysicalParams(**{n: getattr(base, n) * u[i] for i, n in enumerate(names)})
 
 
@@ -34,3 +36,12 @@ def log_scaled(p, log_scale):
 
 def zeros_like_tree(p):
     return jax.tree.map(lambda v: jnp.zeros_like(jnp.asarray(v, dtype=float)), p)
+
+
+def failing_run(exc):
+    """A subcommand ``run(args)`` that raises ``exc`` (to test the command's top level)."""
+
+    def run(args):
+        raise exc
+
+    return run

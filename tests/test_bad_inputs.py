@@ -16,6 +16,7 @@ Traced values are not checked: ``tests/test_transforms.py`` checks that jit, vma
 through the checked entry points still work and do not retrace.
 """
 
+import dataclasses
 import os
 import pathlib
 import subprocess
@@ -25,6 +26,7 @@ import textwrap
 import jax.numpy as jnp
 import matplotlib.figure
 import pytest
+from helpers import failing_run
 
 import mecanum_jax as mj
 from mecanum_jax import cli
@@ -129,8 +131,7 @@ def test_checked_constructors_share_the_checks():
         mj.ModelParams.checked(**{**good, "C": 0.0})
     with pytest.raises(mj.OptionError, match=r"^f = <array of shape \(2,\)>: must have shape \(\) or \(4,\)$"):
         mj.ModelParams.checked(**{**good, "f": [0.001, 0.002]})
-    phys = {n: getattr(mj.PhysicalParams.paper(), n) for n in ("m_p", "m_k", "I_k", "I_pzp", "I_kzp", "f", "R",
-                                                                  "r", "sx", "sy")}
+    phys = dataclasses.asdict(mj.PhysicalParams.paper())
     assert mj.PhysicalParams.checked(**phys) == mj.PhysicalParams.paper()
     with pytest.raises(mj.OptionError, match=r"^m_p = -2.0: must be finite and > 0$"):
         mj.PhysicalParams.checked(**{**phys, "m_p": -2.0})
@@ -233,13 +234,6 @@ def test_paper_diverging_check_is_an_error_not_a_table(tmp_path, capsys):
 
 # --- messages of the top level ------------------------------------------------------------------
 
-def _failing_run(exc):
-    def run(args):
-        raise exc
-
-    return run
-
-
 @pytest.mark.parametrize(("exc", "text"), [
     (KeyError("A"), "KeyError: 'A'; run with --debug for the traceback"),
     (RuntimeError("boom\nsecond line"), "RuntimeError: boom; run with --debug"),
@@ -247,7 +241,7 @@ def _failing_run(exc):
 ])
 def test_top_level_reports_a_bug_as_a_bug(exc, text, monkeypatch, capsys):
     """Only a MecanumError or an OSError is the user's (tests/test_cli_paper.py checks those)."""
-    monkeypatch.setattr(_paper, "run", _failing_run(exc))
+    monkeypatch.setattr(_paper, "run", failing_run(exc))
     assert cli.main(["paper"]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert err == [f"mecanum-jax paper: internal error (a bug, please report it): {text}"] or (

@@ -1,6 +1,7 @@
 import re
 
 import pytest
+from helpers import failing_run
 
 import mecanum_jax as mj
 from mecanum_jax.cli import _paper, main
@@ -30,26 +31,19 @@ def test_paper_cli_bad_input_is_one_line(argv, start, capsys):
 
 # the top level of the command (mecanum_jax/cli/__init__.py); its bugs: tests/test_bad_inputs.py
 
-def _failing_run(exc):
-    def run(args):
-        raise exc
-
-    return run
-
-
 @pytest.mark.parametrize(("exc", "text"), [
     (mj.OptionError("--x", 1.0, "must be > 2"), "--x = 1.0: must be > 2"),
     (mj.DataError("the log cannot\nsupport A"), "the log cannot support A"),
     (FileNotFoundError(2, "No such file or directory", "a.mcap"), "[Errno 2] No such file or directory: 'a.mcap'"),
 ])
 def test_top_level_prints_user_errors_as_one_line(exc, text, monkeypatch, capsys):
-    monkeypatch.setattr(_paper, "run", _failing_run(exc))
+    monkeypatch.setattr(_paper, "run", failing_run(exc))
     assert main(["paper"]) == 2
     assert capsys.readouterr().err.strip().splitlines() == [f"mecanum-jax paper: error: {text}"]
 
 
 @pytest.mark.parametrize("exc", [KeyError("A"), mj.OptionError("--x", 1.0, "must be > 2")])
 def test_debug_shows_the_traceback(exc, monkeypatch):
-    monkeypatch.setattr(_paper, "run", _failing_run(exc))
+    monkeypatch.setattr(_paper, "run", failing_run(exc))
     with pytest.raises(type(exc)):
         main(["--debug", "paper"])

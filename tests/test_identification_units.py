@@ -157,7 +157,7 @@ def test_choose_model():
     m, why = choose_model([foreign], None)
     assert m == "rolling" and "physically right" in why
     assert choose_model([foreign], "paper") == ("paper", "chosen with --model")
-    with pytest.raises(ValueError, match="model must be"):
+    with pytest.raises(ValueError, match="model = 'bogus': must be one of"):
         choose_model([log], "bogus")
 
 
