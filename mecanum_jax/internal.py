@@ -39,11 +39,11 @@ from ._result_file import ResultFile as ResultFile
 from ._result_file import read_result_file as read_result_file
 from ._simulate import HOLDS as HOLDS
 from ._simulate import INTEGRATORS as INTEGRATORS
-from ._simulate import _check_options as check_options
 from ._simulate import _combine as combine
 from ._simulate import _explicit_step as explicit_step
 from ._simulate import _node_types as node_types
 from ._simulate import _partition as partition
+from ._simulate_args import check_options as check_options
 from ._trajectories import ALPHA_SECTION5 as ALPHA_SECTION5
 from ._trajectories import BETA_SECTION5 as BETA_SECTION5
 from ._trajectories import C_PROFILE as C_PROFILE
