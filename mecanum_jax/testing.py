@@ -21,6 +21,8 @@ import jax
 import jax.numpy as jnp
 from jax.test_util import check_grads
 
+from ._checks import check_choice
+
 
 def check_param_grads(
     fn: Callable[[Any], Any], params: Any, *, fields: Sequence[str] | None = None, order: int = 1,
@@ -37,7 +39,12 @@ def check_param_grads(
 
     Raises:
         AssertionError: the derivatives disagree with finite differences.
+        OptionError: a name in ``fields`` that is not a field of ``params``.
     """
+    if fields is not None:
+        names = tuple(f.name for f in dataclasses.fields(params))
+        for f in fields:
+            check_choice("fields", f, names)
     leaves = jax.tree.leaves(params)
     dtype = jnp.result_type(*leaves) if leaves else jnp.float32
     if not jnp.issubdtype(dtype, jnp.floating):

@@ -156,6 +156,13 @@ def test_multisine_refuses_nonsense(kw, message):
         mj.multisine(jax.random.key(0), **kw)
 
 
+def test_check_param_grads_names_an_unknown_field():
+    from mecanum_jax.testing import check_param_grads
+
+    with pytest.raises(mj.OptionError, match=r"^fields = 'Q': must be one of 'A', 'B', 'C'"):
+        check_param_grads(lambda q: q.A, mj.ModelParams.paper(), fields=["Q"])
+
+
 # --- the paper command's options ----------------------------------------------------------------
 
 @pytest.mark.parametrize(("argv", "message"), [
