@@ -156,6 +156,17 @@ def test_multisine_refuses_nonsense(kw, message):
         mj.multisine(jax.random.key(0), **kw)
 
 
+@pytest.mark.parametrize(("kw", "message"), [
+    (dict(duration=0.0), r"^duration = 0.0: must be finite and > 0$"),
+    (dict(f1=INF), r"^f1 = inf: must be finite and >= 0$"),
+])
+def test_chirp_refuses_nonsense(kw, message):
+    import jax
+
+    with pytest.raises(mj.OptionError, match=message):
+        mj.chirp(jax.random.key(0), **kw)
+
+
 def test_check_param_grads_names_an_unknown_field():
     from mecanum_jax.testing import check_param_grads
 
