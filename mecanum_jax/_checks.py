@@ -97,18 +97,19 @@ def check_shape(name: str, x: Any, *shapes: tuple[int, ...]) -> Any:
     A traced value has its shape at trace time, so this check also runs inside ``jit`` and
     ``vmap`` (where each robot sees its unbatched shape). Returns ``x``.
     """
-    try:
-        s = tuple(np.shape(x))
-    except (TypeError, ValueError):
-        raise OptionError(name, _describe(x), "must be an array") from None
+    s = shape_of(name, x)
     if s not in [tuple(t) for t in shapes]:
         allowed = " or ".join(str(tuple(t)) for t in shapes)
         raise OptionError(name, f"<array of shape {s}>", f"must have shape {allowed}")
     return x
 
 
-def _describe(x: Any) -> str:
-    return f"<{type(x).__name__}>"
+def shape_of(name: str, x: Any) -> tuple[int, ...]:
+    """The shape of ``x`` (of a tracer too); ``OptionError`` if ``x`` is no array (a ragged list)."""
+    try:
+        return tuple(np.shape(x))
+    except (TypeError, ValueError):
+        raise OptionError(name, f"<{type(x).__name__}>", "must be an array") from None
 
 
 def _show(x: Any) -> Any:

@@ -9,9 +9,8 @@ values pass: there is no exception inside a traced program.
 from __future__ import annotations
 
 import jax.numpy as jnp
-import numpy as np
 
-from ._checks import check_choice, check_finite, check_int, check_positive, check_shape, is_traced
+from ._checks import check_choice, check_finite, check_int, check_positive, check_shape, is_traced, shape_of
 from ._dynamics import check_model
 from ._errors import OptionError
 from ._friction import split_smoothing
@@ -48,13 +47,6 @@ def check_time(name, x, *, positive=False):
     return check_positive(name, x) if positive else check_finite(name, x)
 
 
-def _shape_of(name, x):
-    try:
-        return tuple(np.shape(x))
-    except (TypeError, ValueError):
-        raise OptionError(name, f"<{type(x).__name__}>", "must be an array") from None
-
-
 def prepare(tau, dt, n_steps, hold, sample_dt, save_every):
     """Check the time grid and the torque input at the Python boundary and settle n_steps.
 
@@ -64,7 +56,7 @@ def prepare(tau, dt, n_steps, hold, sample_dt, save_every):
             it, non-finite torque samples, or more steps than the samples cover.
     """
     if not callable(tau):
-        shape = _shape_of("tau", tau)
+        shape = shape_of("tau", tau)
         if shape != (4,) and not (len(shape) == 2 and shape[0] >= 1 and shape[1] == 4):
             raise OptionError("tau", f"<array of shape {shape}>",
                               "must be a callable, a (4,) array or (n_samples, 4) samples")
