@@ -75,5 +75,5 @@ class OutputError(MecanumError, OSError):
     """
 
     def __init__(self, path: str | os.PathLike, problem: str):
-        self.path = str(path)
-        MecanumError.__init__(self, f"{self.path}: {problem}")
+        self.path = str(path) if path is not None else ""
+        MecanumError.__init__(self, f"{self.path}: {problem}" if self.path.strip() else problem)

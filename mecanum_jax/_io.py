@@ -43,7 +43,7 @@ def check_output(path: PathLike, inputs: Iterable[PathLike] = (), *, what: str =
             folder where a file is wanted (or the reverse), or it is one of ``inputs``.
     """
     if path is None or str(path).strip() == "":
-        raise OutputError(str(path), f"{what}: an empty path names no file")
+        raise OutputError("" if path is None else str(path), f"{what}: an empty path names no file")
     p = pathlib.Path(path).expanduser()
     for i in inputs:
         q = pathlib.Path(i).expanduser()

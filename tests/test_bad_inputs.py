@@ -209,7 +209,7 @@ def _must_not_run(*args, **kwargs):
     ("missing/fig.png", "does not exist"),
     (".", "is a folder, not a file"),
     ("fig.xyz", "needs an extension that names a figure format"),
-    ("", "an empty path names no file"),
+    ("", "error: --out: an empty path names no file"),
 ])
 def test_paper_out_is_checked_before_computing(out, message, tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
