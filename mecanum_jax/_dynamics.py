@@ -5,7 +5,7 @@ Printed model ("paper"), [HR2017]:
   forward dynamics (3.29) ``ddphi = M^-1 (tau - N f sgn(dphi))``,
   world-frame platform form (3.48)-(3.50) (friction signs of (3.41); (3.37) is misprinted).
 
-Corrected rolling-without-slip model ("rolling"), derived here (PAPER_NOTES). With
+Corrected rolling-without-slip model ("rolling"), derived here (Lagrange-d'Alembert). With
 ``k = R + r``, ``s = sx + sy``, body velocity ``v = [v_x, v_y, w]`` and ``dphi = J v`` (2.9):
 
 1. Each wheel spins about its axle: ``I_k ddphi = Q + lam``, where ``Q = tau - N f sgn(dphi)``
@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
+from ._checks import check_choice
 from ._friction import Smoothing, friction_torque
 from ._kinematics import (
     body_to_world,
@@ -61,10 +62,8 @@ NULL_TORQUE = (1.0, 1.0, -1.0, -1.0)  # e4: moves no platform in the rolling mod
 
 
 def check_model(model: str) -> str:
-    """Raise ``ValueError`` unless ``model`` is 'paper' or 'rolling'."""
-    if model not in MODELS:
-        raise ValueError(f"model must be 'paper' or 'rolling', got {model!r}")
-    return model
+    """Raise ``OptionError`` (a ``ValueError``) unless ``model`` is 'paper' or 'rolling'."""
+    return check_choice("model", model, MODELS)
 
 
 def body_acceleration(p: ModelParams, v_body: Body, Q: Wheels, model: str = "paper") -> Body:

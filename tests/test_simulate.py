@@ -10,7 +10,7 @@ from scipy.integrate import simpson, solve_ivp
 import mecanum_jax as mj
 from mecanum_jax._paper_check import PathSpec, section5_check
 
-# Section 5 acceptance thresholds (issue 2): RK4, dt = 1e-3, 10 s, from the set state
+# Section 5 acceptance thresholds: RK4, dt = 1e-3, 10 s, from the set state
 POS_TOL, VEL_TOL = 1e-10, 1e-9
 
 
@@ -28,6 +28,20 @@ def test_section5_check(section5, form):
     np.testing.assert_allclose(section5.set_pose[:, 1], np.tan(np.pi / 6) * section5.set_pose[:, 0], atol=1e-15)
     np.testing.assert_allclose(section5.tau[:, 0], section5.tau[:, 3], rtol=1e-12)
     np.testing.assert_allclose(section5.tau[:, 1], section5.tau[:, 2], rtol=1e-12)
+
+
+# the README's figures for held torques ("What is implemented"): max position error on the
+# Section 5 path, RK4 at dt = 1e-3 s, torques sampled at dt
+HOLD_ERRORS = {"zoh": 2.2e-4, "linear": 3.7e-7}
+
+
+@pytest.mark.parametrize("hold", sorted(HOLD_ERRORS))
+def test_hold_accuracy_on_section5_path(hold):
+    """A held torque is another input: its error is that of the hold, not of the integrator."""
+    res = section5_check(mj.ModelParams.paper(), hold=hold)
+    for form in ("wheel", "platform"):
+        err = max(res.errors[form]["x_S"], res.errors[form]["y_S"])
+        assert f"{err:.1e}" == f"{HOLD_ERRORS[hold]:.1e}", (form, err)  # the README's two digits
 
 
 def test_section5_from_rest_leaves_profile_offset():
@@ -166,17 +180,17 @@ def test_save_every_and_remat_give_the_same(paper_params, key):
 
 def test_bad_inputs_raise_clear_errors(paper_params):
     s0 = mj.State.zeros()
-    with pytest.raises(ValueError, match="tau must be"):
+    with pytest.raises(mj.OptionError, match=r"^tau = <array of shape \(10, 3\)>: must be a callable"):
         mj.simulate(paper_params, s0, jnp.zeros((10, 3)), 1e-3, 10)
-    with pytest.raises(ValueError, match="n_steps is required"):
+    with pytest.raises(mj.OptionError, match="^n_steps = None: is required"):
         mj.simulate(paper_params, s0, jnp.zeros(4), 1e-3)
-    with pytest.raises(ValueError, match="save_every"):
+    with pytest.raises(mj.OptionError, match=r"^save_every = 3: must divide n_steps \(10\)"):
         mj.simulate(paper_params, s0, jnp.zeros(4), 1e-3, 10, save_every=3)
-    with pytest.raises(ValueError, match="integrator"):
+    with pytest.raises(mj.OptionError, match="^integrator = 'rk45': must be one of 'rk4', 'heun', 'euler'"):
         mj.simulate(paper_params, s0, jnp.zeros(4), 1e-3, 10, integrator="rk45")
-    with pytest.raises(ValueError, match="step: tau must be"):
+    with pytest.raises(mj.OptionError, match=r"^tau = <array of shape \(3, 4\)>: must have shape \(4,\)"):
         mj.step(paper_params, s0, 0.0, 1e-3, jnp.zeros((3, 4)))
-    with pytest.raises(ValueError, match="hold"):
+    with pytest.raises(mj.OptionError, match="^hold = 'cubic'"):
         mj.simulate(paper_params, s0, jnp.zeros((5, 4)), 1e-3, 10, hold="cubic")
 
 
