@@ -1,6 +1,6 @@
 """identification: fit the mecanum-robot dynamics parameters A, B, C and f to logs.
 
-``fit(logs, ...) -> FitResult`` runs a closed-form weighted least-squares initial estimate, a
+``fit(logs, FitOptions(...), ...) -> FitResult`` runs a closed-form weighted least-squares initial estimate, a
 multiple-shooting simulation-error refinement (Levenberg-Marquardt with the exact forward-mode
 Jacobian, or optax L-BFGS/Adam), Gauss-Newton covariance corrected for correlated residuals,
 and an identifiability verdict from the Fisher information in the modal basis of M
@@ -13,9 +13,11 @@ from ._data import noise_std as noise_std
 from ._data import savgol as savgol
 from ._fit import choose_model as choose_model
 from ._fit import fit as fit
+from ._options import FitOptions as FitOptions
 from ._regression import RegressionResult as RegressionResult
 from ._regression import regression as regression
 from ._result import Estimate as Estimate
+from ._result import FitMetrics as FitMetrics
 from ._result import FitResult as FitResult
 from ._synthetic import SensorNoise as SensorNoise
 from ._synthetic import log_from_trajectory as log_from_trajectory

@@ -9,7 +9,7 @@ the P + nx unit directions (forward mode: few parameters, long simulations), ``v
 windows. A weak Gaussian prior on ``z`` (std ``PRIOR_LOG_STD`` in log coordinates, centred on
 the start) keeps directions the log does not determine where they started.
 
-Kernels here are pure; :mod:`identification._fit` jits them once per fit structure.
+Kernels here are pure; :mod:`identification._solver` jits them once per fit structure.
 """
 
 from __future__ import annotations
@@ -140,13 +140,6 @@ def predicted_decrease(ne: Normal, dz, dX):
     Hd_l = jnp.einsum("wpx,p->wx", ne.Hgl, dz) + jnp.einsum("wxy,wy->wx", ne.Hll, dX)
     dHd = dz @ Hd_g + jnp.sum(dX * Hd_l)
     return -(g_d + 0.5 * dHd)
-
-
-def profiled_information(ne: Normal, prior_prec):
-    """Schur complement (P, P): the data's information about z, window states profiled out."""
-    Hlg = jnp.swapaxes(ne.Hgl, 1, 2)
-    Ainv_Hlg = jnp.linalg.solve(ne.Hll, Hlg)
-    return ne.Hgg - prior_prec - jnp.einsum("wpx,wxq->pq", ne.Hgl, Ainv_Hlg)
 
 
 def lock_precision(info, P: int, rel_std: float, lock_std: float):

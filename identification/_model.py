@@ -7,7 +7,7 @@ starting value (or a scale), so every coordinate starts near 0 or 1 whatever the
 
 The friction parameter fitted is ``N f`` [N m] (the torque the friction applies), as in the
 regressor ``theta = (A, B, C, N f)``; ``f = N f / N`` with ``N = m_pc g / 4 = 2 A g / k^2``
-(3.47) is derived from it.
+(3.47) is derived from it (``_params.normal_force``).
 
 An optional effort delay ``delay`` [s] (between 0 and one sample period; signed coordinate)
 shifts the held effort: over a sample interval the delayed signal averages to
@@ -30,7 +30,7 @@ import jax.numpy as jnp
 import mecanum_jax as mj
 from mecanum_jax.internal import from_modal
 
-LOG_PARAMS = ("A", "B", "C", "Nf", "Nf1", "Nf2", "Nf3", "Nf4", "kt")
+from ._params import normal_force, positive
 
 
 @dataclasses.dataclass(frozen=True)
@@ -60,7 +60,7 @@ class Spec:
 
     @property
     def is_log(self) -> tuple[bool, ...]:
-        return tuple(n in LOG_PARAMS for n in self.names)
+        return tuple(positive(n) for n in self.names)
 
     def has(self, name: str) -> bool:
         return name in self.names or name in self.fixed
@@ -84,8 +84,7 @@ def model_of(v: dict[str, Any], geo) -> tuple[mj.ModelParams, Any, Any]:
         geo: (R, r, sx, sy, g).
     """
     R, r, sx, sy, g = geo[0], geo[1], geo[2], geo[3], geo[4]
-    k = R + r
-    N = 2.0 * v["A"] * g / k**2  # (3.47) with m_pc = 8 A / k^2
+    N = normal_force(v["A"], R, r, g)
     if "Nf" in v:
         f = v["Nf"] / N
     else:

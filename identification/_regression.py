@@ -51,8 +51,26 @@ class RegressionResult:
         return dict(zip(self.names, self.value.tolist(), strict=True))
 
 
-def _columns(log: LogData, model: str, sharp: float, names: tuple[str, ...]):
-    """Per-sample regressor columns X (T, neq, len(names)) and the measured torques S tau."""
+@dataclasses.dataclass(frozen=True)
+class Equations:
+    """The inverse-dynamics equations ``Y theta = S tau`` of one log, sample by sample.
+
+    Attributes:
+        Y: (T, neq, 4) regressor of theta = (A, B, C, N f) (``mecanum_jax.regressor``).
+        S: (neq, 4) selection applied to the torques.
+        tau: (T, 4) smoothed effort (shifted half a sample under a zero-order hold).
+        dphi: (T, 4) smoothed wheel rates. sgn: (T, 4) the friction sgn approximation of them.
+    """
+
+    Y: np.ndarray
+    S: np.ndarray
+    tau: np.ndarray
+    dphi: np.ndarray
+    sgn: np.ndarray
+
+
+def equations(log: LogData, model: str, sharp: float) -> Equations:
+    """The smoothed inverse-dynamics equations of ``log`` (module docstring)."""
     dphi_s, ddphi_s, m = savgol(log.dphi, log.dt)
     tau = log.tau
     if log.hold == "zoh":  # the sample instant sits on an edge: average of both held values
@@ -67,7 +85,13 @@ def _columns(log: LogData, model: str, sharp: float, names: tuple[str, ...]):
         return Y, S, sg
 
     Y, S, sg = jax.vmap(one)(jnp.asarray(dphi_s), jnp.asarray(ddphi_s))
-    Y, S, sg = np.asarray(Y), np.asarray(S)[0], np.asarray(sg)
+    return Equations(np.asarray(Y), np.asarray(S)[0], tau_s, dphi_s, np.asarray(sg))
+
+
+def _columns(log: LogData, model: str, sharp: float, names: tuple[str, ...]):
+    """Per-sample regressor columns X (T, neq, len(names)) and the measured torques S tau."""
+    eq = equations(log, model, sharp)
+    Y, S, sg, dphi_s, tau_s = eq.Y, eq.S, eq.sgn, eq.dphi, eq.tau
     cols = {"A": Y[..., 0], "B": Y[..., 1], "C": Y[..., 2], "Nf": Y[..., 3]}
     for i in range(4):
         cols[f"Nf{i + 1}"] = S[None, :, i] * sg[:, None, i]

@@ -24,6 +24,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import mecanum_jax as mj
+from mecanum_jax.internal import E
 from mecanum_jax.logs import Log
 
 
@@ -127,7 +128,7 @@ def log_from_trajectory(
 
 
 # Modal torque directions (PAPER_NOTES): e1 forward, e2 sideways, e3 rotation, e4 null mode.
-_E = np.array(mj._kinematics.E)
+_E = np.array(E)
 
 
 def synthetic_log(

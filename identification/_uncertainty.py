@@ -61,12 +61,12 @@ class Covariance:
     t_dof: int = 10**9
 
 
-def covariance(r: np.ndarray, J: np.ndarray, pad: np.ndarray, P: int, n_obs: int) -> Covariance:
+def covariance(r: np.ndarray, J: np.ndarray, pad: np.ndarray, P: int) -> Covariance:
     """Covariance of the global parameters from the residuals and Jacobian at the solution.
 
     Args:
         r: (W, n) whitened residuals. J: (W, n, P + nx) Jacobian. pad: (W,) 1 for padding.
-        P: number of global parameters. n_obs: number of real residuals.
+        P: number of global parameters.
     """
     Jg, Jl = J[..., :P], J[..., P:]
     nx = Jl.shape[-1]
@@ -76,7 +76,7 @@ def covariance(r: np.ndarray, J: np.ndarray, pad: np.ndarray, P: int, n_obs: int
     Jt = Jg - np.einsum("wnx,wxp->wnp", Jl, proj)
     S = np.einsum("wnp,wnq->pq", Jt, Jt)
     W = int(round(np.sum(1 - pad)))
-    dof = max(n_obs - P - W * nx, 1)
+    dof = max(r.size - P - W * nx, 1)
     s2 = float(np.sum(r**2) / dof)
     prior = np.eye(P) / PRIOR_LOG_STD**2
     S = np.where(np.isfinite(S), S, 0.0)

@@ -11,13 +11,17 @@ excitation (RMS of the modal wheel rates).
 
 Misfit: the residuals' RMS over what the sensors alone explain: the wheel-rate noise estimated
 independently of any model (``_data.noise_std``) combined with the effort noise (estimated the
-same way on the effort) carried through the fitted model (``_result._effort_noise_response``).
-A good fit sits near 1; ``MISFIT_RATIO`` flags residuals several times that.
+same way on the effort) carried through the fitted model (``_estimates._noise_response``).
+A good fit sits near 1; ``MISFIT_RATIO`` flags residuals several times that. A misfit is blamed
+on the model only when no single effort channel explains it (``_diagnosis``); data the checks
+of ``_checks`` found unreliable (an override contradicting the metadata) is said so first.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from ._uncertainty import Z95
 
 IDENTIFIED_REL_STD = 0.25  # 95% interval within a factor ~1.6 of the value
 MISFIT_RATIO = 3.0  # residual RMS / sensor noise above this: the model structure does not fit
@@ -58,3 +62,64 @@ def principal_directions(info: np.ndarray, names: list[str]) -> list[dict]:
 def misfit(ratio: float, rms_res: float, rms_rate: float) -> bool:
     """True when the residuals are much larger than the sensor noise."""
     return bool(ratio > MISFIT_RATIO and rms_res > MISFIT_MIN_REL * rms_rate)
+
+
+def verdict(est: dict, notes: dict[str, str], model: str, bad: bool, ratio: float,
+            channels: list[str], unreliable: list[str]) -> list[str]:
+    """The verdict lines: what is identified, what is not and why, and whether the model fits.
+
+    Args:
+        est: the estimates (``Estimate`` by name). notes: ``excitation_notes``.
+        model: the model fitted. bad: misfit. ratio: residuals over what the noise explains.
+        channels: findings of ``_diagnosis.effort_channels`` (bad effort channels).
+        unreliable: why the data cannot be trusted (``_checks``).
+    """
+    out = [f"UNRELIABLE: {u}" for u in unreliable]
+    keys = ("A", "B", "C", "f", "2A+C", "4B+C", "Nf")
+    ident = [n for n in keys if est[n].identified]
+    nope = [n for n in keys if not est[n].identified]
+    out.append("identified: " + (", ".join(
+        f"{n} (+-{100 * Z95 * est[n].rel_std:.2g}%)" if not est[n].fixed else f"{n} (fixed)"
+        for n in ident) or "nothing"))
+    if nope:
+        why = [notes[k] for k in ("4B+C", "2A+C", "C") if k in notes]
+        out.append("NOT identified: " + ", ".join(nope) + (" -- " + "; ".join(why) if why else
+                   f" (relative std above {IDENTIFIED_REL_STD:g})"))
+    if "kt" in est and not est["kt"].identified:
+        out.append("NOT identified: kt (the torque constant scales A, B, C, Nf together: give "
+                   "--mass or --fix C=...)")
+    if bad and channels:
+        out.append(f"MISFIT: residuals are {ratio:.3g} x what the sensor noise explains, explained "
+                   "by the effort data, not the model: " + "; ".join(channels))
+    elif bad:
+        out.append(f"MISFIT: residuals are {ratio:.3g} x what the sensor noise explains: the {model!r} model "
+                   "does not describe this log" + (
+                       " (a robot on the ground follows the 'rolling' model)"
+                       if model == "paper" else ""))
+    else:
+        out.append(f"model fits: residuals {ratio:.3g} x what the sensor noise explains")
+    return out
+
+
+def fisher_directions(info, z, refs, spec) -> list[dict]:
+    """Principal directions of the information in the modal basis (or the free parameters)."""
+    names = list(spec.names)
+    core = ["A", "B", "C", "Nf"]
+    idx = [names.index(n) for n in core if n in names]
+    rest = [i for i in range(len(names)) if i not in idx]
+    F = np.asarray(info)
+    if rest:  # profile the nuisance parameters out
+        Frr = F[np.ix_(rest, rest)] + 1e-12 * np.eye(len(rest))
+        F = F[np.ix_(idx, idx)] - F[np.ix_(idx, rest)] @ np.linalg.solve(Frr, F[np.ix_(rest, idx)])
+    else:
+        F = F[np.ix_(idx, idx)]
+    sub = [names[i] for i in idx]
+    if sub == core:  # modal coordinates m = log(2A+C, 4B+C, C, Nf), z_i = log(theta_i / ref_i)
+        A, B, C, _ = np.exp(np.asarray(z)[idx]) * np.asarray(refs)[idx]
+        # dm/dz: rows m, columns z (A, B, C, Nf)
+        T = np.array([[2 * A / (2 * A + C), 0, C / (2 * A + C), 0],
+                      [0, 4 * B / (4 * B + C), C / (4 * B + C), 0],
+                      [0, 0, 1, 0], [0, 0, 0, 1]])
+        Ti = np.linalg.inv(T)
+        return principal_directions(Ti.T @ F @ Ti, ["2A+C", "4B+C", "C", "Nf"])
+    return principal_directions(F, sub)

@@ -59,7 +59,7 @@ def test_noise_free_paper_from_3x_off(capsys):
     init = {"A": 3 * t["A"], "B": 3 * t["B"], "C": 3 * t["C"], "Nf": 3 * t["Nf"]}
     r = idf.fit(log, init=init, initial="given", progress=True)
     err = capsys.readouterr().err
-    assert "stage 3/3 sharpness 10" in err and "loss" in err  # the progress line
+    assert "stage 3/3 smoothing 10" in err and "loss" in err  # the progress line
     for k in ("A", "B", "C", "f"):
         assert _rel(r.params[k].value, t[k]) < NOISE_FREE_RTOL, (k, r.params[k].value, t[k])
         assert r.params[k].identified
@@ -129,7 +129,7 @@ def test_current_with_mass_known():
 def test_json_layout(noisy_paper_fit):
     _, r = noisy_paper_fit
     d = json.loads(r.to_json())
-    assert list(d) == ["model", "geometry", "units", "params", "combinations", "covariance",
+    assert list(d) == ["kind", "model", "geometry", "units", "params", "combinations", "covariance",
                        "fit", "warnings"]
     assert set(d["params"]) == {"A", "B", "C", "f"}
     assert set(d["combinations"]) == {"2A+C", "4B+C", "Nf"}

@@ -162,14 +162,14 @@ def test_choose_model():
 
 
 @pytest.mark.parametrize("kwargs, match", [
-    (dict(method="newton"), "method must be"),
-    (dict(fix={"D": 1.0}), "unknown parameter 'D'"),
+    (dict(method="newton"), "method = 'newton': must be one of"),
+    (dict(fix={"D": 1.0}), "fix = 'D': unknown parameter"),
     (dict(fix={"f": 0.002}), "needs A known"),
-    (dict(fix={"C": -1.0}), "must be positive"),
-    (dict(mass="heavy"), "mass must be a number"),
+    (dict(fix={"C": -1.0}), r"fix\['C'\] = -1.0: must be finite and > 0"),
+    (dict(mass="heavy"), "mass = 'heavy': must be a number"),
     (dict(mass="metadata"), "records no mass"),
-    (dict(window=0.0), "window must be positive"),
-    (dict(initial="guess"), "initial must be"),
+    (dict(window=0.0), "window = 0.0: must be finite and > 0"),
+    (dict(initial="guess"), "initial = 'guess': must be one of"),
 ])
 def test_fit_option_errors(kwargs, match):
     log = _log(mass=None) if kwargs.get("mass") == "metadata" else _log()
@@ -192,13 +192,13 @@ def test_synthetic_noise_model():
 
 
 def test_no_recompilation_for_a_second_log():
-    from identification import _fit
+    from identification import _solver
 
     logs = [idf.synthetic_log(duration=20.0, seed=s, noise=idf.SensorNoise.realistic()) for s in (5, 6)]
     idf.fit(logs[0])
-    n = _fit._ne_batched._cache_size()
+    n, traces = _solver._ne_batched._cache_size(), _solver.TRACES["ne"]
     idf.fit(logs[1])
-    assert _fit._ne_batched._cache_size() == n
+    assert _solver._ne_batched._cache_size() == n and _solver.TRACES["ne"] == traces
 
 
 def test_import_is_light():

@@ -1,9 +1,15 @@
 """``mecanum-jax identify LOG.mcap [LOG2.mcap ...]``: fit A, B, C and f to logs.
 
-Parse, then load (``read_log``: NumPy, validated), then compute (``fit``: JAX), then write
-(table on stdout, ``--json``, ``--plot``). Bad input raises ``ValueError`` / ``OSError`` with
-a one-line message naming the file; the dispatcher in ``mecanum_jax.cli`` prints it and exits
-with status 2 (``--debug`` for the traceback).
+Parse (every number checked: one line naming the value and the allowed range), check the
+outputs (``--json``, ``--plot``: not an input, folder writable) before anything is read, then
+load (``read_log``), compute (``identification.fit``), and write (table on stdout, the JSON and
+the figure atomically: a full disk or Ctrl-C leaves an earlier file as it was). A user error is
+a ``MecanumError`` (or ``OSError``) with a one-line message; the dispatcher in
+``mecanum_jax.cli`` prints it and exits with status 2 (``--debug`` for the traceback).
+
+One meaning per option: ``--kt K`` is the read conversion (effort in A x K = torque: the
+torque constant is known, and held as ``fix["kt"]``, not fitted); ``--kt-start K`` is the
+starting value of a fitted torque constant. Options that contradict each other are refused, naming the one to drop.
 """
 
 from __future__ import annotations
@@ -12,46 +18,67 @@ import argparse
 import pathlib
 import sys
 
+from mecanum_jax.cli._options import assignments, geometry, number
+
 _FMT = argparse.ArgumentDefaultsHelpFormatter
-_GEOMETRY = ("R", "r", "sx", "sy")
-
-
-def _assignments(text: str, allowed: tuple[str, ...], what: str) -> dict[str, float]:
-    out = {}
-    for part in text.split(","):
-        if not part.strip():
-            continue
-        key, sep, val = part.partition("=")
-        key = key.strip()
-        if not sep or key not in allowed:
-            raise argparse.ArgumentTypeError(
-                f"{what}: expected NAME=VALUE with NAME in {', '.join(allowed)}, got {part!r}")
-        try:
-            out[key] = float(val)
-        except ValueError as e:
-            raise argparse.ArgumentTypeError(f"{what}: {key} must be a number, got {val!r}") from e
-    return out
-
-
-def _geometry(text: str) -> dict[str, float]:
-    g = _assignments(text, _GEOMETRY, "--geometry")
-    missing = [k for k in _GEOMETRY if k not in g]
-    if missing:
-        raise argparse.ArgumentTypeError(f"--geometry needs R, r, sx and sy; missing {missing}")
-    return g
+_FIXABLE = ("A", "B", "C", "Nf", "f", "kt")
 
 
 def _fix(text: str) -> dict[str, float]:
-    return _assignments(text, ("A", "B", "C", "Nf", "f", "kt"), "--fix")
+    out = assignments(text, _FIXABLE, "--fix")
+    bad = [k for k, v in out.items() if not v > 0]
+    if bad:
+        raise argparse.ArgumentTypeError(f"--fix {bad[0]}: {out[bad[0]]!r} must be > 0")
+    return out
 
 
 def _mass(text: str):
     if text == "metadata":
         return text
     try:
-        return float(text)
-    except ValueError as e:
-        raise argparse.ArgumentTypeError(f"--mass must be a number [kg] or 'metadata', got {text!r}") from e
+        return number(text, "--mass", positive=True)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"--mass must be a number [kg] > 0 or 'metadata', "
+                                         f"got {text!r}") from None
+
+
+def _positive(what: str):
+    def parse(text: str) -> float:
+        return number(text, what, positive=True)
+
+    return parse
+
+
+def _smoothing(text: str):
+    if text == "paper":
+        return text
+    try:
+        return number(text, "--smoothing", positive=True)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"--smoothing: {text!r} must be 'paper' or a sharpness "
+                                         "> 0") from None
+
+
+def _max_iter(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"--max-iter: {text!r} must be an integer >= 1")
+    return n
+
+
+class _Deprecated(argparse.Action):
+    """A deprecated alias: stores into the new option's ``dest`` and says so on stderr."""
+
+    def __init__(self, *args, new: str, **kwargs):
+        self.new = new
+        super().__init__(*args, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(f"mecanum-jax identify: {option_string} is deprecated; use {self.new}", file=sys.stderr)
+        setattr(namespace, self.dest, values)
 
 
 def add_parser(sub) -> None:
@@ -69,12 +96,17 @@ def add_parser(sub) -> None:
                    help="MCAP files or rosbag2 bag directories")
     p.add_argument("--model", choices=("paper", "rolling"),
                    help="model to fit (default: the one the log's metadata names, else rolling)")
-    p.add_argument("--geometry", type=_geometry, metavar="R=..,r=..,sx=..,sy=..",
-                   help="wheel geometry [m] (default: the log's robot metadata)")
+    p.add_argument("--geometry", type=geometry, metavar="R=..,r=..,sx=..,sy=..|RESULT.json",
+                   help="wheel geometry [m], or an identify/calibrate result file (default: the "
+                        "log's robot metadata)")
     p.add_argument("--mass", type=_mass, metavar="KG|metadata",
-                   help="known total mass m_pc [kg] (fixes A), or 'metadata' for the log's")
+                   help="known total mass m_pc [kg] (fixes A), or 'metadata' for the log's; "
+                        "not with --fix A=")
     p.add_argument("--fix", type=_fix, action="append", metavar="NAME=VALUE[,...]",
                    help="hold parameters at known values, e.g. C=5e-4 or kt=0.05")
+    p.add_argument("--kt-start", type=_positive("--kt-start"), metavar="K",
+                   help="starting value of the fitted torque constant [N m/A] (current logs; "
+                        "--kt instead converts the current with a known K)")
     p.add_argument("--per-log", action="store_true",
                    help="fleet mode: one parameter set per log (default: one shared set)")
     p.add_argument("--bias", action="store_true", help="fit a constant effort bias per wheel")
@@ -82,12 +114,14 @@ def add_parser(sub) -> None:
     p.add_argument("--per-wheel-f", action="store_true", help="fit N f per wheel")
     p.add_argument("--delay", action="store_true",
                    help="fit a constant delay (up to one sample) between effort and motion")
-    p.add_argument("--window", type=float, default=1.0, help="shooting window [s]")
-    p.add_argument("--sharpness", type=float,
-                   help="friction sigmoid sharpness (default: the log's, else the paper's 10)")
+    p.add_argument("--window", type=_positive("--window"), default=1.0, help="shooting window [s]")
+    p.add_argument("--smoothing", type=_smoothing, metavar="paper|K",
+                   help="friction sigmoid sharpness fitted (default: the log's, else the paper's 10)")
+    p.add_argument("--sharpness", type=_smoothing, dest="smoothing", action=_Deprecated,
+                   new="--smoothing", help="deprecated alias of --smoothing")
     p.add_argument("--method", choices=("lm", "lbfgs", "adam"), default="lm",
                    help="optimiser of the refinement")
-    p.add_argument("--max-iter", type=int, default=100, help="iterations of the final stage")
+    p.add_argument("--max-iter", type=_max_iter, default=100, help="iterations of the final stage")
     p.add_argument("--initial", choices=("regression", "given"), default="regression",
                    help="start from the closed-form estimate or from the paper's robot")
     p.add_argument("--json", type=pathlib.Path, metavar="OUT.json", help="write the result here")
@@ -101,48 +135,104 @@ def add_parser(sub) -> None:
     p.set_defaults(func=run)
 
 
+def _known(args) -> tuple[dict[str, float], dict[str, float] | None]:
+    """``fix`` and ``init`` of the fit from the options, contradictions refused."""
+    from mecanum_jax import OptionError
+    from mecanum_jax.internal import check_positive
+
+    fix: dict[str, float] = {}
+    for d in args.fix or []:
+        for k, v in d.items():
+            if k in fix and fix[k] != v:
+                raise OptionError("--fix", k, f"is given twice ({fix[k]:g} and {v:g}): keep one")
+            fix[k] = v
+    if args.kt is not None:
+        check_positive("--kt", args.kt)
+        if args.effort in ("torque", "absent"):
+            raise OptionError("--kt", args.kt, f"converts a motor current, but --effort is "
+                              f"{args.effort}: drop --kt")
+    if args.mass is not None and "A" in fix:
+        raise OptionError("--mass", args.mass, "and --fix A= both set A: drop one of them")
+    for opt, val in (("--kt", args.kt), ("--kt-start", args.kt_start)):
+        if val is not None and "kt" in fix:
+            raise OptionError(opt, val, "and --fix kt= both give the torque constant: drop one")
+    if args.kt is not None and args.kt_start is not None:
+        raise OptionError("--kt-start", args.kt_start, "starts a fitted torque constant, but --kt "
+                          "says it is known: drop one of them")
+    return fix, ({"kt": args.kt_start} if args.kt_start is not None else None)
+
+
+def _current(logs, args, fix: dict[str, float]) -> None:
+    """A known ``--kt`` converts the current (held as ``fix["kt"]``: torque = kt x current);
+    ``--kt-start`` needs a current to fit a torque constant to."""
+    from mecanum_jax import OptionError
+
+    current = [lg.effort_kind == "current" for lg in logs]
+    if args.kt is not None:
+        if not all(current):
+            bad = next(lg.source for lg, c in zip(logs, current, strict=True) if not c)
+            raise OptionError("--kt", args.kt, f"converts a motor current, but {bad}'s effort is "
+                              "a torque: drop --kt")
+        fix["kt"] = args.kt
+    if args.kt_start is not None and not any(current):
+        raise OptionError("--kt-start", args.kt_start, "starts a fitted torque constant, but the "
+                          "logs' effort is a torque: drop --kt-start")
+
+
+def _outputs(args) -> list[pathlib.Path]:
+    """Check --json and --plot (and the per-log figures) before anything is read."""
+    from mecanum_jax.internal import check_output
+
+    inputs = list(args.logs)
+    if args.json is not None:
+        check_output(args.json, inputs, what="--json")
+        inputs.append(args.json)
+    plots = []
+    if args.plot is not None:
+        check_output(args.plot, inputs, what="--plot")
+        plots = [args.plot]
+        if args.per_log and len(args.logs) > 1:
+            plots = [args.plot.with_name(f"{args.plot.stem}_{i}{args.plot.suffix}")
+                     for i in range(len(args.logs))]
+            for q in plots:
+                check_output(q, inputs, what="--plot")
+    return plots
+
+
 def run(args) -> int:
     """Read the logs, fit, print the table, write the JSON and figure. Returns 0."""
     import jax
 
+    from mecanum_jax import OptionError
+    from mecanum_jax.internal import write_text
     from mecanum_jax.logs import read_log, read_log_segments
 
     jax.config.update("jax_enable_x64", True)  # a command, not the library: fit in float64
-    from identification import choose_model, fit
-
-    if args.max_iter < 1:
-        raise ValueError(f"--max-iter must be >= 1, got {args.max_iter}")
-    if args.effort == "current" and args.kt is not None:
-        # read the raw current; --kt is then the starting value of the fitted torque constant
-        opts_kt = None
-    else:
-        opts_kt = args.kt
+    from identification import FitOptions, choose_model, fit
     from mecanum_jax.cli._logs import read_options
 
-    opts = read_options(args)
-    opts["kt"] = opts_kt
+    if args.split and args.per_log:
+        raise OptionError("--split", True, "and --per-log together would fit each segment on its "
+                          "own: drop one of them")
+    fix, init = _known(args)
+    plots = _outputs(args)
+    opts = FitOptions(initial=args.initial, window=args.window, smoothing=args.smoothing,
+                      bias=args.bias, viscous=args.viscous,
+                      per_wheel_f=args.per_wheel_f, delay=args.delay, per_log=args.per_log,
+                      method=args.method, max_iter=args.max_iter,
+                      progress=not args.no_progress and sys.stderr.isatty()).checked()
+    ropts = {**read_options(args), "kt": None}  # a known --kt is applied as fix["kt"]
     logs = []
     for path in args.logs:
-        segs = read_log_segments(path, **opts) if args.split else [read_log(path, **opts)]
-        for lg in segs:
+        for lg in read_log_segments(path, **ropts) if args.split else [read_log(path, **ropts)]:
+            # the fit turns the current into torque (a fitted or a known --kt)
             lg.warnings = [w for w in lg.warnings if "pass kt to convert" not in w]
             logs.append(lg)
-    if args.split and args.per_log:
-        raise ValueError("--split and --per-log together would fit each segment on its own; "
-                         "use one of them")
-    fix = {}
-    for d in args.fix or []:
-        fix.update(d)
-    init = {"kt": args.kt} if (args.effort == "current" and args.kt is not None) else None
+    _current(logs, args, fix)
     model, reason = choose_model(logs, args.model)
     print(f"model: {model} ({reason})")
-    result = fit(
-        logs, model=args.model, geometry=args.geometry, mass=args.mass, fix=fix or None,
-        init=init, initial=args.initial, window=args.window, sharpness=args.sharpness,
-        bias=args.bias, viscous=args.viscous, per_wheel_f=args.per_wheel_f, delay=args.delay,
-        per_log=args.per_log, method=args.method, max_iter=args.max_iter,
-        progress=not args.no_progress and sys.stderr.isatty(),
-    )
+    result = fit(logs, opts, model=args.model, geometry=args.geometry, mass=args.mass,
+                 fix=fix or None, init=init)
     results = result if isinstance(result, list) else [result]
     for i, r in enumerate(results):
         if len(results) > 1:
@@ -155,17 +245,9 @@ def run(args) -> int:
             import json
 
             text = json.dumps({"fleet": [r.to_dict() for r in results]}, indent=2, allow_nan=False)
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(text + "\n")
+        write_text(args.json, text + "\n")
         print(f"wrote {args.json}")
-    if args.plot:
-        args.plot.parent.mkdir(parents=True, exist_ok=True)
-        if len(results) == 1:
-            results[0].plot(args.plot)
-            print(f"wrote {args.plot}")
-        else:
-            for i, r in enumerate(results):
-                out = args.plot.with_name(f"{args.plot.stem}_{i}{args.plot.suffix}")
-                r.plot(out)
-                print(f"wrote {out}")
+    for r, out in zip(results, plots, strict=False):
+        r.plot(out)
+        print(f"wrote {out}")
     return 0
