@@ -32,7 +32,7 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import identification as idf  # noqa: E402
-from identification import _data, _fit, _lm  # noqa: E402
+from identification import _data, _fit, _lm, _model, _setup, _solver  # noqa: E402
 
 DURATION, RATE = 20.0, 200.0
 
@@ -55,17 +55,14 @@ def scipy_fit(log, model: str) -> dict:
 
     d = _data.validate_log(log)
     sharp = 10.0
-    warnings: list[str] = []
-    st = _fit._setup([d], model, None, None, None, "regression", None, False, None, False,
-                     sharp, 9.81, warnings)
+    opts = idf.FitOptions()
+    st = _setup.setup_group([d], model, sharp, None, None, None, opts, [])
     win = _data.make_windows([d], 1.0)
-    fields, X0s = _fit._stack([win], [st], list(st["names"]), model, sharp, 9.81)
-    k = d.geometry["R"] + d.geometry["r"]
-    n_sub = _fit._n_substeps(st["start"], k, d.dt, sharp, model)
-    solver = _fit._Solver(fields, X0s, st["names"], st["fixed_names"], model, d.hold, n_sub,
-                          win.L, "lm", d.dt)
-    pr = jax.tree.map(lambda a: a[0], solver._problem(sharp))
-    spec = solver.spec
+    fields, X0s = _solver.stack([win], [st], st.names, model, opts.g)
+    n_sub = _fit.n_substeps(st.start, d.dt, sharp, model)
+    spec = _model.Spec(model, st.names, st.fixed_names, d.hold, n_sub, win.L)
+    solver = _solver.Solver.create(fields, X0s, spec, "lm", d.dt)
+    pr = jax.tree.map(lambda a: a[0], solver.problem(sharp))
     P = len(spec.names)
     W, nx = solver.X0.shape[1], solver.X0.shape[2]
     Lp = np.linalg.cholesky(np.asarray(pr.prior_prec) + 0 * np.eye(P))

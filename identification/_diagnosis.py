@@ -72,7 +72,8 @@ def effort_channels(group: list[LogData], model: str, sharp: float, values: dict
     dead = np.array([rms[i] < DEAD_REL * np.median(np.delete(rms, i)) for i in range(4)])
     live = ~dead
     cols = tau[:, None, :] * S[None, :, :]  # (T, neq, 4): wheel i's torque in every equation
-    w = 1.0 / np.maximum(np.sqrt(np.mean((cols.sum(-1) * kt) ** 2, axis=0)), 1e-300)  # per eq
+    eq_rms = np.sqrt(np.mean((cols.sum(-1) * kt) ** 2, axis=0))  # weight each equation by 1/its RMS
+    w = 1.0 / np.maximum(eq_rms, 1e-3 * np.median(eq_rms) + 1e-300)
     before = np.sqrt(np.mean(((Y @ theta - kt * cols.sum(-1)) * w) ** 2))
     Proj = np.eye(S.shape[0])
     if dead.any():
@@ -104,7 +105,7 @@ def effort_channels(group: list[LogData], model: str, sharp: float, values: dict
                 findings.append(f"wheel {i + 1}'s effort sign is flipped (its scale is "
                                 f"{scale[i]:.3g} x the others'; --effort-sign)")
             elif not (1 / SCALE_TOL < scale[i] < SCALE_TOL):
-                findings.append(f"wheel {i + 1}'s effort is mis-scaled ({scale[i]:.3g} x the "
-                                "others')")
+                findings.append(f"wheel {i + 1}'s effort is mis-scaled (logged at "
+                                f"{1 / scale[i]:.3g} x the others' scale)")
     return ChannelDiagnosis([float(x) if np.isfinite(x) else float("nan") for x in scale],
                             ratio, findings)
