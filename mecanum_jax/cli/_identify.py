@@ -15,6 +15,7 @@ starting value of a fitted torque constant. Options that contradict each other a
 from __future__ import annotations
 
 import argparse
+import functools
 import pathlib
 import sys
 
@@ -245,9 +246,22 @@ def run(args) -> int:
             import json
 
             text = json.dumps({"fleet": [r.to_dict() for r in results]}, indent=2, allow_nan=False)
-        write_text(args.json, text + "\n")
-        print(f"wrote {args.json}")
+        _write(args.json, lambda: write_text(args.json, text + "\n"))
     for r, out in zip(results, plots, strict=False):
-        r.plot(out)
-        print(f"wrote {out}")
+        _write(out, functools.partial(r.plot, out))
     return 0
+
+
+def _write(path: pathlib.Path, write) -> None:
+    """Run ``write`` (atomic: an earlier file stays as it was on failure), naming ``path`` in
+    the error of a failed write (a full disk, a file-size limit)."""
+    from mecanum_jax import OutputError
+
+    try:
+        write()
+    except OSError as e:
+        if isinstance(e, OutputError):
+            raise
+        raise OutputError(path, f"cannot be written ({e.strerror or e}); an earlier file there "
+                          "is left as it was") from None
+    print(f"wrote {path}")
