@@ -1,4 +1,4 @@
-"""Identification benchmark (issue 4): fit a 20 s, 200 Hz log; cold and warm; against SciPy.
+"""Identification benchmark: fit a 20 s, 200 Hz log; cold and warm; against SciPy.
 
 Run: ``.venv/bin/python benchmarks/fit_benchmark.py [--model paper|rolling] [--repeat 3]``
 

@@ -1,4 +1,4 @@
-"""Acceptance tests of issue 4: fits of simulated logs recover the parameters they were made with.
+"""Acceptance tests of identification: fits of simulated logs recover the parameters they were made with.
 
 Each log is simulated here with ``identification.synthetic_log`` (RK4 at 1 ms, effort held at
 the 200 Hz log rate) from known parameters and fitted; every check compares with those
@@ -16,10 +16,10 @@ import mecanum_jax as mj
 
 DURATION = 20.0  # s: 20 one-second windows (the cluster-robust covariance wants >= 3 x 4);
 # the shipped sample logs are 20 s too, so the CLI tests reuse the compiled fits
-NOISE_FREE_RTOL = 1e-4  # issue 4: noise-free log, from 3x off
-NOISY_RTOL = 0.02  # issue 4: realistic sensor noise
-COMBO_RTOL = 0.01  # issue 4: 2A+C, 4B+C, N f of a rolling log; torque constant with mass known
-AC_RTOL = 0.10  # issue 4: A and C of a rolling log mixing translation and rotation
+NOISE_FREE_RTOL = 1e-4  # acceptance target: noise-free log, from 3x off
+NOISY_RTOL = 0.02  # acceptance target: realistic sensor noise
+COMBO_RTOL = 0.01  # acceptance target: 2A+C, 4B+C, N f of a rolling log; torque constant with mass known
+AC_RTOL = 0.10  # acceptance target: A and C of a rolling log mixing translation and rotation
 
 
 def _rel(a, b):

@@ -8,7 +8,7 @@ import identification as idf
 pytestmark = pytest.mark.slow
 
 SEEDS = 20
-MIN_COVERED = 17  # issue 4: each parameter's 95% interval covers its truth in >= 17 of 20
+MIN_COVERED = 17  # acceptance target: each parameter's 95% interval covers its truth in >= 17 of 20
 NOISY_RTOL = 0.02
 
 

@@ -33,14 +33,19 @@ def _fix(text: str) -> dict[str, float]:
     return out
 
 
-def _mass(text: str):
-    if text == "metadata":
-        return text
-    try:
-        return number(text, "--mass", positive=True)
-    except argparse.ArgumentTypeError:
-        raise argparse.ArgumentTypeError(f"--mass must be a number [kg] > 0 or 'metadata', "
-                                         f"got {text!r}") from None
+def _number_or(word: str, what: str, unit: str = ""):
+    """A parser of a number > 0 or the keyword ``word`` (``--mass 3.2`` or ``--mass metadata``)."""
+
+    def parse(text: str):
+        if text == word:
+            return text
+        try:
+            return number(text, what, positive=True)
+        except argparse.ArgumentTypeError:
+            raise argparse.ArgumentTypeError(f"{what} must be a number{unit} > 0 or {word!r}, "
+                                             f"got {text!r}") from None
+
+    return parse
 
 
 def _positive(what: str):
@@ -48,16 +53,6 @@ def _positive(what: str):
         return number(text, what, positive=True)
 
     return parse
-
-
-def _smoothing(text: str):
-    if text == "paper":
-        return text
-    try:
-        return number(text, "--smoothing", positive=True)
-    except argparse.ArgumentTypeError:
-        raise argparse.ArgumentTypeError(f"--smoothing: {text!r} must be 'paper' or a sharpness "
-                                         "> 0") from None
 
 
 def _max_iter(text: str) -> int:
@@ -100,7 +95,7 @@ def add_parser(sub) -> None:
     p.add_argument("--geometry", type=geometry, metavar="R=..,r=..,sx=..,sy=..|RESULT.json",
                    help="wheel geometry [m], or an identify/calibrate result file (default: the "
                         "log's robot metadata)")
-    p.add_argument("--mass", type=_mass, metavar="KG|metadata",
+    p.add_argument("--mass", type=_number_or("metadata", "--mass", " [kg]"), metavar="KG|metadata",
                    help="known total mass m_pc [kg] (fixes A), or 'metadata' for the log's; "
                         "not with --fix A=")
     p.add_argument("--fix", type=_fix, action="append", metavar="NAME=VALUE[,...]",
@@ -116,9 +111,9 @@ def add_parser(sub) -> None:
     p.add_argument("--delay", action="store_true",
                    help="fit a constant delay (up to one sample) between effort and motion")
     p.add_argument("--window", type=_positive("--window"), default=1.0, help="shooting window [s]")
-    p.add_argument("--smoothing", type=_smoothing, metavar="paper|K",
+    p.add_argument("--smoothing", type=_number_or("paper", "--smoothing"), metavar="paper|K",
                    help="friction sigmoid sharpness fitted (default: the log's, else the paper's 10)")
-    p.add_argument("--sharpness", type=_smoothing, dest="smoothing", action=_Deprecated,
+    p.add_argument("--sharpness", type=_number_or("paper", "--sharpness"), dest="smoothing", action=_Deprecated,
                    new="--smoothing", help="deprecated alias of --smoothing")
     p.add_argument("--method", choices=("lm", "lbfgs", "adam"), default="lm",
                    help="optimiser of the refinement")
