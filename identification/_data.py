@@ -1,7 +1,7 @@
 """From logs to fitting data: validation, zero-phase smoothing, noise level, shooting windows.
 
-NumPy only; everything here runs once, before any JAX tracing, and raises ``ValueError``
-naming the log and the problem (tier 1 of STYLE.md section 6).
+NumPy only; everything here runs once, before any JAX tracing, and raises ``DataError`` (a
+``ValueError``) naming the log and the problem (tier 1 of STYLE.md section 6).
 
 Smoothing is a Savitzky-Golay filter (cubic, centred window): a symmetric FIR filter, hence
 zero-phase, whose first-derivative coefficients give the accelerations for the closed-form
@@ -18,14 +18,16 @@ import math
 
 import numpy as np
 
+from mecanum_jax import DataError
 from mecanum_jax.logs import Log
+
+from ._params import GEOMETRY_KEYS
 
 SG_WINDOW_S = 0.1  # Savitzky-Golay window [s]: passes the < 5 Hz content of a robot's motion
 SG_ORDER = 3  # cubic: a second-order-accurate derivative with zero phase
 MIN_DURATION_S = 1.0  # shorter logs cannot separate inertia from friction
 NOISE_FLOOR_REL = 1e-4  # noise-free logs: weigh (and judge identifiability) as if the rates
 # had noise of 1e-4 x their RMS, so sensitivities at rounding level never count as information
-GEOMETRY_KEYS = ("R", "r", "sx", "sy")
 
 
 def savgol_coefficients(half_width: int, order: int = SG_ORDER) -> tuple[np.ndarray, np.ndarray]:
@@ -54,7 +56,7 @@ def savgol(x: np.ndarray, dt: float, window_s: float = SG_WINDOW_S) -> tuple[np.
     h0, h1 = savgol_coefficients(m)
     T = x.shape[0]
     if T < 2 * m + 1:
-        raise ValueError(f"log too short to smooth: {T} samples, need {2 * m + 1}")
+        raise DataError(f"log too short to smooth: {T} samples, need {2 * m + 1}")
     idx = np.arange(m, T - m)[:, None] + np.arange(-m, m + 1)[None, :]
     win = x[idx]  # (T-2m, 2m+1, ...)
     xs = np.tensordot(win, h0, axes=([1], [0])) if x.ndim == 1 else np.einsum("twc,w->tc", win, h0)
@@ -109,7 +111,7 @@ def _finite(name: str, what: str, a: np.ndarray) -> None:
     bad = ~np.isfinite(a)
     if bad.any():
         i = int(np.argwhere(bad)[0][0])
-        raise ValueError(f"{name}: {what} has NaN or infinite values (first at sample {i})")
+        raise DataError(f"{name}: {what} has NaN or infinite values (first at sample {i})")
 
 
 def validate_log(log: Log, geometry: dict[str, float] | None = None) -> LogData:
@@ -120,32 +122,32 @@ def validate_log(log: Log, geometry: dict[str, float] | None = None) -> LogData:
         geometry: R, r, sx, sy overriding the log's metadata.
 
     Raises:
-        ValueError: effort missing, NaN values, wrong shapes, a non-uniform or too short log,
+        DataError: effort missing, NaN values, wrong shapes, a non-uniform or too short log,
             or unknown geometry; the message names the log.
     """
     name = log.source or "log"
     warnings = list(log.warnings)
     if log.tau is None or log.effort_kind == "absent":
-        raise ValueError(f"{name}: effort missing: this log cannot identify dynamics")
+        raise DataError(f"{name}: effort missing: this log cannot identify dynamics")
     t = np.asarray(log.t, float)
     arrays = {}
     for field in ("phi", "dphi", "tau"):
         a = np.asarray(getattr(log, field), float)
         if a.ndim != 2 or a.shape[1] != 4 or a.shape[0] != t.shape[0]:
-            raise ValueError(f"{name}: {field} must have shape ({t.shape[0]}, 4), got {a.shape}")
+            raise DataError(f"{name}: {field} must have shape ({t.shape[0]}, 4), got {a.shape}")
         _finite(name, "effort" if field == "tau" else field, a)
         arrays[field] = a
     _finite(name, "time", t)
     if not np.any(arrays["tau"] != 0):
-        raise ValueError(f"{name}: effort is zero throughout: this log cannot identify dynamics")
+        raise DataError(f"{name}: effort is zero throughout: this log cannot identify dynamics")
     dt = float(log.dt)
     if not (dt > 0 and math.isfinite(dt)):
-        raise ValueError(f"{name}: sample period must be positive, got {dt}")
+        raise DataError(f"{name}: sample period must be positive, got {dt}")
     if len(t) > 1 and np.max(np.abs(np.diff(t) - dt)) > 1e-3 * dt:  # float32 stamps pass
-        raise ValueError(f"{name}: samples must be uniform in time with period dt = {dt}")
+        raise DataError(f"{name}: samples must be uniform in time with period dt = {dt}")
     duration = dt * (len(t) - 1)
     if duration < MIN_DURATION_S:
-        raise ValueError(f"{name}: log is {duration:.3g} s long; identification needs at least "
+        raise DataError(f"{name}: log is {duration:.3g} s long; identification needs at least "
                          f"{MIN_DURATION_S:g} s of motion")
     geo = dict(log.geometry or {})
     if geometry:
@@ -156,11 +158,11 @@ def validate_log(log: Log, geometry: dict[str, float] | None = None) -> LogData:
             geo[k] = float(v)
     missing = [k for k in GEOMETRY_KEYS if k not in geo]
     if missing:
-        raise ValueError(f"{name}: geometry unknown ({', '.join(missing)} missing): pass "
+        raise DataError(f"{name}: geometry unknown ({', '.join(missing)} missing): pass "
                          f"--geometry R=...,r=...,sx=...,sy=... (metres)")
     for k in GEOMETRY_KEYS:
         if not (geo[k] > 0 or (k == "r" and geo[k] == 0)) or not math.isfinite(geo[k]):
-            raise ValueError(f"{name}: geometry {k} must be positive, got {geo[k]}")
+            raise DataError(f"{name}: geometry {k} must be positive, got {geo[k]}")
     hold = log.hold
     if hold not in ("zoh", "linear"):
         hold = "linear"
@@ -169,7 +171,7 @@ def validate_log(log: Log, geometry: dict[str, float] | None = None) -> LogData:
     raw = noise_std(arrays["dphi"], dt)
     rms = float(np.sqrt(np.mean(arrays["dphi"] ** 2)))
     if rms == 0:
-        raise ValueError(f"{name}: the wheels never move: this log cannot identify dynamics")
+        raise DataError(f"{name}: the wheels never move: this log cannot identify dynamics")
     sigma = max(raw, NOISE_FLOOR_REL * rms)
     return LogData(
         name=name, t=t, phi=arrays["phi"], dphi=arrays["dphi"], tau=arrays["tau"], dt=dt,
@@ -205,21 +207,21 @@ def make_windows(logs: list[LogData], window_s: float) -> Windows:
     """Cut each log into windows of ``window_s`` seconds (the trailing partial window is dropped).
 
     Raises:
-        ValueError: logs with different sample periods, or a window longer than a log.
+        DataError: logs with different sample periods, or a window longer than a log.
     """
     dt = logs[0].dt
     for lg in logs[1:]:
         if abs(lg.dt - dt) > 1e-9 * dt:
-            raise ValueError(f"{lg.name}: sample period {lg.dt:g} s differs from {logs[0].name}'s "
+            raise DataError(f"{lg.name}: sample period {lg.dt:g} s differs from {logs[0].name}'s "
                              f"{dt:g} s; resample the logs to one rate")
     L = int(round(window_s / dt))
     if L < 4:
-        raise ValueError(f"window of {window_s:g} s is under 4 samples at {1 / dt:g} Hz")
+        raise DataError(f"window of {window_s:g} s is under 4 samples at {1 / dt:g} Hz")
     ys, taus, ws, starts, idxs, x0s = [], [], [], [], [], []
     for i, lg in enumerate(logs):
         n = len(lg.t) // L
         if n == 0:
-            raise ValueError(f"{lg.name}: shorter than one window ({window_s:g} s)")
+            raise DataError(f"{lg.name}: shorter than one window ({window_s:g} s)")
         xs, _, m = savgol(lg.dphi, dt)
         smooth = lg.dphi.copy()
         smooth[m:-m] = xs

@@ -153,7 +153,7 @@ def fit(
         conditioning (information spanning ten decades) loses the weak directions.
     """
     opts = options_from(options, settings).checked()
-    check_known(mass, fix, init)
+    check_known(geometry, mass, fix, init)
     with jax.enable_x64(True):
         return _fit(logs, opts, model, geometry, mass, fix, init)
 

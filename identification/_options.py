@@ -107,9 +107,15 @@ def options_from(options: FitOptions | None, kwargs: dict[str, Any]) -> FitOptio
     return base.replace(**changes) if changes else base
 
 
-def check_known(mass: Any, fix: dict[str, float] | None, init: Any) -> None:
+def check_known(geometry: dict[str, float] | None, mass: Any, fix: dict[str, float] | None,
+                init: Any) -> None:
     """Concrete checks of what ``fit`` is told about the robot (before any log is touched)."""
-    from ._params import FIXABLE
+    from ._params import FIXABLE, GEOMETRY_KEYS
+
+    for key, val in (geometry or {}).items():
+        if key not in GEOMETRY_KEYS:
+            raise OptionError("geometry", key, f"unknown key (use {', '.join(GEOMETRY_KEYS)})")
+        check_positive(f"geometry[{key!r}]", val, allow_zero=key == "r")
 
     if mass is not None and mass != "metadata":
         try:

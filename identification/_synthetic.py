@@ -24,7 +24,8 @@ import jax.numpy as jnp
 import numpy as np
 
 import mecanum_jax as mj
-from mecanum_jax.internal import E
+from mecanum_jax import OptionError
+from mecanum_jax.internal import E, check_int
 from mecanum_jax.logs import Log
 
 
@@ -86,10 +87,9 @@ def log_from_trajectory(
         A Log with ``truth = {'A', 'B', 'C', 'f', 'model', 'smoothing'}``.
 
     Raises:
-        ValueError: if ``decimate`` < 1 or the trajectory is too short.
+        OptionError: if ``decimate`` < 1 or leaves under two instants.
     """
-    if decimate < 1:
-        raise ValueError(f"decimate must be >= 1, got {decimate}")
+    decimate = check_int("decimate", decimate, minimum=1)
     noise = noise or SensorNoise()
     rng = np.random.default_rng(seed)
     t_fine = np.asarray(traj.t, float)
@@ -97,7 +97,7 @@ def log_from_trajectory(
     dphi_f = np.asarray(traj.dphi, float)
     idx = np.arange(0, len(t_fine), decimate)
     if len(idx) < 2:
-        raise ValueError("trajectory too short for this decimation")
+        raise OptionError("decimate", decimate, f"leaves under 2 of the trajectory's {len(t_fine)} instants")
     t = t_fine[idx] - t_fine[0]
     dt = float(t[1] - t[0])
     if noise.jitter_std > 0:

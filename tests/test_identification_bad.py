@@ -310,3 +310,26 @@ def test_optax_update_traced_once_per_structure():
     assert n - n0 <= 1
     idf.fit(logs[1], opts)  # same structure and shapes: none
     assert _solver.TRACES["optax"] == n
+
+
+def test_duplicates_in_fleet_mode_are_a_warning():
+    from identification._checks import check_logs
+
+    log = idf.synthetic_log(duration=2.0, seed=1)
+    check = check_logs([log, dataclasses.replace(log, source="copy")], per_log=True)
+    assert any("same data" in w for w in check.warnings)
+
+
+def test_deprecated_sharpness_and_geometry_from_a_result_file(tmp_path, capsys):
+    """``--sharpness`` still works (with a notice); ``--geometry`` takes a result JSON."""
+    from mecanum_jax.logs import read_log
+
+    geo = tmp_path / "calib.json"
+    geo.write_text(json.dumps({"kind": "calibration", "params": {},
+                               "geometry": read_log(SAMPLE).geometry}))
+    out = tmp_path / "fit.json"
+    rc, text, err = _cli([SAMPLE, "--sharpness", "10", "--geometry", geo, "--window", "0.5",
+                          "--max-iter", "2", "--no-progress", "--json", out], capsys)
+    assert rc == 0, err
+    assert "--sharpness is deprecated; use --smoothing" in err
+    assert json.loads(out.read_text())["fit"]["smoothing"] == 10.0
