@@ -25,7 +25,10 @@ class Log:
         geometry: {'R', 'r', 'sx', 'sy'} [m] from metadata, or None.
         mass: total mass m_pc [kg] from metadata, or None.
         truth: true parameters of a simulated log ({'A','B','C','f','model', ...}), or None.
-        odom: optional dict of (T,) arrays 'x', 'y', 'beta', 'vx', 'vy', 'w' (body twist).
+        odom: optional dict of (T,) arrays 'x', 'y', 'beta', 'vx', 'vy', 'w' (body twist)
+            from an Odometry topic, interpolated onto ``t`` (for simulated logs).
+        pose: ground-truth :class:`~mecanum_jax.logs.Poses` at their own times (not
+            resampled, held samples dropped), or None.
         joint_names: the four joint names found, in wheel order.
         effort_kind: 'torque', 'current' (already multiplied by kt if given) or 'absent'.
         source: path of the file (or bag directory) read.
@@ -34,6 +37,11 @@ class Log:
         start_ns: epoch time [ns] of t = 0 on the clock used (0 when not from a file).
         clock: the timestamps used: 'header' (header.stamp), 'log' (log time) or ''.
         topic: the joint-state topic read ('' when not from a file).
+        rate_check: the velocity field checked against the rate of the positions
+            (:class:`~mecanum_jax.logs.RateCheck`), or None when one of them was missing (or
+            ``velocity_unit='derive'``); an inconsistent one is also in ``warnings``.
+        digest: SHA-256 of the wheel data on the grid (equal logs give equal digests).
+        meta_effort: what the log's metadata says the effort field holds, or None.
     """
 
     t: np.ndarray
@@ -46,6 +54,7 @@ class Log:
     mass: float | None = None
     truth: dict[str, Any] | None = None
     odom: dict[str, np.ndarray] | None = None
+    pose: Any = None
     joint_names: tuple[str, ...] = ()
     effort_kind: str = "torque"
     source: str = ""
@@ -54,6 +63,9 @@ class Log:
     start_ns: int = 0
     clock: str = ""
     topic: str = ""
+    rate_check: Any = None
+    digest: str = ""
+    meta_effort: str | None = None
 
     @property
     def duration(self) -> float:
