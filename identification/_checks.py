@@ -12,21 +12,21 @@ interval by sqrt(2). So, before fitting:
 * an effort kind that contradicts the log's metadata marks the fit unreliable (the verdict
   says so, naming both).
 
-Until the reader attaches ``rate_check``, ``digest`` and ``meta_effort``, the small fallbacks
-below stand in for them (used only where the attribute does not exist at all).
+The reader computes all three (``mecanum_jax.logs``: ``Log.rate_check``, ``Log.digest``,
+``Log.meta_effort`` and its warnings on options contradicting the metadata); a log built in
+memory (``synthetic_log``) carries none of them, and only its arrays are compared.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 
 import numpy as np
 
 from mecanum_jax import DataError
 from mecanum_jax.logs import Log
 
-RATE_RTOL = 0.05  # fallback: a velocity field within 5% of the positions' rate is consistent
+CONFLICT = "contradicts the log's metadata"  # how the reader words an option against the metadata
 
 
 @dataclasses.dataclass(frozen=True)
@@ -42,43 +42,12 @@ class LogCheck:
     unreliable: list[list[str]]
 
 
-def _rate_check_fallback(log: Log):
-    """Median ratio per wheel of the velocity field to the central-difference rate of the
-    positions, on samples where the wheel moves; (ratio (4,), consistent, message)."""
-    phi, dphi = np.asarray(log.phi, float), np.asarray(log.dphi, float)
-    if phi.shape[0] < 5 or not np.all(np.isfinite(phi)):
-        return None
-    rate = np.gradient(phi, float(log.dt), axis=0)
-    ratio = np.ones(4)
-    for i in range(4):
-        moving = np.abs(rate[:, i]) > 0.2 * np.sqrt(np.mean(rate[:, i] ** 2))
-        if np.count_nonzero(moving) > 10:
-            ratio[i] = float(np.median(dphi[moving, i] / rate[moving, i]))
-    ok = bool(np.all(np.abs(ratio - 1.0) < RATE_RTOL))
-    msg = "" if ok else (f"the velocity field is {np.round(ratio, 3).tolist()} x the rate of the "
-                         "positions per wheel (another unit, e.g. rpm = 9.55 x rad/s?)")
-    return ratio, ok, msg
-
-
-def _digest_fallback(log: Log) -> str:
-    h = hashlib.sha256()
-    for a in (log.t, log.phi, log.dphi, log.tau):
-        if a is not None:
-            h.update(np.ascontiguousarray(np.asarray(a, float)).tobytes())
-    return h.hexdigest()
-
-
-def _meta_effort_fallback(log: Log) -> str | None:
-    rec = (log.metadata or {}).get("robot")
-    return rec.get("effort") if isinstance(rec, dict) else None
-
-
-def _rate(log: Log) -> tuple[bool, str]:
-    if hasattr(log, "rate_check"):
-        rc = log.rate_check
-        return (True, "") if rc is None else (bool(rc.consistent), rc.message)
-    out = _rate_check_fallback(log)
-    return (True, "") if out is None else out[1:]
+def _same(a: Log, b: Log) -> bool:
+    """Same wheel data: equal digests (the reader's), or equal arrays for logs built in memory."""
+    if a.digest and b.digest:
+        return a.digest == b.digest
+    return all(np.array_equal(np.asarray(x), np.asarray(y)) for x, y in
+               ((a.t, b.t), (a.phi, b.phi), (a.dphi, b.dphi), (a.tau, b.tau)))
 
 
 def check_logs(logs: list[Log], per_log: bool) -> LogCheck:
@@ -90,25 +59,26 @@ def check_logs(logs: list[Log], per_log: bool) -> LogCheck:
     """
     warnings: list[str] = []
     unreliable: list[list[str]] = []
-    seen: dict[str, str] = {}
-    for lg in logs:
+    for j, lg in enumerate(logs):
         name = lg.source or "log"
-        ok, msg = _rate(lg)
-        if not ok:
-            raise DataError(f"{name}: {msg or 'the velocity field disagrees with the positions'}; "
-                            "fix the velocity unit (or its scale) when reading the log")
-        digest = getattr(lg, "digest", None) or _digest_fallback(lg)
-        if digest in seen:
-            text = (f"{name} holds the same data as {seen[digest]}: passing a log twice would "
-                    "narrow every interval by sqrt(2)")
+        rc = lg.rate_check
+        if rc is not None and not rc.consistent:
+            raise DataError(f"{name}: {rc.message or 'the velocity field disagrees with the positions'}")
+        first = next((o for o in logs[:j] if _same(o, lg)), None)
+        if first is not None:
+            text = (f"{name} holds the same data as {first.source or 'log'}: passing a log twice "
+                    "would narrow every interval by sqrt(2)")
             if not per_log:
                 raise DataError(text + "; pass each log once")
             warnings.append(text)
-        seen.setdefault(digest, name)
-        meta = getattr(lg, "meta_effort", None) if hasattr(lg, "meta_effort") else _meta_effort_fallback(lg)
-        why = []
-        if meta in ("torque", "current") and lg.effort_kind in ("torque", "current") and meta != lg.effort_kind:
+        why = [f"{name}: {w}" for w in lg.warnings if CONFLICT in w]
+        meta = lg.meta_effort
+        if (not any("effort" in w for w in why) and meta in ("torque", "current")
+                and lg.effort_kind in ("torque", "current") and meta != lg.effort_kind):
             why.append(f"{name}: the effort was read as {lg.effort_kind} but the log's metadata "
-                       f"says {meta}: A, B, C and N f are off by the unknown torque constant")
+                       f"says {meta}")
+        if any("effort" in w for w in why):
+            why.append("A, B, C and N f scale with the effort: with its unit wrong they are off "
+                       "by that factor (a torque constant)")
         unreliable.append(why)
     return LogCheck(warnings, unreliable)

@@ -205,13 +205,6 @@ def test_velocity_in_rpm_is_refused(tmp_path, capsys):
     assert rc == 2 and "velocity" in _one_error_line(err)
 
 
-def test_velocity_check_on_a_synthetic_log():
-    log = idf.synthetic_log(duration=2.0, seed=1, noise=idf.SensorNoise.realistic())
-    bad = dataclasses.replace(log, dphi=log.dphi * 60 / (2 * np.pi))
-    with pytest.raises(DataError, match="velocity"):
-        idf.fit(bad)
-
-
 def test_torque_override_of_a_current_log_is_unreliable(tmp_path, capsys):
     """``--effort torque`` on a log whose metadata says current: the verdict names both."""
     from mecanum_jax.logs import simulate_log
