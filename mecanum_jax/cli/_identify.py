@@ -86,7 +86,7 @@ def add_parser(sub) -> None:
         help="fit A, B, C and f (and nuisance parameters) to logs, with 95%% intervals",
         description="Fit the dynamics parameters of [HR2017] to one or more logs: closed-form "
                     "weighted least squares, then multiple-shooting simulation-error refinement; "
-                    "prints the estimates with 95%% intervals, what the log can and cannot "
+                    "prints the estimates with 95% intervals, what the log can and cannot "
                     "identify, and whether the model fits.")
     p.add_argument("logs", nargs="+", type=pathlib.Path, metavar="LOG.mcap",
                    help="MCAP files or rosbag2 bag directories")
@@ -113,7 +113,7 @@ def add_parser(sub) -> None:
     p.add_argument("--window", type=_positive("--window"), default=1.0, help="shooting window [s]")
     p.add_argument("--smoothing", type=_number_or("paper", "--smoothing"), metavar="paper|K",
                    help="friction sigmoid sharpness fitted (default: the log's, else the paper's 10)")
-    p.add_argument("--sharpness", type=_number_or("paper", "--sharpness"), dest="smoothing", action=_Deprecated,
+    p.add_argument("--sharpness", type=_number_or("paper", "--sharpness"), dest="smoothing", action=_Deprecated, metavar="paper|K",
                    new="--smoothing", help="deprecated alias of --smoothing")
     p.add_argument("--method", choices=("lm", "lbfgs", "adam"), default="lm",
                    help="optimiser of the refinement")
