@@ -19,6 +19,7 @@ import math
 import numpy as np
 
 from mecanum_jax import DataError
+from mecanum_jax.internal import E
 from mecanum_jax.logs import Log
 
 from ._params import GEOMETRY_KEYS
@@ -238,9 +239,9 @@ def make_windows(logs: list[LogData], window_s: float) -> Windows:
                    np.array(idxs), np.stack(x0s), L)
 
 
-def modal_excitation(dphi: np.ndarray, geometry: dict[str, float]) -> dict[str, float]:
-    """RMS of the modal wheel rates (e1 forward, e2 sideways, e3 rotation, e4 null mode) [rad/s]."""
-    E = np.array([[1, 1, 1, 1], [-1, 1, 1, -1], [-1, 1, -1, 1], [1, 1, -1, -1]], float) / 2.0
-    u = dphi @ E.T  # orthonormal modal coordinates
+def modal_excitation(dphi: np.ndarray) -> dict[str, float]:
+    """RMS of the modal wheel rates (e1 forward, e2 sideways, e3 rotation, e4 null mode) [rad/s],
+    in the orthonormal basis E / 2 (``mecanum_jax.internal.E``)."""
+    u = dphi @ (np.array(E) / 2.0).T
     rms = np.sqrt(np.mean(u**2, axis=0))
-    return dict(zip(("forward", "sideways", "rotation", "null", ), rms.tolist(), strict=True))
+    return dict(zip(("forward", "sideways", "rotation", "null"), rms.tolist(), strict=True))

@@ -212,8 +212,7 @@ def _fit(logs, opts: FitOptions, model, geometry, mass, fix, init):
         sharpness=sharp, hold=hold, warnings=warnings,
         unreliable=check.unreliable if opts.per_log else [sum(check.unreliable, [])],
         history=history, options=opts, elapsed=time.perf_counter() - t_start,
-        excitation=[modal_excitation(np.concatenate([d.dphi for d in gr]), gr[0].geometry)
-                    for gr in groups],
+        excitation=[modal_excitation(np.concatenate([d.dphi for d in gr])) for gr in groups],
     )
     results = build_results(run)
     return results if opts.per_log else results[0]

@@ -72,7 +72,7 @@ class _Deprecated(argparse.Action):
         self.new = new
         super().__init__(*args, **kwargs)
 
-    def __call__(self, parser, namespace, values, option_string=None):
+    def __call__(self, parser, namespace, values, option_string=None):  # noqa: ARG002
         print(f"mecanum-jax identify: {option_string} is deprecated; use {self.new}", file=sys.stderr)
         setattr(namespace, self.dest, values)
 
@@ -113,8 +113,9 @@ def add_parser(sub) -> None:
     p.add_argument("--window", type=_positive("--window"), default=1.0, help="shooting window [s]")
     p.add_argument("--smoothing", type=_number_or("paper", "--smoothing"), metavar="paper|K",
                    help="friction sigmoid sharpness fitted (default: the log's, else the paper's 10)")
-    p.add_argument("--sharpness", type=_number_or("paper", "--sharpness"), dest="smoothing", action=_Deprecated, metavar="paper|K",
-                   new="--smoothing", help="deprecated alias of --smoothing")
+    p.add_argument("--sharpness", type=_number_or("paper", "--sharpness"), dest="smoothing",
+                   action=_Deprecated, metavar="paper|K", new="--smoothing",
+                   help="deprecated alias of --smoothing")
     p.add_argument("--method", choices=("lm", "lbfgs", "adam"), default="lm",
                    help="optimiser of the refinement")
     p.add_argument("--max-iter", type=_max_iter, default=100, help="iterations of the final stage")
