@@ -58,6 +58,8 @@ def test_json_that_is_the_input_is_refused(tmp_path, capsys):
     assert rc == 2 and "also an input" in err
     rc, _, err = _cli([log, "--json", tmp_path / "missing" / "fit.json"], capsys)
     assert rc == 2 and "does not exist" in err
+    rc, _, err = _cli([log, "--plot", tmp_path / "fit.xyz"], capsys)
+    assert rc == 2 and ".png" in _one_error_line(err)
 
 
 FULL_DISK = """

@@ -23,6 +23,7 @@ from mecanum_jax.cli._options import assignments, geometry, number
 
 _FMT = argparse.ArgumentDefaultsHelpFormatter
 _FIXABLE = ("A", "B", "C", "Nf", "f", "kt")
+_FIGURES = ("png", "pdf", "svg", "jpg", "jpeg", "eps", "tif", "tiff", "webp")  # matplotlib writes these
 
 
 def _fix(text: str) -> dict[str, float]:
@@ -178,6 +179,7 @@ def _current(logs, args, fix: dict[str, float]) -> None:
 
 def _outputs(args) -> list[pathlib.Path]:
     """Check --json and --plot (and the per-log figures) before anything is read."""
+    from mecanum_jax import OptionError
     from mecanum_jax.internal import check_output
 
     inputs = list(args.logs)
@@ -187,6 +189,10 @@ def _outputs(args) -> list[pathlib.Path]:
     plots = []
     if args.plot is not None:
         check_output(args.plot, inputs, what="--plot")
+        suffix = args.plot.suffix.lstrip(".").lower()
+        if suffix and suffix not in _FIGURES:
+            raise OptionError("--plot", str(args.plot), "must end in one of " +
+                              ", ".join("." + f for f in _FIGURES) + " (or have no suffix: PNG)")
         plots = [args.plot]
         if args.per_log and len(args.logs) > 1:
             plots = [args.plot.with_name(f"{args.plot.stem}_{i}{args.plot.suffix}")
