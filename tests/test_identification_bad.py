@@ -71,20 +71,21 @@ sys.exit(main(sys.argv[1:]))
 """
 
 
-def test_full_disk_keeps_the_earlier_fit(tmp_path):
-    """Under ``ulimit -f 1`` the JSON write fails: the earlier good fit.json stays intact and
-    no temporary file is left beside it."""
-    out = tmp_path / "fit.json"
-    good = json.dumps({"kind": "fit", "params": {}, "note": "an earlier good fit"})
+@pytest.mark.parametrize("flag, name", [("--json", "fit.json"), ("--plot", "fit.png")])
+def test_full_disk_keeps_the_earlier_output(tmp_path, flag, name):
+    """Under ``ulimit -f 1`` the write fails: the earlier good file stays intact and no
+    temporary file is left beside it."""
+    out = tmp_path / name
+    good = json.dumps({"kind": "fit", "params": {}, "note": "an earlier good result"})
     out.write_text(good)
     proc = subprocess.run(
         [sys.executable, "-c", FULL_DISK, "identify", str(SAMPLE), "--no-progress", "--window",
-         "0.5", "--max-iter", "2", "--json", str(out)],
+         "0.5", "--max-iter", "2", flag, str(out)],
         capture_output=True, text=True, timeout=600)
     assert proc.returncode == 2, proc.stderr
-    assert "Traceback" not in proc.stderr and "fit.json" in proc.stderr
+    assert "Traceback" not in proc.stderr and name in proc.stderr
     assert out.read_text() == good
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["fit.json"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [name]
 
 
 # 3. numbers that make no sense ------------------------------------------------------------
