@@ -82,10 +82,9 @@ def test_full_disk_keeps_the_earlier_output(tmp_path, flag, name):
         [sys.executable, "-c", FULL_DISK, "identify", str(SAMPLE), "--no-progress", "--window",
          "0.5", "--max-iter", "2", flag, str(out)],
         capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 2, proc.stderr
-    assert "Traceback" not in proc.stderr and name in proc.stderr
-    assert out.read_text() == good
+    assert out.read_text() == good, proc.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == [name]
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr and name in proc.stderr, proc.stderr
 
 
 # 3. numbers that make no sense ------------------------------------------------------------
