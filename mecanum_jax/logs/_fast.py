@@ -106,7 +106,7 @@ def decode_joint_states(msgs: Messages, generic=None, fast: bool = True) -> list
     """Decode every JointState of one channel.
 
     Args:
-        msgs: the channel's messages (from ``_logs_mcap.scan``).
+        msgs: the channel's messages (from ``logs/_mcap.py``'s ``scan``).
         generic: ``f(payload bytes) -> decoded message`` for the messages the fast path cannot
             template (mcap-ros2-support's decoder); None raises ``ValueError`` instead.
         fast: False decodes every message with ``generic`` (for schemas that are not the
@@ -290,8 +290,3 @@ def _odometry_values(m):
         *tw.covariance]
 
 
-def decode_odometry(msgs: Messages, generic):
-    """All nav_msgs/msg/Odometry messages of a channel: ``(sec, nanosec, values (n, 85))``
-    (pose 7, pose covariance 36, twist 6, twist covariance 36) in channel order."""
-    sec, nsec, vals, _ = decode_fixed(msgs, generic, 2, 85, _odometry_values)
-    return sec, nsec, vals

@@ -81,7 +81,8 @@ def map_joints(names, path, joints=None) -> list[int]:
                                  "joints=(FL, FR, RL, RR) (CLI: --joints)")
         if len(c) > 1:
             raise LogError(path, f"several joints could be the {WHEELS[w]} wheel: "
-                                 f"{[names[i] for i in c]}; pass joints=(FL, FR, RL, RR)")
+                                 f"{[names[i] for i in c]}; pass joints=(FL, FR, RL, RR) (CLI: "
+                                 "--joints FL,FR,RL,RR)")
         cols.append(c[0])
     return cols
 
@@ -104,7 +105,7 @@ def find_channel(files: list[McapFile], topic: str | None, path, types, what: st
         if pref in found:
             return pref
     if len(found) > 1:
-        raise LogError(path, f"several {what} topics {found}; choose one with topic=")
+        raise LogError(path, f"several {what} topics {found}; choose one with topic= (CLI: --topic)")
     return found[0]
 
 
@@ -296,6 +297,8 @@ def _rows_of(log_ns, groups, wheel_names, wheels):
         k = len(wheels)
         return (np.zeros(0, np.int64),) * 3 + (np.zeros((0, k)),) * 3
     cat = [np.concatenate(c) for c in zip(*parts, strict=True)]
+    if np.all(np.diff(cat[0]) > 0):
+        return tuple(cat[1:])
     order = np.argsort(cat[0], kind="stable")
     return tuple(a[order] for a in cat[1:])
 

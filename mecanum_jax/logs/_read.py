@@ -1,7 +1,10 @@
-"""``read_log``: an MCAP file or rosbag2 bag -> :class:`~mecanum_jax.logs._log.Log`.
+"""``read_log``: an MCAP file, rosbag2 bag or ROS 1 bag -> :class:`~mecanum_jax.logs.Log`.
 
-Parse (options), load (scan and validate every file, decode the joint states), check (joints,
-signs, effort, clock), grid (uniform samples, gaps), then attach odometry and metadata.
+The stages, each visited once: parse the options (``logs/_options.py``), load (scan and
+validate every file, decode and merge the joint states), check (clock, effort, units, wraps and
+rollovers in ``logs/_units.py``, plausibility, signs, options against the metadata), grid
+(uniform samples, gaps), then attach per segment the velocity-vs-positions check and digest
+(``logs/_consistency.py``), the ground truth (``logs/_pose.py``), odometry and metadata.
 """
 
 from __future__ import annotations
@@ -111,8 +114,12 @@ def _read(path, o: ReadOptions) -> list[Log]:
     warnings += metadata_conflicts(o, metadata, raw.names)
     phi, dphi, both = wheel_kinematics(raw.phi, raw.dphi, t_ns, o, path, warnings)
     phi, dphi, tau = _implausible_to_nan(phi, dphi, tau, warnings)
-    if not np.nanmax(np.abs(dphi), initial=0.0) > 0:
+    moves = np.nanmax(np.abs(np.nan_to_num(dphi)), axis=0, initial=0.0) > 0
+    if not np.any(moves):
         warnings.append("the wheels never move (every rate is 0)")
+    elif not np.all(moves):
+        warnings.append(f"wheel(s) {[int(i) + 1 for i in np.nonzero(~moves)[0]]} never turn "
+                        "(their rate is 0 throughout): a dead encoder or a wrong joint?")
     _check_signs(phi, dphi, t_ns, warnings)
     t = (t_ns - t_ns[0]) * 1e-9
     values = {"phi": phi, "dphi": dphi}
