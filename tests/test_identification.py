@@ -1,4 +1,4 @@
-"""Acceptance tests of issue 4: fits of simulated logs recover the parameters they were made with.
+"""Acceptance tests of identification: fits of simulated logs recover the parameters they were made with.
 
 Each log is simulated here with ``identification.synthetic_log`` (RK4 at 1 ms, effort held at
 the 200 Hz log rate) from known parameters and fitted; every check compares with those
@@ -16,10 +16,10 @@ import mecanum_jax as mj
 
 DURATION = 20.0  # s: 20 one-second windows (the cluster-robust covariance wants >= 3 x 4);
 # the shipped sample logs are 20 s too, so the CLI tests reuse the compiled fits
-NOISE_FREE_RTOL = 1e-4  # issue 4: noise-free log, from 3x off
-NOISY_RTOL = 0.02  # issue 4: realistic sensor noise
-COMBO_RTOL = 0.01  # issue 4: 2A+C, 4B+C, N f of a rolling log; torque constant with mass known
-AC_RTOL = 0.10  # issue 4: A and C of a rolling log mixing translation and rotation
+NOISE_FREE_RTOL = 1e-4  # acceptance target: noise-free log, from 3x off
+NOISY_RTOL = 0.02  # acceptance target: realistic sensor noise
+COMBO_RTOL = 0.01  # acceptance target: 2A+C, 4B+C, N f of a rolling log; torque constant with mass known
+AC_RTOL = 0.10  # acceptance target: A and C of a rolling log mixing translation and rotation
 
 
 def _rel(a, b):
@@ -59,7 +59,7 @@ def test_noise_free_paper_from_3x_off(capsys):
     init = {"A": 3 * t["A"], "B": 3 * t["B"], "C": 3 * t["C"], "Nf": 3 * t["Nf"]}
     r = idf.fit(log, init=init, initial="given", progress=True)
     err = capsys.readouterr().err
-    assert "stage 3/3 sharpness 10" in err and "loss" in err  # the progress line
+    assert "stage 3/3 smoothing 10" in err and "loss" in err  # the progress line
     for k in ("A", "B", "C", "f"):
         assert _rel(r.params[k].value, t[k]) < NOISE_FREE_RTOL, (k, r.params[k].value, t[k])
         assert r.params[k].identified
@@ -129,7 +129,7 @@ def test_current_with_mass_known():
 def test_json_layout(noisy_paper_fit):
     _, r = noisy_paper_fit
     d = json.loads(r.to_json())
-    assert list(d) == ["model", "geometry", "units", "params", "combinations", "covariance",
+    assert list(d) == ["kind", "model", "geometry", "units", "params", "combinations", "covariance",
                        "fit", "warnings"]
     assert set(d["params"]) == {"A", "B", "C", "f"}
     assert set(d["combinations"]) == {"2A+C", "4B+C", "Nf"}
