@@ -69,7 +69,7 @@ def test_simulate_with_physical_toml_and_identify_json(tmp_path):
 @pytest.mark.parametrize("content, match", [
     ("A = 1e-3\n", "missing parameter"),
     ("A = 'x'\nB = 1\nC = 1\nf = 0\n", "not a number"),
-    ("A = -1e-3\nB = 1e-4\nC = 1e-4\nf = 0\n", "A must be positive"),
+    ("A = -1e-3\nB = 1e-4\nC = 1e-4\nf = 0\n", "A = -0.001: must be finite and > 0"),
     ("A = [\n", "not a valid parameter file"),
 ])
 def test_bad_params_file(tmp_path, capsys, content, match):

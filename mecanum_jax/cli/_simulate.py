@@ -14,18 +14,20 @@ import math
 import pathlib
 import tomllib
 
+import mecanum_jax as mj
 from mecanum_jax import OutputError
 from mecanum_jax.cli._options import geometry
 from mecanum_jax.cli._read_flags import joint_names as _names
 from mecanum_jax.internal import check_int, check_output, check_positive, check_range
 
 _FMT = argparse.ArgumentDefaultsHelpFormatter
-_LUMPED = ("A", "B", "C", "f", "R", "r", "sx", "sy", "g")
-_PHYSICAL = ("m_p", "m_k", "I_k", "I_pzp", "I_kzp", "f", "R", "r", "sx", "sy", "g")
+_LUMPED = tuple(f.name for f in dataclasses.fields(mj.ModelParams))
+_PHYSICAL = tuple(f.name for f in dataclasses.fields(mj.PhysicalParams))
+_OPTIONAL = ("b",)  # viscous friction: zero unless the file gives it
 MAX_SEED = 2**32 - 1  # jax.random.key and numpy's generators take it in float32 and float64
 
 
-class ParamsFileError(ValueError):
+class ParamsFileError(mj.MecanumError, ValueError):
     """A parameter file that cannot be used (names the file and the problem)."""
 
 
@@ -119,7 +121,8 @@ def load_params(path: pathlib.Path):
                 raise ParamsFileError(f"{path}: parameter {k} is not a number: {src[k]!r}") from e
         else:
             fields[k] = getattr(paper, k)
-            defaulted.append(k)
+            if k not in _OPTIONAL:
+                defaulted.append(k)
     needed = ("A", "B", "C", "f") if not physical else ("m_p", "m_k", "I_k", "I_pzp", "I_kzp", "f")
     missing = [k for k in needed if k in defaulted]
     if missing:

@@ -69,7 +69,7 @@ def excitation_torque(name: str, p, t, *, seed: int = 0, amplitude: float | None
         base = (a * np.sin(2 * math.pi * tn / 8.0)[:, None] * fwd
                 + 0.75 * a * np.sin(2 * math.pi * tn / 5.0 + 1.0)[:, None] * rot)
         return base + np.asarray(jax.vmap(sig)(t)), state0
-    raise ValueError(f"excitation must be one of {EXCITATIONS}, got {name!r}")
+    raise OptionError("excitation", name, "must be one of " + ", ".join(EXCITATIONS))
 
 
 def simulate_log(

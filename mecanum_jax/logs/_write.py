@@ -196,7 +196,7 @@ def write_log(
                       dataclasses.replace(o, seed=o.seed + i))
         return paths
     if t.ndim != 1 or len(t) < 2:
-        raise ValueError(f"traj.t must have shape (T,) with T >= 2, got {t.shape}")
+        raise OptionError("traj.t", f"<array of shape {t.shape}>", "must have shape (T,) with T >= 2")
     check_output(path)
     sensor = o.sensor or Sensor()
     tr = _as_numpy(traj)
