@@ -18,7 +18,8 @@ n = int(sys.argv[1]) if len(sys.argv) > 1 else 2000
 out = sys.argv[2] if len(sys.argv) > 2 else None
 sampler = mc.parse_spread("A=10%,B=10%,C=10%,f=30%", mj.ModelParams.paper())
 for feedback in (True, False):
-    res = mc.run_study(n, sampler, duration=10.0, dt=1e-3, feedback=feedback, dtype=jnp.float32,
+    controller = mc.ComputedTorque(None, mc.Line(), feedback=feedback)  # None: the nominal model
+    res = mc.run_study(n, sampler, duration=10.0, dt=1e-3, controller=controller, dtype=jnp.float32,
                        chunk_size=1000, out=None if out is None else f"{out}/fb{int(feedback)}")
     q50, err = res.summary["final_position_error"]["q50"]
     q95, _ = res.summary["final_position_error"]["q95"]

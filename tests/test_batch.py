@@ -2,6 +2,7 @@
 
 import dataclasses
 import os
+import re
 import subprocess
 import sys
 import textwrap
@@ -48,7 +49,7 @@ def test_rollout_equals_vmap_simulate(key, model, fast_trig):
     summaries = (mc.PEAK_TORQUE, mc.position_error(ref, "dev", "max"),
                  mc.position_error(ref, "mean_dev", "mean"), mc.position_error(ref, "end", "final"))
     r = mc.rollout(pb, s0, _tau, DT, N, model=model, tau_args=ms, summaries=summaries,
-                   n_paths=3, path_every=20, fast_trig=fast_trig)
+                   save=mc.SavePaths(3, 20), execution=mc.Execution(fast_trig=fast_trig))
     tr = _vmap_simulate(pb, s0, ms, model)
     # the same arithmetic in another layout: XLA may fuse and contract it differently, so a few
     # ulps (1e-15 relative) are allowed even with libm's sin/cos; the polynomial sincos differs
@@ -77,7 +78,8 @@ def test_heun_and_batched_state0_and_constant_torque():
     tau = jnp.array([0.05, -0.02, 0.01, 0.03])
     tr = jax.vmap(lambda s: mj.simulate(p, s, tau, DT, N, integrator="heun"))(s0)
     for tile in (None, 4):  # also in cache blocks of 4 robots (2 tiles, 2 padded robots)
-        r = mc.rollout(p, s0, tau, DT, N, integrator="heun", tile=tile, n_paths=5, path_every=50)
+        r = mc.rollout(p, s0, tau, DT, N, integrator="heun", execution=mc.Execution(tile=tile),
+                       save=mc.SavePaths(5, 50))
         np.testing.assert_allclose(r.final.dphi, tr.dphi[:, -1], rtol=1e-12)
         np.testing.assert_allclose(r.final.x_S, tr.x_S[:, -1], rtol=1e-12)
         np.testing.assert_allclose(r.paths[:, :, 0], tr.x_S[:5, ::50].T, rtol=1e-12)
@@ -114,14 +116,67 @@ def test_bad_inputs():
     s0 = mj.State.zeros()
     with pytest.raises(ValueError, match="n_robots"):
         mc.rollout(p, s0, jnp.zeros(4), DT, 10)
-    with pytest.raises(ValueError, match="tau must be"):
+    with pytest.raises(mj.OptionError, match="tau = .*must be a callable"):
         mc.rollout(p, s0, jnp.zeros(3), DT, 10, n_robots=2)
-    with pytest.raises(ValueError, match="path_every"):
-        mc.rollout(p, s0, jnp.zeros(4), DT, 10, n_robots=2, n_paths=1, path_every=3)
+    with pytest.raises(ValueError, match="save.every"):
+        mc.rollout(p, s0, jnp.zeros(4), DT, 10, n_robots=2, save=mc.SavePaths(1, 3))
     with pytest.raises(ValueError, match="model"):
         mc.rollout(p, s0, jnp.zeros(4), DT, 10, n_robots=2, model="slip")
     with pytest.raises(ValueError, match="reduce"):
         mc.Summary("x", lambda t, y, tau: y.x_S, "median")
+
+
+@pytest.mark.parametrize("kw, msg", [
+    (dict(dt=0.0), "dt = 0.0: must be finite and > 0"),
+    (dict(dt=float("nan")), "dt = nan"),
+    (dict(n_steps=2.5), "n_steps = 2.5: must be a whole number"),
+    (dict(n_steps=0), "n_steps = 0: must be an integer >= 1"),
+    (dict(max_wheel_rate=-1.0), "max_wheel_rate = -1.0"),
+    (dict(execution=mc.Execution(tile=0)), "execution.tile = 0"),
+    (dict(save=mc.SavePaths(n=-1)), "save.n = -1"),
+])
+def test_concrete_arguments_are_checked_before_tracing(kw, msg):
+    # each of these ran (or crashed inside XLA) on the code before the API checks
+    p, s0 = mj.ModelParams.paper(), mj.State.zeros()
+    args = dict(dt=DT, n_steps=10) | kw
+    with pytest.raises(mj.OptionError, match=re.escape(msg)):
+        mc.rollout(p, s0, jnp.zeros(4), args.pop("dt"), args.pop("n_steps"), n_robots=2, **args)
+
+
+def test_old_keywords_warn_and_give_the_same_result():
+    p, s0 = mj.ModelParams.paper(), mj.State.zeros()
+    tau = jnp.asarray(np.linspace(-0.1, 0.1, 12).reshape(3, 4))
+    new = mc.rollout(p, s0, tau, DT, 40, n_robots=3, save=mc.SavePaths(2, 10))
+    with pytest.warns(DeprecationWarning, match=r"rollout\(n_paths=..., path_every=..., tile=...\) is deprecated"):
+        old = mc.rollout(p, s0, tau, DT, 40, n_robots=3, n_paths=2, path_every=10, tile=-1)
+    np.testing.assert_array_equal(old.paths, new.paths)
+    np.testing.assert_array_equal(old.final.x_S, new.final.x_S)
+    with pytest.raises(TypeError, match="unexpected keyword argument 'n_path'"):
+        mc.rollout(p, s0, tau, DT, 40, n_robots=3, n_path=2)
+
+
+@pytest.mark.parametrize("model", ["paper", "rolling"])
+@pytest.mark.parametrize("ref", [mc.Line(t_r=0.05, t_h=0.15), mc.FigureEight(size=0.5, turn=0.5, t_r=0.05, t_h=0.15)])
+def test_closed_loop_rollout_equals_vmap_simulate(key, model, ref):
+    # the controller's time-only part (the reference and its two derivatives) is tabulated
+    # once per stage time in rollout and evaluated at every stage in simulate
+    b, n = 6, 200
+    p = mj.ModelParams.paper()
+    pb = p.replace(A=p.A * (1 + 0.2 * jax.random.uniform(key, (b,), minval=-1.0)),
+                   f=p.f * jnp.linspace(0.5, 1.5, b))
+    ctrl = mc.ComputedTorque(p, ref, kp=5.0, kd=50.0, tau_max=0.3, model=model)
+    s0 = mc.reference_state(p, ref)
+    r = mc.rollout(pb, s0, ctrl, DT, n, model=model, summaries=(mc.PEAK_TORQUE,),
+                   execution=mc.Execution(fast_trig=False))
+    axes = jax.tree.map(lambda x: 0 if jnp.ndim(x) else None, pb)
+    sim = jax.jit(jax.vmap(lambda q: mj.simulate(q, s0, ctrl, DT, n, model=model), (axes,)))(pb)
+    for name in ("x_S", "y_S", "beta", "dphi", "phi"):
+        a, e = np.asarray(getattr(r.final, name)), np.asarray(getattr(sim, name))[:, -1]
+        ulps = 4 * np.finfo(float).eps * max(1.0, float(np.max(np.abs(e))))  # a few ulps of the scale
+        np.testing.assert_allclose(a, e, rtol=0, atol=ulps, err_msg=name)
+    # the torque is a small difference of larger terms (feed-forward, PD, friction): 1e-14
+    np.testing.assert_allclose(r.summaries["peak_torque"], np.max(np.abs(sim.tau), axis=(1, 2)),
+                               rtol=2e-14)
 
 
 @jax.tree_util.register_dataclass
@@ -173,10 +228,11 @@ SHARDED = textwrap.dedent("""
     pb = p.replace(A=p.A * (1 + 0.1 * jnp.linspace(-1, 1, B)))
     ms = jax.vmap(lambda k: mj.multisine(k, amplitude=0.2))(jax.random.split(jax.random.key(0), B))
     tau = lambda t, y, m: m(t)
-    kw = dict(tau_args=ms, summaries=(mc.PEAK_TORQUE,), n_paths=3, path_every=10, model="rolling")
-    a = mc.rollout(pb, mj.State.zeros(), tau, 1e-3, 100, shard=True, **kw)
-    b = mc.rollout(pb, mj.State.zeros(), tau, 1e-3, 100, shard=False, **kw)
-    c = mc.rollout(pb, mj.State.zeros(), tau, 1e-3, 100, shard=True, tile=2, **kw)  # + tiles
+    kw = dict(tau_args=ms, summaries=(mc.PEAK_TORQUE,), save=mc.SavePaths(3, 10), model="rolling")
+    a = mc.rollout(pb, mj.State.zeros(), tau, 1e-3, 100, execution=mc.Execution(shard=True), **kw)
+    b = mc.rollout(pb, mj.State.zeros(), tau, 1e-3, 100, execution=mc.Execution(shard=False), **kw)
+    c = mc.rollout(pb, mj.State.zeros(), tau, 1e-3, 100, execution=mc.Execution(shard=True, tile=2),
+                   **kw)  # + tiles
     for x, y, z in zip(jax.tree.leaves(a), jax.tree.leaves(b), jax.tree.leaves(c)):
         np.testing.assert_allclose(x, y, rtol=1e-13, atol=1e-16)
         np.testing.assert_allclose(z, y, rtol=1e-13, atol=1e-16)
@@ -206,7 +262,7 @@ NO_VECTOR_DIVISION = textwrap.dedent("""
     for model in ("paper", "rolling"):
         for dtype in (jnp.float32, jnp.float64):
             mc.rollout(p.astype(dtype), mj.State.zeros(dtype), jnp.full(4, 0.05, dtype), 1e-3, 5,
-                       n_robots=1000, model=model, shard=True, tile=128)
+                       n_robots=1000, model=model, execution=mc.Execution(shard=True, tile=128))
     vector_div = re.compile(r"= f(16|32|64)\\[\\d[^\\]]*\\]\\S* divide\\(")
     dumps = glob.glob(os.path.join(os.environ["MJ_DUMP"], "*_rollout_impl*after_optimizations.txt"))
     assert len(dumps) == 4, dumps
@@ -246,7 +302,7 @@ DISTRIBUTED = textwrap.dedent("""
     p = mj.ModelParams.paper()
     pb = p.replace(A=p.A * (1 + 0.1 * jnp.linspace(-1, 1, B)))
     tau = jnp.asarray(np.linspace(-0.1, 0.1, 4 * B).reshape(B, 4))
-    r = mc.rollout(pb, mj.State.zeros(), tau, 1e-3, 50, model="rolling", n_paths=3, path_every=10,
+    r = mc.rollout(pb, mj.State.zeros(), tau, 1e-3, 50, model="rolling", save=mc.SavePaths(3, 10),
                    summaries=(mc.PEAK_TORQUE,))
     x = np.asarray(r.final.x_S)  # every process holds the whole result
     assert x.shape == (B,) and r.paths.shape == (6, 3, 3)
@@ -277,8 +333,8 @@ def test_two_processes_with_jax_distributed(tmp_path):
     p = mj.ModelParams.paper()
     pb = p.replace(A=p.A * (1 + 0.1 * jnp.linspace(-1, 1, B)))
     tau = jnp.asarray(np.linspace(-0.1, 0.1, 4 * B).reshape(B, 4))
-    r = mc.rollout(pb, mj.State.zeros(), tau, 1e-3, 50, model="rolling", n_paths=3, path_every=10,
-                   summaries=(mc.PEAK_TORQUE,), shard=False)
+    r = mc.rollout(pb, mj.State.zeros(), tau, 1e-3, 50, model="rolling", save=mc.SavePaths(3, 10),
+                   summaries=(mc.PEAK_TORQUE,), execution=mc.Execution(shard=False))
     ref = np.concatenate([np.asarray(r.final.x_S), np.asarray(r.final.dphi).ravel(),
                           np.asarray(r.paths).ravel(), r.summaries["peak_torque"]])
     for i in range(2):

@@ -115,8 +115,8 @@ def test_quantiles_and_bootstrap_errors():
 
 
 def test_chunking_does_not_change_any_robot(tmp_path):
-    a = mc.run_study(10, _spread(), chunk_size=5, n_paths=6, **SHORT)
-    b = mc.run_study(10, _spread(), chunk_size=4, n_paths=6, **SHORT)
+    a = mc.run_study(10, _spread(), chunk_size=5, save=mc.SavePaths(6), **SHORT)
+    b = mc.run_study(10, _spread(), chunk_size=4, save=mc.SavePaths(6), **SHORT)
     for k in a.robots:
         np.testing.assert_array_equal(a.robots[k], b.robots[k], err_msg=k)
     np.testing.assert_array_equal(a.robots["robot"], np.arange(10))
@@ -153,7 +153,7 @@ def test_interrupted_study_resumes(tmp_path, monkeypatch):
 
 
 def test_statuses_limit_invalid_diverged(tmp_path):
-    r = mc.run_study(5, _spread(), tau_max=1e-3, **SHORT)
+    r = mc.run_study(5, _spread(), controller=mc.ComputedTorque(None, None, tau_max=1e-3), **SHORT)
     assert np.all(r.robots["status"] == mc.LIMIT)
     assert np.all(r.robots["peak_torque"] <= 1e-3 * (1 + 1e-6))
     wide = mc.FitSampler.from_json(_fit(tmp_path, np.diag([1e-6, 1e-12, 1e-12, 1e-10])))
@@ -162,7 +162,7 @@ def test_statuses_limit_invalid_diverged(tmp_path):
     assert bad.any() and np.all(r.robots["status"][bad] == mc.INVALID)
     assert np.all(r.robots["status"][~bad] == mc.OK)
     assert r.summary["path_deviation"]["n"] == int((~bad).sum())
-    r = mc.run_study(5, _spread(), max_wheel_rate=1.0, **SHORT)
+    r = mc.run_study(5, _spread(), plant=mc.Plant(max_wheel_rate=1.0), **SHORT)
     assert np.all(r.robots["status"] == mc.DIVERGED)
 
 
@@ -175,7 +175,7 @@ def test_user_controller_and_outcome():
     speed = mc.Summary("final_speed", lambda t, y, tau: jnp.hypot(y.x_S, y.y_S), "final")
     r = mc.run_study(5, _spread(), controller=controller, outcomes=(speed, mc.PEAK_TORQUE),
                      **SHORT)
-    assert set(r.summary) == {"final_speed", "peak_torque", "peak_wheel_rate", "status_counts"}
+    assert set(r.summary) == {"final_speed", "peak_torque", "peak_wheel_rate", "status_counts", "excluded"}
     assert len(np.unique(r.robots["peak_torque"])) == 5
 
 
@@ -201,12 +201,12 @@ def test_cli_smoke(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("argv, msg", [
-    (["--robots", "0"], "--robots must be >= 1"),
+    (["--robots", "0"], "--robots = 0: must be an integer >= 1"),
     (["--spread", "A=5%,Q=1%"], "unknown parameter 'Q'"),
     (["--from-fit", "/nonexistent/fit.json"], "no such file"),
-    (["--dt", "-1"], "--dt must be positive"),
+    (["--dt", "-1"], "--dt = -1.0: must be finite and > 0"),
     (["--duration", "1e-5"], "at least one step"),
-    (["--cpu-devices", "0"], "--cpu-devices must be >= 1"),
+    (["--cpu-devices", "0"], "--cpu-devices = 0: must be an integer >= 1"),
 ])
 def test_cli_bad_input_messages(tmp_path, capsys, argv, msg):
     rc = main(["montecarlo", "--out", str(tmp_path / "x"), *argv])

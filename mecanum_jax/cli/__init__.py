@@ -12,6 +12,8 @@ import importlib
 import sys
 from collections.abc import Sequence
 
+from ._cache import use_cache
+
 # subcommand modules, imported lazily so `mecanum-jax paper` does not import mcap or optax
 SUBCOMMANDS = {
     "paper": "mecanum_jax.cli._paper",
@@ -30,6 +32,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    argv = use_cache(parser, argv)  # the persistent compilation cache (_cache.py)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     wanted = next((a for a in argv if not a.startswith("-")), None)
     loaded = set()

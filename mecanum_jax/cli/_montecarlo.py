@@ -8,6 +8,7 @@ Example::
 writes ``mc/robots.npz`` (per-robot parameters, outcomes, status), ``mc/paths.npz``,
 ``mc/summary.json`` (quantiles with bootstrap errors), ``mc/chunks/`` (resumable) and, with
 matplotlib installed, ``mc/histograms.png`` and ``mc/paths.png``; prints a summary table.
+Every file is written atomically; the output folder is checked before anything is computed.
 """
 
 from __future__ import annotations
@@ -16,9 +17,11 @@ import argparse
 import math
 import os
 import sys
+import warnings
 
 _CONTROLLERS = ("computed-torque", "feedforward")
 _PATHS = ("line", "circle", "eight")
+_SPREAD = "A=5%,B=10%,C=10%,f=30%"
 
 
 def add_parser(sub) -> None:
@@ -34,10 +37,10 @@ def add_parser(sub) -> None:
     p.add_argument("--robots", type=int, default=10_000, help="number of robots")
     p.add_argument("--duration", type=float, default=10.0, help="simulated time [s]")
     p.add_argument("--dt", type=float, default=1e-3, help="RK4 step [s]")
-    p.add_argument("--spread", default="A=5%,B=10%,C=10%,f=30%",
-                   help="relative standard deviations of log-normal draws, NAME=PCT%%,...")
+    p.add_argument("--spread", default=None,
+                   help=f"relative standard deviations of log-normal draws, NAME=PCT%%,... (default {_SPREAD})")
     p.add_argument("--from-fit", metavar="FIT.json", default=None,
-                   help="draw from an `identify` fit and its covariance instead of --spread")
+                   help="draw from an `identify` fit and its covariance instead of --spread (not both)")
     p.add_argument("--controller", choices=_CONTROLLERS, default="computed-torque",
                    help="closed loop, or open-loop feed-forward torques of the nominal model")
     p.add_argument("--plant-model", choices=("paper", "rolling"), default="paper")
@@ -46,15 +49,19 @@ def add_parser(sub) -> None:
                    help="reference: the Section 5 line, a circle or a figure eight")
     p.add_argument("--turn", type=float, default=0.0,
                    help="platform turn per radian of path (circle, eight)")
-    p.add_argument("--size", type=float, default=1.0, help="radius / size of circle or eight [m]")
-    p.add_argument("--tau-max", type=float, default=math.inf, help="motor torque limit [N m]")
-    p.add_argument("--kp", type=float, default=5.0, help="pose-error gain [1/s]")
-    p.add_argument("--kd", type=float, default=50.0, help="wheel-rate error gain [1/s]")
+    p.add_argument("--size", type=float, default=1.0,
+                   help="radius / size of circle or eight [m]")
+    p.add_argument("--tau-max", type=float, default=math.inf,
+                   help="motor torque limit [N m] (inf: none)")
+    p.add_argument("--kp", type=float, default=5.0,
+                   help="pose-error gain [1/s]")
+    p.add_argument("--kd", type=float, default=50.0,
+                   help="wheel-rate error gain [1/s]")
     p.add_argument("--precision", choices=("float32", "float64"), default="float32")
     p.add_argument("--cpu-devices", type=int, default=None,
                    help="on CPU, split the host into this many JAX devices (default: one per core, "
                         "unless XLA_FLAGS sets --xla_force_host_platform_device_count)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="0 .. 2**32 - 1")
     p.add_argument("--chunk-size", type=int, default=10_000, help="robots per chunk")
     p.add_argument("--n-paths", type=int, default=50, help="robots whose paths are kept")
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
@@ -64,22 +71,32 @@ def add_parser(sub) -> None:
 
 
 def _check(args) -> None:
-    if args.robots < 1:
-        raise ValueError(f"--robots must be >= 1, got {args.robots}")
-    if not (args.dt > 0 and math.isfinite(args.dt)):
-        raise ValueError(f"--dt must be positive, got {args.dt}")
-    if not (args.duration >= args.dt and math.isfinite(args.duration)):
-        raise ValueError(f"--duration must be at least one step (--dt {args.dt}), got {args.duration}")
-    if args.chunk_size < 1:
-        raise ValueError(f"--chunk-size must be >= 1, got {args.chunk_size}")
-    if not args.tau_max > 0:
-        raise ValueError(f"--tau-max must be positive, got {args.tau_max}")
-    if args.from_fit is not None and not os.path.isfile(args.from_fit):
-        raise ValueError(f"--from-fit {args.from_fit}: no such file")
-    if args.size <= 0:
-        raise ValueError(f"--size must be positive, got {args.size}")
-    if args.cpu_devices is not None and args.cpu_devices < 1:
-        raise ValueError(f"--cpu-devices must be >= 1, got {args.cpu_devices}")
+    """The options argparse cannot check alone, and the outputs, before anything is computed."""
+    from mecanum_jax import OptionError
+    from mecanum_jax.internal import check_int, check_output, check_positive, check_range
+
+    for name in ("duration", "dt", "size"):
+        check_positive(f"--{name}", getattr(args, name))
+    check_range("--turn", args.turn)
+    check_range("--kp", args.kp, 0.0)
+    check_range("--kd", args.kd, 0.0)
+    if not args.tau_max > 0:  # inf: no limit
+        raise OptionError("--tau-max", args.tau_max, "must be > 0 (inf: no limit)")
+    check_int("--robots", args.robots, 1)
+    check_int("--chunk-size", args.chunk_size, 1)
+    check_int("--n-paths", args.n_paths, 0)
+    check_int("--seed", args.seed, 0, 2**32 - 1)
+    if args.cpu_devices is not None:
+        check_int("--cpu-devices", args.cpu_devices, 1)
+    if args.duration < args.dt:
+        raise OptionError("--duration", args.duration, f"must be at least one step (--dt {args.dt})")
+    if args.from_fit is not None:
+        if args.spread is not None:
+            raise OptionError("--spread", args.spread, "cannot be combined with --from-fit, which draws "
+                              "from the fit's covariance: drop one of them")
+        if not os.path.isfile(args.from_fit):
+            raise OptionError("--from-fit", args.from_fit, "no such file")
+    check_output(args.out, inputs=[args.from_fit] if args.from_fit else [], what="--out", directory=True)
 
 
 def _cpu_devices(n: int | None) -> None:
@@ -112,13 +129,22 @@ def run(args) -> int:
     import jax.numpy as jnp
 
     from mecanum_jax import ModelParams
-    from mecanum_jax.montecarlo import REFERENCES, FitSampler, parse_spread, run_study
+    from mecanum_jax.montecarlo import (
+        REFERENCES,
+        ComputedTorque,
+        FitSampler,
+        Plant,
+        SavePaths,
+        StudyWarning,
+        parse_spread,
+        run_study,
+    )
 
     nominal = ModelParams.paper()
     if args.from_fit:
         sampler = FitSampler.from_json(args.from_fit, nominal)
     else:
-        sampler = parse_spread(args.spread, nominal)
+        sampler = parse_spread(_SPREAD if args.spread is None else args.spread, nominal)
     cls = REFERENCES[args.path]
     if args.path == "line":
         reference = cls()
@@ -127,13 +153,17 @@ def run(args) -> int:
     else:
         reference = cls(size=args.size, turn=args.turn)
     dtype = jnp.float64 if args.precision == "float64" else jnp.float32
-    res = run_study(
-        args.robots, sampler, duration=args.duration, dt=args.dt, seed=args.seed,
-        reference=reference, plant_model=args.plant_model, controller_model=args.controller_model,
-        feedback=args.controller == "computed-torque", tau_max=args.tau_max, kp=args.kp,
-        kd=args.kd, dtype=dtype, chunk_size=args.chunk_size, n_paths=args.n_paths, out=args.out,
-        progress=False if args.no_progress else None,
-    )
+    controller = ComputedTorque(None, reference, kp=args.kp, kd=args.kd, tau_max=args.tau_max,
+                                model=args.controller_model, feedback=args.controller == "computed-torque")
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", StudyWarning)
+        warnings.showwarning = _one_line
+        res = run_study(
+            args.robots, sampler, duration=args.duration, dt=args.dt, seed=args.seed,
+            reference=reference, controller=controller, plant=Plant(model=args.plant_model),
+            dtype=dtype, chunk_size=args.chunk_size, save=SavePaths(n=args.n_paths), out=args.out,
+            progress=False if args.no_progress else None,
+        )
     print(f"{args.robots} robots, {args.duration} s at dt={args.dt} s ({args.precision}), "
           f"plant {args.plant_model}, controller {args.controller} ({args.controller_model} model), "
           f"path {args.path}, devices: {len(jax.devices())} x {jax.devices()[0].platform}")
@@ -153,51 +183,72 @@ _UNITS = {"path_deviation": "m", "final_position_error": "m", "final_heading_err
           "heading_deviation": "rad", "peak_torque": "N m", "peak_wheel_rate": "rad/s"}
 
 
+def _one_line(message, category, filename, lineno, file=None, line=None):
+    print(f"mecanum-jax montecarlo: warning: {message}", file=sys.stderr)
+
+
 def format_table(summary: dict) -> str:
-    """Quantiles (with bootstrap standard errors) of each outcome, one row per outcome."""
-    head = f"{'outcome':<26}{'n':>8}{'mean':>11}" + "".join(
+    """Quantiles (with bootstrap standard errors) of each outcome, one row per outcome, the
+    number of robots per status in each row, and under the table which robots were left out.
+    A study with no robot to summarise gives one line instead."""
+    from mecanum_jax.montecarlo import no_valid_robot
+
+    counts = ", ".join(f"{k}: {v}" for k, v in summary["status_counts"].items())
+    empty = no_valid_robot(summary)
+    if empty:
+        return empty
+    rows = [n for n in summary if n not in ("status_counts", "excluded")]
+    statuses = sorted({k for n in rows for k in summary[n].get("n_by_status", {})})
+    head = f"{'outcome':<26}{'n':>8}" + "".join(f"{k:>13}" for k in statuses) + f"{'mean':>11}" + "".join(
         f"{q:>22}" for q in ("q05", "q50", "q95", "q99"))
     lines = [head]
-    for name, s in summary.items():
-        if name == "status_counts":
-            continue
+    for name in rows:
+        s = summary[name]
         label = f"{name} [{_UNITS.get(name, '-')}]"
-        row = f"{label:<26}{s['n']:>8}{s['mean']:>11.3e}"
+        row = f"{label:<26}{s['n']:>8}" + "".join(f"{s['n_by_status'].get(k, 0):>13}" for k in statuses)
+        row += f"{s['mean']:>11.3e}"
         for q in ("q05", "q50", "q95", "q99"):
             v, e = s[q]
             row += f"{f'{v:.3e} +- {e:.1e}':>22}"
         lines.append(row)
-    counts = ", ".join(f"{k}: {v}" for k, v in summary["status_counts"].items())
     lines.append(f"status: {counts}")
+    excluded = summary.get("excluded") or {}
+    if excluded:
+        lines.append("left out of the statistics: " + ", ".join(f"{k}: {v}" for k, v in excluded.items())
+                     + " (a diverged or invalid draw has no meaningful outcome)")
+    else:
+        lines.append("statistics over every robot (a status is a flag: torque-limited robots are counted)")
     return "\n".join(lines)
 
 
 def plot_study(res, out: str) -> list[str]:
-    """Histograms of the outcomes and a spaghetti plot of the saved paths; returns the files."""
+    """Histograms of the outcomes and a spaghetti plot of the saved paths; returns the files
+    (written atomically)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import numpy as np
 
-    from mecanum_jax.montecarlo import OK
+    from mecanum_jax.internal import atomic_write
+    from mecanum_jax.montecarlo import DIVERGED, INVALID
 
-    names = [n for n in res.summary if n != "status_counts"]
-    ok = res.robots["status"] == OK
+    names = [n for n in res.summary if n not in ("status_counts", "excluded")]
+    used = ~np.isin(res.robots["status"], (DIVERGED, INVALID))
     cols = 3
-    rows = -(-len(names) // cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(4 * cols, 3 * rows), squeeze=False)
+    fig, axes = plt.subplots(math.ceil(len(names) / cols), cols, figsize=(4 * cols, 3 * math.ceil(len(names) / cols)),
+                             squeeze=False)
     for ax, name in zip(axes.ravel(), names, strict=False):
-        x = res.robots[name][ok]
-        x = x[np.isfinite(x)]
-        ax.hist(x, bins=60)
+        x = res.robots[name][used]
+        ax.hist(x[np.isfinite(x)], bins=60)
         ax.set_title(f"{name} [{_UNITS.get(name, '-')}]", fontsize=9)
         ax.xaxis.set_major_locator(plt.MaxNLocator(5))  # narrow spreads: keep tick labels apart
     for ax in axes.ravel()[len(names):]:
         ax.axis("off")
     fig.tight_layout()
     files = [os.path.join(out, "histograms.png")]
-    fig.savefig(files[0], dpi=110)
+    with atomic_write(files[0]) as fh:
+        fig.savefig(fh, format="png", dpi=110)
     plt.close(fig)
     if res.paths.size:
         fig, ax = plt.subplots(figsize=(6, 5))
@@ -208,6 +259,7 @@ def plot_study(res, out: str) -> list[str]:
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_title(f"paths of {res.paths.shape[1]} robots")
         files.append(os.path.join(out, "paths.png"))
-        fig.savefig(files[1], dpi=110)
+        with atomic_write(files[1]) as fh:
+            fig.savefig(fh, format="png", dpi=110)
         plt.close(fig)
     return files

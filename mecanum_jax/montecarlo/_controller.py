@@ -1,15 +1,4 @@
-"""Closed-loop tracking: reference paths and a computed-torque controller from (3.28).
-
-References (pytrees; numbers are traced leaves), each a smooth function of time giving the world
-pose ``[x_S, y_S, beta]``, its velocity and acceleration (exact, by forward-mode AD), with the
-distance along the path following the speed profile (4.1) of [HR2017] so the robot starts and
-stops smoothly:
-
-* :class:`Line`: the Section 5 path, a straight line at angle ``alpha``, constant ``beta``;
-* :class:`Circle`: a circle through the origin; ``turn`` turns the platform with the path
-  (``beta = beta0 + turn * angle travelled``), which is where the rolling model and the printed
-  model differ (they agree while the platform does not rotate);
-* :class:`FigureEight`: a lemniscate of Gerono ``x = a sin u``, ``y = (a/2) sin 2u``.
+"""A computed-torque tracking controller from the inverse dynamics (3.28) of [HR2017].
 
 :class:`ComputedTorque` is the use the paper's inverse dynamics was written for:
 
@@ -24,117 +13,40 @@ stops smoothly:
 
 With ``feedback=False`` it is the open-loop feed-forward ``inverse_dynamics(p_hat, dphi_r,
 ddphi_r)`` along the reference (what Section 5 integrates).
+
+The controller splits into the part that depends on time only (:meth:`ComputedTorque.time_table`:
+the reference and its body-frame derivatives, the same for every robot) and the part that
+depends on the robot's state (:meth:`ComputedTorque.from_table`). ``rollout`` tabulates the first
+once for every stage time before the time loop, so the reference is not evaluated per robot.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import math
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
-import jax
 import jax.numpy as jnp
 
 from mecanum_jax import ModelParams, inverse_dynamics, inverse_kinematics, world_to_body
-from mecanum_jax.internal import ALPHA_SECTION5, BETA_SECTION5, C_PROFILE, T_H, T_R, V_UST, check_model
-from mecanum_jax.internal import distance as _distance
+from mecanum_jax.internal import check_model
 
-from ._sincos import sincos
-
-_PROFILE = ["v_ust", "c", "t_r", "t_h"]
+from ._reference import pytree, wrap_angle
+from ._sincos import sincos, to_body
 
 
-def _pytree(cls=None, *, meta=()):
-    def wrap(cls):
-        cls = dataclasses.dataclass(frozen=True)(cls)
-        data = [f.name for f in dataclasses.fields(cls) if f.name not in meta]
-        return jax.tree_util.register_dataclass(cls, data_fields=data, meta_fields=list(meta))
+@runtime_checkable
+class TimeSplit(Protocol):
+    """A function of time and state split into a time-only part and a state part.
 
-    return wrap if cls is None else wrap(cls)
+    ``f(t, *args) == f.from_table(f.time_table(t), *args)`` (a torque ``tau(t, state)``, a
+    summary ``fn(t, state, tau)``); ``time_table(t)`` returns a pytree of arrays that depends
+    on ``t`` and the function's own leaves only, so it is the same for every robot.
+    """
 
+    def time_table(self, t): ...
 
-class _Reference:
-    """Mixin: ``kinematics(t) -> (pose, vel, acc)`` from ``pose(t)`` by forward-mode AD."""
-
-    def distance(self, t):
-        """Arc length travelled by time t: the integral of the profile (4.1)."""
-        return _distance(t, self.v_ust, self.c, self.t_r, self.t_h)
-
-    def __call__(self, t):
-        return self.pose(t)
-
-    def kinematics(self, t):
-        """World pose, velocity and acceleration ``[x, y, beta]`` at time t."""
-        t = jnp.asarray(t)
-        one = jnp.ones_like(t)
-
-        def vel(t):
-            return jax.jvp(self.pose, (t,), (one,))
-
-        pose, v = vel(t)
-        a = jax.jvp(lambda t: vel(t)[1], (t,), (one,))[1]
-        return pose, v, a
-
-
-@_pytree
-class Line(_Reference):
-    """The Section 5 path (5.1): ``y = tan(alpha) x`` from the origin, constant ``beta``."""
-
-    alpha: Any = ALPHA_SECTION5
-    beta: Any = BETA_SECTION5
-    v_ust: Any = V_UST
-    c: Any = C_PROFILE
-    t_r: Any = T_R
-    t_h: Any = T_H
-
-    def pose(self, t):
-        s = self.distance(t)
-        return jnp.stack([s * jnp.cos(self.alpha), s * jnp.sin(self.alpha), s * 0 + self.beta])
-
-
-@_pytree
-class Circle(_Reference):
-    """A circle of ``radius`` starting at the origin heading along +x, turning left."""
-
-    radius: Any = 1.0
-    beta: Any = 0.0
-    turn: Any = 0.0
-    v_ust: Any = V_UST
-    c: Any = C_PROFILE
-    t_r: Any = T_R
-    t_h: Any = T_H
-
-    def pose(self, t):
-        u = self.distance(t) / self.radius
-        return jnp.stack([self.radius * jnp.sin(u), self.radius * (1.0 - jnp.cos(u)),
-                          self.beta + self.turn * u])
-
-
-@_pytree
-class FigureEight(_Reference):
-    """Lemniscate of Gerono ``x = a sin u, y = (a/2) sin 2u``, ``u = distance / a``."""
-
-    size: Any = 1.0
-    beta: Any = 0.0
-    turn: Any = 0.0
-    v_ust: Any = V_UST
-    c: Any = C_PROFILE
-    t_r: Any = T_R
-    t_h: Any = T_H
-
-    def pose(self, t):
-        u = self.distance(t) / self.size
-        return jnp.stack([self.size * jnp.sin(u), 0.5 * self.size * jnp.sin(2.0 * u),
-                          self.beta + self.turn * u])
-
-
-REFERENCES = {"line": Line, "circle": Circle, "eight": FigureEight}
-
-
-def wrap_angle(d):
-    """d wrapped to [-pi, pi] (multiply-adds only, so it vectorises)."""
-    return d - (2.0 * math.pi) * jnp.round(d / (2.0 * math.pi))
+    def from_table(self, row, *args): ...
 
 
 def _body_reference(beta_r, vel_r, acc_r):
@@ -145,7 +57,7 @@ def _body_reference(beta_r, vel_r, acc_r):
     return v, a
 
 
-@functools.partial(_pytree, meta=("model", "feedback"))
+@functools.partial(pytree, meta=("model", "feedback"))
 class ComputedTorque:
     """Computed-torque tracking controller, ``tau(t, state)`` for :func:`simulate` / rollout.
 
@@ -170,9 +82,19 @@ class ComputedTorque:
 
     def __call__(self, t, state):
         """Wheel torques [N m], (4,), for one robot at time t."""
-        p = self.p
+        return self.from_table(self.time_table(t), state)
+
+    def time_table(self, t):
+        """What depends on time only: reference pose and world velocity, body velocity and
+        acceleration (3.31)-(3.32), each (3,)."""
         pose_r, vel_r, acc_r = self.reference.kinematics(t)
         v_r, a_r = _body_reference(pose_r[2], vel_r, acc_r)
+        return pose_r, vel_r, v_r, a_r
+
+    def from_table(self, row, state):
+        """Wheel torques [N m], (4,), from a :meth:`time_table` row and one robot's state."""
+        p = self.p
+        pose_r, vel_r, v_r, a_r = row
         ddphi_ff = inverse_kinematics(p, a_r)  # (2.9) differentiated
         if not self.feedback:
             tau = inverse_dynamics(p, inverse_kinematics(p, v_r), ddphi_ff, check_model(self.model))
@@ -180,9 +102,8 @@ class ComputedTorque:
             e = jnp.stack([pose_r[0] - state.x_S, pose_r[1] - state.y_S,
                            wrap_angle(pose_r[2] - state.beta)])
             w = vel_r + self.kp * e
-            sn, cs = sincos(state.beta)  # vectorises over robots, unlike jnp.sin (_sincos)
-            v_cmd = jnp.stack([w[0] * cs + w[1] * sn, -w[0] * sn + w[1] * cs, w[2]])  # (3.31)-(3.32)
-            dphi_ref = inverse_kinematics(p, v_cmd)  # (2.9)
+            vx, vy = to_body(sincos(state.beta), w)  # (3.31)-(3.32); sincos vectorises
+            dphi_ref = inverse_kinematics(p, jnp.stack([vx, vy, w[2]]))  # (2.9)
             ddphi = ddphi_ff + self.kd * (dphi_ref - state.dphi)
             tau = inverse_dynamics(p, state.dphi, ddphi, check_model(self.model))  # (3.28)
         return jnp.clip(tau, -self.tau_max, self.tau_max)

@@ -1,87 +1,65 @@
 """Batched rollouts of many robots in the structure-of-arrays layout, optionally sharded.
 
-:func:`rollout` integrates B robots at once with the same kernels as :func:`simulate`
+:func:`rollout` integrates n robots at once with the same kernels as :func:`simulate`
 (``forward_dynamics`` (3.29) or the rolling model, ``forward_kinematics`` (2.15)-(2.18), the
 rotation (3.31)-(3.32)), but lays the batch out as the *minor* axis: each state component is one
-``(B,)`` array (``(4, B)`` for wheel quantities), which the kernels accept by broadcasting, so
-XLA vectorises across robots (PERFORMANCE_NOTES measured 6-10x over a ``(B, 11)`` state).
+``(n,)`` array (``(4, n)`` for wheel quantities), which the kernels accept by broadcasting, so
+XLA vectorises across robots (6-10x over an ``(n, 11)`` state; benchmarks/RESULTS.md).
 
 Inputs and outputs use the per-robot convention of ``jax.vmap(simulate)``: the robot index
-leads (``(B,)`` scalars, ``(B, 4)`` wheel quantities); the transposition to and from the
-internal layout happens once, outside the time loop. A leaf of the parameters, the initial state
-or the torque arguments whose leading dimension is B is per robot; any other leaf is shared.
+leads (``(n,)`` scalars, ``(n, 4)`` wheel quantities); the transposition to and from the
+internal layout happens once, outside the time loop (``_tiling.py``). A leaf of the parameters,
+the initial state or the torque arguments whose leading dimension is n is per robot; any other
+leaf is shared.
 
-Nothing of size ``B x n_steps`` is kept: per-robot summaries (:class:`Summary`, e.g. peak wheel
-rate, path deviation) are reduced on the fly in the scan carry, and the poses of a few robots
-(``n_paths``) are saved every ``path_every`` steps. With more than one JAX device, the batch is
-split over a 1-D mesh of all devices (``NamedSharding``); every robot's arithmetic is the same
-as in a single-device run.
+A torque function or summary split into a time-only part and a state part
+(:class:`~mecanum_jax.montecarlo.TimeSplit`, e.g. :class:`ComputedTorque`) has its time-only
+part (the reference path and its two derivatives) tabulated once for every stage time before
+the loop: it is the same for every robot.
+
+Nothing of size ``n x n_steps`` is kept: per-robot summaries are reduced on the fly in the scan
+carry, and the poses of a few robots are saved (:class:`SavePaths`). With more than one JAX
+device the batch is split over a 1-D mesh of all devices (``NamedSharding``).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 from jax import lax
 from jax.sharding import NamedSharding
-from jax.sharding import PartitionSpec as P
 
-from mecanum_jax import ModelParams, State, forward_dynamics, forward_kinematics, inverse_kinematics
-from mecanum_jax.internal import check_options as _check_options
-from mecanum_jax.internal import combine as _combine
-from mecanum_jax.internal import explicit_step as _explicit_step
-from mecanum_jax.internal import node_types as _node_types
-from mecanum_jax.internal import partition as _partition
-from mecanum_jax.internal import split_smoothing
+from mecanum_jax import ModelParams, OptionError, State, forward_dynamics, forward_kinematics, inverse_kinematics
+from mecanum_jax.internal import check_int, check_options, combine, explicit_step, is_traced, partition, split_smoothing
 
-from ._sincos import sincos
+from . import _tiling as tl
+from ._controller import TimeSplit
+from ._options import AUTO, Execution, SavePaths, deprecated
+from ._sincos import sincos_of, to_world
+from ._statistics import DIVERGED, LIMIT, OK
+from ._summaries import Summary, reduce_init, reduce_update
 
-OK, DIVERGED, LIMIT = 0, 1, 2  # per-robot status codes
-REDUCTIONS = ("max", "min", "mean", "final")
-AXIS = "robots"  # name of the mesh axis the batch is split over
-DEFAULT_CPU_TILE = 8192  # float32 robots per device per cache block (half in float64; benchmarks/RESULTS.md)
-_TILE_ALIGN = 64  # robots per device in a tile are a multiple of this
+__all__ = ["DIVERGED", "LIMIT", "OK", "RolloutResult", "rollout", "stack_params"]
 
-
-@dataclasses.dataclass(frozen=True)
-class Summary:
-    """A per-robot outcome reduced over the instants ``t0, t0 + dt, ..., t0 + n_steps dt``.
-
-    Attributes:
-        name: key in :attr:`RolloutResult.summaries`.
-        fn: ``fn(t, state, tau) -> scalar`` for one robot (``state`` a :class:`State` with
-            (4,) wheel leaves, ``tau`` the (4,) torque of the step's first stage). It is vmapped
-            over the batch; it must be a pure JAX function (it is static for ``jax.jit``: define
-            it once).
-        reduce: 'max', 'min', 'mean' or 'final'.
-    """
-
-    name: str
-    fn: Callable
-    reduce: str = "max"
-
-    def __post_init__(self):
-        if self.reduce not in REDUCTIONS:
-            raise ValueError(f"Summary {self.name!r}: reduce must be one of {REDUCTIONS}")
+MAX_TABLE_ROWS = 1 << 19  # stage times tabulated at most (longer rollouts evaluate per stage)
 
 
 class RolloutResult(NamedTuple):
     """Result of :func:`rollout`, robot index leading.
 
     Attributes:
-        final: the :class:`State` at ``t0 + n_steps dt`` (leaves (B, 4) and (B,)).
-        summaries: ``{name: (B,) array}`` for each :class:`Summary`.
-        status: (B,) int32: ``OK`` (0), ``DIVERGED`` (1: a non-finite state, or a wheel rate
+        final: the :class:`State` at ``t0 + n_steps dt`` (leaves (n, 4) and (n,)).
+        summaries: ``{name: (n,) array}`` for each :class:`Summary`.
+        status: (n,) int32: ``OK`` (0), ``DIVERGED`` (1: a non-finite state, or a wheel rate
             above ``max_wheel_rate``).
-        peak_wheel_rate: (B,) max over time and wheels of ``|dphi|``.
+        peak_wheel_rate: (n,) max over time and wheels of ``|dphi|``.
         t_paths: (n_saved,) times of the saved poses.
-        paths: (n_saved, n_paths, 3) ``[x_S, y_S, beta]`` of robots ``0 .. n_paths-1``.
+        paths: (n_saved, save.n, 3) ``[x_S, y_S, beta]`` of robots ``0 .. save.n - 1``.
     """
 
     final: State
@@ -92,168 +70,129 @@ class RolloutResult(NamedTuple):
     paths: Any
 
 
-def _robot_axes(tree, n: int, trailing: bool = False):
-    """Per leaf: 0 if its leading dimension is n (per robot), else -1 (shared). With
-    ``trailing``, the robot axis is the last one instead, and per-robot leaves get 1."""
-
-    def ax(x):
-        shape = getattr(x, "shape", ())
-        if trailing:
-            return 1 if len(shape) >= 1 and shape[-1] == n else -1
-        return 0 if len(shape) >= 1 and shape[0] == n else -1
-
-    return jax.tree.map(ax, tree)
+_NO_PATHS, _DEFAULT = SavePaths(), Execution()  # frozen defaults
+_MOVED = {"n_paths": "save=SavePaths(n=...)", "path_every": "save=SavePaths(every=...)",
+          "shard": "execution=Execution(shard=...)", "fast_trig": "execution=Execution(fast_trig=...)",
+          "tile": "execution=Execution(tile=...)"}
 
 
 def _n_robots(p, state0, n_robots):
     if n_robots is not None:
-        return int(n_robots)
+        return check_int("n_robots", n_robots, 1)
     if jnp.ndim(state0.x_S) == 1:
         return int(jnp.shape(state0.x_S)[0])
     if jnp.ndim(p.A) == 1:
         return int(jnp.shape(p.A)[0])
-    raise ValueError("n_robots is required when neither state0 nor p is batched")
+    raise OptionError("n_robots", None, "is required when neither state0 nor p is batched")
 
 
-def _to_soa(x, batched: bool):
-    """Per-robot leaf (B, ...) -> (..., B); shared leaf (...) -> (..., 1) (broadcasts)."""
-    x = jnp.asarray(x)
-    if batched:
-        return jnp.moveaxis(x, 0, -1)
-    return x if x.ndim == 0 else x[..., None]
-
-
-def _pad(x, n_pad: int, axis: int = 0):
-    """Repeat the last robot n_pad times along the robot axis (0 leading, 1 trailing)."""
-    if n_pad == 0:
-        return x
-    ax = 0 if axis == 0 else x.ndim - 1
-    last = lax.slice_in_dim(x, x.shape[ax] - 1, x.shape[ax], axis=ax)
-    return jnp.concatenate([x, jnp.repeat(last, n_pad, axis=ax)], axis=ax)
-
-
-def _spec(x, axis: int):
-    """PartitionSpec splitting the robot axis of a leaf over the mesh."""
-    return P(AXIS) if axis == 0 else P(*([None] * (jnp.ndim(x) - 1)), AXIS)
-
-
-def _cdiv(a: int, b: int) -> int:
-    return -(-a // b)
-
-
-def _put(x, sharding):
-    """A global array from the same values on every process (also with several hosts, where
-    each process supplies only the shards its own devices hold)."""
-    x = np.asarray(x)
-    return jax.make_array_from_callback(x.shape, sharding, lambda idx: x[idx])
-
-
-def _rotate(beta, v, fast_trig: bool):
-    """World velocity of S from the body velocity, the inverse of (3.31)-(3.32)."""
-    s, c = sincos(beta) if fast_trig else (jnp.sin(beta), jnp.cos(beta))
-    return v[0] * c - v[1] * s, v[0] * s + v[1] * c
+def _legacy(save, execution, old):
+    """The new option objects from the deprecated keywords (``tile=-1`` meant ``"auto"``)."""
+    old = deprecated("rollout", old, _MOVED)
+    if "n_paths" in old or "path_every" in old:
+        save = SavePaths(old.get("n_paths", save.n), old.get("path_every", save.every))
+    ex = {k: old[k] for k in ("shard", "fast_trig", "tile") if k in old}
+    if ex.get("tile") == -1:
+        ex["tile"] = AUTO
+    return save, dataclasses.replace(execution, **ex) if ex else execution
 
 
 def rollout(
     p: ModelParams, state0: State, tau, dt, n_steps: int, *, n_robots: int | None = None,
     model: str = "paper", integrator: str = "rk4", smoothing="paper", tau_args=None,
-    batched_tau: bool = False, summaries: Sequence[Summary] = (), n_paths: int = 0,
-    path_every: int | None = None, max_wheel_rate: float = float("inf"), shard: bool | None = None,
-    fast_trig: bool = True, tile: int | None = -1, t0=0.0,
+    batched_tau: bool = False, summaries: Sequence[Summary] = (), save: SavePaths = _NO_PATHS,
+    max_wheel_rate: float = math.inf, execution: Execution = _DEFAULT, t0=0.0, **old,
 ) -> RolloutResult:
-    """Integrate B robots in the structure-of-arrays layout; equal to ``vmap(simulate)``.
+    """Integrate n robots in the structure-of-arrays layout; equal to ``vmap(simulate)``.
 
     Args:
-        p: parameters; each leaf shared or per robot (leading dimension B); cast to the
+        p: parameters; each leaf shared or per robot (leading dimension n); cast to the
             dtype of ``state0``, which sets the precision of the run.
-        state0: initial :class:`State`, shared (leaves (4,), ()) or per robot ((B, 4), (B,)).
+        state0: initial :class:`State`, shared (leaves (4,), ()) or per robot ((n, 4), (n,)).
             For ``model="rolling"`` its dphi is projected onto the range of J, as in simulate.
         tau: torque: a callable ``tau(t, state)`` or ``tau(t, state, tau_args)`` for ONE robot
             (vmapped over the batch; a controller closes the loop through ``state``), or a
-            constant (4,) or (B, 4) array. Callables are static for jit; array leaves of a
-            pytree callable are traced (per robot if their leading dimension is B).
+            constant (4,) or (n, 4) array. Callables are static for jit; array leaves of a
+            pytree callable are traced (per robot if their leading dimension is n).
         dt: step [s]. n_steps: number of steps.
-        n_robots: B; inferred from ``state0.x_S`` or ``p.A`` when they are batched.
+        n_robots: n; inferred from ``state0.x_S`` or ``p.A`` when they are batched.
         model, integrator, smoothing: as in :func:`simulate`.
-        tau_args: pytree passed to a callable tau (leaves with leading dimension B per robot).
+        tau_args: pytree passed to a callable tau (leaves with leading dimension n per robot).
         batched_tau: the callable already works on the internal layout (``state`` leaves
-            (4, B) and (B,), returns (4, B)); it receives ``tau_args`` as given, whose leaves
-            with *last* dimension B are per robot (padded and sharded on that axis). Faster
-            when it can use cross-robot structure (see ``benchmarks/throughput.py``).
+            (4, n) and (n,), returns (4, n)); it receives ``tau_args`` as given, whose leaves
+            with *last* dimension n are per robot. Faster when it can use cross-robot structure
+            (see ``benchmarks/throughput.py``).
         summaries: per-robot outcomes reduced in the scan carry (:class:`Summary`).
-        n_paths: save the poses of robots ``0 .. n_paths-1`` every ``path_every`` steps.
-        path_every: decimation of the saved paths (must divide n_steps; default n_steps // 100).
+        save: which poses to save (:class:`SavePaths`; ``every`` must divide n_steps, default
+            ``max(1, n_steps // 100)``).
         max_wheel_rate: a robot whose ``|dphi|`` exceeds this is marked ``DIVERGED``.
-        shard: split the batch over all JAX devices (default: when there is more than one).
-        fast_trig: rotate with the vectorisable :func:`sincos` polynomial (1 ulp of libm)
-            instead of ``jnp.sin``/``jnp.cos``, which XLA:CPU does not vectorise.
-        tile: robots per device in one cache block: the time loop runs tile by tile (a
-            ``lax.map`` over tiles), so the state and the stage temporaries stay in cache
-            (2-2.5x at 100k-1M robots on a CPU). ``-1`` (default): 4096 on CPU devices, no
-            tiling on accelerators, which want the whole batch at once; ``None``: no tiling.
+        execution: sharding, cache tiles and trigonometry (:class:`Execution`).
         t0: start time [s].
+        **old: the keywords of the previous release (``n_paths``, ``path_every``, ``shard``,
+            ``fast_trig``, ``tile``), deprecated.
 
     Returns:
         A :class:`RolloutResult` (robot index leading).
 
     Raises:
-        ValueError: bad options or shapes (checked before tracing).
+        OptionError: bad options or shapes (checked before tracing).
     """
-    _check_options(model, integrator, "zoh")
-    n_steps = int(n_steps)
-    if n_steps < 1:
-        raise ValueError(f"n_steps must be >= 1, got {n_steps}")
+    save, execution = _legacy(save, execution, old) if old else (save, execution)
+    check_options(model, integrator, "zoh")
+    n_steps = check_int("n_steps", n_steps, 1)
+    if not is_traced(dt) and not (float(dt) > 0 and math.isfinite(float(dt))):
+        raise OptionError("dt", dt, "must be finite and > 0")
+    if not is_traced(max_wheel_rate) and not float(max_wheel_rate) > 0:
+        raise OptionError("max_wheel_rate", max_wheel_rate, "must be > 0 (inf: no limit)")
     b = _n_robots(p, state0, n_robots)
-    n_paths = min(int(n_paths), b)
-    path_every = max(1, n_steps // 100) if path_every is None else int(path_every)
+    n_paths = min(check_int("save.n", save.n, 0), b)
+    path_every = max(1, n_steps // 100) if save.every is None else check_int("save.every", save.every, 1)
     if n_paths and n_steps % path_every:
-        raise ValueError(f"path_every ({path_every}) must divide n_steps ({n_steps})")
+        raise OptionError("save.every", path_every, f"must divide n_steps ({n_steps})")
+    tile = execution.tile
+    if tile not in (AUTO, None):
+        tile = check_int("execution.tile", tile, 1)
     if not callable(tau):
         shape = jnp.shape(tau)
         if shape not in ((4,), (b, 4)):
-            raise ValueError(f"tau must be a callable, a (4,) or ({b}, 4) array; got shape {shape}")
+            raise OptionError("tau", f"<shape {shape}>", f"must be a callable, a (4,) or ({b}, 4) array")
     names = [s.name for s in summaries]
     if len(set(names)) != len(names):
-        raise ValueError(f"summary names must be unique, got {names}")
+        raise OptionError("summaries", names, "names must be unique")
     kind, sharp = split_smoothing(smoothing)
-    dyn, static = _partition((tau, tau_args))
+    dyn, static = partition((tau, tau_args))
     dtype = jnp.result_type(*jax.tree.leaves(state0))
     state0 = jax.tree.map(lambda x: jnp.asarray(x, dtype), state0)
     p = jax.tree.map(lambda x: jnp.asarray(x, dtype), p)  # the state's dtype is the caller's
 
     devices = jax.devices()
-    shard = len(devices) > 1 if shard is None else bool(shard)
+    shard = len(devices) > 1 if execution.shard is None else bool(execution.shard)
     nd = len(devices) if shard else 1
-    if tile == -1:
-        # the same bytes per cache block in either precision
-        tile = DEFAULT_CPU_TILE * 4 // jnp.dtype(dtype).itemsize if devices[0].platform == "cpu" else None
-    n_tiles = 1 if not tile or b <= tile * nd else _cdiv(b, int(tile) * nd)
-    # robots per tile: a multiple of the device count and, when tiled, of _TILE_ALIGN robots per
-    # device (odd tile sizes cost up to 2.5x: the vector loops lose their alignment)
-    align = nd * (_TILE_ALIGN if n_tiles > 1 else 1)
-    per = _cdiv(_cdiv(b, n_tiles), align) * align
-    bp = n_tiles * per
-    n_pad = bp - b
-    p_axes, s_axes = _robot_axes(p, b), _robot_axes(state0, b)
-    d_axes = _robot_axes(dyn, b, trailing=batched_tau)
-    full = lambda x, a: _pad(x if a == 0 else jnp.broadcast_to(x, (b, *jnp.shape(x))), n_pad)  # noqa: E731
+    n_tiles, per = tl.plan(b, nd, tile, dtype, devices[0].platform)
+    n_pad = n_tiles * per - b
+    p_axes, s_axes = tl.robot_axes(p, b), tl.robot_axes(state0, b)
+    d_axes = tl.robot_axes(dyn, b, trailing=batched_tau)
+    full = lambda x, a: tl.pad(x if a == 0 else jnp.broadcast_to(x, (b, *jnp.shape(x))), n_pad)  # noqa: E731
     state0 = jax.tree.map(full, state0, s_axes)  # the state is always per robot
-    pad_if = lambda x, a: _pad(jnp.asarray(x), n_pad, a) if a >= 0 else x  # noqa: E731
+    pad_if = lambda x, a: tl.pad(jnp.asarray(x), n_pad, a) if a >= 0 else x  # noqa: E731
     p, dyn = jax.tree.map(pad_if, p, p_axes), jax.tree.map(pad_if, dyn, d_axes)
-    p_axes, d_axes = _robot_axes(p, bp), _robot_axes(dyn, bp, trailing=batched_tau)
+    p_axes, d_axes = tl.robot_axes(p, b + n_pad), tl.robot_axes(dyn, b + n_pad, trailing=batched_tau)
     if shard:
-        mesh = jax.make_mesh((nd,), (AXIS,), devices=devices,
+        mesh = jax.make_mesh((nd,), (tl.AXIS,), devices=devices,
                              axis_types=(jax.sharding.AxisType.Auto,))  # GSPMD propagation
-        put = lambda x, a: _put(x, NamedSharding(mesh, _spec(x, a))) if a >= 0 else x  # noqa: E731
+        put = lambda x, a: tl.put(x, NamedSharding(mesh, tl.spec(x, a))) if a >= 0 else x  # noqa: E731
         state0 = jax.tree.map(lambda x: put(x, 0), state0)
         p, dyn = jax.tree.map(put, p, p_axes), jax.tree.map(put, dyn, d_axes)
+    # the time-only part of a shared split torque is tabulated once per stage time
+    tabulate = (callable(tau) and isinstance(tau, TimeSplit) and not batched_tau and tau_args is None
+                and all(a < 0 for a in jax.tree.leaves(d_axes)) and 2 * n_steps + 1 <= MAX_TABLE_ROWS)
     out = _rollout_jit(
         p, state0, dyn, jnp.asarray(dt, dtype), jnp.asarray(t0, dtype), sharp,
         jnp.asarray(max_wheel_rate, dtype),
         static=static, p_axes=_freeze(p_axes), d_axes=_freeze(d_axes), n_steps=n_steps,
         model=model, integrator=integrator, kind=kind, summaries=tuple(summaries),
-        n_paths=n_paths, path_every=path_every, fast_trig=fast_trig, batched_tau=batched_tau,
-        n_tiles=n_tiles,
+        n_paths=n_paths, path_every=path_every, fast_trig=bool(execution.fast_trig),
+        batched_tau=batched_tau, n_tiles=n_tiles, tabulate=bool(tabulate),
     )
     if jax.process_count() > 1:  # several hosts: every process gets the whole result
         from jax.experimental import multihost_utils
@@ -282,101 +221,102 @@ def _thaw(frozen):
     return jax.tree.unflatten(treedef, list(leaves))
 
 
-def _reduce_init(reduce, like):
-    if reduce == "max":
-        return jnp.full_like(like, -jnp.inf)
-    if reduce == "min":
-        return jnp.full_like(like, jnp.inf)
-    return jnp.zeros_like(like)
+def _row(table, j):
+    """Row j of a table (a pytree of arrays with the stage-time index leading)."""
+    return jax.tree.map(lambda x: lax.dynamic_index_in_dim(x, j, keepdims=False), table)
 
 
-def _reduce_update(reduce, acc, x):
-    if reduce == "max":
-        return jnp.maximum(acc, x)
-    if reduce == "min":
-        return jnp.minimum(acc, x)
-    if reduce == "mean":
-        return acc + x
-    return x  # final
+def _torque_fn(dyn, static, d_axes, batched_tau, dtype, table):
+    """``torque(t, j, y)`` in the internal layout (j: the half-step index of time t)."""
+    tau, tau_args = combine(dyn, static)
+    if not callable(tau):
+        tau_soa = tl.to_soa(tau, jnp.ndim(tau) == 2)
+        return lambda t, j, y: jnp.broadcast_to(tau_soa, y.dphi.shape).astype(dtype)
+    if batched_tau:
+        return lambda t, j, y: (tau(t, y) if tau_args is None else tau(t, y, tau_args)).astype(dtype)
+    if table is not None:  # shared and split: the tabulated row, then the state part per robot
+        vm = jax.vmap(tau.from_table, in_axes=(None, -1), out_axes=-1)
+        return lambda t, j, y: vm(_row(table, j), y).astype(dtype)
+
+    # One robot's function, vmapped over the minor (robot) axis of the state and the leading
+    # axis of per-robot leaves of the torque pytree and its arguments.
+    def one(t, y, d):
+        tau1, args1 = combine(d, static)
+        return tau1(t, y) if args1 is None else tau1(t, y, args1)
+
+    in_d = jax.tree.map(lambda a: None if a < 0 else 0, d_axes)
+    vm = jax.vmap(one, in_axes=(None, -1, in_d), out_axes=-1)
+    return lambda t, j, y: vm(t, y, dyn).astype(dtype)
+
+
+def _summary_fns(summaries, tables):
+    """Per summary, ``f(t, j, y, tau)`` in the internal layout (j: half-step index of t)."""
+    fns = []
+    for s, tab in zip(summaries, tables, strict=True):
+        if tab is None:
+            vm = jax.vmap(s.fn, in_axes=(None, -1, -1))
+            fns.append(lambda t, j, y, tau, vm=vm: vm(t, y, tau))
+        else:
+            vm = jax.vmap(s.fn.from_table, in_axes=(None, -1, -1))
+            fns.append(lambda t, j, y, tau, vm=vm, tab=tab: vm(_row(tab, j), y, tau))
+    return fns
 
 
 def _rollout_impl(p, state0, dyn, dt, t0, sharp, max_rate, *, static, p_axes, d_axes, n_steps,
                   model, integrator, kind, summaries, n_paths, path_every, fast_trig, batched_tau,
-                  n_tiles):
+                  n_tiles, tabulate):
     dtype = dt.dtype
     p_axes, d_axes = _thaw(p_axes), _thaw(d_axes)
     smoothing = "sign" if kind == "sign" else sharp
-    ps = jax.tree.map(lambda x, a: _to_soa(x, a == 0), p, p_axes)  # (B,), (4, B) or shared
-    y0 = jax.tree.map(lambda x: _to_soa(x, True), state0)
+    ps = jax.tree.map(lambda x, a: tl.to_soa(x, a == 0), p, p_axes)  # (n,), (4, n) or shared
+    y0 = jax.tree.map(lambda x: tl.to_soa(x, True), state0)
     if model == "rolling":  # three degrees of freedom: dphi in the range of J, as in simulate
         y0 = dataclasses.replace(y0, dphi=inverse_kinematics(ps, forward_kinematics(ps, y0.dphi)))
-    def block(ps, y0, dyn, n_local):
+    # stage times on the half-step grid: row j is t0 + (j / 2) dt, as t0 + (n + c) dt below
+    split = 2 * n_steps + 1 <= MAX_TABLE_ROWS
+    t_half = t0 + (0.5 * jnp.arange(2 * n_steps + 1, dtype=dtype)) * dt if split else None
+    table = jax.vmap(combine(dyn, static)[0].time_table)(t_half) if tabulate else None
+    s_tables = [jax.vmap(s.fn.time_table)(t_half) if split and isinstance(s.fn, TimeSplit) else None
+                for s in summaries]
+
+    def run(ps, y0, dyn, n_local):
         """The whole time loop for one block of robots (all of them, or one tile)."""
-        tau, tau_args = _combine(dyn, static)
-
-        if not callable(tau):
-            tau_soa = _to_soa(tau, jnp.ndim(tau) == 2)
-
-            def torque(t, y):
-                return jnp.broadcast_to(tau_soa, y.dphi.shape).astype(dtype)
-        elif batched_tau:
-
-            def torque(t, y):
-                return (tau(t, y) if tau_args is None else tau(t, y, tau_args)).astype(dtype)
-        else:
-            # One robot's function, vmapped over the minor (robot) axis of the state and the
-            # leading axis of per-robot leaves of the torque pytree and its arguments.
-            def one(t, y, d):
-                tau1, args1 = _combine(d, static)
-                return tau1(t, y) if args1 is None else tau1(t, y, args1)
-
-            in_d = jax.tree.map(lambda a: None if a < 0 else 0, d_axes)
-            vm = jax.vmap(one, in_axes=(None, -1, in_d), out_axes=-1)
-
-            def torque(t, y):
-                return vm(t, y, dyn).astype(dtype)
+        torque = _torque_fn(dyn, static, d_axes, batched_tau, dtype, table)
+        s_fns = _summary_fns(summaries, s_tables)
 
         def rates(y, n, c):
-            tau_nc = torque(t0 + (n.astype(dtype) + c) * dt, y)
+            tau_nc = torque(t0 + (n.astype(dtype) + c) * dt, 2 * n + round(2 * c), y)
             ddphi = forward_dynamics(ps, y.dphi, tau_nc, model, smoothing)  # (3.29) / rolling
             v = forward_kinematics(ps, y.dphi)  # (2.15)-(2.18)
-            dx, dy = _rotate(y.beta, v, fast_trig)  # (3.31)-(3.32) inverted
+            dx, dy = to_world(sincos_of(y.beta, fast_trig), v)  # (3.31)-(3.32) inverted
             return State(y.dphi, ddphi, dx, dy, v[2]), tau_nc
-
-        s_fns = [jax.vmap(s.fn, in_axes=(None, -1, -1)) for s in summaries]
 
         def observe(acc, y, n, tau_n):
             t = t0 + n.astype(dtype) * dt
             peak, sums = acc
             peak = jnp.maximum(peak, jnp.max(jnp.abs(y.dphi), axis=0))
-            sums = tuple(
-                _reduce_update(s.reduce, a, f(t, y, tau_n).astype(dtype))
-                for s, f, a in zip(summaries, s_fns, sums, strict=True)
-            )
+            sums = tuple(reduce_update(s.reduce, a, f(t, 2 * n, y, tau_n).astype(dtype))
+                         for s, f, a in zip(summaries, s_fns, sums, strict=True))
             return peak, sums
 
         def one_step(carry, _):
             y, n, acc = carry
-            y1, tau_n = _explicit_step(rates, y, n, dt, integrator)
+            y1, tau_n = explicit_step(rates, y, n, dt, integrator)
             return (y1, n + 1, observe(acc, y, n, tau_n)), None
 
         n0 = jnp.zeros((), jnp.int32)
-        t_first = jnp.broadcast_to(t0, ())
-        tau_first = torque(t0 + jnp.zeros((), dtype), y0)
-        sums0 = tuple(
-            _reduce_init(s.reduce, f(t_first, y0, tau_first).astype(dtype))
-            for s, f in zip(summaries, s_fns, strict=True)
-        )
-        acc0 = (jnp.zeros_like(y0.x_S), sums0)
-        carry0 = (y0, n0, acc0)
+        tau_first = torque(t0 + jnp.zeros((), dtype), n0, y0)
+        sums0 = tuple(reduce_init(s.reduce, f(jnp.broadcast_to(t0, ()), n0, y0, tau_first).astype(dtype))
+                      for s, f in zip(summaries, s_fns, strict=True))
+        carry0 = (y0, n0, (jnp.zeros_like(y0.x_S), sums0))
         pose = lambda y: jnp.stack([y.x_S[:n_local], y.y_S[:n_local], y.beta[:n_local]], -1)  # noqa: E731
         if n_local:
 
-            def block(carry, _):
+            def saved_block(carry, _):
                 out, _ = lax.scan(one_step, carry, None, length=path_every)
                 return out, pose(carry[0])
 
-            carry, paths = lax.scan(block, carry0, None, length=n_steps // path_every)
+            carry, paths = lax.scan(saved_block, carry0, None, length=n_steps // path_every)
             paths = jnp.concatenate([paths, pose(carry[0])[None]], axis=0)
             t_paths = t0 + dt * (path_every * jnp.arange(paths.shape[0])).astype(dtype)
         else:
@@ -388,23 +328,18 @@ def _rollout_impl(p, state0, dyn, dt, t0, sharp, max_rate, *, static, p_axes, d_
         return y_end, peak, sums, paths, t_paths
 
     if n_tiles == 1:
-        y_end, peak, sums, paths, t_paths = block(ps, y0, dyn, n_paths)
+        y_end, peak, sums, paths, t_paths = run(ps, y0, dyn, n_paths)
     else:
-        # Cache blocking: run the time loop tile by tile, so a tile's state and stage
-        # temporaries stay in cache. Tile i holds robots j * n_tiles + i (a reshape of the robot
-        # axis, which keeps each device's contiguous block of robots on that device).
-        n_local = -(-n_paths // n_tiles)
-        codes = (jax.tree.map(lambda a: 1 if a == 0 else -1, p_axes),
-                 jax.tree.map(lambda x: 1, y0), d_axes)
-        y_end, peak, sums, paths, t_paths = _tile_map(
-            lambda ps_, y0_, d_: block(ps_, y0_, d_, n_local), (ps, y0, dyn), codes, n_tiles)
+        n_local = tl.cdiv(n_paths, n_tiles)
+        codes = (jax.tree.map(lambda a: 1 if a == 0 else -1, p_axes), jax.tree.map(lambda x: 1, y0), d_axes)
+        y_end, peak, sums, paths, t_paths = tl.tile_map(
+            lambda ps_, y0_, d_: run(ps_, y0_, d_, n_local), (ps, y0, dyn), codes, n_tiles)
         if n_paths:  # (n_tiles, n_saved, n_local, 3) -> robots j * n_tiles + i, in order
             paths = jnp.moveaxis(paths, 0, 2).reshape(paths.shape[1], -1, 3)[:, :n_paths]
         t_paths = t_paths[0]
 
-    out = {}
-    for s, a in zip(summaries, sums, strict=True):
-        out[s.name] = a / (n_steps + 1) if s.reduce == "mean" else a
+    out = {s.name: a / (n_steps + 1) if s.reduce == "mean" else a
+           for s, a in zip(summaries, sums, strict=True)}
     finite = jnp.isfinite(peak)
     for leaf in jax.tree.leaves(y_end):
         finite = finite & jnp.all(jnp.isfinite(leaf).reshape(-1, leaf.shape[-1]), axis=0)
@@ -416,101 +351,11 @@ def _rollout_impl(p, state0, dyn, dt, t0, sharp, max_rate, *, static, p_axes, d_
 _rollout_jit = jax.jit(
     _rollout_impl,
     static_argnames=("static", "p_axes", "d_axes", "n_steps", "model", "integrator", "kind",
-                     "summaries", "n_paths", "path_every", "fast_trig", "batched_tau", "n_tiles"),
+                     "summaries", "n_paths", "path_every", "fast_trig", "batched_tau", "n_tiles",
+                     "tabulate"),
 )
-
-
-def _split(x, code: int, n_tiles: int):
-    """Per-robot leaf -> (n_tiles, ..., per) (code 1: robot axis last) or (n_tiles, per, ...)
-    (code 0: robot axis first); robot b goes to tile b % n_tiles at position b // n_tiles."""
-    if code == 1:
-        return jnp.moveaxis(x.reshape(x.shape[:-1] + (-1, n_tiles)), -1, 0)
-    return jnp.moveaxis(x.reshape((-1, n_tiles) + x.shape[1:]), 1, 0)
-
-
-def _merge(x):
-    """Inverse of ``_split`` for outputs with the robot axis last: (n_tiles, ..., per) -> (..., B)."""
-    x = jnp.moveaxis(x, 0, -1)
-    return x.reshape(x.shape[:-2] + (-1,))
-
-
-def _tile_map(fn, trees, codes, n_tiles):
-    """``lax.map`` of ``fn`` over tiles of the per-robot leaves of ``trees`` (shared leaves are
-    closed over); returns (y_end, peak, sums) merged back and the per-tile paths as they are."""
-    leaves, treedef = jax.tree.flatten(trees)
-    cl = jax.tree.leaves(codes)
-    mapped = [i for i, c in enumerate(cl) if c >= 0]
-
-    def one(xs):
-        full = list(leaves)
-        for i, x in zip(mapped, xs, strict=True):
-            full[i] = x
-        return fn(*jax.tree.unflatten(treedef, full))
-
-    y_end, peak, sums, paths, t_paths = lax.map(
-        one, [_split(leaves[i], cl[i], n_tiles) for i in mapped])
-    return (jax.tree.map(_merge, y_end), _merge(peak), tuple(_merge(a) for a in sums), paths,
-            t_paths)
 
 
 def stack_params(params: Sequence[ModelParams]) -> ModelParams:
     """Stack per-robot :class:`ModelParams` into one with a leading robot axis."""
     return jax.tree.map(lambda *xs: jnp.stack([jnp.asarray(x) for x in xs]), *params)
-
-
-def _value_key(tree):
-    """A hashable key of a pytree by value (treedef, node types and leaf bytes)."""
-    leaves, treedef = jax.tree.flatten(tree)
-    vals = []
-    for x in leaves:
-        a = np.asarray(x)
-        vals.append((a.dtype.str, a.shape, a.tobytes()) if a.dtype != object else x)
-    return treedef, _node_types(treedef), tuple(vals)
-
-
-class _RefSummary:
-    """Base of summaries of a reference: equal (one compilation) when the references are equal."""
-
-    def __init__(self, ref):
-        self.ref = ref
-        self._key = (type(self), _value_key(ref))
-
-    def __eq__(self, other):
-        return isinstance(other, _RefSummary) and self._key == other._key
-
-    def __hash__(self):
-        return hash(self._key)
-
-
-class _PositionError(_RefSummary):
-    def __call__(self, t, y, tau):
-        r = self.ref(t)
-        return jnp.hypot(y.x_S - r[0], y.y_S - r[1])
-
-
-class _HeadingError(_RefSummary):
-    def __call__(self, t, y, tau):
-        d = y.beta - self.ref(t)[2]
-        return jnp.abs(d - (2.0 * math.pi) * jnp.round(d / (2.0 * math.pi)))
-
-
-def position_error(ref: Callable, name: str = "path_deviation", reduce: str = "max") -> Summary:
-    """Distance of S from a reference ``ref(t) -> [x, y, beta]`` (max over time by default).
-
-    ``ref`` (a pytree of concrete numbers) is baked into the compiled program; summaries of
-    equal references compare equal, so they reuse it.
-    """
-    return Summary(name, _PositionError(ref), reduce)
-
-
-def heading_error(ref: Callable, name: str = "heading_deviation", reduce: str = "max") -> Summary:
-    """``|beta - beta_ref(t)|`` wrapped to [0, pi] (max over time by default)."""
-    return Summary(name, _HeadingError(ref), reduce)
-
-
-def _peak_torque(t, y, tau):
-    return jnp.max(jnp.abs(tau))
-
-
-PEAK_TORQUE = Summary("peak_torque", _peak_torque, "max")
-"""Max over time and wheels of ``|tau|`` [N m]."""

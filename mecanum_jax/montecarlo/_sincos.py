@@ -1,11 +1,15 @@
-"""Vectorisable sin and cos: Cody-Waite range reduction and the Cephes minimax polynomials.
+"""Vectorisable sin and cos, and the rotation (3.31)-(3.32) built on them.
 
 XLA:CPU lowers ``jnp.sin`` / ``jnp.cos`` to scalar libm calls that do not vectorise
-(PERFORMANCE_NOTES); in the batched rollout the rotation (3.31)-(3.32) of every robot's body
-velocity by its angle beta then costs more than the dynamics. :func:`sincos` uses only
-multiply-adds, rounding and selects, so XLA vectorises it over the batch. Accuracy: within
-1 ulp of libm for |x| up to about 1e5 (tested to 2.3e-16 absolute in float64, 1e-7 in float32);
-the reduction loses accuracy for much larger arguments, which a platform angle never reaches.
+(benchmarks/RESULTS.md); in the batched rollout the rotation (3.31)-(3.32) of every robot's body
+velocity by its angle beta then costs more than the dynamics. :func:`sincos` (Cody-Waite range
+reduction and the Cephes minimax polynomials) uses only multiply-adds, rounding and selects, so
+XLA vectorises it over the batch. Accuracy: within 1 ulp of libm for |x| up to about 1e5
+(tested to 2.3e-16 absolute in float64, 1e-7 in float32); the reduction loses accuracy for much
+larger arguments, which a platform angle never reaches.
+
+:func:`to_body` and :func:`to_world` are the core's ``world_to_body`` / ``body_to_world`` with
+the sine and cosine given (computed once per stage and shared by the controller and the plant).
 """
 
 from __future__ import annotations
@@ -47,3 +51,20 @@ def sincos(x):
     sin = jnp.where(q == 0, s, jnp.where(q == 1, c, jnp.where(q == 2, -s, -c)))
     cos = jnp.where(q == 0, c, jnp.where(q == 1, -s, jnp.where(q == 2, -c, s)))
     return sin, cos
+
+
+def sincos_of(beta, fast: bool = True):
+    """``(sin, cos)`` of ``beta``: :func:`sincos` with ``fast``, else ``jnp.sin``/``jnp.cos``."""
+    return sincos(beta) if fast else (jnp.sin(beta), jnp.cos(beta))
+
+
+def to_body(sc, w):
+    """World ``[dx, dy]`` to body axes, (3.31)-(3.32), with ``sc = (sin beta, cos beta)``."""
+    sn, cs = sc
+    return w[0] * cs + w[1] * sn, -w[0] * sn + w[1] * cs
+
+
+def to_world(sc, v):
+    """Body ``[v_x, v_y]`` to world axes, the inverse of :func:`to_body`."""
+    sn, cs = sc
+    return v[0] * cs - v[1] * sn, v[0] * sn + v[1] * cs

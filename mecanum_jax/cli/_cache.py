@@ -1,0 +1,68 @@
+"""JAX's persistent compilation cache for the ``mecanum-jax`` commands.
+
+A second run of a command with the same shapes loads its compiled XLA programs from disk
+instead of compiling them again. The cache lives in ``$XDG_CACHE_HOME/mecanum-jax/jax``
+(``~/.cache/mecanum-jax/jax`` when ``XDG_CACHE_HOME`` is unset); ``MECANUM_JAX_CACHE=PATH``
+moves it, ``MECANUM_JAX_CACHE=off`` or the flag ``--no-cache`` turns it off. Deleting the folder
+clears it. Only the command-line program turns it on: the library never changes JAX's
+configuration.
+
+Two processes may share the folder: the cache is bounded (:data:`MAX_BYTES`, least recently
+used entries evicted), which makes JAX take a file lock (the ``filelock`` package) around every
+read and write, and an entry that cannot be read is compiled again.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import pathlib
+import sys
+from collections.abc import Sequence
+
+ENV = "MECANUM_JAX_CACHE"
+OFF = ("off", "0", "no", "false", "none")
+MAX_BYTES = 2 << 30  # 2 GiB
+
+
+def cache_dir(environ=None) -> pathlib.Path | None:
+    """The cache folder from the environment, or None when it is turned off."""
+    environ = os.environ if environ is None else environ
+    value = environ.get(ENV, "").strip()
+    if value.lower() in OFF:
+        return None
+    if value:
+        return pathlib.Path(value).expanduser()
+    base = environ.get("XDG_CACHE_HOME", "").strip() or os.path.join(os.path.expanduser("~"), ".cache")
+    return pathlib.Path(base) / "mecanum-jax" / "jax"
+
+
+def use_cache(parser: argparse.ArgumentParser, argv: Sequence[str]) -> list[str]:
+    """Register ``--no-cache`` on ``parser`` and turn the cache on unless it is off.
+
+    ``--no-cache`` may stand anywhere before a ``--``; it is taken out of the returned argv.
+    A folder that cannot be created leaves the cache off with a one-line note on stderr.
+    """
+    parser.add_argument("--no-cache", action="store_true",
+                        help=f"do not use the compilation cache (also: {ENV}=off; {ENV}=PATH moves it)")
+    argv = list(argv)
+    end = argv.index("--") if "--" in argv else len(argv)
+    off = "--no-cache" in argv[:end]
+    argv = [a for i, a in enumerate(argv) if not (i < end and a == "--no-cache")]
+    path = None if off else cache_dir()
+    if path is None:
+        return argv
+    try:
+        import filelock  # noqa: F401  (JAX locks a bounded cache with it)
+
+        path.mkdir(parents=True, exist_ok=True)
+    except (ImportError, OSError) as e:
+        print(f"mecanum-jax: note: compilation cache off ({path}: {e})", file=sys.stderr)
+        return argv
+    import jax
+
+    jax.config.update("jax_compilation_cache_dir", str(path))
+    jax.config.update("jax_compilation_cache_max_size", MAX_BYTES)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)  # every program
+    jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+    return argv

@@ -1,0 +1,121 @@
+"""Reference paths for tracking: smooth world poses of time and their exact derivatives.
+
+References are pytrees (numbers are traced leaves), each a smooth function of time giving the
+world pose ``[x_S, y_S, beta]``; :meth:`kinematics` adds its velocity and acceleration by
+forward-mode AD. The distance along the path follows the speed profile (4.1) of [HR2017], so
+the robot starts and stops smoothly:
+
+* :class:`Line`: the Section 5 path (5.1), a straight line at angle ``alpha``, constant ``beta``;
+* :class:`Circle`: a circle through the origin; ``turn`` turns the platform with the path
+  (``beta = beta0 + turn * angle travelled``), which is where the rolling model and the printed
+  model differ (they agree while the platform does not rotate);
+* :class:`FigureEight`: a lemniscate of Gerono ``x = a sin u``, ``y = (a/2) sin 2u``.
+
+:func:`wrap_angle` is the one angle wrap of the package.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+
+from mecanum_jax.internal import ALPHA_SECTION5, BETA_SECTION5, C_PROFILE, T_H, T_R, V_UST
+from mecanum_jax.internal import distance as _distance
+
+
+def pytree(cls=None, *, meta=()):
+    """A frozen dataclass registered as a pytree whose fields are leaves, except ``meta``."""
+
+    def wrap(cls):
+        cls = dataclasses.dataclass(frozen=True)(cls)
+        data = [f.name for f in dataclasses.fields(cls) if f.name not in meta]
+        return jax.tree_util.register_dataclass(cls, data_fields=data, meta_fields=list(meta))
+
+    return wrap if cls is None else wrap(cls)
+
+
+def wrap_angle(d):
+    """``d`` wrapped to [-pi, pi] (multiply-adds only, so it vectorises)."""
+    return d - (2.0 * math.pi) * jnp.round(d / (2.0 * math.pi))
+
+
+class _Reference:
+    """Mixin: ``kinematics(t) -> (pose, vel, acc)`` from ``pose(t)`` by forward-mode AD."""
+
+    def distance(self, t):
+        """Arc length travelled by time t: the integral of the profile (4.1)."""
+        return _distance(t, self.v_ust, self.c, self.t_r, self.t_h)
+
+    def __call__(self, t):
+        return self.pose(t)
+
+    def kinematics(self, t):
+        """World pose, velocity and acceleration ``[x, y, beta]`` at time t."""
+        t = jnp.asarray(t)
+        one = jnp.ones_like(t)
+
+        def vel(t):
+            return jax.jvp(self.pose, (t,), (one,))
+
+        pose, v = vel(t)
+        a = jax.jvp(lambda t: vel(t)[1], (t,), (one,))[1]
+        return pose, v, a
+
+
+@pytree
+class Line(_Reference):
+    """The Section 5 path (5.1): ``y = tan(alpha) x`` from the origin, constant ``beta``."""
+
+    alpha: Any = ALPHA_SECTION5
+    beta: Any = BETA_SECTION5
+    v_ust: Any = V_UST
+    c: Any = C_PROFILE
+    t_r: Any = T_R
+    t_h: Any = T_H
+
+    def pose(self, t):
+        s = self.distance(t)
+        return jnp.stack([s * jnp.cos(self.alpha), s * jnp.sin(self.alpha), s * 0 + self.beta])
+
+
+@pytree
+class Circle(_Reference):
+    """A circle of ``radius`` starting at the origin heading along +x, turning left."""
+
+    radius: Any = 1.0
+    beta: Any = 0.0
+    turn: Any = 0.0
+    v_ust: Any = V_UST
+    c: Any = C_PROFILE
+    t_r: Any = T_R
+    t_h: Any = T_H
+
+    def pose(self, t):
+        u = self.distance(t) / self.radius
+        return jnp.stack([self.radius * jnp.sin(u), self.radius * (1.0 - jnp.cos(u)),
+                          self.beta + self.turn * u])
+
+
+@pytree
+class FigureEight(_Reference):
+    """Lemniscate of Gerono ``x = a sin u, y = (a/2) sin 2u``, ``u = distance / a``."""
+
+    size: Any = 1.0
+    beta: Any = 0.0
+    turn: Any = 0.0
+    v_ust: Any = V_UST
+    c: Any = C_PROFILE
+    t_r: Any = T_R
+    t_h: Any = T_H
+
+    def pose(self, t):
+        u = self.distance(t) / self.size
+        return jnp.stack([self.size * jnp.sin(u), 0.5 * self.size * jnp.sin(2.0 * u),
+                          self.beta + self.turn * u])
+
+
+REFERENCES = {"line": Line, "circle": Circle, "eight": FigureEight}
