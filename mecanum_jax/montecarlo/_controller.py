@@ -42,6 +42,9 @@ class TimeSplit(Protocol):
     ``f(t, *args) == f.from_table(f.time_table(t), *args)`` (a torque ``tau(t, state)``, a
     summary ``fn(t, state, tau)``); ``time_table(t)`` returns a pytree of arrays that depends
     on ``t`` and the function's own leaves only, so it is the same for every robot.
+    ``from_table`` must also work on a whole batch by broadcasting, as the core's kernels do:
+    ``rollout`` calls it once with the state in its internal layout (wheel leaves (4, n),
+    scalars (n,)) and each row leaf given a trailing axis of 1 (``(3,)`` becomes ``(3, 1)``).
     """
 
     def time_table(self, t): ...
@@ -92,7 +95,8 @@ class ComputedTorque:
         return pose_r, vel_r, v_r, a_r
 
     def from_table(self, row, state):
-        """Wheel torques [N m], (4,), from a :meth:`time_table` row and one robot's state."""
+        """Wheel torques [N m], (4,), from a :meth:`time_table` row and one robot's state (or
+        (4, n) for a batch in the layout of :class:`TimeSplit`)."""
         p = self.p
         pose_r, vel_r, v_r, a_r = row
         ddphi_ff = inverse_kinematics(p, a_r)  # (2.9) differentiated

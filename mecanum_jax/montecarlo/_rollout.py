@@ -183,16 +183,18 @@ def rollout(
         put = lambda x, a: tl.put(x, NamedSharding(mesh, tl.spec(x, a))) if a >= 0 else x  # noqa: E731
         state0 = jax.tree.map(lambda x: put(x, 0), state0)
         p, dyn = jax.tree.map(put, p, p_axes), jax.tree.map(put, dyn, d_axes)
-    # the time-only part of a shared split torque is tabulated once per stage time
-    tabulate = (callable(tau) and isinstance(tau, TimeSplit) and not batched_tau and tau_args is None
-                and all(a < 0 for a in jax.tree.leaves(d_axes)) and 2 * n_steps + 1 <= MAX_TABLE_ROWS)
+    # the time-only part of a shared split torque is computed once per stage time for all robots
+    split = None
+    if (callable(tau) and isinstance(tau, TimeSplit) and not batched_tau and tau_args is None
+            and all(a < 0 for a in jax.tree.leaves(d_axes))):
+        split = "table" if 2 * n_steps + 3 <= MAX_TABLE_ROWS else "stage"
     out = _rollout_jit(
         p, state0, dyn, jnp.asarray(dt, dtype), jnp.asarray(t0, dtype), sharp,
         jnp.asarray(max_wheel_rate, dtype),
         static=static, p_axes=_freeze(p_axes), d_axes=_freeze(d_axes), n_steps=n_steps,
         model=model, integrator=integrator, kind=kind, summaries=tuple(summaries),
         n_paths=n_paths, path_every=path_every, fast_trig=bool(execution.fast_trig),
-        batched_tau=batched_tau, n_tiles=n_tiles, tabulate=bool(tabulate),
+        batched_tau=batched_tau, n_tiles=n_tiles, split=split,
     )
     if jax.process_count() > 1:  # several hosts: every process gets the whole result
         from jax.experimental import multihost_utils
@@ -221,22 +223,30 @@ def _thaw(frozen):
     return jax.tree.unflatten(treedef, list(leaves))
 
 
-def _row(table, j):
-    """Row j of a table (a pytree of arrays with the stage-time index leading)."""
-    return jax.tree.map(lambda x: lax.dynamic_index_in_dim(x, j, keepdims=False), table)
+def _rows_at(tables, n):
+    """The table rows of step n: half-steps 2n, 2n + 1, 2n + 2 (times t, t + dt/2, t + dt)."""
+    return jax.tree.map(lambda x: lax.dynamic_slice_in_dim(x, 2 * n, 3, axis=0), tables)
 
 
-def _torque_fn(dyn, static, d_axes, batched_tau, dtype, table):
-    """``torque(t, j, y)`` in the internal layout (j: the half-step index of time t)."""
+def _soa(row, c):
+    """Stage c's row (c in 0, 0.5, 1) of a step's rows, each leaf with a trailing robot axis of
+    1 so that it broadcasts against the internal layout."""
+    return jax.tree.map(lambda x: x[round(2 * c)][..., None], row)
+
+
+def _torque_fn(dyn, static, d_axes, batched_tau, dtype, split):
+    """``torque(t, row, y)`` in the internal layout (``row``: the step's table rows, or None)."""
     tau, tau_args = combine(dyn, static)
     if not callable(tau):
         tau_soa = tl.to_soa(tau, jnp.ndim(tau) == 2)
-        return lambda t, j, y: jnp.broadcast_to(tau_soa, y.dphi.shape).astype(dtype)
+        return lambda t, row, y: jnp.broadcast_to(tau_soa, y.dphi.shape).astype(dtype)
     if batched_tau:
-        return lambda t, j, y: (tau(t, y) if tau_args is None else tau(t, y, tau_args)).astype(dtype)
-    if table is not None:  # shared and split: the tabulated row, then the state part per robot
-        vm = jax.vmap(tau.from_table, in_axes=(None, -1), out_axes=-1)
-        return lambda t, j, y: vm(_row(table, j), y).astype(dtype)
+        return lambda t, row, y: (tau(t, y) if tau_args is None else tau(t, y, tau_args)).astype(dtype)
+    if split == "table":  # shared and split: the tabulated row, the state part on the whole layout
+        return lambda t, row, y: tau.from_table(row, y).astype(dtype)
+    if split == "stage":  # shared and split, too long to tabulate: the time part once per stage
+        trail = lambda tree: jax.tree.map(lambda x: x[..., None], tree)  # noqa: E731
+        return lambda t, row, y: tau.from_table(trail(tau.time_table(t)), y).astype(dtype)
 
     # One robot's function, vmapped over the minor (robot) axis of the state and the leading
     # axis of per-robot leaves of the torque pytree and its arguments.
@@ -246,25 +256,24 @@ def _torque_fn(dyn, static, d_axes, batched_tau, dtype, table):
 
     in_d = jax.tree.map(lambda a: None if a < 0 else 0, d_axes)
     vm = jax.vmap(one, in_axes=(None, -1, in_d), out_axes=-1)
-    return lambda t, j, y: vm(t, y, dyn).astype(dtype)
+    return lambda t, row, y: vm(t, y, dyn).astype(dtype)
 
 
-def _summary_fns(summaries, tables):
-    """Per summary, ``f(t, j, y, tau)`` in the internal layout (j: half-step index of t)."""
+def _summary_fns(summaries, tabulated):
+    """Per summary, ``f(t, row, y, tau)`` in the internal layout (``row``: its table row)."""
     fns = []
-    for s, tab in zip(summaries, tables, strict=True):
-        if tab is None:
-            vm = jax.vmap(s.fn, in_axes=(None, -1, -1))
-            fns.append(lambda t, j, y, tau, vm=vm: vm(t, y, tau))
+    for s, tab in zip(summaries, tabulated, strict=True):
+        if tab:
+            fns.append(lambda t, row, y, tau, f=s.fn.from_table: f(row, y, tau))
         else:
-            vm = jax.vmap(s.fn.from_table, in_axes=(None, -1, -1))
-            fns.append(lambda t, j, y, tau, vm=vm, tab=tab: vm(_row(tab, j), y, tau))
+            vm = jax.vmap(s.fn, in_axes=(None, -1, -1))
+            fns.append(lambda t, row, y, tau, vm=vm: vm(t, y, tau))
     return fns
 
 
 def _rollout_impl(p, state0, dyn, dt, t0, sharp, max_rate, *, static, p_axes, d_axes, n_steps,
                   model, integrator, kind, summaries, n_paths, path_every, fast_trig, batched_tau,
-                  n_tiles, tabulate):
+                  n_tiles, split):
     dtype = dt.dtype
     p_axes, d_axes = _thaw(p_axes), _thaw(d_axes)
     smoothing = "sign" if kind == "sign" else sharp
@@ -272,43 +281,57 @@ def _rollout_impl(p, state0, dyn, dt, t0, sharp, max_rate, *, static, p_axes, d_
     y0 = jax.tree.map(lambda x: tl.to_soa(x, True), state0)
     if model == "rolling":  # three degrees of freedom: dphi in the range of J, as in simulate
         y0 = dataclasses.replace(y0, dphi=inverse_kinematics(ps, forward_kinematics(ps, y0.dphi)))
-    # stage times on the half-step grid: row j is t0 + (j / 2) dt, as t0 + (n + c) dt below
-    split = 2 * n_steps + 1 <= MAX_TABLE_ROWS
-    t_half = t0 + (0.5 * jnp.arange(2 * n_steps + 1, dtype=dtype)) * dt if split else None
-    table = jax.vmap(combine(dyn, static)[0].time_table)(t_half) if tabulate else None
-    s_tables = [jax.vmap(s.fn.time_table)(t_half) if split and isinstance(s.fn, TimeSplit) else None
-                for s in summaries]
+    # Time-only parts tabulated on the half-step grid, row j at t0 + (j / 2) dt (the same numbers
+    # as t0 + (n + c) dt below), two rows past the end so every step has three. The rows of the
+    # next step ride in the scan carry: read from the table inside the robots' kernels, XLA:CPU
+    # would fuse the lookup into them and not vectorise them (benchmarks/RESULTS.md).
+    tabulate = 2 * n_steps + 3 <= MAX_TABLE_ROWS
+    s_split = tuple(tabulate and isinstance(s.fn, TimeSplit) for s in summaries)
+    tables = None
+    if tabulate and (split == "table" or any(s_split)):
+        t_half = t0 + (0.5 * jnp.arange(2 * n_steps + 3, dtype=dtype)) * dt
+        tau_table = jax.vmap(combine(dyn, static)[0].time_table)(t_half) if split == "table" else None
+        tables = (tau_table, tuple(jax.vmap(s.fn.time_table)(t_half) if ok else None
+                                   for s, ok in zip(summaries, s_split, strict=True)))
 
     def run(ps, y0, dyn, n_local):
         """The whole time loop for one block of robots (all of them, or one tile)."""
-        torque = _torque_fn(dyn, static, d_axes, batched_tau, dtype, table)
-        s_fns = _summary_fns(summaries, s_tables)
+        torque = _torque_fn(dyn, static, d_axes, batched_tau, dtype, split)
+        s_fns = _summary_fns(summaries, s_split)
 
-        def rates(y, n, c):
-            tau_nc = torque(t0 + (n.astype(dtype) + c) * dt, 2 * n + round(2 * c), y)
+        def rates(y, step, c):
+            n, rows = step
+            row = None if rows is None or rows[0] is None else _soa(rows[0], c)
+            tau_nc = torque(t0 + (n.astype(dtype) + c) * dt, row, y)
             ddphi = forward_dynamics(ps, y.dphi, tau_nc, model, smoothing)  # (3.29) / rolling
             v = forward_kinematics(ps, y.dphi)  # (2.15)-(2.18)
             dx, dy = to_world(sincos_of(y.beta, fast_trig), v)  # (3.31)-(3.32) inverted
             return State(y.dphi, ddphi, dx, dy, v[2]), tau_nc
 
-        def observe(acc, y, n, tau_n):
+        def observe(acc, y, step, tau_n):
+            n, rows = step
             t = t0 + n.astype(dtype) * dt
             peak, sums = acc
             peak = jnp.maximum(peak, jnp.max(jnp.abs(y.dphi), axis=0))
-            sums = tuple(reduce_update(s.reduce, a, f(t, 2 * n, y, tau_n).astype(dtype))
-                         for s, f, a in zip(summaries, s_fns, sums, strict=True))
+            s_rows = [None if rows is None or r is None else _soa(r, 0) for r in
+                      (rows[1] if rows is not None else [None] * len(summaries))]
+            sums = tuple(reduce_update(s.reduce, a, f(t, r, y, tau_n).astype(dtype))
+                         for s, f, a, r in zip(summaries, s_fns, sums, s_rows, strict=True))
             return peak, sums
 
         def one_step(carry, _):
-            y, n, acc = carry
-            y1, tau_n = explicit_step(rates, y, n, dt, integrator)
-            return (y1, n + 1, observe(acc, y, n, tau_n)), None
+            y, n, rows, acc = carry
+            y1, tau_n = explicit_step(rates, y, (n, rows), dt, integrator)
+            acc = observe(acc, y, (n, rows), tau_n)
+            return (y1, n + 1, None if tables is None else _rows_at(tables, n + 1), acc), None
 
         n0 = jnp.zeros((), jnp.int32)
-        tau_first = torque(t0 + jnp.zeros((), dtype), n0, y0)
-        sums0 = tuple(reduce_init(s.reduce, f(jnp.broadcast_to(t0, ()), n0, y0, tau_first).astype(dtype))
-                      for s, f in zip(summaries, s_fns, strict=True))
-        carry0 = (y0, n0, (jnp.zeros_like(y0.x_S), sums0))
+        rows0 = None if tables is None else _rows_at(tables, n0)
+        _, tau_first = rates(y0, (n0, rows0), 0.0)
+        first = observe((jnp.zeros_like(y0.x_S), tuple(jnp.zeros_like(y0.x_S) for _ in summaries)),
+                        y0, (n0, rows0), tau_first)[1]
+        sums0 = tuple(reduce_init(s.reduce, a) for s, a in zip(summaries, first, strict=True))
+        carry0 = (y0, n0, rows0, (jnp.zeros_like(y0.x_S), sums0))
         pose = lambda y: jnp.stack([y.x_S[:n_local], y.y_S[:n_local], y.beta[:n_local]], -1)  # noqa: E731
         if n_local:
 
@@ -322,9 +345,9 @@ def _rollout_impl(p, state0, dyn, dt, t0, sharp, max_rate, *, static, p_axes, d_
         else:
             carry, _ = lax.scan(one_step, carry0, None, length=n_steps)
             paths, t_paths = jnp.zeros((0, 0, 3), dtype), jnp.zeros((0,), dtype)
-        y_end, n_end, acc = carry
-        _, tau_end = rates(y_end, n_end, 0.0)
-        peak, sums = observe(acc, y_end, n_end, tau_end)  # the last instant, as simulate saves it
+        y_end, n_end, rows_end, acc = carry
+        _, tau_end = rates(y_end, (n_end, rows_end), 0.0)
+        peak, sums = observe(acc, y_end, (n_end, rows_end), tau_end)  # the last instant, as simulate saves it
         return y_end, peak, sums, paths, t_paths
 
     if n_tiles == 1:
@@ -352,7 +375,7 @@ _rollout_jit = jax.jit(
     _rollout_impl,
     static_argnames=("static", "p_axes", "d_axes", "n_steps", "model", "integrator", "kind",
                      "summaries", "n_paths", "path_every", "fast_trig", "batched_tau", "n_tiles",
-                     "tabulate"),
+                     "split"),
 )
 
 
