@@ -69,6 +69,12 @@ def default_outcomes(reference) -> tuple[Summary, ...]:
     )
 
 
+def _devices() -> str:
+    """The devices a study runs on, as its settings name them (``"2 x cpu"``)."""
+    devices = jax.devices()
+    return f"{len(devices)} x {devices[0].platform}"
+
+
 def _name(fn) -> str | None:
     """How a user function is named in the study's identity (its code is not hashed)."""
     if fn is None:
@@ -206,7 +212,6 @@ def run_study(
             return s_nom
 
     outcomes = default_outcomes(reference) if outcomes is None else tuple(outcomes)
-    devices = jax.devices()
     settings = {
         "n_robots": n_robots, "chunk_size": chunk_size, "seed": seed, "duration": duration,
         "dt": dt, "plant": dataclasses.asdict(plant), "dtype": dtype.name,
@@ -215,7 +220,7 @@ def run_study(
         "outcomes": [s.name for s in outcomes], "n_paths": save.n, "path_every": path_every,
         "label": label, "initial_state": _name(initial_state),
         # results agree across device counts only to round-off, so they are part of the settings
-        "devices": f"{len(devices)} x {devices[0].platform}",
+        "devices": _devices(),
     }
     store = ChunkStore(out, settings, resume) if out is not None else None
     key = jax.random.key(seed)
