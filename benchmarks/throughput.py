@@ -16,6 +16,13 @@ Baselines, measured in the same run:
 * C (``benchmarks/c_yardstick.c``), built here with ``gcc -O3 -march=native -ffast-math
   -fopenmp``, structure of arrays, robots in the inner loop, on all cores.
 
+Closed loop (``--no-closed`` skips it): the computed-torque controller
+``montecarlo.ComputedTorque`` (3.28) on the Section 5 line and on a figure eight with turning,
+the controller's model the plant's, gains 5 and 50 1/s, torques clipped at 1 N m, every robot
+starting a few millimetres off the reference; JAX against the same controller in C
+(``-DCLOSED=1``, the reference tabulated per half step as ``rollout`` does), final states
+compared.
+
 Then the sensitivities of a 10 s, 1 kHz rollout (one robot, float64): forward-mode gradient with
 respect to (A, B, C, f) and reverse-mode gradient with respect to a whole torque sequence, with
 and without rematerialisation (time and XLA's temp-buffer size).
@@ -127,6 +134,94 @@ def jax_cost(b, dtype, model):
     return {k: float(ca.get(k, math.nan)) / b for k in ("flops", "transcendentals")}
 
 
+# --------------------------------------------------------------------------- closed loop
+REFS = ("line", "eight")
+
+
+def closed_setup(b, dtype, ref_name, seed=0):
+    """(plant params, controller, initial states (robot index leading)) of the closed-loop rows."""
+    import jax
+    import jax.numpy as jnp
+    import numpy as np
+
+    import mecanum_jax as mj
+    from mecanum_jax import montecarlo as mc
+
+    p = mj.ModelParams.paper().astype(dtype)
+    ref = mc.Line() if ref_name == "line" else mc.FigureEight(size=1.0, turn=0.5)
+    ref = jax.tree.map(lambda x: jnp.asarray(x, dtype), ref)
+    s0 = mc.reference_state(p, ref, 0.0, dtype)
+    off = np.random.default_rng(seed).uniform(-0.01, 0.01, (2, b))  # a few millimetres off
+    s0 = mj.State(jnp.broadcast_to(s0.phi, (b, 4)), jnp.broadcast_to(s0.dphi, (b, 4)),
+                  s0.x_S + jnp.asarray(off[0], dtype), s0.y_S + jnp.asarray(off[1], dtype),
+                  jnp.broadcast_to(s0.beta, (b,)))
+    return p, mc.ComputedTorque(p, ref, jnp.asarray(5.0, dtype), jnp.asarray(50.0, dtype),
+                                jnp.asarray(1.0, dtype), "paper"), s0
+
+
+def jax_closed_case(b, n_steps, dtype, model, ref_name, shard, repeats):
+    """(compile seconds, best run seconds, final state) of one closed-loop rollout."""
+    import dataclasses
+
+    import jax
+
+    from mecanum_jax import montecarlo as mc
+
+    p, ctrl, s0 = closed_setup(b, dtype, ref_name)
+    ctrl = dataclasses.replace(ctrl, model=model)
+
+    def run():
+        r = mc.rollout(p, s0, ctrl, DT, n_steps, model=model, execution=mc.Execution(shard=shard))
+        return jax.block_until_ready(r)
+
+    t0 = time.perf_counter()
+    r = run()
+    first = time.perf_counter() - t0
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        r = run()
+        times.append(time.perf_counter() - t0)
+    return max(first - min(times), 0.0), min(times), r.final
+
+
+def c_closed_files(b, n_steps, ref_name, tmp):
+    """The reference table (float64, computed by the controller's own ``time_table``) and the
+    initial states, as files for ``c_yardstick -DCLOSED=1``."""
+    import jax
+    import jax.numpy as jnp
+    import numpy as np
+
+    _, ctrl, s0 = closed_setup(b, np.float64, ref_name)
+    t_half = (0.5 * jnp.arange(2 * n_steps + 3, dtype=jnp.float64)) * DT
+    table = jnp.concatenate(jax.vmap(ctrl.time_table)(t_half), axis=1)  # (rows, 12)
+    paths = (os.path.join(tmp, f"tab_{ref_name}_{n_steps}.bin"), os.path.join(tmp, f"st_{ref_name}_{b}.bin"))
+    np.asarray(table, np.float64).tofile(paths[0])
+    st = np.concatenate([np.asarray(s0.phi).T, np.asarray(s0.dphi).T, np.asarray(s0.x_S)[None],
+                         np.asarray(s0.y_S)[None], np.asarray(s0.beta)[None]])
+    st.astype(np.float64).tofile(paths[1])
+    return paths
+
+
+def c_closed_case(exe, b, n_steps, files, threads, repeats):
+    env = dict(os.environ, OMP_NUM_THREADS=str(threads), OMP_PROC_BIND="false")
+    best, final = math.inf, None
+    for _ in range(repeats):
+        out = subprocess.run([exe, files[0], str(b), str(n_steps), repr(DT), files[1]], check=True,
+                             capture_output=True, text=True, env=env).stdout.split()
+        best = min(best, float(out[0]))
+        final = [float(v) for v in out[1:9]]
+    return best, final
+
+
+def _agree(final, c_final):
+    import numpy as np
+
+    jf = np.asarray([final.x_S[0], final.y_S[0], final.beta[0], final.dphi[0, 0], final.x_S[-1],
+                     final.y_S[-1], final.beta[-1], final.dphi[-1, 0]], float)
+    return float(np.max(np.abs(jf - np.asarray(c_final)) / (np.abs(jf) + 1e-6)))
+
+
 # --------------------------------------------------------------------------- numpy
 def numpy_case(b, n_steps, dtype, model):
     """Seconds of n_steps of the same RK4, vectorised over robots in numpy."""
@@ -184,18 +279,20 @@ def numpy_case(b, n_steps, dtype, model):
 
 # --------------------------------------------------------------------------- C
 def build_c(tmp):
-    """Compile the four C yardsticks; returns {(dtype, model): path} or {} without gcc."""
+    """Compile the C yardsticks; returns {(dtype, model[, "closed"]): path} or {} without gcc."""
     gcc = shutil.which("gcc")
     if gcc is None:
         return {}
     out = {}
     for real, dname in (("float", "float32"), ("double", "float64")):
         for rolling, model in ((0, "paper"), (1, "rolling")):
-            exe = os.path.join(tmp, f"cy_{real}_{model}")
-            cmd = [gcc, "-O3", "-march=native", "-ffast-math", "-fopenmp", f"-DREAL={real}",
-                   f"-DROLLING={rolling}", os.path.join(HERE, "c_yardstick.c"), "-o", exe, "-lm"]
-            subprocess.run(cmd, check=True, capture_output=True, text=True)
-            out[(dname, model)] = exe
+            for closed in (0, 1):
+                exe = os.path.join(tmp, f"cy_{real}_{model}_{closed}")
+                cmd = [gcc, "-O3", "-march=native", "-ffast-math", "-fopenmp", f"-DREAL={real}",
+                       f"-DROLLING={rolling}", f"-DCLOSED={closed}", os.path.join(HERE, "c_yardstick.c"),
+                       "-o", exe, "-lm"]
+                subprocess.run(cmd, check=True, capture_output=True, text=True)
+                out[(dname, model) if not closed else (dname, model, "closed")] = exe
     return out
 
 
@@ -352,6 +449,53 @@ def sensitivities(duration, repeats):
 
 
 # --------------------------------------------------------------------------- main
+def closed_rows(args, res, sizes, steps_for, devs, c_exes, tmp, threads, repeats):
+    """The closed-loop rows (B >= 10,000) beside the open-loop rows of the same run."""
+    import numpy as np
+
+    print("\nclosed loop, computed torque (3.28); ratios against the open-loop rows of this run", flush=True)
+    open_best = {}
+    for r in res["rows"]:
+        key = (r["impl"].split()[0], r["dtype"], r["model"], r["B"])
+        open_best[key] = max(open_best.get(key, 0.0), r["msteps"])
+    for dtype_name in ("float32", "float64"):
+        dtype = np.float32 if dtype_name == "float32" else np.float64
+        for model in ("paper", "rolling"):
+            for b in [b for b in sizes if b >= 10_000]:
+                n = steps_for(b)
+                for ref in REFS:
+                    shard = len(devs) > 1
+                    comp, run, final = jax_closed_case(b, n, dtype, model, ref, shard, repeats)
+                    jm = b * n / run / 1e6
+                    row = dict(impl=f"jax closed {ref}", dtype=dtype_name, model=model, B=b, steps=n,
+                               compile_s=comp, run_s=run, msteps=jm, devices=len(devs))
+                    line = f"{row['impl']:<28}{dtype_name:<9}{model:<9}{b:>9}{n:>7}{comp:>11.2f}{jm:>17.2f}"
+                    jo = open_best.get(("jax", dtype_name, model, b))
+                    if jo:
+                        row["vs_jax_open"] = jm / jo
+                        line += f"   {jm / jo:.0%} of JAX open"
+                    print(line, flush=True)
+                    res["rows"].append(row)
+                    exe = c_exes.get((dtype_name, model, "closed"))
+                    if exe is None:
+                        continue
+                    files = c_closed_files(b, n, ref, tmp)
+                    for th in sorted({threads, 1}, reverse=True):
+                        c_s, c_final = c_closed_case(exe, b, n, files, th, repeats)
+                        cm = b * n / c_s / 1e6
+                        crow = dict(impl=f"C closed {ref} {th} thr", dtype=dtype_name, model=model, B=b,
+                                    steps=n, run_s=c_s, msteps=cm, rel_diff_vs_jax=_agree(final, c_final))
+                        co = open_best.get(("C", dtype_name, model, b))  # the best C open-loop row
+                        line = (f"{crow['impl']:<28}{dtype_name:<9}{model:<9}{b:>9}{n:>7}{'':>11}{cm:>17.2f}"
+                                f"   JAX/C {jm / cm:.0%}")
+                        if co:
+                            crow["vs_c_open"] = cm / co
+                            line += f", {cm / co:.0%} of best C open"
+                        print(line + f" (final state vs JAX: rel diff {crow['rel_diff_vs_jax']:.1e})", flush=True)
+                        res["rows"].append(crow)
+
+
+
 def machine_info():
     info = {"python": sys.version.split()[0], "platform": platform.platform(), "nproc": os.cpu_count()}
     try:
@@ -374,6 +518,8 @@ def main(argv=None):
     ap.add_argument("--no-numpy", action="store_true")
     ap.add_argument("--no-ivp", action="store_true")
     ap.add_argument("--no-grad", action="store_true")
+    ap.add_argument("--no-open", action="store_true", help="skip the open-loop rows")
+    ap.add_argument("--no-closed", action="store_true", help="skip the closed-loop rows")
     ap.add_argument("--json", default=None, help="write all results to this file")
     args = ap.parse_args(argv)
     _setup_devices()
@@ -402,7 +548,7 @@ def main(argv=None):
     for dtype_name in ("float32", "float64"):
         for model in ("paper", "rolling"):
             dtype = np.float32 if dtype_name == "float32" else np.float64
-            for b in sizes:
+            for b in [] if args.no_open else sizes:
                 n = steps_for(b)
                 modes = [(False, "jax 1 device")]
                 if len(devs) > 1 and b >= 1000:
@@ -438,6 +584,8 @@ def main(argv=None):
                     res["rows"].append(row)
                     print(f"{'numpy':<28}{dtype_name:<9}{model:<9}{b:>9}{nn:>7}{'':>11}"
                           f"{row['msteps']:>17.2f}", flush=True)
+    if not args.no_closed:
+        closed_rows(args, res, sizes, steps_for, devs, c_exes, tmp, threads, repeats)
     if not args.no_ivp:
         res["ivp"] = {}
         for model in ("paper", "rolling"):
