@@ -81,7 +81,7 @@ def jax_case(b, n_steps, dtype, model, shard, repeats):
 
     def run():
         r = mc.rollout(p, s0, _soa_torque, DT, n_steps, n_robots=b, model=model, tau_args=(fr, *args),
-                       batched_tau=True, shard=shard)
+                       batched_tau=True, execution=mc.Execution(shard=shard))
         return jax.block_until_ready(r)
 
     t0 = time.perf_counter()
@@ -107,31 +107,38 @@ def _soa_torque(t, y, args):
     return sum(s[j] * cph[j] + c[j] * sph[j] for j in range(len(FREQ)))
 
 
-def jax_cost(b, dtype, model):
-    """XLA's cost analysis per robot-step of the scan body (flops, transcendentals)."""
+def jax_cost(b, dtype, model, ref_name=None, n_steps=10):
+    """XLA's cost analysis per robot-step of one device's program (flops, transcendentals,
+    bytes accessed): the open loop, or the closed loop on ``ref_name``."""
+    import dataclasses
+
     import jax
     import jax.numpy as jnp
     import numpy as np
 
     import mecanum_jax as mj
-    from mecanum_jax.montecarlo import _rollout as _batch
+    from mecanum_jax import montecarlo as mc
 
-    ph = phases(b)
-    args = (jnp.asarray(FREQ, dtype), jnp.asarray(np.cos(ph), dtype), jnp.asarray(np.sin(ph), dtype))
-    p = mj.ModelParams.paper().astype(dtype)
-    s0 = jax.tree.map(lambda x: jnp.broadcast_to(x, (b, *x.shape)), mj.State.zeros(dtype))
-    from mecanum_jax._simulate import _partition
+    ex = mc.Execution(shard=False)
+    if ref_name is None:
+        ph = phases(b)
+        args = (jnp.asarray(FREQ, dtype), jnp.asarray(np.cos(ph), dtype), jnp.asarray(np.sin(ph), dtype))
+        s0 = jax.tree.map(lambda x: jnp.broadcast_to(x, (b, *x.shape)), mj.State.zeros(dtype))
 
-    dyn, static = _partition((_soa_torque, args))
-    ax = _batch._freeze(_batch._robot_axes(p, b))
-    dax = _batch._freeze(_batch._robot_axes(dyn, b, trailing=True))
-    lowered = _batch._rollout_jit.lower(
-        p, s0, dyn, jnp.asarray(DT, dtype), jnp.asarray(0.0, dtype), 10.0, jnp.asarray(1e30, dtype),
-        static=static, p_axes=ax, d_axes=dax, n_steps=10, model=model, integrator="rk4",
-        kind="sigmoid", summaries=(), n_paths=0, path_every=1, fast_trig=True, batched_tau=True)
-    ca = lowered.compile().cost_analysis()
+        def fn(s0):
+            return mc.rollout(mj.ModelParams.paper().astype(dtype), s0, _soa_torque, DT, n_steps, model=model,
+                              tau_args=args, batched_tau=True, execution=ex).final
+    else:
+        p, ctrl, s0 = closed_setup(b, dtype, ref_name)
+        ctrl = dataclasses.replace(ctrl, model=model)
+
+        def fn(s0):
+            return mc.rollout(p, s0, ctrl, DT, n_steps, model=model, execution=ex).final
+
+    ca = jax.jit(fn).lower(s0).compile().cost_analysis()
     ca = ca[0] if isinstance(ca, list) else ca
-    return {k: float(ca.get(k, math.nan)) / b for k in ("flops", "transcendentals")}
+    # XLA counts a while loop's body once: per robot, that is one step
+    return {k: float(ca.get(k, math.nan)) / b for k in ("flops", "transcendentals", "bytes accessed")}
 
 
 # --------------------------------------------------------------------------- closed loop
