@@ -72,6 +72,14 @@ static const double PK = 0.05, PS = 0.253, PG = 9.81;
 /* the sigmoid (4.2); the argument is capped at 80 (the sigmoid is -1 there to the last bit) because
  * -ffast-math computes the division by a reciprocal estimate that gives NaN at infinity */
 #define SGN(x) ((real)2 / ((real)1 + EXP(fmin((real)(-10 * (x)), (real)80))) - (real)1)
+/* generalised forces q0..q3 at rates d0..d3 -> ddphi e0..e3 and body rates vx, vy, om */
+#define PLANT(d0, d1, d2, d3)                                                                  \
+    real u1 = q0 + q1 + q2 + q3, u2 = -q0 + q1 + q2 - q3;                                      \
+    real u3 = -q0 + q1 - q2 + q3, u4 = q0 + q1 - q2 - q3;                                      \
+    (void)u4;                                                                                  \
+    vx = k / 4 * (d0 + d1 + d2 + d3); vy = k / 4 * (-d0 + d1 + d2 - d3);                       \
+    om = k / (4 * s) * (-d0 + d1 - d2 + d3);                                                   \
+    ACCEL
 #if CLOSED
 #define CLIP(x) ((x) > (real)TAU_MAX ? (real)TAU_MAX : ((x) < -(real)TAU_MAX ? -(real)TAU_MAX : (x)))
 #if ROLLING /* minimum-norm torques of the rolling model for ddphi a0..a3 at rates d0..d3 */
@@ -115,14 +123,9 @@ static const double PK = 0.05, PS = 0.253, PG = 9.81;
     {                                                                                          \
         real sb = SIN((real)(be)), cb = SIN((real)((be) + hpi)); /* shared with the controller */ \
         real s0 = SGN(d0), s1 = SGN(d1), s2 = SGN(d2), s3 = SGN(d3);                           \
-        CONTROL(row + (c) * 12, d0, d1, d2, d3, x, y, be)                                                      \
+        CONTROL(row + (c) * 12, d0, d1, d2, d3, x, y, be)                                     \
         real q0 = t0 - nf * s0, q1 = t1 - nf * s1, q2 = t2 - nf * s2, q3 = t3 - nf * s3;       \
-        real u1 = q0 + q1 + q2 + q3, u2 = -q0 + q1 + q2 - q3;                                  \
-        real u3 = -q0 + q1 - q2 + q3, u4 = q0 + q1 - q2 - q3;                                  \
-        (void)u4;                                                                              \
-        vx = k / 4 * (d0 + d1 + d2 + d3); vy = k / 4 * (-d0 + d1 + d2 - d3);                   \
-        om = k / (4 * s) * (-d0 + d1 - d2 + d3);                                               \
-        ACCEL                                                                                  \
+        PLANT(d0, d1, d2, d3)                                                                  \
         vxw = vx * cb - vy * sb; vyw = vx * sb + vy * cb;                                      \
     }
 #else
@@ -130,12 +133,7 @@ static const double PK = 0.05, PS = 0.253, PG = 9.81;
     {                                                                                          \
         real q0 = TAU(0, c) - nf * SGN(d0), q1 = TAU(1, c) - nf * SGN(d1);                     \
         real q2 = TAU(2, c) - nf * SGN(d2), q3 = TAU(3, c) - nf * SGN(d3);                     \
-        real u1 = q0 + q1 + q2 + q3, u2 = -q0 + q1 + q2 - q3;                                  \
-        real u3 = -q0 + q1 - q2 + q3, u4 = q0 + q1 - q2 - q3;                                  \
-        (void)u4;                                                                              \
-        vx = k / 4 * (d0 + d1 + d2 + d3); vy = k / 4 * (-d0 + d1 + d2 - d3);                   \
-        om = k / (4 * s) * (-d0 + d1 - d2 + d3);                                               \
-        ACCEL                                                                                  \
+        PLANT(d0, d1, d2, d3)                                                                  \
         real sb = SIN((real)(be)), cb = SIN((real)((be) + hpi)); /* (3.31)-(3.32) inverted */                  \
         vxw = vx * cb - vy * sb; vyw = vx * sb + vy * cb;                                      \
     }

@@ -84,6 +84,11 @@ def jax_case(b, n_steps, dtype, model, shard, repeats):
                        batched_tau=True, execution=mc.Execution(shard=shard))
         return jax.block_until_ready(r)
 
+    return _timed(run, repeats)
+
+
+def _timed(run, repeats):
+    """(compile seconds, best of ``repeats`` seconds after a first call, final state)."""
     t0 = time.perf_counter()
     r = run()
     first = time.perf_counter() - t0
@@ -181,15 +186,7 @@ def jax_closed_case(b, n_steps, dtype, model, ref_name, shard, repeats):
         r = mc.rollout(p, s0, ctrl, DT, n_steps, model=model, execution=mc.Execution(shard=shard))
         return jax.block_until_ready(r)
 
-    t0 = time.perf_counter()
-    r = run()
-    first = time.perf_counter() - t0
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        r = run()
-        times.append(time.perf_counter() - t0)
-    return max(first - min(times), 0.0), min(times), r.final
+    return _timed(run, repeats)
 
 
 def c_closed_files(b, n_steps, ref_name, tmp):
