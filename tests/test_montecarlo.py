@@ -214,6 +214,13 @@ def test_cli_bad_input_messages(tmp_path, capsys, argv, msg):
     assert rc == 2 and msg in err and len(err.strip().splitlines()) == 1, err
 
 
+def test_cli_help(capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["montecarlo", "--help"])
+    out = capsys.readouterr().out
+    assert e.value.code == 0 and "--from-fit" in out and "A=5%,B=10%" in out
+
+
 def test_cli_splits_the_host_into_cpu_devices(tmp_path):
     # a fresh process: one CPU device per --cpu-devices (default: per core), the batch split
     env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}

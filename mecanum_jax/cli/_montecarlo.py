@@ -38,7 +38,8 @@ def add_parser(sub) -> None:
     p.add_argument("--duration", type=float, default=10.0, help="simulated time [s]")
     p.add_argument("--dt", type=float, default=1e-3, help="RK4 step [s]")
     p.add_argument("--spread", default=None,
-                   help=f"relative standard deviations of log-normal draws, NAME=PCT%%,... (default {_SPREAD})")
+                   help="relative standard deviations of log-normal draws, NAME=PCT%%,... (default "
+                   + _SPREAD.replace("%", "%%") + ")")
     p.add_argument("--from-fit", metavar="FIT.json", default=None,
                    help="draw from an `identify` fit and its covariance instead of --spread (not both)")
     p.add_argument("--controller", choices=_CONTROLLERS, default="computed-torque",
