@@ -57,3 +57,20 @@ def test_tests_leave_the_cache_off():
 
     assert os.environ["MECANUM_JAX_CACHE"] == "off"
     assert jax.config.jax_compilation_cache_dir in (None, "")
+
+
+def test_use_cache_turns_jax_cache_on_in_the_folder(tmp_path, monkeypatch):
+    import argparse
+
+    import jax
+
+    monkeypatch.setenv("MECANUM_JAX_CACHE", str(tmp_path / "c"))
+    try:
+        _cache.use_cache(argparse.ArgumentParser(), ["paper"])
+        assert jax.config.jax_compilation_cache_dir == str(tmp_path / "c") and (tmp_path / "c").is_dir()
+        assert jax.config.jax_persistent_cache_min_compile_time_secs == 0.0
+        assert jax.config.jax_compilation_cache_max_size == _cache.MAX_BYTES  # bounded: locked
+    finally:
+        jax.config.update("jax_compilation_cache_dir", None)
+        jax.config.update("jax_compilation_cache_max_size", -1)
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
