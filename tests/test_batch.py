@@ -339,3 +339,18 @@ def test_two_processes_with_jax_distributed(tmp_path):
                           np.asarray(r.paths).ravel(), r.summaries["peak_torque"]])
     for i in range(2):
         np.testing.assert_allclose(np.load(tmp_path / f"{i}.npy"), ref, rtol=1e-13, atol=1e-16)
+
+
+def test_feedforward_controller_rollout_equals_vmap_simulate():
+    # feedback=False: a torque of time only, broadcast over the robots (summaries see (4, n))
+    b, n = 3, 100
+    p = mj.ModelParams.paper()
+    pb = p.replace(A=p.A * jnp.linspace(0.8, 1.2, b))
+    ref = mc.Line(t_r=0.05, t_h=0.15)
+    ctrl = mc.ComputedTorque(p, ref, feedback=False)
+    s0 = mc.reference_state(p, ref)
+    r = mc.rollout(pb, s0, ctrl, DT, n, summaries=(mc.PEAK_TORQUE,), execution=mc.Execution(fast_trig=False))
+    axes = jax.tree.map(lambda x: 0 if jnp.ndim(x) else None, pb)
+    sim = jax.jit(jax.vmap(lambda q: mj.simulate(q, s0, ctrl, DT, n), (axes,)))(pb)
+    np.testing.assert_allclose(r.final.x_S, sim.x_S[:, -1], rtol=1e-14, atol=1e-16)
+    np.testing.assert_allclose(r.summaries["peak_torque"], np.max(np.abs(sim.tau), axis=(1, 2)), rtol=1e-14)

@@ -243,10 +243,12 @@ def _torque_fn(dyn, static, d_axes, batched_tau, dtype, split):
     if batched_tau:
         return lambda t, row, y: (tau(t, y) if tau_args is None else tau(t, y, tau_args)).astype(dtype)
     if split == "table":  # shared and split: the tabulated row, the state part on the whole layout
-        return lambda t, row, y: tau.from_table(row, y).astype(dtype)
+        # broadcast: a torque of time only (feed-forward) comes back with a robot axis of 1
+        return lambda t, row, y: jnp.broadcast_to(tau.from_table(row, y), y.dphi.shape).astype(dtype)
     if split == "stage":  # shared and split, too long to tabulate: the time part once per stage
         trail = lambda tree: jax.tree.map(lambda x: x[..., None], tree)  # noqa: E731
-        return lambda t, row, y: tau.from_table(trail(tau.time_table(t)), y).astype(dtype)
+        return lambda t, row, y: jnp.broadcast_to(tau.from_table(trail(tau.time_table(t)), y),
+                                                  y.dphi.shape).astype(dtype)
 
     # One robot's function, vmapped over the minor (robot) axis of the state and the leading
     # axis of per-robot leaves of the torque pytree and its arguments.
