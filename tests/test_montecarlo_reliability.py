@@ -1,6 +1,6 @@
 """Monte Carlo studies that cannot mix, outputs that cannot destroy data, options that are
-checked, and statistics over every robot (issues 11 and 12). Each test fails on the code as it
-was before these checks (main at c89025b)."""
+checked, and statistics over every robot. Each test but the chunk-size one fails on the code as
+it was before these checks (c89025b)."""
 
 import json
 import pathlib
@@ -186,7 +186,7 @@ def test_a_study_with_no_valid_robot_says_so_in_one_line():
     assert text == "no valid robot: all 4 robots were left out (diverged: 4)"
 
 
-# ------------------------------------------------------------------ issue 9: the old keywords
+# ------------------------------------------------------------------ the keywords of the previous release
 def test_run_study_old_keywords_warn_and_mean_the_same():
     new = mc.run_study(3, _spread(), controller=mc.ComputedTorque(None, None, kp=8.0, kd=40.0, tau_max=0.5,
                                                                    feedback=True),
