@@ -24,6 +24,8 @@ from collections.abc import Iterator, Sequence
 from mecanum_jax import MecanumError
 from mecanum_jax.internal import one_line
 
+from ._cache import use_cache
+
 # subcommand modules, imported lazily so `mecanum-jax paper` does not import mcap or optax
 SUBCOMMANDS = {
     "paper": "mecanum_jax.cli._paper",
@@ -65,6 +67,7 @@ def _build_parser(argv: list[str]) -> argparse.ArgumentParser:
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    argv = use_cache(parser, argv)  # the persistent compilation cache (_cache.py)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     wanted = next((a for a in argv if not a.startswith("-")), None)
     loaded = set()
