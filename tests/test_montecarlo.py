@@ -252,3 +252,27 @@ def test_fit_sampler_drops_nuisance_and_takes_geometry(tmp_path):
     s = mc.FitSampler.from_json(str(path))
     assert s.names == ("A",) and math.isclose(s.chol[0][0], 1e-5, rel_tol=1e-9)
     assert float(s.nominal.R) == 0.04 and float(s.nominal.A) == 1.2e-3
+
+
+def test_cli_geometry_from_values_and_a_calibration_file(tmp_path, capsys):
+    """--geometry sets the study's nominal geometry (values or a calibrate result file), is part
+    of the settings a resumed study checks, and contradicts --from-fit."""
+    import json
+
+    calib = tmp_path / "calib.json"
+    calib.write_text(json.dumps({"kind": "calibration", "params": {"k": {"value": 0.055}},
+                                 "geometry": {"R": 0.04, "r": 0.015, "sx": 0.1, "sy": 0.16}}))
+    for i, g in enumerate(("R=0.04,r=0.015,sx=0.1,sy=0.16", str(calib))):
+        out = tmp_path / f"mc{i}"
+        rc = main(["montecarlo", "--robots", "3", "--duration", "0.1", "--dt", "2e-3", "--no-plots",
+                   "--geometry", g, "--out", str(out)])
+        assert rc == 0, capsys.readouterr()
+        assert json.loads((out / "study.json").read_text())["config"]["nominal"]["R"] == 0.04
+    capsys.readouterr()
+    rc = main(["montecarlo", "--robots", "3", "--duration", "0.1", "--dt", "2e-3", "--no-plots",
+               "--geometry", "R=0.05,r=0.015,sx=0.1,sy=0.16", "--out", str(tmp_path / "mc0")])
+    err = capsys.readouterr().err
+    assert rc == 2 and "different study" in err and "nominal" in err, err
+    rc = main(["montecarlo", "--geometry", str(calib), "--from-fit", str(calib), "--out", str(tmp_path / "x")])
+    err = capsys.readouterr().err
+    assert rc == 2 and "drop --geometry" in err and len(err.strip().splitlines()) == 1, err

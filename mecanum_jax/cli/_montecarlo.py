@@ -19,6 +19,9 @@ import os
 import sys
 import warnings
 
+from mecanum_jax import OptionError
+from mecanum_jax.cli._options import geometry
+
 _CONTROLLERS = ("computed-torque", "feedforward")
 _PATHS = ("line", "circle", "eight")
 _SPREAD = "A=5%,B=10%,C=10%,f=30%"
@@ -42,6 +45,8 @@ def add_parser(sub) -> None:
                    + _SPREAD.replace("%", "%%") + ")")
     p.add_argument("--from-fit", metavar="FIT.json", default=None,
                    help="draw from an `identify` fit and its covariance instead of --spread (not both)")
+    p.add_argument("--geometry", type=geometry, default=None, metavar="R=..,r=..,sx=..,sy=..|FILE",
+                   help="nominal geometry [m], or an identify / calibrate result file (default: the paper's)")
     p.add_argument("--controller", choices=_CONTROLLERS, default="computed-torque",
                    help="closed loop, or open-loop feed-forward torques of the nominal model")
     p.add_argument("--plant-model", choices=("paper", "rolling"), default="paper")
@@ -142,6 +147,11 @@ def run(args) -> int:
     )
 
     nominal = ModelParams.paper()
+    if args.geometry is not None:
+        if args.from_fit:
+            raise OptionError("--geometry", "given with --from-fit",
+                              "the fit carries the geometry it was made with: drop --geometry")
+        nominal = nominal.replace(**args.geometry)
     if args.from_fit:
         sampler = FitSampler.from_json(args.from_fit, nominal)
     else:

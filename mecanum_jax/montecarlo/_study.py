@@ -217,6 +217,8 @@ def run_study(
         "dt": dt, "plant": dataclasses.asdict(plant), "dtype": dtype.name,
         "controller": repr(controller) if shared else _name(controller),
         "sampler": sampler.describe(), "reference": repr(reference),
+        "nominal": {f.name: np.asarray(getattr(sampler.nominal, f.name)).tolist()
+                    for f in dataclasses.fields(sampler.nominal)},
         "outcomes": [s.name for s in outcomes], "n_paths": save.n, "path_every": path_every,
         "label": label, "initial_state": _name(initial_state),
         # results agree across device counts only to round-off, so they are part of the settings

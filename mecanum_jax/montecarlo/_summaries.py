@@ -10,6 +10,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from mecanum_jax import OptionError
 from mecanum_jax.internal import node_types
 
 from ._reference import wrap_angle
@@ -38,7 +39,8 @@ class Summary:
 
     def __post_init__(self):
         if self.reduce not in REDUCTIONS:
-            raise ValueError(f"Summary {self.name!r}: reduce must be one of {REDUCTIONS}")
+            raise OptionError(f"Summary({self.name!r}).reduce", self.reduce,
+                              "must be one of " + ", ".join(REDUCTIONS))
 
 
 def reduce_init(reduce: str, like):
