@@ -4,7 +4,7 @@ A quantity's kind is a field of :class:`Quantity`, never read from its name:
 
 * ``"physical"``: the lumped parameters A, B, C of eqs. (3.9)-(3.11) and the friction arm f
   (3.39);
-* ``"combination"``: what a log determines even when it cannot separate A, B, C (PAPER_NOTES):
+* ``"combination"``: what a log determines even when it cannot separate A, B, C (the eigenvalues of M, (3.27)):
   2A+C, 4B+C and the friction torque N f (the regressor's fourth column, ``mecanum_jax.regressor``);
 * ``"nuisance"``: what describes the sensors or the drive, not the robot: the torque constant
   ``kt``, effort biases, viscous friction ``b``, the effort delay.

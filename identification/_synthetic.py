@@ -127,7 +127,7 @@ def log_from_trajectory(
     )
 
 
-# Modal torque directions (PAPER_NOTES): e1 forward, e2 sideways, e3 rotation, e4 null mode.
+# Modal torque directions (the eigenvectors of M, (3.27)): e1 forward, e2 sideways, e3 rotation, e4 null mode.
 _E = np.array(E)
 
 

@@ -1,7 +1,7 @@
 """What the log determines, and whether the model fits it.
 
 Identifiability is computed, not assumed. The Fisher information of the fit (the profiled
-Gauss-Newton information, ``_uncertainty``) is carried to the modal basis of M (PAPER_NOTES:
+Gauss-Newton information, ``_uncertainty``) is carried to the modal basis of M ((3.27) has fixed eigenvectors:
 ``2A + C`` for e1 and e2, ``4B + C`` for e3, ``C`` for e4, plus ``N f``) by the chain rule, and
 a quantity counts as identified when its relative standard deviation is below
 ``IDENTIFIED_REL_STD``. The principal directions of the modal information, with their standard
