@@ -35,7 +35,7 @@ def test_consistent_log_has_no_warning(tmp_path):
     (60.0, "rad/s", 60.0, "probably in rad/min, not rad/s"),
     (1.0, "rpm", 2 * np.pi / 60, "probably in rad/s, not rpm"),
     (5.0, "rad/s", 5.0, "other shaft of a gear of ratio about 5"),
-    (1.12, "rad/s", 1.12, "a factor of 1.12, is no unit"),
+    (1.12, "rad/s", 1.12, "a factor of 1.12 that matches no unit"),
 ])
 def test_velocity_in_other_units_is_named_with_its_factor(tmp_path, field, unit, ratio, words):
     """Issue 11 class 4 (the reader's share): rpm read as rad/s gave a confident 9.5x fit."""

@@ -66,5 +66,5 @@ def test_real_log_velocity_units_checked_against_the_ticks():
     # this robot's speed field runs 12% fast against its ticks at the nominal N and T: flagged,
     # and left for the calibration to sort out (it determines k/(N T) and k/T separately)
     assert np.all((right.ratio > 1.08) & (right.ratio < 1.16)), right.ratio
-    assert not right.consistent and "is no unit" in right.message
+    assert not right.consistent and "matches no unit" in right.message
     assert 0.0 < right.lag_s < 0.1

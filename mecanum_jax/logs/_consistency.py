@@ -146,7 +146,7 @@ def _explain(ratio: float, o) -> str:
                         f"about {round(gear)} (gear_ratio, encoder_side; CLI --gear-ratio, "
                         "--encoder-side)" + sign)
     head = what + "; the rest, " if what else ""
-    return (f"{head}a factor of {rest:.4g}, is no unit: counts_per_rev or gear_ratio may be off "
+    return (f"{head}a factor of {rest:.4g} that matches no unit: counts_per_rev or gear_ratio may be off "
             "by it (a calibration finds which), or the driver scales the velocity" + sign)
 
 
