@@ -100,8 +100,9 @@ def _read(path, o: ReadOptions) -> list[Log]:
         tau = None
     elif np.all(np.isnan(effort)):
         raise LogError(path, EFFORT_MISSING + (f" (topic {topic!r} has no effort values; pass "
-                                               "effort_topic= or effort='absent' (CLI: "
-                                               "--effort-topic or --effort absent))"))
+                                               "effort_topic= if the torques are on another topic, "
+                                               "or effort='absent' to read it without them, e.g. to "
+                                               "calibrate (CLI: --effort-topic, --effort absent))"))
     elif np.all(effort[np.isfinite(effort)] == 0.0):
         raise LogError(path, EFFORT_MISSING + (f" (the effort on {topic!r} is 0 in every "
                                                "message: the driver does not report it)"))
