@@ -99,6 +99,11 @@ class Normal(NamedTuple):
     cost: jax.Array  # ()
 
 
+# traced programs that take or return these are serialised (mecanum_jax/_trace_cache.py)
+jax.export.register_namedtuple_serialization(Problem, serialized_name="identification.Problem")
+jax.export.register_namedtuple_serialization(Normal, serialized_name="identification.Normal")
+
+
 def normal_equations(z, r, J, pr: Problem, P: int) -> Normal:
     """Gauss-Newton blocks from residuals and Jacobian."""
     Jg, Jl = J[..., :P], J[..., P:]

@@ -17,7 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from mecanum_jax.internal import Progress
+from mecanum_jax.internal import Progress, cached_jit
 
 from . import _lm
 from ._data import Windows
@@ -71,16 +71,47 @@ def _solve_one(ne, lam):
     return dz, dX, _lm.predicted_decrease(ne, dz, dX)
 
 
-_solve_batched = jax.jit(jax.vmap(_solve_one))
+def _select(ok, a, b):
+    """a where ok (per group, leading axis) else b."""
+    return jnp.where(ok.reshape((-1,) + (1,) * (a.ndim - 1)), a, b)
 
 
-@functools.partial(jax.jit, static_argnames="spec")
+@functools.partial(cached_jit, static_argnames=("spec",))
+def _lm_iteration(z, X0, ne, lam, done, pr, rtol, spec):
+    """One Levenberg-Marquardt iteration of every group (G leading): the damped step, the
+    trial point linearised at once (accepted steps, the usual case, need no second pass),
+    acceptance, Nielsen's damping update on success and fourfold on failure, convergence.
+    Groups already ``done`` keep their iterate and damping."""
+    dz, dX, pred = jax.vmap(_solve_one)(ne, lam)
+    ne_t = _ne_batched(z + dz, X0 + dX, pr, spec=spec)[0]
+    c_old, c_new = ne.cost, ne_t.cost
+    ok = jnp.isfinite(c_new) & (c_new < c_old) & ~done
+    rel = (c_old - c_new) / jnp.maximum(c_old, 1e-300)
+    rho = (c_old - c_new) / jnp.maximum(pred, 1e-300)
+    z = _select(ok, z + dz, z)
+    X0 = _select(ok, X0 + dX, X0)
+    ne = jax.tree.map(functools.partial(_select, ok), ne_t, ne)
+    shrink = jnp.maximum(1.0 / 3.0, 1.0 - (2.0 * jnp.clip(rho, 0, 1) - 1.0) ** 3)
+    lam = jnp.where(ok, jnp.maximum(lam * shrink, 1e-12), jnp.where(done, lam, lam * 4.0))
+    step_small = jnp.max(jnp.abs(dz), axis=1) < 1e-12
+    done = done | (ok & (rel < rtol)) | (lam > 1e10) | (~ok & step_small)
+    return z, X0, ne, lam, done
+
+
+@jax.jit
+def _progress_numbers(cost, lam, done):
+    return jnp.sum(cost), jnp.max(lam), jnp.all(done)
+
+
+# traces kept on disk when the command-line program turns its cache on (_trace_cache.py): the
+# Jacobian's vmap-of-jvp through the integrator takes longer to trace than a fit takes to run
+@functools.partial(cached_jit, static_argnames=("spec",))
 def _ne_batched(z, X0, pr, spec):
     TRACES["ne"] += 1
     return jax.vmap(functools.partial(_ne_one, spec=spec))(z, X0, pr)
 
 
-@functools.partial(jax.jit, static_argnames="spec")
+@functools.partial(cached_jit, static_argnames=("spec",))
 def _cost_batched(z, X0, pr, spec):
     return jax.vmap(functools.partial(_lm.cost, spec=spec))(z, X0, pr)
 
@@ -114,11 +145,6 @@ def _optax_update(x, state, pr, scale, spec, method):
     return optax.apply_updates(x, u), state, v
 
 
-def _select(ok, a, b):
-    """a where ok (per group, leading axis) else b."""
-    return jnp.where(ok.reshape((-1,) + (1,) * (a.ndim - 1)), a, b)
-
-
 @dataclasses.dataclass
 class Solver:
     """The optimiser's state on the stacked problem.
@@ -150,7 +176,8 @@ class Solver:
         pr = {k: jnp.asarray(np.stack(v)) for k, v in self.fields.items()}
         if tau is not None:
             pr["tau"] = jnp.asarray(tau)
-        return _lm.Problem(dt=jnp.full((G,), self.dt), sharp=jnp.full((G,), float(sharp)), **pr)
+        dtype = pr["y"].dtype
+        return _lm.Problem(dt=jnp.full((G,), self.dt, dtype), sharp=jnp.full((G,), sharp, dtype), **pr)
 
     def linearize(self, pr: _lm.Problem):
         """Residuals (G, W, n) and Jacobian (G, W, n, P + nx) at the current iterate."""
@@ -201,36 +228,19 @@ class Solver:
         pr = self.problem(sharp)
         G = self.z.shape[0]
         z, X0 = self.z, self.X0
-        lam = jnp.full((G,), LAMBDA0)
+        lam = jnp.full((G,), LAMBDA0, z.dtype)  # not weakly typed: the same trace every iteration
+        done = jnp.zeros((G,), bool)
         ne = _ne_batched(z, X0, pr, spec=self.spec)[0]
-        done = np.zeros(G, bool)
+        rtol = jnp.asarray(rtol, z.dtype)
         self.converged = False
         for it in range(1, max_iter + 1):
-            # the trial point is linearised at once: accepted steps (the usual case) need no
-            # second pass, and one compiled function serves both the cost and the Jacobian
-            dz, dX, pred = _solve_batched(ne, lam)
-            ne_t = _ne_batched(z + dz, X0 + dX, pr, spec=self.spec)[0]
-            c_old, c_new = ne.cost, ne_t.cost
-            ok = np.asarray(jnp.isfinite(c_new) & (c_new < c_old)) & ~done
-            rel = np.asarray((c_old - c_new) / jnp.maximum(c_old, 1e-300))
-            rho = np.asarray((c_old - c_new) / jnp.maximum(pred, 1e-300))
-            okj = jnp.asarray(ok)
-            z = jnp.where(okj[:, None], z + dz, z)
-            X0 = jnp.where(okj[:, None, None], X0 + dX, X0)
-            ne = jax.tree.map(functools.partial(_select, okj), ne_t, ne)
-            lam_np = np.asarray(lam)
-            # Nielsen's update on success, fourfold on failure
-            shrink = np.maximum(1.0 / 3.0, 1.0 - (2.0 * np.clip(rho, 0, 1) - 1.0) ** 3)
-            lam_np = np.where(ok, np.maximum(lam_np * shrink, 1e-12), np.where(done, lam_np, lam_np * 4.0))
-            lam = jnp.asarray(lam_np)
+            z, X0, ne, lam, done = _lm_iteration(z, X0, ne, lam, done, pr, rtol, spec=self.spec)
+            c, lam_max, all_done = (float(v) for v in _progress_numbers(ne.cost, lam, done))
             self.iterations += 1
-            step_small = np.asarray(jnp.max(jnp.abs(dz), axis=1)) < 1e-12
-            done |= (ok & (rel < rtol)) | (lam_np > 1e10) | (~ok & step_small)
-            c = float(np.sum(np.asarray(ne.cost)))
             history.append(c)
             prog.update(it / max_iter, f"{label} iter {it:3d}  loss {c:.6e}  lambda "
-                        f"{float(np.max(lam_np)):.1e}", eta=False)
-            if done.all():
+                        f"{lam_max:.1e}", eta=False)
+            if all_done:
                 self.converged = True
                 break
         self.z, self.X0 = z, X0

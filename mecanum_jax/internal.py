@@ -44,6 +44,8 @@ from ._simulate import _explicit_step as explicit_step
 from ._simulate import _node_types as node_types
 from ._simulate import _partition as partition
 from ._simulate_args import check_options as check_options
+from ._trace_cache import cached_jit as cached_jit
+from ._trace_cache import set_directory as set_trace_directory
 from ._trajectories import ALPHA_SECTION5 as ALPHA_SECTION5
 from ._trajectories import BETA_SECTION5 as BETA_SECTION5
 from ._trajectories import C_PROFILE as C_PROFILE
@@ -72,6 +74,7 @@ __all__ = [
     "T_R",
     "V_UST",
     "atomic_write",
+    "cached_jit",
     "check_choice",
     "check_finite",
     "check_int",
@@ -95,6 +98,7 @@ __all__ = [
     "platform_rates",
     "read_result_file",
     "rolling_radius",
+    "set_trace_directory",
     "split_smoothing",
     "write_bytes",
     "write_text",

@@ -4,8 +4,9 @@ A second run of a command with the same shapes loads its compiled XLA programs f
 instead of compiling them again. The cache lives in ``$XDG_CACHE_HOME/mecanum-jax/jax``
 (``~/.cache/mecanum-jax/jax`` when ``XDG_CACHE_HOME`` is unset); ``MECANUM_JAX_CACHE=PATH``
 moves it, ``MECANUM_JAX_CACHE=off`` or the flag ``--no-cache`` turns it off. Deleting the folder
-clears it. Only the command-line program turns it on: the library never changes JAX's
-configuration.
+clears it. The subfolder ``traces`` keeps traced programs (``jax.export``), so that a second
+run skips tracing too (``mecanum_jax/_trace_cache.py``). Only the command-line program turns
+them on: the library never changes JAX's configuration.
 
 Two processes may share the folder: the cache is bounded (:data:`MAX_BYTES`, least recently
 used entries evicted), which makes JAX take a file lock (the ``filelock`` package) around every
@@ -20,9 +21,12 @@ import pathlib
 import sys
 from collections.abc import Sequence
 
+from mecanum_jax.internal import set_trace_directory
+
 ENV = "MECANUM_JAX_CACHE"
 OFF = ("off", "0", "no", "false", "none")
 MAX_BYTES = 2 << 30  # 2 GiB
+TRACES = "traces"  # subfolder of traced programs (mecanum_jax/_trace_cache.py)
 
 
 def cache_dir(environ=None) -> pathlib.Path | None:
@@ -65,4 +69,8 @@ def use_cache(parser: argparse.ArgumentParser, argv: Sequence[str]) -> list[str]
     jax.config.update("jax_compilation_cache_max_size", MAX_BYTES)
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)  # every program
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+    try:
+        set_trace_directory(path / TRACES)  # traced programs beside the compiled ones
+    except OSError as e:
+        print(f"mecanum-jax: note: trace cache off ({path / TRACES}: {e})", file=sys.stderr)
     return argv
