@@ -51,10 +51,26 @@ DT = 1e-3
 HERE = os.path.dirname(os.path.abspath(__file__))
 
 
+VECTOR_WIDTH = 512  # --vector-width
+
+
+def _avx512() -> bool:
+    try:
+        with open("/proc/cpuinfo") as f:
+            return any(line.startswith("flags") and " avx512f" in line for line in f)
+    except OSError:
+        return False
+
+
 def _setup_devices():
+    """One XLA CPU device per core, and 512-bit vectors on an AVX-512 CPU (as ``mecanum-jax
+    montecarlo`` does; ``--vector-width 256`` measures XLA's default), unless XLA_FLAGS says."""
     flags = os.environ.get("XLA_FLAGS", "")
     if "xla_force_host_platform_device_count" not in flags:
-        os.environ["XLA_FLAGS"] = f"{flags} --xla_force_host_platform_device_count={os.cpu_count()}"
+        flags = f"{flags} --xla_force_host_platform_device_count={os.cpu_count()}"
+    if "xla_cpu_prefer_vector_width" not in flags and _avx512():
+        flags = f"{flags} --xla_cpu_prefer_vector_width={VECTOR_WIDTH}"
+    os.environ["XLA_FLAGS"] = flags.strip()
 
 
 def phases(b: int, seed: int = 0):
@@ -525,7 +541,11 @@ def main(argv=None):
     ap.add_argument("--no-open", action="store_true", help="skip the open-loop rows")
     ap.add_argument("--no-closed", action="store_true", help="skip the closed-loop rows")
     ap.add_argument("--json", default=None, help="write all results to this file")
+    ap.add_argument("--vector-width", type=int, choices=(256, 512), default=512,
+                    help="XLA:CPU's preferred vector width on an AVX-512 CPU (XLA's default: 256)")
     args = ap.parse_args(argv)
+    global VECTOR_WIDTH
+    VECTOR_WIDTH = args.vector_width
     _setup_devices()
     import jax
     import numpy as np
@@ -537,9 +557,10 @@ def main(argv=None):
     repeats = 2 if args.quick else args.repeats
     devs = jax.devices()
     res = {"machine": machine_info(), "jax": jax.__version__, "devices": [str(d) for d in devs],
+           "xla_flags": os.environ.get("XLA_FLAGS", ""),
            "platform": devs[0].platform, "argv": sys.argv, "rows": []}
     print(f"jax {jax.__version__}, {len(devs)} x {devs[0].platform} ({devs[0].device_kind}); "
-          f"{res['machine']}", flush=True)
+          f"{res['machine']}; XLA_FLAGS={res['xla_flags']}", flush=True)
     tmp = tempfile.mkdtemp(prefix="mj_bench_")
     c_exes = {} if args.no_c else build_c(tmp)
     threads = os.cpu_count()

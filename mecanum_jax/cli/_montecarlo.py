@@ -125,9 +125,28 @@ def _cpu_devices(n: int | None) -> None:
                   "started its devices in this process", file=sys.stderr)
 
 
+def _has_avx512() -> bool:
+    try:
+        with open("/proc/cpuinfo") as f:
+            return any(line.startswith("flags") and " avx512f" in line for line in f)
+    except OSError:  # not Linux: keep XLA's default
+        return False
+
+
+def _vector_width() -> None:
+    """512-bit vectors on a CPU with AVX-512, where XLA:CPU prefers 256: the rollouts ran
+    1.25-1.4x (open loop) and 1.4-1.7x (closed loop) faster with them on a 2-core AMD EPYC
+    (benchmarks/RESULTS.md). An ``xla_cpu_prefer_vector_width`` in ``XLA_FLAGS`` is kept; XLA
+    reads the flags when it starts its CPU backend, so this too only takes effect before that."""
+    flags = os.environ.get("XLA_FLAGS", "")
+    if "xla_cpu_prefer_vector_width" not in flags and _has_avx512():
+        os.environ["XLA_FLAGS"] = f"{flags} --xla_cpu_prefer_vector_width=512".strip()
+
+
 def run(args) -> int:
     _check(args)
     _cpu_devices(args.cpu_devices)
+    _vector_width()
     import jax
 
     if args.precision == "float64":
