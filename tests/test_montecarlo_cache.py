@@ -52,6 +52,15 @@ def test_no_cache_is_taken_out_of_argv_anywhere_before_a_double_dash():
     assert "--no-cache" in parser.format_help()
 
 
+def test_no_cache_after_the_command_reaches_the_command(tmp_path, capsys):
+    from mecanum_jax.cli import main
+
+    with pytest.raises(SystemExit) as e:  # argparse's usage error: parsed past --no-cache to --dt
+        main(["paper", "--no-cache", "--dt", "bad"])
+    err = capsys.readouterr().err
+    assert e.value.code == 2 and "--no-cache" not in err and "argument --dt" in err, err
+
+
 def test_tests_leave_the_cache_off():
     import jax
 

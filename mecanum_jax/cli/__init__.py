@@ -60,7 +60,8 @@ def _sigterm_unwinds() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
-def _build_parser(argv: list[str]) -> argparse.ArgumentParser:
+def _build_parser(argv: list[str]) -> tuple[argparse.ArgumentParser, list[str]]:
+    """The parser, and ``argv`` without the ``--no-cache`` it took out (it may stand anywhere)."""
     parser = argparse.ArgumentParser(
         prog="mecanum-jax",
         description="Dynamics of a four-wheeled mecanum robot (Hendzel & Rykala 2017) in JAX.",
@@ -85,7 +86,7 @@ def _build_parser(argv: list[str]) -> argparse.ArgumentParser:
         except ModuleNotFoundError as e:
             if not (e.name and module.startswith(e.name)):
                 raise
-    return parser
+    return parser, argv
 
 
 def _first_line(e: BaseException, limit: int | None = None) -> str:
@@ -97,7 +98,7 @@ def _first_line(e: BaseException, limit: int | None = None) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``mecanum-jax`` with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    parser = _build_parser(argv)
+    parser, argv = _build_parser(argv)
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
