@@ -55,10 +55,9 @@ def test_no_cache_is_taken_out_of_argv_anywhere_before_a_double_dash():
 def test_no_cache_after_the_command_reaches_the_command(tmp_path, capsys):
     from mecanum_jax.cli import main
 
-    with pytest.raises(SystemExit) as e:  # argparse's usage error: parsed past --no-cache to --dt
-        main(["paper", "--no-cache", "--dt", "bad"])
+    rc = main(["paper", "--no-cache", "--dt", "0"])  # parsed, then refused by the command itself
     err = capsys.readouterr().err
-    assert e.value.code == 2 and "--no-cache" not in err and "argument --dt" in err, err
+    assert rc == 2 and "--no-cache" not in err and "--dt = 0.0: must be finite and > 0" in err, err
 
 
 def test_tests_leave_the_cache_off():
