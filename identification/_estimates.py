@@ -114,7 +114,7 @@ def _build(run: Run) -> list[FitResult]:
         W = win.y.shape[0]
         r, J = r_all[gi, :W], J_all[gi, :W]
         cv = covariance(r, J, np.zeros(W), P)
-        refs, fixed, geo, z = pr.refs[gi], pr.fixed[gi], pr.geo[gi], solver.z[gi]
+        refs, fixed, geo, z = (np.asarray(a)[gi] for a in (pr.refs, pr.fixed, pr.geo, solver.z))
         per_wheel = spec.has("Nf1")
         extra = [f"f{i}" for i in range(1, 5)] if per_wheel else []
         extra += [n for n in spec.names if kind(n) == "nuisance"]

@@ -18,12 +18,13 @@ residuals' autocorrelation over the filter window (``1 + 2 sum rho_l``).
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 import mecanum_jax as mj
+from mecanum_jax.internal import cached_jit
 
 from ._data import LogData, savgol
 
@@ -77,15 +78,23 @@ def equations(log: LogData, model: str, sharp: float) -> Equations:
         tau = 0.5 * (tau + np.concatenate([tau[:1], tau[:-1]]))
     tau_s, _, _ = savgol(tau, log.dt)
     g = log.geometry
-    p = mj.ModelParams(A=1.0, B=1.0, C=1.0, f=0.0, R=g["R"], r=g["r"], sx=g["sx"], sy=g["sy"])
+    geo = np.array([g["R"], g["r"], g["sx"], g["sy"]], float)
+    Y, S, sg = _rows(*jax.device_put((geo, np.asarray(sharp, float), dphi_s, ddphi_s)), model=model)
+    return Equations(np.asarray(Y), np.asarray(S)[0], tau_s, dphi_s, np.asarray(sg))
+
+
+@functools.partial(cached_jit, static_argnames=("model",))
+def _rows(geo, sharp, dphi, ddphi, model):
+    """Regressor, selection and friction sgn of every sample: one program (not one per
+    operation), its trace kept by the command-line program's cache (``cached_jit``)."""
+    R, r, sx, sy = geo
+    p = mj.ModelParams(A=1.0, B=1.0, C=1.0, f=0.0, R=R, r=r, sx=sx, sy=sy)
 
     def one(dphi, ddphi):
         Y, S = mj.regressor(p, dphi, ddphi, model, sharp)
-        sg = mj.sgn(dphi, sharp)
-        return Y, S, sg
+        return Y, S, mj.sgn(dphi, sharp)
 
-    Y, S, sg = jax.vmap(one)(jnp.asarray(dphi_s), jnp.asarray(ddphi_s))
-    return Equations(np.asarray(Y), np.asarray(S)[0], tau_s, dphi_s, np.asarray(sg))
+    return jax.vmap(one)(dphi, ddphi)
 
 
 def _columns(log: LogData, model: str, sharp: float, names: tuple[str, ...]):

@@ -76,31 +76,32 @@ def _select(ok, a, b):
     return jnp.where(ok.reshape((-1,) + (1,) * (a.ndim - 1)), a, b)
 
 
-@functools.partial(cached_jit, static_argnames=("spec",))
-def _lm_iteration(z, X0, ne, lam, done, pr, rtol, spec):
-    """One Levenberg-Marquardt iteration of every group (G leading): the damped step, the
-    trial point linearised at once (accepted steps, the usual case, need no second pass),
-    acceptance, Nielsen's damping update on success and fourfold on failure, convergence.
-    Groups already ``done`` keep their iterate and damping."""
+# One Levenberg-Marquardt iteration of every group (G leading) is three programs: the damped
+# steps and trial points, their linearisation (_ne_batched: accepted steps, the usual case, need
+# no second pass), and acceptance. The Jacobian stays a program of its own, compiled once.
+@cached_jit
+def _lm_trial(z, X0, ne, lam):
+    """Damped steps (Schur complement) and the trial points."""
     dz, dX, pred = jax.vmap(_solve_one)(ne, lam)
-    ne_t = _ne_batched(z + dz, X0 + dX, pr, spec=spec)[0]
+    return z + dz, X0 + dX, dz, pred
+
+
+@cached_jit
+def _lm_accept(z, X0, ne, z_t, X0_t, ne_t, dz, pred, lam, done, rtol):
+    """Acceptance, Nielsen's damping update on success and fourfold on failure, convergence;
+    groups already ``done`` keep their iterate and damping. Also the progress numbers."""
     c_old, c_new = ne.cost, ne_t.cost
     ok = jnp.isfinite(c_new) & (c_new < c_old) & ~done
     rel = (c_old - c_new) / jnp.maximum(c_old, 1e-300)
     rho = (c_old - c_new) / jnp.maximum(pred, 1e-300)
-    z = _select(ok, z + dz, z)
-    X0 = _select(ok, X0 + dX, X0)
+    z = _select(ok, z_t, z)
+    X0 = _select(ok, X0_t, X0)
     ne = jax.tree.map(functools.partial(_select, ok), ne_t, ne)
     shrink = jnp.maximum(1.0 / 3.0, 1.0 - (2.0 * jnp.clip(rho, 0, 1) - 1.0) ** 3)
     lam = jnp.where(ok, jnp.maximum(lam * shrink, 1e-12), jnp.where(done, lam, lam * 4.0))
     step_small = jnp.max(jnp.abs(dz), axis=1) < 1e-12
     done = done | (ok & (rel < rtol)) | (lam > 1e10) | (~ok & step_small)
-    return z, X0, ne, lam, done
-
-
-@jax.jit
-def _progress_numbers(cost, lam, done):
-    return jnp.sum(cost), jnp.max(lam), jnp.all(done)
+    return z, X0, ne, lam, done, (jnp.sum(ne.cost), jnp.max(lam), jnp.all(done))
 
 
 # traces kept on disk when the command-line program turns its cache on (_trace_cache.py): the
@@ -167,17 +168,20 @@ class Solver:
 
     @classmethod
     def create(cls, fields, X0s, spec: Spec, method: str, dt: float) -> Solver:
-        return cls(fields, spec, method, float(dt), jnp.asarray(np.stack(fields["z_prior"])),
-                   jnp.asarray(np.stack(X0s)))
+        # device_put, not jnp.asarray: a transfer, not one small compiled program per array
+        return cls(fields, spec, method, float(dt), jax.device_put(np.stack(fields["z_prior"])),
+                   jax.device_put(np.stack(X0s)))
 
     def problem(self, sharp: float, tau=None) -> _lm.Problem:
         """The stacked problem at friction sharpness ``sharp`` (optionally another effort)."""
         G = len(self.fields["y"])
-        pr = {k: jnp.asarray(np.stack(v)) for k, v in self.fields.items()}
+        pr = {k: np.stack(v) for k, v in self.fields.items()}
         if tau is not None:
-            pr["tau"] = jnp.asarray(tau)
+            pr["tau"] = tau
+        pr = jax.device_put(pr)
         dtype = pr["y"].dtype
-        return _lm.Problem(dt=jnp.full((G,), self.dt, dtype), sharp=jnp.full((G,), sharp, dtype), **pr)
+        return _lm.Problem(dt=jax.device_put(np.full((G,), self.dt, dtype)),
+                           sharp=jax.device_put(np.full((G,), sharp, dtype)), **pr)
 
     def linearize(self, pr: _lm.Problem):
         """Residuals (G, W, n) and Jacobian (G, W, n, P + nx) at the current iterate."""
@@ -187,12 +191,13 @@ class Solver:
     def lock(self, sharp: float) -> np.ndarray:
         """Lock the directions the log does not determine at the start; returns (G,) counts."""
         pr = self.problem(sharp)
-        ne = _ne_batched(self.z, self.X0, pr, spec=self.spec)[0]
+        ne = jax.tree.map(np.asarray, _ne_batched(self.z, self.X0, pr, spec=self.spec)[0])
         P = len(self.spec.names)
         precs, counts = [], []
+        prior_prec = np.asarray(pr.prior_prec)
         for gi in range(self.z.shape[0]):
-            Hll, Hgl = np.asarray(ne.Hll[gi]), np.asarray(ne.Hgl[gi])
-            info = (np.asarray(ne.Hgg[gi]) - np.asarray(pr.prior_prec[gi])
+            Hll, Hgl = ne.Hll[gi], ne.Hgl[gi]
+            info = (ne.Hgg[gi] - prior_prec[gi]
                     - np.einsum("wpx,wxq->pq", Hgl, np.linalg.solve(Hll, np.swapaxes(Hgl, 1, 2))))
             prec, weak, _ = _lm.lock_precision(info, P, _lm.LOCK_REL_STD, _lm.LOCK_STD)
             precs.append(prec)
@@ -228,14 +233,17 @@ class Solver:
         pr = self.problem(sharp)
         G = self.z.shape[0]
         z, X0 = self.z, self.X0
-        lam = jnp.full((G,), LAMBDA0, z.dtype)  # not weakly typed: the same trace every iteration
-        done = jnp.zeros((G,), bool)
+        lam = jax.device_put(np.full((G,), LAMBDA0, z.dtype))  # not weakly typed: one trace
+        done = jax.device_put(np.zeros((G,), bool))
         ne = _ne_batched(z, X0, pr, spec=self.spec)[0]
-        rtol = jnp.asarray(rtol, z.dtype)
+        rtol = jax.device_put(np.asarray(rtol, z.dtype))
         self.converged = False
         for it in range(1, max_iter + 1):
-            z, X0, ne, lam, done = _lm_iteration(z, X0, ne, lam, done, pr, rtol, spec=self.spec)
-            c, lam_max, all_done = (float(v) for v in _progress_numbers(ne.cost, lam, done))
+            z_t, X0_t, dz, pred = _lm_trial(z, X0, ne, lam)
+            ne_t = _ne_batched(z_t, X0_t, pr, spec=self.spec)[0]
+            z, X0, ne, lam, done, numbers = _lm_accept(z, X0, ne, z_t, X0_t, ne_t, dz, pred, lam,
+                                                       done, rtol)
+            c, lam_max, all_done = (float(v) for v in numbers)
             self.iterations += 1
             history.append(c)
             prog.update(it / max_iter, f"{label} iter {it:3d}  loss {c:.6e}  lambda "

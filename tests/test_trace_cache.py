@@ -143,5 +143,5 @@ def test_a_second_identify_does_not_trace_the_fit_again(tmp_path):
     assert any((cache / "traces").iterdir())
     second, b = _identify(cache, tmp_path / "b.json")
     assert "Finished tracing _ne_batched for jit" not in second, second[-3000:]
-    assert "Finished tracing _lm_iteration for jit" not in second
+    assert "Finished tracing _lm_accept for jit" not in second
     assert a == b  # the loaded trace gives the first run's numbers
