@@ -12,8 +12,9 @@ and the compilation cache then supplies the compiled program.
 The cache is off unless :func:`set_directory` names a folder (the command-line program does,
 beside the compilation cache); the library itself never writes anywhere. A key covers everything
 a trace depends on: the function, the hash of every source file of the packages it names
-(``depends``), the JAX and jaxlib versions, ``jax_enable_x64``, the backend, the static arguments'
-``repr`` and the arguments' tree, shapes, dtypes and weak types. Called under a transformation
+(``depends``), the JAX and jaxlib versions, ``jax_enable_x64``, the default matmul precision and
+dtype promotion, the backend, the static arguments' ``repr`` and the arguments' tree, shapes,
+dtypes and weak types. Called under a transformation
 (tracers among the arguments), or when the cache is off, a :func:`cached_jit` function is plain
 ``jax.jit``. An entry that cannot be read is traced again and rewritten; a trace that cannot be
 exported or written leaves the function to plain ``jax.jit`` for the rest of the process.
@@ -135,8 +136,7 @@ def cached_jit(fun: Callable, *, static_argnames: Sequence[str] = (),
         key = (folder, tree, avals, tuple(sorted((k, repr(v)) for k, v in static.items())))
         f = memo.get(key)
         if f is None:
-            f = memo[key] = _load_or_trace(fun, jitted, static, tree, leaves, avals, key,
-                                           packages, folder)
+            f = memo[key] = _load_or_trace(fun, jitted, static, tree, avals, key, packages, folder)
         return f(*args, **kwargs)
 
     call.jitted = jitted  # the plain jax.jit version
@@ -144,12 +144,16 @@ def cached_jit(fun: Callable, *, static_argnames: Sequence[str] = (),
     return call
 
 
-def _load_or_trace(fun, jitted, static, tree, leaves, avals, key, packages, folder):
+def _load_or_trace(fun, jitted, static, tree, avals, key, packages, folder):
+    """The compiled program of ``fun`` for these arguments, from ``folder`` or traced now."""
     from jax import export
 
+    specs = [jax.ShapeDtypeStruct(s, np.dtype(d), weak_type=w) for s, d, w in avals]
+    args, kwargs = jax.tree.unflatten(tree, specs)
     ident = repr((
         f"{fun.__module__}.{fun.__qualname__}", [(p, _source_hash(p)) for p in packages],
         jax.__version__, jax.lib.__version__, bool(jax.config.jax_enable_x64),
+        str(jax.config.jax_default_matmul_precision), str(jax.config.jax_numpy_dtype_promotion),
         jax.default_backend(), str(tree), avals, key[3],
     ))
     path = folder / (hashlib.sha256(ident.encode()).hexdigest()[:40] + SUFFIX)
@@ -157,13 +161,9 @@ def _load_or_trace(fun, jitted, static, tree, leaves, avals, key, packages, fold
     try:
         exp = export.deserialize(bytearray(path.read_bytes()))
         os.utime(path)  # least recently used: reading counts as use
-    except (OSError, ValueError, TypeError, AssertionError, IndexError):
-        exp = None  # absent or unreadable: trace again
-    except Exception:  # noqa: BLE001  (a damaged entry may fail anywhere in the flatbuffer)
+    except Exception:  # noqa: BLE001  (absent, or damaged anywhere in the flatbuffer: trace again)
         exp = None
     if exp is None:
-        specs = [jax.ShapeDtypeStruct(s, np.dtype(d), weak_type=w) for s, d, w in avals]
-        args, kwargs = jax.tree.unflatten(tree, specs)
         try:
             exp = export.export(jax.jit(functools.partial(fun, **static)))(*args, **kwargs)
             blob = exp.serialize()
@@ -176,8 +176,6 @@ def _load_or_trace(fun, jitted, static, tree, leaves, avals, key, packages, fold
             pass  # a full or read-only cache folder costs a trace next time, nothing else
     # compiled once here (the compilation cache has it after the first process): a jitted
     # ``exp.call`` would be lowered again for arguments placed differently
-    specs = [jax.ShapeDtypeStruct(s, np.dtype(d), weak_type=w) for s, d, w in avals]
-    args, kwargs = jax.tree.unflatten(tree, specs)
     try:
         return jax.jit(exp.call).lower(*args, **kwargs).compile()
     except Exception:  # noqa: BLE001  (an entry of another build that does not lower here)
