@@ -99,9 +99,11 @@ class Normal(NamedTuple):
     cost: jax.Array  # ()
 
 
-# traced programs that take or return these are serialised (mecanum_jax/_trace_cache.py)
-jax.export.register_namedtuple_serialization(Problem, serialized_name="identification.Problem")
-jax.export.register_namedtuple_serialization(Normal, serialized_name="identification.Normal")
+# traced programs that take or return these are serialised (mecanum_jax/_trace_cache.py; a JAX
+# without this registration leaves those programs to plain jit)
+if hasattr(jax.export, "register_namedtuple_serialization"):
+    jax.export.register_namedtuple_serialization(Problem, serialized_name="identification.Problem")
+    jax.export.register_namedtuple_serialization(Normal, serialized_name="identification.Normal")
 
 
 def normal_equations(z, r, J, pr: Problem, P: int) -> Normal:
