@@ -5,20 +5,20 @@ new process still traces and lowers each jitted function before it can look the 
 the identification's Jacobian (``vmap`` over windows of ``vmap`` over directions of ``jvp``
 through the integrator's ``scan``) tracing alone takes about 3 s, more than the fit itself.
 :func:`cached_jit` is ``jax.jit`` that also serialises the traced program with ``jax.export``
-(StableHLO, JAX's stable format for traced programs) into :func:`directory`; the next process
-with the same code, versions, options and argument shapes loads it (milliseconds) and calls it,
-and the compilation cache then supplies the compiled program.
+(StableHLO, JAX's stable format for traced programs) into the folder :func:`set_directory`
+names; the next process with the same code, versions, options and argument shapes loads it
+(milliseconds) and calls it, and the compilation cache then supplies the compiled program.
 
 The cache is off unless :func:`set_directory` names a folder (the command-line program does,
 beside the compilation cache); the library itself never writes anywhere. A key covers everything
-a trace depends on: the function, the hash of every source file of the packages it names
-(``depends``), the JAX and jaxlib versions, ``jax_enable_x64``, the default matmul precision and
-dtype promotion, the backend, the static arguments' ``repr`` and the arguments' tree, shapes,
-dtypes and weak types. Called under a transformation
-(tracers among the arguments), or when the cache is off, a :func:`cached_jit` function is plain
-``jax.jit``. An entry that cannot be read is traced again and rewritten; a trace that cannot be
-exported or written leaves the function to plain ``jax.jit`` for the rest of the process.
-Several processes may share the folder: entries are written to a temporary file and renamed.
+a trace depends on: the function, the hash of every source file of ``mecanum_jax`` and of the
+function's own package, the JAX and jaxlib versions, ``jax_enable_x64``, the default matmul
+precision and dtype promotion, the backend, the static arguments' ``repr`` and the arguments'
+tree, shapes, dtypes and weak types. Called under a transformation (tracers among the
+arguments), or when the cache is off, a :func:`cached_jit` function is plain ``jax.jit``. An
+entry that cannot be read is traced again and rewritten; a trace that cannot be exported or
+written leaves the function to plain ``jax.jit`` for the rest of the process. Several processes
+may share the folder: entries are written atomically (``_io.write_bytes``).
 """
 
 from __future__ import annotations
@@ -28,11 +28,12 @@ import hashlib
 import importlib
 import os
 import pathlib
-import tempfile
 from collections.abc import Callable, Sequence
 
 import jax
 import numpy as np
+
+from ._io import write_bytes
 
 MAX_BYTES = 512 << 20  # least recently used entries beyond this are deleted
 SUFFIX = ".jaxexport"
@@ -50,11 +51,6 @@ def set_directory(path: str | os.PathLike | None) -> None:
     p = pathlib.Path(path)
     p.mkdir(parents=True, exist_ok=True)
     _directory = p
-
-
-def directory() -> pathlib.Path | None:
-    """The folder of traced programs, or None when the cache is off."""
-    return _directory
 
 
 def _source_hash(package: str) -> str:
@@ -95,34 +91,17 @@ def _evict(folder: pathlib.Path, keep: pathlib.Path) -> None:
                 pass
 
 
-def _write(path: pathlib.Path, blob: bytes) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=SUFFIX)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(blob)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-
-
-def cached_jit(fun: Callable, *, static_argnames: Sequence[str] = (),
-               depends: Sequence[str] = ()) -> Callable:
-    """``jax.jit(fun, static_argnames=...)`` whose traces persist in :func:`directory`.
+def cached_jit(fun: Callable, *, static_argnames: Sequence[str] = ()) -> Callable:
+    """``jax.jit(fun, static_argnames=...)`` whose traces persist in the :func:`set_directory` folder.
 
     Args:
         fun: a pure function of arrays (pytrees of arrays) and keyword-only static arguments.
         static_argnames: keyword arguments that are static (hashable, with a deterministic
             ``repr``); they are passed by keyword.
-        depends: packages whose source the trace depends on, besides ``mecanum_jax`` and the
-            package of ``fun``.
     """
     static_argnames = tuple(static_argnames)
     jitted = jax.jit(fun, static_argnames=static_argnames)
-    packages = tuple(sorted({"mecanum_jax", fun.__module__.split(".")[0], *depends}))
+    packages = tuple(sorted({"mecanum_jax", fun.__module__.split(".")[0]}))  # whose source it traces
     memo: dict = {}
 
     @functools.wraps(fun)
@@ -133,18 +112,18 @@ def cached_jit(fun: Callable, *, static_argnames: Sequence[str] = (),
         if folder is None or any(isinstance(x, jax.core.Tracer) for x in leaves):
             return jitted(*args, **kwargs, **static)
         avals = tuple(_aval(x) for x in leaves)
-        key = (folder, tree, avals, tuple(sorted((k, repr(v)) for k, v in static.items())))
+        statics = tuple(sorted((k, repr(v)) for k, v in static.items()))
+        key = (folder, tree, avals, statics)
         f = memo.get(key)
         if f is None:
-            f = memo[key] = _load_or_trace(fun, jitted, static, tree, avals, key, packages, folder)
+            f = memo[key] = _load_or_trace(fun, jitted, static, tree, avals, statics, packages, folder)
         return f(*args, **kwargs)
 
-    call.jitted = jitted  # the plain jax.jit version
     call._cache_size = jitted._cache_size  # noqa: SLF001  (as jax.jit functions have it)
     return call
 
 
-def _load_or_trace(fun, jitted, static, tree, avals, key, packages, folder):
+def _load_or_trace(fun, jitted, static, tree, avals, statics, packages, folder):
     """The compiled program of ``fun`` for these arguments, from ``folder`` or traced now."""
     from jax import export
 
@@ -154,7 +133,7 @@ def _load_or_trace(fun, jitted, static, tree, avals, key, packages, folder):
         f"{fun.__module__}.{fun.__qualname__}", [(p, _source_hash(p)) for p in packages],
         jax.__version__, jax.lib.__version__, bool(jax.config.jax_enable_x64),
         str(jax.config.jax_default_matmul_precision), str(jax.config.jax_numpy_dtype_promotion),
-        jax.default_backend(), str(tree), avals, key[3],
+        jax.default_backend(), str(tree), avals, statics,
     ))
     path = folder / (hashlib.sha256(ident.encode()).hexdigest()[:40] + SUFFIX)
     exp = None
@@ -170,7 +149,7 @@ def _load_or_trace(fun, jitted, static, tree, avals, key, packages, folder):
         except Exception:  # noqa: BLE001  (not exportable: plain jit for this process)
             return functools.partial(jitted, **static)
         try:
-            _write(path, bytes(blob))
+            write_bytes(path, bytes(blob))  # atomic: another process sees all of it or nothing
             _evict(folder, path)
         except OSError:
             pass  # a full or read-only cache folder costs a trace next time, nothing else
