@@ -141,6 +141,12 @@ def test_read_options_property(small_log, kw):
     assert lg.rate_check is None or len(lg.rate_check.ratio) == 4
 
 
+@pytest.mark.parametrize("max_gap", [1e306, 1.7e308])  # max_gap / dt overflows to inf
+def test_a_huge_max_gap_fills_every_gap(small_log, max_gap):
+    lg = read_log(small_log, max_gap=max_gap)
+    assert lg.phi.shape == (len(lg.t), 4) and np.all(np.isfinite(lg.phi))
+
+
 def test_simulate_geometry_from_values_or_a_result_file(tmp_path, capsys):
     import json
 

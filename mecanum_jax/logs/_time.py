@@ -120,7 +120,7 @@ def to_grid(t, values, holds, *, resample, max_gap, path, warnings) -> list[Segm
         warnings.append(f"timestamps jitter {jitter * 1e3:.3g} ms RMS at a {dt * 1e3:.6g} ms "
                         "period: resampled onto a uniform grid by interpolation")
         slots = (t - t[0]) / dt  # fractional slot positions
-    max_slots = max(1, int(np.floor(max_gap / dt + 1e-9)))
+    max_slots = max(1.0, float(np.floor(max_gap / dt + 1e-9)))  # a float: a huge max_gap gives inf
     jumps = np.diff(slots)
     cut = np.nonzero(jumps > max_slots + (0.5 if mode == "linear" else 0))[0]
     bounds = np.split(np.arange(len(t)), cut + 1)
