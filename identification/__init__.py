@@ -10,9 +10,6 @@ and an identifiability verdict from the Fisher information in the modal basis of
 This package imports optax (lazily, inside the optax path) but not mcap.
 """
 
-from ._calib_fit import calibrate as calibrate
-from ._calib_result import CalibrationResult as CalibrationResult
-from ._calib_synthetic import calibration_log as calibration_log
 from ._data import noise_std as noise_std
 from ._data import savgol as savgol
 from ._fit import choose_model as choose_model
@@ -26,3 +23,6 @@ from ._result import FitResult as FitResult
 from ._synthetic import SensorNoise as SensorNoise
 from ._synthetic import log_from_trajectory as log_from_trajectory
 from ._synthetic import synthetic_log as synthetic_log
+from .calibration import CalibrationResult as CalibrationResult
+from .calibration import calibrate as calibrate
+from .calibration import calibration_log as calibration_log

@@ -18,7 +18,7 @@ import pytest
 from jax.test_util import check_grads
 
 from identification import CalibrationResult, calibrate, calibration_log
-from identification._calib_model import Window, window_residual
+from identification.calibration._model import Window, window_residual
 from mecanum_jax import DataError, OptionError
 
 # acceptance tolerances (issue: k and s within 0.2%, heading offset 0.2 deg, lever arm 2 mm,

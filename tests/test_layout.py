@@ -1,7 +1,8 @@
 """The package boundaries of the README's Layout section, enforced.
 
 Packages: the core (modules directly under ``mecanum_jax/``), ``mecanum_jax.logs``,
-``mecanum_jax.montecarlo``, ``mecanum_jax.cli`` and ``identification``.
+``mecanum_jax.montecarlo``, ``mecanum_jax.cli``, ``identification`` and its subpackages
+``identification.calibration`` and ``identification.design``.
 
 * No package imports another package's underscore modules: a sister uses public names or
   ``mecanum_jax.internal`` (documented as unstable).
@@ -9,6 +10,10 @@ Packages: the core (modules directly under ``mecanum_jax/``), ``mecanum_jax.logs
 * Only ``cli`` imports ``identification``; nothing imports ``cli``.
 * ``logs`` imports neither ``montecarlo`` nor ``identification``; ``montecarlo`` imports
   neither ``logs`` nor ``identification``.
+* ``identification``'s subpackages may use its underscore modules (the shared fitting
+  engine), never each other's; ``identification`` itself uses only their public names.
+* ``identification`` (subpackages included) imports no ``mcap``: writing and reading MCAP
+  stays in ``mecanum_jax.logs``.
 """
 
 from __future__ import annotations
@@ -18,13 +23,21 @@ import pathlib
 import sys
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-PACKAGES = ("mecanum_jax.logs", "mecanum_jax.montecarlo", "mecanum_jax.cli", "identification", "mecanum_jax")
+PACKAGES = ("mecanum_jax.logs", "mecanum_jax.montecarlo", "mecanum_jax.cli", "identification.calibration",
+            "identification.design", "identification", "mecanum_jax")
+IDENTIFICATION = {"identification", "identification.calibration", "identification.design"}
 FORBIDDEN = {  # package -> packages it may not import at all
-    "mecanum_jax": {"mecanum_jax.logs", "mecanum_jax.montecarlo", "mecanum_jax.cli", "identification"},
-    "mecanum_jax.logs": {"mecanum_jax.montecarlo", "mecanum_jax.cli", "identification"},
-    "mecanum_jax.montecarlo": {"mecanum_jax.logs", "mecanum_jax.cli", "identification"},
+    "mecanum_jax": {"mecanum_jax.logs", "mecanum_jax.montecarlo", "mecanum_jax.cli", *IDENTIFICATION},
+    "mecanum_jax.logs": {"mecanum_jax.montecarlo", "mecanum_jax.cli", *IDENTIFICATION},
+    "mecanum_jax.montecarlo": {"mecanum_jax.logs", "mecanum_jax.cli", *IDENTIFICATION},
     "identification": {"mecanum_jax.montecarlo", "mecanum_jax.cli"},
+    "identification.calibration": {"mecanum_jax.montecarlo", "mecanum_jax.cli", "identification.design"},
+    "identification.design": {"mecanum_jax.montecarlo", "mecanum_jax.cli", "identification.calibration"},
     "mecanum_jax.cli": set(),
+}
+PRIVATE_OK = {  # package -> packages whose underscore modules it may import (its parent's engine)
+    "identification.calibration": {"identification"},
+    "identification.design": {"identification"},
 }
 
 
@@ -65,6 +78,17 @@ def package_files():
         yield from sorted((ROOT / top).rglob("*.py"))
 
 
+def third_party_imports(path: pathlib.Path) -> list[tuple[int, str]]:
+    """Top-level names of every module a file imports (``import a.b`` -> ``a``), with line numbers."""
+    out = []
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            out += [(node.lineno, a.name.split(".")[0]) for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and not node.level and node.module:
+            out.append((node.lineno, node.module.split(".")[0]))
+    return out
+
+
 def violations():
     found = []
     for path in package_files():
@@ -74,15 +98,18 @@ def violations():
             where = f"{path.relative_to(ROOT)}:{line} imports {target}"
             if there in FORBIDDEN[here]:
                 found.append(f"{where} ({here} may not import {there})")
-            elif there != here:
+            elif there != here and there not in PRIVATE_OK.get(here, ()):
                 inner = target[len(there):].lstrip(".").split(".")
                 if any(part.startswith("_") for part in inner if part):
                     found.append(f"{where} (an underscore module of {there}; use its public names or "
                                  "mecanum_jax.internal)")
-            if target.split(".")[0] == "identification" and here != "mecanum_jax.cli" and there != here:
+            if there in IDENTIFICATION and here not in IDENTIFICATION | {"mecanum_jax.cli"}:
                 found.append(f"{where} (only mecanum_jax.cli imports identification)")
             if there == "mecanum_jax.cli" and here != "mecanum_jax.cli":
                 found.append(f"{where} (nothing imports the cli)")
+        if here in IDENTIFICATION:
+            found += [f"{path.relative_to(ROOT)}:{line} imports mcap (identification reads and writes logs "
+                      "through mecanum_jax.logs)" for line, top in third_party_imports(path) if top == "mcap"]
     return found
 
 
@@ -101,3 +128,19 @@ def test_the_checker_catches_a_private_import(tmp_path, monkeypatch):
     assert len(found) == 2, found
     assert "underscore module" in found[0] or "underscore module" in found[1]
     assert any("may not import mecanum_jax.logs" in f for f in found)
+
+
+def test_the_checker_keeps_the_subpackages_apart(tmp_path, monkeypatch):
+    """A subpackage may use its parent's engine but not a sibling's underscore modules; no mcap."""
+    for d in ("identification/calibration", "identification/design", "mecanum_jax"):
+        (tmp_path / d).mkdir(parents=True)
+    (tmp_path / "identification" / "calibration" / "_a.py").write_text(
+        "from .._lm import solve\nfrom ..design._plan import Plan\n")
+    (tmp_path / "identification" / "design" / "_b.py").write_text("import mcap.writer\nfrom .. import _lm\n")
+    (tmp_path / "identification" / "_c.py").write_text("from .calibration._fit import calibrate\n")
+    monkeypatch.setattr(sys.modules[__name__], "ROOT", tmp_path)
+    found = violations()
+    assert len(found) == 3, found
+    assert any("may not import identification.design" in f for f in found)
+    assert any("imports mcap" in f for f in found)
+    assert any("_c.py" in f and "underscore module of identification.calibration" in f for f in found)

@@ -24,11 +24,11 @@ import numpy as np
 
 from mecanum_jax.internal import write_text
 
-from ._calib_data import prepare
-from ._calib_model import SCALE, UNITS
-from ._calib_validate import dead_reckoning, summarize
-from ._result import Estimate, _jsonable
-from ._uncertainty import t_quantile
+from ._data import prepare
+from ._model import SCALE, UNITS
+from ._validate import dead_reckoning, summarize
+from .._result import Estimate, _jsonable
+from .._uncertainty import t_quantile
 
 LABEL = {"k": "k = R + r", "k1": "k1 (FL)", "k2": "k2 (FR)", "k3": "k3 (RL)", "k4": "k4 (RR)",
           "s": "s = sx + sy", "lateral": "lateral scale", "heading_offset":
@@ -74,7 +74,7 @@ class CalibrationResult:
     # -- validation --------------------------------------------------------------------------
     def validate(self, logs, *, horizon: float = 10.0, every: float = 1.0) -> list[dict]:
         """Dead-reckon ``logs`` with the nominal and the calibrated parameters
-        (``_calib_validate``); the results are kept in :attr:`validation` and returned."""
+        (``_validate``); the results are kept in :attr:`validation` and returned."""
         logs = list(logs) if isinstance(logs, list | tuple) else [logs]
         f = self._fit
         out = []
@@ -148,7 +148,7 @@ class CalibrationResult:
 
     def plot(self, path) -> None:
         """Ground truth path, dead reckoning with nominal and calibrated parameters, residuals."""
-        from ._calib_plot import plot
+        from ._plot import plot
 
         plot(self, path)
 
@@ -166,7 +166,7 @@ def build_result(*, logs, preps, names, z, cov, cov_naive, std_free, locked, n_b
                  nominal, velocity, excitation, reasons, wheel_flags, iterations, window,
                  n_windows, encoder, identified_std, log_params, max_gap=0.1,
                  wheel_std=None) -> CalibrationResult:
-    """Assemble the result from the fit's numbers (``_calib_fit.calibrate``)."""
+    """Assemble the result from the fit's numbers (``_fit.calibrate``)."""
     truth = getattr(logs[0], "truth", None) or {}
     q = t_quantile(0.975, max(n_blocks - 1, 1))
     params, verdict_yes, verdict_no = {}, [], []

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._calib_data import WHEELS, Prepared
+from ._data import WHEELS, Prepared
 
 MATCH_BETTER = 0.5  # another (wheel, sign) explains a wheel this much better: flagged
 MATCH_BAD = 0.5  # ... and its own explains it worse than this (relative RMS error)

@@ -2,7 +2,7 @@
 
 From the ground-truth pose at the start of each ``horizon``-second window (windows restarted
 every ``every`` seconds), the wheel increments are integrated with the forward kinematics
-(2.16)-(2.18) of [HR2017] (``_calib_model.integrate``); the end error is the distance between
+(2.16)-(2.18) of [HR2017] (``_model.integrate``); the end error is the distance between
 the dead-reckoned capture body and the ground truth at the window's end, in metres and in
 percent of the path the ground truth travelled (measured on a 0.1 s grid, so capture noise
 does not lengthen it). Reported for the nominal parameters (nominal k and s, no heading offset,
@@ -16,7 +16,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._calib_model import body_pose, centre_pose, integrate, physical
+from ._model import body_pose, centre_pose, integrate, physical
 
 PATH_STEP = 0.1  # s: the ground-truth path length is measured on this grid
 

@@ -19,7 +19,7 @@ def plot(result, path) -> None:
 
     runs = result.plot_data.get("validation")
     if not runs:
-        from ._calib_validate import dead_reckoning
+        from ._validate import dead_reckoning
 
         f = result._fit
         off = float(result.params["time_offset"].value)

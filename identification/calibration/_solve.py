@@ -1,6 +1,6 @@
 """Levenberg-Marquardt for the calibration windows, and the block-jackknife covariance.
 
-Unknowns: the global parameters ``z`` (scaled coordinates, ``_calib_model``) and each window's
+Unknowns: the global parameters ``z`` (scaled coordinates, ``_model``) and each window's
 start pose of the kinematic centre (3 per window, free, so a capture outlier at a window's
 start costs one residual, not the window). The Gauss-Newton system is the arrow of
 ``identification._lm``: its ``normal_equations``, ``schur_solve`` and ``predicted_decrease``
@@ -22,8 +22,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import _lm
-from ._calib_model import Window, start_state, window_residual
+from .. import _lm
+from ._model import Window, start_state, window_residual
 
 NX = 3  # a window's start pose: x, y, beta of the centre
 BLOCKS = 20  # jackknife blocks (contiguous groups of windows)

@@ -1,7 +1,7 @@
 """``calibrate(logs, ...)``: the kinematic calibration of a real robot from ground-truth poses.
 
-Pipeline: check and window the logs (``_calib_data``), check the wheels against the ground
-truth (``_calib_checks``), then three Levenberg-Marquardt passes (``_calib_solve``):
+Pipeline: check and window the logs (``_data``), check the wheels against the ground
+truth (``_checks``), then three Levenberg-Marquardt passes (``_solve``):
 
 1. least squares with a guessed noise level; the profiled information then says which
    directions of ``z`` the data determine, and those it leaves wider than ``LOCK_STD`` (in
@@ -13,7 +13,7 @@ truth (``_calib_checks``), then three Levenberg-Marquardt passes (``_calib_solve
 
 Identifiability, one rule for every parameter: identified when its standard deviation in
 scaled coordinates (the parameter over the uncertainty its owner starts with,
-``_calib_model.SCALE``) is below ``IDENTIFIED_STD``, i.e. the log narrows what was known by
+``_model.SCALE``) is below ``IDENTIFIED_STD``, i.e. the log narrows what was known by
 a factor 5. The reasons offered for what is not identified come from the log's motion.
 """
 
@@ -26,8 +26,8 @@ import numpy as np
 
 from mecanum_jax import DataError, OptionError
 
-from . import _calib_checks, _calib_data, _calib_solve
-from ._calib_model import LOG_PARAMS, SCALE, Window, names
+from . import _checks, _data, _solve
+from ._model import LOG_PARAMS, SCALE, Window, names
 
 IDENTIFIED_STD = 0.2  # std below 1/5 of the starting uncertainty (SCALE): identified
 LOCK_STD = IDENTIFIED_STD  # directions not identified are held at nominal (a value the log
@@ -151,7 +151,7 @@ def calibrate(
         OptionError: a bad argument. DataError: a log that cannot be calibrated (no ground
             truth, no motion, a wheel that never moves or looks swapped/reversed, ...).
     """
-    from ._calib_result import build_result
+    from ._result import build_result
 
     logs = list(logs) if isinstance(logs, list | tuple) else [logs]
     if not logs:
@@ -162,12 +162,12 @@ def calibrate(
     if not (isinstance(max_iter, int) and max_iter >= 1):
         raise OptionError("max_iter", max_iter, "must be an integer >= 1")
     k_nom, s_nom = nominal_of(logs, nominal)
-    preps = [_calib_data.prepare(lg, (k_nom, s_nom), max_gap) for lg in logs]
-    flags = [m for pr in preps for m in _calib_checks.wheel_check(pr, k_nom, s_nom)]
+    preps = [_data.prepare(lg, (k_nom, s_nom), max_gap) for lg in logs]
+    flags = [m for pr in preps for m in _checks.wheel_check(pr, k_nom, s_nom)]
     if flags and check_wheels:
         raise DataError(flags[0] + ": fix the joint order or signs when reading (joints=..., "
                         "position_sign=...), or pass check_wheels=False")
-    dph, t, valid, gt, pad, items = _calib_data.windows(preps, window)
+    dph, t, valid, gt, pad, items = _data.windows(preps, window)
     pnames = names(per_wheel)
     P = len(pnames)
     z0 = np.zeros(P)
@@ -176,43 +176,43 @@ def calibrate(
     nom = jnp.asarray([k_nom, s_nom])
     win = Window(jnp.asarray(dph), jnp.asarray(t), jnp.asarray(np.repeat(valid[..., None], 3, -1)),
                  jnp.asarray(gt))  # valid: (W, G) capture samples inside each window
-    weak = np.eye(P) / _calib_solve._lm.PRIOR_LOG_STD**2
-    prior = _calib_solve.Prior(jnp.asarray(weak), jnp.asarray(pad), jnp.zeros(P))
+    weak = np.eye(P) / _solve._lm.PRIOR_LOG_STD**2
+    prior = _solve.Prior(jnp.asarray(weak), jnp.asarray(pad), jnp.zeros(P))
     sigma = jnp.asarray(SIGMA0)
     z = jnp.asarray(z0)
-    X = _calib_solve.start_states(z, win, nom)
+    X = _solve.start_states(z, win, nom)
     locked = np.zeros(P, bool)
     mask = valid > 0
     plain, ones = win, jnp.ones(2)  # unweighted residuals [m, rad], for noise level and weights
     for it in range(3):
-        z, X, _, _ = _calib_solve.solve(z, X, win, nom, sigma, prior, max_iter=max_iter)
-        r3 = np.asarray(_calib_solve.residuals(z, X, plain, nom, ones)).reshape(len(pad), -1, 3)
+        z, X, _, _ = _solve.solve(z, X, win, nom, sigma, prior, max_iter=max_iter)
+        r3 = np.asarray(_solve.residuals(z, X, plain, nom, ones)).reshape(len(pad), -1, 3)
         if it == 0:
             _, J, _ = _linearized(z, X, win, nom, sigma, per_wheel)
-            Jt = _calib_solve.profiled(J, P)
+            Jt = _solve.profiled(J, P)
             info = np.einsum("wnp,wnq->pq", Jt[pad == 0], Jt[pad == 0])
             r = r3 / np.asarray(sigma)[[0, 0, 1]]
             s2 = float(np.sum(r**2) / max(np.count_nonzero(r) - P, 1))
-            prec, weak_dir, V = _calib_solve.lock(info / s2, LOCK_STD, 1e-3)
+            prec, weak_dir, V = _solve.lock(info / s2, LOCK_STD, 1e-3)
             locked = np.any(np.abs(V[:, weak_dir]) > 0.3, axis=1) if weak_dir.any() else locked
             prior = prior._replace(prior_prec=jnp.asarray(prec))
         sig = _robust_sigma(r3, mask)
         sigma = jnp.asarray(np.maximum(sig, [1e-6, 1e-6]))
         win = win._replace(weight=jnp.asarray(_huber(r3 / np.asarray(sigma)[[0, 0, 1]], mask)))
-    z, X, cost, iters = _calib_solve.solve(z, X, win, nom, sigma, prior, max_iter=max_iter)
+    z, X, cost, iters = _solve.solve(z, X, win, nom, sigma, prior, max_iter=max_iter)
     r, J, J_all = _linearized(z, X, win, nom, sigma, per_wheel)
-    Jt = _calib_solve.profiled(J, P)
-    blocks = _calib_solve.block_of(items, len(pad))
-    cov, cov_naive, info, s2, B = _calib_solve.jackknife(r, Jt, blocks, np.asarray(prior.prior_prec))
+    Jt = _solve.profiled(J, P)
+    blocks = _solve.block_of(items, len(pad))
+    cov, cov_naive, info, s2, B = _solve.jackknife(r, Jt, blocks, np.asarray(prior.prior_prec))
     std_free = np.sqrt(np.maximum(np.diag(np.linalg.pinv(info + weak, hermitian=True)), 0))
     wheel_std = None
     if not per_wheel:  # would the log support a radius per wheel? (all parameters free)
-        Ja = _calib_solve.profiled(J_all, len(names(True)))
+        Ja = _solve.profiled(J_all, len(names(True)))
         info_all = np.einsum("wnp,wnq->pq", Ja[pad == 0], Ja[pad == 0]) / s2
-        cov_all = np.linalg.pinv(info_all + np.eye(len(info_all)) / _calib_solve._lm.PRIOR_LOG_STD**2,
+        cov_all = np.linalg.pinv(info_all + np.eye(len(info_all)) / _solve._lm.PRIOR_LOG_STD**2,
                                  hermitian=True)
         wheel_std = np.sqrt(np.maximum(np.diag(cov_all)[P:], 0))
-    vel = _calib_checks.velocity_field(preps)
+    vel = _checks.velocity_field(preps)
     exc = excitation(preps)
     return build_result(
         logs=logs, preps=preps, names=pnames, z=np.asarray(z), cov=cov, cov_naive=cov_naive,
@@ -231,7 +231,7 @@ def _linearized(z, X, win, nom, sigma, per_wheel: bool):
     P = z.shape[0]
     P_all = len(names(True))
     zf = z if per_wheel else jnp.concatenate([z, jnp.zeros(P_all - P, z.dtype)])
-    r, J = _calib_solve.linearize(zf, X, win, nom, sigma)
+    r, J = _solve.linearize(zf, X, win, nom, sigma)
     r, J = np.asarray(r), np.asarray(J)
-    cols = list(range(P)) + list(range(P_all, P_all + _calib_solve.NX))
+    cols = list(range(P)) + list(range(P_all, P_all + _solve.NX))
     return r, J[..., cols], J
