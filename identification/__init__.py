@@ -23,6 +23,9 @@ from ._result import FitResult as FitResult
 from ._synthetic import SensorNoise as SensorNoise
 from ._synthetic import log_from_trajectory as log_from_trajectory
 from ._synthetic import synthetic_log as synthetic_log
+from ._validate import check_held_out as check_held_out
+from ._validation import HorizonValidation as HorizonValidation
+from ._validation import ValidationResult as ValidationResult
 from .calibration import CalibrationResult as CalibrationResult
 from .calibration import calibrate as calibrate
 from .calibration import calibration_log as calibration_log

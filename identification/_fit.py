@@ -42,6 +42,7 @@ from ._model import Spec
 from ._options import FitOptions, check_known, options_from
 from ._setup import setup_group
 from ._solver import Solver, stack
+from ._validate import FitContext, LogIdentity, resolve_mass
 
 H_LAMBDA = 0.25  # RK4 step x stiffest rate: local error ~ (0.25)^5 / 120 ~ 1e-5 of the mode
 MAX_SUBSTEPS = 64
@@ -215,4 +216,11 @@ def _fit(logs, opts: FitOptions, model, geometry, mass, fix, init):
         excitation=[modal_excitation(np.concatenate([d.dphi for d in gr])) for gr in groups],
     )
     results = build_results(run)
+    log_groups = [[lg] for lg in logs] if opts.per_log else [logs]
+    for r, st, lgs, v in zip(results, setups, log_groups, solver.values(), strict=True):
+        r.context = FitContext(  # what FitResult.validate needs (``_validate``)
+            model=chosen, sharpness=sharp, n_sub=solver.spec.n_sub, dt=dt, g=opts.g,
+            geometry=dict(st.geometry), override=dict(geometry) if geometry else None,
+            values=dict(v), nominal={**st.prior, **st.fixed}, mass=resolve_mass(mass, lgs),
+            training=tuple(LogIdentity.of(lg) for lg in lgs))
     return results if opts.per_log else results[0]

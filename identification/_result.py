@@ -9,7 +9,8 @@ JSON layout (values and intervals in physical units; read back by
      "combinations": {"2A+C", "4B+C", "Nf"},
      "covariance": {"names", "matrix"},   # identified fitted quantities only
      "fit": {metrics, verdict, truth, ...},
-     "warnings": [...]}
+     "warnings": [...],
+     "validation": {...}}                 # after validate(): ``_validation``'s layout
 
 Parameters not identified by the log carry ``"identified": false`` with ``std`` and ``ci95``
 null: their value is the starting guess (or the prior's proportion), not an estimate.
@@ -155,6 +156,7 @@ class FitResult:
             excluded), ready for ``simulate``.
         regression: the closed-form initial estimate (names -> value), if computed.
         plot_data: times, measured and simulated wheel rates of every window (for ``plot``).
+        validation: the last :meth:`validate`'s result (a ``ValidationResult``), or None.
     """
 
     model: str
@@ -170,6 +172,50 @@ class FitResult:
     model_params: Any
     regression: dict[str, float] | None
     plot_data: dict[str, np.ndarray]
+    validation: Any = None
+    context: Any = dataclasses.field(default=None, repr=False, compare=False)  # ``_validate.FitContext``
+
+    def validate(self, logs, *, baseline: Any = None, horizons=(1.0, 5.0),
+                 baseline_label: str | None = None):
+        """Simulation error of the fit on held-out logs, beside a baseline's (issue 16).
+
+        Each log is simulated with the fitted model (its friction sharpness, substeps, effort
+        scale, bias, delay) driven by the log's own measured effort, in windows of each horizon
+        restarted from the measured (smoothed) wheel rates, and in a free run from the first
+        sample; the errors of the wheel rates and of the body velocities (2.16)-(2.18) are
+        reported as RMS and 95th percentile, for the identified parameters and the baseline,
+        with the part the sensor noise explains (``identification._validate``).
+
+        Args:
+            logs: held-out :class:`mecanum_jax.logs.Log` (one or several), read as the
+                training logs were.
+            baseline: the parameters beside the identified ones: None for the nominal robot
+                (the fit's starting robot: the paper's unless ``init`` said otherwise, with the
+                known ``mass`` and ``fix`` values), or a dict of values (``A``, ``B``, ``C``
+                [kg m^2], ``f`` [m] or ``Nf`` [N m], ``kt``; e.g. an earlier fit's) or a
+                ``ModelParams``; parameters it lacks keep the nominal values.
+            horizons: window lengths [s], whole multiples of the shortest (default 1 and 5).
+            baseline_label: how the table and JSON name the baseline (default 'nominal', or
+                'baseline' for a given one).
+
+        Returns:
+            The :class:`~identification.ValidationResult` (also kept in :attr:`validation`,
+            and written by :meth:`to_json`, :meth:`summary` and :meth:`plot`).
+
+        Raises:
+            DataError: a held-out log holding the same data as a training log (equal digests),
+                of another geometry, mass or effort kind, or unusable (``fit``'s checks).
+            OptionError: bad horizons or baseline values.
+        """
+        import jax
+
+        from ._validate import validate_fit
+
+        if self.context is None:
+            raise TypeError("this FitResult was not made by identification.fit: nothing to validate")
+        with jax.enable_x64(True):
+            self.validation = validate_fit(self.context, logs, baseline, horizons, baseline_label)
+        return self.validation
 
     @property
     def misfit(self) -> bool:
@@ -188,6 +234,7 @@ class FitResult:
                            "matrix": np.asarray(self.covariance).tolist()},
             "fit": _jsonable(self.fit.to_dict()),
             "warnings": list(self.warnings),
+            **({"validation": _jsonable(self.validation.to_dict())} if self.validation else {}),
         }
 
     def to_json(self, indent: int = 2) -> str:
@@ -230,6 +277,8 @@ class FitResult:
             f"smoothing {f['smoothing']:g}, effort hold {f['hold']}, "
             f"intervals {f['covariance_method']}")
         lines += [f"warning: {w}" for w in self.warnings]
+        if self.validation is not None:
+            lines.append(self.validation.summary())
         return "\n".join(lines)
 
     def plot(self, path) -> None:
@@ -241,7 +290,16 @@ class FitResult:
         import matplotlib.pyplot as plt
 
         d = self.plot_data
-        fig, axes = plt.subplots(4, 2, figsize=(12, 9), sharex=True)
+        if self.validation is None:
+            fig, axes = plt.subplots(4, 2, figsize=(12, 9), sharex=True)
+            top = fig
+        else:  # the fit on top, the held-out validation below
+            from ._validation import plot_validation
+
+            fig = plt.figure(figsize=(12, 15), layout="constrained")
+            top, bottom = fig.subfigures(2, 1, height_ratios=[9, 6])
+            axes = top.subplots(4, 2, sharex=True)
+            plot_validation(bottom, self.validation)
         for i in range(4):
             for w in range(d["t"].shape[0]):
                 t = d["t"][w]
@@ -255,9 +313,10 @@ class FitResult:
         axes[0, 0].legend(loc="upper right")
         axes[-1, 0].set_xlabel("t [s]")
         axes[-1, 1].set_xlabel("t [s]")
-        fig.suptitle(f"{self.model} model fit: RMS error {self.fit['rms_rate_error']:.3g} rad/s, "
+        top.suptitle(f"{self.model} model fit: RMS error {self.fit['rms_rate_error']:.3g} rad/s, "
                      f"R^2 {self.fit['r2']:.5f}")
-        fig.tight_layout()
+        if self.validation is None:
+            fig.tight_layout()
         fmt = pathlib.Path(path).suffix.lstrip(".").lower() or "png"
         try:
             with atomic_write(path, "wb") as fh:

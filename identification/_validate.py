@@ -1,0 +1,434 @@
+"""Validation of a fit on held-out logs: the simulation error of the fitted model (issue 16).
+
+A held-out log is simulated with the fit's own window kernel (``_model.simulate_window``: the
+fitted model, friction sharpness, RK4 substeps, effort scale, bias and delay), driven by the
+log's own measured effort, in windows restarted from the measured state (the Savitzky-Golay
+smoothed wheel rates, as the fit's windows start, ``_data``), for each horizon (1 s and 5 s by
+default) and in a free run from the first sample, with two parameter sets side by side: a
+baseline (the nominal robot, or an earlier fit) and the identified one.
+
+All horizons run as lanes of one program. The log is cut into consecutive segments of the
+shortest horizon (overlapping by one sample: a segment's last simulated state is the next
+one's start); one vmapped call advances every lane by one segment, and a lane restarts from the
+measured state at the start of each of its windows (every segment for the shortest horizon,
+every fifth for 5 s, only the first for the free run) and otherwise carries its own simulated
+state on. So the compiled program depends on the segment length, the substeps and the model,
+not on the log's length or the horizons, and it is compiled once per fit structure.
+
+Errors (simulated minus measured) are reported for the wheel rates and for the body velocities
+``v = J_od dphi`` (2.16)-(2.18) of [HR2017] of both: RMS and 95th percentile of the absolute
+error, over the samples of complete windows (a trailing part shorter than a window is left
+out). What the sensor noise explains: the measured rates carry white noise of the log's
+estimated level ``sigma`` (``noise_std``), and the effort noise drives the simulation off by an
+amount a third lane measures (the identified model driven by the effort plus white noise of
+the log's estimated effort-noise level, minus the clean lane), as the fit's
+``effort_noise_response`` is measured; their mean squares add up to the part of the residual's
+mean square the noise explains.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import hashlib
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+import mecanum_jax as mj
+from mecanum_jax import DataError, OptionError
+from mecanum_jax.internal import E as mj_internal_E
+from mecanum_jax.internal import cached_jit
+from mecanum_jax.logs import Log
+
+from ._data import savgol, validate_log
+from ._model import Spec, simulate_window
+from ._params import GEOMETRY_KEYS, normal_force
+from ._validation import (
+    QUANTITIES,
+    Errors,
+    HorizonValidation,
+    LogValidation,
+    ValidationResult,
+)
+
+HORIZONS = (1.0, 5.0)  # s: the default restart horizons
+MEMBERS = ("baseline", "identified", "noisy")  # parameter sets of the lanes ("noisy": effort noise)
+GEOMETRY_TOL = 1e-9  # m: as the fit's check of logs pooled in one fit
+MASS_RTOL = 1e-6  # relative: masses recorded in metadata as decimal text
+
+
+@dataclasses.dataclass(frozen=True)
+class LogIdentity:
+    """What a held-out log is compared against: one training log, summarised.
+
+    Attributes:
+        name: its source. digest: the reader's content hash ('' for logs built in memory).
+        content: SHA-256 of its sample period and wheel arrays (any log). geometry: as recorded.
+        mass: as recorded [kg]. effort_kind: 'torque' or 'current'.
+    """
+
+    name: str
+    digest: str
+    content: str
+    geometry: dict[str, float]
+    mass: float | None
+    effort_kind: str
+
+    @classmethod
+    def of(cls, log: Log) -> LogIdentity:
+        return cls(log.source or "log", log.digest or "", content_digest(log),
+                   {k: float(v) for k, v in (log.geometry or {}).items() if k in GEOMETRY_KEYS},
+                   None if log.mass is None else float(log.mass), log.effort_kind)
+
+
+@dataclasses.dataclass(frozen=True)
+class FitContext:
+    """What :meth:`FitResult.validate` needs of the fit (kept on the result, not in the JSON).
+
+    Attributes:
+        model, sharpness: as fitted. n_sub: RK4 substeps per sample at ``dt``. dt: the fit's
+        sample period [s]. g: gravity [m/s^2]. geometry: R, r, sx, sy [m] fitted with.
+        override: geometry given to the fit (``geometry=``), applied to held-out logs too.
+        values: identified values of every parameter (free and fixed). nominal: the nominal
+        robot's (the fit's prior centre, the paper's robot unless ``init`` says otherwise, with
+        the known values ``mass`` and ``fix``). mass: the known mass [kg], if given.
+        training: the fitted logs (:class:`LogIdentity`).
+    """
+
+    model: str
+    sharpness: float
+    n_sub: int
+    dt: float
+    g: float
+    geometry: dict[str, float]
+    override: dict[str, float] | None
+    values: dict[str, float]
+    nominal: dict[str, float]
+    mass: float | None
+    training: tuple[LogIdentity, ...]
+
+
+def content_digest(log: Log) -> str:
+    """SHA-256 (hex) of a log's sample period and wheel arrays (t, phi, dphi, tau)."""
+    h = hashlib.sha256(np.float64(log.dt).tobytes())
+    for a in (log.t, log.phi, log.dphi, log.tau):
+        if a is not None:
+            h.update(np.ascontiguousarray(a, np.float64).tobytes())
+    return h.hexdigest()
+
+
+def resolve_mass(mass, logs: Sequence[Log]) -> float | None:
+    """The known mass of a fit's ``mass=`` argument [kg] (None when not given)."""
+    if mass is None:
+        return None
+    if mass == "metadata":
+        ms = [lg.mass for lg in logs if lg.mass is not None]
+        return float(np.mean(ms)) if ms else None
+    return float(mass)
+
+
+def check_held_out(held_out: Log | Sequence[Log], training: Log | Sequence[Log], *,
+                   geometry: dict[str, float] | None = None, mass: float | str | None = None) -> None:
+    """Refuse held-out logs that cannot validate a fit of ``training``.
+
+    Args:
+        held_out: the logs to validate on.
+        training: the logs fitted (or to be fitted).
+        geometry: the geometry given to the fit [m] (``fit(geometry=...)``), if any.
+        mass: the known mass given to the fit [kg] or 'metadata', if any.
+
+    Raises:
+        DataError: a held-out log with the same content as a training log (equal digests), or
+            whose recorded geometry, recorded mass or effort kind differs from the training
+            logs' (the message names both logs and the value).
+    """
+    held_out = [held_out] if isinstance(held_out, Log) else list(held_out)
+    training = [training] if isinstance(training, Log) else list(training)
+    ids = tuple(LogIdentity.of(lg) for lg in training)
+    for lg in held_out:
+        _check_one(lg, ids, geometry, resolve_mass(mass, training))
+
+
+def _check_one(log: Log, training: Sequence[LogIdentity], fitted_geometry: dict | None,
+               known_mass: float | None) -> None:
+    me = LogIdentity.of(log)
+    for t in training:
+        same = (me.digest == t.digest) if (me.digest and t.digest) else (me.content == t.content)
+        if same:
+            raise DataError(f"{me.name}: holds the same data as the training log {t.name} (equal "
+                            "digests): validate on a log the fit has not seen")
+    ref = next((t for t in training if set(t.geometry) >= set(GEOMETRY_KEYS)), None)
+    if set(me.geometry) >= set(GEOMETRY_KEYS):
+        against = ref.geometry if ref is not None else fitted_geometry
+        for k in GEOMETRY_KEYS:
+            if against is not None and k in against and abs(me.geometry[k] - against[k]) > GEOMETRY_TOL:
+                who = f"the training log {ref.name}'s" if ref is not None else "the fit's"
+                raise DataError(f"{me.name}: geometry {k}={me.geometry[k]:g} m differs from {who} "
+                                f"{against[k]:g} m: validate on a log of the same robot")
+    if me.mass is not None:
+        tm = next((t for t in training if t.mass is not None), None)
+        ref_mass, who = ((tm.mass, f"the training log {tm.name}'s") if tm is not None
+                         else (known_mass, "the known mass"))
+        if ref_mass is not None and abs(me.mass - ref_mass) > MASS_RTOL * abs(ref_mass):
+            raise DataError(f"{me.name}: mass {me.mass:g} kg differs from {who} {ref_mass:g} kg: "
+                            "validate on a log of the same robot")
+    kinds = {t.effort_kind for t in training}
+    if me.effort_kind not in kinds:
+        raise DataError(f"{me.name}: effort is a {me.effort_kind} but the training logs' is a "
+                        f"{'/'.join(sorted(kinds))}: read it with the same --effort")
+
+
+def baseline_values(ctx: FitContext, baseline: Any) -> tuple[dict[str, float], str]:
+    """The baseline's value of every parameter the fit has, and its label.
+
+    ``None``: the nominal robot. A dict (``A, B, C`` [kg m^2], ``f`` [m] or ``Nf`` [N m],
+    ``kt``, nuisance names) or a :class:`mecanum_jax.ModelParams` overrides the nominal values
+    it names; parameters it lacks keep the nominal ones (nuisance parameters 0).
+    """
+    nominal = dict(ctx.nominal)
+    label = "nominal"
+    given: dict[str, float] = {}
+    if baseline is not None:
+        label = "baseline"
+        if isinstance(baseline, mj.ModelParams):
+            given = {k: float(np.mean(np.asarray(getattr(baseline, k)))) for k in ("A", "B", "C")}
+            given["Nf"] = float(np.mean(np.asarray(mj.normal_force(baseline) * baseline.f)))
+        elif isinstance(baseline, dict):
+            given = {}
+            for k, v in baseline.items():
+                try:
+                    given[str(k)] = float(v)
+                except (TypeError, ValueError):
+                    raise OptionError("baseline", k, f"must be a number, got {v!r}") from None
+        else:
+            raise OptionError("baseline", type(baseline).__name__,
+                              "must be None, a dict of parameter values or a ModelParams")
+        bad = [k for k in ("A", "B", "C", "f", "Nf", "kt") if k in given
+               and not (given[k] > 0 and math.isfinite(given[k]))]
+        if bad:
+            raise OptionError("baseline", bad[0], f"must be a finite number > 0, got {given[bad[0]]!r}")
+        if "Nf" not in given and "f" in given:
+            geo = ctx.geometry
+            A = given.get("A", nominal["A"])
+            given["Nf"] = given["f"] * float(normal_force(A, geo["R"], geo["r"], ctx.g))
+        fw = [given[f"f{i}"] for i in range(1, 5) if f"f{i}" in given]
+        if "Nf" not in given and len(fw) == 4:
+            geo = ctx.geometry
+            A = given.get("A", nominal["A"])
+            given["Nf"] = float(np.mean(fw)) * float(normal_force(A, geo["R"], geo["r"], ctx.g))
+    out = {}
+    for k in ctx.values:
+        if k in given:
+            out[k] = given[k]
+        elif k.startswith("Nf") and k != "Nf" and "Nf" in given:
+            out[k] = given["Nf"]
+        elif k in ("A", "B", "C", "Nf", "kt") or (k.startswith("Nf") and k in nominal):
+            out[k] = float(nominal.get(k, nominal.get("Nf", 0.0)))
+        else:  # effort bias, viscous friction, delay: none in the nominal robot
+            out[k] = float(nominal.get(k, 0.0)) if k in nominal else 0.0
+    return out, label
+
+
+def state_coordinates(dphi, model: str):
+    """Window start coordinates from wheel rates (..., 4): the rolling model's 3 modal rates
+    (its state lies in range(J)), as ``_solver.stack`` makes them; else the rates. NumPy or
+    JAX arrays."""
+    if model != "rolling":
+        return dphi
+    xp = np if isinstance(dphi, np.ndarray) else jnp
+    d = dphi
+    return xp.stack([d[..., 0] + d[..., 1] + d[..., 2] + d[..., 3],
+                     -d[..., 0] + d[..., 1] + d[..., 2] - d[..., 3],
+                     -d[..., 0] + d[..., 1] - d[..., 2] + d[..., 3]], axis=-1)
+
+
+def _lane(fixed_vals, x0, tau, geo, dt, sharp, spec: Spec):
+    z = jnp.zeros((0,), fixed_vals.dtype)  # every parameter is 'fixed': no fit coordinates
+    return simulate_window(z, x0, tau, z, fixed_vals, geo, dt, sharp, spec)
+
+
+@functools.partial(cached_jit, static_argnames=("spec",))
+def _segment(fixed_vals, x0, tau, geo, dt, sharp, spec):
+    """Every lane one segment on: (lanes, L, 4) wheel rates (``spec.L`` = segment + 1 samples).
+
+    Args:
+        fixed_vals: (lanes, P) parameter values (``spec.fixed`` order). x0: (lanes, nx) start
+            states. tau: (lanes, L + 1, 4) effort, the sample before the segment first.
+    """
+    run = jax.vmap(functools.partial(_lane, spec=spec), in_axes=(0, 0, 0, None, None, None))
+    return run(fixed_vals, x0, tau, geo, dt, sharp)
+
+
+def body_matrix(geometry: dict[str, float]) -> np.ndarray:
+    """J_od (3, 4): body velocity (vx, vy [m/s], wz [rad/s]) from wheel rates, (2.16)-(2.18)
+    (``mecanum_jax.forward_kinematics``, in NumPy: ``k = R + r``, ``s = sx + sy``)."""
+    k = geometry["R"] + geometry["r"]
+    s = geometry["sx"] + geometry["sy"]
+    E = np.array(mj_internal_E)[:3]  # rows e1 (forward), e2 (sideways), e3 (rotation)
+    return np.array([k / 4.0, k / 4.0, k / (4.0 * s)])[:, None] * E  # (2.16)-(2.18)
+
+
+@dataclasses.dataclass
+class _Raw:
+    """One log's errors (every lane's simulated minus measured) on the kept samples."""
+
+    name: str
+    duration_s: float
+    sigma: float
+    tau_sigma: float
+    err: dict[tuple[str, int], np.ndarray]  # (member, horizon index) -> (n, 4) rate errors
+    noise_d: dict[int, np.ndarray]  # horizon index -> (n, 4) noisy minus identified
+    windows: dict[int, int]
+    plot: dict[str, np.ndarray]
+
+
+def _simulate_log(ctx: FitContext, base: dict[str, float], log: Log, steps: tuple[int, ...],
+                  L1: int, seed: int) -> _Raw:
+    """Run every lane over one held-out log; ``steps[h]`` segments per window of horizon h
+    (0: the free run)."""
+    from ._fit import n_substeps
+
+    d = validate_log(log, ctx.override)
+    names = tuple(ctx.values)
+    n_sub = max(n_substeps(v, d.dt, ctx.sharpness, ctx.model) for v in (base, ctx.values))
+    n_sub = max(n_sub, math.ceil(ctx.n_sub * d.dt / ctx.dt - 1e-9))
+    spec = Spec(ctx.model, (), names, d.hold, int(n_sub), L1 + 1)
+    T = len(d.t)
+    K = T // L1
+    xs, _, m = savgol(d.dphi, d.dt)
+    smooth = d.dphi.copy()
+    smooth[m:-m] = xs
+    rng = np.random.default_rng(seed)
+    tau = d.tau
+    noisy = tau + rng.normal(size=tau.shape) * d.tau_sigma
+    H = len(steps)
+    vals = np.array([[base[n] for n in names], [ctx.values[n] for n in names],
+                     [ctx.values[n] for n in names]], float)
+    lanes_vals = np.repeat(vals, H, axis=0)  # lane = member * H + horizon
+    member_of = np.repeat(np.arange(3), H)
+    horizon_of = np.tile(np.arange(H), 3)
+    geo = np.array([ctx.geometry[k] for k in GEOMETRY_KEYS] + [ctx.g], float)
+
+    idx = np.arange(K)[:, None] * L1 + np.arange(L1 + 2)[None, :]  # into [before, tau, pad]
+    taus = []
+    for a in (tau, noisy):  # the sample before the first, the log, one past its end (never used)
+        a = np.concatenate([a[:1], a, np.repeat(a[-1:], K * L1 + 2 - T, axis=0)])
+        taus.append(a[idx])  # (K, L1 + 2, 4)
+    seg = np.stack([taus[1 if mbr == 2 else 0] for mbr in member_of], axis=1)  # (K, lanes, ..)
+    st = np.array([steps[h] for h in horizon_of])
+    x_meas = state_coordinates(smooth[np.arange(K) * L1], ctx.model)
+    fv = jax.device_put(lanes_vals)
+    geo_j, dt_j, sharp_j = (jax.device_put(np.asarray(a, float)) for a in (geo, d.dt, ctx.sharpness))
+    x = np.zeros((len(member_of), x_meas.shape[1]))
+    sims = np.zeros((len(member_of), K * L1, 4))
+    for k in range(K):
+        reset = np.where(st == 0, k == 0, k % np.maximum(st, 1) == 0)
+        x = np.where(reset[:, None], x_meas[k][None, :], x)
+        out = np.asarray(_segment(fv, jax.device_put(x), jax.device_put(seg[k]), geo_j, dt_j,
+                                  sharp_j, spec=spec))
+        sims[:, k * L1:(k + 1) * L1] = out[:, :L1]
+        x = state_coordinates(out[:, L1], ctx.model)
+    y = d.dphi[: K * L1]
+    err, noise_d, windows = {}, {}, {}
+    for h, st in enumerate(steps):
+        n_win = 1 if st == 0 else K // st
+        keep = K * L1 if st == 0 else n_win * st * L1
+        windows[h] = n_win if keep > 0 else 0
+        for mi, mbr in enumerate(MEMBERS[:2]):
+            lane = mi * H + h
+            err[(mbr, h)] = sims[lane, :keep] - y[:keep]
+        noise_d[h] = sims[2 * H + h, :keep] - sims[1 * H + h, :keep]
+    h5 = min(range(H), key=lambda h: abs(steps[h] * L1 * d.dt - 5.0) if steps[h] else math.inf)
+    plot = {"t": d.t[: K * L1], "measured": y, "J": body_matrix(ctx.geometry), "horizon_s": steps[h5] * L1 * d.dt,
+            "baseline": sims[0 * H + h5], "identified": sims[1 * H + h5],
+            "free_baseline": sims[0 * H], "free_identified": sims[1 * H]}
+    return _Raw(d.name, float(d.dt * (T - 1)), float(d.sigma_raw), float(d.tau_sigma), err,
+                noise_d, windows, plot)
+
+
+def _stats(e: np.ndarray) -> dict[str, Errors]:
+    """Errors of the wheel rates (all wheels) and of each body velocity, from rate errors (n, 4)."""
+    if e.size == 0:
+        return {q: Errors(math.nan, math.nan) for q in QUANTITIES}
+    rms = np.sqrt(np.mean(e**2))
+    p95 = np.percentile(np.abs(e), 95)
+    return {"dphi": Errors(float(rms), float(p95))}
+
+
+def _horizon(label_s: float | None, raws: list[_Raw], h: int, Jod: np.ndarray) -> HorizonValidation:
+    """Statistics of horizon ``h`` pooled over ``raws``."""
+    errors: dict[str, dict[str, Errors]] = {}
+    for mbr in MEMBERS[:2]:
+        e = np.concatenate([r.err[(mbr, h)] for r in raws])
+        out = _stats(e)
+        if e.size:
+            b = e @ Jod.T
+            rms, p95 = np.sqrt(np.mean(b**2, axis=0)), np.percentile(np.abs(b), 95, axis=0)
+            out.update({q: Errors(float(rms[i]), float(p95[i])) for i, q in enumerate(QUANTITIES[1:])})
+        errors[mbr] = out
+    nd = np.concatenate([r.noise_d[h] for r in raws])
+    n = np.array([len(r.noise_d[h]) for r in raws], float)
+    s2 = float(np.sum(n * np.array([r.sigma for r in raws]) ** 2) / max(np.sum(n), 1.0))
+    if nd.size:
+        nb = nd @ Jod.T
+        noise = {"dphi": math.sqrt(s2 + float(np.mean(nd**2)))}
+        for i, q in enumerate(QUANTITIES[1:]):  # white rate noise through J_od, and the effort's
+            noise[q] = math.sqrt(s2 * float(np.sum(Jod[i] ** 2)) + float(np.mean(nb[:, i] ** 2)))
+    else:
+        noise = {q: math.nan for q in QUANTITIES}
+    return HorizonValidation(horizon_s=label_s, windows=int(sum(r.windows[h] for r in raws)),
+                             samples=int(nd.shape[0]), errors=errors, noise_rms=noise)
+
+
+def validate_fit(ctx: FitContext, logs: Log | Sequence[Log], baseline: Any = None,
+                 horizons: Sequence[float] = HORIZONS, baseline_label: str | None = None,
+                 seed: int = 0) -> ValidationResult:
+    """The body of :meth:`FitResult.validate` (see there)."""
+    logs = [logs] if isinstance(logs, Log) else list(logs)
+    if not logs:
+        raise OptionError("logs", [], "must hold at least one held-out log")
+    hs = sorted({float(h) for h in horizons})
+    if not hs or not all(math.isfinite(h) and h > 0 for h in hs):
+        raise OptionError("horizons", list(horizons), "must be positive numbers of seconds")
+    for lg in logs:
+        if not isinstance(lg, Log):
+            raise OptionError("logs", type(lg).__name__, "must be mecanum_jax.logs.Log objects")
+        _check_one(lg, ctx.training, ctx.geometry, ctx.mass)
+    base, label = baseline_values(ctx, baseline)
+    label = baseline_label or label
+    raws = []
+    for i, lg in enumerate(logs):
+        dt = float(lg.dt)
+        L1 = int(round(hs[0] / dt))
+        if L1 < 2:
+            raise OptionError("horizons", hs[0], f"is under 2 samples at {1 / dt:g} Hz")
+        steps = []
+        for h in hs:
+            q = h / (L1 * dt)
+            if abs(q - round(q)) > 1e-6:
+                raise OptionError("horizons", h, f"must be a whole multiple of the shortest, {hs[0]:g} s")
+            steps.append(int(round(q)))
+        if len(lg.t) < L1:
+            raise DataError(f"{lg.source or 'log'}: {dt * (len(lg.t) - 1):.3g} s long, shorter than "
+                            f"the {hs[0]:g} s validation horizon")
+        raws.append((_simulate_log(ctx, base, lg, (*steps, 0), L1, seed + i), L1 * dt, steps))
+    Jod = body_matrix(ctx.geometry)
+    labels = [*hs, None]
+    per_log = []
+    for raw, _, _ in raws:
+        per_log.append(LogValidation(
+            log=raw.name, duration_s=raw.duration_s, rate_noise_std=raw.sigma,
+            effort_noise_std=raw.tau_sigma,
+            horizons=tuple(_horizon(labels[h], [raw], h, Jod) for h in range(len(labels)))))
+    pooled = (per_log[0].horizons if len(raws) == 1 else
+              tuple(_horizon(labels[h], [r for r, _, _ in raws], h, Jod) for h in range(len(labels))))
+    warnings = [f"{p.log}: shorter than one {h.horizon_s:g} s window: that horizon has no windows"
+                for p in per_log for h in p.horizons if h.windows == 0]
+    return ValidationResult(baseline=label, baseline_values=base, identified_values=dict(ctx.values),
+                            logs=tuple(per_log), horizons=pooled, warnings=warnings,
+                            plot_data=raws[0][0].plot)
