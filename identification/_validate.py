@@ -409,10 +409,10 @@ def validate_fit(ctx: FitContext, logs: Log | Sequence[Log], baseline: Any = Non
             raise OptionError("horizons", hs[0], f"is under 2 samples at {1 / dt:g} Hz")
         steps = []
         for h in hs:
-            q = h / (L1 * dt)
-            if abs(q - round(q)) > 1e-6:
+            n = int(round(h / dt))  # samples (a reader's dt is the median period: not exact)
+            if n % L1:
                 raise OptionError("horizons", h, f"must be a whole multiple of the shortest, {hs[0]:g} s")
-            steps.append(int(round(q)))
+            steps.append(n // L1)
         if len(lg.t) < L1:
             raise DataError(f"{lg.source or 'log'}: {dt * (len(lg.t) - 1):.3g} s long, shorter than "
                             f"the {hs[0]:g} s validation horizon")

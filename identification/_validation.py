@@ -158,8 +158,9 @@ class ValidationResult:
         of the identified parameters, and how much of the error the sensor noise explains."""
         names = ", ".join(f"{v.log} ({v.duration_s:.3g} s)" for v in self.logs)
         noise = ", ".join(f"{v.rate_noise_std:.3g}" for v in self.logs)
-        b = self.baseline[:20]
-        lines = [f"validation on {len(self.logs)} held-out log(s): {names}; rate noise {noise} rad/s",
+        b = self.baseline if len(self.baseline) <= 10 else "baseline"
+        lines = [f"validation on {len(self.logs)} held-out log(s): {names}; rate noise {noise} rad/s"
+                 + ("" if b == self.baseline else f"; baseline: {self.baseline}"),
                  f"  {'horizon':9s} {'quantity':18s} {b + ' RMS':>14s} {'p95':>10s} "
                  f"{'identified RMS':>15s} {'p95':>10s} {'noise RMS':>10s} {'noise explains':>15s}"]
         lines.append("  " + "-" * (len(lines[-1]) - 2))

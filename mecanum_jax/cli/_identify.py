@@ -122,9 +122,17 @@ def add_parser(sub) -> None:
     p.add_argument("--max-iter", type=_max_iter, default=100, help="iterations of the final stage")
     p.add_argument("--initial", choices=("regression", "given"), default="regression",
                    help="start from the closed-form estimate or from the paper's robot")
+    p.add_argument("--validate", nargs="+", type=pathlib.Path, default=[], metavar="LOG",
+                   help="held-out logs (not fitted) to validate on: simulation error of the "
+                        "wheel rates and body velocities in 1 s and 5 s windows restarted from "
+                        "the measured state and in a free run, nominal beside identified")
+    p.add_argument("--from-fit", type=pathlib.Path, metavar="FIT.json",
+                   help="with --validate: an earlier identify result to compare against "
+                        "instead of the nominal robot")
     p.add_argument("--json", type=pathlib.Path, metavar="OUT.json", help="write the result here")
     p.add_argument("--plot", type=pathlib.Path, metavar="OUT.png",
-                   help="figure of measured vs simulated wheel rates and residuals")
+                   help="figure of measured vs simulated wheel rates and residuals (and the "
+                        "validation, with --validate)")
     p.add_argument("--no-progress", action="store_true", help="no progress line on stderr")
     p.add_argument("--split", action="store_true",
                    help="a log with gaps longer than --max-gap is fitted as its gap-free segments "
@@ -182,7 +190,7 @@ def _outputs(args) -> list[pathlib.Path]:
     from mecanum_jax import OptionError
     from mecanum_jax.internal import check_output
 
-    inputs = list(args.logs)
+    inputs = list(args.logs) + list(args.validate) + ([args.from_fit] if args.from_fit else [])
     if args.json is not None:
         check_output(args.json, inputs, what="--json")
         inputs.append(args.json)
@@ -217,26 +225,48 @@ def run(args) -> int:
     if args.split and args.per_log:
         raise OptionError("--split", True, "and --per-log together would fit each segment on its "
                           "own: drop one of them")
+    if args.validate and args.per_log:
+        raise OptionError("--validate", " ".join(map(str, args.validate)), "validates one shared "
+                          "fit: with --per-log, fit and validate each robot on its own")
+    if args.from_fit is not None and not args.validate:
+        raise OptionError("--from-fit", str(args.from_fit), "is the baseline of --validate: give "
+                          "held-out logs with --validate")
     fix, init = _known(args)
     plots = _outputs(args)
+    baseline = _baseline(args.from_fit) if args.from_fit is not None else None
     opts = FitOptions(initial=args.initial, window=args.window, smoothing=args.smoothing,
                       bias=args.bias, viscous=args.viscous,
                       per_wheel_f=args.per_wheel_f, delay=args.delay, per_log=args.per_log,
                       method=args.method, max_iter=args.max_iter,
                       progress=not args.no_progress and sys.stderr.isatty()).checked()
     ropts = {**read_options(args), "kt": None}  # a known --kt is applied as fix["kt"]
-    logs = []
-    for path in args.logs:
-        for lg in read_log_segments(path, **ropts) if args.split else [read_log(path, **ropts)]:
-            # the fit turns the current into torque (a fitted or a known --kt)
-            lg.warnings = [w for w in lg.warnings if "pass kt to convert" not in w]
-            logs.append(lg)
+    def read(paths):
+        out = []
+        for path in paths:
+            for lg in read_log_segments(path, **ropts) if args.split else [read_log(path, **ropts)]:
+                # the fit turns the current into torque (a fitted or a known --kt)
+                lg.warnings = [w for w in lg.warnings if "pass kt to convert" not in w]
+                out.append(lg)
+        return out
+
+    logs = read(args.logs)
+    held_out = read(args.validate)
     _current(logs, args, fix)
+    if held_out:
+        from identification import check_held_out
+
+        check_held_out(held_out, logs, geometry=args.geometry, mass=args.mass)
     model, reason = choose_model(logs, args.model)
     print(f"model: {model} ({reason})")
     result = fit(logs, opts, model=args.model, geometry=args.geometry, mass=args.mass,
                  fix=fix or None, init=init)
     results = result if isinstance(result, list) else [result]
+    if held_out:
+        for lg in held_out:
+            for w in lg.warnings:
+                print(f"{lg.source}: warning: {w}")
+        label = f"--from-fit {args.from_fit}" if args.from_fit is not None else None
+        results[0].validate(held_out, baseline=baseline, baseline_label=label)
     for i, r in enumerate(results):
         if len(results) > 1:
             print(f"\n== {r.fit['logs'][0]} ==")
@@ -252,6 +282,21 @@ def run(args) -> int:
     for r, out in zip(results, plots, strict=False):
         _write(out, functools.partial(r.plot, out))
     return 0
+
+
+def _baseline(path: pathlib.Path) -> dict[str, float]:
+    """The parameter values of an earlier ``identify`` result (``--from-fit``)."""
+    from mecanum_jax import OptionError
+    from mecanum_jax.internal import read_result_file
+
+    res = read_result_file(path, "--from-fit")
+    if res.kind != "fit":
+        raise OptionError("--from-fit", str(path), f"is a {res.kind} result, not an identify fit")
+    missing = [k for k in ("A", "B", "C") if k not in res.values]
+    if missing or not ("f" in res.values or "Nf" in res.values):
+        raise OptionError("--from-fit", str(path), "lacks the values of "
+                          + ", ".join(missing + ([] if "f" in res.values else ["f"])))
+    return dict(res.values)
 
 
 def _write(path: pathlib.Path, write) -> None:
