@@ -1,0 +1,131 @@
+"""What ``identify --validate`` adds to ``identify`` (issue 16: at most 20%), cold and warm.
+
+Run: ``.venv/bin/python benchmarks/validate_benchmark.py [--duration 20] [--repeat 2]``
+
+Logs: a training and a held-out MCAP log of the same robot (``simulate_log``, paper model,
+200 Hz, ``Sensor.realistic()``, ``--duration`` seconds each), and a second training log of the
+same shape for the in-process warm fits.
+
+* CLI cold: ``mecanum-jax identify TRAIN`` and ``mecanum-jax identify TRAIN --validate HELD``
+  in fresh processes, each with a new empty cache folder (``MECANUM_JAX_CACHE``), so every
+  program is traced and compiled; the two commands alternate, ``--repeat`` times each.
+* CLI warm: the same commands again, each in a fresh process reusing its own cache folder from
+  the cold run (a second run of the same command: traces and compiled programs from disk).
+* Library warm: in one process, after one ``fit`` + ``validate`` (compilation), ``fit`` of the
+  second training log and ``FitResult.validate`` of the held-out log, ``--repeat`` times.
+
+Wall times of whole processes (start-up, imports, reading the logs, the fit, printing) for the
+CLI; of the calls for the library. Ratios are (with validation) / (without), medians, measured
+side by side in one run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+
+def cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def make_logs(folder: Path, duration: float) -> dict[str, Path]:
+    import dataclasses
+
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+    import mecanum_jax as mj
+    from mecanum_jax.logs import Sensor, simulate_log
+
+    p = mj.ModelParams.paper()
+    q = dataclasses.replace(p, A=p.A * 1.2, B=p.B * 0.85, C=p.C * 1.1, f=p.f * 0.8)  # 10-30% off
+    out = {}
+    for name, seed in (("train", 0), ("held", 1), ("train2", 2)):
+        out[name] = folder / f"{name}.mcap"
+        simulate_log(out[name], excitation="multisine", duration=duration, rate=200.0,
+                     model="paper", params=q, sensor=Sensor.realistic(), seed=seed)
+    return out
+
+
+def run_cli(args: list[str], cache: Path) -> float:
+    env = {**os.environ, "MECANUM_JAX_CACHE": str(cache)}
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "mecanum_jax.cli", "identify", *args, "--no-progress"],
+                   env=env, check=True, capture_output=True, text=True)
+    return time.perf_counter() - t0
+
+
+def library_warm(logs: dict[str, Path], repeat: int) -> tuple[list[float], list[float]]:
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+    import identification as idf
+    from mecanum_jax.logs import read_log
+
+    train, held, train2 = (read_log(logs[k]) for k in ("train", "held", "train2"))
+    idf.fit(train).validate(held)  # compile both
+    fits, vals = [], []
+    for i in range(repeat):
+        t0 = time.perf_counter()
+        r = idf.fit(train2 if i % 2 == 0 else train)
+        t1 = time.perf_counter()
+        r.validate(held)
+        fits.append(t1 - t0)
+        vals.append(time.perf_counter() - t1)
+    return fits, vals
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--duration", type=float, default=20.0, help="log length [s]")
+    ap.add_argument("--repeat", type=int, default=2)
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory(prefix="validate_bench_") as tmp:
+        tmp = Path(tmp)
+        logs = make_logs(tmp, args.duration)
+        plain = [str(logs["train"])]
+        valid = [str(logs["train"]), "--validate", str(logs["held"])]
+        cold = {"plain": [], "validate": []}
+        warm = {"plain": [], "validate": []}
+        for i in range(args.repeat):
+            order = ("plain", "validate") if i % 2 == 0 else ("validate", "plain")
+            for kind in order:
+                cache = tmp / f"cache_{kind}_{i}"
+                a = plain if kind == "plain" else valid
+                cold[kind].append(run_cli(a, cache))
+                warm[kind].append(run_cli(a, cache))
+        fits, vals = library_warm(logs, args.repeat + 1)
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    med = statistics.median
+    print(f"CPU: {cpu_model()} ({os.cpu_count()} cores), load {load:.1f}; logs {args.duration:g} s "
+          f"at 200 Hz (training and held-out); {args.repeat} runs each")
+    print("| | identify | identify --validate | ratio | all runs (identify / --validate) |")
+    print("|---|---|---|---|---|")
+    for name, d in (("CLI cold (fresh process, empty cache)", cold),
+                    ("CLI warm (fresh process, cache filled)", warm)):
+        print(f"| {name} | {med(d['plain']):.2f} s | {med(d['validate']):.2f} s | "
+              f"{med(d['validate']) / med(d['plain']):.3f} | "
+              f"{', '.join(f'{x:.2f}' for x in d['plain'])} / "
+              f"{', '.join(f'{x:.2f}' for x in d['validate'])} |")
+    f, v = med(fits), med(vals)
+    print(f"| library warm (one process): fit vs fit + validate | {f:.3f} s | {f + v:.3f} s | "
+          f"{(f + v) / f:.3f} | fit {', '.join(f'{x:.3f}' for x in fits)}; validate "
+          f"{', '.join(f'{x:.3f}' for x in vals)} |")
+
+
+if __name__ == "__main__":
+    main()
