@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import resource
 import statistics
 import subprocess
 import sys
@@ -61,12 +62,16 @@ def make_logs(folder: Path, duration: float) -> dict[str, Path]:
     return out
 
 
-def run_cli(args: list[str], cache: Path) -> float:
+def run_cli(args: list[str], cache: Path) -> tuple[float, float]:
+    """Wall and CPU (user + system, all threads) seconds of one ``identify`` process."""
     env = {**os.environ, "MECANUM_JAX_CACHE": str(cache)}
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-m", "mecanum_jax.cli", "identify", *args, "--no-progress"],
                    env=env, check=True, capture_output=True, text=True)
-    return time.perf_counter() - t0
+    wall = time.perf_counter() - t0
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
 
 
 def library_warm(logs: dict[str, Path], repeat: int) -> tuple[list[float], list[float]]:
@@ -80,12 +85,12 @@ def library_warm(logs: dict[str, Path], repeat: int) -> tuple[list[float], list[
     idf.fit(train).validate(held)  # compile both
     fits, vals = [], []
     for i in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         r = idf.fit(train2 if i % 2 == 0 else train)
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.process_time()
         r.validate(held)
-        fits.append(t1 - t0)
-        vals.append(time.perf_counter() - t1)
+        fits.append((t1 - t0, c1 - c0))
+        vals.append((time.perf_counter() - t1, time.process_time() - c1))
     return fits, vals
 
 
@@ -111,21 +116,22 @@ def main() -> None:
         fits, vals = library_warm(logs, args.repeat + 1)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     med = statistics.median
-    print(f"CPU: {cpu_model()} ({os.cpu_count()} cores), load {load:.1f}; logs {args.duration:g} s "
-          f"at 200 Hz (training and held-out); {args.repeat} runs each")
-    print("| | identify | identify --validate | ratio | all runs (identify / --validate) |")
-    print("|---|---|---|---|---|")
-    for name, d in (("CLI cold (fresh process, empty cache)", cold),
-                    ("CLI warm (fresh process, cache filled)", warm)):
-        print(f"| {name} | {med(d['plain']):.2f} s | {med(d['validate']):.2f} s | "
-              f"{med(d['validate']) / med(d['plain']):.3f} | "
-              f"{', '.join(f'{x:.2f}' for x in d['plain'])} / "
-              f"{', '.join(f'{x:.2f}' for x in d['validate'])} |")
-    f, v = med(fits), med(vals)
-    print(f"| library warm (one process): fit vs fit + validate | {f:.3f} s | {f + v:.3f} s | "
-          f"{(f + v) / f:.3f} | fit {', '.join(f'{x:.3f}' for x in fits)}; validate "
-          f"{', '.join(f'{x:.3f}' for x in vals)} |")
+    print(f"CPU: {cpu_model()} ({os.cpu_count()} cores), load {load:.1f} at the end; logs "
+          f"{args.duration:g} s at 200 Hz (training and held-out); {args.repeat} runs each")
+    print("| | clock | identify | identify --validate | ratio (medians) | all runs (identify / --validate) |")
+    print("|---|---|---|---|---|---|")
 
+    def row(name, a, b, unit_digits=2):
+        for j, clock in enumerate(("wall", "CPU")):
+            x, y = [v[j] for v in a], [v[j] for v in b]
+            print(f"| {name} | {clock} | {med(x):.{unit_digits}f} s | {med(y):.{unit_digits}f} s | "
+                  f"{med(y) / med(x):.3f} | {', '.join(f'{v:.{unit_digits}f}' for v in x)} / "
+                  f"{', '.join(f'{v:.{unit_digits}f}' for v in y)} |")
+
+    row("CLI cold (fresh process, empty cache)", cold["plain"], cold["validate"])
+    row("CLI warm (fresh process, cache filled)", warm["plain"], warm["validate"])
+    both = [(f[0] + v[0], f[1] + v[1]) for f, v in zip(fits, vals, strict=True)]
+    row("library warm (one process): fit / fit + validate", fits, both, 3)
 
 if __name__ == "__main__":
     main()

@@ -217,10 +217,12 @@ def baseline_values(ctx: FitContext, baseline: Any) -> tuple[dict[str, float], s
             A = given.get("A", nominal["A"])
             given["Nf"] = given["f"] * float(normal_force(A, geo["R"], geo["r"], ctx.g))
         fw = [given[f"f{i}"] for i in range(1, 5) if f"f{i}" in given]
-        if "Nf" not in given and len(fw) == 4:
+        if len(fw) == 4:  # per-wheel friction arms: per-wheel N f_i, and their mean as N f
             geo = ctx.geometry
-            A = given.get("A", nominal["A"])
-            given["Nf"] = float(np.mean(fw)) * float(normal_force(A, geo["R"], geo["r"], ctx.g))
+            N = float(normal_force(given.get("A", nominal["A"]), geo["R"], geo["r"], ctx.g))
+            for i in range(1, 5):
+                given.setdefault(f"Nf{i}", given[f"f{i}"] * N)
+            given.setdefault("Nf", float(np.mean(fw)) * N)
     out = {}
     for k in ctx.values:
         if k in given:
@@ -294,6 +296,10 @@ def _simulate_log(ctx: FitContext, base: dict[str, float], log: Log, steps: tupl
     from ._fit import n_substeps
 
     d = validate_log(log, ctx.override)
+    delay = max(base.get("delay", 0.0), ctx.values.get("delay", 0.0))
+    if delay > d.dt:
+        raise DataError(f"{d.name}: the fitted effort delay {delay:g} s exceeds the log's sample "
+                        f"period {d.dt:g} s: validate on logs of the training rate")
     names = tuple(ctx.values)
     n_sub = max(n_substeps(v, d.dt, ctx.sharpness, ctx.model) for v in (base, ctx.values))
     n_sub = max(n_sub, math.ceil(ctx.n_sub * d.dt / ctx.dt - 1e-9))
