@@ -111,8 +111,11 @@ def start_rates(x0, model: str):
     return x0
 
 
-def simulate_window(z, x0, tau, refs, fixed_vals, geo, dt, sharp, spec: Spec):
-    """Simulated wheel rates (L, 4) of one window."""
+def simulate_window(z, x0, tau, refs, fixed_vals, geo, dt, sharp, spec: Spec, save_every=None):
+    """Simulated wheel rates (L, 4) of one window.
+
+    ``save_every=1`` saves every substep and keeps each sample's (the same numbers; a program
+    quicker to trace and compile, for code that runs once, as the validation does)."""
     v = values_of(z, refs, fixed_vals, spec)
     p, kt, bias = model_of(v, geo)
     if "delay" in v:
@@ -127,11 +130,12 @@ def simulate_window(z, x0, tau, refs, fixed_vals, geo, dt, sharp, spec: Spec):
         u = u[: spec.L - 1]
     dphi0 = start_rates(x0, spec.model)
     state0 = mj.State(jnp.zeros_like(dphi0), dphi0, 0.0 * dphi0[0], 0.0 * dphi0[0], 0.0 * dphi0[0])
+    every = spec.n_sub if save_every is None else save_every
     traj = mj.simulate(
         p, state0, u, dt / spec.n_sub, n_steps=(spec.L - 1) * spec.n_sub, model=spec.model,
-        smoothing=sharp, hold=spec.hold, sample_dt=dt, save_every=spec.n_sub,
+        smoothing=sharp, hold=spec.hold, sample_dt=dt, save_every=every,
     )
-    return traj.dphi
+    return traj.dphi[:: spec.n_sub // every]
 
 
 def window_residual(z, x0, y, tau, weight, refs, fixed_vals, geo, dt, sharp, spec: Spec):

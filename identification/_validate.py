@@ -251,7 +251,7 @@ def state_coordinates(dphi, model: str):
 
 def _lane(fixed_vals, x0, tau, geo, dt, sharp, spec: Spec):
     z = jnp.zeros((0,), fixed_vals.dtype)  # every parameter is 'fixed': no fit coordinates
-    return simulate_window(z, x0, tau, z, fixed_vals, geo, dt, sharp, spec)
+    return simulate_window(z, x0, tau, z, fixed_vals, geo, dt, sharp, spec, save_every=1)
 
 
 @functools.partial(cached_jit, static_argnames=("spec",))
@@ -417,7 +417,8 @@ def validate_fit(ctx: FitContext, logs: Log | Sequence[Log], baseline: Any = Non
         for h in hs:
             n = int(round(h / dt))  # samples (a reader's dt is the median period: not exact)
             if n % L1:
-                raise OptionError("horizons", h, f"must be a whole multiple of the shortest, {hs[0]:g} s")
+                raise OptionError("horizons", h, f"must be a whole multiple of the shortest, {hs[0]:g} s "
+                                  f"({L1} samples at {1 / dt:g} Hz)")
             steps.append(n // L1)
         if len(lg.t) < L1:
             raise DataError(f"{lg.source or 'log'}: {dt * (len(lg.t) - 1):.3g} s long, shorter than "

@@ -11,7 +11,8 @@ import identification as idf
 import mecanum_jax as mj
 from mecanum_jax import DataError, OptionError
 
-DURATION, RATE = 10.0, 100.0  # s, Hz: two 5 s windows, ten 1 s windows
+DURATION, RATE = 10.0, 125.0  # s, Hz: two 5 s windows, ten 1 s windows (5.65 h lambda / 0.25: 6
+# RK4 substeps for the paper robot and the one below, whatever the starting estimate)
 HALF = 0.5  # issue 16: truth 10-30% off nominal -> identified 5 s RMS at most half the nominal's
 SAME = 0.10  # issue 16: truth = nominal -> identified 5 s RMS within 10% of the nominal's
 CHAIN_ATOL = 1e-9  # rad/s: chained segments vs one simulation (float64 rounding, 2000 RK4 steps)
@@ -86,8 +87,8 @@ def test_baseline_given(off_fit):
     chosen."""
     r, _, held, p = off_fit
     truth = {"A": float(p.A), "B": float(p.B), "C": float(p.C), "f": float(p.f)}
-    v = r.validate(held, baseline=truth, horizons=(0.5, 2.0), baseline_label="truth")
-    assert [h.horizon_s for h in v.horizons] == [0.5, 2.0, None]
+    v = r.validate(held, baseline=truth, horizons=(0.4, 2.0), baseline_label="truth")
+    assert [h.horizon_s for h in v.horizons] == [0.4, 2.0, None]
     assert v.baseline == "truth"
     assert v.rms(2.0, "baseline") == pytest.approx(v.rms(2.0, "identified"), rel=0.05)
     v2 = r.validate(held, baseline=p)  # a ModelParams
