@@ -5,7 +5,8 @@ multiple-shooting simulation-error refinement (Levenberg-Marquardt with the exac
 Jacobian, or optax L-BFGS/Adam), Gauss-Newton covariance corrected for correlated residuals,
 and an identifiability verdict from the Fisher information in the modal basis of M
 (whose eigenvectors do not depend on A, B, C, (3.27)). The CLI is ``mecanum-jax identify``
-(``mecanum_jax.cli._identify``).
+(``mecanum_jax.cli._identify``). ``FitResult.validate(held_out)`` simulates the fit on logs it
+has not seen (``ValidationResult``; ``identify --validate``).
 
 This package imports optax (lazily, inside the optax path) but not mcap.
 """

@@ -157,6 +157,8 @@ class FitResult:
         regression: the closed-form initial estimate (names -> value), if computed.
         plot_data: times, measured and simulated wheel rates of every window (for ``plot``).
         validation: the last :meth:`validate`'s result (a ``ValidationResult``), or None.
+        context: what :meth:`validate` needs of the fit (model, sharpness, substeps, values,
+            the nominal robot, the training logs' digests; internal, not in the JSON).
     """
 
     model: str
