@@ -34,9 +34,9 @@ def logs(tmp_path_factory):
 
 
 def test_identify_validate(logs, capsys):
-    out, fig = logs["dir"] / "fit.json", logs["dir"] / "fit.png"
+    out = logs["dir"] / "fit.json"  # (the figure: tests/test_validate.py::test_json_and_figure)
     rc = cli.main(["identify", str(logs["train"]), "--validate", str(logs["held"]), "--json",
-                   str(out), "--plot", str(fig), "--no-progress"])
+                   str(out), "--no-progress"])
     text = capsys.readouterr().out
     assert rc == 0, text
     assert "validation on 1 held-out log(s): " in text and str(logs["held"]) in text
@@ -47,7 +47,6 @@ def test_identify_validate(logs, capsys):
     five = v["horizons"][1]
     assert five["identified"]["dphi"]["rms"] <= 0.5 * five["baseline"]["dphi"]["rms"]
     assert v["logs"][0]["log"] == str(logs["held"])
-    assert fig.stat().st_size > 20_000
 
 
 def test_identify_validate_from_fit(logs, capsys):
