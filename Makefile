@@ -4,12 +4,12 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-all paper data lint clean
+.PHONY: demo test test-all paper data lint clean docs docs-figures docs-recorded
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test,plot,dev,ros1]'
+	$(BIN)/python -m pip install --quiet -e '.[test,plot,dev,ros1,docs]'
 	touch $(STAMP)
 
 # The main job: identify A, B, C and f from a shipped log (noisy sensors, as a robot records them).
@@ -32,5 +32,45 @@ test-all: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check .
 
+# The documentation site, built into site/ (open site/index.html). --strict: a broken link, an
+# unresolved reference or a docstring that does not render is an error.
+FIGURES := docs/figures/translate_and_turn.png docs/figures/paper_check.png docs/figures/fit.png \
+	docs/figures/study_histograms.png docs/figures/study_paths.png
+docs: $(STAMP) | $(FIGURES)
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
+
+# The figures of the docs, made from the shipped data (seeded); `make docs` makes missing ones,
+# `make docs-figures` remakes them all.
+docs-figures: $(STAMP)
+	rm -f $(FIGURES)
+	$(MAKE) $(FIGURES)
+
+docs/figures/translate_and_turn.png:
+	$(BIN)/python examples/compare_models.py $@
+
+docs/figures/paper_check.png:
+	$(BIN)/mecanum-jax paper --out $@
+
+docs/figures/fit.png:
+	$(BIN)/mecanum-jax identify data/multisine_paper_noisy.mcap --no-progress --plot $@
+
+docs/figures/study_histograms.png docs/figures/study_paths.png &:
+	rm -rf out/docs-study && mkdir -p out
+	$(BIN)/mecanum-jax montecarlo --robots 2000 --duration 5 --path eight --seed 0 --no-progress --out out/docs-study
+	cp out/docs-study/histograms.png docs/figures/study_histograms.png
+	cp out/docs-study/paths.png docs/figures/study_paths.png
+
+# Recorded output of the real robot's logs (not redistributable, so not in the repository):
+# made where ../shared/real-logs exists, committed, and shown on docs/calibrate.md as recorded.
+REAL_LOGS ?= $(or $(MECANUM_REAL_LOGS),../shared/real-logs)
+docs-recorded: $(STAMP)
+	test -d $(REAL_LOGS)/polimi-2022 || { echo "no $(REAL_LOGS)/polimi-2022: nothing to record"; exit 1; }
+	mkdir -p out
+	$(BIN)/mecanum-jax calibrate $(REAL_LOGS)/polimi-2022/bag2.mcap --validate $(REAL_LOGS)/polimi-2022/bag1.mcap \
+	    --position-unit ticks --counts-per-rev 42 --gear-ratio 5 --velocity-unit rad/min \
+	    --nominal k=0.07,s=0.369 --plot docs/recorded/calibrate.png > out/calibrate.txt
+	{ echo "# recorded $$(date -u '+%Y-%m-%d %H:%M UTC') by make docs-recorded"; \
+	  sed 's|$(REAL_LOGS)|../shared/real-logs|g' out/calibrate.txt; } > docs/recorded/calibrate.txt
+
 clean:
-	rm -rf $(VENV) out
+	rm -rf $(VENV) out site

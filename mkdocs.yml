@@ -1,0 +1,98 @@
+site_name: mecanum-jax
+site_description: Differentiable, batched JAX dynamics of a four-wheeled mecanum robot (Hendzel & Rykała 2017), with parameter identification and kinematic calibration from robot logs.
+docs_dir: docs
+site_dir: site
+strict: true
+use_directory_urls: false  # site/ opens from the file system too (file:///.../site/index.html)
+
+theme:
+  name: material
+  font: false        # no web fonts from another host: the system's fonts
+  features:
+    - navigation.sections
+    - navigation.top
+    - navigation.footer
+    - content.code.copy
+    - search.highlight
+  palette:
+    - scheme: default
+      primary: indigo
+      toggle: {icon: material/brightness-7, name: Dark mode}
+    - scheme: slate
+      primary: indigo
+      toggle: {icon: material/brightness-4, name: Light mode}
+
+hooks:
+  - docs/hooks/cli_reference.py   # docs/cli.md: the reference generated from the argparse parsers
+  - docs/hooks/maths.py           # $...$ and $$...$$ rendered to MathML at build time (no script)
+
+markdown_extensions:
+  - admonition
+  - attr_list
+  - def_list
+  - footnotes
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.arithmatex:
+      generic: true
+  - pymdownx.details
+  - pymdownx.highlight:
+      anchor_linenums: false
+  - pymdownx.inlinehilite
+  - pymdownx.snippets:
+      base_path: ["."]
+      check_paths: true
+  - pymdownx.superfences
+
+plugins:
+  - search
+  - autorefs
+  - mkdocstrings:
+      default_handler: python
+      handlers:
+        python:
+          paths: ["."]
+          inventories: []
+          options:
+            docstring_style: google
+            docstring_section_style: table
+            show_root_heading: true
+            show_root_full_path: true
+            show_root_members_full_path: false
+            show_object_full_path: false
+            show_symbol_type_heading: true
+            show_symbol_type_toc: true
+            show_signature_annotations: true
+            separate_signature: true
+            signature_crossrefs: true
+            show_source: false
+            merge_init_into_class: true
+            members_order: source
+            filters: public
+            extensions:
+              - griffe_public_redundant_aliases
+            show_submodules: false
+            summary: true
+            show_if_no_docstring: true
+            heading_level: 1
+
+nav:
+  - Getting started: index.md
+  - Guides:
+      - The model: model.md
+      - Logs: logs.md
+      - Identify A, B, C, f: identify.md
+      - Calibrate a real robot: calibrate.md
+      - Monte Carlo studies: montecarlo.md
+      - In your own JAX code: jax.md
+      - Performance: performance.md
+  - Reference:
+      - Command line: cli.md
+      - mecanum_jax: api/mecanum_jax.md
+      - mecanum_jax.logs: api/logs.md
+      - mecanum_jax.montecarlo: api/montecarlo.md
+      - mecanum_jax.testing: api/testing.md
+      - identification: api/identification.md
+  - Contributing: contributing.md
+  - Changelog: changelog.md
