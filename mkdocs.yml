@@ -56,6 +56,8 @@ plugins:
           inventories: []
           options:
             docstring_style: google
+            docstring_options:
+              warn_missing_types: false  # signatures carry the types; see docs/contributing.md
             docstring_section_style: table
             show_root_heading: true
             show_root_full_path: true

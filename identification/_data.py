@@ -50,6 +50,11 @@ def savgol_coefficients(half_width: int, order: int = SG_ORDER) -> tuple[np.ndar
 def savgol(x: np.ndarray, dt: float, window_s: float = SG_WINDOW_S) -> tuple[np.ndarray, np.ndarray, int]:
     """Zero-phase Savitzky-Golay smoothing and derivative of x along axis 0 ('valid' part only).
 
+    Args:
+        x: (T, ...) samples at period ``dt``, in any unit u.
+        dt: sample period [s].
+        window_s: length of the smoothing window [s].
+
     Returns:
         ``(xs, dxs, m)``: smoothed signal and derivative at samples ``m .. T-m-1``, and m.
     """
@@ -66,7 +71,15 @@ def savgol(x: np.ndarray, dt: float, window_s: float = SG_WINDOW_S) -> tuple[np.
 
 
 def noise_std(dphi: np.ndarray, dt: float) -> float:
-    """Sensor-noise standard deviation of the wheel rates, from the Savitzky-Golay residual."""
+    """Sensor-noise standard deviation of the wheel rates, from the Savitzky-Golay residual.
+
+    Args:
+        dphi: (T, 4) wheel rates [rad/s] at period ``dt``.
+        dt: sample period [s].
+
+    Returns:
+        The noise standard deviation [rad/s], pooled over the wheels.
+    """
     xs, _, m = savgol(dphi, dt)
     h0, _ = savgol_coefficients(m)
     res = dphi[m:-m] - xs

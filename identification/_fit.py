@@ -51,7 +51,15 @@ STAGE_MAX_ITER = 15
 
 
 def choose_model(logs: Sequence[Log], model: str | None) -> tuple[str, str]:
-    """The model to fit and why: ``--model`` if given, else the log's own, else 'rolling'."""
+    """The model to fit and why: ``--model`` if given, else the log's own, else 'rolling'.
+
+    Args:
+        logs: the logs to fit (their metadata may name the model that produced them).
+        model: 'paper', 'rolling', or None to choose.
+
+    Returns:
+        ``(model, reason)``: the model's name and one line saying why it was chosen.
+    """
     if model is not None:
         check_model(model)
         return model, "chosen with --model"

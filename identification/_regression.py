@@ -36,9 +36,12 @@ class RegressionResult:
     """Initial estimate by weighted least squares.
 
     Attributes:
-        names: parameter names. value: estimates (physical units). cov: their covariance.
+        names: parameter names.
+        value: estimates (physical units: [kg m^2] for A, B, C, [N m] for Nf).
+        cov: their covariance (physical units).
         rel_std: standard deviation over |value| (inf where undetermined).
-        n_equations: equations used. inflation: the autocorrelation factor applied.
+        n_equations: equations used.
+        inflation: the autocorrelation factor applied to the covariance [1].
     """
 
     names: tuple[str, ...]

@@ -35,9 +35,12 @@ class Estimate:
     """One estimated quantity.
 
     Attributes:
-        value: estimate (physical units). std: standard deviation, None if not identified.
-        ci95: 95% interval [lo, hi], None if not identified. identified: bool.
-        truth: true value when the log says (simulated logs). fixed: held at a given value.
+        value: estimate (physical units: [kg m^2] for A, B, C, [m] for f, [N m] for Nf).
+        std: standard deviation (same unit), None if not identified.
+        ci95: 95% interval [lo, hi] (same unit), None if not identified.
+        identified: whether the log determines it.
+        truth: true value when the log says (simulated logs).
+        fixed: held at a given value (``fix=``, ``mass=``).
         rel_std: std / |value| in the fit's coordinates (inf where undetermined).
     """
 
@@ -68,19 +71,38 @@ class FitMetrics:
     Also readable as a mapping (``r.fit["misfit"]``), as the plain dict it replaces was.
 
     Attributes:
-        rms_rate_error: RMS wheel-rate residual [rad/s]. r2: coefficient of determination.
-        noise_std: wheel-rate sensor noise [rad/s]. residual_vs_noise: rms / noise.
+        rms_rate_error: RMS wheel-rate residual [rad/s].
+        r2: coefficient of determination of the wheel rates [1].
+        noise_std: wheel-rate sensor noise [rad/s].
+        residual_vs_noise: RMS residual over the sensor noise [1].
         effort_noise_response: wheel-rate error the effort noise causes [rad/s].
-        residual_vs_expected: rms over what both noises explain. misfit: bool.
-        residual_variance_ratio, residual_autocorrelation, covariance_method,
-        interval_inflation: of the covariance (``_uncertainty``).
-        iterations, converged, time_s, method, windows, window_s, substeps, smoothing, hold:
-            of the solver.
-        logs, samples: what was fitted. fisher_directions: weakest first. verdict: lines.
-        truth: true values (simulated logs). initial: the closed-form estimate.
-        fitted_values: every parameter's value. cost_history: last 50 costs.
-        excitation_rms: RMS modal wheel rates. covariance_all: identified quantities with
-            the nuisance ones. wheel_rms_error: (4,) RMS residual per wheel [rad/s].
+        residual_vs_expected: RMS residual over what both noises explain [1].
+        misfit: whether the residuals are far above what the noise explains.
+        residual_variance_ratio: variance of the residuals over the model's expectation [1].
+        residual_autocorrelation: lag-1 autocorrelation of the residuals [1].
+        covariance_method: how the covariance was computed (cluster-robust jackknife, ...).
+        interval_inflation: per parameter, the factor the correlated residuals widen its
+            interval by [1].
+        iterations: solver iterations, all stages.
+        converged: whether the solver converged.
+        time_s: wall time of the fit [s].
+        method: the solver ('lm', 'lbfgs', 'adam').
+        windows: number of shooting windows.
+        window_s: length of a window [s].
+        substeps: RK4 substeps per sample.
+        smoothing: the final friction sharpness [s/rad].
+        hold: how the effort acted between samples ('zoh', 'linear').
+        logs: the logs fitted.
+        samples: number of samples fitted.
+        fisher_directions: the Fisher information's directions, weakest first.
+        verdict: the verdict lines.
+        truth: true values (simulated logs), or None.
+        initial: the closed-form estimate, or None.
+        fitted_values: every parameter's value (physical units).
+        cost_history: the last 50 costs.
+        excitation_rms: RMS modal wheel rates [rad/s].
+        covariance_all: covariance of the identified quantities with the nuisance ones.
+        wheel_rms_error: (4,) RMS residual per wheel [rad/s].
         effort_channels: per-wheel effort scales of a misfit (``_diagnosis``), or None.
         unreliable: why the data cannot be trusted (``_checks``).
     """
@@ -142,12 +164,13 @@ class FitResult:
     """Result of :func:`identification.fit`.
 
     Attributes:
-        model: the model fitted. model_reason: why it was chosen.
+        model: the model fitted ('paper' or 'rolling').
+        model_reason: why it was chosen.
         geometry: R, r, sx, sy [m].
         params: A, B, C, f and nuisance parameters (``Estimate``).
         combinations: 2A+C, 4B+C, Nf (``Estimate``).
-        covariance_names, covariance: covariance (physical units) of the identified fitted
-            quantities.
+        covariance_names: the identified fitted quantities, in the order of ``covariance``.
+        covariance: their covariance (physical units).
         fit: the :class:`FitMetrics`.
         verdict: human-readable identifiability and misfit statements.
         warnings: messages gathered on the way.

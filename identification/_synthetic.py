@@ -79,7 +79,8 @@ def log_from_trajectory(
             (T, 4)); default: the trajectory's torque at the kept instants.
         noise: sensor noise, default none.
         seed: seed of the noise.
-        model, smoothing: recorded in ``truth`` (what produced the log).
+        model: the model that produced the trajectory, recorded in ``truth``.
+        smoothing: the friction sgn approximation it used, recorded in ``truth``.
         hold: how the effort acted between samples ('zoh' or 'linear').
         source: text for ``Log.source``.
 
@@ -158,10 +159,14 @@ def synthetic_log(
 
     Args:
         p: true parameters (default: the paper's robot).
-        duration: length [s]. rate: log rate [Hz].
+        duration: length [s].
+        rate: log rate [Hz].
         model: 'paper' or 'rolling'.
         modes: wheel modes the effort excites.
-        amplitude, offset, f_min, f_max: multisine settings (N m, Hz).
+        amplitude: multisine amplitude per wheel [N m].
+        offset: constant torque per wheel [N m] (scalar or (4,)).
+        f_min: lowest multisine frequency [Hz].
+        f_max: highest multisine frequency [Hz].
         seed: seeds the excitation (``jax.random.key(seed)``) and the noise.
         noise: sensor noise (default none).
         sim_steps_per_sample: RK4 steps per log sample (5 at 200 Hz: dt = 1 ms).

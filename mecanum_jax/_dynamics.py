@@ -59,6 +59,7 @@ from ._types import Body, Scalar, Wheels
 MODELS = ("paper", "rolling")
 
 NULL_TORQUE = (1.0, 1.0, -1.0, -1.0)  # e4: moves no platform in the rolling model
+"""The torque direction e4 = [1, 1, -1, -1] (per wheel, dimensionless): in the rolling model it moves no platform, so any multiple of it may be added to a torque."""
 
 
 def check_model(model: str) -> str:
@@ -71,6 +72,15 @@ def body_acceleration(p: ModelParams, v_body: Body, Q: Wheels, model: str = "pap
 
     ``model="paper"``: (3.48)-(3.50) read in the body frame, ``J_od M^-1 Q``.
     ``model="rolling"``: adds the terms ``+m_pc w v_y`` and ``-m_pc w v_x`` (module docstring).
+
+    Args:
+        p: lumped parameters and geometry (:class:`ModelParams`).
+        v_body: body velocity ``[v_x, v_y, w]`` [m/s, m/s, rad/s].
+        Q: generalised wheel forces, torque minus friction ``tau - N f sgn(dphi)`` [N m], (4,).
+        model: 'paper' or 'rolling'.
+
+    Returns:
+        ``[dv_x, dv_y, dw]`` [m/s^2, m/s^2, rad/s^2].
     """
     check_model(model)
     inv_k = 1.0 / rolling_radius(p)  # reciprocals: a division inside a fusion runs per element
@@ -124,6 +134,17 @@ def inverse_dynamics(
     ``e4 = [1, 1, -1, -1]`` (``NULL_TORQUE``) may be added: the ground takes it and nothing
     moves differently. ``dphi`` and ``ddphi`` are read through ``J_od`` (their e4 parts are
     ignored).
+
+    Args:
+        p: lumped parameters and geometry (:class:`ModelParams`).
+        dphi: wheel rates [rad/s], (4,) in wheel order 1 FL, 2 FR, 3 RL, 4 RR.
+        ddphi: wheel accelerations [rad/s^2], (4,).
+        model: 'paper' or 'rolling'.
+        smoothing: approximation of sgn in the friction (:func:`friction_torque`): 'paper',
+            'sign' or a sharpness [s/rad].
+
+    Returns:
+        The wheel torques tau [N m], (4,).
     """
     fric = friction_torque(p, dphi, smoothing)
     if check_model(model) == "paper":
@@ -148,6 +169,17 @@ def platform_dynamics(
 
     Wheel rates for the friction follow from (3.31)-(3.32) and (2.9).
 
+    Args:
+        p: lumped parameters and geometry (:class:`ModelParams`).
+        beta: heading of the platform [rad].
+        vel_world: world velocity ``[dx_S, dy_S, dbeta]`` [m/s, m/s, rad/s].
+        tau: wheel torques [N m], (4,).
+        model: 'paper' or 'rolling'.
+        smoothing: approximation of sgn in the friction (:func:`friction_torque`).
+
+    Returns:
+        ``[ddx_S, ddy_S, ddbeta]`` [m/s^2, m/s^2, rad/s^2].
+
     Note:
         The friction signs are those of (3.41); the bracket of the printed (3.37) has them
         wrong. ``N_i = G_r / 4`` (3.47) throughout; ``f`` may still be per wheel.
@@ -168,7 +200,16 @@ def platform_rates(p: ModelParams, beta, vel_world, tau, model: str, smoothing: 
 
 
 def kinetic_energy(p: ModelParams, dphi: Wheels, model: str = "paper") -> Scalar:
-    """Kinetic energy: (3.13) ``dphi^T M dphi / 2``; the rolling model drops the e4 mode."""
+    """Kinetic energy: (3.13) ``dphi^T M dphi / 2``; the rolling model drops the e4 mode.
+
+    Args:
+        p: lumped parameters and geometry (:class:`ModelParams`).
+        dphi: wheel rates [rad/s], (4,).
+        model: 'paper' or 'rolling'.
+
+    Returns:
+        The kinetic energy [J].
+    """
     l1, l2, l3, l4 = eigenvalues(p)
     u1, u2, u3, u4 = modal(dphi)
     T = (l1 * u1**2 + l2 * u2**2 + l3 * u3**2) / 8.0
@@ -178,6 +219,16 @@ def kinetic_energy(p: ModelParams, dphi: Wheels, model: str = "paper") -> Scalar
 
 
 def power(p: ModelParams, dphi: Wheels, tau: Wheels, smoothing: Smoothing = "paper") -> Scalar:
-    """Power of the torques minus friction, ``dphi . Q`` (rate of change of kinetic energy)."""
+    """Power of the torques minus friction, ``dphi . Q`` (rate of change of kinetic energy).
+
+    Args:
+        p: lumped parameters and geometry (:class:`ModelParams`).
+        dphi: wheel rates [rad/s], (4,).
+        tau: wheel torques [N m], (4,).
+        smoothing: approximation of sgn in the friction (:func:`friction_torque`).
+
+    Returns:
+        The power [W].
+    """
     Q = tau - friction_torque(p, dphi, smoothing)
     return jnp.sum(dphi * Q, axis=0)

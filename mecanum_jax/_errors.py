@@ -28,7 +28,11 @@ def one_line(text: object) -> str:
 
 
 class MecanumError(Exception):
-    """Base of every error a user of mecanum-jax can cause; the message is one line."""
+    """Base of every error a user of mecanum-jax can cause; the message is one line.
+
+    Args:
+        message: the message; every run of whitespace (newlines included) becomes one space.
+    """
 
     def __init__(self, message: object = ""):
         super().__init__(one_line(message))
@@ -37,9 +41,12 @@ class MecanumError(Exception):
 class OptionError(MecanumError, ValueError):
     """An argument or option whose value is outside what it allows.
 
-    Attributes:
+    The message reads ``name = value: allowed``, e.g. ``dt = 0.0: must be finite and > 0``.
+
+    Args:
         name: the argument or option (``"dt"``, ``"--kp"``).
         value: the value given.
+        allowed: what the value may be, one line.
     """
 
     def __init__(self, name: str, value: object, allowed: str):
@@ -52,7 +59,7 @@ class OptionError(MecanumError, ValueError):
 class LogError(MecanumError, ValueError):
     """A log file that cannot be read, or cannot be used: the message names file and problem.
 
-    Attributes:
+    Args:
         path: the file or bag directory concerned.
         problem: what is wrong with it, one line.
     """
@@ -64,14 +71,19 @@ class LogError(MecanumError, ValueError):
 
 
 class DataError(MecanumError, ValueError):
-    """Data that cannot support what was asked of it (a log that cannot identify a parameter)."""
+    """Data that cannot support what was asked of it (a log that cannot identify a parameter).
+
+    Args:
+        message: one line naming the data and the problem.
+    """
 
 
 class OutputError(MecanumError, OSError):
     """An output that cannot be written, or whose writing would destroy an input.
 
-    Attributes:
+    Args:
         path: the output path concerned.
+        problem: what is wrong, one line.
     """
 
     def __init__(self, path: str | os.PathLike, problem: str):

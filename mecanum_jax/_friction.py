@@ -41,7 +41,16 @@ def split_smoothing(smoothing: Smoothing) -> tuple[str, Any]:
 
 
 def sgn(dphi: Wheels, smoothing: Smoothing = "paper") -> Wheels:
-    """The sign of dphi or its sigmoid approximation (4.2)."""
+    """The sign of dphi or its sigmoid approximation (4.2).
+
+    Args:
+        dphi: wheel rates [rad/s].
+        smoothing: 'paper' (the sigmoid (4.2), sharpness 10 s/rad), 'sign' (exact), or a
+            sharpness k [s/rad] for ``tanh(k dphi / 2)``.
+
+    Returns:
+        Values in [-1, 1], the shape of ``dphi``.
+    """
     kind, k = split_smoothing(smoothing)
     if kind == "sign":
         return jnp.sign(dphi)

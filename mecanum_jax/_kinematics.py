@@ -37,7 +37,15 @@ def from_modal(u1, u2, u3, u4):
 
 
 def jacobian(p: ModelParams) -> Float[Array, "4 3 *batch"]:
-    """The (4, 3) matrix J of eq. (2.11): dphi = J v_body."""
+    """The (4, 3) matrix J of eq. (2.11): dphi = J v_body.
+
+    Args:
+        p: lumped parameters and geometry (:class:`ModelParams`).
+
+    Returns:
+        J [1/m for the velocity columns, m/m for the yaw column], trailing batch axes if the
+        geometry has them.
+    """
     k = rolling_radius(p)
     s = half_sum(p)
     one = jnp.ones_like(k * s)
@@ -52,7 +60,14 @@ def jacobian(p: ModelParams) -> Float[Array, "4 3 *batch"]:
 
 
 def jacobian_pinv(p: ModelParams) -> Float[Array, "3 4 *batch"]:
-    """The (3, 4) Moore-Penrose inverse J_od of eq. (2.14); J_od J = I3."""
+    """The (3, 4) Moore-Penrose inverse J_od of eq. (2.14); J_od J = I3.
+
+    Args:
+        p: lumped parameters and geometry (:class:`ModelParams`).
+
+    Returns:
+        J_od, mapping wheel rates [rad/s] to body velocity ``[v_x, v_y, w]``.
+    """
     k = rolling_radius(p)
     s = half_sum(p)
     one = jnp.ones_like(k * s)
@@ -89,7 +104,15 @@ def inverse_kinematics(p: ModelParams, v_body: Body) -> Wheels:
 
 
 def forward_kinematics(p: ModelParams, dphi: Wheels) -> Body:
-    """Body velocity from wheel rates, eqs. (2.15)-(2.18) (the least-squares fit, J_od dphi)."""
+    """Body velocity from wheel rates, eqs. (2.15)-(2.18) (the least-squares fit, J_od dphi).
+
+    Args:
+        p: lumped parameters and geometry (:class:`ModelParams`).
+        dphi: wheel rates [rad/s], (4,) (or (4, batch...)).
+
+    Returns:
+        The body velocity ``[v_Sxp, v_Syp, dbeta]`` [m/s, m/s, rad/s].
+    """
     k = rolling_radius(p)
     s = half_sum(p)
     u1, u2, u3, _ = modal(dphi)
@@ -103,7 +126,15 @@ def _rotate(c: Scalar, sn: Scalar, v: Body) -> Body:
 
 
 def world_to_body(beta: Scalar, vel_world: Body) -> Body:
-    """World velocity ``[dx_S, dy_S, dbeta]`` to body ``[v_Sxp, v_Syp, dbeta]``, (3.31)-(3.32)."""
+    """World velocity ``[dx_S, dy_S, dbeta]`` to body ``[v_Sxp, v_Syp, dbeta]``, (3.31)-(3.32).
+
+    Args:
+        beta: heading of the platform [rad].
+        vel_world: world velocity ``[dx_S, dy_S, dbeta]`` [m/s, m/s, rad/s].
+
+    Returns:
+        The body velocity ``[v_Sxp, v_Syp, dbeta]`` [m/s, m/s, rad/s].
+    """
     return _rotate(jnp.cos(beta), -jnp.sin(beta), vel_world)  # (3.31), (3.32): turned by -beta
 
 
@@ -112,5 +143,12 @@ def body_to_world(beta: Scalar, v_body: Body) -> Body:
 
     Any planar vector in body coordinates (a point of the platform, relative to S) is turned
     into world coordinates the same way; the third component passes unchanged.
+
+    Args:
+        beta: heading of the platform [rad].
+        v_body: body velocity ``[v_Sxp, v_Syp, dbeta]`` [m/s, m/s, rad/s] (or any body vector).
+
+    Returns:
+        The world velocity ``[dx_S, dy_S, dbeta]``, in the units of ``v_body``.
     """
     return _rotate(jnp.cos(beta), jnp.sin(beta), v_body)

@@ -17,7 +17,14 @@ from ._types import Matrix4, Wheels
 
 
 def eigenvalues(p: ModelParams):
-    """Eigenvalues of M for e1, e2, e3, e4: (2A+C, 2A+C, 4B+C, C)."""
+    """Eigenvalues of M for e1, e2, e3, e4: (2A+C, 2A+C, 4B+C, C).
+
+    Args:
+        p: lumped parameters and geometry (:class:`ModelParams`).
+
+    Returns:
+        A tuple of the four eigenvalues [kg m^2], in the order of the modal vectors e1..e4.
+    """
     lt = 2.0 * p.A + p.C
     return lt, lt, 4.0 * p.B + p.C, p.C
 
@@ -46,6 +53,12 @@ def mass_matrix(p: ModelParams) -> Matrix4:
 
 def mass_matrix_inv(p: ModelParams) -> Matrix4:
     """Closed-form inverse of M, eq. (3.30) of [HR2017].
+
+    Args:
+        p: lumped parameters and geometry (:class:`ModelParams`).
+
+    Returns:
+        The (4, 4) matrix M^-1 [1/(kg m^2)].
 
     Note:
         The denominator ``8AB + 2AC + 4BC + C^2`` of (3.30) equals ``(2A+C)(4B+C)``.

@@ -41,7 +41,17 @@ from ._trajectories import (
 
 @dataclasses.dataclass(frozen=True)
 class PathSpec:
-    """The Section 5 path and profile constants (defaults documented in ``_trajectories``)."""
+    """The Section 5 path and profile constants of [HR2017], (4.1) and (5.1).
+
+    Attributes:
+        alpha: angle of the straight path ``y = tan(alpha) x`` [rad] (default pi/6).
+        beta: the platform's constant heading [rad] (default -pi/4).
+        v_ust: steady speed of S [m/s] (default 0.5; the paper omits it).
+        c: steepness of the speed profile's ramps [1/s] (default 5).
+        t_r: time of the speed-up ramp [s] (default 2).
+        t_h: time of the braking ramp [s] (default 8).
+        duration: length of the run [s] (default 10).
+    """
 
     alpha: float = ALPHA_SECTION5
     beta: float = BETA_SECTION5

@@ -35,8 +35,10 @@ class PhysicalParams:
         I_pzp: platform inertia about the vertical axis through S [kg m^2].
         I_kzp: one wheel's inertia about the vertical axis through S [kg m^2].
         f: rolling-friction arm [m], scalar or one per wheel (3.16).
-        R, r: hub and roller radius [m]; R + r is the rolling radius.
-        sx, sy: half wheelbase and half track [m].
+        R: hub radius [m]; R + r is the rolling radius.
+        r: roller radius [m].
+        sx: half wheelbase [m].
+        sy: half track [m].
         g: gravity [m/s^2] (the paper does not state it).
     """
 
@@ -94,7 +96,11 @@ class ModelParams:
         B: I_pc (R+r)^2 / (16 (sx+sy)^2), eq. (3.10) [kg m^2].
         C: I_k, eq. (3.11) [kg m^2].
         f: rolling-friction arm [m]; a scalar, or shape (4,) for one value per wheel (3.16).
-        R, r, sx, sy: geometry [m]. g: gravity [m/s^2].
+        R: hub radius [m].
+        r: roller radius [m]; R + r is the rolling radius k.
+        sx: half wheelbase [m].
+        sy: half track [m]; sx + sy is the half-sum s.
+        g: gravity [m/s^2].
         b: optional viscous wheel friction [N m s/rad], scalar or (4,); ``None`` (the
             default) means none and costs nothing. An extension beyond the paper.
 
@@ -172,22 +178,50 @@ def half_sum(p: ModelParams) -> ArrayLike:
 
 
 def platform_mass(p: ModelParams) -> ArrayLike:
-    """m_pc = 8 A / (R+r)^2, inverting (3.9)."""
+    """Platform mass with the wheels, m_pc = 8 A / (R+r)^2, inverting (3.9).
+
+    Args:
+        p: lumped parameters and geometry (:class:`ModelParams`).
+
+    Returns:
+        m_pc [kg].
+    """
     return 8.0 * p.A / rolling_radius(p) ** 2
 
 
 def normal_force(p: ModelParams) -> ArrayLike:
-    """Normal force per wheel N = G_r / 4 = m_pc g / 4, eq. (3.47)."""
+    """Normal force per wheel N = G_r / 4 = m_pc g / 4, eq. (3.47).
+
+    Args:
+        p: lumped parameters and geometry (:class:`ModelParams`).
+
+    Returns:
+        N [N].
+    """
     return platform_mass(p) * p.g / 4.0
 
 
 def effective_mass(p: ModelParams) -> ArrayLike:
-    """m_e = m_pc + 4 I_k / (R+r)^2 = 4 (2A + C) / (R+r)^2, left side of (3.48)-(3.49)."""
+    """Effective mass m_e = m_pc + 4 I_k / (R+r)^2 = 4 (2A + C) / (R+r)^2, left side of (3.48)-(3.49).
+
+    Args:
+        p: lumped parameters and geometry (:class:`ModelParams`).
+
+    Returns:
+        m_e [kg].
+    """
     return 4.0 * (2.0 * p.A + p.C) / rolling_radius(p) ** 2
 
 
 def effective_inertia(p: ModelParams) -> ArrayLike:
-    """I_e = I_pc + 4 I_k s^2 / (R+r)^2 = 4 s^2 (4B + C) / (R+r)^2, left side of (3.50)."""
+    """Effective inertia I_e = I_pc + 4 I_k s^2 / (R+r)^2 = 4 s^2 (4B + C) / (R+r)^2, left side of (3.50).
+
+    Args:
+        p: lumped parameters and geometry (:class:`ModelParams`).
+
+    Returns:
+        I_e [kg m^2].
+    """
     s = half_sum(p)
     return 4.0 * s**2 * (4.0 * p.B + p.C) / rolling_radius(p) ** 2
 

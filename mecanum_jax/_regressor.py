@@ -22,6 +22,7 @@ from ._kinematics import E, forward_kinematics, from_modal, modal
 from ._params import ModelParams, half_sum, rolling_radius
 
 THETA_NAMES = ("A", "B", "C", "Nf")
+"""Names of the regressor's parameter vector theta = (A, B, C, N f), in order [kg m^2, kg m^2, kg m^2, N m]."""
 
 
 def regressor(
@@ -31,7 +32,8 @@ def regressor(
 
     Args:
         p: only the geometry (R, r, sx, sy) is used.
-        dphi, ddphi: wheel rates and accelerations, shape (4,).
+        dphi: wheel rates [rad/s], shape (4,).
+        ddphi: wheel accelerations [rad/s^2], shape (4,).
         model: 'paper' (wheel space, 4 equations) or 'rolling' (body space, 3 equations).
         smoothing: approximation of sgn used in the friction column.
 
@@ -63,7 +65,14 @@ def regressor(
 
 
 def theta_of(p: ModelParams):
-    """theta = (A, B, C, N f) of a parameter set (f must be scalar)."""
+    """theta = (A, B, C, N f) of a parameter set (f must be scalar).
+
+    Args:
+        p: lumped parameters and geometry (:class:`ModelParams`).
+
+    Returns:
+        A (4,) array [kg m^2, kg m^2, kg m^2, N m], in the order of :data:`THETA_NAMES`.
+    """
     from ._params import normal_force
 
     return jnp.stack([p.A, p.B, p.C, normal_force(p) * p.f])

@@ -145,10 +145,12 @@ def vector_field(t, y: State, args, *, model: str = "paper", smoothing: Smoothin
     """Right-hand side ``dy/dt`` of the wheel-space model, in the form diffrax takes.
 
     Args:
-        t: time.
+        t: time [s].
         y: a :class:`State`.
-        args: ``(p, tau)`` with ``tau`` a (4,) array or a callable ``tau(t, y)``.
-        model, smoothing: keywords; bind them with ``functools.partial``.
+        args: ``(p, tau)`` with ``p`` a :class:`ModelParams` and ``tau`` a (4,) torque array [N m]
+            or a callable ``tau(t, y)``.
+        model: 'paper' or 'rolling' (keyword; bind it with ``functools.partial``).
+        smoothing: sgn approximation of the friction (:func:`friction_torque`; keyword).
 
     Returns:
         A :class:`State` of rates (``phi`` slot holds dphi, ``dphi`` slot holds ddphi, ...).
@@ -171,8 +173,22 @@ def step(
 ) -> State:
     """One integrator step of the wheel-space model from time t (pure; jit or vmap it).
 
-    ``tau`` is a (4,) array held over the step or a callable ``tau(t, state[, tau_args])``.
     ``jax.jacfwd`` of this function with respect to ``state`` linearises the dynamics (LQR, MPC).
+
+    Args:
+        p: lumped parameters and geometry (:class:`ModelParams`).
+        state: the :class:`State` at time ``t``.
+        t: time at the start of the step [s].
+        dt: step [s].
+        tau: a (4,) torque array [N m] held over the step, or a callable
+            ``tau(t, state[, tau_args])`` evaluated at every stage.
+        model: 'paper' or 'rolling'.
+        integrator: 'rk4', 'heun' or 'euler'.
+        smoothing: sgn approximation of the friction (:func:`friction_torque`).
+        tau_args: pytree passed as the third argument of a callable ``tau``.
+
+    Returns:
+        The :class:`State` at ``t + dt``.
 
     Raises:
         OptionError: a bad option, shape or concrete value (``dt`` <= 0 or NaN, a parameter out
@@ -230,7 +246,11 @@ def simulate(
         p: parameters (pytree; vmap over it for many robots).
         state0: initial :class:`State`. For ``model="rolling"`` its dphi is projected onto the
             range of J (the rolling model has three degrees of freedom).
-        tau: torque input, see the module docstring.
+        tau: torque input [N m]: a callable ``tau(t, state)`` (or ``tau(t, state, tau_args)``)
+            evaluated at every integrator stage (a controller closed around the robot); an
+            array of samples (n_samples, 4) at period ``sample_dt``, sample j applying from
+            ``t0 + j sample_dt`` and held as ``hold`` says; or a constant (4,) array. A
+            callable is static for ``jax.jit``: define it once and reuse it.
         dt: integrator step [s].
         n_steps: number of steps (default for samples: their span divided by dt).
         model: 'paper' or 'rolling'.
@@ -318,9 +338,30 @@ def simulate_platform(
     """Integrate the world-frame platform form (3.48)-(3.50): pose and world velocity of S.
 
     The wheel rates follow from inverse kinematics (3.31)-(3.32), (2.9) and the wheel angles
-    are integrated from them; this form has three degrees of freedom (no e4 mode). Arguments as
-    :func:`simulate`; ``state0.dphi`` gives the initial velocity through (2.15). Torque
+    are integrated from them; this form has three degrees of freedom (no e4 mode). Torque
     callables receive the equivalent wheel-space :class:`State`.
+
+    Args:
+        p: lumped parameters and geometry (:class:`ModelParams`).
+        state0: initial :class:`State`; its ``dphi`` gives the initial velocity through (2.15).
+        tau: torque input [N m], as for :func:`simulate`.
+        dt: integrator step [s].
+        n_steps: number of steps (default for samples: their span divided by dt).
+        model: 'paper' or 'rolling'.
+        integrator: 'rk4', 'heun' or 'euler'.
+        smoothing: sgn approximation of the friction (:func:`friction_torque`).
+        hold: 'zoh' or 'linear' for sampled torques.
+        sample_dt: sample period of ``tau`` samples [s] (default dt).
+        save_every: save every k-th step (k must divide n_steps).
+        remat: ``jax.checkpoint`` each step, for reverse-mode gradients of long rollouts.
+        tau_args: pytree passed as the third argument of a callable ``tau``.
+        t0: start time [s].
+
+    Returns:
+        A :class:`Trajectory` with ``n_steps // save_every + 1`` instants, the first at t0.
+
+    Raises:
+        OptionError: as :func:`simulate`.
     """
     return _run(_platform_jit, p, state0, tau, dt, n_steps, model, integrator, smoothing, hold, sample_dt,
                 save_every, remat, tau_args, t0)

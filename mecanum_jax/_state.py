@@ -24,6 +24,13 @@ class State:
     The printed model has four degrees of freedom (3.14) and pose rates by (2.15), (3.31)-(3.32).
     The rolling model has three: its dphi stays in the range of J (``dphi = J v``), i.e. it is
     the body velocity in wheel coordinates.
+
+    Attributes:
+        phi: wheel angles [rad], (4,) in wheel order 1 FL, 2 FR, 3 RL, 4 RR.
+        dphi: wheel rates [rad/s], (4,).
+        x_S: x of the platform's centre S in the world [m].
+        y_S: y of S in the world [m].
+        beta: heading of the platform [rad], counter-clockwise positive.
     """
 
     phi: Any
@@ -34,13 +41,28 @@ class State:
 
     @classmethod
     def zeros(cls, dtype=None) -> State:
-        """The robot at rest at the origin."""
+        """The robot at rest at the origin.
+
+        Args:
+            dtype: float dtype of the leaves (default: JAX's default float).
+        """
         z = jnp.zeros((), dtype)
         return cls(jnp.zeros(4, dtype), jnp.zeros(4, dtype), z, z, z)
 
     @classmethod
     def from_body(cls, p: ModelParams, v_body, x_S=0.0, y_S=0.0, beta=0.0, phi=None) -> State:
         """A state moving with body velocity ``[v_Sxp, v_Syp, dbeta]`` (wheel rates by (2.9)).
+
+        Args:
+            p: lumped parameters and geometry (:class:`ModelParams`); the geometry sets the rates.
+            v_body: body velocity ``[v_Sxp, v_Syp, dbeta]`` [m/s, m/s, rad/s].
+            x_S: initial x of S [m].
+            y_S: initial y of S [m].
+            beta: initial heading [rad].
+            phi: initial wheel angles [rad], (4,); default zeros.
+
+        Returns:
+            The :class:`State`, in the dtype of ``v_body``.
 
         Raises:
             OptionError: ``v_body`` is not a 3-vector, ``phi`` not a 4-vector, the pose not
@@ -72,10 +94,15 @@ class Trajectory:
 
     Attributes:
         t: (T,) times [s].
-        phi, dphi, ddphi: (T, 4) wheel angles, rates, accelerations.
+        phi: (T, 4) wheel angles [rad].
+        dphi: (T, 4) wheel rates [rad/s].
+        ddphi: (T, 4) wheel accelerations [rad/s^2].
         tau: (T, 4) applied torques [N m] (the torque at each saved instant).
-        x_S, y_S, beta: (T,) pose of S.
-        v_body: (T, 3) ``[v_Sxp, v_Syp, dbeta]``; v_world: (T, 3) ``[dx_S, dy_S, dbeta]``.
+        x_S: (T,) x of S [m].
+        y_S: (T,) y of S [m].
+        beta: (T,) heading [rad].
+        v_body: (T, 3) ``[v_Sxp, v_Syp, dbeta]`` [m/s, m/s, rad/s].
+        v_world: (T, 3) ``[dx_S, dy_S, dbeta]`` [m/s, m/s, rad/s].
     """
 
     t: Any

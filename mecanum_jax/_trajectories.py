@@ -30,7 +30,18 @@ ALPHA_SECTION5, BETA_SECTION5 = math.pi / 6, -math.pi / 4
 
 
 def speed_profile(t, v_ust=V_UST, c=C_PROFILE, t_r=T_R, t_h=T_H):
-    """Speed of the point S, eq. (4.1): ``v_ust (sigma(c(t-t_r)) - sigma(c(t-t_h)))``."""
+    """Speed of the point S, eq. (4.1): ``v_ust (sigma(c(t-t_r)) - sigma(c(t-t_h)))``.
+
+    Args:
+        t: time [s], any shape.
+        v_ust: steady speed [m/s].
+        c: steepness of the ramps [1/s].
+        t_r: time of the speed-up ramp [s].
+        t_h: time of the braking ramp [s].
+
+    Returns:
+        The speed [m/s], the shape of ``t``.
+    """
     return v_ust * (jax.nn.sigmoid(c * (t - t_r)) - jax.nn.sigmoid(c * (t - t_h)))
 
 
@@ -56,8 +67,23 @@ class PathPoint:
 def section5_path(
     t, alpha=ALPHA_SECTION5, beta=BETA_SECTION5, v_ust=V_UST, c=C_PROFILE, t_r=T_R, t_h=T_H
 ) -> PathPoint:
-    """The Section 5 path: S moves from the origin along ``y = tan(alpha) x`` (5.1) with speed
-    (4.1), the platform angle stays ``beta``. Exact derivatives by forward-mode AD."""
+    """The Section 5 path: S moves from the origin along ``y = tan(alpha) x`` (5.1) with speed (4.1).
+
+    The platform angle stays ``beta``. Exact derivatives by forward-mode AD.
+
+    Args:
+        t: time [s] (a scalar; vmap for many).
+        alpha: angle of the path [rad].
+        beta: constant heading of the platform [rad].
+        v_ust: steady speed [m/s].
+        c: steepness of the ramps [1/s].
+        t_r: time of the speed-up ramp [s].
+        t_h: time of the braking ramp [s].
+
+    Returns:
+        A ``PathPoint``: the pose ``[x_S, y_S, beta]`` [m, m, rad] and its first and second
+        time derivatives.
+    """
 
     def s_of(t):
         return _distance(t, v_ust, c, t_r, t_h)
@@ -79,6 +105,13 @@ def path_wheel_kinematics(p: ModelParams, point: PathPoint):
 
     Valid for paths whose beta is constant (as in Section 5), where the body-frame acceleration is
     the rotated world acceleration.
+
+    Args:
+        p: lumped parameters and geometry (:class:`ModelParams`).
+        point: a point of the path (:func:`section5_path`): pose and its derivatives.
+
+    Returns:
+        ``(dphi, ddphi)``: wheel rates [rad/s] and accelerations [rad/s^2], (4,) each.
     """
     beta = point.pose[2]
     dphi = inverse_kinematics(p, world_to_body(beta, point.vel))
@@ -91,7 +124,13 @@ def path_wheel_kinematics(p: ModelParams, point: PathPoint):
 class Multisine:
     """Sum of sinusoids per wheel: ``tau_i(t) = offset_i + sum_j a_ij sin(2 pi f_j t + phi_ij)``.
 
-    Attributes: amplitude (4, K) [N m], freq (K,) [Hz], phase (4, K) [rad], offset (4,) [N m].
+    A pytree, called as ``tau(t, state)``: a torque input of :func:`simulate`.
+
+    Attributes:
+        amplitude: (4, K) amplitudes [N m].
+        freq: (K,) frequencies [Hz].
+        phase: (4, K) phases [rad].
+        offset: (4,) constant torques [N m].
     """
 
     amplitude: Any
@@ -115,10 +154,14 @@ def multisine(
     Args:
         key: ``jax.random`` key.
         amplitude: total RMS-like amplitude per wheel [N m]; split evenly over the frequencies.
-        f_min, f_max: frequency band [Hz], log-spaced.
+        f_min: lowest frequency [Hz]; the frequencies are log-spaced.
+        f_max: highest frequency [Hz].
         n_freqs: number of sinusoids.
         offset: constant torque per wheel [N m] (scalar or (4,)).
         dtype: float dtype of the leaves (default: JAX's default float).
+
+    Returns:
+        A :class:`Multisine`, a torque input ``tau(t, state)``.
 
     Raises:
         OptionError: ``n_freqs`` not an integer >= 1, a band that is not ``0 < f_min <= f_max``,
@@ -141,8 +184,18 @@ def multisine(
 @jax.tree_util.register_dataclass  # every field a data leaf, in field order
 @dataclasses.dataclass(frozen=True)
 class Chirp:
-    """Linear chirp per wheel from f0 to f1 Hz over ``duration``: ``a_i sin(2 pi (f0 t + (f1-f0)
-    t^2 / (2 T)) + phase_i)``."""
+    """Linear chirp per wheel from f0 to f1 over ``duration``.
+
+    ``tau_i(t) = a_i sin(2 pi (f0 t + (f1-f0) t^2 / (2 T)) + phase_i)``; a pytree, called as
+    ``tau(t, state)``.
+
+    Attributes:
+        amplitude: (4,) amplitudes [N m].
+        f0: start frequency [Hz].
+        f1: end frequency [Hz].
+        duration: sweep time T [s].
+        phase: (4,) phases [rad].
+    """
 
     amplitude: Any
     f0: Any
@@ -158,6 +211,17 @@ class Chirp:
 
 def chirp(key, amplitude=0.05, f0=0.1, f1=3.0, duration=10.0, dtype=None) -> Chirp:
     """A chirp with a random phase per wheel (so the four wheel modes are all excited).
+
+    Args:
+        key: ``jax.random`` key (draws the phases).
+        amplitude: amplitude per wheel [N m].
+        f0: start frequency [Hz].
+        f1: end frequency [Hz].
+        duration: sweep time [s].
+        dtype: float dtype of the leaves (default: JAX's default float).
+
+    Returns:
+        A :class:`Chirp`, a torque input ``tau(t, state)``.
 
     Raises:
         OptionError: ``amplitude``, ``f0`` or ``f1`` not finite and >= 0, or ``duration`` not

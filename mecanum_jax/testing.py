@@ -34,7 +34,10 @@ def check_param_grads(
         fn: function of a parameter pytree (e.g. ``ModelParams``) returning arrays.
         params: the point to check at; every checked leaf must be non-zero.
         fields: dataclass fields to perturb (default: all leaves). Others stay fixed.
-        order, modes, atol, rtol: as ``jax.test_util.check_grads``.
+        order: highest order of derivatives checked (1 or 2), as ``jax.test_util.check_grads``.
+        modes: ``"fwd"`` and/or ``"rev"``: forward and reverse mode.
+        atol: absolute tolerance (default: ``check_grads``'s for the dtype).
+        rtol: relative tolerance (default: ``check_grads``'s for the dtype).
         eps: step in log coordinates (default: cube root of the dtype's resolution).
 
     Raises:

@@ -74,13 +74,12 @@ def problems(obj) -> list[str]:
         if fn is None:
             continue_ = target.all_members["__init__"]
             fn = continue_.final_target if continue_.is_alias else continue_
-        params = [p.name for p in fn.parameters if p.name not in ("self", "cls")]
-        params = [p for p in params if not p.startswith("*")]
+        params = [p.name for p in fn.parameters if p.name not in ("self", "cls") and not p.name.startswith("_")]
         if params:
             documented = set()
             for s in sections:
                 if s.kind.value in ("parameters", "attributes", "other parameters"):
-                    documented |= {x.name for x in s.value}
+                    documented |= {x.name.lstrip("*") for x in s.value}
             missing = [p for p in params if p not in documented]
             if missing:
                 out.append(f"arguments not documented: {', '.join(missing)}")

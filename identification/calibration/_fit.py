@@ -140,16 +140,18 @@ def calibrate(
         per_wheel: fit a rolling radius per wheel (three relative scales besides ``k``).
         max_gap: ground truth with no sample for longer than this [s] has no residuals there.
         check_wheels: refuse logs whose wheels look swapped or reversed against the truth.
-        counts_per_rev, gear_ratio: the nominal encoder N and gear T the positions were read
+        counts_per_rev: the nominal encoder counts per revolution N the positions were read
             with, if ticks: the result then says which combinations each field determines.
+        gear_ratio: the nominal motor:wheel gear ratio T they were read with.
         max_iter: Levenberg-Marquardt iterations per pass.
 
     Returns:
         A :class:`~identification.CalibrationResult`.
 
     Raises:
-        OptionError: a bad argument. DataError: a log that cannot be calibrated (no ground
-            truth, no motion, a wheel that never moves or looks swapped/reversed, ...).
+        OptionError: a bad argument.
+        DataError: a log that cannot be calibrated (no ground truth, no motion, a wheel that
+            never moves or looks swapped/reversed, ...).
     """
     from ._result import build_result
 

@@ -47,7 +47,8 @@ class CalibrationResult:
         params: name -> :class:`~identification.Estimate` (physical units, ``UNITS``).
         nominal: name -> the nominal value each parameter started from.
         geometry: R, r, sx, sy [m] with R + r = k and sx + sy = s (for ``--geometry``).
-        covariance_names, covariance: covariance of the identified parameters (physical).
+        covariance_names: the identified parameters, in the order of ``covariance``.
+        covariance: their covariance (physical units).
         verdict: one-line verdicts (what is identified, what is not and why).
         notes: what was dropped or repaired while reading the data, and the encoder's
             combinations.
@@ -55,6 +56,7 @@ class CalibrationResult:
         metrics: fit statistics (noise levels, windows, blocks, iterations).
         validation: per validation log, the nominal and calibrated dead-reckoning errors.
         logs: the logs fitted.
+        plot_data: what :meth:`plot` draws (residuals, validation runs).
     """
 
     params: dict[str, Estimate]

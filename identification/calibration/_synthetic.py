@@ -71,10 +71,14 @@ def calibration_log(
 
     Args:
         seed: seeds the motion and every noise.
-        duration, rate, pose_rate: length [s], wheel and capture rates [Hz].
+        duration: length [s].
+        rate: wheel (joint state) rate [Hz].
+        pose_rate: capture (ground truth) rate [Hz].
         rotation: turn as well as translate (False: the heading never changes).
-        counts_per_rev, gear_ratio: the encoder (N counts per motor turn, T motor:wheel).
-        position_noise, yaw_noise: capture noise standard deviations [m], [rad].
+        counts_per_rev: the encoder's N counts per motor turn.
+        gear_ratio: the motor:wheel gear ratio T.
+        position_noise: capture position noise, standard deviation [m].
+        yaw_noise: capture heading noise, standard deviation [rad].
         held: fraction of capture samples that repeat the previous pose.
         outliers: number of capture samples moved 5 cm (a marker swap).
         truth: true values overriding :data:`TRUTH` (k, s, lateral, heading_offset, lever_x,

@@ -34,15 +34,22 @@ class LogInfo:
     """Summary of a log (see :func:`inspect_log`).
 
     Attributes:
-        source: the file or bag directory; files: its MCAP files.
-        profile, library: of the first file's Header.
-        duration: span of all log times [s]; message_count: all messages.
+        source: the file or bag directory.
+        files: its MCAP files.
+        profile: the profile of the first file's Header (``ros2``, ...).
+        library: the library of the first file's Header (the recorder).
+        duration: span of all log times [s].
+        message_count: number of messages, all topics.
         topics: per topic.
         metadata: metadata record names.
         joints: the wheel joint names found, in wheel order (empty if none).
-        effort: 'torque', 'current' or 'absent'; clock: 'header' or 'log'.
-        usable: whether ``read_log`` gives a log identification can use; reason: why not.
-        segments: durations of the usable segments [s]; dt: sample period [s].
+        effort: 'torque', 'current' or 'absent'.
+        clock: the timestamps used, 'header' or 'log'.
+        usable: whether ``read_log`` gives a log identification can use.
+        reason: why not, when not.
+        segments: durations of the usable segments [s].
+        dt: sample period [s].
+        hold: how the effort acts between samples ('zoh', 'linear'), or None when unknown.
         warnings: from reading.
         commands: per command ('identify', 'calibrate', 'simulate'), ``(can, why)``.
         readable: whether ``read_log`` with the options given reads the log (it may still
@@ -122,7 +129,8 @@ def inspect_log(path: str | os.PathLike, options=None, **kwargs) -> LogInfo:
 
     Args:
         path: an MCAP file or rosbag2 bag directory.
-        options, **kwargs: the read options, as for :func:`read_log`.
+        options: a :class:`ReadOptions` (default: all defaults), as for :func:`read_log`.
+        **kwargs: fields of :class:`ReadOptions`; they override ``options``.
 
     Returns:
         A :class:`LogInfo`; ``usable`` is False (with ``reason``) when the log cannot feed

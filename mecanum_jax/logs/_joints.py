@@ -35,7 +35,15 @@ def _words(name: str) -> list[str]:
 
 
 def wheel_of(name: str) -> int | None:
-    """Wheel index 0-3 (1 FL, 2 FR, 3 RL, 4 RR minus one) a joint name denotes, or None."""
+    """Wheel index 0-3 (1 FL, 2 FR, 3 RL, 4 RR minus one) a joint name denotes, or None.
+
+    Args:
+        name: a joint name (``front_left_wheel_joint``, ``fl_wheel_joint``, ``wheel_fl``, ...).
+
+    Returns:
+        0 for front-left, 1 front-right, 2 rear-left, 3 rear-right; None for a name that
+        denotes no wheel (or an ambiguous one).
+    """
     words = _words(name)
     for w in words:
         if w in _CORNER:

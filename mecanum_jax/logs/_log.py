@@ -17,7 +17,8 @@ class Log:
 
     Attributes:
         t: (T,) seconds from the log's start, uniform spacing ``dt``.
-        phi, dphi: (T, 4) wheel angles [rad] and rates [rad/s].
+        phi: (T, 4) wheel angles [rad].
+        dphi: (T, 4) wheel rates [rad/s].
         tau: (T, 4) wheel torques [N m], or None when the log has no usable effort.
         dt: sample period [s].
         hold: how tau acted between samples: 'zoh', 'linear', or None when unknown

@@ -49,14 +49,17 @@ class ReadOptions:
         joints: the four wheel joint names in wheel order (1 FL, 2 FR, 3 RL, 4 RR);
             default: recognised from the usual names. Joint states spread over several
             messages (one per joint, or a passive joint in its own) are merged by time.
-        position_sign, velocity_sign, effort_sign: +1 or -1, one or one per wheel.
+        position_sign: +1 or -1 for the positions, one or one per wheel.
+        velocity_sign: +1 or -1 for the velocities, one or one per wheel.
+        effort_sign: +1 or -1 for the efforts, one or one per wheel.
         position_unit: 'rad', 'deg' or 'ticks' (needs ``counts_per_rev``).
         velocity_unit: 'rad/s', 'rpm', 'rad/min', 'ticks/s' (needs ``counts_per_rev``) or
             'derive' (differentiate the positions instead).
         counts_per_rev: encoder counts per revolution of the encoder's shaft, N.
         gear_ratio: motor:wheel gear ratio T (used when ``encoder_side`` is 'motor').
         encoder_side: 'motor' or 'wheel': the shaft the position and velocity fields measure.
-        position_scale, velocity_scale: extra factors after the unit (one or one per wheel).
+        position_scale: extra factor on the positions after the unit (one or one per wheel).
+        velocity_scale: extra factor on the velocities after the unit (one or one per wheel).
         effort: 'torque' [N m], 'current' [A] (times ``kt`` when given), 'absent', or 'auto'
             (the ``robot`` metadata's ``effort`` entry, else torque).
         kt: torque constant [N m / A] for ``effort='current'``.

@@ -44,12 +44,15 @@ class Poses:
 
     Attributes:
         t: (n,) seconds, same origin as the :class:`~mecanum_jax.logs.Log`'s ``t``.
-        x, y: (n,) position [m] in ``frame``.
+        x: (n,) x position [m] in ``frame``.
+        y: (n,) y position [m] in ``frame``.
         yaw: (n,) heading [rad], unwrapped.
-        topic, msgtype: where they were read from.
+        topic: the topic they were read from.
+        msgtype: its message type (``geometry_msgs/msg/PoseStamped``, ...).
         frame: the frame of reference (header.frame_id, or the TF parent).
         n_held: samples dropped because they repeated the previous pose with a new stamp.
-        yaw_rate, t_yaw_rate: (m,) IMU yaw rate [rad/s] and its times [s], or None.
+        yaw_rate: (m,) IMU yaw rate [rad/s], or None.
+        t_yaw_rate: (m,) times of ``yaw_rate`` [s], or None.
         clock: 'header' or 'log': the timestamps used.
     """
 

@@ -32,12 +32,28 @@ from ._time import choose_clock, to_grid
 from ._units import wheel_kinematics
 
 EFFORT_MISSING = "effort missing: this log cannot identify dynamics"
+"""The problem :class:`LogError` names when a log has no usable effort (it cannot identify dynamics)."""
 
 
 def read_log_segments(path: str | os.PathLike, options: ReadOptions | None = None,
                       **kwargs) -> list[Log]:
-    """Like :func:`read_log`, but a log with gaps longer than ``max_gap`` gives one
-    :class:`Log` per gap-free segment (each at least ``min_duration`` long)."""
+    """Like :func:`read_log`, but a log with gaps gives one :class:`Log` per segment.
+
+    A gap longer than ``max_gap`` splits the log; each gap-free segment at least
+    ``min_duration`` long becomes a :class:`Log`, shorter ones are dropped with a warning.
+
+    Args:
+        path: an ``.mcap`` file, a rosbag2 bag directory or a ROS 1 ``.bag``.
+        options: a :class:`ReadOptions` (default: all defaults).
+        **kwargs: fields of :class:`ReadOptions`; they override ``options``.
+
+    Returns:
+        The segments in time order, each with uniform time from its own start.
+
+    Raises:
+        LogError: as :func:`read_log`, or no segment is at least ``min_duration`` long.
+        OptionError: a bad option.
+    """
     return _read(path, resolve(options, kwargs))
 
 

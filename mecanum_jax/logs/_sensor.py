@@ -55,7 +55,9 @@ class Sensor:
 
         Args:
             t: (T,) true sample times [s] from the log start.
-            phi, dphi, tau: (T, 4) true wheel angles, rates and torques.
+            phi: (T, 4) true wheel angles [rad].
+            dphi: (T, 4) true wheel rates [rad/s].
+            tau: (T, 4) true torques [N m].
             seed: seeds every random effect.
 
         Returns:

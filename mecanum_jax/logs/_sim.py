@@ -26,6 +26,7 @@ from ._sensor import Sensor
 from ._write import write_log
 
 EXCITATIONS = ("multisine", "chirp", "paper", "turn")
+"""The excitations :func:`simulate_log` and ``mecanum-jax simulate --excitation`` know."""
 MAX_STEPS = 1e9  # integrator steps of one simulated log (memory: a few GB of float64 state)
 
 
@@ -93,7 +94,8 @@ def simulate_log(
     Args:
         path: output ``.mcap``.
         excitation: one of ``EXCITATIONS``.
-        duration: length [s]; rate: log (and torque sample) rate [Hz].
+        duration: length [s].
+        rate: log (and torque sample) rate [Hz].
         substeps: integrator steps per log sample (RK4 at ``1 / (rate * substeps)``).
         model: 'paper' or 'rolling'.
         params: :class:`~mecanum_jax.ModelParams` (default: the paper's, Section 4).

@@ -42,6 +42,7 @@ from ._sensor import Sensor
 
 DEFAULT_JOINTS = ("front_left_wheel_joint", "front_right_wheel_joint",
                   "rear_left_wheel_joint", "rear_right_wheel_joint")
+"""The wheel joint names :func:`write_log` uses, in wheel order 1 FL, 2 FR, 3 RL, 4 RR."""
 DEFAULT_START_NS = 1_700_000_000 * 1_000_000_000  # 2023-11-14T22:13:20Z: reproducible stamps
 ENCODINGS = ("cdr", "json")
 COMPRESSIONS = ("zstd", "lz4", "none")
@@ -94,7 +95,16 @@ def _slice(tree, i):
 
 
 def batch_paths(path: pathlib.Path, n: int) -> list[pathlib.Path]:
-    """The file names of a batch of n logs: ``run_{i}.mcap`` formatted, or ``run_0.mcap``, ... ."""
+    """The file names of a batch of n logs: ``run_{i}.mcap`` formatted, or ``run_0.mcap``, ... .
+
+    Args:
+        path: the name given: with a ``{i}`` field (``run_{i:03d}.mcap``) it is formatted with
+            each robot's index, else ``stem_<i>.mcap`` beside it.
+        n: number of robots in the batch.
+
+    Returns:
+        The n paths, robot 0 first.
+    """
     if "{i" in path.name:
         return [path.with_name(path.name.format(i=i)) for i in range(n)]
     width = len(str(n - 1))

@@ -114,7 +114,17 @@ class ComputedTorque:
 
 
 def reference_state(p: ModelParams, reference, t0=0.0, dtype=None):
-    """The :class:`State` on the reference at ``t0`` (the set state of Section 5), phi = 0."""
+    """The :class:`State` on the reference at ``t0`` (the set state of Section 5), phi = 0.
+
+    Args:
+        p: lumped parameters and geometry (:class:`~mecanum_jax.ModelParams`).
+        reference: the path (:class:`Line`, :class:`Circle`, :class:`FigureEight`, ...).
+        t0: time on the reference [s].
+        dtype: float dtype of the state (default: JAX's default float).
+
+    Returns:
+        A :class:`~mecanum_jax.State` with the reference's pose and velocity at ``t0``.
+    """
     from mecanum_jax import State
 
     pose_r, vel_r, _ = reference.kinematics(jnp.asarray(t0, dtype))

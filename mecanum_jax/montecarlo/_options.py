@@ -51,7 +51,8 @@ class Plant:
 
     Attributes:
         model: 'paper' (3.29) or 'rolling'.
-        smoothing, integrator: as in :func:`mecanum_jax.simulate`.
+        smoothing: the friction sgn approximation, as in :func:`mecanum_jax.simulate`.
+        integrator: 'rk4', 'heun' or 'euler', as in :func:`mecanum_jax.simulate`.
         max_wheel_rate: a robot whose ``|dphi|`` exceeds this [rad/s] is ``DIVERGED``.
     """
 

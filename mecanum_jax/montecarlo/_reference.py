@@ -39,7 +39,14 @@ def pytree(cls=None, *, meta=()):
 
 
 def wrap_angle(d):
-    """``d`` wrapped to [-pi, pi] (multiply-adds only, so it vectorises)."""
+    """``d`` wrapped to [-pi, pi] (multiply-adds only, so it vectorises).
+
+    Args:
+        d: angles [rad], any shape.
+
+    Returns:
+        The angles wrapped to the interval from -pi to pi, in rad.
+    """
     return d - (2.0 * math.pi) * jnp.round(d / (2.0 * math.pi))
 
 
@@ -119,3 +126,4 @@ class FigureEight(_Reference):
 
 
 REFERENCES = {"line": Line, "circle": Circle, "eight": FigureEight}
+"""The reference paths by their command-line names (``--path line|circle|eight``)."""

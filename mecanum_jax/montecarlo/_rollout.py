@@ -114,9 +114,12 @@ def rollout(
             (vmapped over the batch; a controller closes the loop through ``state``), or a
             constant (4,) or (n, 4) array. Callables are static for jit; array leaves of a
             pytree callable are traced (per robot if their leading dimension is n).
-        dt: step [s]. n_steps: number of steps.
+        dt: step [s].
+        n_steps: number of steps.
         n_robots: n; inferred from ``state0.x_S`` or ``p.A`` when they are batched.
-        model, integrator, smoothing: as in :func:`simulate`.
+        model: 'paper' or 'rolling', as in :func:`~mecanum_jax.simulate`.
+        integrator: 'rk4', 'heun' or 'euler'.
+        smoothing: the friction sgn approximation (:func:`~mecanum_jax.friction_torque`).
         tau_args: pytree passed to a callable tau (leaves with leading dimension n per robot).
         batched_tau: the callable already works on the internal layout (``state`` leaves
             (4, n) and (n,), returns (4, n)); it receives ``tau_args`` as given, whose leaves
@@ -382,5 +385,12 @@ _rollout_jit = jax.jit(
 
 
 def stack_params(params: Sequence[ModelParams]) -> ModelParams:
-    """Stack per-robot :class:`ModelParams` into one with a leading robot axis."""
+    """Stack per-robot :class:`ModelParams` into one with a leading robot axis.
+
+    Args:
+        params: one :class:`~mecanum_jax.ModelParams` per robot.
+
+    Returns:
+        One :class:`~mecanum_jax.ModelParams` whose every leaf has the robot index leading.
+    """
     return jax.tree.map(lambda *xs: jnp.stack([jnp.asarray(x) for x in xs]), *params)

@@ -29,7 +29,12 @@ NON_NEGATIVE = ("f", "b")  # fields that may be 0 (friction); the rest must be >
 
 @dataclasses.dataclass(frozen=True)
 class Normal:
-    """Normal distribution ``N(mean, std^2)``."""
+    """Normal distribution ``N(mean, std^2)`` of one parameter.
+
+    Attributes:
+        mean: the mean, in the parameter's unit.
+        std: the standard deviation, in the parameter's unit.
+    """
 
     mean: float
     std: float
@@ -40,7 +45,12 @@ class Normal:
 
 @dataclasses.dataclass(frozen=True)
 class Uniform:
-    """Uniform distribution on ``[low, high)``."""
+    """Uniform distribution on ``[low, high)`` of one parameter.
+
+    Attributes:
+        low: lower bound, in the parameter's unit.
+        high: upper bound, in the parameter's unit.
+    """
 
     low: float
     high: float
@@ -51,7 +61,14 @@ class Uniform:
 
 @dataclasses.dataclass(frozen=True)
 class LogNormal:
-    """``exp(N(mu, sigma^2))``; :meth:`spread` parametrises it by mean and relative std."""
+    """Log-normal distribution ``exp(N(mu, sigma^2))`` of one parameter (always positive).
+
+    :meth:`spread` parametrises it by mean and relative standard deviation.
+
+    Attributes:
+        mu: mean of the logarithm (log of the parameter's unit).
+        sigma: standard deviation of the logarithm [1].
+    """
 
     mu: float
     sigma: float
@@ -106,6 +123,14 @@ class ParamSampler:
 def parse_spread(text: str, nominal: ModelParams) -> ParamSampler:
     """Parse ``"A=5%,B=10%,f=0.3"`` into log-normal spreads (relative standard deviations).
 
+    Args:
+        text: ``NAME=SPREAD,...`` with fields of ModelParams; a spread is a percentage
+            (``5%``) or a fraction (``0.05``) of the nominal value.
+        nominal: the nominal parameters, the means of the draws.
+
+    Returns:
+        A :class:`ParamSampler` drawing every named field log-normally, the others fixed.
+
     Raises:
         OptionError: a malformed item, an unknown parameter or a negative spread.
     """
@@ -146,6 +171,12 @@ class FitSampler:
     effort biases, ...) are dropped, leaving the marginal distribution of the rest; the fit's
     ``geometry`` (R, r, sx, sy), when present, replaces the nominal one. Draws with a
     non-positive value are flagged ``INVALID`` by :func:`run_study`.
+
+    Attributes:
+        nominal: the parameters not drawn (and the geometry, unless the fit has one).
+        names: the drawn quantities, fields of ModelParams or ``"Nf"``.
+        mean: their fitted values, in their units ([kg m^2] for A, B, C, [N m] for Nf).
+        chol: a square root of their covariance, rows as tuples.
     """
 
     nominal: ModelParams
@@ -213,6 +244,16 @@ def sample_params(sampler, key, robots, dtype=jnp.float32) -> dict:
     """Draws of robots ``robots`` (indices): ``{field: (len(robots),) array}``.
 
     Robot i always gets ``sampler.draw(fold_in(key, i))``, whatever else is drawn with it.
+
+    Args:
+        sampler: a :class:`ParamSampler`, :class:`FitSampler` or any object with a pure
+            ``draw(key, dtype) -> {field: scalar}``.
+        key: the study's ``jax.random`` key.
+        robots: the robot indices, (n,) integers.
+        dtype: float dtype of the draws.
+
+    Returns:
+        ``{field: (n,) array}`` in the fields' units.
     """
     idx = jnp.asarray(robots, jnp.uint32)
     return _draw_jit(sampler, key, idx, jnp.dtype(dtype))
@@ -227,6 +268,14 @@ _draw_jit = jax.jit(_draw, static_argnums=(0, 3))
 
 
 def robot_keys(key, robots):
-    """The per-robot keys handed to user ``controller`` / ``initial_state`` functions."""
+    """The per-robot keys handed to user ``controller`` / ``initial_state`` functions.
+
+    Args:
+        key: the study's ``jax.random`` key.
+        robots: the robot indices, (n,) integers.
+
+    Returns:
+        (n,) keys, robot i's being ``fold_in`` of ``key`` with i (different from its draws' key).
+    """
     idx = jnp.asarray(robots, jnp.uint32)
     return jax.vmap(lambda i: jax.random.split(jax.random.fold_in(key, i), 2)[1])(idx)

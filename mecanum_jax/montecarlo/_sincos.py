@@ -38,7 +38,14 @@ def _horner(coefs, z):
 
 
 def sincos(x):
-    """``(sin(x), cos(x))`` elementwise, in the dtype of ``x`` (float32 or float64)."""
+    """``(sin(x), cos(x))`` elementwise, in the dtype of ``x`` (float32 or float64).
+
+    Args:
+        x: angles [rad], any shape.
+
+    Returns:
+        ``(sin(x), cos(x))``, each the shape and dtype of ``x``.
+    """
     x = jnp.asarray(x)
     wide = x.dtype == jnp.float64
     p1, p2, p3 = _PIO2_64 if wide else _PIO2_32

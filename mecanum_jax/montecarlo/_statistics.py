@@ -14,14 +14,29 @@ from typing import Any
 
 import numpy as np
 
-OK, DIVERGED, LIMIT, INVALID = 0, 1, 2, 3  # per-robot status codes (INVALID: a non-positive draw)
+# per-robot status codes
+OK = 0
+"""Status of a robot whose run completed within the limits."""
+DIVERGED = 1
+"""Status of a robot whose state became non-finite or whose wheel rate ran away (left out of the statistics)."""
+LIMIT = 2
+"""Status of a robot whose peak torque reached the controller's ``tau_max`` (counted in the statistics)."""
+INVALID = 3
+"""Status of a robot that drew a non-positive parameter (left out of the statistics)."""
 STATUS_NAMES = {OK: "ok", DIVERGED: "diverged", LIMIT: "torque_limit", INVALID: "invalid_params"}
+"""The status codes' names, as the summary and ``summary.json`` print them."""
 EXCLUDED = (DIVERGED, INVALID)  # left out of the statistics
 QUANTILES = (0.05, 0.5, 0.95, 0.99)
 
 
 def quantiles(x, qs: Sequence[float] = QUANTILES, n_boot: int = 200, seed: int = 0) -> dict:
     """Quantiles of the finite values of x, each with a bootstrap standard error.
+
+    Args:
+        x: (n,) values of one outcome, in its unit.
+        qs: the quantile levels in [0, 1].
+        n_boot: bootstrap resamples for the standard errors.
+        seed: seed of the resampling.
 
     Returns:
         ``{"n": count, "mean": m, "q05": [value, stderr], ...}`` (NaN when x has no finite value).
@@ -42,6 +57,11 @@ def quantiles(x, qs: Sequence[float] = QUANTILES, n_boot: int = 200, seed: int =
 
 def summarise(robots: dict, names: Sequence[str], n_boot: int = 200) -> dict:
     """Quantiles of each outcome over every robot that neither diverged nor had invalid draws.
+
+    Args:
+        robots: ``{name: (N,) array}`` per robot, with ``status`` (see :data:`STATUS_NAMES`).
+        names: the outcomes to summarise (keys of ``robots``).
+        n_boot: bootstrap resamples for the standard errors.
 
     Returns:
         ``{outcome: quantiles(...) | {"n_by_status": {status: n}}, ...,
@@ -65,7 +85,14 @@ def summarise(robots: dict, names: Sequence[str], n_boot: int = 200) -> dict:
 
 
 def no_valid_robot(summary: dict) -> str:
-    """One line when no robot could enter the statistics, else ``""``."""
+    """One line when no robot could enter the statistics, else ``""``.
+
+    Args:
+        summary: a :func:`summarise` result.
+
+    Returns:
+        The line (naming how many robots diverged or drew invalid parameters), or ``""``.
+    """
     counts = summary.get("status_counts", {})
     excluded = summary.get("excluded", {})
     if sum(counts.values()) and sum(excluded.values()) == sum(counts.values()):

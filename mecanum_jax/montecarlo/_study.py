@@ -47,7 +47,8 @@ class StudyResult:
             ``peak_wheel_rate``, ``status``, final ``x_S``, ``y_S``, ``beta``.
         summary: ``{outcome: quantiles(...)}`` over every robot that neither diverged nor had
             invalid draws (``summarise``), plus ``status_counts`` and ``excluded``.
-        t_paths, paths: saved times and the ``(n_saved, n_paths, 3)`` poses of the first robots.
+        t_paths: (n_saved,) times of the saved poses [s].
+        paths: ``(n_saved, n_paths, 3)`` poses ``[x_S, y_S, beta]`` [m, m, rad] of the first robots.
         out: the output directory (or None).
     """
 
@@ -59,7 +60,14 @@ class StudyResult:
 
 
 def default_outcomes(reference) -> tuple[Summary, ...]:
-    """Path deviation (max over time), final position and heading errors, peak torque."""
+    """Path deviation (max over time), final position and heading errors, peak torque.
+
+    Args:
+        reference: the path the robots track (:class:`Line`, ...).
+
+    Returns:
+        The :class:`Summary` outcomes a study computes by default.
+    """
     return (
         position_error(reference, "path_deviation", "max"),
         position_error(reference, "final_position_error", "final"),
@@ -143,7 +151,8 @@ def run_study(
         n_robots: number of robots N.
         sampler: :class:`ParamSampler`, :class:`FitSampler` or any object with ``nominal``,
             ``names`` and a pure ``draw(key, dtype) -> {field: scalar}``.
-        duration, dt: simulated time and step [s].
+        duration: simulated time [s].
+        dt: RK4 step [s].
         seed: robot i's draws come from ``fold_in(key(seed), i)``; 0 .. 2**32 - 1.
         reference: the path to track (default: the controller's, else the Section 5 :class:`Line`).
         controller: a :class:`ComputedTorque` shared by every robot (a ``None`` ``p`` or

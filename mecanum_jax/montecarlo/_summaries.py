@@ -111,12 +111,29 @@ def position_error(ref: Callable, name: str = "path_deviation", reduce: str = "m
 
     ``ref`` (a pytree of concrete numbers) is baked into the compiled program; summaries of
     equal references compare equal, so they reuse it.
+
+    Args:
+        ref: the reference pose ``ref(t) -> [x, y, beta]`` [m, m, rad].
+        name: the outcome's name in the results.
+        reduce: 'max', 'min', 'mean' or 'final' over time.
+
+    Returns:
+        A :class:`Summary` of the distance [m].
     """
     return Summary(name, _PositionError(ref), reduce)
 
 
 def heading_error(ref: Callable, name: str = "heading_deviation", reduce: str = "max") -> Summary:
-    """``|beta - beta_ref(t)|`` wrapped to [0, pi] (max over time by default)."""
+    """``|beta - beta_ref(t)|`` wrapped to [0, pi] (max over time by default).
+
+    Args:
+        ref: the reference pose ``ref(t) -> [x, y, beta]`` [m, m, rad].
+        name: the outcome's name in the results.
+        reduce: 'max', 'min', 'mean' or 'final' over time.
+
+    Returns:
+        A :class:`Summary` of the heading error [rad].
+    """
     return Summary(name, _HeadingError(ref), reduce)
 
 
