@@ -74,8 +74,13 @@ plugins:
             filters: public
             extensions:
               - griffe_public_redundant_aliases
+              - docs/hooks/griffe_pytree.py:PytreeDataclasses  # __init__ of @pytree dataclasses, NamedTuples
             show_submodules: false
-            summary: true
+            summary:  # tables of members; not of submodules (internal, cli are not API)
+              attributes: true
+              functions: true
+              classes: true
+              modules: false
             show_if_no_docstring: true
             heading_level: 1
 

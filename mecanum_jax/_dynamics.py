@@ -59,7 +59,9 @@ from ._types import Body, Scalar, Wheels
 MODELS = ("paper", "rolling")
 
 NULL_TORQUE = (1.0, 1.0, -1.0, -1.0)  # e4: moves no platform in the rolling model
-"""The torque direction e4 = [1, 1, -1, -1] (per wheel, dimensionless): in the rolling model it moves no platform, so any multiple of it may be added to a torque."""
+"""The torque direction e4 = [1, 1, -1, -1] (per wheel, dimensionless).
+
+In the rolling model it moves no platform, so any multiple of it may be added to a torque."""
 
 
 def check_model(model: str) -> str:

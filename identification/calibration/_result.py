@@ -24,11 +24,11 @@ import numpy as np
 
 from mecanum_jax.internal import write_text
 
+from .._result import Estimate, _jsonable
+from .._uncertainty import t_quantile
 from ._data import prepare
 from ._model import SCALE, UNITS
 from ._validate import dead_reckoning, summarize
-from .._result import Estimate, _jsonable
-from .._uncertainty import t_quantile
 
 LABEL = {"k": "k = R + r", "k1": "k1 (FL)", "k2": "k2 (FR)", "k3": "k3 (RL)", "k4": "k4 (RR)",
           "s": "s = sx + sy", "lateral": "lateral scale", "heading_offset":

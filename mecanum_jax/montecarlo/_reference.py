@@ -75,7 +75,18 @@ class _Reference:
 
 @pytree
 class Line(_Reference):
-    """The Section 5 path (5.1): ``y = tan(alpha) x`` from the origin, constant ``beta``."""
+    """The Section 5 path (5.1): ``y = tan(alpha) x`` from the origin, constant ``beta``.
+
+    Called as ``ref(t) -> [x, y, beta]`` [m, m, rad]; speed along it by the profile (4.1).
+
+    Attributes:
+        alpha: angle of the line [rad].
+        beta: the platform's constant heading [rad].
+        v_ust: steady speed along the path [m/s], profile (4.1).
+        c: steepness of the profile's ramps [1/s].
+        t_r: time of the speed-up ramp [s].
+        t_h: time of the braking ramp [s].
+    """
 
     alpha: Any = ALPHA_SECTION5
     beta: Any = BETA_SECTION5
@@ -91,7 +102,19 @@ class Line(_Reference):
 
 @pytree
 class Circle(_Reference):
-    """A circle of ``radius`` starting at the origin heading along +x, turning left."""
+    """A circle of ``radius`` starting at the origin heading along +x, turning left.
+
+    Called as ``ref(t) -> [x, y, beta]`` [m, m, rad]; speed along it by the profile (4.1).
+
+    Attributes:
+        radius: radius of the circle [m].
+        beta: the platform's heading at the start [rad].
+        turn: heading turned per radian of arc [rad/rad] (0: the heading stays ``beta``).
+        v_ust: steady speed along the path [m/s], profile (4.1).
+        c: steepness of the profile's ramps [1/s].
+        t_r: time of the speed-up ramp [s].
+        t_h: time of the braking ramp [s].
+    """
 
     radius: Any = 1.0
     beta: Any = 0.0
@@ -109,7 +132,19 @@ class Circle(_Reference):
 
 @pytree
 class FigureEight(_Reference):
-    """Lemniscate of Gerono ``x = a sin u, y = (a/2) sin 2u``, ``u = distance / a``."""
+    """Lemniscate of Gerono ``x = a sin u, y = (a/2) sin 2u``, ``u = distance / a``.
+
+    Called as ``ref(t) -> [x, y, beta]`` [m, m, rad]; speed along it by the profile (4.1).
+
+    Attributes:
+        size: the half-width a of the figure [m].
+        beta: the platform's heading at the start [rad].
+        turn: heading turned per radian of the parameter u [rad/rad] (0: the heading stays ``beta``).
+        v_ust: steady speed along the path [m/s], profile (4.1).
+        c: steepness of the profile's ramps [1/s].
+        t_r: time of the speed-up ramp [s].
+        t_h: time of the braking ramp [s].
+    """
 
     size: Any = 1.0
     beta: Any = 0.0

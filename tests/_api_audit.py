@@ -1,6 +1,7 @@
 """The public names of the documented packages, and what their docstrings lack.
 
-Used by ``tests/test_docs.py`` (and runnable by hand: ``python docs/hooks/api_audit.py``).
+Used by ``tests/test_docs.py``; runnable by hand: ``.venv/bin/python tests/_api_audit.py`` lists
+every public name whose docstring falls short.
 A public name is one in the package's ``__all__`` or, where there is none, one it re-exports
 with a redundant alias (``from ._x import y as y``) or defines without a leading underscore:
 the rule ``griffe-public-redundant-aliases`` gives mkdocstrings.
@@ -17,7 +18,8 @@ NOT_API = ("mecanum_jax.internal", "mecanum_jax.cli")
 def _loader():
     import griffe
 
-    extensions = griffe.load_extensions("griffe_public_redundant_aliases")
+    extensions = griffe.load_extensions("griffe_public_redundant_aliases",
+                                        str(_root() / "docs/hooks/griffe_pytree.py") + ":PytreeDataclasses")
     return griffe.GriffeLoader(extensions=extensions, docstring_parser=griffe.Parser.google,
                                search_paths=[str(_root())])
 
@@ -25,7 +27,7 @@ def _loader():
 def _root():
     import pathlib
 
-    return pathlib.Path(__file__).resolve().parents[2]
+    return pathlib.Path(__file__).resolve().parents[1]
 
 
 def public_objects() -> dict[str, object]:
