@@ -3,6 +3,8 @@ site_description: Differentiable, batched JAX dynamics of a four-wheeled mecanum
 docs_dir: docs
 site_dir: site
 strict: true
+exclude_docs: |
+  hooks/
 use_directory_urls: false  # site/ opens from the file system too (file:///.../site/index.html)
 
 theme:
