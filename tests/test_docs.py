@@ -363,7 +363,8 @@ def test_every_block_is_seen_by_the_collector():
     # a fence with an unusual tag (```Python, ```console with commands) would silently escape the runner
     for page in DOCS.rglob("*.md"):
         for m in _FENCE.finditer(page.read_text()):
-            assert m.group(1) in ("python", "sh", "text", "yaml", "toml", "json"), f"{page}: ```{m.group(1)}"
+            assert m.group(1) in ("python", "py", "sh", "bash", "shell", "text", "yaml", "toml", "json"), \
+                f"{page}: ```{m.group(1)} (use python or sh for what runs, text for output)"
 
 
 # ---------------------------------------------------------------------------------------------

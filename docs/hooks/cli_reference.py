@@ -36,14 +36,22 @@ def _default(action: argparse.Action) -> str:
     return f"`{action.default}`"
 
 
+def _expand(text: str, action: argparse.Action, prog: str) -> str:
+    """The help text as argparse prints it: ``%(default)s`` filled in, ``%%`` made ``%``."""
+    if "%" not in text:
+        return text
+    params = {**vars(action), "prog": prog}
+    if params.get("choices") is not None:
+        params["choices"] = ", ".join(map(str, params["choices"]))
+    return text % params
+
+
 def _table(parser: argparse.ArgumentParser) -> list[str]:
     rows = ["| argument | default | meaning |", "|---|---|---|"]
     for action in parser._actions:  # argparse keeps no public list of a parser's arguments
         if isinstance(action, argparse._SubParsersAction) or action.help == argparse.SUPPRESS:
             continue
-        text = action.help or ""
-        if "%(" in text:
-            text = text % {**vars(action), "prog": parser.prog}
+        text = _expand(action.help or "", action, parser.prog)
         if action.choices and action.option_strings and action.nargs != 0:
             text += f" (one of: {', '.join(map(str, action.choices))})"
         rows.append(f"| {_flags(action)} | {_default(action)} | {_cell(text)} |")
@@ -69,7 +77,7 @@ def reference() -> str:
     parser, _ = cli._build_parser([])  # with no command given, every subcommand is imported
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     lines = _section("mecanum-jax", parser)
-    helps = {c.dest: c.help for c in sub._choices_actions}
+    helps = {c.dest: _expand(c.help or "", c, parser.prog) for c in sub._choices_actions}
     lines += ["| command | what it does |", "|---|---|"]
     lines += [f"| [`{n}`](#{n}) | {_cell(helps.get(n, ''))} |" for n in sub.choices]
     lines.append("")
