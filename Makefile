@@ -56,7 +56,8 @@ docs/figures/fit.png:
 
 docs/figures/study_histograms.png docs/figures/study_paths.png &:
 	rm -rf out/docs-study && mkdir -p out
-	$(BIN)/mecanum-jax montecarlo --robots 2000 --duration 5 --path eight --seed 0 --no-progress --out out/docs-study
+	$(BIN)/mecanum-jax montecarlo --robots 1000 --duration 10 --path eight --turn 0.5 --plant-model rolling \
+	    --controller-model paper --seed 0 --no-progress --out out/docs-study > docs/figures/study_summary.txt
 	cp out/docs-study/histograms.png docs/figures/study_histograms.png
 	cp out/docs-study/paths.png docs/figures/study_paths.png
 

@@ -78,6 +78,14 @@ def test_every_page_is_built_and_in_the_nav(site):
         assert f'href="{page}.html"' in index or page == "index", f"{page} is not in the navigation"
 
 
+def test_every_page_in_docs_is_in_the_nav():
+    nav = (ROOT / "mkdocs.yml").read_text().split("\nnav:", 1)[1]
+    listed = set(re.findall(r":\s*([\w/.-]+\.md)\s*$", nav, re.M))
+    pages = {p.relative_to(DOCS).as_posix() for p in DOCS.rglob("*.md") if "hooks" not in p.parts}
+    assert not pages - listed, f"add these pages to nav in mkdocs.yml: {sorted(pages - listed)}"
+    assert not listed - pages, f"nav names pages that do not exist: {sorted(listed - pages)}"
+
+
 # ---------------------------------------------------------------------------------------------
 # offline: nothing is loaded from another host
 
