@@ -343,8 +343,7 @@ def _scratch(tmp_path: pathlib.Path) -> pathlib.Path:
     work.mkdir()
     for name in ("data", "examples", "benchmarks", "docs"):
         (work / name).symlink_to(ROOT / name)
-    (work / ".venv").mkdir()
-    (work / ".venv" / "bin").symlink_to(BIN)
+    (work / ".venv").symlink_to(BIN.parent)  # the whole environment, so .venv/bin/python finds its packages
     if REAL_LOGS.is_dir():
         (tmp_path / "shared").mkdir()
         (tmp_path / "shared" / "real-logs").symlink_to(REAL_LOGS)
