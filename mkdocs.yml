@@ -92,6 +92,7 @@ nav:
       - The model: model.md
       - Logs: logs.md
       - Identify A, B, C, f: identify.md
+      - Validate a fit: validate.md
       - Calibrate a real robot: calibrate.md
       - Monte Carlo studies: montecarlo.md
       - In your own JAX code: jax.md
