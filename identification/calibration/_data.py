@@ -2,17 +2,20 @@
 
 NumPy only (runs once per calibration, before anything is traced). Per log:
 
-1. ground truth (``Log.pose``): non-finite poses dropped, held samples (the same pose again
-   with a new stamp) dropped, stamps sorted; spans with no sample for longer than ``max_gap``
-   carry no residual;
+1. ground truth (``Log.pose``): refused with the reader's findings (``Poses.findings``: an up
+   axis or quaternion order that does not fit the motion), non-finite poses dropped, held
+   samples (the same pose again with a new stamp) dropped, stamps sorted, capture glitches
+   dropped (``_truth.despike``); spans with no sample for longer than ``max_gap`` carry no
+   residual;
 2. wheel angles: increments of ``Log.phi`` (so quantisation does not accumulate); a jump no
    wheel could make in one sample (a counter that rolled over) is replaced by its neighbours'
    mean and reported;
 3. refusals, each one line: no ground truth, a robot that never moves, a wheel that never moves
-   while the others do;
-4. a coarse time offset between wheel data and ground truth (the lag that best matches the
-   yaw rate and speed the nominal kinematics give with the capture system's), so the fine
-   estimate starts in the right place whatever the clocks;
+   while the others do, a captured speed impossible for the wheels' (``_truth.check_speeds``);
+4. a coarse time offset between wheel data and ground truth (``_truth.coarse_lag``: the
+   cross-correlation over the whole log of the yaw rate and speed the nominal kinematics give
+   with the capture system's), so the fine estimate starts in the right place whatever the
+   clocks;
 5. windows of ``window`` seconds, each with its own capture samples (those inside the window
    on the wheel clock, by the coarse offset, are its observations).
 """
@@ -25,12 +28,13 @@ import numpy as np
 
 from mecanum_jax import DataError
 
+from . import _truth
+
 WHEELS = ("FL", "FR", "RL", "RR")
 MAX_WHEEL_RATE = 300.0  # rad/s: no wheel turns faster (a larger one-sample step is a rollover)
 STILL_PATH = 0.01  # m: ground truth moving less than this ...
 STILL_TURN = np.radians(2.0)  # ... and turning less than this: the robot never moved
 STUCK_FRACTION = 0.02  # a wheel turning < 2% of the others' median travel never moved
-COARSE_LAG = 1.0  # s: the coarse time-offset search spans +-1 s
 MARGIN = 0.3  # s: capture samples kept beyond each window's ends (room for the time offset)
 MIN_VALID = 0.5  # a window needs ground truth at half its instants
 EDGE = 0.05  # s: capture samples this close to a window's ends are left out (room for the
@@ -126,37 +130,6 @@ def _check_motion(name, dph, g):
                         "calibration needs all four wheels")
 
 
-def _rates_from_truth(t, g):
-    """Speed and yaw rate of the ground truth at times t (finite differences, 0.1 s)."""
-    h = 0.05
-    x = [np.interp(t + s, g[:, 0], g[:, i]) for s in (-h, h) for i in (1, 2, 3)]
-    speed = np.hypot(x[3] - x[0], x[4] - x[1]) / (2 * h)
-    return speed, (x[5] - x[2]) / (2 * h)
-
-
-def _coarse_lag(t, dph, dt, g, k, s) -> float:
-    """The time offset in +-COARSE_LAG s that best matches nominal wheel odometry and truth."""
-    u1 = dph.sum(1)
-    u2 = -dph[:, 0] + dph[:, 1] + dph[:, 2] - dph[:, 3]
-    u3 = -dph[:, 0] + dph[:, 1] - dph[:, 2] + dph[:, 3]
-    kern = np.ones(max(1, int(round(0.1 / dt)))) / max(1, int(round(0.1 / dt)))
-    sm = lambda a: np.convolve(a, kern, mode="same") / dt  # noqa: E731
-    tm = 0.5 * (t[1:] + t[:-1])
-    speed_w, w_w = np.hypot(sm(u1), sm(u2)) * k / 4, sm(u3) * k / (4 * s)
-    lags = np.arange(-COARSE_LAG, COARSE_LAG + 1e-9, dt / 2)
-    inside = (tm > g[0, 0] + COARSE_LAG + 0.1) & (tm < g[-1, 0] - COARSE_LAG - 0.1)
-    if inside.sum() < 10:
-        return 0.0
-    sw, ww, tq = speed_w[inside], w_w[inside], tm[inside]
-    scale_v = np.std(sw) + 1e-9
-    scale_w = np.std(ww) + 1e-9
-    cost = []
-    for lag in lags:
-        sp, yr = _rates_from_truth(tq + lag, g)
-        cost.append(np.mean(((sp - sw) / scale_v) ** 2) + np.mean(((yr - ww) / scale_w) ** 2))
-    return float(lags[int(np.argmin(cost))])
-
-
 def prepare(log, nominal, max_gap: float) -> Prepared:
     """Check one log and put its data in the form the fit needs (see the module docstring)."""
     name = log.source or "log"
@@ -168,14 +141,19 @@ def prepare(log, nominal, max_gap: float) -> Prepared:
     finite = np.all(np.isfinite(phi), axis=1)
     if not np.all(finite):
         raise DataError(f"{name}: {int(np.sum(~finite))} wheel-angle samples are not finite")
+    findings = tuple(getattr(log.pose, "findings", None) or ())
+    if findings:
+        raise DataError("; ".join(findings))
     g, n_held, n_nan = clean_poses(log)
+    g = _truth.despike(g, name, notes)
     if n_nan:
         notes.append(f"{n_nan} ground-truth poses not finite: dropped")
     if n_held:
         notes.append(f"{n_held} held ground-truth samples (repeated pose, new stamp): dropped")
     dph = _repair_rollovers(np.diff(phi, axis=0), float(log.dt), name, notes)
     _check_motion(name, dph, g)
-    lag0 = _coarse_lag(t, dph, float(log.dt), g, nominal[0], nominal[1])
+    _truth.check_speeds(name, t, dph, float(log.dt), g, nominal[0], nominal[1])
+    lag0 = _truth.coarse_lag(name, t, dph, float(log.dt), g, nominal[0], nominal[1], notes)
     gaps = np.flatnonzero(np.diff(g[:, 0]) > max_gap)
     tq = t + lag0
     valid = (tq >= g[0, 0]) & (tq <= g[-1, 0])

@@ -31,8 +31,12 @@ VELOCITY_UNITS = ("rad/s", "rpm", "rad/min", "ticks/s", "derive")
 ENCODER_SIDES = ("motor", "wheel")
 CLOCKS = ("auto", "header", "log")
 RESAMPLE = ("auto", "snap", "linear")
+POSE_UPS = ("z", "y", "x")  # the capture frame's axis that points up
+POSE_UNITS = ("m", "cm", "mm")  # the capture system's length unit
+QUAT_ORDERS = ("xyzw", "wxyz")  # the order the quaternion's components were written in
 _CHOICES = {"effort": EFFORTS, "position_unit": POSITION_UNITS, "velocity_unit": VELOCITY_UNITS,
-            "encoder_side": ENCODER_SIDES, "clock": CLOCKS, "resample": RESAMPLE}
+            "encoder_side": ENCODER_SIDES, "clock": CLOCKS, "resample": RESAMPLE,
+            "pose_up": POSE_UPS, "pose_unit": POSE_UNITS, "quat_order": QUAT_ORDERS}
 
 
 def _f(default, help: str, **cli):
@@ -72,6 +76,11 @@ class ReadOptions:
             the only one (TF only when ``pose_frames`` is given); None reads none.
         pose_frames: (parent, child) frame ids of the transform to take from a TFMessage topic.
         imu_topic: sensor_msgs/msg/Imu topic for the yaw rate ('auto': the only one; None: none).
+        pose_up: the ground truth frame's axis that points up, 'z', 'y' (the default of some
+            motion-capture software) or 'x'; the poses are turned into a z-up frame.
+        pose_unit: the ground truth's length unit, 'm', 'cm' or 'mm'.
+        quat_order: the order the ground truth's quaternion components were written in the
+            message's x, y, z, w fields: 'xyzw' (as they should be) or 'wxyz'.
         require_pose: a log without ground truth is an error (listing the pose-like topics).
         validate_crcs: check every CRC in the file.
         allow_truncated: read a file without its end up to its last whole record.
@@ -110,6 +119,12 @@ class ReadOptions:
                                              metavar="PARENT,CHILD")
     imu_topic: str | None = _f("auto", "sensor_msgs/msg/Imu topic for the yaw rate ('none': "
                                        "ignore)", kind="topic")
+    pose_up: str = _f("z", "ground truth: the capture frame's up axis", flag="--gt-up",
+                      choices=POSE_UPS)
+    pose_unit: str = _f("m", "ground truth: the capture system's length unit", flag="--gt-unit",
+                        choices=POSE_UNITS)
+    quat_order: str = _f("xyzw", "ground truth: the order the quaternion components were "
+                                 "written in", choices=QUAT_ORDERS)
     require_pose: bool = _f(False, "", cli=False)
     validate_crcs: bool = _f(True, "skip CRC validation", flag="--no-crc", kind="off")
     allow_truncated: bool = _f(False, "read a truncated file up to its last whole record",

@@ -6,7 +6,8 @@ transform of a ``tf2_msgs/msg/TFMessage`` topic, plus the yaw rate of an optiona
 ``sensor_msgs/msg/Imu``. The poses are not resampled: a capture system's samples are kept at
 their own (irregular) times. Samples a capture system held (the same pose again with a new
 stamp) are dropped and counted, NaN poses are dropped with a warning, gaps longer than
-``max_gap`` are counted in a warning. Header stamps are used when the joint states use them and
+``max_gap`` are counted in a warning; quaternion order, length unit, up axis, quaternion length
+and lost tracking are handled and checked by :mod:`._pose_checks`. Header stamps are used when the joint states use them and
 they pass the same checks (else the log time, with a warning).
 """
 
@@ -22,6 +23,7 @@ from ._fast import decode_fixed
 from ._joints import channels_of, find_channel, ros2_decoder
 from ._mcap import McapFile
 from ._odom import ODOMETRY_TYPES, odometry_rows
+from ._pose_checks import sense
 from ._time import _monotonic_problem
 
 # type -> (strings after the stamp, float64 numbers); the pose is the first 7 numbers
@@ -51,6 +53,8 @@ class Poses:
         n_held: samples dropped because they repeated the previous pose with a new stamp.
         yaw_rate, t_yaw_rate: (m,) IMU yaw rate [rad/s] and its times [s], or None.
         clock: 'header' or 'log': the timestamps used.
+        findings: what makes these poses unusable as ground truth (one line each, naming the
+            read flag that fixes it: ``--gt-up``, ``--quat-order``); empty when they make sense.
     """
 
     t: np.ndarray
@@ -64,6 +68,7 @@ class Poses:
     yaw_rate: np.ndarray | None = None
     t_yaw_rate: np.ndarray | None = None
     clock: str = ""
+    findings: tuple[str, ...] = ()
 
     def __len__(self) -> int:
         return len(self.t)
@@ -81,6 +86,7 @@ class _Raw:
     held_ns: np.ndarray  # times [ns] of the held samples dropped
     clock: str
     imu: tuple[np.ndarray, np.ndarray] | None = None
+    findings: tuple[str, ...] = ()
 
 
 def _types(files: list[McapFile]) -> dict[str, str]:
@@ -244,6 +250,9 @@ def read_poses(files, o, path, clock, warnings) -> _Raw | None:
     if np.any(bad):
         warnings.append(f"{what}: {int(bad.sum())} NaN or invalid pose(s) dropped")
         t_ns, a = t_ns[~bad], a[~bad]
+    a, keep, findings = sense(a, o, what, warnings)
+    t_ns = t_ns[keep]
+    warnings.extend(findings)
     same_t = np.concatenate([[False], np.diff(t_ns) == 0])
     if np.any(same_t):
         warnings.append(f"{what}: {int(same_t.sum())} pose(s) with a repeated timestamp dropped")
@@ -260,7 +269,7 @@ def read_poses(files, o, path, clock, warnings) -> _Raw | None:
     if np.any(long):
         warnings.append(f"{what}: {int(long.sum())} gap(s) longer than max_gap={o.max_gap:g} s "
                         f"(longest {gaps.max():.3g} s)")
-    raw = _Raw(t_ns, a, topic, msgtype, frame, held_t, used)
+    raw = _Raw(t_ns, a, topic, msgtype, frame, held_t, used, findings=tuple(findings))
     raw.imu = _read_imu(files, o, path, clock, warnings)
     return raw
 
@@ -318,7 +327,7 @@ def poses_for(raw: _Raw | None, start_ns: int, duration: float, margin: float = 
     a = raw.xyq[keep]
     out = Poses(t=t[keep], x=a[:, 0].copy(), y=a[:, 1].copy(), yaw=np.unwrap(yaw_of(a[:, 3:])),
                 topic=raw.topic, msgtype=raw.msgtype, frame=raw.frame, n_held=n_held,
-                clock=raw.clock)
+                clock=raw.clock, findings=raw.findings)
     if raw.imu is not None:
         ti = (raw.imu[0] - start_ns) * 1e-9
         k = (ti >= -margin) & (ti <= duration + margin)
