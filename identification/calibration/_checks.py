@@ -3,7 +3,11 @@
 * Wheel order and signs: the ground truth's body velocity (capture body taken as the centre,
   nominal geometry) gives each wheel's expected rate by the inverse kinematics (2.5)-(2.9) of
   [HR2017]; each measured wheel is compared with every expected wheel, both signs. A wheel
-  whose best match is another wheel, or its own with the sign flipped, is reported.
+  whose best match is another wheel, or its own with the sign flipped, is reported, every one,
+  with all the explanations the motion cannot tell apart (with little sideways motion a front
+  wheel's expected rate is its rear neighbour's). The capture body's heading offset is taken
+  out first (``heading_estimate``: from the direction of travel), and the ground truth's
+  glitches are already gone (``_truth.despike``), so neither passes for a wheel fault.
 * The velocity field (``Log.dphi``) against the rate of the positions: the common scale
   ``velocity_scale`` (velocity / position rate: 1 when both fields are in the units read) and the
   lag ``velocity_lag`` (the velocity field is late by this much) by least squares over a grid of
@@ -20,6 +24,7 @@ from ._data import WHEELS, Prepared
 
 MATCH_BETTER = 0.5  # another (wheel, sign) explains a wheel this much better: flagged
 MATCH_BAD = 0.5  # ... and its own explains it worse than this (relative RMS error)
+TIE = 0.25  # two explanations whose expected rates differ by less (relative RMS): indistinct
 LAG_SPAN = 0.3  # s: the velocity-field lag is searched in +-0.3 s
 JK_BLOCKS = 20
 DERIVED = 1e-3  # velocity within 0.1% RMS of the positions' gradient: derived from them
@@ -34,46 +39,99 @@ def _smooth_rate(pr: Prepared, width: float = 0.2) -> tuple[np.ndarray, np.ndarr
     return 0.5 * (pr.t[1:] + pr.t[:-1]), rate
 
 
-def _match_errors(pr: Prepared, k: float, s: float, lag: float):
+def _truth_velocity(pr: Prepared, tq: np.ndarray, heading: float = 0.0):
+    """Body velocity (vx, vy) [m/s] and yaw rate [rad/s] of the ground truth at ``tq``, in the
+    frame turned by ``-heading`` from the capture body's (the robot's, for its heading offset)."""
+    h = 0.1
+    a = [np.interp(tq + d, pr.tg, v) for d in (-h, h) for v in (pr.gx, pr.gy, pr.gyaw)]
+    vxw, vyw, w = (a[3] - a[0]) / (2 * h), (a[4] - a[1]) / (2 * h), (a[5] - a[2]) / (2 * h)
+    yaw = np.interp(tq, pr.tg, pr.gyaw) - heading
+    return np.cos(yaw) * vxw + np.sin(yaw) * vyw, -np.sin(yaw) * vxw + np.cos(yaw) * vyw, w
+
+
+def heading_estimate(pr: Prepared, k: float, lag: float) -> float | None:
+    """The capture body's heading minus the robot's [rad], from the direction of travel: the
+    angle between the body velocity the wheels give (nominal (2.16)-(2.17)) and the captured
+    one (a reversed wheel misleads it: :func:`wheel_check` keeps it only where it lets the
+    wheels match better)."""
+    tm, meas = _smooth_rate(pr)
+    tq = tm + lag
+    ok = (tq > pr.tg[0] + 0.2) & (tq < pr.tg[-1] - 0.2)
+    if ok.sum() < 20:
+        return None
+    vx, vy, _ = _truth_velocity(pr, tq[ok])
+    m = meas[ok]
+    wx = k / 4 * m.sum(1)
+    wy = k / 4 * (-m[:, 0] + m[:, 1] + m[:, 2] - m[:, 3])
+    c = np.sum((wx + 1j * wy) * np.conj(vx + 1j * vy))
+    if abs(c) < 1e-12:
+        return None
+    return float(np.angle(c))
+
+
+def _match_errors(pr: Prepared, k: float, s: float, lag: float, heading: float):
     tm, meas = _smooth_rate(pr)
     tq = tm + lag
     ok = (tq > pr.tg[0] + 0.2) & (tq < pr.tg[-1] - 0.2)
     if ok.sum() < 20:
         return None
     tq, meas = tq[ok], meas[ok]
-    h = 0.1
-    a = [np.interp(tq + d, pr.tg, v) for d in (-h, h) for v in (pr.gx, pr.gy, pr.gyaw)]
-    vxw, vyw, w = (a[3] - a[0]) / (2 * h), (a[4] - a[1]) / (2 * h), (a[5] - a[2]) / (2 * h)
-    yaw = np.interp(tq, pr.tg, pr.gyaw)
-    vx, vy = np.cos(yaw) * vxw + np.sin(yaw) * vyw, -np.sin(yaw) * vxw + np.cos(yaw) * vyw
+    vx, vy, w = _truth_velocity(pr, tq, heading)
     exp = np.stack([vx - vy - s * w, vx + vy + s * w, vx + vy - s * w, vx - vy + s * w], 1) / k
     errs = []
     for i in range(4):
         norm = np.sqrt(np.mean(meas[:, i] ** 2)) + 1e-12
         errs.append({(j, sg): np.sqrt(np.mean((meas[:, i] - sg * exp[:, j]) ** 2)) / norm
                      for j in range(4) for sg in (1, -1)})
-    return errs
+    # how far apart the candidates' expected rates are (relative to each wheel's own rate):
+    # with little sideways motion a front wheel's is its rear neighbour's
+    apart = [{(j, sg): {(jj, ss): np.sqrt(np.mean((sg * exp[:, j] - ss * exp[:, jj]) ** 2))
+                        / (np.sqrt(np.mean(meas[:, i] ** 2)) + 1e-12)
+                        for jj in range(4) for ss in (1, -1)} for j in range(4) for sg in (1, -1)}
+             for i in range(4)]
+    return errs, apart
 
 
-def wheel_check(pr: Prepared, k: float, s: float) -> list[str]:
-    """One line per wheel that looks swapped or reversed (empty when all match).
+def wheel_check(pr: Prepared, k: float, s: float,
+                headings: tuple[float, ...] = (0.0,)) -> tuple[list[str], float]:
+    """One line per wheel that looks swapped or reversed (empty when all match), and the
+    heading offset [rad] of the capture body the comparison took out.
 
-    Compared at the coarse time offset and at none, whichever lets the wheels be matched
-    best (a swapped wheel also misleads the coarse offset, which matches yaw rates).
+    Compared at the coarse time offset and at none, and with each of ``headings`` taken out
+    of the capture body's heading, whichever lets the wheels be matched best (a swapped wheel
+    also misleads the coarse offset, which matches yaw rates; a reversed one the heading
+    estimate). Where the motion cannot tell two explanations apart (front from rear with
+    little sideways motion), both are named.
     """
-    cands = [e for e in (_match_errors(pr, k, s, lag) for lag in {pr.lag0, 0.0}) if e is not None]
+    cands = [(e, h) for h in headings for e in (_match_errors(pr, k, s, lag, h)
+                                                 for lag in {pr.lag0, 0.0}) if e is not None]
     if not cands:
-        return []
-    errs = min(cands, key=lambda e: sum(min(d.values()) for d in e))
+        return [], 0.0
+    # best: where the wheels match their own expected rates best (a body turned 90 deg matches
+    # other wheels well too, but not its own)
+    (errs, apart), heading = min(cands, key=lambda c: sum(d[(i, 1)] for i, d in enumerate(c[0][0])))
     out = []
     for i, err in enumerate(errs):
         best = min(err, key=err.get)
-        if best != (i, 1) and err[best] < MATCH_BETTER * err[(i, 1)] and err[(i, 1)] > MATCH_BAD:
-            j, sg = best
-            what = "reversed" if j == i else (f"to be {WHEELS[j]}" + (", reversed" if sg < 0 else ""))
-            out.append(f"{pr.name}: wheel {WHEELS[i]} looks {what} (relative error {err[(i, 1)]:.2f} "
-                       f"as {WHEELS[i]}, {err[best]:.2f} as {'-' if sg < 0 else ''}{WHEELS[j]})")
-    return out
+        if best == (i, 1) or not (err[best] < MATCH_BETTER * err[(i, 1)] and err[(i, 1)] > MATCH_BAD):
+            continue
+        same = sorted((c for c, d in apart[i][best].items() if d < TIE), key=err.get)
+        if (i, 1) in same:
+            continue  # the motion cannot tell its own from the better match: not flagged
+        names = [WHEELS[j] + (", reversed" if sg < 0 else "") for j, sg in same if j != i]
+        why = (" (front and rear wheels cannot be told apart with this little sideways motion)"
+               if len({j for j, _ in same}) > 1 else "")
+        if (i, -1) in same:
+            what = "reversed" + (f" (or to be {' or '.join(names)}: front and rear wheels cannot "
+                                 "be told apart with this little sideways motion)" if names else "")
+            why = ""
+        else:
+            what = "to be " + " or ".join(names)
+        j, sg = best
+        out.append(f"{pr.name}: wheel {WHEELS[i]} looks {what}{why} (relative error "
+                   f"{err[(i, 1)]:.2f} as {WHEELS[i]}, {err[best]:.2f} as {'-' if sg < 0 else ''}"
+                   f"{WHEELS[j]})")
+    return out, heading
 
 
 def _blocks(n: int) -> np.ndarray:

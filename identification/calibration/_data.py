@@ -130,6 +130,23 @@ def _check_motion(name, dph, g):
                         "calibration needs all four wheels")
 
 
+def _valid(t, tg, lag0: float, max_gap: float) -> np.ndarray:
+    """Wheel instants with ground truth (by the time offset ``lag0``) and no gap near them."""
+    gaps = np.flatnonzero(np.diff(tg) > max_gap)
+    tq = t + lag0
+    valid = (tq >= tg[0]) & (tq <= tg[-1])
+    for j in gaps:
+        valid &= ~((tq > tg[j]) & (tq < tg[j + 1]))
+    return valid
+
+
+def shift_lag(pr: Prepared, shift: float, max_gap: float) -> None:
+    """Move a log's coarse time offset by ``shift`` [s] (the fine fit found it elsewhere), so
+    the windows' capture samples are cut around the new one."""
+    pr.lag0 += shift
+    pr.valid = _valid(pr.t, pr.tg, pr.lag0, max_gap)
+
+
 def prepare(log, nominal, max_gap: float) -> Prepared:
     """Check one log and put its data in the form the fit needs (see the module docstring)."""
     name = log.source or "log"
@@ -155,10 +172,7 @@ def prepare(log, nominal, max_gap: float) -> Prepared:
     _truth.check_speeds(name, t, dph, float(log.dt), g, nominal[0], nominal[1])
     lag0 = _truth.coarse_lag(name, t, dph, float(log.dt), g, nominal[0], nominal[1], notes)
     gaps = np.flatnonzero(np.diff(g[:, 0]) > max_gap)
-    tq = t + lag0
-    valid = (tq >= g[0, 0]) & (tq <= g[-1, 0])
-    for j in gaps:
-        valid &= ~((tq > g[j, 0]) & (tq < g[j + 1, 0]))
+    valid = _valid(t, g[:, 0], lag0, max_gap)
     if len(gaps):
         longest = float(np.max(np.diff(g[:, 0])))
         notes.append(f"ground truth has {len(gaps)} gap(s) longer than {max_gap:g} s (longest "

@@ -26,7 +26,7 @@ import numpy as np
 
 from mecanum_jax import DataError, OptionError
 
-from . import _checks, _data, _solve
+from . import _checks, _data, _solve, _truth
 from ._model import LOG_PARAMS, SCALE, Window, names
 
 IDENTIFIED_STD = 0.2  # std below 1/5 of the starting uncertainty (SCALE): identified
@@ -37,6 +37,8 @@ REJECT = 8.0  # residuals beyond this many noise levels get no weight (capture o
 SIGMA0 = (1e-3, math.radians(0.2))  # first-pass noise guess: position [m], heading [rad]
 MIN_TURN = math.radians(30.0)  # a heading range below this: s and the lever arm are weak
 MIN_SIDEWAYS = 0.1  # sideways RMS speed below 10% of the forward: the lateral scale is weak
+HEADING_START = math.radians(10.0)  # a capture body turned further: the fit starts there
+REWINDOW = 2  # times the windows are cut again around a fine time offset far from the coarse
 
 
 def nominal_of(logs, nominal) -> tuple[float, float]:
@@ -76,8 +78,9 @@ def _huber(r3: np.ndarray, valid: np.ndarray) -> np.ndarray:
     return w * valid[..., None]
 
 
-def excitation(preps) -> dict[str, float]:
-    """What the logs' motion offers: largest heading range [rad], path [m], RMS body speeds [m/s]."""
+def excitation(preps, heading: float = 0.0) -> dict[str, float]:
+    """What the logs' motion offers: largest heading range [rad], path [m], RMS body speeds [m/s]
+    (in the robot's frame: the capture body's turned by ``-heading`` [rad])."""
     turn = path = 0.0
     vx2 = vy2 = n = 0.0
     for pr in preps:  # on a 0.1 s grid (capture noise would dominate sample-to-sample steps)
@@ -88,7 +91,7 @@ def excitation(preps) -> dict[str, float]:
         turn = max(turn, float(np.ptp(gyaw)))
         dx, dy = np.diff(gx), np.diff(gy)
         path += float(np.sum(np.hypot(dx, dy)))
-        ym = 0.5 * (gyaw[1:] + gyaw[:-1])
+        ym = 0.5 * (gyaw[1:] + gyaw[:-1]) - heading
         bx = (np.cos(ym) * dx + np.sin(ym) * dy) / 0.1
         by = (-np.sin(ym) * dx + np.cos(ym) * dy) / 0.1
         # no capture sample within a step: a gap, not motion
@@ -163,47 +166,48 @@ def calibrate(
         raise OptionError("max_iter", max_iter, "must be an integer >= 1")
     k_nom, s_nom = nominal_of(logs, nominal)
     preps = [_data.prepare(lg, (k_nom, s_nom), max_gap) for lg in logs]
-    flags = [m for pr in preps for m in _checks.wheel_check(pr, k_nom, s_nom)]
+    flags, headings = [], []
+    for pr in preps:  # the heading estimate where it is far from 0 and matches the wheels better
+        h = _checks.heading_estimate(pr, k_nom, pr.lag0)
+        f, h = _checks.wheel_check(pr, k_nom, s_nom, (0.0,) if h is None or abs(h) < HEADING_START
+                                   else (0.0, h))
+        flags += f
+        headings.append(h)
+    heading0 = float(np.median(headings))
     if flags and check_wheels:
-        raise DataError(flags[0] + ": fix the joint order or signs when reading (joints=..., "
-                        "position_sign=...), or pass check_wheels=False")
-    dph, t, valid, gt, pad, items = _data.windows(preps, window)
+        raise DataError("; ".join(flags) + ": fix the joint order or signs when reading "
+                        "(--joints, --position-sign and --velocity-sign; joints=..., "
+                        "position_sign=...)")
+    for pr in preps:
+        _truth.check_turn_rate(pr.name, pr.t, pr.dph, float(np.median(np.diff(pr.t))),
+                               np.stack([pr.tg, pr.gx, pr.gy, pr.gyaw], 1), k_nom, s_nom, pr.lag0)
+    notes = []
+    if heading0:
+        notes.append(f"the capture body's heading is {math.degrees(heading0):.0f} deg from the "
+                     "robot's (by the direction of travel): the fit starts from there")
     pnames = names(per_wheel)
     P = len(pnames)
-    z0 = np.zeros(P)
-    lag0 = np.array([preps[li].lag0 for li, _, _ in items])
-    z0[pnames.index("time_offset")] = float(np.median(lag0)) / SCALE["time_offset"]
     nom = jnp.asarray([k_nom, s_nom])
-    win = Window(jnp.asarray(dph), jnp.asarray(t), jnp.asarray(np.repeat(valid[..., None], 3, -1)),
-                 jnp.asarray(gt))  # valid: (W, G) capture samples inside each window
-    weak = np.eye(P) / _solve._lm.PRIOR_LOG_STD**2
-    prior = _solve.Prior(jnp.asarray(weak), jnp.asarray(pad), jnp.zeros(P))
-    sigma = jnp.asarray(SIGMA0)
-    z = jnp.asarray(z0)
-    X = _solve.start_states(z, win, nom)
-    locked = np.zeros(P, bool)
-    mask = valid > 0
-    plain, ones = win, jnp.ones(2)  # unweighted residuals [m, rad], for noise level and weights
-    for it in range(3):
-        z, X, _, _ = _solve.solve(z, X, win, nom, sigma, prior, max_iter=max_iter)
-        r3 = np.asarray(_solve.residuals(z, X, plain, nom, ones)).reshape(len(pad), -1, 3)
-        if it == 0:
-            _, J, _ = _linearized(z, X, win, nom, sigma, per_wheel)
-            Jt = _solve.profiled(J, P)
-            info = np.einsum("wnp,wnq->pq", Jt[pad == 0], Jt[pad == 0])
-            r = r3 / np.asarray(sigma)[[0, 0, 1]]
-            s2 = float(np.sum(r**2) / max(np.count_nonzero(r) - P, 1))
-            prec, weak_dir, V = _solve.lock(info / s2, LOCK_STD, 1e-3)
-            locked = np.any(np.abs(V[:, weak_dir]) > 0.3, axis=1) if weak_dir.any() else locked
-            prior = prior._replace(prior_prec=jnp.asarray(prec))
-        sig = _robust_sigma(r3, mask)
-        sigma = jnp.asarray(np.maximum(sig, [1e-6, 1e-6]))
-        win = win._replace(weight=jnp.asarray(_huber(r3 / np.asarray(sigma)[[0, 0, 1]], mask)))
-    z, X, cost, iters = _solve.solve(z, X, win, nom, sigma, prior, max_iter=max_iter)
+    i_off = pnames.index("time_offset")
+    for attempt in range(REWINDOW + 1):
+        fit = _passes(preps, window, pnames, nom, heading0, max_iter, per_wheel)
+        lag0 = float(np.median([preps[li].lag0 for li, _, _ in fit["items"]]))
+        shift = float(fit["z"][i_off]) * SCALE["time_offset"] - lag0
+        if abs(shift) < _data.EDGE / 2 or attempt == REWINDOW:
+            break
+        for pr in preps:  # the fine offset left the samples cut for the coarse one: cut again
+            _data.shift_lag(pr, shift, max_gap)
+    bounded = {}
+    if abs(shift) >= _data.EDGE / 2:
+        bounded["time_offset"] = (f"the fit stops {1e3 * shift:+.0f} ms from where the capture "
+                                  "samples were cut (the edge of what it can reach)")
+    z, X, win, sigma, prior, locked, items, pad = (fit[n] for n in (
+        "z", "X", "win", "sigma", "prior", "locked", "items", "pad"))
     r, J, J_all = _linearized(z, X, win, nom, sigma, per_wheel)
     Jt = _solve.profiled(J, P)
     blocks = _solve.block_of(items, len(pad))
     cov, cov_naive, info, s2, B = _solve.jackknife(r, Jt, blocks, np.asarray(prior.prior_prec))
+    weak = np.eye(P) / _solve._lm.PRIOR_LOG_STD**2
     std_free = np.sqrt(np.maximum(np.diag(np.linalg.pinv(info + weak, hermitian=True)), 0))
     wheel_std = None
     if not per_wheel:  # would the log support a radius per wheel? (all parameters free)
@@ -213,15 +217,76 @@ def calibrate(
                                  hermitian=True)
         wheel_std = np.sqrt(np.maximum(np.diag(cov_all)[P:], 0))
     vel = _checks.velocity_field(preps)
-    exc = excitation(preps)
+    exc = excitation(preps, heading0)  # robot frame by the coarse heading offset
     return build_result(
         logs=logs, preps=preps, names=pnames, z=np.asarray(z), cov=cov, cov_naive=cov_naive,
         std_free=std_free, locked=locked, n_blocks=B, s2=s2, sigma=np.asarray(sigma),
         nominal=(k_nom, s_nom), velocity=vel, excitation=exc, reasons=reasons(exc),
-        wheel_flags=flags, iterations=int(iters), window=window, n_windows=len(items),
+        wheel_flags=flags, iterations=int(fit["iters"]), window=window, n_windows=len(items),
         encoder=(counts_per_rev, gear_ratio), identified_std=IDENTIFIED_STD,
-        log_params=LOG_PARAMS, max_gap=max_gap, wheel_std=wheel_std,
+        log_params=LOG_PARAMS, max_gap=max_gap, wheel_std=wheel_std, bounded=bounded,
+        fit_notes=notes, z_start=fit["z0"],
     )
+
+
+def _lock(z, X, win, nom, sigma, per_wheel, pad, P, s2):
+    """Which directions of z the data leave wider than ``LOCK_STD`` at (z, X): the prior
+    precision that holds them, and the parameters they involve."""
+    _, J, _ = _linearized(z, X, win, nom, sigma, per_wheel)
+    Jt = _solve.profiled(J, P)
+    info = np.einsum("wnp,wnq->pq", Jt[pad == 0], Jt[pad == 0])
+    prec, weak_dir, V = _solve.lock(info / s2, LOCK_STD, 1e-3)
+    locked = np.any(np.abs(V[:, weak_dir]) > 0.3, axis=1) if weak_dir.any() else np.zeros(P, bool)
+    return prec, locked, int(weak_dir.sum())
+
+
+def _passes(preps, window, pnames, nom, heading0, max_iter, per_wheel):
+    """Window the logs and run the passes of the module docstring. Returns a dict of the
+    solution (z, X), the weighted windows, noise levels, prior, locked parameters, windows."""
+    P = len(pnames)
+    dph, t, valid, gt, pad, items = _data.windows(preps, window)
+    z0 = np.zeros(P)
+    lag0 = np.array([preps[li].lag0 for li, _, _ in items])
+    z0[pnames.index("time_offset")] = float(np.median(lag0)) / SCALE["time_offset"]
+    z0[pnames.index("heading_offset")] = heading0 / SCALE["heading_offset"]
+    win = Window(jnp.asarray(dph), jnp.asarray(t), jnp.asarray(np.repeat(valid[..., None], 3, -1)),
+                 jnp.asarray(gt))  # valid: (W, G) capture samples inside each window
+    weak = np.eye(P) / _solve._lm.PRIOR_LOG_STD**2
+    prior = _solve.Prior(jnp.asarray(weak), jnp.asarray(pad), jnp.asarray(z0))
+    sigma = jnp.asarray(SIGMA0)
+    z = jnp.asarray(z0)
+    X = _solve.start_states(z, win, nom)
+    mask = valid > 0
+    plain, ones = win, jnp.ones(2)  # unweighted residuals [m, rad], for noise level and weights
+    decided = None
+    passes = [0, 1, 2]
+    while passes:
+        it = passes.pop(0)
+        z, X, _, _ = _solve.solve(z, X, win, nom, sigma, prior, max_iter=max_iter)
+        r3 = np.asarray(_solve.residuals(z, X, plain, nom, ones)).reshape(len(pad), -1, 3)
+        if it == 0:
+            r = r3 / np.asarray(sigma)[[0, 0, 1]]
+            s2 = float(np.sum(r**2) / max(np.count_nonzero(r) - P, 1))
+            prec, locked, n_weak = _lock(z, X, win, nom, sigma, per_wheel, pad, P, s2)
+            prior = prior._replace(prior_prec=jnp.asarray(prec))
+            decided = (tuple(locked), n_weak)
+        sig = _robust_sigma(r3, mask)
+        sigma = jnp.asarray(np.maximum(sig, [1e-6, 1e-6]))
+        win = win._replace(weight=jnp.asarray(_huber(r3 / np.asarray(sigma)[[0, 0, 1]], mask)))
+        if it == 2 and decided is not None:
+            # identifiability decided again on the robust weights: a few capture outliers can
+            # hide in the first, unweighted pass what the log determines
+            r = np.asarray(_solve.residuals(z, X, win, nom, sigma))
+            s2 = float(np.sum(r**2) / max(np.count_nonzero(r) - P, 1))
+            prec2, locked2, n_weak2 = _lock(z, X, win, nom, sigma, per_wheel, pad, P, s2)
+            if (tuple(locked2), n_weak2) != decided:
+                prior = prior._replace(prior_prec=jnp.asarray(prec2))
+                locked = locked2
+                passes = [1, 2]
+            decided = None
+    z, X, cost, iters = _solve.solve(z, X, win, nom, sigma, prior, max_iter=max_iter)
+    return {"z": np.asarray(z), "X": X, "win": win, "sigma": sigma, "prior": prior,
+            "locked": locked, "items": items, "pad": pad, "iters": iters, "z0": z0}
 
 
 def _linearized(z, X, win, nom, sigma, per_wheel: bool):

@@ -5,6 +5,8 @@ JSON layout (that of ``identify``'s, ``kind: "calibration"``; read back by
 
     {"kind": "calibration",
      "geometry": {"R": k - r_nom, "r": r_nom, "sx": s - sy_nom, "sy": sy_nom},   # R+r = k, sx+sy = s
+                                              # (k, s: their nominal values where not identified)
+     "geometry_identified": {"R": bool, "r": bool, "sx": bool, "sy": bool},
      "units": {name: unit},
      "params": {name: {"value", "std", "ci95", "identified", "nominal"[, "truth"]}},
      "covariance": {"names", "matrix"},       # identified parameters, physical units
@@ -35,6 +37,7 @@ LABEL = {"k": "k = R + r", "k1": "k1 (FL)", "k2": "k2 (FR)", "k3": "k3 (RL)", "k
          "heading offset", "lever_x": "lever arm x", "lever_y": "lever arm y", "time_offset":
          "time offset", "velocity_scale": "velocity scale", "velocity_lag": "velocity lag",
          "wheel_e2": "radius mode e2", "wheel_e3": "radius mode e3", "wheel_e4": "radius mode e4"}
+HELD = 0.05  # moved less than 5% of its starting uncertainty (scaled): held where it started
 SHOW = {"heading_offset": (math.degrees(1.0), "deg"), "lever_x": (1e3, "mm"),
         "lever_y": (1e3, "mm"), "time_offset": (1e3, "ms"), "velocity_lag": (1e3, "ms")}
 
@@ -46,7 +49,10 @@ class CalibrationResult:
     Attributes:
         params: name -> :class:`~identification.Estimate` (physical units, ``UNITS``).
         nominal: name -> the nominal value each parameter started from.
-        geometry: R, r, sx, sy [m] with R + r = k and sx + sy = s (for ``--geometry``).
+        geometry: R, r, sx, sy [m] with R + r = k and sx + sy = s (for ``--geometry``); where
+            k or s is not identified, its nominal value (the fitted one is in ``params``).
+        geometry_identified: R, r, sx, sy -> whether the calibration identified the value
+            behind it (k for R and r, s for sx and sy).
         covariance_names, covariance: covariance of the identified parameters (physical).
         verdict: one-line verdicts (what is identified, what is not and why).
         notes: what was dropped or repaired while reading the data, and the encoder's
@@ -68,6 +74,7 @@ class CalibrationResult:
     metrics: dict[str, Any]
     logs: list[str]
     validation: list[dict] = dataclasses.field(default_factory=list)
+    geometry_identified: dict[str, bool] = dataclasses.field(default_factory=dict)
     plot_data: dict = dataclasses.field(default_factory=dict, repr=False)
     _fit: dict = dataclasses.field(default_factory=dict, repr=False)
 
@@ -135,7 +142,8 @@ class CalibrationResult:
         params = {n: {"value": e.value, "std": e.std, "ci95": e.ci95, "identified": e.identified,
                       "nominal": self.nominal.get(n), **({"truth": e.truth} if e.truth is not None else {})}
                   for n, e in self.params.items()}
-        d = {"kind": "calibration", "geometry": self.geometry, "units": units, "params": params,
+        d = {"kind": "calibration", "geometry": self.geometry,
+             "geometry_identified": self.geometry_identified, "units": units, "params": params,
              "covariance": {"names": self.covariance_names, "matrix": self.covariance},
              "calibration": {"logs": self.logs, "verdict": self.verdict, "notes": self.notes,
                              "metrics": self.metrics},
@@ -165,7 +173,7 @@ def _physical(name, zi, nominal):
 def build_result(*, logs, preps, names, z, cov, cov_naive, std_free, locked, n_blocks, s2, sigma,
                  nominal, velocity, excitation, reasons, wheel_flags, iterations, window,
                  n_windows, encoder, identified_std, log_params, max_gap=0.1,
-                 wheel_std=None) -> CalibrationResult:
+                 wheel_std=None, bounded=None, fit_notes=(), z_start=None) -> CalibrationResult:
     """Assemble the result from the fit's numbers (``_fit.calibrate``)."""
     truth = getattr(logs[0], "truth", None) or {}
     q = t_quantile(0.975, max(n_blocks - 1, 1))
@@ -173,9 +181,11 @@ def build_result(*, logs, preps, names, z, cov, cov_naive, std_free, locked, n_b
     nominal_vals = {"k": nominal[0], "s": nominal[1], "lateral": 1.0, "heading_offset": 0.0,
                     "lever_x": 0.0, "lever_y": 0.0, "time_offset": 0.0}
     std_z = np.sqrt(np.maximum(np.diag(cov), 0))
+    bounded = bounded or {}
+    z_start = np.zeros(len(names)) if z_start is None else np.asarray(z_start)
     for i, n in enumerate(names):
         v = _physical(n, float(z[i]), nominal)
-        ident = bool(std_z[i] < identified_std and not locked[i])
+        ident = bool(std_z[i] < identified_std and not locked[i] and n not in bounded)
         sc = SCALE[n]
         if n in log_params:
             std = abs(v) * sc * std_z[i]
@@ -184,17 +194,30 @@ def build_result(*, logs, preps, names, z, cov, cov_naive, std_free, locked, n_b
             std = sc * std_z[i]
             ci = [v - q * std, v + q * std]
         tv = truth.get(n) if isinstance(truth.get(n), int | float) else None
+        f, unit = SHOW.get(n, (1, UNITS[n]))
         if ident:
             params[n] = Estimate(v, float(std), ci, True, tv)
-            rel = f"+-{100 * std / abs(v):.2g}%" if n in log_params else \
-                f"+-{std * SHOW.get(n, (1, ''))[0]:.2g} {SHOW.get(n, (1, UNITS[n]))[1]}"
+            rel = f"+-{100 * std / abs(v):.2g}%" if n in log_params else f"+-{std * f:.2g} {unit}"
             verdict_yes.append(f"{n} ({rel})")
         else:
-            wide = sc * std_free[i]
             params[n] = Estimate(v, None, None, False, tv)
-            why = reasons.get(n) or (f"the log determines it only to +-{wide * SHOW.get(n, (1, ''))[0]:.2g} "
-                                     f"{SHOW.get(n, (1, UNITS[n]))[1]} (std)")
-            verdict_no.append(f"{n}: {why}" + ("; held at its nominal value" if locked[i] else ""))
+            if n in bounded:
+                why = bounded[n]
+            elif reasons.get(n):
+                why = reasons[n]
+            elif locked[i]:
+                why = ("the log determines it only together with other parameters (a combination "
+                       f"of them it leaves wider than +-{identified_std:g} of their starting "
+                       "uncertainty)")
+            else:  # the jackknife's std, the one that decided (at least the threshold)
+                why = (f"the log determines it only to +-{sc * std_z[i] * f:.2g} {unit} (std; "
+                       f"identified needs +-{sc * identified_std * f:.2g} {unit})")
+            if locked[i]:
+                start = "nominal" if abs(z_start[i]) < 1e-12 else "starting (coarse)"
+                why += (f"; held at its {start} value" if abs(z[i] - z_start[i]) < HELD
+                        else f"; fitted {v * f:.4g} {unit}, moved off its {start} value with the "
+                             "parameters it is tied to")
+            verdict_no.append(f"{n}: {why}")
     ver = ["identified: " + (", ".join(verdict_yes) or "nothing")]
     ver += [f"not identified: {v}" for v in verdict_no]
     E = np.array([[-1.0, 1.0, 1.0, -1.0], [-1.0, 1.0, -1.0, 1.0], [1.0, 1.0, -1.0, -1.0]])
@@ -218,13 +241,13 @@ def build_result(*, logs, preps, names, z, cov, cov_naive, std_free, locked, n_b
         ver.append(f"per-wheel radii: {'supported' if ok else 'not supported'} (the log would give "
                    f"each wheel's radius relative to k to about +-{100 * rel:.2g}%)"
                    + (": fit them with per_wheel=True (--per-wheel)" if ok else "; one common k"))
-    notes = [n for pr in preps for n in pr.notes]
+    notes = [n for pr in preps for n in pr.notes] + list(fit_notes)
     vel_names = []
     if velocity is not None:
         qv = t_quantile(0.975, max(velocity["dof"], 1))
         for n in ("velocity_scale", "velocity_lag"):
             v, sd = velocity[n]
-            ok = bool(np.isfinite(sd) and sd < (0.02 if n == "velocity_scale" else 0.01))
+            ok = bool(np.isfinite(sd) and sd < (0.02 * abs(v) if n == "velocity_scale" else 0.01))
             params[n] = Estimate(v, sd if ok else None, [v - qv * sd, v + qv * sd] if ok else None, ok,
                                  truth.get(n) if n == "velocity_lag" else None)
             vel_names.append(n)
@@ -240,7 +263,7 @@ def build_result(*, logs, preps, names, z, cov, cov_naive, std_free, locked, n_b
             notes.append(f"encoder: a motor-speed velocity field determines k/T, the two together "
                          f"N = {N_nom / a:.4g} +- {N_nom * sd / a**2:.2g} counts per motor turn "
                          f"(nominal {N_nom:g})")
-    warnings = list(wheel_flags)
+    warnings = list(wheel_flags) + [f"{n} not identified: {why}" for n, why in bounded.items()]
     if "k" in params and params["k"].identified and abs(params["k"].value / nominal[0] - 1) > 0.3:
         warnings.append("k is more than 30% from nominal: check the position unit (counts per "
                         "revolution, gear ratio, encoder side)")
@@ -254,7 +277,16 @@ def build_result(*, logs, preps, names, z, cov, cov_naive, std_free, locked, n_b
     g0 = getattr(logs[0], "geometry", None) or {}
     if all(n in g0 for n in ("r", "sy")):
         r_nom, sy_nom = float(g0["r"]), float(g0["sy"])
-    geometry = {"R": params["k"].value - r_nom, "r": r_nom, "sx": params["s"].value - sy_nom, "sy": sy_nom}
+    k_used = params["k"].value if params["k"].identified else nominal[0]
+    s_used = params["s"].value if params["s"].identified else nominal[1]
+    geometry = {"R": k_used - r_nom, "r": r_nom, "sx": s_used - sy_nom, "sy": sy_nom}
+    geometry_identified = {"R": params["k"].identified, "r": params["k"].identified,
+                           "sx": params["s"].identified, "sy": params["s"].identified}
+    for n, (sym, nom_v) in (("k", ("R + r", nominal[0])), ("s", ("sx + sy", nominal[1]))):
+        if not params[n].identified:
+            ver.append(f"geometry: {n} not identified: the geometry written keeps the nominal "
+                       f"{sym} = {nom_v:.5g} m (the fitted {params[n].value:.5g} m is not "
+                       "determined)")
     metrics = {"windows": n_windows, "window_s": window, "blocks": n_blocks, "iterations": iterations,
                "sigma_position_m": float(sigma[0]), "sigma_heading_rad": float(sigma[1]),
                "residual_variance": s2, "turn_deg": math.degrees(excitation["turn"]),
@@ -267,5 +299,6 @@ def build_result(*, logs, preps, names, z, cov, cov_naive, std_free, locked, n_b
         nominal_out.update(velocity_scale=1.0, velocity_lag=0.0)
     return CalibrationResult(params, nominal_out, geometry, [names[i] for i in ids], covp, ver, notes,
                              warnings, metrics, [pr.name for pr in preps],
+                             geometry_identified=geometry_identified,
                              _fit={"z": z, "names": list(names), "nominal": nominal, "max_gap": max_gap,
                                    "preps": preps})

@@ -35,6 +35,7 @@ GRID = 0.1  # s: speeds are compared on this grid (capture noise would dominate 
 MAX_SPEED = 10.0  # m/s: no ground robot of this kind is faster
 SPEED_RATIO = 3.0  # captured / wheel speed outside [1/3, 3]: one of them is not what it says
 STILL_RATIO = 0.05  # captured speed below 5% of the wheels': the body stands still
+STILL_EXTENT = 0.05  # ... or below a third and all within 5% of the path the wheels give
 TURN_MIN = 0.1  # rad/s: the wheels turn the robot at least this fast (RMS) for a turn check
 MIN_OVERLAP = 0.5  # the lag search keeps half of the shorter span overlapping
 MIN_CORR = 0.2  # a correlation peak below this says nothing about the time offset
@@ -108,9 +109,12 @@ def check_speeds(name: str, t, dph, dt: float, g, k: float, s: float) -> None:
             if abs(math.log10(ratio / f)) < 0.3:
                 raise DataError(f"{what}: its positions look to be in {unit} (read with "
                                 f"--gt-unit {unit}, pose_unit='{unit}')")
-    if ratio < STILL_RATIO:
-        raise DataError(f"{what}: the tracked body stands still while the wheels turn (a robot "
-                        "on a stand, or the wrong capture body?): nothing to calibrate")
+    extent = float(max(np.ptp(g[:, 1]), np.ptp(g[:, 2])))
+    travel = cw * float(tm[ok][-1] - tm[ok][0])
+    if ratio < STILL_RATIO or (ratio < 1 / SPEED_RATIO and extent < STILL_EXTENT * travel):
+        raise DataError(f"{what}: the tracked body stands still (within {1e3 * extent:.0f} mm) "
+                        f"while the wheels would take the robot {travel:.3g} m (a robot on a stand, "
+                        "or the wrong capture body?): nothing to calibrate")
     if not 1 / SPEED_RATIO < ratio < SPEED_RATIO:
         raise DataError(f"{what} ({ratio:.3g}x): check the ground truth's length unit "
                         "(--gt-unit), the wheel unit (--position-unit, --counts-per-rev, "
