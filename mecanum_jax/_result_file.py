@@ -37,6 +37,10 @@ class ResultFile:
         values: parameter name -> value (every entry with a finite value).
         identified: parameter name -> whether the result called it identified.
         geometry: R, r, sx, sy [m] (those present), or an empty dict.
+        geometry_identified: for a calibration, R, r, sx, sy -> whether the calibration
+            identified the value behind it (k = R + r, s = sx + sy; from the file's
+            ``geometry_identified``, else from its k and s); empty for a fit (its geometry was
+            given, not fitted).
         covariance_names, covariance: the covariance block (may be empty).
         raw: the whole JSON object.
     """
@@ -49,6 +53,17 @@ class ResultFile:
     covariance_names: tuple[str, ...]
     covariance: np.ndarray
     raw: dict[str, Any]
+    geometry_identified: dict[str, bool] = dataclasses.field(default_factory=dict)
+
+    def unidentified_geometry(self) -> str:
+        """One line naming the geometry entries the calibration did not identify ("" if none)."""
+        bad = [k for k in GEOMETRY if k in self.geometry_identified
+               and not self.geometry_identified[k]]
+        if not bad:
+            return ""
+        return (f"{self.path}: geometry {', '.join(bad)} not identified by that calibration "
+                "(the file holds the nominal values there, or, if written before the calibration "
+                "said so, values the log did not determine)")
 
 
 def _finite(x) -> bool:
@@ -98,4 +113,12 @@ def read_result_file(path: str | os.PathLike, option: str = "result file") -> Re
         raise OptionError(option, path, f"covariance matrix of shape {matrix.shape} does not match "
                                         f"its {len(names)} names")
     kind = d.get("kind") or ("calibration" if "calibration" in d else "fit")
-    return ResultFile(path, str(kind), values, identified, geometry, names, matrix, d)
+    gid = d.get("geometry_identified")
+    if isinstance(gid, dict):
+        gid = {k: bool(v) for k, v in gid.items() if k in GEOMETRY}
+    elif kind == "calibration":  # a file from before the key: k and s say
+        gid = {g: identified.get(p, False) for g, p in (("R", "k"), ("r", "k"), ("sx", "s"),
+                                                         ("sy", "s")) if g in geometry}
+    else:
+        gid = {}
+    return ResultFile(path, str(kind), values, identified, geometry, names, matrix, d, gid)

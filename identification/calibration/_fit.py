@@ -244,7 +244,10 @@ def _passes(preps, window, pnames, nom, heading0, max_iter, per_wheel):
     """Window the logs and run the passes of the module docstring. Returns a dict of the
     solution (z, X), the weighted windows, noise levels, prior, locked parameters, windows."""
     P = len(pnames)
-    dph, t, valid, gt, pad, items = _data.windows(preps, window)
+    try:
+        dph, t, valid, gt, pad, items = _data.windows(preps, window)
+    except DataError as e:  # name the logs (the windows' message is about all of them)
+        raise DataError(f"{', '.join(pr.name for pr in preps)}: {e}") from None
     z0 = np.zeros(P)
     lag0 = np.array([preps[li].lag0 for li, _, _ in items])
     z0[pnames.index("time_offset")] = float(np.median(lag0)) / SCALE["time_offset"]

@@ -185,7 +185,9 @@ def build_result(*, logs, preps, names, z, cov, cov_naive, std_free, locked, n_b
     z_start = np.zeros(len(names)) if z_start is None else np.asarray(z_start)
     for i, n in enumerate(names):
         v = _physical(n, float(z[i]), nominal)
-        ident = bool(std_z[i] < identified_std and not locked[i] and n not in bounded)
+        # identified: narrowed five-fold, not held, not at a bound, and the motion can see it
+        ident = bool(std_z[i] < identified_std and not locked[i] and n not in bounded
+                     and n not in reasons)
         sc = SCALE[n]
         if n in log_params:
             std = abs(v) * sc * std_z[i]

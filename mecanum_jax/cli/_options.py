@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import math
 import pathlib
+import sys
 
 from mecanum_jax.internal import GEOMETRY as GEOMETRY  # R, r, sx, sy: the geometry fields of ModelParams
 
@@ -79,9 +80,12 @@ def geometry(text: str) -> dict[str, float]:
             raise argparse.ArgumentTypeError(f"--geometry: expected R=..,r=..,sx=..,sy=.. or a result "
                                              f"file; no file {text!r}")
         try:
-            g = read_result_file(path, "--geometry").geometry
+            res = read_result_file(path, "--geometry")
         except ValueError as e:
             raise argparse.ArgumentTypeError(str(e)) from None
+        g = res.geometry
+        if res.unidentified_geometry():
+            print(f"warning: --geometry {res.unidentified_geometry()}", file=sys.stderr)
         what = f"--geometry {text}"
     else:
         g, what = assignments(text, GEOMETRY, "--geometry"), "--geometry"

@@ -4,7 +4,8 @@ options vs metadata.
 * :func:`rate_check`: the velocity field against the rate of the wheel angles. Over windows of
   ``RATE_WINDOW`` the integral of the velocity is compared with the change of the angle (which
   the quantisation of ticks barely affects); the per-wheel ratio is the median over the windows
-  in which the wheel turns. The lag is the shift of the (rescaled) velocity that best matches
+  in which the wheel turns (by either field: positions read with a wrong ``counts_per_rev``
+  barely turn, and that is what the check is for). The lag is the shift of the (rescaled) velocity that best matches
   the angles' rate (least mean square difference, refined between samples by a parabola). A
   ratio off 1 by more than ``RATIO_TOL`` is a warning naming the factor and what probably
   explains it (rpm, rad/min, degrees, a gear ratio).
@@ -62,9 +63,12 @@ def _ratios(phi, dphi, dt) -> np.ndarray:
     dv = (v[k:] - v[:-k])[::step]
     for i in range(4):
         big = np.percentile(np.abs(dp[:, i]), 95)
-        if not big > 0.05:  # the wheel turns less than 0.05 rad in most windows
+        big_v = np.percentile(np.abs(dv[:, i]), 95)
+        if not max(big, big_v) > 0.05:  # the wheel turns less than 0.05 rad in most windows, by
+            continue  # both fields (by one only: one of them is in the wrong unit, so compare)
+        m = (np.abs(dp[:, i]) > 0.3 * big) & (dp[:, i] != 0)
+        if not m.any():
             continue
-        m = np.abs(dp[:, i]) > 0.3 * big
         out[i] = float(np.median(dv[m, i] / dp[m, i]))
     return out
 
