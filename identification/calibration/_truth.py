@@ -14,9 +14,11 @@ NumPy only, once per log (``_data.prepare`` calls these in this order):
 3. :func:`check_turn_rate`: the same for the turn rate (2.18), after the wheel check;
 4. :func:`coarse_lag`: the time offset between wheel data and ground truth by the
    cross-correlation of the wheel-derived and the captured speed and turn rate over the whole
-   log (lags up to half the shorter of the two spans: as wide as the data allow), refined by
-   the matching cost of both on a grid of half wheel periods. A best lag at the edge of the
-   search, or a correlation too weak to mean anything (a nearly still log), is said, not used.
+   log (lags while a fifth of the shorter of the two spans still overlaps: as wide as the data
+   allow), refined by the matching cost of both on a grid of half wheel periods. A best lag at
+   the edge of the search or one that leaves less than half the log overlapping is refused (the
+   clocks), one whose correlation is too weak to mean anything (a nearly still log) is said
+   and not used.
 """
 
 from __future__ import annotations
@@ -37,7 +39,8 @@ SPEED_RATIO = 3.0  # captured / wheel speed outside [1/3, 3]: one of them is not
 STILL_RATIO = 0.05  # captured speed below 5% of the wheels': the body stands still
 STILL_EXTENT = 0.05  # ... or below a third and all within 5% of the path the wheels give
 TURN_MIN = 0.1  # rad/s: the wheels turn the robot at least this fast (RMS) for a turn check
-MIN_OVERLAP = 0.5  # the lag search keeps half of the shorter span overlapping
+MIN_SEARCH = 0.2  # lags are searched while a fifth of the shorter span still overlaps ...
+MIN_OVERLAP = 0.5  # ... and the best must keep half of it overlapping (else: the clocks)
 MIN_CORR = 0.2  # a correlation peak below this says nothing about the time offset
 REFINE = 0.2  # s: the matching cost is minimised within this of the correlation's peak
 COARSE_LAG = 1.0  # s: the cost's samples stay this far inside the ground truth's span
@@ -168,7 +171,7 @@ def coarse_lag(name: str, t, dph, dt: float, g, k: float, s: float,
     sig_w = [np.interp(grid, tm, v_w), np.interp(grid, tm, w_w)]
     sig_c = [v_c, w_c]
     corr, cnt = 0.0, None
-    max_lag = int((1 - MIN_OVERLAP) * span)
+    max_lag = int((1 - MIN_SEARCH) * span)
     used = 0
     for a, b in zip(sig_w, sig_c, strict=True):
         a = np.where(on_w, a - a[on_w].mean(), 0.0)
@@ -190,11 +193,16 @@ def coarse_lag(name: str, t, dph, dt: float, g, k: float, s: float,
                      f"correlation {corr[j]:.2f}, a nearly still log?): started from 0")
         return 0.0
     edge = max_lag * dt
+    clock = "the clocks differ by more (check --clock and the capture system's clock)"
     if abs(lags[j]) >= max_lag - 1:
         raise DataError(f"{name}: the best time offset between the wheels and the ground truth, "
                         f"{lags[j] * dt:+.2f} s, is at the edge of what the log allows to search "
-                        f"(+-{edge:.1f} s, half its length): the clocks differ by more (check "
-                        "--clock and the capture system's clock)")
+                        f"(+-{edge:.1f} s, where they still overlap by {MIN_SEARCH:.0%} of its "
+                        f"length): {clock}")
+    if cnt[j] < MIN_OVERLAP * span:
+        raise DataError(f"{name}: at the best time offset between the wheels and the ground "
+                        f"truth, {lags[j] * dt:+.2f} s, they overlap for only {cnt[j] * dt:.1f} s "
+                        f"of {span * dt:.1f} s: {clock}")
     return _refine(t, dph, dt, g, k, s, lags[j] * dt)
 
 
