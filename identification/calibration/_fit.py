@@ -9,12 +9,23 @@ truth (``_checks``), then three Levenberg-Marquardt passes (``_solve``):
    then on;
 2. and 3. the noise level of position and heading re-estimated from the residuals (median
    absolute deviation) and Huber weights (``HUBER`` noise levels; zero beyond ``REJECT``), so a
-   capture outlier or a slipping instant cannot pull the fit.
+   capture outlier or a slipping instant cannot pull the fit; after them the held directions
+   are decided again on the robust weights (outliers inflate the first pass's noise level and
+   can hide what the log determines) and, where that changes them, passes 2 and 3 run again.
+
+The fit starts from the coarse time offset (``_truth.coarse_lag``) and, for a capture body
+turned more than ``HEADING_START`` on the robot, from its heading offset by the direction of
+travel (``_checks.heading_estimate``, kept where it lets the wheels match better); the weak
+prior is centred on that start. Where the fine time offset ends more than ``EDGE / 2`` from the
+coarse one the windows' capture samples are cut again around it (``REWINDOW`` times); one still
+at that bound is reported, never identified.
 
 Identifiability, one rule for every parameter: identified when its standard deviation in
 scaled coordinates (the parameter over the uncertainty its owner starts with,
 ``_model.SCALE``) is below ``IDENTIFIED_STD``, i.e. the log narrows what was known by
-a factor 5. The reasons offered for what is not identified come from the log's motion.
+a factor 5, and it is not held, not at a bound, and not one the log's motion cannot see
+(``reasons``: too little rotation for s and the lever arm, too little sideways motion for the
+lateral scale). The reasons offered for what is not identified come from the log's motion.
 """
 
 from __future__ import annotations
@@ -142,7 +153,8 @@ def calibrate(
         window: length of the fit windows [s] (each starts from a free pose).
         per_wheel: fit a rolling radius per wheel (three relative scales besides ``k``).
         max_gap: ground truth with no sample for longer than this [s] has no residuals there.
-        check_wheels: refuse logs whose wheels look swapped or reversed against the truth.
+        check_wheels: refuse logs whose wheels look swapped or reversed against the truth
+            (False: calibrate anyway, for a check that misjudges; the flags are warnings).
         counts_per_rev, gear_ratio: the nominal encoder N and gear T the positions were read
             with, if ticks: the result then says which combinations each field determines.
         max_iter: Levenberg-Marquardt iterations per pass.
@@ -151,8 +163,12 @@ def calibrate(
         A :class:`~identification.CalibrationResult`.
 
     Raises:
-        OptionError: a bad argument. DataError: a log that cannot be calibrated (no ground
-            truth, no motion, a wheel that never moves or looks swapped/reversed, ...).
+        OptionError: a bad argument. DataError: a log that cannot be calibrated, in one line
+            naming the fault and what fixes it: no ground truth, ground truth that makes no
+            sense (``Poses.findings``: up axis, quaternion order; a length unit or a body on a
+            stand by its speed; an orientation that does not turn with the wheels), no motion,
+            clocks further apart than the log allows to search, a wheel that never moves or
+            wheels that look swapped or reversed (every one named).
     """
     from ._result import build_result
 
