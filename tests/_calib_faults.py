@@ -84,8 +84,9 @@ def _qmul(a, b):
                      aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz], 1)
 
 
-def noise(pos=5e-4, yaw=np.radians(0.1)):
-    """Capture noise (a simulator's ground truth is exact): the clean copy of a simulated log."""
+def noise(pos=5e-4, yaw=1.745e-3):
+    """Capture noise, ``pos`` [m] and ``yaw`` [rad] (0.1 deg) standard deviations (a
+    simulator's ground truth is exact): the clean copy of a simulated log."""
     def f(a, rng):
         n = len(a["p"])
         a["p"] = a["p"] + np.c_[rng.normal(0, pos, (n, 2)), np.zeros(n)]

@@ -15,8 +15,20 @@ import pathlib
 
 import numpy as np
 import pytest
-from _calib_faults import (body_turned, copy_with, glitches, late, lost_tracking, millimetres,
-                           noise, on_a_stand, quaternion_wxyz, scaled_quaternion, then, y_up)
+from _calib_faults import (
+    body_turned,
+    copy_with,
+    glitches,
+    late,
+    lost_tracking,
+    millimetres,
+    noise,
+    on_a_stand,
+    quaternion_wxyz,
+    scaled_quaternion,
+    then,
+    y_up,
+)
 
 from mecanum_jax.cli import main
 

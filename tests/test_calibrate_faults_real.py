@@ -14,8 +14,18 @@ import os
 import pathlib
 
 import pytest
-from _calib_faults import (body_turned, copy_with, glitches, late, lost_tracking, millimetres,
-                           on_a_stand, quaternion_wxyz, scaled_quaternion, y_up)
+from _calib_faults import (
+    body_turned,
+    copy_with,
+    glitches,
+    late,
+    lost_tracking,
+    millimetres,
+    on_a_stand,
+    quaternion_wxyz,
+    scaled_quaternion,
+    y_up,
+)
 
 from mecanum_jax.cli import main
 

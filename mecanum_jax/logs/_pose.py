@@ -7,8 +7,8 @@ transform of a ``tf2_msgs/msg/TFMessage`` topic, plus the yaw rate of an optiona
 their own (irregular) times. Samples a capture system held (the same pose again with a new
 stamp) are dropped and counted, NaN poses are dropped with a warning, gaps longer than
 ``max_gap`` are counted in a warning; quaternion order, length unit, up axis, quaternion length
-and lost tracking are handled and checked by :mod:`._pose_checks`. Header stamps are used when the joint states use them and
-they pass the same checks (else the log time, with a warning).
+and lost tracking are handled and checked by :mod:`._pose_checks`. Header stamps are used when
+the joint states use them and they pass the same checks (else the log time, with a warning).
 """
 
 from __future__ import annotations
