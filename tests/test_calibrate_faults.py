@@ -106,16 +106,17 @@ def test_an_offset_beyond_half_the_log_is_refused_at_the_edge(folder, capsys):
     _one_line_refusal(rc, err, "time offset", "--clock")
 
 
-def test_a_time_offset_at_its_bound_is_never_identified(monkeypatch):
+def test_a_time_offset_at_its_bound_is_never_identified(clean, monkeypatch):
     """With no re-windowing and a coarse offset 0.2 s off, the fine fit ends at the edge of the
     capture samples cut for it: not identified, and a warning says so."""
-    from identification import calibrate, calibration_log
+    from identification import calibrate
     from identification.calibration import _fit, _truth
+    from mecanum_jax.logs import read_log
 
     monkeypatch.setattr(_fit, "REWINDOW", 0)
     real = _truth.coarse_lag
-    monkeypatch.setattr(_truth, "coarse_lag", lambda *a: real(*a) - 0.2)
-    r = calibrate(calibration_log(0, duration=30.0))
+    monkeypatch.setattr(_truth, "coarse_lag", lambda *a: (real(*a)[0] - 0.2, ""))
+    r = calibrate(read_log(clean[0], effort="absent", require_pose=True))
     assert not r.params["time_offset"].identified
     assert any("time_offset not identified" in w and "edge" in w for w in r.warnings), r.warnings
 
@@ -172,14 +173,21 @@ def test_capture_glitches_are_dropped_before_the_fit(clean, folder, capsys, burs
     _assert_never_confidently_wrong(d, clean[1])
 
 
-def test_identifiability_is_decided_after_the_robust_passes(clean, folder, capsys):
-    """Outliers too small to be glitches (1 cm, 20 noise levels) on 5% of the samples: the
-    first, unweighted pass sees a noise level they inflate; the robust passes reject them."""
-    path = _fault(folder, "small_outliers", glitches(200, 1, size=0.01))
-    rc, out, err, d = _run(path, capsys=capsys, json_path=folder / "small_outliers.json")
-    assert rc == 0, err
-    assert "capture glitch" not in out  # below the despike floor: the fit's passes handle them
-    _assert_right(d, clean[1], ("k", "s", "heading_offset", "time_offset"))
+def test_identifiability_is_decided_after_the_robust_passes(clean, folder, monkeypatch):
+    """Large glitches left in (despiking off: 40 bursts of 5 samples moved 1 m): the first,
+    unweighted pass sees a noise level they inflate and would hold k and s at their nominal
+    values; the robust passes reject them and decide again."""
+    from identification import calibrate
+    from identification.calibration import _truth
+    from mecanum_jax.logs import read_log
+
+    path = _fault(folder, "glitch_large", glitches(40, 5, size=1.0))
+    monkeypatch.setattr(_truth, "despike", lambda g, name, notes: g)
+    r = calibrate(read_log(path, effort="absent", require_pose=True))
+    c = clean[1]["params"]
+    for n in ("k", "s"):
+        assert r.params[n].identified, r.verdict
+        assert c[n]["ci95"][0] <= r.params[n].value <= c[n]["ci95"][1], (n, r.params[n].value)
 
 
 # -- 4. the wheel check ---------------------------------------------------------------------------
@@ -308,7 +316,7 @@ def test_a_nearly_still_log_starts_the_time_offset_at_zero():
     g = np.stack([tg, rng.normal(0, 5e-4, len(tg)), rng.normal(0, 5e-4, len(tg)),
                   rng.normal(0, 1e-3, len(tg))], 1)
     notes = []
-    assert _truth.coarse_lag("still", t, dph, 0.02, g, 0.07, 0.369, notes) == 0.0
+    assert _truth.coarse_lag("still", t, dph, 0.02, g, 0.07, 0.369, notes) == (0.0, "")
     assert notes and "started from 0" in notes[0], notes
 
 

@@ -51,6 +51,7 @@ class Prepared:
         valid: (T,) ground truth available at each wheel instant. lag0: coarse time offset [s].
         notes: one-line remarks (held samples dropped, rollovers repaired, ...).
         n_held, n_nan: samples dropped.
+        lag_problem: why the coarse time offset cannot be trusted (one line), or "".
     """
 
     name: str
@@ -66,6 +67,7 @@ class Prepared:
     notes: list[str]
     n_held: int
     n_nan: int
+    lag_problem: str = ""
 
 
 def _poses(log):
@@ -170,7 +172,8 @@ def prepare(log, nominal, max_gap: float) -> Prepared:
     dph = _repair_rollovers(np.diff(phi, axis=0), float(log.dt), name, notes)
     _check_motion(name, dph, g)
     _truth.check_speeds(name, t, dph, float(log.dt), g, nominal[0], nominal[1])
-    lag0 = _truth.coarse_lag(name, t, dph, float(log.dt), g, nominal[0], nominal[1], notes)
+    lag0, lag_problem = _truth.coarse_lag(name, t, dph, float(log.dt), g, nominal[0], nominal[1],
+                                          notes)
     gaps = np.flatnonzero(np.diff(g[:, 0]) > max_gap)
     valid = _valid(t, g[:, 0], lag0, max_gap)
     if len(gaps):
@@ -179,7 +182,7 @@ def prepare(log, nominal, max_gap: float) -> Prepared:
                      f"{longest:.2f} s): no residuals there")
     dphi = None if log.dphi is None else np.asarray(log.dphi, float)
     return Prepared(name, t, dph, dphi, g[:, 0], g[:, 1], g[:, 2], g[:, 3], valid, lag0, notes,
-                    n_held, n_nan)
+                    n_held, n_nan, lag_problem)
 
 
 def _bucket(n: int, step: int) -> int:

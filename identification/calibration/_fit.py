@@ -195,6 +195,8 @@ def calibrate(
                         "(--joints, --position-sign and --velocity-sign; joints=..., "
                         "position_sign=...)")
     for pr in preps:
+        if pr.lag_problem:
+            raise DataError(pr.lag_problem)
         _truth.check_turn_rate(pr.name, pr.t, pr.dph, float(np.median(np.diff(pr.t))),
                                np.stack([pr.tg, pr.gx, pr.gy, pr.gyaw], 1), k_nom, s_nom, pr.lag0)
     notes = []

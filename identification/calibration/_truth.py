@@ -6,8 +6,9 @@ NumPy only, once per log (``_data.prepare`` calls these in this order):
    far from their neighbours) are found against a running median (``SPIKE_HALF`` samples each
    side, so bursts of up to that many are caught) and dropped, so they can neither mislead the
    checks nor the first, unweighted pass of the fit;
-2. :func:`check_speeds`: the captured speed must be possible for the wheels' motion. Its RMS
-   over the log against the one the nominal kinematics (2.16)-(2.17) of [HR2017] give says, in
+2. :func:`check_speeds`: the captured speed must be possible for the wheels' motion. Its 75th
+   percentile over the log (robust to glitches and idle spans) against the one the nominal
+   kinematics (2.16)-(2.17) of [HR2017] give says, in
    one line, what is wrong: a length unit (a robot faster than ``MAX_SPEED`` and ~1000 or ~100
    times the wheels: millimetres or centimetres, ``--gt-unit``), a body that stands still while
    the wheels turn (a robot on a stand), or a wheel unit or nominal geometry off;
@@ -16,9 +17,9 @@ NumPy only, once per log (``_data.prepare`` calls these in this order):
    cross-correlation of the wheel-derived and the captured speed and turn rate over the whole
    log (lags while a fifth of the shorter of the two spans still overlaps: as wide as the data
    allow), refined by the matching cost of both on a grid of half wheel periods. A best lag at
-   the edge of the search or one that leaves less than half the log overlapping is refused (the
-   clocks), one whose correlation is too weak to mean anything (a nearly still log) is said
-   and not used.
+   the edge of the search, or one that leaves less than half the log overlapping, is refused
+   (the clocks; after the wheel check, since a swapped wheel misleads the correlation too); one
+   whose correlation is too weak to mean anything (a nearly still log) is said and not used.
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ MAX_SPEED = 10.0  # m/s: no ground robot of this kind is faster
 SPEED_RATIO = 3.0  # captured / wheel speed outside [1/3, 3]: one of them is not what it says
 STILL_RATIO = 0.05  # captured speed below 5% of the wheels': the body stands still
 STILL_EXTENT = 0.05  # ... or below a third and all within 5% of the path the wheels give
-TURN_MIN = 0.1  # rad/s: the wheels turn the robot at least this fast (RMS) for a turn check
+TURN_MIN = 0.1  # rad/s: the wheels turn the robot at least this fast (75th percentile) to check
 MIN_SEARCH = 0.2  # lags are searched while a fifth of the shorter span still overlaps ...
 MIN_OVERLAP = 0.5  # ... and the best must keep half of it overlapping (else: the clocks)
 MIN_CORR = 0.2  # a correlation peak below this says nothing about the time offset
@@ -87,7 +88,8 @@ def _truth_rates(tq, g):
 
 
 def _rms(a):
-    return float(np.sqrt(np.mean(a**2))) if len(a) else 0.0
+    """A typical magnitude: the 75th percentile of |a| (robust to glitches and to idle spans)."""
+    return float(np.percentile(np.abs(a), 75)) if len(a) else 0.0
 
 
 def _on_truth(tm, g):
@@ -105,7 +107,7 @@ def check_speeds(name: str, t, dph, dt: float, g, k: float, s: float) -> None:
     if cw < 1e-3:
         return
     ratio = cc / cw
-    what = (f"{name}: the ground truth moves at {cc:.3g} m/s RMS where the wheels (nominal k "
+    what = (f"{name}: the ground truth moves at {cc:.3g} m/s (75th percentile) where the wheels (nominal k "
             f"{k:g} m) give {cw:.3g} m/s")
     if cc > MAX_SPEED:
         for unit, f in (("mm", 1000.0), ("cm", 100.0)):
@@ -134,7 +136,8 @@ def check_turn_rate(name: str, t, dph, dt: float, g, k: float, s: float, lag: fl
     _, w_c = _truth_rates(tq[ok], g)
     ratio = _rms(w_c) / _rms(w_w[ok])
     if not 1 / SPEED_RATIO < ratio < SPEED_RATIO:
-        raise DataError(f"{name}: the ground truth turns at {_rms(w_c):.3g} rad/s RMS where the "
+        raise DataError(f"{name}: the ground truth turns at {_rms(w_c):.3g} rad/s (75th "
+                        f"percentile) where the "
                         f"wheels (nominal s {s:g} m) turn the robot at {_rms(w_w[ok]):.3g} rad/s: "
                         "its orientation is not the robot's heading (check --quat-order, "
                         "--gt-up, the tracked body) or the nominal s is off (--nominal)")
@@ -153,11 +156,10 @@ def _xcorr(a: np.ndarray, b: np.ndarray, ma: np.ndarray, mb: np.ndarray, max_lag
 
 
 def coarse_lag(name: str, t, dph, dt: float, g, k: float, s: float,
-               notes: list[str]) -> float:
-    """The coarse time offset [s] (capture stamp minus wheel time; see the module docstring).
-
-    Raises:
-        DataError: the best lag sits at the edge of what the data allow to search.
+               notes: list[str]) -> tuple[float, str]:
+    """The coarse time offset [s] (capture stamp minus wheel time; see the module docstring)
+    and, where it cannot be trusted, the one-line refusal to give (after the wheel check: a
+    swapped wheel misleads the correlation too), else "".
     """
     tm, v_w, w_w = _wheel_rates(t, dph, dt, k, s)
     t0, t1 = min(tm[0], g[0, 0]), max(tm[-1], g[-1, 0])
@@ -166,7 +168,7 @@ def coarse_lag(name: str, t, dph, dt: float, g, k: float, s: float,
     on_g = (grid > g[0, 0] + GRID) & (grid < g[-1, 0] - GRID)
     span = min(on_w.sum(), on_g.sum())
     if span < 20:
-        return 0.0
+        return 0.0, ""
     v_c, w_c = _truth_rates(grid, g)
     sig_w = [np.interp(grid, tm, v_w), np.interp(grid, tm, w_w)]
     sig_c = [v_c, w_c]
@@ -185,25 +187,25 @@ def coarse_lag(name: str, t, dph, dt: float, g, k: float, s: float,
     if not used:
         notes.append("the wheels and the ground truth hardly move: no time offset between them "
                      "could be found (started from 0)")
-        return 0.0
+        return 0.0, ""
     corr = corr / used
     j = int(np.argmax(corr))
     if corr[j] < MIN_CORR:
         notes.append(f"no clear time offset between the wheels and the ground truth (best "
                      f"correlation {corr[j]:.2f}, a nearly still log?): started from 0")
-        return 0.0
+        return 0.0, ""
     edge = max_lag * dt
     clock = "the clocks differ by more (check --clock and the capture system's clock)"
     if abs(lags[j]) >= max_lag - 1:
-        raise DataError(f"{name}: the best time offset between the wheels and the ground truth, "
+        return 0.0, (f"{name}: the best time offset between the wheels and the ground truth, "
                         f"{lags[j] * dt:+.2f} s, is at the edge of what the log allows to search "
-                        f"(+-{edge:.1f} s, where they still overlap by {MIN_SEARCH:.0%} of its "
-                        f"length): {clock}")
+                     f"(+-{edge:.1f} s, where they still overlap by {MIN_SEARCH:.0%} of its "
+                     f"length): {clock}")
     if cnt[j] < MIN_OVERLAP * span:
-        raise DataError(f"{name}: at the best time offset between the wheels and the ground "
-                        f"truth, {lags[j] * dt:+.2f} s, they overlap for only {cnt[j] * dt:.1f} s "
-                        f"of {span * dt:.1f} s: {clock}")
-    return _refine(t, dph, dt, g, k, s, lags[j] * dt)
+        return 0.0, (f"{name}: at the best time offset between the wheels and the ground "
+                     f"truth, {lags[j] * dt:+.2f} s, they overlap for only {cnt[j] * dt:.1f} s "
+                     f"of {span * dt:.1f} s: {clock}")
+    return _refine(t, dph, dt, g, k, s, lags[j] * dt), ""
 
 
 def _refine(t, dph, dt, g, k, s, c: float) -> float:
