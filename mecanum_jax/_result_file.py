@@ -39,8 +39,8 @@ class ResultFile:
         geometry: R, r, sx, sy [m] (those present), or an empty dict.
         geometry_identified: for a calibration, R, r, sx, sy -> whether the calibration
             identified the value behind it (k = R + r, s = sx + sy; from the file's
-            ``geometry_identified``, else from its k and s); empty for a fit (its geometry was
-            given, not fitted).
+            ``geometry_identified``, else from its k and s where it has them); empty for a fit
+            (its geometry was given, not fitted).
         covariance_names, covariance: the covariance block (may be empty).
         raw: the whole JSON object.
     """
@@ -117,8 +117,8 @@ def read_result_file(path: str | os.PathLike, option: str = "result file") -> Re
     if isinstance(gid, dict):
         gid = {k: bool(v) for k, v in gid.items() if k in GEOMETRY}
     elif kind == "calibration":  # a file from before the key: k and s say
-        gid = {g: identified.get(p, False) for g, p in (("R", "k"), ("r", "k"), ("sx", "s"),
-                                                         ("sy", "s")) if g in geometry}
+        gid = {g: identified[p] for g, p in (("R", "k"), ("r", "k"), ("sx", "s"), ("sy", "s"))
+               if g in geometry and p in identified}
     else:
         gid = {}
     return ResultFile(path, str(kind), values, identified, geometry, names, matrix, d, gid)
