@@ -94,6 +94,7 @@ nav:
       - Identify A, B, C, f: identify.md
       - Validate a fit: validate.md
       - Calibrate a real robot: calibrate.md
+      - Calibration on messy motion capture: calibrate-faults.md
       - Monte Carlo studies: montecarlo.md
       - In your own JAX code: jax.md
       - Performance: performance.md
