@@ -3,15 +3,18 @@
 Each check raises :class:`~mecanum_jax._errors.OptionError`, one line naming the argument, the
 value and the allowed range. A traced value (inside ``jit``, ``vmap`` or ``grad``) passes
 unchecked: there is no exception inside a traced program, and the caller who traces owns it.
+
+No JAX at import (the log reader uses these checks, and ``log-info`` runs without JAX): a
+value can only be a tracer or a JAX array once JAX is imported, so ``sys.modules`` decides.
 """
 
 from __future__ import annotations
 
 import math
 import numbers
+import sys
 from typing import Any
 
-import jax
 import numpy as np
 
 from ._errors import OptionError
@@ -19,7 +22,16 @@ from ._errors import OptionError
 
 def is_traced(x: Any) -> bool:
     """True if ``x`` (or any leaf of it) is a JAX tracer."""
+    jax = sys.modules.get("jax")
+    if jax is None or not hasattr(jax, "tree_util"):  # no JAX yet: nothing can be traced
+        return False
     return any(isinstance(leaf, jax.core.Tracer) for leaf in jax.tree_util.tree_leaves(x))
+
+
+def _is_array(x: Any) -> bool:
+    """A NumPy or JAX array (JAX's only when JAX is imported: else there is none)."""
+    jax = sys.modules.get("jax")
+    return isinstance(x, np.ndarray) or (jax is not None and isinstance(x, getattr(jax, "Array", ())))
 
 
 def _values(name: str, x: Any) -> np.ndarray | None:
@@ -69,7 +81,7 @@ def check_int(name: str, n: Any, minimum: int | None = None, maximum: int | None
     if is_traced(n):
         raise OptionError(name, "<traced value>", "must be a concrete integer (it fixes the shape of the "
                           "computation; mark it static)")
-    if isinstance(n, np.ndarray | jax.Array) and np.ndim(n) == 0:
+    if _is_array(n) and np.ndim(n) == 0:
         n = np.asarray(n).item()
     lo = "" if minimum is None else f">= {minimum}"
     hi = "" if maximum is None else f"<= {maximum}"

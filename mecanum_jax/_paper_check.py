@@ -24,6 +24,7 @@ from ._checks import check_finite, check_positive
 from ._dynamics import inverse_dynamics
 from ._errors import OptionError
 from ._params import ModelParams
+from ._section5 import MAX_STEPS as MAX_STEPS  # duration / dt at most
 from ._simulate import simulate, simulate_platform
 from ._state import State, Trajectory
 from ._trajectories import (
@@ -55,7 +56,6 @@ class PathSpec:
         return section5_path(t, self.alpha, self.beta, self.v_ust, self.c, self.t_r, self.t_h)
 
 
-MAX_STEPS = 1_000_000  # duration / dt; each step keeps about 1 kB of trajectories (float64)
 
 
 def check_section5(spec: PathSpec, dt: float, name: Callable[[str], str] | None = None) -> int:

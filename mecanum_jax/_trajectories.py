@@ -23,10 +23,13 @@ from ._checks import check_finite, check_int, check_positive, check_shape, is_tr
 from ._errors import OptionError
 from ._kinematics import inverse_kinematics, world_to_body
 from ._params import ModelParams
-
-V_UST, C_PROFILE, T_R, T_H, DURATION = 0.5, 5.0, 2.0, 8.0, 10.0
-# Section 5 of [HR2017]: the line at alpha = pi/6 to the world x axis, constant beta = -pi/4
-ALPHA_SECTION5, BETA_SECTION5 = math.pi / 6, -math.pi / 4
+from ._section5 import ALPHA_SECTION5 as ALPHA_SECTION5
+from ._section5 import BETA_SECTION5 as BETA_SECTION5
+from ._section5 import C_PROFILE as C_PROFILE
+from ._section5 import DURATION as DURATION
+from ._section5 import T_H as T_H
+from ._section5 import T_R as T_R
+from ._section5 import V_UST as V_UST
 
 
 def speed_profile(t, v_ust=V_UST, c=C_PROFILE, t_r=T_R, t_h=T_H):

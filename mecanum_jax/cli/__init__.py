@@ -9,6 +9,13 @@ an ``OSError`` prints as one line, exit status 2. Any other exception is a bug: 
 so, exit status 1. ``mecanum-jax --debug ...`` shows the traceback instead. Ctrl-C (SIGINT) and
 SIGTERM both unwind as ``KeyboardInterrupt``, so every writer removes its temporary files;
 they exit with 130 and 143.
+
+Start-up: ``mecanum-jax --help``, ``mecanum-jax COMMAND --help`` and ``log-info`` import no JAX
+(``import mecanum_jax`` is lazy, each subcommand module imports what it computes with inside
+its ``run``, and the compilation cache, which imports JAX, is turned on after parsing and only
+for a command that computes: a subcommand that does not sets ``uses_jax=False`` as a parser
+default). Every subcommand parses with :class:`~mecanum_jax.cli._help.Parser`: its logs may
+stand anywhere on the line, and its ``--help`` groups the options by topic.
 """
 
 from __future__ import annotations
@@ -24,7 +31,8 @@ from collections.abc import Iterator, Sequence
 from mecanum_jax import MecanumError
 from mecanum_jax.internal import one_line
 
-from ._cache import use_cache
+from ._cache import no_cache_flag, turn_on
+from ._help import HelpFormatter, Parser
 
 # subcommand modules, imported lazily so `mecanum-jax paper` does not import mcap or optax
 SUBCOMMANDS = {
@@ -60,16 +68,17 @@ def _sigterm_unwinds() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
-def _build_parser(argv: list[str]) -> tuple[argparse.ArgumentParser, list[str]]:
-    """The parser, and ``argv`` without the ``--no-cache`` it took out (it may stand anywhere)."""
+def _build_parser(argv: list[str]) -> tuple[argparse.ArgumentParser, list[str], bool]:
+    """The parser, ``argv`` without the ``--no-cache`` it took out (it may stand anywhere),
+    and whether it was given."""
     parser = argparse.ArgumentParser(
         prog="mecanum-jax",
         description="Dynamics of a four-wheeled mecanum robot (Hendzel & Rykala 2017) in JAX.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        formatter_class=HelpFormatter,
     )
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
-    argv = use_cache(parser, argv)  # the persistent compilation cache (_cache.py)
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    argv, no_cache = no_cache_flag(parser, argv)  # the persistent compilation cache (_cache.py)
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     wanted = next((a for a in argv if not a.startswith("-")), None)
     loaded = set()
     for name, module in SUBCOMMANDS.items():
@@ -86,7 +95,7 @@ def _build_parser(argv: list[str]) -> tuple[argparse.ArgumentParser, list[str]]:
         except ModuleNotFoundError as e:
             if not (e.name and module.startswith(e.name)):
                 raise
-    return parser, argv
+    return parser, argv, no_cache
 
 
 def _first_line(e: BaseException, limit: int | None = None) -> str:
@@ -98,11 +107,13 @@ def _first_line(e: BaseException, limit: int | None = None) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``mecanum-jax`` with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    parser, argv = _build_parser(argv)
+    parser, argv, no_cache = _build_parser(argv)
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
         return EXIT_USER_ERROR
+    if getattr(args, "uses_jax", True):
+        turn_on(no_cache)  # imports JAX: only for a command that computes
     prog = f"mecanum-jax {args.command}"
     try:
         with _sigterm_unwinds():

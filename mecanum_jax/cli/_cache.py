@@ -6,7 +6,9 @@ instead of compiling them again. The cache lives in ``$XDG_CACHE_HOME/mecanum-ja
 moves it, ``MECANUM_JAX_CACHE=off`` or the flag ``--no-cache`` turns it off. Deleting the folder
 clears it. The subfolder ``traces`` keeps traced programs (``jax.export``), so that a second
 run skips tracing too (``mecanum_jax/_trace_cache.py``). Only the command-line program turns
-them on: the library never changes JAX's configuration.
+them on: the library never changes JAX's configuration. Turning the cache on imports JAX, so the
+dispatcher does it after parsing and only for a command that computes (not for ``--help`` or
+``log-info``): :func:`no_cache_flag` then :func:`turn_on`; :func:`use_cache` does both.
 
 Two processes may share the folder: the cache is bounded (:data:`MAX_BYTES`, least recently
 used entries evicted), which makes JAX take a file lock (the ``filelock`` package) around every
@@ -20,8 +22,6 @@ import os
 import pathlib
 import sys
 from collections.abc import Sequence
-
-from mecanum_jax.internal import set_trace_directory
 
 ENV = "MECANUM_JAX_CACHE"
 OFF = ("off", "0", "no", "false", "none")
@@ -41,29 +41,39 @@ def cache_dir(environ=None) -> pathlib.Path | None:
     return pathlib.Path(base) / "mecanum-jax" / "jax"
 
 
-def use_cache(parser: argparse.ArgumentParser, argv: Sequence[str]) -> list[str]:
-    """Register ``--no-cache`` on ``parser`` and turn the cache on unless it is off.
+def no_cache_flag(parser: argparse.ArgumentParser, argv: Sequence[str]) -> tuple[list[str], bool]:
+    """Register ``--no-cache`` on ``parser``; ``(argv without it, whether it was given)``.
 
     ``--no-cache`` may stand anywhere before a ``--``; it is taken out of the returned argv.
-    A folder that cannot be created leaves the cache off with a one-line note on stderr.
+    Imports nothing.
     """
     parser.add_argument("--no-cache", action="store_true",
                         help=f"do not use the compilation cache (also: {ENV}=off; {ENV}=PATH moves it)")
     argv = list(argv)
     end = argv.index("--") if "--" in argv else len(argv)
     off = "--no-cache" in argv[:end]
-    argv = [a for i, a in enumerate(argv) if not (i < end and a == "--no-cache")]
+    return [a for i, a in enumerate(argv) if not (i < end and a == "--no-cache")], off
+
+
+def turn_on(off: bool = False) -> None:
+    """Turn JAX's persistent cache (and the trace cache) on in :func:`cache_dir`, unless ``off``
+    or the environment turns it off. Imports JAX.
+
+    A folder that cannot be created leaves the cache off with a one-line note on stderr.
+    """
     path = None if off else cache_dir()
     if path is None:
-        return argv
+        return
     try:
         import filelock  # noqa: F401  (JAX locks a bounded cache with it)
 
         path.mkdir(parents=True, exist_ok=True)
     except (ImportError, OSError) as e:
         print(f"mecanum-jax: note: compilation cache off ({path}: {e})", file=sys.stderr)
-        return argv
+        return
     import jax
+
+    from mecanum_jax.internal import set_trace_directory
 
     jax.config.update("jax_compilation_cache_dir", str(path))
     jax.config.update("jax_compilation_cache_max_size", MAX_BYTES)
@@ -73,4 +83,11 @@ def use_cache(parser: argparse.ArgumentParser, argv: Sequence[str]) -> list[str]
         set_trace_directory(path / TRACES)  # traced programs beside the compiled ones
     except OSError as e:
         print(f"mecanum-jax: note: trace cache off ({path / TRACES}: {e})", file=sys.stderr)
+
+
+def use_cache(parser: argparse.ArgumentParser, argv: Sequence[str]) -> list[str]:
+    """Register ``--no-cache`` on ``parser`` and turn the cache on unless it is off
+    (:func:`no_cache_flag`, then :func:`turn_on`); returns argv without ``--no-cache``."""
+    argv, off = no_cache_flag(parser, argv)
+    turn_on(off)
     return argv

@@ -24,7 +24,7 @@ def add_parser(sub) -> None:
         "when its content gives no log, 2 when the file cannot be read).")
     i.add_argument("log", type=pathlib.Path, metavar="FILE.mcap|BAG_DIR|FILE.bag")
     add_read_arguments(i)
-    i.set_defaults(func=run_log_info)
+    i.set_defaults(func=run_log_info, uses_jax=False)  # reads with NumPy: no JAX, no cache
 
 
 def run_log_info(args) -> int:

@@ -10,7 +10,7 @@ import argparse
 import math
 import pathlib
 
-from mecanum_jax.internal import GEOMETRY as GEOMETRY  # R, r, sx, sy: the geometry fields of ModelParams
+GEOMETRY = ("R", "r", "sx", "sy")  # the geometry fields of ModelParams (internal.GEOMETRY; no JAX here)
 
 
 def number(text: str, what: str = "", *, positive: bool = False, allow_zero: bool = False) -> float:

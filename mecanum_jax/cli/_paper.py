@@ -11,7 +11,16 @@ import argparse
 import math
 
 import mecanum_jax as mj
-from mecanum_jax.internal import SECTION5_MAX_STEPS, check_section5
+from mecanum_jax.internal import (  # the Section 5 constants: plain numbers, no JAX for --help
+    ALPHA_SECTION5,
+    BETA_SECTION5,
+    C_PROFILE,
+    DURATION,
+    SECTION5_MAX_STEPS,
+    T_H,
+    T_R,
+    V_UST,
+)
 
 
 def add_parser(sub) -> None:
@@ -26,13 +35,13 @@ def add_parser(sub) -> None:
     p.add_argument("--dt", type=float, default=1e-3, help="integrator step [s], > 0")
     p.add_argument("--integrator", choices=("rk4", "heun", "euler"), default="rk4")
     p.add_argument("--precision", choices=("float64", "float32"), default="float64")
-    p.add_argument("--alpha", type=float, default=mj.PathSpec.alpha, help="path angle [rad]")
-    p.add_argument("--beta", type=float, default=mj.PathSpec.beta, help="platform angle [rad]")
-    p.add_argument("--v-ust", type=float, default=mj.PathSpec.v_ust, help="set speed of (4.1) [m/s], > 0")
-    p.add_argument("--c", type=float, default=mj.PathSpec.c, help="rate constant of (4.1) [1/s], > 0")
-    p.add_argument("--t-r", type=float, default=mj.PathSpec.t_r, help="acceleration time of (4.1) [s]")
-    p.add_argument("--t-h", type=float, default=mj.PathSpec.t_h, help="braking time of (4.1) [s], > t_r")
-    p.add_argument("--duration", type=float, default=mj.PathSpec.duration,
+    p.add_argument("--alpha", type=float, default=ALPHA_SECTION5, help="path angle [rad]")
+    p.add_argument("--beta", type=float, default=BETA_SECTION5, help="platform angle [rad]")
+    p.add_argument("--v-ust", type=float, default=V_UST, help="set speed of (4.1) [m/s], > 0")
+    p.add_argument("--c", type=float, default=C_PROFILE, help="rate constant of (4.1) [1/s], > 0")
+    p.add_argument("--t-r", type=float, default=T_R, help="acceleration time of (4.1) [s]")
+    p.add_argument("--t-h", type=float, default=T_H, help="braking time of (4.1) [s], > t_r")
+    p.add_argument("--duration", type=float, default=DURATION,
                    help=f"simulated time [s], from one step to {SECTION5_MAX_STEPS:,} steps")
     p.add_argument("--hold", choices=("function", "zoh", "linear"), default="function",
                    help="torque as a function of time, or sampled at dt and held")
@@ -43,6 +52,8 @@ def add_parser(sub) -> None:
 
 def check_args(args) -> mj.PathSpec:
     """Every option of ``paper`` in its range (``OptionError`` naming the flag); the path spec."""
+    from mecanum_jax.internal import check_section5
+
     spec = mj.PathSpec(args.alpha, args.beta, args.v_ust, args.c, args.t_r, args.t_h, args.duration)
     check_section5(spec, args.dt, lambda field: "--" + field.replace("_", "-"))
     return spec

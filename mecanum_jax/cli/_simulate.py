@@ -18,11 +18,8 @@ import mecanum_jax as mj
 from mecanum_jax import OutputError
 from mecanum_jax.cli._options import geometry
 from mecanum_jax.cli._read_flags import joint_names as _names
-from mecanum_jax.internal import check_int, check_output, check_positive, check_range
 
 _FMT = argparse.ArgumentDefaultsHelpFormatter
-_LUMPED = tuple(f.name for f in dataclasses.fields(mj.ModelParams))
-_PHYSICAL = tuple(f.name for f in dataclasses.fields(mj.PhysicalParams))
 _OPTIONAL = ("b",)  # viscous friction: zero unless the file gives it
 MAX_SEED = 2**32 - 1  # jax.random.key and numpy's generators take it in float32 and float64
 
@@ -89,6 +86,11 @@ def add_parser(sub) -> None:
     s.set_defaults(func=run_simulate)
 
 
+def _fields(cls) -> tuple[str, ...]:
+    """The field names of a parameter class (ModelParams, PhysicalParams)."""
+    return tuple(f.name for f in dataclasses.fields(cls))
+
+
 def load_params(path: pathlib.Path):
     """ModelParams from a TOML file or an ``identify`` JSON result (missing geometry and g
     take the paper's values and are reported)."""
@@ -109,7 +111,7 @@ def load_params(path: pathlib.Path):
         if not isinstance(src, dict):
             raise ParamsFileError(f"{path}: not a valid parameter file: 'params' is not a table")
     physical = "m_p" in src
-    want = _PHYSICAL if physical else _LUMPED
+    want = _fields(PhysicalParams if physical else ModelParams)
     paper = PhysicalParams.paper() if physical else ModelParams.paper()
     fields, defaulted = {}, []
     for k in want:
@@ -129,7 +131,7 @@ def load_params(path: pathlib.Path):
         raise ParamsFileError(f"{path}: missing parameter(s) {', '.join(missing)}")
     if physical:
         p = PhysicalParams(**fields).to_model()
-        fields = {k: getattr(p, k) for k in _LUMPED}
+        fields = {k: getattr(p, k) for k in _fields(ModelParams)}
     try:
         p = ModelParams.checked(**fields)
     except ValueError as e:
@@ -138,6 +140,7 @@ def load_params(path: pathlib.Path):
 
 
 def _sensor(args):
+    from mecanum_jax.internal import check_int, check_positive, check_range
     from mecanum_jax.logs import Sensor
 
     s = Sensor.realistic() if args.noise == "realistic" else Sensor()
@@ -166,6 +169,8 @@ def check_args(args) -> list[pathlib.Path]:
         OutputError: an output that exists (without ``--overwrite``), is an input, or whose
             folder is missing or not writable.
     """
+    from mecanum_jax.internal import check_int, check_output, check_positive, check_range
+
     check_positive("--duration", args.duration)
     check_positive("--rate", args.rate)
     check_int("--substeps", args.substeps, minimum=1, maximum=100_000)

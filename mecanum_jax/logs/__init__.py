@@ -1,7 +1,9 @@
 """MCAP robot logs: write simulated runs as ROS 2 / Foxglove logs, read real and simulated ones.
 
 This is the only public module that uses ``mcap`` (``import mecanum_jax`` does not import it,
-and even this module imports it lazily). Bad input raises :class:`LogError`, a ``ValueError``
+and even this module imports it lazily). Its names load their modules on first use
+(``mecanum_jax/_lazy.py``), so ``mecanum-jax --help`` reads ``ReadOptions`` without NumPy and
+``log-info`` reads a log with NumPy alone, no JAX. Bad input raises :class:`LogError`, a ``ValueError``
 whose one-line message names the file and the problem.
 
 Example::
@@ -32,24 +34,52 @@ gaps), settings :class:`ReadOptions`, ground truth :class:`Poses`, the velocity 
 (joint-name recognition).
 """
 
-from ._consistency import RateCheck as RateCheck
-from ._errors import LogError as LogError
-from ._info import LogInfo as LogInfo
-from ._info import inspect_log as inspect_log
-from ._joints import wheel_of as wheel_of
-from ._log import Log as Log
-from ._options import ReadOptions as ReadOptions
-from ._pose import Poses as Poses
-from ._read import EFFORT_MISSING as EFFORT_MISSING
-from ._read import read_log as read_log
-from ._read import read_log_segments as read_log_segments
-from ._sensor import Sensor as Sensor
-from ._sim import EXCITATIONS as EXCITATIONS
-from ._sim import simulate_log as simulate_log
-from ._write import DEFAULT_JOINTS as DEFAULT_JOINTS
-from ._write import WriteOptions as WriteOptions
-from ._write import batch_paths as batch_paths
-from ._write import write_log as write_log
+import typing as _typing
+
+from mecanum_jax.internal import lazy_attach as _attach
+
+if _typing.TYPE_CHECKING:
+    from ._consistency import RateCheck as RateCheck
+    from ._errors import LogError as LogError
+    from ._info import LogInfo as LogInfo
+    from ._info import inspect_log as inspect_log
+    from ._joints import wheel_of as wheel_of
+    from ._log import Log as Log
+    from ._options import ReadOptions as ReadOptions
+    from ._pose import Poses as Poses
+    from ._read import EFFORT_MISSING as EFFORT_MISSING
+    from ._read import read_log as read_log
+    from ._read import read_log_segments as read_log_segments
+    from ._sensor import Sensor as Sensor
+    from ._sim import EXCITATIONS as EXCITATIONS
+    from ._sim import simulate_log as simulate_log
+    from ._write import DEFAULT_JOINTS as DEFAULT_JOINTS
+    from ._write import WriteOptions as WriteOptions
+    from ._write import batch_paths as batch_paths
+    from ._write import write_log as write_log
+
+_LAZY = {  # public name -> its module
+    "RateCheck": "_consistency",
+    "LogError": "_errors",
+    "LogInfo": "_info",
+    "inspect_log": "_info",
+    "wheel_of": "_joints",
+    "Log": "_log",
+    "ReadOptions": "_options",
+    "Poses": "_pose",
+    "EFFORT_MISSING": "_read",
+    "read_log": "_read",
+    "read_log_segments": "_read",
+    "Sensor": "_sensor",
+    "EXCITATIONS": "_sim",
+    "simulate_log": "_sim",
+    "DEFAULT_JOINTS": "_write",
+    "WriteOptions": "_write",
+    "batch_paths": "_write",
+    "write_log": "_write",
+}
+
+__getattr__, __dir__, _ = _attach(__name__, _LAZY)
 
 __all__ = ["DEFAULT_JOINTS", "EFFORT_MISSING", "EXCITATIONS", "Log", "LogError", "LogInfo",
            "Poses", "RateCheck", "ReadOptions", "Sensor", "WriteOptions", "batch_paths",

@@ -131,7 +131,7 @@ def inspect_log(path: str | os.PathLike, options=None, **kwargs) -> LogInfo:
     Raises:
         LogError: the file itself cannot be read (corrupt, truncated, not MCAP, a .db3 bag).
     """
-    from ._read import read_log_segments
+    from ._read import _read
 
     o = resolve(options, kwargs)
     files = open_source(path, validate_crcs=o.validate_crcs, allow_truncated=o.allow_truncated)
@@ -165,14 +165,14 @@ def inspect_log(path: str | os.PathLike, options=None, **kwargs) -> LogInfo:
         duration=(t_max - t_min) * 1e-9 if t_min is not None else 0.0, message_count=total,
         topics=topics, metadata=md, warnings=[w for f in files for w in f.warnings])
     try:
-        logs = read_log_segments(path, o)
+        logs = _read(path, o, files)  # the files scanned above, not again
         info.readable = True
     except LogError as e:
         info.reason = e.problem
         logs = None
         if o.effort != "absent":  # still report joints, time base, ground truth
             try:
-                logs = read_log_segments(path, dataclasses.replace(o, effort="absent"))
+                logs = _read(path, dataclasses.replace(o, effort="absent"), files)
             except LogError:
                 logs = None
     if logs:

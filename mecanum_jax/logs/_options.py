@@ -12,6 +12,9 @@ the encoder's shaft), the velocity field rates in ``velocity_unit`` ('rad/s', 'r
 says which shaft both fields refer to: 'motor' divides by ``gear_ratio`` (T, motor:wheel) to get
 the wheel. ``position_scale`` / ``velocity_scale`` multiply the result (one number or one per
 wheel) for any other unit.
+
+NumPy and the checks are imported where used: ``mecanum-jax COMMAND --help`` builds its read
+flags from these fields without them.
 """
 
 from __future__ import annotations
@@ -19,11 +22,12 @@ from __future__ import annotations
 import dataclasses
 import warnings
 from collections.abc import Sequence
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from mecanum_jax import OptionError
-from mecanum_jax.internal import check_choice, check_int, check_positive
+
+if TYPE_CHECKING:
+    import numpy as np
 
 EFFORTS = ("auto", "torque", "current", "absent")
 POSITION_UNITS = ("rad", "deg", "ticks")
@@ -145,6 +149,8 @@ def resolve(options: ReadOptions | None, kwargs: dict) -> ReadOptions:
 
 def per_wheel(name: str, v, *, signs: bool = False) -> np.ndarray:
     """``v`` (one number or four) as a (4,) float array; signs must be +1 or -1."""
+    import numpy as np
+
     try:
         a = np.asarray(v, float)
         a = np.broadcast_to(a, (4,)).copy() if a.size in (1, 4) else None
@@ -159,6 +165,8 @@ def per_wheel(name: str, v, *, signs: bool = False) -> np.ndarray:
 
 def check(o: ReadOptions) -> None:
     """Check every field of ``o`` (concrete Python values); raises :class:`OptionError`."""
+    from mecanum_jax.internal import check_choice, check_int, check_positive
+
     for name, choices in _CHOICES.items():
         check_choice(name, getattr(o, name), choices)
     if o.joints is not None and (isinstance(o.joints, str) or len(o.joints) != 4

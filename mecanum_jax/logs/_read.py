@@ -74,8 +74,11 @@ def read_log(path: str | os.PathLike, options: ReadOptions | None = None, **kwar
     return segs[0]
 
 
-def _read(path, o: ReadOptions) -> list[Log]:
-    files = open_source(path, validate_crcs=o.validate_crcs, allow_truncated=o.allow_truncated)
+def _read(path, o: ReadOptions, files=None) -> list[Log]:
+    """The segments of ``path`` read with ``o``; ``files``: its scanned MCAP files, where the
+    caller has them already (``inspect_log``: the file is scanned once)."""
+    if files is None:
+        files = open_source(path, validate_crcs=o.validate_crcs, allow_truncated=o.allow_truncated)
     warnings = [w for f in files for w in f.warnings]
     metadata = {}
     for f in files:

@@ -16,15 +16,15 @@ from __future__ import annotations
 
 import math
 import os
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from mecanum_jax import OptionError
-from mecanum_jax.internal import check_choice, check_int, check_output, check_positive, check_range
 
-from ._sensor import Sensor
-from ._write import write_log
+if TYPE_CHECKING:
+    from ._sensor import Sensor
 
+# (NumPy, JAX, the checks and the writer are imported where used: `mecanum-jax simulate
+# --help` reads EXCITATIONS without them)
 EXCITATIONS = ("multisine", "chirp", "paper", "turn")
 MAX_STEPS = 1e9  # integrator steps of one simulated log (memory: a few GB of float64 state)
 
@@ -34,6 +34,7 @@ def excitation_torque(name: str, p, t, *, seed: int = 0, amplitude: float | None
     """Torque samples (len(t), 4) [N m] and the initial state of one excitation."""
     import jax
     import jax.numpy as jnp
+    import numpy as np
 
     from mecanum_jax import State, chirp, inverse_dynamics, multisine, path_wheel_kinematics, section5_path
 
@@ -120,6 +121,9 @@ def simulate_log(
     import jax.numpy as jnp
 
     from mecanum_jax import ModelParams, simulate
+    from mecanum_jax.internal import check_choice, check_int, check_output, check_positive, check_range
+
+    from ._write import write_log
 
     check_choice("excitation", excitation, EXCITATIONS)
     check_positive("duration", duration)

@@ -1,0 +1,91 @@
+"""Start-up time of the commands that need no JAX, side by side with ``python -c "import jax"``.
+
+Issue 17's target: ``mecanum-jax --help``, every ``mecanum-jax COMMAND --help`` and
+``mecanum-jax log-info LOG`` take at most a quarter of the time of ``python -c "import jax"`` on
+the same machine. Each round runs every command once, in turn, as a fresh process (so the
+machine's load falls on all of them alike); the table gives the best of ``--repeat`` rounds and
+the ratio to the yardstick. Run from the repository root::
+
+    .venv/bin/python benchmarks/startup.py            # best of 5
+    .venv/bin/python benchmarks/startup.py --repeat 9
+
+The exit status is 1 when a command takes more than a quarter of the yardstick.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.metadata
+import os
+import pathlib
+import platform
+import shutil
+import subprocess
+import sys
+import time
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+LOG = ROOT / "data" / "multisine_paper_noisy.mcap"
+COMMANDS = ("paper", "simulate", "log-info", "identify", "montecarlo", "calibrate")
+TARGET = 0.25  # at most a quarter of `python -c "import jax"`
+# Python as a user runs it: bytecode cached (pip compiled JAX's at install; this package's
+# .pyc are written by the first round, which the best of the rounds leaves out), no JAX cache
+ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"} | {"MECANUM_JAX_CACHE": "off"}
+
+
+def cpu_model() -> str:
+    try:
+        for line in pathlib.Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def cases() -> list[tuple[str, list[str]]]:
+    script = shutil.which("mecanum-jax", path=str(pathlib.Path(sys.executable).parent))
+    cli = [script] if script else [sys.executable, "-m", "mecanum_jax.cli"]
+    out = [('python -c "import jax"', [sys.executable, "-c", "import jax"]),
+           ("mecanum-jax --help", [*cli, "--help"])]
+    out += [(f"mecanum-jax {c} --help", [*cli, c, "--help"]) for c in COMMANDS]
+    out.append((f"mecanum-jax log-info {LOG.relative_to(ROOT)}", [*cli, "log-info", str(LOG)]))
+    return out
+
+
+def once(argv: list[str]) -> float:
+    t0 = time.perf_counter()
+    r = subprocess.run(argv, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                       env=ENV)
+    dt = time.perf_counter() - t0
+    if r.returncode not in (0, 1):
+        raise SystemExit(f"{' '.join(argv)} failed ({r.returncode}): {r.stderr.decode()[-500:]}")
+    return dt
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--repeat", type=int, default=5, help="rounds; the best is kept (default: 5)")
+    args = ap.parse_args()
+    todo = cases()
+    best = {name: float("inf") for name, _ in todo}
+    for _ in range(args.repeat):
+        for name, argv in todo:
+            best[name] = min(best[name], once(argv))
+    versions = ", ".join(f"{p} {importlib.metadata.version(p)}" for p in ("jax", "jaxlib", "numpy"))
+    yard = best[todo[0][0]]
+    print(f"CPU: {cpu_model()} ({os.cpu_count()} cores); Python {platform.python_version()}; {versions}")
+    print(f"best of {args.repeat}, each a fresh process, run side by side in rounds\n")
+    print(f"| {'command':<50} | {'time [s]':>8} | {'/ import jax':>12} |")
+    print(f"|{'-' * 52}|{'-' * 10}:|{'-' * 13}:|")
+    worst = 0.0
+    for name, _ in todo:
+        ratio = best[name] / yard
+        worst = max(worst, ratio) if name != todo[0][0] else worst
+        print(f"| {name:<50} | {best[name]:8.3f} | {ratio:12.3f} |")
+    print(f"\nslowest command: {worst:.3f} x import jax (target <= {TARGET})")
+    return 0 if worst <= TARGET else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

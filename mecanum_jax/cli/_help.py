@@ -1,0 +1,62 @@
+"""How every ``mecanum-jax`` command parses and shows its options: one parser class, one layout.
+
+* :class:`Parser` (the subcommands' parser class) parses with ``parse_known_intermixed_args``:
+  the logs may stand anywhere on the line (``identify a.mcap --per-log b.mcap``), and an option
+  taking several logs (``calibrate --validate A B``) ends at the next option or ``--``
+  (``calibrate --validate held_out.mcap -- fit.mcap``).
+* :class:`HelpFormatter` shows an option's default once: not where it is None, a switch's
+  True/False, or where the help text already says its default.
+* :func:`groups` makes the argument groups a command's options go into (model, fit, reading
+  the log, outputs, ...), so that ``--help`` reads by topic.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+# the groups a command's --help shows, in this order (a command uses the ones it needs)
+MODEL, FIT, SIMULATION, SENSOR, STUDY, READING, OUTPUTS = (
+    "model", "fit", "simulation", "sensor realism", "study", "reading the log", "outputs")
+
+
+class HelpFormatter(argparse.HelpFormatter):
+    """``(default: X)`` after an option's help, once, and only where it says something.
+
+    Left out where the default is None (nothing given), a bool (a switch: present or not),
+    an empty list, or where the help text already names its default.
+    """
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        d = action.default
+        if (not action.option_strings or action.nargs == 0 or d is None or d is argparse.SUPPRESS
+                or isinstance(d, bool) or d == [] or "default" in text.lower()):
+            return text
+        return (text + " " if text else "") + "(default: %(default)s)"
+
+
+class Parser(argparse.ArgumentParser):
+    """An ``ArgumentParser`` whose positionals may be intermixed with options, with
+    :class:`HelpFormatter` (a ``formatter_class`` passed to it is replaced: one layout for all)."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs["formatter_class"] = HelpFormatter
+        super().__init__(*args, **kwargs)
+        self._intermixing = False
+
+    def parse_known_args(self, args=None, namespace=None):
+        """Options first (positionals deactivated), then the positionals from what is left
+        (``argparse``'s intermixed parsing; the dispatcher calls this for the subcommand)."""
+        if self._intermixing or any(a.nargs in (argparse.PARSER, argparse.REMAINDER)
+                                    for a in self._get_positional_actions()):
+            return super().parse_known_args(args, namespace)
+        self._intermixing = True
+        try:
+            return self.parse_known_intermixed_args(args, namespace)
+        finally:
+            self._intermixing = False
+
+
+def groups(parser: argparse.ArgumentParser, *titles: str) -> dict[str, argparse._ArgumentGroup]:
+    """Argument groups of ``parser`` by title, created in the order given."""
+    return {t: parser.add_argument_group(t) for t in titles}
