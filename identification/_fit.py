@@ -24,6 +24,7 @@ handing the next a dataclass:
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections.abc import Sequence
 from typing import Any
@@ -38,6 +39,7 @@ from mecanum_jax.logs import Log
 from ._checks import check_logs
 from ._data import make_windows, modal_excitation, validate_log
 from ._estimates import Run, build_results
+from ._inputs import as_logs
 from ._model import Spec
 from ._options import FitOptions, check_known, options_from
 from ._setup import setup_group
@@ -50,8 +52,18 @@ STAGE_RTOL = 1e-4  # relative cost decrease ending an intermediate continuation 
 STAGE_MAX_ITER = 15
 
 
-def choose_model(logs: Sequence[Log], model: str | None) -> tuple[str, str]:
-    """The model to fit and why: ``--model`` if given, else the log's own, else 'rolling'."""
+def choose_model(logs: Log | str | os.PathLike | Sequence[Log | str | os.PathLike],
+                 model: str | None) -> tuple[str, str]:
+    """The model to fit and why: ``--model`` if given, else the log's own, else 'rolling'.
+
+    Args:
+        logs: as for :func:`fit` (logs, or paths read with the default options).
+        model: 'paper', 'rolling', or None to choose.
+
+    Raises:
+        TypeError: ``logs`` is neither logs nor paths. OptionError: an unknown ``model``.
+    """
+    logs = as_logs(logs)
     if model is not None:
         check_model(model)
         return model, "chosen with --model"
@@ -113,7 +125,7 @@ def n_substeps(values: dict, dt: float, sharp: float, model: str) -> int:
 
 
 def fit(
-    logs: Log | Sequence[Log],
+    logs: Log | str | os.PathLike | Sequence[Log | str | os.PathLike],
     options: FitOptions | None = None,
     *,
     model: str | None = None,
@@ -126,7 +138,8 @@ def fit(
     """Fit the dynamics parameters to one or more logs.
 
     Args:
-        logs: a :class:`mecanum_jax.logs.Log` or several (``read_log`` output).
+        logs: a :class:`mecanum_jax.logs.Log` or several (``read_log`` output), or paths to
+            logs (str or os.PathLike), read with ``read_log``'s default options.
         options: how to fit (:class:`FitOptions`); default ``FitOptions()``.
         model: 'paper' or 'rolling'; default: the model the log's metadata names, else 'rolling'.
         geometry: R, r, sx, sy [m], overriding the logs' metadata.
@@ -143,6 +156,8 @@ def fit(
         A :class:`~identification.FitResult` (a list of them with ``per_log=True``).
 
     Raises:
+        TypeError: ``logs`` is neither logs nor paths (the message says what it takes).
+        LogError: a path that cannot be read as a log.
         OptionError: a bad option or known value (the message names it and the allowed range).
         DataError: logs that cannot support the fit: the velocity field in other units than the
             positions, the same log given twice, no effort, too short (the message names the log).
@@ -152,6 +167,7 @@ def fit(
         global configuration is left as it was). A float32 Gauss-Newton system of this
         conditioning (information spanning ten decades) loses the weak directions.
     """
+    logs = as_logs(logs)
     opts = options_from(options, settings).checked()
     check_known(geometry, mass, fix, init)
     with jax.enable_x64(True):

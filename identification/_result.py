@@ -221,9 +221,10 @@ class FitResult:
         lines += [f"verdict: {v}" for v in self.verdict]
         lines.append(
             f"fit: RMS wheel-rate error {f['rms_rate_error']:.4g} rad/s, R^2 {f['r2']:.6f}, "
-            f"residual/noise {f['residual_vs_noise']:.3g} (rate noise {f['noise_std']:.3g} rad/s, "
-            f"effort noise through the model {f['effort_noise_response']:.3g} rad/s), "
-            f"lag-1 autocorrelation {f['residual_autocorrelation']:.2f}")
+            f"residual / sensor noise {f['residual_vs_expected']:.3g} (the verdict's figure: the "
+            f"rate noise {f['noise_std']:.3g} rad/s with the effort noise through the model "
+            f"{f['effort_noise_response']:.3g} rad/s; over the rate noise alone "
+            f"{f['residual_vs_noise']:.3g}), lag-1 autocorrelation {f['residual_autocorrelation']:.2f}")
         lines.append(
             f"     {f['iterations']} iterations ({f['method']}), {f['time_s']:.2f} s, "
             f"{f['windows']} windows of {f['window_s']:g} s, {f['substeps']} RK4 substeps/sample, "

@@ -97,7 +97,8 @@ def verdict(est: dict, notes: dict[str, str], model: str, bad: bool, ratio: floa
                        " (a robot on the ground follows the 'rolling' model)"
                        if model == "paper" else ""))
     else:
-        out.append(f"model fits: residuals {ratio:.3g} x what the sensor noise explains")
+        out.append(f"model fits: residuals {ratio:.3g} x what the sensor noise explains (rate and "
+                   f"effort noise; misfit above {MISFIT_RATIO:g})")
     return out
 
 

@@ -52,7 +52,7 @@ def test_noisy_is_the_same_run_with_noise():
 def test_section5_path():
     lg = _load("section5_paper.mcap")
     o = lg.odom
-    np.testing.assert_allclose(o["beta"], -math.pi / 4, atol=1e-3)
+    np.testing.assert_allclose(o["yaw"], -math.pi / 4, atol=1e-3)
     d = np.hypot(o["x"][-1], o["y"][-1])
     assert d > 2.0
     assert math.atan2(o["y"][-1], o["x"][-1]) == pytest.approx(math.pi / 6, abs=1e-3)

@@ -47,7 +47,7 @@ def test_round_trip(run, encoding):
     assert lg.geometry == {k: float(getattr(p, k)) for k in ("R", "r", "sx", "sy")}
     assert lg.mass == pytest.approx(3.6, rel=1e-12)
     np.testing.assert_allclose(lg.odom["x"], np.asarray(traj.x_S), atol=1e-12)
-    np.testing.assert_allclose(lg.odom["beta"], np.asarray(traj.beta), atol=1e-12)
+    np.testing.assert_allclose(lg.odom["yaw"], np.asarray(traj.beta), atol=1e-12)
     np.testing.assert_allclose(lg.odom["w"], np.asarray(traj.v_body)[:, 2], atol=1e-12)
     assert lg.joint_names == ("front_left_wheel_joint", "front_right_wheel_joint",
                               "rear_left_wheel_joint", "rear_right_wheel_joint")

@@ -26,6 +26,7 @@ import numpy as np
 
 from mecanum_jax import DataError, OptionError
 
+from .._inputs import as_logs
 from . import _checks, _data, _solve
 from ._model import LOG_PARAMS, SCALE, Window, names
 
@@ -133,7 +134,9 @@ def calibrate(
 
     Args:
         logs: a :class:`~mecanum_jax.logs.Log` or a list of them (pooled into one calibration),
-            each with ``pose`` (ground truth) and wheel angles ``phi`` in wheel radians as read.
+            each with ``pose`` (ground truth) and wheel angles ``phi`` in wheel radians as read;
+            or paths to logs (str or os.PathLike), read with ``read_log``'s default options but
+            no effort and ground truth required (as ``mecanum-jax calibrate`` reads them).
         nominal: the nominal rolling radius and half-sum, ``{'k', 's'}`` or ``{'R', 'r', 'sx',
             'sy'}`` [m]; default the first log's geometry metadata.
         window: length of the fit windows [s] (each starts from a free pose).
@@ -148,12 +151,13 @@ def calibrate(
         A :class:`~identification.CalibrationResult`.
 
     Raises:
+        TypeError: ``logs`` is neither logs nor paths. LogError: a path that cannot be read.
         OptionError: a bad argument. DataError: a log that cannot be calibrated (no ground
             truth, no motion, a wheel that never moves or looks swapped/reversed, ...).
     """
     from ._result import build_result
 
-    logs = list(logs) if isinstance(logs, list | tuple) else [logs]
+    logs = as_logs(logs, effort="absent", require_pose=True)  # paths read as the CLI reads them
     if not logs:
         raise OptionError("logs", logs, "give at least one log")
     for name, v in (("window", window), ("max_gap", max_gap)):

@@ -6,9 +6,37 @@ NumPy only (no JAX, no mcap), so identification and tests can build logs directl
 from __future__ import annotations
 
 import dataclasses
+import warnings
 from typing import Any
 
 import numpy as np
+
+
+class Odometry(dict):
+    """``Log.odom``: (T,) arrays by name, ``x``, ``y`` [m], ``yaw`` [rad] and the body twist
+    ``vx``, ``vy`` [m/s], ``w`` [rad/s].
+
+    The heading is ``yaw``, as in :class:`~mecanum_jax.logs.Poses` and ROS poses (the core's
+    ``State`` and ``Trajectory`` keep the paper's ``beta``). ``odom["beta"]``, its name before
+    0.2, still reads it, with a ``DeprecationWarning``; a dict given with ``beta`` is renamed.
+    """
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        if "beta" in self and "yaw" not in self:
+            warnings.warn("the odometry key 'beta' is deprecated: the heading is 'yaw' (as in "
+                          "Log.pose)", DeprecationWarning, stacklevel=3)
+            self["yaw"] = self.pop("beta")
+
+    def __missing__(self, key):
+        if key == "beta" and "yaw" in self:
+            warnings.warn("Log.odom['beta'] is deprecated: use Log.odom['yaw'] (as in Log.pose)",
+                          DeprecationWarning, stacklevel=2)
+            return self["yaw"]
+        raise KeyError(key)
+
+    def get(self, key, default=None):
+        return self[key] if key in self or (key == "beta" and "yaw" in self) else default
 
 
 @dataclasses.dataclass
@@ -25,8 +53,9 @@ class Log:
         geometry: {'R', 'r', 'sx', 'sy'} [m] from metadata, or None.
         mass: total mass m_pc [kg] from metadata, or None.
         truth: true parameters of a simulated log ({'A','B','C','f','model', ...}), or None.
-        odom: optional dict of (T,) arrays 'x', 'y', 'beta', 'vx', 'vy', 'w' (body twist)
-            from an Odometry topic, interpolated onto ``t`` (for simulated logs).
+        odom: an :class:`Odometry` dict of (T,) arrays 'x', 'y', 'yaw', 'vx', 'vy', 'w' (body
+            twist) from an Odometry topic, interpolated onto ``t`` (for simulated logs), or
+            None. ('beta' is the deprecated name of 'yaw'.)
         pose: ground-truth :class:`~mecanum_jax.logs.Poses` at their own times (not
             resampled, held samples dropped), or None.
         joint_names: the four joint names found, in wheel order.
@@ -66,6 +95,10 @@ class Log:
     rate_check: Any = None
     digest: str = ""
     meta_effort: str | None = None
+
+    def __post_init__(self):
+        if self.odom is not None and not isinstance(self.odom, Odometry):
+            self.odom = Odometry(self.odom)  # a plain dict; 'beta' becomes 'yaw' (deprecated)
 
     @property
     def duration(self) -> float:

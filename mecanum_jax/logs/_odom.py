@@ -1,6 +1,6 @@
 """Odometry topics (nav_msgs/msg/Odometry in CDR, foxglove.Odometry in JSON) on a log's grid.
 
-The pose gives x, y and the yaw beta (unwrapped); the twist is the body-frame velocity
+The pose gives x, y and the yaw (unwrapped; key ``yaw``, as in ``Poses``); the twist is the body-frame velocity
 (vx, vy, w), as our writer and ROS 2's odometry convention put it.
 """
 
@@ -13,13 +13,14 @@ import numpy as np
 from ._cdr import yaw_of
 from ._errors import LogError
 from ._joints import channels_of, find_channel, ros2_decoder
+from ._log import Odometry
 from ._mcap import McapFile
 
 ODOMETRY_TYPES = ("nav_msgs/msg/Odometry", "nav_msgs/Odometry", "foxglove.Odometry")
 
 
 def read_odometry(files: list[McapFile], topic, path, clock, warnings):
-    """``(t_ns, {x, y, beta, vx, vy, w})`` from an Odometry topic, or None.
+    """``(t_ns, {x, y, yaw, vx, vy, w})`` from an Odometry topic, or None.
 
     ``topic`` 'auto' takes ``/odom`` or the only odometry topic (None if there is none);
     None, or a topic of another type, gives None.
@@ -44,8 +45,8 @@ def read_odometry(files: list[McapFile], topic, path, clock, warnings):
     if not np.all(np.diff(t) > 0):
         warnings.append(f"odometry on {topic!r} has non-increasing timestamps: ignored")
         return None
-    beta = np.unwrap(yaw_of(a[:, 3:7]))
-    return t, {"x": a[:, 0], "y": a[:, 1], "beta": beta, "vx": a[:, 7], "vy": a[:, 8],
+    yaw = np.unwrap(yaw_of(a[:, 3:7]))
+    return t, {"x": a[:, 0], "y": a[:, 1], "yaw": yaw, "vx": a[:, 7], "vy": a[:, 8],
                "w": a[:, 9]}
 
 
@@ -97,4 +98,4 @@ def odom_on_grid(odom, start_ns, tt):
     outside = (tt < tq[0] - dt) | (tt > tq[-1] + dt)
     if np.all(outside):
         return None
-    return {k: np.where(outside, np.nan, np.interp(tt, tq, v)) for k, v in vals.items()}
+    return Odometry({k: np.where(outside, np.nan, np.interp(tt, tq, v)) for k, v in vals.items()})

@@ -34,7 +34,14 @@ from typing import Any
 import numpy as np
 
 from mecanum_jax import OptionError
-from mecanum_jax.internal import atomic_write, check_choice, check_int, check_output, check_positive
+from mecanum_jax.internal import (
+    atomic_write,
+    check_choice,
+    check_finite,
+    check_int,
+    check_output,
+    check_positive,
+)
 
 from . import _cdr as cdr
 from ._msgdefs import JOINT_STATE, ODOMETRY, TF_MESSAGE, msgdef
@@ -43,6 +50,12 @@ from ._sensor import Sensor
 DEFAULT_JOINTS = ("front_left_wheel_joint", "front_right_wheel_joint",
                   "rear_left_wheel_joint", "rear_right_wheel_joint")
 DEFAULT_START_NS = 1_700_000_000 * 1_000_000_000  # 2023-11-14T22:13:20Z: reproducible stamps
+# the integers that reach the MCAP writer: log and publish times are unsigned 64-bit ns, a ROS
+# stamp's seconds are 32-bit (builtin_interfaces/Time.sec, int32: until 2038-01-19T03:14:07Z),
+# a message's sequence number is unsigned 32-bit
+MAX_STAMP_NS = (2**31 - 1) * 1_000_000_000 + 999_999_999
+MAX_SEQUENCE = 2**32 - 1
+_TIMES = "MCAP's unsigned 64-bit nanoseconds and a ROS stamp's 32-bit seconds (until 2038-01-19)"
 ENCODINGS = ("cdr", "json")
 COMPRESSIONS = ("zstd", "lz4", "none")
 _WHEEL_XY = ((1, 1), (1, -1), (-1, 1), (-1, -1))  # wheels 1 FL, 2 FR, 3 RL, 4 RR: signs of (sx, sy)
@@ -116,7 +129,8 @@ class WriteOptions:
         kt: if given, the effort field holds motor current ``tau / kt`` [A] instead of
             torque, and ``robot.effort`` says 'current'.
         truth: write the ``simulation`` record with the true parameters.
-        start_ns: epoch time of the first sample [ns].
+        start_ns: epoch time of the first sample [ns], 0 .. ``MAX_STAMP_NS`` (a ROS stamp's
+            32-bit seconds; MCAP's times are unsigned 64-bit ns).
         wheel_tf: also publish ``base_link`` -> wheel transforms on /tf (cdr only).
         compression: 'zstd', 'lz4' or 'none'.
         chunk_size: target uncompressed chunk size [bytes].
@@ -146,7 +160,10 @@ def _check(o: WriteOptions) -> None:
     if isinstance(o.joint_names, str) or len(o.joint_names) != 4 or len(set(o.joint_names)) != 4:
         raise OptionError("joint_names", o.joint_names, "must be four distinct names")
     check_int("seed", o.seed, minimum=0)
-    check_int("chunk_size", o.chunk_size, minimum=1)
+    check_int("chunk_size", o.chunk_size, minimum=1, maximum=2**63 - 1)
+    start = check_int("start_ns", o.start_ns)
+    if not 0 <= start <= MAX_STAMP_NS:
+        raise OptionError("start_ns", o.start_ns, f"must lie in [0, {MAX_STAMP_NS}] ns: {_TIMES}")
     if o.kt is not None:
         check_positive("kt", o.kt)
 
@@ -174,7 +191,11 @@ def write_log(
         The path written (a list of paths for a batch).
 
     Raises:
-        OptionError: a bad option; ValueError: bad shapes.
+        OptionError: a bad option; bad shapes; times that do not fit the file (``start_ns``
+            plus the trajectory's times must lie in 0 .. ``MAX_STAMP_NS`` ns: MCAP's unsigned
+            64-bit nanoseconds and a ROS stamp's 32-bit seconds), or more than 2**32 samples
+            (a message's sequence number is unsigned 32-bit). The message names the value
+            and the range.
         OutputError: the output cannot be written (its folder is missing, ...).
     """
     names = {f.name for f in dataclasses.fields(WriteOptions)}
@@ -197,14 +218,16 @@ def write_log(
         return paths
     if t.ndim != 1 or len(t) < 2:
         raise OptionError("traj.t", f"<array of shape {t.shape}>", "must have shape (T,) with T >= 2")
+    check_finite("traj.t", t)
+    check_sequence(len(t))
     check_output(path)
     sensor = o.sensor or Sensor()
     tr = _as_numpy(traj)
     s = sensor.apply(tr["t"] - tr["t"][0], tr["phi"], tr["dphi"], tr["tau"], o.seed)
     keep = s["keep"]
     effort = s["tau"] / o.kt if o.kt is not None else s["tau"]
-    stamp_ns = o.start_ns + np.round(s["stamp"] * 1e9).astype(np.int64)
-    log_ns = o.start_ns + np.round(s["log"] * 1e9).astype(np.int64)
+    stamp_ns = stamps_ns(o.start_ns, s["stamp"])
+    log_ns = stamps_ns(o.start_ns, s["log"])
     beta = tr["beta"]
     pose = np.concatenate([np.stack([tr["x_S"], tr["y_S"], np.zeros_like(beta)], -1),
                            cdr.yaw_quaternion(beta)], -1)
@@ -222,6 +245,29 @@ def write_log(
     with atomic_write(path) as fh:
         _write_mcap(fh, data, md, o)
     return path
+
+
+def stamps_ns(start_ns: int, t) -> np.ndarray:
+    """``start_ns + t`` [ns] as int64 (``t`` [s] from the start), each in 0 .. MAX_STAMP_NS.
+
+    Raises:
+        OptionError: a time outside the range, naming ``start_ns``, the times and the range.
+    """
+    start_ns = int(start_ns)
+    offset = np.round(np.asarray(t, float) * 1e9)
+    lo, hi = start_ns + int(offset.min()), start_ns + int(offset.max())
+    if lo < 0 or hi > MAX_STAMP_NS:
+        raise OptionError("start_ns", start_ns, f"with the trajectory's times gives stamps from "
+                          f"{lo} to {hi} ns; they must lie in [0, {MAX_STAMP_NS}] ns: {_TIMES}")
+    return start_ns + offset.astype(np.int64)
+
+
+def check_sequence(n: int) -> None:
+    """``n`` messages per topic get the sequence numbers 0 .. n - 1, which must fit 32 bits."""
+    if n - 1 > MAX_SEQUENCE:
+        raise OptionError("traj.t", f"<{n} samples>", f"must have at most {MAX_SEQUENCE + 1} "
+                          f"samples: a message's sequence number must lie in [0, {MAX_SEQUENCE}] "
+                          "(MCAP's unsigned 32-bit sequence)")
 
 
 def _compression(name: str):
