@@ -95,7 +95,7 @@ def test_bad_log_one_clear_line(tmp_path, case, capsys):
     # the CLI: non-zero status, one line on stderr, no traceback
     rc = cli.main(["log-info", str(f)])
     out, err = capsys.readouterr()
-    assert rc == 1 and "identification: no:" in out and "Traceback" not in out + err
+    assert rc == 1 and "identify:  no (" in out and "identification:" not in out and "Traceback" not in out + err
 
 
 def test_sqlite_bag(tmp_path, capsys):

@@ -28,7 +28,7 @@ def test_simulate_then_log_info(tmp_path, capsys):
     assert rc == 0
     for want in ("/joint_states", "sensor_msgs/msg/JointState", "/odom", "/tf",
                  "1 front-left = front_left_wheel_joint", "effort:    torque",
-                 "between samples: zoh", "header clock", "identification: yes", "100"):
+                 "between samples: zoh", "header clock", "identify:  yes", "100"):
         assert want in text, want
 
 

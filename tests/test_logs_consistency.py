@@ -80,12 +80,12 @@ def test_log_info_says_per_command_why(tmp_path, capsys):
     f = _log(tmp_path)
     assert cli.main(["log-info", "--effort", "absent", str(f)]) == 0
     out = capsys.readouterr().out
-    assert "identify:  no (no effort)" in out and "identification: yes" not in out
+    assert "identify:  no (no effort)" in out and "identification:" not in out
     assert "calibrate: no (no ground truth; pose-like topics:" in out
     assert "simulate:  no" in out
     assert cli.main(["log-info", str(f)]) == 0
     out = capsys.readouterr().out
-    assert "identify:  yes (torque effort)" in out and "identification: yes" in out
+    assert "identify:  yes (torque effort)" in out and "identification:" not in out
 
 
 def test_a_wheel_that_never_turns_is_named(tmp_path):

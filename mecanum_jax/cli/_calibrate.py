@@ -10,8 +10,6 @@ from __future__ import annotations
 import argparse
 import pathlib
 
-_FMT = argparse.ArgumentDefaultsHelpFormatter
-
 
 def _nominal(text: str) -> dict[str, float]:
     from mecanum_jax.cli._options import assignments
@@ -28,30 +26,37 @@ def add_parser(sub) -> None:
     from mecanum_jax.cli._read_flags import add_read_arguments
 
     p = sub.add_parser(
-        "calibrate", formatter_class=_FMT,
+        "calibrate",
         help="calibrate the kinematics (rolling radius, half-sum, capture-body pose, time "
              "offsets) from logs with ground-truth poses",
         description="Fit the rolling radius k = R + r, the half-sum s = sx + sy, a lateral scale, "
                     "the pose of the ground-truth body and the time offsets to logs with "
                     "ground truth (motion capture); say what each log determines; validate by "
                     "10 s dead reckoning on other logs.")
+    from mecanum_jax.cli._help import FIT, MODEL, OUTPUTS, VALIDATION, groups
+
     p.add_argument("logs", nargs="+", type=pathlib.Path, metavar="LOG",
-                   help="MCAP files or rosbag2 bag directories (pooled into one calibration)")
-    p.add_argument("--validate", nargs="+", type=pathlib.Path, default=[], metavar="LOG",
-                   help="logs to validate on (not used in the fit)")
-    p.add_argument("--nominal", type=_nominal, metavar="k=..,s=..",
-                   help="nominal rolling radius and half-sum [m] (default: --geometry, else the "
-                        "log's robot metadata)")
-    p.add_argument("--geometry", type=geometry, metavar="R=..,r=..,sx=..,sy=..|FILE",
-                   help="nominal geometry [m], or a result file")
-    p.add_argument("--window", type=float, default=2.0, help="fit window [s]")
-    p.add_argument("--per-wheel", action="store_true", help="fit a rolling radius per wheel")
-    p.add_argument("--no-wheel-check", action="store_true",
-                   help="calibrate even when a wheel looks swapped or reversed")
-    p.add_argument("--horizon", type=float, default=10.0, help="validation window [s]")
-    p.add_argument("--json", type=pathlib.Path, metavar="OUT.json", help="write the result here")
-    p.add_argument("--plot", type=pathlib.Path, metavar="OUT.png",
-                   help="figure: paths dead-reckoned with nominal and calibrated values, residuals")
+                   help="MCAP files or rosbag2 bag directories (pooled into one calibration; "
+                        "anywhere on the line)")
+    g = groups(p, MODEL, FIT, VALIDATION, OUTPUTS)
+    g[MODEL].add_argument("--nominal", type=_nominal, metavar="k=..,s=..",
+                          help="nominal rolling radius and half-sum [m] (default: --geometry, else "
+                               "the log's robot metadata)")
+    g[MODEL].add_argument("--geometry", type=geometry, metavar="R=..,r=..,sx=..,sy=..|FILE",
+                          help="nominal geometry [m], or a result file")
+    g[MODEL].add_argument("--per-wheel", action="store_true", help="fit a rolling radius per wheel")
+    g[FIT].add_argument("--window", type=float, default=2.0, metavar="SECONDS", help="fit window [s]")
+    g[FIT].add_argument("--no-wheel-check", action="store_true",
+                        help="calibrate even when a wheel looks swapped or reversed")
+    g[VALIDATION].add_argument("--validate", nargs="+", type=pathlib.Path, default=[], metavar="LOG",
+                               help="logs to validate on (not used in the fit); the list ends at "
+                                    "the next option or --")
+    g[VALIDATION].add_argument("--horizon", type=float, default=10.0, metavar="SECONDS",
+                               help="validation window [s]")
+    g[OUTPUTS].add_argument("--json", type=pathlib.Path, metavar="OUT.json", help="write the result here")
+    g[OUTPUTS].add_argument("--plot", type=pathlib.Path, metavar="OUT.png",
+                            help="figure: paths dead-reckoned with nominal and calibrated values, "
+                                 "residuals")
     add_read_arguments(p)
     p.set_defaults(func=run)
 

@@ -19,9 +19,9 @@ import functools
 import pathlib
 import sys
 
+from mecanum_jax.cli._help import FIT, MODEL, OUTPUTS, groups
 from mecanum_jax.cli._options import assignments, geometry, number
 
-_FMT = argparse.ArgumentDefaultsHelpFormatter
 _FIXABLE = ("A", "B", "C", "Nf", "f", "kt")
 _FIGURES = ("png", "pdf", "svg", "jpg", "jpeg", "eps", "tif", "tiff", "webp")  # matplotlib writes these
 
@@ -83,52 +83,55 @@ def add_parser(sub) -> None:
     from mecanum_jax.cli._logs import add_read_arguments
 
     p = sub.add_parser(
-        "identify", formatter_class=_FMT,
+        "identify",
         help="fit A, B, C and f (and nuisance parameters) to logs, with 95%% intervals",
         description="Fit the dynamics parameters of [HR2017] to one or more logs: closed-form "
                     "weighted least squares, then multiple-shooting simulation-error refinement; "
                     "prints the estimates with 95% intervals, what the log can and cannot "
                     "identify, and whether the model fits.")
     p.add_argument("logs", nargs="+", type=pathlib.Path, metavar="LOG.mcap",
-                   help="MCAP files or rosbag2 bag directories")
-    p.add_argument("--model", choices=("paper", "rolling"),
-                   help="model to fit (default: the one the log's metadata names, else rolling)")
-    p.add_argument("--geometry", type=geometry, metavar="R=..,r=..,sx=..,sy=..|RESULT.json",
-                   help="wheel geometry [m], or an identify/calibrate result file (default: the "
-                        "log's robot metadata)")
-    p.add_argument("--mass", type=_number_or("metadata", "--mass", " [kg]"), metavar="KG|metadata",
-                   help="known total mass m_pc [kg] (fixes A), or 'metadata' for the log's; "
-                        "not with --fix A=")
-    p.add_argument("--fix", type=_fix, action="append", metavar="NAME=VALUE[,...]",
-                   help="hold parameters at known values, e.g. C=5e-4 or kt=0.05")
-    p.add_argument("--kt-start", type=_positive("--kt-start"), metavar="K",
-                   help="starting value of the fitted torque constant [N m/A] (current logs; "
-                        "--kt instead converts the current with a known K)")
-    p.add_argument("--per-log", action="store_true",
-                   help="fleet mode: one parameter set per log (default: one shared set)")
-    p.add_argument("--bias", action="store_true", help="fit a constant effort bias per wheel")
-    p.add_argument("--viscous", choices=("scalar", "wheel"), help="fit viscous friction b dphi")
-    p.add_argument("--per-wheel-f", action="store_true", help="fit N f per wheel")
-    p.add_argument("--delay", action="store_true",
-                   help="fit a constant delay (up to one sample) between effort and motion")
-    p.add_argument("--window", type=_positive("--window"), default=1.0, help="shooting window [s]")
-    p.add_argument("--smoothing", type=_number_or("paper", "--smoothing"), metavar="paper|K",
-                   help="friction sigmoid sharpness fitted (default: the log's, else the paper's 10)")
-    p.add_argument("--sharpness", type=_number_or("paper", "--sharpness"), dest="smoothing",
-                   action=_Deprecated, metavar="paper|K", new="--smoothing",
-                   help="deprecated alias of --smoothing")
-    p.add_argument("--method", choices=("lm", "lbfgs", "adam"), default="lm",
-                   help="optimiser of the refinement")
-    p.add_argument("--max-iter", type=_max_iter, default=100, help="iterations of the final stage")
-    p.add_argument("--initial", choices=("regression", "given"), default="regression",
-                   help="start from the closed-form estimate or from the paper's robot")
-    p.add_argument("--json", type=pathlib.Path, metavar="OUT.json", help="write the result here")
-    p.add_argument("--plot", type=pathlib.Path, metavar="OUT.png",
-                   help="figure of measured vs simulated wheel rates and residuals")
-    p.add_argument("--no-progress", action="store_true", help="no progress line on stderr")
-    p.add_argument("--split", action="store_true",
-                   help="a log with gaps longer than --max-gap is fitted as its gap-free segments "
-                        "(one shared parameter set) instead of being refused")
+                   help="MCAP files or rosbag2 bag directories (anywhere on the line)")
+    g = groups(p, MODEL, FIT, OUTPUTS)
+    g[MODEL].add_argument("--model", choices=("paper", "rolling"),
+                          help="model to fit (default: the one the log's metadata names, else rolling)")
+    g[MODEL].add_argument("--geometry", type=geometry, metavar="R=..,r=..,sx=..,sy=..|RESULT.json",
+                          help="wheel geometry [m], or an identify/calibrate result file (default: "
+                               "the log's robot metadata)")
+    g[MODEL].add_argument("--mass", type=_number_or("metadata", "--mass", " [kg]"), metavar="KG|metadata",
+                          help="known total mass m_pc [kg] (fixes A), or 'metadata' for the log's; "
+                               "not with --fix A=")
+    g[MODEL].add_argument("--fix", type=_fix, action="append", metavar="NAME=VALUE[,...]",
+                          help="hold parameters at known values, e.g. C=5e-4 or kt=0.05")
+    g[MODEL].add_argument("--kt-start", type=_positive("--kt-start"), metavar="K",
+                          help="starting value of the fitted torque constant [N m/A] (current logs; "
+                               "--kt instead converts the current with a known K)")
+    g[MODEL].add_argument("--bias", action="store_true", help="fit a constant effort bias per wheel")
+    g[MODEL].add_argument("--viscous", choices=("scalar", "wheel"), help="fit viscous friction b dphi")
+    g[MODEL].add_argument("--per-wheel-f", action="store_true", help="fit N f per wheel")
+    g[MODEL].add_argument("--delay", action="store_true",
+                          help="fit a constant delay (up to one sample) between effort and motion")
+    g[MODEL].add_argument("--smoothing", type=_number_or("paper", "--smoothing"), metavar="paper|K",
+                          help="friction sigmoid sharpness fitted (default: the log's, else the paper's 10)")
+    g[MODEL].add_argument("--sharpness", type=_number_or("paper", "--sharpness"), dest="smoothing",
+                          action=_Deprecated, metavar="paper|K", new="--smoothing",
+                          help="deprecated alias of --smoothing")
+    g[FIT].add_argument("--per-log", action="store_true",
+                        help="fleet mode: one parameter set per log (default: one shared set)")
+    g[FIT].add_argument("--split", action="store_true",
+                        help="a log with gaps longer than --max-gap is fitted as its gap-free segments "
+                             "(one shared parameter set) instead of being refused")
+    g[FIT].add_argument("--window", type=_positive("--window"), default=1.0, metavar="SECONDS",
+                        help="shooting window [s]")
+    g[FIT].add_argument("--method", choices=("lm", "lbfgs", "adam"), default="lm",
+                        help="optimiser of the refinement")
+    g[FIT].add_argument("--max-iter", type=_max_iter, default=100, metavar="N",
+                        help="iterations of the final stage")
+    g[FIT].add_argument("--initial", choices=("regression", "given"), default="regression",
+                        help="start from the closed-form estimate or from the paper's robot")
+    g[OUTPUTS].add_argument("--json", type=pathlib.Path, metavar="OUT.json", help="write the result here")
+    g[OUTPUTS].add_argument("--plot", type=pathlib.Path, metavar="OUT.png",
+                            help="figure of measured vs simulated wheel rates and residuals")
+    g[OUTPUTS].add_argument("--no-progress", action="store_true", help="no progress line on stderr")
     add_read_arguments(p)
     p.set_defaults(func=run)
 

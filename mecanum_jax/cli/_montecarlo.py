@@ -13,13 +13,13 @@ Every file is written atomically; the output folder is checked before anything i
 
 from __future__ import annotations
 
-import argparse
 import math
 import os
 import sys
 import warnings
 
 from mecanum_jax import OptionError
+from mecanum_jax.cli._help import MODEL, OUTPUTS, STUDY, groups
 from mecanum_jax.cli._options import geometry
 
 _CONTROLLERS = ("computed-torque", "feedforward")
@@ -31,48 +31,54 @@ def add_parser(sub) -> None:
     p = sub.add_parser(
         "montecarlo",
         help="Monte Carlo study: many robots with spread parameters tracking a path",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
         description="Draw per-robot parameters (log-normal spreads, or a fit's covariance), run "
         "them in chunks on all JAX devices with a computed-torque controller (3.28) built on the "
         "nominal model, and summarise the tracking errors. Rerunning with the same settings "
         "resumes an interrupted study.",
     )
-    p.add_argument("--robots", type=int, default=10_000, help="number of robots")
-    p.add_argument("--duration", type=float, default=10.0, help="simulated time [s]")
-    p.add_argument("--dt", type=float, default=1e-3, help="RK4 step [s]")
-    p.add_argument("--spread", default=None,
-                   help="relative standard deviations of log-normal draws, NAME=PCT%%,... (default "
-                   + _SPREAD.replace("%", "%%") + ")")
-    p.add_argument("--from-fit", metavar="FIT.json", default=None,
-                   help="draw from an `identify` fit and its covariance instead of --spread (not both)")
-    p.add_argument("--geometry", type=geometry, default=None, metavar="R=..,r=..,sx=..,sy=..|FILE",
-                   help="nominal geometry [m], or an identify / calibrate result file (default: the paper's)")
-    p.add_argument("--controller", choices=_CONTROLLERS, default="computed-torque",
-                   help="closed loop, or open-loop feed-forward torques of the nominal model")
-    p.add_argument("--plant-model", choices=("paper", "rolling"), default="paper")
-    p.add_argument("--controller-model", choices=("paper", "rolling"), default="paper")
-    p.add_argument("--path", choices=_PATHS, default="line",
-                   help="reference: the Section 5 line, a circle or a figure eight")
-    p.add_argument("--turn", type=float, default=0.0,
-                   help="platform turn per radian of path (circle, eight)")
-    p.add_argument("--size", type=float, default=1.0,
-                   help="radius / size of circle or eight [m]")
-    p.add_argument("--tau-max", type=float, default=math.inf,
-                   help="motor torque limit [N m] (inf: none)")
-    p.add_argument("--kp", type=float, default=5.0,
-                   help="pose-error gain [1/s]")
-    p.add_argument("--kd", type=float, default=50.0,
-                   help="wheel-rate error gain [1/s]")
-    p.add_argument("--precision", choices=("float32", "float64"), default="float32")
-    p.add_argument("--cpu-devices", type=int, default=None,
-                   help="on CPU, split the host into this many JAX devices (default: one per core, "
-                        "unless XLA_FLAGS sets --xla_force_host_platform_device_count)")
-    p.add_argument("--seed", type=int, default=0, help="0 .. 2**32 - 1")
-    p.add_argument("--chunk-size", type=int, default=10_000, help="robots per chunk")
-    p.add_argument("--n-paths", type=int, default=50, help="robots whose paths are kept")
-    p.add_argument("--no-plots", action="store_true", help="skip the figures")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument("--out", required=True, help="output directory")
+    g = groups(p, MODEL, STUDY, OUTPUTS)
+    g[MODEL].add_argument("--spread", default=None, metavar="NAME=PCT,...",
+                          help="relative standard deviations of log-normal draws (default: "
+                          + _SPREAD.replace("%", "%%") + ")")
+    g[MODEL].add_argument("--from-fit", metavar="FIT.json", default=None,
+                          help="draw from an `identify` fit and its covariance instead of --spread "
+                               "(not both)")
+    g[MODEL].add_argument("--geometry", type=geometry, default=None, metavar="R=..,r=..,sx=..,sy=..|FILE",
+                          help="nominal geometry [m], or an identify / calibrate result file "
+                               "(default: the paper's)")
+    g[MODEL].add_argument("--plant-model", choices=("paper", "rolling"), default="paper",
+                          help="model the robots follow")
+    g[MODEL].add_argument("--controller-model", choices=("paper", "rolling"), default="paper",
+                          help="model the controller is built on")
+    g[STUDY].add_argument("--robots", type=int, default=10_000, metavar="N", help="number of robots")
+    g[STUDY].add_argument("--duration", type=float, default=10.0, metavar="SECONDS",
+                          help="simulated time [s]")
+    g[STUDY].add_argument("--dt", type=float, default=1e-3, metavar="SECONDS", help="RK4 step [s]")
+    g[STUDY].add_argument("--controller", choices=_CONTROLLERS, default="computed-torque",
+                          help="closed loop, or open-loop feed-forward torques of the nominal model")
+    g[STUDY].add_argument("--path", choices=_PATHS, default="line",
+                          help="reference: the Section 5 line, a circle or a figure eight")
+    g[STUDY].add_argument("--turn", type=float, default=0.0, metavar="RAD/RAD",
+                          help="platform turn per radian of path (circle, eight)")
+    g[STUDY].add_argument("--size", type=float, default=1.0, metavar="M",
+                          help="radius / size of circle or eight [m]")
+    g[STUDY].add_argument("--tau-max", type=float, default=math.inf, metavar="NM",
+                          help="motor torque limit [N m] (inf: none)")
+    g[STUDY].add_argument("--kp", type=float, default=5.0, metavar="1/S", help="pose-error gain [1/s]")
+    g[STUDY].add_argument("--kd", type=float, default=50.0, metavar="1/S",
+                          help="wheel-rate error gain [1/s]")
+    g[STUDY].add_argument("--precision", choices=("float32", "float64"), default="float32",
+                          help="floating-point type of the rollouts")
+    g[STUDY].add_argument("--cpu-devices", type=int, default=None, metavar="N",
+                          help="on CPU, split the host into this many JAX devices (default: one per "
+                               "core, unless XLA_FLAGS sets --xla_force_host_platform_device_count)")
+    g[STUDY].add_argument("--seed", type=int, default=0, metavar="N", help="0 .. 2**32 - 1")
+    g[STUDY].add_argument("--chunk-size", type=int, default=10_000, metavar="N", help="robots per chunk")
+    g[OUTPUTS].add_argument("--out", required=True, metavar="DIR", help="output directory (required)")
+    g[OUTPUTS].add_argument("--n-paths", type=int, default=50, metavar="N",
+                            help="robots whose paths are kept")
+    g[OUTPUTS].add_argument("--no-plots", action="store_true", help="skip the figures")
+    g[OUTPUTS].add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
 

@@ -7,10 +7,10 @@ Parse, check every option and the output path, compute, then write the figure at
 
 from __future__ import annotations
 
-import argparse
 import math
 
 import mecanum_jax as mj
+from mecanum_jax.cli._help import INTEGRATION, OUTPUTS, PATH, groups
 from mecanum_jax.internal import (  # the Section 5 constants: plain numbers, no JAX for --help
     ALPHA_SECTION5,
     BETA_SECTION5,
@@ -27,26 +27,35 @@ def add_parser(sub) -> None:
     p = sub.add_parser(
         "paper",
         help="reproduce the paper's Section 5 check (inverse then forward dynamics)",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
         description="Along the Section 5 path, inverse kinematics and inverse dynamics (3.28) "
         "give the torques; forward dynamics in wheel space (3.29) and in the platform form "
         "(3.48)-(3.50) return the path. Prints the maximum errors and writes one figure.",
     )
-    p.add_argument("--dt", type=float, default=1e-3, help="integrator step [s], > 0")
-    p.add_argument("--integrator", choices=("rk4", "heun", "euler"), default="rk4")
-    p.add_argument("--precision", choices=("float64", "float32"), default="float64")
-    p.add_argument("--alpha", type=float, default=ALPHA_SECTION5, help="path angle [rad]")
-    p.add_argument("--beta", type=float, default=BETA_SECTION5, help="platform angle [rad]")
-    p.add_argument("--v-ust", type=float, default=V_UST, help="set speed of (4.1) [m/s], > 0")
-    p.add_argument("--c", type=float, default=C_PROFILE, help="rate constant of (4.1) [1/s], > 0")
-    p.add_argument("--t-r", type=float, default=T_R, help="acceleration time of (4.1) [s]")
-    p.add_argument("--t-h", type=float, default=T_H, help="braking time of (4.1) [s], > t_r")
-    p.add_argument("--duration", type=float, default=DURATION,
-                   help=f"simulated time [s], from one step to {SECTION5_MAX_STEPS:,} steps")
-    p.add_argument("--hold", choices=("function", "zoh", "linear"), default="function",
-                   help="torque as a function of time, or sampled at dt and held")
-    p.add_argument("--out", default="paper_check.png",
-                   help="figure file (png, pdf, svg, ...: the extension gives the format)")
+    g = groups(p, PATH, INTEGRATION, OUTPUTS)
+    g[PATH].add_argument("--alpha", type=float, default=ALPHA_SECTION5, metavar="RAD",
+                         help="path angle [rad]")
+    g[PATH].add_argument("--beta", type=float, default=BETA_SECTION5, metavar="RAD",
+                         help="platform angle [rad]")
+    g[PATH].add_argument("--v-ust", type=float, default=V_UST, metavar="M/S",
+                         help="set speed of (4.1) [m/s], > 0")
+    g[PATH].add_argument("--c", type=float, default=C_PROFILE, metavar="1/S",
+                         help="rate constant of (4.1) [1/s], > 0")
+    g[PATH].add_argument("--t-r", type=float, default=T_R, metavar="SECONDS",
+                         help="acceleration time of (4.1) [s]")
+    g[PATH].add_argument("--t-h", type=float, default=T_H, metavar="SECONDS",
+                         help="braking time of (4.1) [s], > t_r")
+    g[PATH].add_argument("--duration", type=float, default=DURATION, metavar="SECONDS",
+                         help=f"simulated time [s], from one step to {SECTION5_MAX_STEPS:,} steps")
+    g[INTEGRATION].add_argument("--dt", type=float, default=1e-3, metavar="SECONDS",
+                                help="integrator step [s], > 0")
+    g[INTEGRATION].add_argument("--integrator", choices=("rk4", "heun", "euler"), default="rk4",
+                                help="integration scheme")
+    g[INTEGRATION].add_argument("--precision", choices=("float64", "float32"), default="float64",
+                                help="floating-point type of the computation")
+    g[INTEGRATION].add_argument("--hold", choices=("function", "zoh", "linear"), default="function",
+                                help="torque as a function of time, or sampled at dt and held")
+    g[OUTPUTS].add_argument("--out", default="paper_check.png", metavar="FILE",
+                            help="figure file (png, pdf, svg, ...: the extension gives the format)")
     p.set_defaults(func=run)
 
 

@@ -66,14 +66,22 @@ _TYPES = {  # kind -> (flag -> parser)
 }
 
 
+_METAVARS = {"names": "A,B,C,D", "frames": "PARENT,CHILD", "signs": "SIGN[,...]", "scales": "X[,...]",
+             "count": "N", "positive": "X", "nonnegative": "X", "topic": "TOPIC|none"}  # fallbacks
+
+
 def _flag(f: dataclasses.Field) -> str:
     return f.metadata.get("flag", "--" + f.name.replace("_", "-"))
 
 
 def add_read_arguments(p) -> None:
-    """Add one flag per :class:`~mecanum_jax.logs.ReadOptions` field to a parser."""
+    """Add one flag per :class:`~mecanum_jax.logs.ReadOptions` field to a parser, in its
+    argument group "reading the log"."""
     from mecanum_jax.logs import ReadOptions
 
+    from ._help import READING
+
+    p = p.add_argument_group(READING, "how the log's fields are read (mecanum_jax.logs.ReadOptions)")
     for f in dataclasses.fields(ReadOptions):
         md = f.metadata
         if md.get("cli", True) is False:
@@ -90,6 +98,8 @@ def add_read_arguments(p) -> None:
             kw["type"] = _TYPES[kind](_flag(f))
         if "metavar" in md:
             kw["metavar"] = md["metavar"]
+        elif "choices" not in md:
+            kw["metavar"] = _METAVARS.get(kind, "VALUE")
         kw["default"] = f.default
         p.add_argument(_flag(f), **kw)
 

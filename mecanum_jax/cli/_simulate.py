@@ -16,10 +16,10 @@ import tomllib
 
 import mecanum_jax as mj
 from mecanum_jax import OutputError
+from mecanum_jax.cli._help import MODEL, OUTPUTS, SENSOR, SIMULATION, groups
 from mecanum_jax.cli._options import geometry
 from mecanum_jax.cli._read_flags import joint_names as _names
 
-_FMT = argparse.ArgumentDefaultsHelpFormatter
 _OPTIONAL = ("b",)  # viscous friction: zero unless the file gives it
 MAX_SEED = 2**32 - 1  # jax.random.key and numpy's generators take it in float32 and float64
 
@@ -45,44 +45,60 @@ def add_parser(sub) -> None:
     from mecanum_jax.logs import EXCITATIONS
 
     s = sub.add_parser(
-        "simulate", formatter_class=_FMT, help="simulate a run and write it as an MCAP log",
+        "simulate", help="simulate a run and write it as an MCAP log",
         description="Excite the robot, integrate the model (RK4) and write the run as a ROS 2 "
         "MCAP log (/joint_states, /odom, /tf; metadata 'robot' and 'simulation'), or as a "
         "Foxglove JSON log. The effort is sampled at the log rate and held as --hold says.")
-    s.add_argument("--excitation", choices=EXCITATIONS, default="multisine")
-    s.add_argument("--duration", type=float, default=20.0, help="[s]")
-    s.add_argument("--rate", type=float, default=200.0, help="log and torque sample rate [Hz]")
-    s.add_argument("--substeps", type=int, default=5, help="integrator steps per sample")
-    s.add_argument("--model", choices=("paper", "rolling"), default="paper")
-    s.add_argument("--params", type=pathlib.Path, metavar="FILE",
-                   help="parameters: TOML (A, B, C, f, R, r, sx, sy[, g] or the physical m_p, "
-                   "m_k, I_k, I_pzp, I_kzp, ...), or an `identify --json` result")
-    s.add_argument("--geometry", type=lambda text: (text, geometry(text)), metavar="R=..,r=..,sx=..,sy=..|RESULT.json",
-                   help="wheel geometry [m] of the simulated robot, or an identify / calibrate "
-                   "result file (overrides --params' geometry; A, B, C, f stay as given)")
-    s.add_argument("--seed", type=int, default=0, help="seeds excitation and sensor noise")
-    s.add_argument("--amplitude", type=float, help="excitation amplitude [N m]")
-    s.add_argument("--hold", choices=("zoh", "linear"), default="zoh",
-                   help="how the torque acts between samples")
-    s.add_argument("--smoothing", type=_smoothing, default="paper",
-                   help="friction sgn: 'paper' (sigmoid, sharpness 10), 'sign', or a sharpness")
-    s.add_argument("--noise", choices=("none", "realistic"), default="none",
-                   help="sensor realism preset (the flags below override it)")
-    s.add_argument("--ticks", type=int, help="encoder ticks per revolution")
-    s.add_argument("--velocity-noise", type=float, help="rate noise std [rad/s]")
-    s.add_argument("--effort-noise", type=float, help="effort noise std, fraction of RMS")
-    s.add_argument("--stamp-jitter", type=float, help="header.stamp jitter std [s]")
-    s.add_argument("--latency", type=float, help="recorder latency [s]")
-    s.add_argument("--drop", type=float, help="probability of a dropped message")
-    s.add_argument("--encoding", choices=("cdr", "json"), default="cdr")
-    s.add_argument("--joints", type=_names, metavar="FL,FR,RL,RR", help="wheel joint names")
-    s.add_argument("--kt", type=float, help="log motor current tau/kt instead of torque")
-    s.add_argument("--robots", type=int, default=1,
-                   help="simulate N robots (seeds SEED..SEED+N-1), one file each: FILE_<i>.mcap, "
-                   "or FILE may contain {i}")
-    s.add_argument("--out", type=pathlib.Path, required=True, metavar="FILE.mcap")
-    s.add_argument("--overwrite", action="store_true",
-                   help="replace an existing --out file (refused otherwise)")
+    g = groups(s, MODEL, SIMULATION, SENSOR, OUTPUTS)
+    g[MODEL].add_argument("--model", choices=("paper", "rolling"), default="paper", help="model simulated")
+    g[MODEL].add_argument("--params", type=pathlib.Path, metavar="FILE",
+                          help="parameters: TOML (A, B, C, f, R, r, sx, sy[, g] or the physical m_p, "
+                          "m_k, I_k, I_pzp, I_kzp, ...), or an `identify --json` result (default: "
+                          "the paper's robot)")
+    g[MODEL].add_argument("--geometry", type=lambda text: (text, geometry(text)),
+                          metavar="R=..,r=..,sx=..,sy=..|RESULT.json",
+                          help="wheel geometry [m] of the simulated robot, or an identify / calibrate "
+                          "result file (overrides --params' geometry; A, B, C, f stay as given)")
+    g[MODEL].add_argument("--smoothing", type=_smoothing, default="paper", metavar="paper|sign|K",
+                          help="friction sgn: 'paper' (sigmoid, sharpness 10), 'sign', or a sharpness")
+    g[SIMULATION].add_argument("--excitation", choices=EXCITATIONS, default="multisine",
+                               help="the torques that drive the robot")
+    g[SIMULATION].add_argument("--duration", type=float, default=20.0, metavar="SECONDS",
+                               help="simulated time [s]")
+    g[SIMULATION].add_argument("--rate", type=float, default=200.0, metavar="HZ",
+                               help="log and torque sample rate [Hz]")
+    g[SIMULATION].add_argument("--substeps", type=int, default=5, metavar="N",
+                               help="integrator steps per sample")
+    g[SIMULATION].add_argument("--seed", type=int, default=0, metavar="N",
+                               help="seeds excitation and sensor noise")
+    g[SIMULATION].add_argument("--amplitude", type=float, metavar="NM",
+                               help="excitation amplitude [N m] (default: the excitation's own)")
+    g[SIMULATION].add_argument("--hold", choices=("zoh", "linear"), default="zoh",
+                               help="how the torque acts between samples")
+    g[SIMULATION].add_argument("--robots", type=int, default=1, metavar="N",
+                               help="simulate N robots (seeds SEED..SEED+N-1), one file each: "
+                               "FILE_<i>.mcap, or FILE may contain {i}")
+    g[SENSOR].add_argument("--noise", choices=("none", "realistic"), default="none",
+                           help="sensor realism preset (the flags below override it)")
+    g[SENSOR].add_argument("--ticks", type=int, metavar="N", help="encoder ticks per revolution")
+    g[SENSOR].add_argument("--velocity-noise", type=float, metavar="STD",
+                           help="rate noise std [rad/s]")
+    g[SENSOR].add_argument("--effort-noise", type=float, metavar="FRACTION",
+                           help="effort noise std, fraction of RMS")
+    g[SENSOR].add_argument("--stamp-jitter", type=float, metavar="SECONDS",
+                           help="header.stamp jitter std [s]")
+    g[SENSOR].add_argument("--latency", type=float, metavar="SECONDS", help="recorder latency [s]")
+    g[SENSOR].add_argument("--drop", type=float, metavar="P", help="probability of a dropped message")
+    g[OUTPUTS].add_argument("--out", type=pathlib.Path, required=True, metavar="FILE.mcap",
+                            help="the log to write (required)")
+    g[OUTPUTS].add_argument("--overwrite", action="store_true",
+                            help="replace an existing --out file (refused otherwise)")
+    g[OUTPUTS].add_argument("--encoding", choices=("cdr", "json"), default="cdr",
+                            help="ROS 2 CDR messages, or Foxglove JSON")
+    g[OUTPUTS].add_argument("--joints", type=_names, metavar="FL,FR,RL,RR",
+                            help="wheel joint names (default: front_left_wheel_joint, ...)")
+    g[OUTPUTS].add_argument("--kt", type=float, metavar="K",
+                            help="log motor current tau/kt [A] instead of torque")
     s.set_defaults(func=run_simulate)
 
 

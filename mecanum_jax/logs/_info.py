@@ -110,10 +110,8 @@ class LogInfo:
                          + ("; IMU yaw rate" if p.yaw_rate is not None else ""))
         for msg in self.warnings:
             lines.append(f"warning:   {msg}")
-        for cmd, (ok, why) in self.commands.items():
+        for cmd, (ok, why) in self.commands.items():  # one verdict per command
             lines.append(f"{cmd + ':':<10} {'yes' if ok else 'no'} ({why})")
-        verdict = "yes" if self.usable else f"no: {self.reason}"
-        lines.append(f"identification: {verdict}")
         return "\n".join(lines)
 
 

@@ -81,12 +81,16 @@ class ReadOptions:
         allow_truncated: read a file without its end up to its last whole record.
     """
 
-    topic: str | None = _f(None, "JointState topic (default: /joint_states or the only one)")
+    topic: str | None = _f(None, "JointState topic (default: /joint_states or the only one)",
+                           metavar="TOPIC")
     joints: Sequence[str] | None = _f(None, "wheel joint names in wheel order (default: "
                                             "recognised)", kind="names", metavar="FL,FR,RL,RR")
-    position_sign: Sequence[float] | float = _f(1.0, "+1/-1, or one per wheel", kind="signs")
-    velocity_sign: Sequence[float] | float = _f(1.0, "+1/-1, or one per wheel", kind="signs")
-    effort_sign: Sequence[float] | float = _f(1.0, "+1/-1, or one per wheel", kind="signs")
+    position_sign: Sequence[float] | float = _f(1.0, "+1/-1, or one per wheel", kind="signs",
+                                                      metavar="SIGN[,SIGN,SIGN,SIGN]")
+    velocity_sign: Sequence[float] | float = _f(1.0, "+1/-1, or one per wheel", kind="signs",
+                                                      metavar="SIGN[,SIGN,SIGN,SIGN]")
+    effort_sign: Sequence[float] | float = _f(1.0, "+1/-1, or one per wheel", kind="signs",
+                                                      metavar="SIGN[,SIGN,SIGN,SIGN]")
     position_unit: str = _f("rad", "unit of the position field", choices=POSITION_UNITS)
     velocity_unit: str = _f("rad/s", "unit of the velocity field ('derive': differentiate the "
                                      "positions)", choices=VELOCITY_UNITS)
@@ -97,23 +101,28 @@ class ReadOptions:
     encoder_side: str = _f("motor", "shaft the position and velocity fields measure",
                            choices=ENCODER_SIDES)
     position_scale: Sequence[float] | float = _f(1.0, "extra factor on the positions (one or "
-                                                      "one per wheel)", kind="scales")
+                                                      "one per wheel)", kind="scales",
+                                                 metavar="X[,X,X,X]")
     velocity_scale: Sequence[float] | float = _f(1.0, "extra factor on the velocities (one or "
-                                                      "one per wheel)", kind="scales")
+                                                      "one per wheel)", kind="scales",
+                                                 metavar="X[,X,X,X]")
     effort: str = _f("auto", "what the effort field holds", choices=EFFORTS)
-    kt: float | None = _f(None, "torque constant [N m/A] for --effort current", kind="positive")
-    effort_topic: str | None = _f(None, "take the effort from this (command) topic")
+    kt: float | None = _f(None, "torque constant [N m/A] for --effort current", kind="positive",
+                          metavar="K")
+    effort_topic: str | None = _f(None, "take the effort from this (command) topic", metavar="TOPIC")
     clock: str = _f("auto", "timestamps: header.stamp, log time, or auto", choices=CLOCKS)
     resample: str = _f("auto", "snap to the grid or interpolate onto it", choices=RESAMPLE)
-    max_gap: float = _f(0.1, "longest gap filled [s]", kind="positive")
-    min_duration: float = _f(1.0, "shortest usable log [s]", kind="nonnegative")
+    max_gap: float = _f(0.1, "longest gap filled [s]", kind="positive", metavar="SECONDS")
+    min_duration: float = _f(1.0, "shortest usable log [s]", kind="nonnegative",
+                             metavar="SECONDS")
     pose_topic: str | None = _f("auto", "ground-truth pose topic ('auto': the only one, "
-                                        "'none': no ground truth)", kind="topic")
+                                        "'none': no ground truth)", kind="topic",
+                                metavar="TOPIC|auto|none")
     pose_frames: tuple[str, str] | None = _f(None, "parent and child frame of the ground truth "
                                                    "on a TF topic", kind="frames",
                                              metavar="PARENT,CHILD")
     imu_topic: str | None = _f("auto", "sensor_msgs/msg/Imu topic for the yaw rate ('none': "
-                                       "ignore)", kind="topic")
+                                       "ignore)", kind="topic", metavar="TOPIC|auto|none")
     require_pose: bool = _f(False, "", cli=False)
     validate_crcs: bool = _f(True, "skip CRC validation", flag="--no-crc", kind="off")
     allow_truncated: bool = _f(False, "read a truncated file up to its last whole record",
