@@ -8,6 +8,8 @@ the ratio to the yardstick. Run from the repository root::
 
     .venv/bin/python benchmarks/startup.py            # best of 5
     .venv/bin/python benchmarks/startup.py --repeat 9
+    git archive c8caf03 | tar -x -C /tmp/base          # an earlier tree, side by side:
+    .venv/bin/python benchmarks/startup.py --baseline /tmp/base
 
 The exit status is 1 when a command takes more than a quarter of the yardstick.
 """
@@ -19,7 +21,6 @@ import importlib.metadata
 import os
 import pathlib
 import platform
-import shutil
 import subprocess
 import sys
 import time
@@ -44,8 +45,7 @@ def cpu_model() -> str:
 
 
 def cases() -> list[tuple[str, list[str]]]:
-    script = shutil.which("mecanum-jax", path=str(pathlib.Path(sys.executable).parent))
-    cli = [script] if script else [sys.executable, "-m", "mecanum_jax.cli"]
+    cli = [sys.executable, "-m", "mecanum_jax.cli"]  # what the mecanum-jax script runs
     out = [('python -c "import jax"', [sys.executable, "-c", "import jax"]),
            ("mecanum-jax --help", [*cli, "--help"])]
     out += [(f"mecanum-jax {c} --help", [*cli, c, "--help"]) for c in COMMANDS]
@@ -53,10 +53,11 @@ def cases() -> list[tuple[str, list[str]]]:
     return out
 
 
-def once(argv: list[str]) -> float:
+def once(argv: list[str], source: pathlib.Path | None = None) -> float:
+    """Seconds ``argv`` takes as a fresh process; ``source``: import mecanum_jax from there."""
+    env = ENV if source is None else {**ENV, "PYTHONPATH": str(source)}
     t0 = time.perf_counter()
-    r = subprocess.run(argv, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                       env=ENV)
+    r = subprocess.run(argv, cwd=source or ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
     dt = time.perf_counter() - t0
     if r.returncode not in (0, 1):
         raise SystemExit(f"{' '.join(argv)} failed ({r.returncode}): {r.stderr.decode()[-500:]}")
@@ -66,24 +67,41 @@ def once(argv: list[str]) -> float:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeat", type=int, default=5, help="rounds; the best is kept (default: 5)")
+    ap.add_argument("--baseline", type=pathlib.Path, metavar="DIR",
+                    help="also time the commands with mecanum_jax imported from this source tree "
+                         "(e.g. an extracted earlier commit), in the same rounds")
     args = ap.parse_args()
     todo = cases()
-    best = {name: float("inf") for name, _ in todo}
+    sources = {"now": None} | ({"baseline": args.baseline.resolve()} if args.baseline else {})
+    best = {(k, name): float("inf") for k in sources for name, _ in todo}
     for _ in range(args.repeat):
         for name, argv in todo:
-            best[name] = min(best[name], once(argv))
+            for k, src in sources.items():
+                if k == "baseline" and name == todo[0][0]:
+                    continue  # the yardstick does not import this package
+                best[k, name] = min(best[k, name], once(argv, src))
     versions = ", ".join(f"{p} {importlib.metadata.version(p)}" for p in ("jax", "jaxlib", "numpy"))
-    yard = best[todo[0][0]]
+    yard = best["now", todo[0][0]]
     print(f"CPU: {cpu_model()} ({os.cpu_count()} cores); Python {platform.python_version()}; {versions}")
     print(f"best of {args.repeat}, each a fresh process, run side by side in rounds\n")
-    print(f"| {'command':<50} | {'time [s]':>8} | {'/ import jax':>12} |")
-    print(f"|{'-' * 52}|{'-' * 10}:|{'-' * 13}:|")
+    head = f"| {'command':<52} | {'now [s]':>8} | {'/ import jax':>12} |"
+    rule = f"|{'-' * 54}|{'-' * 9}:|{'-' * 13}:|"
+    if args.baseline:
+        head += f" {'baseline [s]':>12} | {'/ import jax':>12} |"
+        rule += f"{'-' * 13}:|{'-' * 13}:|"
+    print(head)
+    print(rule)
     worst = 0.0
     for name, _ in todo:
-        ratio = best[name] / yard
-        worst = max(worst, ratio) if name != todo[0][0] else worst
-        print(f"| {name:<50} | {best[name]:8.3f} | {ratio:12.3f} |")
-    print(f"\nslowest command: {worst:.3f} x import jax (target <= {TARGET})")
+        ratio = best["now", name] / yard
+        if name != todo[0][0]:
+            worst = max(worst, ratio)
+        row = f"| {name:<52} | {best['now', name]:8.3f} | {ratio:12.3f} |"
+        if args.baseline:
+            b = best["now", name] if name == todo[0][0] else best["baseline", name]
+            row += f" {b:12.3f} | {b / yard:12.3f} |"
+        print(row)
+    print(f"\nslowest command now: {worst:.3f} x import jax (target <= {TARGET})")
     return 0 if worst <= TARGET else 1
 
 

@@ -108,6 +108,16 @@ _LAZY = {  # public name -> its module (tests/test_startup.py: the same names as
     "speed_profile": "_trajectories",
 }
 
-__getattr__, __dir__, __all__ = _attach(__name__, _LAZY,
-                                        eager=("DataError", "MecanumError", "OptionError", "OutputError"))
+__getattr__, __dir__, _ = _attach(__name__, _LAZY,
+                                  eager=("DataError", "MecanumError", "OptionError", "OutputError"))
+# the public names, literal for static tools (tests/test_startup.py: the lazy map's and the errors)
+__all__ = ["Chirp", "DataError", "MecanumError", "ModelParams", "Multisine", "NULL_TORQUE",
+           "OptionError", "OutputError", "PathSpec", "PhysicalParams", "State", "THETA_NAMES",
+           "Trajectory", "body_acceleration", "body_to_world", "chirp", "effective_inertia",
+           "effective_mass", "eigenvalues", "forward_dynamics", "forward_kinematics",
+           "friction_torque", "inverse_dynamics", "inverse_kinematics", "jacobian",
+           "jacobian_pinv", "kinetic_energy", "mass_matrix", "mass_matrix_inv", "multisine",
+           "normal_force", "path_wheel_kinematics", "platform_dynamics", "platform_mass", "power",
+           "regressor", "section5_check", "section5_path", "sgn", "simulate", "simulate_platform",
+           "speed_profile", "step", "theta_of", "vector_field", "world_to_body"]
 __version__ = "0.1.0"

@@ -150,8 +150,9 @@ def test_type_checkers_see_the_same_names_as_the_lazy_map(path):
         elif isinstance(node, ast.Assign) and ast.unparse(node.targets[0]) == "__all__":
             all_ = ast.literal_eval(node.value)
     assert static and static == lazy
-    if all_ is not None:  # internal and logs list it; the package computes it from _LAZY
-        assert sorted(all_) == sorted(lazy)
+    errors = {"DataError", "MecanumError", "OptionError", "OutputError"}  # the package's eager names
+    eager = errors if path == "mecanum_jax/__init__.py" else set()
+    assert all_ is not None and sorted(all_) == sorted({*lazy, *eager})
 
 
 def test_the_cache_is_turned_on_for_a_command_that_computes(tmp_path):
