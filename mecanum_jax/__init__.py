@@ -11,15 +11,14 @@ the public names load their modules on first use (``mecanum_jax/_lazy.py``; SPEC
 checkers and editors see every name (the ``TYPE_CHECKING`` imports below).
 """
 
-import typing as _typing
-
 from ._errors import DataError as DataError  # no JAX: the CLI's error handling needs them at once
 from ._errors import MecanumError as MecanumError
 from ._errors import OptionError as OptionError
 from ._errors import OutputError as OutputError
 from ._lazy import attach as _attach
 
-if _typing.TYPE_CHECKING:  # what type checkers and editors see; at run time, _LAZY
+TYPE_CHECKING = False  # typing.TYPE_CHECKING without importing typing (mypy, pyright read it so)
+if TYPE_CHECKING:  # what type checkers and editors see; at run time, _LAZY
     from ._dynamics import NULL_TORQUE as NULL_TORQUE
     from ._dynamics import body_acceleration as body_acceleration
     from ._dynamics import forward_dynamics as forward_dynamics
@@ -62,6 +61,8 @@ if _typing.TYPE_CHECKING:  # what type checkers and editors see; at run time, _L
     from ._trajectories import path_wheel_kinematics as path_wheel_kinematics
     from ._trajectories import section5_path as section5_path
     from ._trajectories import speed_profile as speed_profile
+
+del TYPE_CHECKING
 
 _LAZY = {  # public name -> its module (tests/test_startup.py: the same names as the imports above)
     "NULL_TORQUE": "_dynamics",

@@ -11,11 +11,10 @@ Lazy like the package itself (``mecanum_jax/_lazy.py``): a name imports its modu
 use, so the log reader's checks and the CLI's error handling need no JAX.
 """
 
-import typing as _typing
-
 from ._lazy import attach as _attach
 
-if _typing.TYPE_CHECKING:
+TYPE_CHECKING = False  # typing.TYPE_CHECKING without importing typing (mypy, pyright read it so)
+if TYPE_CHECKING:
     from ._checks import check_choice as check_choice
     from ._checks import check_finite as check_finite
     from ._checks import check_int as check_int
@@ -63,6 +62,8 @@ if _typing.TYPE_CHECKING:
     from ._trace_cache import cached_jit as cached_jit
     from ._trace_cache import set_directory as set_trace_directory
     from ._trajectories import _distance as distance
+
+del TYPE_CHECKING
 
 _LAZY = {  # public name -> its module (or module:name where the name differs)
     "check_choice": "_checks",

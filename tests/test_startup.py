@@ -56,14 +56,15 @@ for argv in {lines!r}:
             rc = main(argv)
         except SystemExit as e:
             rc = e.code
-    out.append([argv, rc, [m for m in {HEAVY!r} + ("numpy",) if m in sys.modules], text.getvalue()])
+    out.append([argv, rc, [m for m in {HEAVY!r} + ("numpy", "numpy.ma", "mcap") if m in sys.modules],
+                text.getvalue()])
 print(json.dumps(out))
 """
     runs = json.loads(_python(code, tmp_path))
     assert not (tmp_path / ".cache").exists()  # the compilation cache was not turned on
     for argv, rc, loaded, text in runs:
         assert rc == 0, (argv, text)
-        heavy = [m for m in loaded if m != "numpy"]
+        heavy = [m for m in loaded if m != "numpy"]  # numpy.ma, mcap: 15% of log-info's start
         assert not heavy, f"mecanum-jax {' '.join(argv)} imported {heavy}"
         if argv[-1] == "--help":
             assert "numpy" not in loaded, f"mecanum-jax {' '.join(argv)} imported numpy"
@@ -167,3 +168,23 @@ import jax
 print(rc, jax.config.jax_compilation_cache_dir)
 """
     assert _python(code, tmp_path) == f"2 {tmp_path / 'c'}"
+
+
+def test_the_readers_unique_median_and_percentile_are_numpys():
+    """``logs/_nd.py`` (NumPy's functions without their numpy.ma import) gives NumPy's values."""
+    import numpy as np
+
+    from mecanum_jax.logs._nd import median, percentile, unique
+
+    rng = np.random.default_rng(0)
+    for n in (1, 2, 3, 10, 57, 1000):
+        for _ in range(20):
+            a = rng.normal(size=n) * rng.exponential()
+            a = np.round(a) if rng.random() < 0.3 else a
+            assert median(a) == float(np.median(a))
+            for q in (0, 5, 37.3, 50, 95, 99.9, 100):
+                assert percentile(a, q) == float(np.percentile(a, q)), (n, q)
+            b = rng.integers(0, 5, size=n)
+            assert unique(b) == np.unique(b).tolist()
+    assert np.isnan(median(np.array([1.0, np.nan]))) and np.isnan(percentile(np.array([np.nan]), 95))
+    assert unique(np.zeros(0, np.int64)) == [] and np.isnan(median(np.zeros(0)))

@@ -34,11 +34,10 @@ gaps), settings :class:`ReadOptions`, ground truth :class:`Poses`, the velocity 
 (joint-name recognition).
 """
 
-import typing as _typing
-
 from mecanum_jax.internal import lazy_attach as _attach
 
-if _typing.TYPE_CHECKING:
+TYPE_CHECKING = False  # typing.TYPE_CHECKING without importing typing (mypy, pyright read it so)
+if TYPE_CHECKING:
     from ._consistency import RateCheck as RateCheck
     from ._errors import LogError as LogError
     from ._info import LogInfo as LogInfo
@@ -57,6 +56,8 @@ if _typing.TYPE_CHECKING:
     from ._write import WriteOptions as WriteOptions
     from ._write import batch_paths as batch_paths
     from ._write import write_log as write_log
+
+del TYPE_CHECKING
 
 _LAZY = {  # public name -> its module
     "RateCheck": "_consistency",

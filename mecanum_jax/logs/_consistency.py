@@ -20,6 +20,7 @@ import math
 
 import numpy as np
 
+from ._nd import median, percentile
 from ._options import POSITION_UNITS, VELOCITY_UNITS
 
 RATE_WINDOW = 0.5  # [s] windows over which velocity and positions are compared
@@ -61,11 +62,11 @@ def _ratios(phi, dphi, dt) -> np.ndarray:
     dp = (phi[k:] - phi[:-k])[::step]
     dv = (v[k:] - v[:-k])[::step]
     for i in range(4):
-        big = np.percentile(np.abs(dp[:, i]), 95)
+        big = percentile(np.abs(dp[:, i]), 95)
         if not big > 0.05:  # the wheel turns less than 0.05 rad in most windows
             continue
         m = np.abs(dp[:, i]) > 0.3 * big
-        out[i] = float(np.median(dv[m, i] / dp[m, i]))
+        out[i] = median(dv[m, i] / dp[m, i])
     return out
 
 
@@ -159,7 +160,7 @@ def rate_check(phi, dphi, dt, o) -> RateCheck:
     ok = bool(np.all(np.abs(fin - 1) <= RATIO_TOL))
     msg = ""
     if not ok:
-        med = float(np.median(fin))
+        med = median(fin)
         per = ", ".join("-" if not np.isfinite(x) else f"{x:.4g}" for x in ratio)
         msg = (f"the velocity field is {med:.4g}x the rate of the positions (per wheel {per}): "
                + _explain(med, o))

@@ -17,6 +17,7 @@ import struct
 import numpy as np
 
 from ._mcap import MESSAGE_HEAD, Messages, _gather, _rows
+from ._nd import unique
 
 _BLOCK = 8192  # messages gathered at once (bounds the temporary (n, L) index array)
 
@@ -127,7 +128,7 @@ def decode_joint_states(msgs: Messages, generic=None, fast: bool = True) -> list
         if not fast:
             slow.extend(idx_all.tolist())
             continue
-        for L in np.unique(lens).tolist():
+        for L in unique(lens):
             sel = np.nonzero(lens == L)[0]
             _decode_same_length(buf, starts[sel], idx_all[sel], L, parts, slow)
     if slow:
@@ -258,7 +259,7 @@ def decode_fixed(msgs: Messages, generic, n_strings: int, n_floats: int, values_
         starts = offs + 9 + MESSAGE_HEAD
         idx_all = np.arange(len(offs)) + base
         base += len(offs)
-        for L in np.unique(lens).tolist():
+        for L in unique(lens):
             sel = np.nonzero(lens == L)[0]
             _decode_same_length(buf, starts[sel], idx_all[sel], L, parts, slow, parse)
     n = base

@@ -21,6 +21,7 @@ import numpy as np
 from ._errors import LogError
 from ._fast import JointGroup, decode_joint_states
 from ._mcap import Channel, McapFile
+from ._nd import median
 
 JOINT_STATE_TYPES = ("sensor_msgs/msg/JointState", "sensor_msgs/JointState")
 FOXGLOVE_JOINT_STATES = "foxglove.JointStates"
@@ -140,14 +141,28 @@ def channels_of(f: McapFile, topic: str) -> list[Channel]:
 
 
 def ros2_decoder(f: McapFile, ch: Channel, path):
-    """mcap-ros2-support's decoder for a CDR channel; LogError when it rejects the schema."""
-    from mcap.records import Schema as McapSchema
-    from mcap_ros2.decoder import DecoderFactory
-
+    """mcap-ros2-support's decoder for a CDR channel, built on its first message (the fast
+    decoders of ``_fast`` leave most logs without one: ``log-info`` then imports neither mcap
+    nor mcap-ros2-support); LogError when the schema is not ros2msg (at once) or the parser
+    rejects it (at the first message it is needed for)."""
     s = f.schema_of(ch)
     if s is None or s.encoding != "ros2msg":
         raise LogError(path, f"topic {ch.topic!r} has schema encoding "
                              f"{s.encoding if s else 'none'!r}; only ros2msg CDR is decoded")
+    built = []
+
+    def lazy(data):
+        if not built:
+            built.append(_ros2_decoder(s, ch, path))
+        return built[0](data)
+
+    return lazy
+
+
+def _ros2_decoder(s, ch: Channel, path):
+    from mcap.records import Schema as McapSchema
+    from mcap_ros2.decoder import DecoderFactory
+
     try:
         with contextlib.redirect_stderr(io.StringIO()):  # the parser also prints its error
             dec = DecoderFactory().decoder_for(ch.message_encoding, McapSchema(
@@ -323,7 +338,7 @@ def merge_wheels(per_wheel, path):
 
     use_stamp = all(stamps(w) is not None for w in range(4))
     t_ref = stamps(ref) if use_stamp else log_r
-    tol = 0.01 * float(np.median(np.diff(t_ref)))
+    tol = 0.01 * median(np.diff(t_ref))
     out = [np.full((len(t_ref), 4), np.nan) for _ in range(3)]
     moved = []
     for w in range(4):

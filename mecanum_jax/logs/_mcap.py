@@ -28,6 +28,7 @@ import zlib
 import numpy as np
 
 from ._errors import LogError
+from ._nd import unique
 from ._records import (
     _U64,
     MAGIC,
@@ -53,6 +54,8 @@ from ._records import (
 from ._records import MESSAGE_HEAD as MESSAGE_HEAD
 from ._records import _gather as _gather
 from ._records import _rows as _rows
+
+THREADS_FROM_BYTES = 4 << 20  # compressed chunks; below, one thread decompresses faster
 
 
 class _Scanner:
@@ -157,8 +160,9 @@ class _Scanner:
         return self.out
 
     def decompress_all(self, chunk_recs) -> dict[int, bytes]:
-        """Decompress and CRC-check every chunk, in threads (zstd, lz4, zlib release the GIL)."""
-        if len(chunk_recs) < 4:
+        """Decompress and CRC-check every chunk, in threads (zstd, lz4, zlib release the GIL)
+        when there is enough to share out: a small file is quicker without starting them."""
+        if len(chunk_recs) < 4 or sum(c1 - c0 for _, _, c0, c1 in chunk_recs) < THREADS_FROM_BYTES:
             return dict(self.decompress(r) for r in chunk_recs)
         from concurrent.futures import ThreadPoolExecutor
 
@@ -287,7 +291,7 @@ class _Scanner:
         else:
             offs = np.array(sorted(o for v in found.values() for o in v), np.int64)
         cids = _gather(arr, offs + 9, 2).view("<u2").ravel()
-        for cid in np.unique(cids).tolist():
+        for cid in unique(cids):
             self.add_messages(cid, arr, offs[cids == cid], start)
 
     def indexed_messages(self, arr, start):

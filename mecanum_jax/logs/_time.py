@@ -16,6 +16,7 @@ import dataclasses
 import numpy as np
 
 from ._errors import LogError
+from ._nd import median
 
 _SNAP_JITTER = 0.05  # RMS jitter, as a fraction of the period, up to which 'auto' snaps
 
@@ -59,7 +60,7 @@ class Segment:
 
 def _period(t: np.ndarray, path) -> float:
     d = np.diff(t)
-    dt = float(np.median(d))
+    dt = median(d)
     if not dt > 0:
         raise LogError(path, "cannot find a sample period: the timestamps do not advance")
     return dt
