@@ -81,12 +81,11 @@ def _build_parser(argv: list[str]) -> tuple[argparse.ArgumentParser, list[str], 
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     wanted = next((a for a in argv if not a.startswith("-")), None)
     loaded = set()
-    for name, module in SUBCOMMANDS.items():
-        # register every available subcommand for --help; import only the one asked for,
-        # plus the rest when no (known) command was given
+    for module in SUBCOMMANDS.values():
+        # import and register only the subcommand asked for; all of them when no (known)
+        # command was given (for --help and the "invalid choice" message)
         if wanted in SUBCOMMANDS and SUBCOMMANDS[wanted] != module:
-            sub.add_parser(name, help=f"(see mecanum-jax {name} --help)", add_help=False)
-            continue
+            continue  # not asked for: neither imported nor built (each parser costs start-up)
         if module in loaded:
             continue
         try:

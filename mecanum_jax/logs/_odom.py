@@ -52,7 +52,21 @@ def read_odometry(files: list[McapFile], topic, path, clock, warnings):
 
 def odometry_rows(f: McapFile, ch, path):
     """``(stamp_ns, log_ns, (n, 10) x y z qx qy qz qw vx vy w, frame_id)`` of one Odometry
-    channel (CDR nav_msgs/msg/Odometry, or JSON foxglove.Odometry)."""
+    channel (CDR nav_msgs/msg/Odometry, or JSON foxglove.Odometry), read-only arrays.
+
+    Decoded once per scanned file: ``Log.odom`` and the ground truth ``Log.pose`` both read
+    an odometry topic, and ``log-info`` reads the log once.
+    """
+    cache = f.__dict__.setdefault("_odometry_rows", {})
+    if ch.id not in cache:
+        rows = _odometry_rows(f, ch, path)
+        for a in rows[:3]:
+            a.flags.writeable = False
+        cache[ch.id] = rows
+    return cache[ch.id]
+
+
+def _odometry_rows(f: McapFile, ch, path):
     msgs = f.messages.get(ch.id)
     if msgs is None or msgs.count == 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 10)), ""
