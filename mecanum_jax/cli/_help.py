@@ -3,7 +3,8 @@
 * :class:`Parser` (the subcommands' parser class) parses with ``parse_known_intermixed_args``:
   the logs may stand anywhere on the line (``identify a.mcap --per-log b.mcap``), and an option
   taking several logs (``calibrate --validate A B``) ends at the next option or ``--``
-  (``calibrate --validate held_out.mcap -- fit.mcap``).
+  (``calibrate --validate held_out.mcap -- fit.mcap``). (A log whose name starts with ``-``
+  is not read after ``--`` in this mode on Python 3.11: pass it as ``./-name.mcap``.)
 * :class:`HelpFormatter` shows an option's default once: not where it is None, a switch's
   True/False, or where the help text already says its default.
 * :func:`groups` makes the argument groups a command's options go into (model, fit, reading
