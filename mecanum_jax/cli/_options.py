@@ -11,7 +11,7 @@ import math
 import pathlib
 import sys
 
-from mecanum_jax.internal import GEOMETRY as GEOMETRY  # R, r, sx, sy: the geometry fields of ModelParams
+GEOMETRY = ("R", "r", "sx", "sy")  # the geometry fields of ModelParams (internal.GEOMETRY; no JAX here)
 
 
 def number(text: str, what: str = "", *, positive: bool = False, allow_zero: bool = False) -> float:

@@ -12,6 +12,9 @@ the encoder's shaft), the velocity field rates in ``velocity_unit`` ('rad/s', 'r
 says which shaft both fields refer to: 'motor' divides by ``gear_ratio`` (T, motor:wheel) to get
 the wheel. ``position_scale`` / ``velocity_scale`` multiply the result (one number or one per
 wheel) for any other unit.
+
+NumPy and the checks are imported where used: ``mecanum-jax COMMAND --help`` builds its read
+flags from these fields without them.
 """
 
 from __future__ import annotations
@@ -20,10 +23,11 @@ import dataclasses
 import warnings
 from collections.abc import Sequence
 
-import numpy as np
-
 from mecanum_jax import OptionError
-from mecanum_jax.internal import check_choice, check_int, check_positive
+
+TYPE_CHECKING = False  # typing.TYPE_CHECKING, without importing typing
+if TYPE_CHECKING:
+    import numpy as np
 
 EFFORTS = ("auto", "torque", "current", "absent")
 POSITION_UNITS = ("rad", "deg", "ticks")
@@ -89,12 +93,16 @@ class ReadOptions:
         allow_truncated: read a file without its end up to its last whole record.
     """
 
-    topic: str | None = _f(None, "JointState topic (default: /joint_states or the only one)")
+    topic: str | None = _f(None, "JointState topic (default: /joint_states or the only one)",
+                           metavar="TOPIC")
     joints: Sequence[str] | None = _f(None, "wheel joint names in wheel order (default: "
                                             "recognised)", kind="names", metavar="FL,FR,RL,RR")
-    position_sign: Sequence[float] | float = _f(1.0, "+1/-1, or one per wheel", kind="signs")
-    velocity_sign: Sequence[float] | float = _f(1.0, "+1/-1, or one per wheel", kind="signs")
-    effort_sign: Sequence[float] | float = _f(1.0, "+1/-1, or one per wheel", kind="signs")
+    position_sign: Sequence[float] | float = _f(1.0, "+1/-1, or one per wheel", kind="signs",
+                                                      metavar="SIGN[,SIGN,SIGN,SIGN]")
+    velocity_sign: Sequence[float] | float = _f(1.0, "+1/-1, or one per wheel", kind="signs",
+                                                      metavar="SIGN[,SIGN,SIGN,SIGN]")
+    effort_sign: Sequence[float] | float = _f(1.0, "+1/-1, or one per wheel", kind="signs",
+                                                      metavar="SIGN[,SIGN,SIGN,SIGN]")
     position_unit: str = _f("rad", "unit of the position field", choices=POSITION_UNITS)
     velocity_unit: str = _f("rad/s", "unit of the velocity field ('derive': differentiate the "
                                      "positions)", choices=VELOCITY_UNITS)
@@ -105,23 +113,28 @@ class ReadOptions:
     encoder_side: str = _f("motor", "shaft the position and velocity fields measure",
                            choices=ENCODER_SIDES)
     position_scale: Sequence[float] | float = _f(1.0, "extra factor on the positions (one or "
-                                                      "one per wheel)", kind="scales")
+                                                      "one per wheel)", kind="scales",
+                                                 metavar="X[,X,X,X]")
     velocity_scale: Sequence[float] | float = _f(1.0, "extra factor on the velocities (one or "
-                                                      "one per wheel)", kind="scales")
+                                                      "one per wheel)", kind="scales",
+                                                 metavar="X[,X,X,X]")
     effort: str = _f("auto", "what the effort field holds", choices=EFFORTS)
-    kt: float | None = _f(None, "torque constant [N m/A] for --effort current", kind="positive")
-    effort_topic: str | None = _f(None, "take the effort from this (command) topic")
+    kt: float | None = _f(None, "torque constant [N m/A] for --effort current", kind="positive",
+                          metavar="K")
+    effort_topic: str | None = _f(None, "take the effort from this (command) topic", metavar="TOPIC")
     clock: str = _f("auto", "timestamps: header.stamp, log time, or auto", choices=CLOCKS)
     resample: str = _f("auto", "snap to the grid or interpolate onto it", choices=RESAMPLE)
-    max_gap: float = _f(0.1, "longest gap filled [s]", kind="positive")
-    min_duration: float = _f(1.0, "shortest usable log [s]", kind="nonnegative")
+    max_gap: float = _f(0.1, "longest gap filled [s]", kind="positive", metavar="SECONDS")
+    min_duration: float = _f(1.0, "shortest usable log [s]", kind="nonnegative",
+                             metavar="SECONDS")
     pose_topic: str | None = _f("auto", "ground-truth pose topic ('auto': the only one, "
-                                        "'none': no ground truth)", kind="topic")
+                                        "'none': no ground truth)", kind="topic",
+                                metavar="TOPIC|auto|none")
     pose_frames: tuple[str, str] | None = _f(None, "parent and child frame of the ground truth "
                                                    "on a TF topic", kind="frames",
                                              metavar="PARENT,CHILD")
     imu_topic: str | None = _f("auto", "sensor_msgs/msg/Imu topic for the yaw rate ('none': "
-                                       "ignore)", kind="topic")
+                                       "ignore)", kind="topic", metavar="TOPIC|auto|none")
     pose_up: str = _f("z", "ground truth: the capture frame's up axis", flag="--gt-up",
                       choices=POSE_UPS)
     pose_unit: str = _f("m", "ground truth: the capture system's length unit", flag="--gt-unit",
@@ -163,6 +176,8 @@ def resolve(options: ReadOptions | None, kwargs: dict) -> ReadOptions:
 
 def per_wheel(name: str, v, *, signs: bool = False) -> np.ndarray:
     """``v`` (one number or four) as a (4,) float array; signs must be +1 or -1."""
+    import numpy as np
+
     try:
         a = np.asarray(v, float)
         a = np.broadcast_to(a, (4,)).copy() if a.size in (1, 4) else None
@@ -177,6 +192,8 @@ def per_wheel(name: str, v, *, signs: bool = False) -> np.ndarray:
 
 def check(o: ReadOptions) -> None:
     """Check every field of ``o`` (concrete Python values); raises :class:`OptionError`."""
+    from mecanum_jax.internal import check_choice, check_int, check_positive
+
     for name, choices in _CHOICES.items():
         check_choice(name, getattr(o, name), choices)
     if o.joints is not None and (isinstance(o.joints, str) or len(o.joints) != 4
