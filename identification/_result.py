@@ -213,7 +213,7 @@ class FitResult:
 
         Args:
             logs: held-out :class:`mecanum_jax.logs.Log` (one or several), read as the
-                training logs were.
+                training logs were, or paths to them (read with ``read_log``'s defaults).
             baseline: the parameters beside the identified ones: None for the nominal robot
                 (the fit's starting robot: the paper's unless ``init`` said otherwise, with the
                 known ``mass`` and ``fix`` values), or a dict of values (``A``, ``B``, ``C``
@@ -228,14 +228,17 @@ class FitResult:
             and written by :meth:`to_json`, :meth:`summary` and :meth:`plot`).
 
         Raises:
+            TypeError: ``logs`` is neither logs nor paths.
             DataError: a held-out log holding the same data as a training log (equal digests),
                 of another geometry, mass or effort kind, or unusable (``fit``'s checks).
             OptionError: bad horizons or baseline values.
         """
         import jax
 
+        from ._inputs import as_logs
         from ._validate import validate_fit
 
+        logs = as_logs(logs)
         if self.context is None:
             raise TypeError("this FitResult was not made by identification.fit: nothing to validate")
         with jax.enable_x64(True):

@@ -45,6 +45,7 @@ from mecanum_jax.internal import E as mj_internal_E
 from mecanum_jax.internal import cached_jit
 from mecanum_jax.logs import Log
 
+from ._inputs import as_logs
 from ._data import savgol, validate_log
 from ._model import Spec, simulate_window
 from ._params import GEOMETRY_KEYS, normal_force
@@ -137,18 +138,19 @@ def check_held_out(held_out: Log | Sequence[Log], training: Log | Sequence[Log],
     """Refuse held-out logs that cannot validate a fit of ``training``.
 
     Args:
-        held_out: the logs to validate on.
+        held_out: the logs to validate on (logs or paths, as :func:`fit` takes them).
         training: the logs fitted (or to be fitted).
         geometry: the geometry given to the fit [m] (``fit(geometry=...)``), if any.
         mass: the known mass given to the fit [kg] or 'metadata', if any.
 
     Raises:
+        TypeError: ``held_out`` or ``training`` is neither logs nor paths.
         DataError: a held-out log with the same content as a training log (equal digests), or
             whose recorded geometry, recorded mass or effort kind differs from the training
             logs' (the message names both logs and the value).
     """
-    held_out = [held_out] if isinstance(held_out, Log) else list(held_out)
-    training = [training] if isinstance(training, Log) else list(training)
+    held_out = as_logs(held_out, "held_out")
+    training = as_logs(training, "training")
     ids = tuple(LogIdentity.of(lg) for lg in training)
     for lg in held_out:
         _check_one(lg, ids, geometry, resolve_mass(mass, training))
