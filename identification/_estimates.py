@@ -215,7 +215,7 @@ def _effort_noise_residuals(solver: Solver, pr: _lm.Problem, run: Run) -> np.nda
     e = np.zeros_like(tau)
     for gi, s in enumerate(sig):
         e[gi, : len(s)] = rng.normal(size=(len(s),) + tau.shape[2:]) * s[:, None, None]
-    return np.asarray(solver.linearize(pr._replace(tau=jnp.asarray(tau + e)))[0])
+    return np.asarray(solver.linearize(pr._replace(tau=tau + e))[0])
 
 
 def _noise_response(noise_r, r_all, gi, W, win) -> float:

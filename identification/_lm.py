@@ -162,3 +162,65 @@ def lock_precision(info, P: int, rel_std: float, lock_std: float):
     weak = ev < 1.0 / rel_std**2
     lock = np.where(weak, 1.0 / lock_std**2, 0.0)
     return np.eye(P) / PRIOR_LOG_STD**2 + (V * lock) @ V.T, weak, V
+
+
+# The same iteration in blocks of windows (``_solver`` runs it chunk by chunk, so its compiled
+# programs see a fixed number of windows whatever the log's duration). Global blocks are sums
+# over windows, so they add up over chunks; the window blocks stay per chunk.
+
+
+def chunk_normal_equations(r, J, pad, P: int):
+    """Data-only Gauss-Newton blocks of a chunk of windows (no prior).
+
+    Returns:
+        ``((Hgg, bg, rr), (Hgl, Hll, bl))``: the global blocks (sums over the chunk's windows,
+        ``rr`` the sum of squared residuals) and the window blocks; a padding window
+        (``pad`` 1, zero residuals and Jacobian) adds zeros and an identity ``Hll``.
+    """
+    Jg, Jl = J[..., :P], J[..., P:]
+    nx = Jl.shape[-1]
+    Hgg = jnp.einsum("wnp,wnq->pq", Jg, Jg)
+    bg = jnp.einsum("wnp,wn->p", Jg, r)
+    Hgl = jnp.einsum("wnp,wnq->wpq", Jg, Jl)
+    Hll = jnp.einsum("wnp,wnq->wpq", Jl, Jl) + pad[:, None, None] * jnp.eye(nx, dtype=J.dtype)
+    bl = jnp.einsum("wnp,wn->wp", Jl, r)
+    return (Hgg, bg, jnp.sum(r**2)), (Hgl, Hll, bl)
+
+
+def chunk_schur(local, lam):
+    """A chunk's part of the Schur complement: ``(sum_w H_gl H_ll^-1 H_lg, sum_w H_gl H_ll^-1
+    b_l)`` with damped ``H_ll``, and the per-window solves the back-substitution needs."""
+    Hgl, Hll, bl = local
+    Hll = _damp(Hll, lam)
+    Ainv_Hlg = jnp.linalg.solve(Hll, jnp.swapaxes(Hgl, 1, 2))  # (W, nx, P)
+    Ainv_bl = jnp.linalg.solve(Hll, bl[..., None])[..., 0]  # (W, nx)
+    red = (jnp.einsum("wpx,wxq->pq", Hgl, Ainv_Hlg), jnp.einsum("wpx,wx->p", Hgl, Ainv_bl))
+    return red, (Ainv_Hlg, Ainv_bl)
+
+
+def global_step(z, glob, red, lam, prior_prec, z_prior):
+    """The damped global step ``dz`` from the summed blocks, and its part of the predicted
+    decrease (``-(bg.dz + dz.Hgg.dz / 2)``; the window parts follow in :func:`chunk_back`)."""
+    Hgg, bg, _ = glob
+    Hgg = Hgg + prior_prec
+    bg = bg + prior_prec @ (z - z_prior)
+    S = _damp(Hgg, lam) - red[0]
+    dz = -jnp.linalg.solve(S, bg - red[1])
+    return dz, -(bg @ dz + 0.5 * dz @ Hgg @ dz)
+
+
+def chunk_back(aux, local, dz, X0):
+    """A chunk's window steps ``dX`` (back-substitution), its trial start states and its part
+    of the predicted decrease (``-(bl.dX + dz.Hgl.dX + dX.Hll.dX / 2)``)."""
+    Ainv_Hlg, Ainv_bl = aux
+    Hgl, Hll, bl = local
+    dX = -(Ainv_bl + jnp.einsum("wxp,p->wx", Ainv_Hlg, dz))
+    part = (jnp.sum(bl * dX) + jnp.einsum("p,wpx,wx->", dz, Hgl, dX)
+            + 0.5 * jnp.einsum("wx,wxy,wy->", dX, Hll, dX))
+    return X0 + dX, -part
+
+
+def total_cost(z, glob, prior_prec, z_prior):
+    """Half the summed squared residuals plus the prior term."""
+    d = z - z_prior
+    return 0.5 * (glob[2] + d @ prior_prec @ d)

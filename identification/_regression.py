@@ -29,6 +29,7 @@ from mecanum_jax.internal import cached_jit
 from ._data import LogData, savgol
 
 RIDGE_REL = 1e-8  # prior weight relative to the mean diagonal of the normal matrix
+ROWS = 1024  # samples per call of the rows' program (fixed: a log of any length compiles nothing new)
 
 
 @dataclasses.dataclass
@@ -79,8 +80,21 @@ def equations(log: LogData, model: str, sharp: float) -> Equations:
     tau_s, _, _ = savgol(tau, log.dt)
     g = log.geometry
     geo = np.array([g["R"], g["r"], g["sx"], g["sy"]], float)
-    Y, S, sg = _rows(*jax.device_put((geo, np.asarray(sharp, float), dphi_s, ddphi_s)), model=model)
-    return Equations(np.asarray(Y), np.asarray(S)[0], tau_s, dphi_s, np.asarray(sg))
+    Y, S, sg = _rows_blocked(geo, np.asarray(sharp, float), dphi_s, ddphi_s, model)
+    return Equations(Y, S[0], tau_s, dphi_s, sg)
+
+
+def _rows_blocked(geo, sharp, dphi, ddphi, model):
+    """``_rows`` over blocks of ``ROWS`` samples (the last one padded with zeros, its padding
+    rows dropped): one compiled program for every log length."""
+    T = dphi.shape[0]
+    n = max(ROWS, -(-T // ROWS) * ROWS)
+    pad = np.zeros((n - T,) + dphi.shape[1:])
+    dphi, ddphi = np.concatenate([dphi, pad]), np.concatenate([ddphi, pad])
+    geo, sharp = jax.device_put((geo, sharp))
+    parts = [_rows(geo, sharp, *jax.device_put((dphi[i:i + ROWS], ddphi[i:i + ROWS])), model=model)
+             for i in range(0, n, ROWS)]
+    return tuple(np.concatenate([np.asarray(p[k]) for p in parts])[:T] for k in range(3))
 
 
 @functools.partial(cached_jit, static_argnames=("model",))

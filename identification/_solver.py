@@ -4,8 +4,14 @@
 :class:`Solver` holds the iterate (fit coordinates ``z`` and window start states ``X0`` of every
 group) and runs Levenberg-Marquardt (``_lm``) or an optax method on it. The jitted updates live
 at module level keyed on the static :class:`~identification._model.Spec` (and the method), so
-they compile once per fit structure: a second fit with the same structure and shapes, or the
-next continuation stage (the sharpness is a traced leaf), reuses the compiled code.
+they compile once per fit structure: a second fit with the same structure, or the next
+continuation stage (the sharpness is a traced leaf), reuses the compiled code.
+
+Shape buckets: the windows are padded to a multiple of :data:`CHUNK` and the Levenberg-Marquardt
+programs see one chunk of ``CHUNK`` windows at a time (the global blocks are sums over windows,
+accumulated chunk by chunk), so no compiled program depends on the number of windows: a log of
+another duration runs the programs the first log compiled. A padding window has no data (zero
+weight, zero residuals and Jacobian, identity ``H_ll``) and adds exact zeros to every sum.
 """
 
 from __future__ import annotations
@@ -26,13 +32,19 @@ from ._params import positive
 from ._setup import Setup
 
 LAMBDA0 = 1e-3
+CHUNK = 4  # windows per compiled block (benchmarks/buckets.py: padding <= 3 windows)
 TRACES = {"ne": 0, "optax": 0}  # trace counts of the jitted updates (tests; chex-style)
+
+
+def padded_windows(W: int) -> int:
+    """Windows after padding: ``W`` rounded up to a whole number of chunks."""
+    return max(CHUNK, -(-W // CHUNK) * CHUNK)
 
 
 def stack(win: list[Windows], setups: list[Setup], names, model: str, g: float):
     """Stack the groups' windows (padded to equal counts) into the fields of one ``_lm.Problem``
     (lists over groups) and the start states ``X0`` of every group."""
-    Wmax = max(w.y.shape[0] for w in win)
+    Wmax = padded_windows(max(w.y.shape[0] for w in win))
     fields = {k: [] for k in _lm.Problem._fields if k not in ("dt", "sharp")}
     X0s = []
     for w, s in zip(win, setups, strict=True):
@@ -63,12 +75,7 @@ def stack(win: list[Windows], setups: list[Setup], names, model: str, g: float):
 
 def _ne_one(z, X0, pr, spec):
     r, J = _lm.linearize(z, X0, pr, spec)
-    return _lm.normal_equations(z, r, J, pr, len(spec.names)), r, J
-
-
-def _solve_one(ne, lam):
-    dz, dX = _lm.schur_solve(ne, lam)
-    return dz, dX, _lm.predicted_decrease(ne, dz, dX)
+    return (*_lm.chunk_normal_equations(r, J, pr.pad, len(spec.names)), r, J)
 
 
 def _select(ok, a, b):
@@ -76,40 +83,67 @@ def _select(ok, a, b):
     return jnp.where(ok.reshape((-1,) + (1,) * (a.ndim - 1)), a, b)
 
 
-# One Levenberg-Marquardt iteration of every group (G leading) is three programs: the damped
-# steps and trial points, their linearisation (_ne_batched: accepted steps, the usual case, need
-# no second pass), and acceptance. The Jacobian stays a program of its own, compiled once.
-@cached_jit
-def _lm_trial(z, X0, ne, lam):
-    """Damped steps (Schur complement) and the trial points."""
-    dz, dX, pred = jax.vmap(_solve_one)(ne, lam)
-    return z + dz, X0 + dX, dz, pred
+def _add(a, b):
+    return jax.tree.map(jnp.add, a, b)
+
+
+# One Levenberg-Marquardt iteration of every group (G leading) is, per chunk of windows, the
+# Schur reduction, the back-substitution, the Jacobian at the trial point and the selection of
+# the accepted state, and once the global step and the acceptance: programs of fixed shapes.
+# traces kept on disk when the command-line program turns its cache on (_trace_cache.py): the
+# Jacobian's vmap-of-jvp through the integrator takes longer to trace than a fit takes to run
+@functools.partial(cached_jit, static_argnames=("spec",))
+def _ne_batched(z, X0, pr, acc, spec):
+    """Global blocks (added to ``acc``), window blocks, residuals and Jacobian of one chunk."""
+    TRACES["ne"] += 1
+    glob, local, r, J = jax.vmap(functools.partial(_ne_one, spec=spec))(z, X0, pr)
+    return _add(acc, glob), local, r, J
 
 
 @cached_jit
-def _lm_accept(z, X0, ne, z_t, X0_t, ne_t, dz, pred, lam, done, rtol):
+def _lm_reduce(local, lam, acc):
+    """One chunk's Schur complement parts (added to ``acc``) and its per-window solves."""
+    red, aux = jax.vmap(_lm.chunk_schur)(local, lam)
+    return _add(acc, red), aux
+
+
+@cached_jit
+def _lm_step(z, glob, red, lam, prior_prec, z_prior):
+    """The damped global steps, the trial points and the global part of the predicted decrease."""
+    dz, pred = jax.vmap(_lm.global_step)(z, glob, red, lam, prior_prec, z_prior)
+    return z + dz, dz, pred
+
+
+@cached_jit
+def _lm_back(aux, local, dz, X0, pred):
+    """One chunk's trial start states; its part of the predicted decrease added to ``pred``."""
+    X0_t, part = jax.vmap(_lm.chunk_back)(aux, local, dz, X0)
+    return X0_t, pred + part
+
+
+@cached_jit
+def _lm_accept(z, glob, z_t, glob_t, dz, pred, lam, done, rtol, prior_prec, z_prior):
     """Acceptance, Nielsen's damping update on success and fourfold on failure, convergence;
     groups already ``done`` keep their iterate and damping. Also the progress numbers."""
-    c_old, c_new = ne.cost, ne_t.cost
+    cost = jax.vmap(_lm.total_cost)
+    c_old, c_new = cost(z, glob, prior_prec, z_prior), cost(z_t, glob_t, prior_prec, z_prior)
     ok = jnp.isfinite(c_new) & (c_new < c_old) & ~done
     rel = (c_old - c_new) / jnp.maximum(c_old, 1e-300)
     rho = (c_old - c_new) / jnp.maximum(pred, 1e-300)
     z = _select(ok, z_t, z)
-    X0 = _select(ok, X0_t, X0)
-    ne = jax.tree.map(functools.partial(_select, ok), ne_t, ne)
+    glob = jax.tree.map(functools.partial(_select, ok), glob_t, glob)
+    c = jnp.where(ok, c_new, c_old)
     shrink = jnp.maximum(1.0 / 3.0, 1.0 - (2.0 * jnp.clip(rho, 0, 1) - 1.0) ** 3)
     lam = jnp.where(ok, jnp.maximum(lam * shrink, 1e-12), jnp.where(done, lam, lam * 4.0))
     step_small = jnp.max(jnp.abs(dz), axis=1) < 1e-12
     done = done | (ok & (rel < rtol)) | (lam > 1e10) | (~ok & step_small)
-    return z, X0, ne, lam, done, (jnp.sum(ne.cost), jnp.max(lam), jnp.all(done))
+    return ok, z, glob, lam, done, (jnp.sum(c), jnp.max(lam), jnp.all(done))
 
 
-# traces kept on disk when the command-line program turns its cache on (_trace_cache.py): the
-# Jacobian's vmap-of-jvp through the integrator takes longer to trace than a fit takes to run
-@functools.partial(cached_jit, static_argnames=("spec",))
-def _ne_batched(z, X0, pr, spec):
-    TRACES["ne"] += 1
-    return jax.vmap(functools.partial(_ne_one, spec=spec))(z, X0, pr)
+@cached_jit
+def _lm_keep(ok, new, old):
+    """One chunk's accepted state: ``new`` where the group's step was accepted, else ``old``."""
+    return jax.tree.map(functools.partial(_select, ok), new, old)
 
 
 @functools.partial(cached_jit, static_argnames=("spec",))
@@ -153,7 +187,8 @@ class Solver:
     Attributes:
         fields: the ``_lm.Problem`` arrays as lists over groups (``stack``).
         spec: the fit's static structure. method: 'lm', 'lbfgs' or 'adam'. dt: sample period.
-        z: (G, P) fit coordinates. X0: (G, W, nx) window start states.
+        z: (G, P) fit coordinates. X0c: the window start states, one (G, CHUNK, nx) array per
+            chunk of windows (``X0``: all of them, (G, W, nx), NumPy).
         iterations: iterations run so far. converged: whether the last stage converged.
     """
 
@@ -162,7 +197,7 @@ class Solver:
     method: str
     dt: float
     z: jax.Array
-    X0: jax.Array
+    X0c: tuple
     iterations: int = 0
     converged: bool = False
 
@@ -170,35 +205,53 @@ class Solver:
     def create(cls, fields, X0s, spec: Spec, method: str, dt: float) -> Solver:
         # device_put, not jnp.asarray: a transfer, not one small compiled program per array
         return cls(fields, spec, method, float(dt), jax.device_put(np.stack(fields["z_prior"])),
-                   jax.device_put(np.stack(X0s)))
+                   _split(np.stack(X0s)))
+
+    @property
+    def X0(self) -> np.ndarray:
+        """(G, W, nx) window start states (padding windows included)."""
+        return np.concatenate([np.asarray(x) for x in self.X0c], axis=1)
 
     def problem(self, sharp: float, tau=None) -> _lm.Problem:
-        """The stacked problem at friction sharpness ``sharp`` (optionally another effort)."""
+        """The stacked problem at friction sharpness ``sharp`` (optionally another effort), as
+        NumPy arrays (``_chunks`` puts it on the device chunk by chunk)."""
         G = len(self.fields["y"])
         pr = {k: np.stack(v) for k, v in self.fields.items()}
         if tau is not None:
-            pr["tau"] = tau
-        pr = jax.device_put(pr)
+            pr["tau"] = np.asarray(tau)
         dtype = pr["y"].dtype
-        return _lm.Problem(dt=jax.device_put(np.full((G,), self.dt, dtype)),
-                           sharp=jax.device_put(np.full((G,), sharp, dtype)), **pr)
+        return _lm.Problem(dt=np.full((G,), self.dt, dtype), sharp=np.full((G,), sharp, dtype), **pr)
+
+    def _linearize(self, z, X0c, chunks, keep: bool = False):
+        """Summed global blocks and per-chunk window blocks (and residuals, Jacobians)."""
+        G, P = z.shape
+        acc = _zeros_like_glob(G, P, z.dtype)
+        local, rs, Js = [], [], []
+        for X0, pr in zip(X0c, chunks, strict=True):
+            acc, loc, r, J = _ne_batched(z, X0, pr, acc, spec=self.spec)
+            local.append(loc)
+            if keep:
+                rs.append(r)
+                Js.append(J)
+        return acc, local, rs, Js
 
     def linearize(self, pr: _lm.Problem):
-        """Residuals (G, W, n) and Jacobian (G, W, n, P + nx) at the current iterate."""
-        _, r, J = _ne_batched(self.z, self.X0, pr, spec=self.spec)
-        return r, J
+        """Residuals (G, W, n) and Jacobian (G, W, n, P + nx) at the current iterate (NumPy)."""
+        _, _, rs, Js = self._linearize(self.z, self.X0c, _chunks(pr), keep=True)
+        return (np.concatenate([np.asarray(r) for r in rs], axis=1),
+                np.concatenate([np.asarray(J) for J in Js], axis=1))
 
     def lock(self, sharp: float) -> np.ndarray:
         """Lock the directions the log does not determine at the start; returns (G,) counts."""
-        pr = self.problem(sharp)
-        ne = jax.tree.map(np.asarray, _ne_batched(self.z, self.X0, pr, spec=self.spec)[0])
+        glob, local, _, _ = self._linearize(self.z, self.X0c, _chunks(self.problem(sharp)))
+        Hgg = np.asarray(glob[0])  # data only
+        Hgl = np.concatenate([np.asarray(lc[0]) for lc in local], axis=1)
+        Hll = np.concatenate([np.asarray(lc[1]) for lc in local], axis=1)
         P = len(self.spec.names)
         precs, counts = [], []
-        prior_prec = np.asarray(pr.prior_prec)
         for gi in range(self.z.shape[0]):
-            Hll, Hgl = ne.Hll[gi], ne.Hgl[gi]
-            info = (ne.Hgg[gi] - prior_prec[gi]
-                    - np.einsum("wpx,wxq->pq", Hgl, np.linalg.solve(Hll, np.swapaxes(Hgl, 1, 2))))
+            info = Hgg[gi] - np.einsum("wpx,wxq->pq", Hgl[gi],
+                                       np.linalg.solve(Hll[gi], np.swapaxes(Hgl[gi], 1, 2)))
             prec, weak, _ = _lm.lock_precision(info, P, _lm.LOCK_REL_STD, _lm.LOCK_STD)
             precs.append(prec)
             counts.append(int(np.sum(np.asarray(weak))))
@@ -230,19 +283,32 @@ class Solver:
             self._run_optax(sharp, max_iter, rtol, prog, label, history)
 
     def _run_lm(self, sharp, max_iter, rtol, prog, label, history):
-        pr = self.problem(sharp)
-        G = self.z.shape[0]
-        z, X0 = self.z, self.X0
+        chunks = _chunks(self.problem(sharp))
+        prior_prec, z_prior = chunks[0].prior_prec, chunks[0].z_prior
+        G, P = self.z.shape
+        z, X0c = self.z, list(self.X0c)
         lam = jax.device_put(np.full((G,), LAMBDA0, z.dtype))  # not weakly typed: one trace
         done = jax.device_put(np.zeros((G,), bool))
-        ne = _ne_batched(z, X0, pr, spec=self.spec)[0]
+        red0 = jax.device_put((np.zeros((G, P, P), z.dtype), np.zeros((G, P), z.dtype)))
+        glob, local, _, _ = self._linearize(z, X0c, chunks)
         rtol = jax.device_put(np.asarray(rtol, z.dtype))
         self.converged = False
         for it in range(1, max_iter + 1):
-            z_t, X0_t, dz, pred = _lm_trial(z, X0, ne, lam)
-            ne_t = _ne_batched(z_t, X0_t, pr, spec=self.spec)[0]
-            z, X0, ne, lam, done, numbers = _lm_accept(z, X0, ne, z_t, X0_t, ne_t, dz, pred, lam,
-                                                       done, rtol)
+            red, aux = red0, []
+            for loc in local:
+                red, a = _lm_reduce(loc, lam, red)
+                aux.append(a)
+            z_t, dz, pred = _lm_step(z, glob, red, lam, prior_prec, z_prior)
+            X0_t = []
+            for a, loc, X0 in zip(aux, local, X0c, strict=True):
+                x, pred = _lm_back(a, loc, dz, X0, pred)
+                X0_t.append(x)
+            glob_t, local_t, _, _ = self._linearize(z_t, X0_t, chunks)
+            ok, z, glob, lam, done, numbers = _lm_accept(z, glob, z_t, glob_t, dz, pred, lam,
+                                                         done, rtol, prior_prec, z_prior)
+            kept = [_lm_keep(ok, (xt, lt), (x, lo))
+                    for xt, lt, x, lo in zip(X0_t, local_t, X0c, local, strict=True)]
+            X0c, local = [k[0] for k in kept], [k[1] for k in kept]
             c, lam_max, all_done = (float(v) for v in numbers)
             self.iterations += 1
             history.append(c)
@@ -251,15 +317,17 @@ class Solver:
             if all_done:
                 self.converged = True
                 break
-        self.z, self.X0 = z, X0
+        self.z, self.X0c = z, tuple(X0c)
 
     def _run_optax(self, sharp, max_iter, rtol, prog, label, history):
-        pr = self.problem(sharp)
+        # the optax methods see all windows at once (programs keyed by the padded window count)
+        pr = jax.device_put(self.problem(sharp))
         G = self.z.shape[0]
-        shapeX = self.X0.shape[1:]
-        x = jnp.concatenate([self.z, self.X0.reshape(G, -1)], axis=1)
+        X0 = self.X0
+        shapeX = X0.shape[1:]
+        x = jax.device_put(np.concatenate([np.asarray(self.z), X0.reshape(G, -1)], axis=1))
         P = len(self.spec.names)
-        c0 = float(jnp.sum(_cost_batched(self.z, self.X0, pr, spec=self.spec)))
+        c0 = float(jnp.sum(_cost_batched(self.z, jax.device_put(X0), pr, spec=self.spec)))
         scale = jnp.asarray(max(c0, 1e-300))
         state = _optax_method(self.method).init(x)
         prev = None
@@ -274,5 +342,29 @@ class Solver:
                 self.converged = True
                 break
             prev = v
-        self.z = x[:, :P]
-        self.X0 = x[:, P:].reshape((G,) + shapeX)
+        x = np.asarray(x)
+        self.z = jax.device_put(x[:, :P])
+        self.X0c = _split(x[:, P:].reshape((G,) + shapeX))
+
+
+def _zeros_like_glob(G: int, P: int, dtype):
+    return jax.device_put((np.zeros((G, P, P), dtype), np.zeros((G, P), dtype), np.zeros((G,), dtype)))
+
+
+def _split(X0: np.ndarray) -> tuple:
+    """(G, W, nx) start states as device arrays of ``CHUNK`` windows each."""
+    X0 = np.asarray(X0)
+    return tuple(jax.device_put(X0[:, i:i + CHUNK]) for i in range(0, X0.shape[1], CHUNK))
+
+
+def _chunks(pr: _lm.Problem) -> list[_lm.Problem]:
+    """The problem on the device as one ``_lm.Problem`` per chunk of ``CHUNK`` windows (the
+    window fields sliced on the host: no program per slice)."""
+    per_window = ("y", "tau", "weight", "pad")
+    shared = jax.device_put({k: np.asarray(v) for k, v in pr._asdict().items() if k not in per_window})
+    W = np.asarray(pr.y).shape[1]
+    out = []
+    for i in range(0, W, CHUNK):
+        part = jax.device_put({k: np.asarray(getattr(pr, k))[:, i:i + CHUNK] for k in per_window})
+        out.append(_lm.Problem(**shared, **part))
+    return out
