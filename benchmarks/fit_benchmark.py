@@ -58,10 +58,11 @@ def scipy_fit(log, model: str) -> dict:
     opts = idf.FitOptions()
     st = _setup.setup_group([d], model, sharp, None, None, None, opts, [])
     win = _data.make_windows([d], 1.0)
-    fields, X0s = _solver.stack([win], [st], st.names, model, opts.g)
+    W = win.y.shape[0]
+    fields, X0s = _solver.stack([win], [st], st.names, model, opts.g, W)
     n_sub = _fit.n_substeps(st.start, d.dt, sharp, model)
     spec = _model.Spec(model, st.names, st.fixed_names, d.hold, n_sub, win.L)
-    solver = _solver.Solver.create(fields, X0s, spec, "lm", d.dt)
+    solver = _solver.Solver.create(fields, X0s, spec, "lm", d.dt, W)
     pr = jax.tree.map(lambda a: a[0], solver.problem(sharp))
     P = len(spec.names)
     W, nx = solver.X0.shape[1], solver.X0.shape[2]

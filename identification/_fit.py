@@ -41,7 +41,7 @@ from ._estimates import Run, build_results
 from ._model import Spec
 from ._options import FitOptions, check_known, options_from
 from ._setup import setup_group
-from ._solver import Solver, stack
+from ._solver import Solver, choose_chunk, stack
 
 H_LAMBDA = 0.25  # RK4 step x stiffest rate: local error ~ (0.25)^5 / 120 ~ 1e-5 of the mode
 MAX_SUBSTEPS = 64
@@ -188,9 +188,11 @@ def _fit(logs, opts: FitOptions, model, geometry, mass, fix, init):
     if hold == "linear" and any(d.hold == "zoh" for d in data):
         warnings.append("logs mix zero-order-hold and interpolated effort; using linear "
                         "interpolation for all")
-    fields, X0s = stack(win, setups, names, chosen, opts.g)
     spec = Spec(chosen, names, fixed_names, hold, n_sub, win[0].L)
-    solver = Solver.create(fields, X0s, spec, opts.method, dt)
+    # shape buckets: the windows in chunks of a size an earlier fit compiled, where one fits
+    chunk = choose_chunk(max(w.y.shape[0] for w in win), spec, len(groups), len(fixed_names))
+    fields, X0s = stack(win, setups, names, chosen, opts.g, chunk)
+    solver = Solver.create(fields, X0s, spec, opts.method, dt, chunk)
     solver.lock(sharp)
     stages = ([sharp / CONTINUATION_FACTOR**2, sharp / CONTINUATION_FACTOR, sharp]
               if opts.continuation else [sharp])

@@ -7,17 +7,23 @@ at module level keyed on the static :class:`~identification._model.Spec` (and th
 they compile once per fit structure: a second fit with the same structure, or the next
 continuation stage (the sharpness is a traced leaf), reuses the compiled code.
 
-Shape buckets: the windows are padded to a multiple of :data:`CHUNK` and the Levenberg-Marquardt
-programs see one chunk of ``CHUNK`` windows at a time (the global blocks are sums over windows,
-accumulated chunk by chunk), so no compiled program depends on the number of windows: a log of
-another duration runs the programs the first log compiled. A padding window has no data (zero
-weight, zero residuals and Jacobian, identity ``H_ll``) and adds exact zeros to every sum.
+Shape buckets: the Levenberg-Marquardt programs see one chunk of windows at a time (the global
+blocks are sums over windows, accumulated chunk by chunk), and the windows are padded to a whole
+number of chunks. The chunk sizes form a geometric series (:data:`SIZES`, ratio ``2**(1/4)``:
+at most 19% padding). :func:`choose_chunk` takes the smallest size that holds all windows in one
+chunk if its programs were compiled before (in this process, or traced in the command-line
+program's cache), else an earlier fit's size that cuts the windows into at most
+:data:`MAX_CHUNKS` chunks with at most :data:`MAX_PADDING` times the windows, else the one-chunk
+size (compiled now): a log of another duration runs the programs an earlier log compiled. A
+padding window has no data (zero weight, zero residuals and Jacobian, identity ``H_ll``) and
+adds exact zeros to every sum, so the result is the unpadded fit's up to the order of additions.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 
 import jax
 import jax.numpy as jnp
@@ -32,19 +38,56 @@ from ._params import positive
 from ._setup import Setup
 
 LAMBDA0 = 1e-3
-CHUNK = 4  # windows per compiled block (benchmarks/buckets.py: padding <= 3 windows)
+BUCKET_RATIO = 2**0.25  # chunk sizes: a geometric series, at most 19% padding in one chunk
+SIZES = tuple(sorted({math.ceil(4 * BUCKET_RATIO**k - 1e-9) for k in range(80)}))  # 4, 5, 6, ...
+MAX_CHUNKS = 4  # an earlier fit's chunk size is reused for up to this many chunks...
+MAX_PADDING = 2.5  # ...and up to this many times the windows (half the duration: 2 x 1.19)
+_USED: dict[tuple, set[int]] = {}  # chunk sizes compiled in this process, per fit structure
 TRACES = {"ne": 0, "optax": 0}  # trace counts of the jitted updates (tests; chex-style)
 
 
-def padded_windows(W: int) -> int:
+def padded_windows(W: int, chunk: int) -> int:
     """Windows after padding: ``W`` rounded up to a whole number of chunks."""
-    return max(CHUNK, -(-W // CHUNK) * CHUNK)
+    return max(chunk, -(-W // chunk) * chunk)
 
 
-def stack(win: list[Windows], setups: list[Setup], names, model: str, g: float):
-    """Stack the groups' windows (padded to equal counts) into the fields of one ``_lm.Problem``
-    (lists over groups) and the start states ``X0`` of every group."""
-    Wmax = padded_windows(max(w.y.shape[0] for w in win))
+def _structure(spec: Spec, G: int, F: int) -> tuple:
+    return (spec, G, F, bool(jax.config.jax_enable_x64))
+
+
+def _ne_args(spec: Spec, G: int, F: int, C: int) -> tuple:
+    """Argument shapes of ``_ne_batched`` for chunks of ``C`` windows (float64)."""
+    f = lambda *shape: jax.ShapeDtypeStruct((G, *shape), np.float64)  # noqa: E731
+    P, L, nx = len(spec.names), spec.L, spec.nx
+    pr = _lm.Problem(y=f(C, L, 4), tau=f(C, L + 1, 4), weight=f(C, L), pad=f(C), refs=f(P),
+                     fixed=f(F), geo=f(5), z_prior=f(P), prior_prec=f(P, P), dt=f(), sharp=f())
+    return f(P), f(C, nx), pr, (f(P, P), f(P), f())
+
+
+def choose_chunk(W: int, spec: Spec, G: int, F: int) -> int:
+    """Windows per chunk for ``W`` windows (module docstring: shape buckets)."""
+    key = _structure(spec, G, F)
+    used = _USED.get(key, set())
+
+    def known(C: int) -> bool:
+        return C in used or _ne_batched.stored(*_ne_args(spec, G, F, C), spec=spec)
+
+    own = next(C for C in SIZES if C >= W)
+    if known(own):
+        return own
+    fits = [(-(-W // C) * C, -(-W // C), C) for C in SIZES
+            if -(-W // C) <= MAX_CHUNKS and -(-W // C) * C <= MAX_PADDING * W and C != own]
+    for _, _, C in sorted(fits):  # fewest padded windows first, then fewest chunks
+        if known(C):
+            return C
+    return own
+
+
+def stack(win: list[Windows], setups: list[Setup], names, model: str, g: float, chunk: int):
+    """Stack the groups' windows (padded to equal counts, a whole number of chunks of ``chunk``
+    windows) into the fields of one ``_lm.Problem`` (lists over groups) and the start states
+    ``X0`` of every group."""
+    Wmax = padded_windows(max(w.y.shape[0] for w in win), chunk)
     fields = {k: [] for k in _lm.Problem._fields if k not in ("dt", "sharp")}
     X0s = []
     for w, s in zip(win, setups, strict=True):
@@ -187,8 +230,8 @@ class Solver:
     Attributes:
         fields: the ``_lm.Problem`` arrays as lists over groups (``stack``).
         spec: the fit's static structure. method: 'lm', 'lbfgs' or 'adam'. dt: sample period.
-        z: (G, P) fit coordinates. X0c: the window start states, one (G, CHUNK, nx) array per
-            chunk of windows (``X0``: all of them, (G, W, nx), NumPy).
+        z: (G, P) fit coordinates. X0c: the window start states, one (G, chunk, nx) array per
+            chunk of windows (``X0``: all of them, (G, W, nx), NumPy). chunk: windows per chunk.
         iterations: iterations run so far. converged: whether the last stage converged.
     """
 
@@ -198,14 +241,16 @@ class Solver:
     dt: float
     z: jax.Array
     X0c: tuple
+    chunk: int
     iterations: int = 0
     converged: bool = False
 
     @classmethod
-    def create(cls, fields, X0s, spec: Spec, method: str, dt: float) -> Solver:
+    def create(cls, fields, X0s, spec: Spec, method: str, dt: float, chunk: int) -> Solver:
         # device_put, not jnp.asarray: a transfer, not one small compiled program per array
+        _USED.setdefault(_structure(spec, len(X0s), len(fields["fixed"][0])), set()).add(chunk)
         return cls(fields, spec, method, float(dt), jax.device_put(np.stack(fields["z_prior"])),
-                   _split(np.stack(X0s)))
+                   _split(np.stack(X0s), chunk), chunk)
 
     @property
     def X0(self) -> np.ndarray:
@@ -237,13 +282,13 @@ class Solver:
 
     def linearize(self, pr: _lm.Problem):
         """Residuals (G, W, n) and Jacobian (G, W, n, P + nx) at the current iterate (NumPy)."""
-        _, _, rs, Js = self._linearize(self.z, self.X0c, _chunks(pr), keep=True)
+        _, _, rs, Js = self._linearize(self.z, self.X0c, _chunks(pr, self.chunk), keep=True)
         return (np.concatenate([np.asarray(r) for r in rs], axis=1),
                 np.concatenate([np.asarray(J) for J in Js], axis=1))
 
     def lock(self, sharp: float) -> np.ndarray:
         """Lock the directions the log does not determine at the start; returns (G,) counts."""
-        glob, local, _, _ = self._linearize(self.z, self.X0c, _chunks(self.problem(sharp)))
+        glob, local, _, _ = self._linearize(self.z, self.X0c, _chunks(self.problem(sharp), self.chunk))
         Hgg = np.asarray(glob[0])  # data only
         Hgl = np.concatenate([np.asarray(lc[0]) for lc in local], axis=1)
         Hll = np.concatenate([np.asarray(lc[1]) for lc in local], axis=1)
@@ -283,7 +328,7 @@ class Solver:
             self._run_optax(sharp, max_iter, rtol, prog, label, history)
 
     def _run_lm(self, sharp, max_iter, rtol, prog, label, history):
-        chunks = _chunks(self.problem(sharp))
+        chunks = _chunks(self.problem(sharp), self.chunk)
         prior_prec, z_prior = chunks[0].prior_prec, chunks[0].z_prior
         G, P = self.z.shape
         z, X0c = self.z, list(self.X0c)
@@ -344,27 +389,27 @@ class Solver:
             prev = v
         x = np.asarray(x)
         self.z = jax.device_put(x[:, :P])
-        self.X0c = _split(x[:, P:].reshape((G,) + shapeX))
+        self.X0c = _split(x[:, P:].reshape((G,) + shapeX), self.chunk)
 
 
 def _zeros_like_glob(G: int, P: int, dtype):
     return jax.device_put((np.zeros((G, P, P), dtype), np.zeros((G, P), dtype), np.zeros((G,), dtype)))
 
 
-def _split(X0: np.ndarray) -> tuple:
-    """(G, W, nx) start states as device arrays of ``CHUNK`` windows each."""
+def _split(X0: np.ndarray, chunk: int) -> tuple:
+    """(G, W, nx) start states as device arrays of ``chunk`` windows each."""
     X0 = np.asarray(X0)
-    return tuple(jax.device_put(X0[:, i:i + CHUNK]) for i in range(0, X0.shape[1], CHUNK))
+    return tuple(jax.device_put(X0[:, i:i + chunk]) for i in range(0, X0.shape[1], chunk))
 
 
-def _chunks(pr: _lm.Problem) -> list[_lm.Problem]:
-    """The problem on the device as one ``_lm.Problem`` per chunk of ``CHUNK`` windows (the
+def _chunks(pr: _lm.Problem, chunk: int) -> list[_lm.Problem]:
+    """The problem on the device as one ``_lm.Problem`` per chunk of ``chunk`` windows (the
     window fields sliced on the host: no program per slice)."""
     per_window = ("y", "tau", "weight", "pad")
     shared = jax.device_put({k: np.asarray(v) for k, v in pr._asdict().items() if k not in per_window})
     W = np.asarray(pr.y).shape[1]
     out = []
-    for i in range(0, W, CHUNK):
-        part = jax.device_put({k: np.asarray(getattr(pr, k))[:, i:i + CHUNK] for k in per_window})
+    for i in range(0, W, chunk):
+        part = jax.device_put({k: np.asarray(getattr(pr, k))[:, i:i + chunk] for k in per_window})
         out.append(_lm.Problem(**shared, **part))
     return out

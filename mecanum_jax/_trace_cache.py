@@ -67,6 +67,8 @@ def _source_hash(package: str) -> str:
 
 
 def _aval(x) -> tuple:
+    if isinstance(x, jax.ShapeDtypeStruct):
+        return tuple(x.shape), str(np.dtype(x.dtype)), bool(x.weak_type)
     a = jax.typeof(x) if isinstance(x, jax.Array) else jax.typeof(jax.numpy.asarray(x))
     return a.shape, str(a.dtype), bool(getattr(a, "weak_type", False))
 
@@ -119,8 +121,33 @@ def cached_jit(fun: Callable, *, static_argnames: Sequence[str] = ()) -> Callabl
             f = memo[key] = _load_or_trace(fun, jitted, static, tree, avals, statics, packages, folder)
         return f(*args, **kwargs)
 
+    def stored(*args, **kwargs) -> bool:
+        """Whether a call with arguments of these shapes (arrays or ``jax.ShapeDtypeStruct``)
+        would find its trace, in this process or in the folder, without tracing."""
+        folder = _directory
+        if folder is None:
+            return False
+        static = {k: kwargs.pop(k) for k in static_argnames if k in kwargs}
+        leaves, tree = jax.tree.flatten((args, kwargs))
+        avals = tuple(_aval(x) for x in leaves)
+        statics = tuple(sorted((k, repr(v)) for k, v in static.items()))
+        return ((folder, tree, avals, statics) in memo
+                or _entry(fun, tree, avals, statics, packages, folder).exists())
+
     call._cache_size = jitted._cache_size  # noqa: SLF001  (as jax.jit functions have it)
+    call.stored = stored
     return call
+
+
+def _entry(fun, tree, avals, statics, packages, folder) -> pathlib.Path:
+    """The file of the trace of ``fun`` for these argument shapes and static arguments."""
+    ident = repr((
+        f"{fun.__module__}.{fun.__qualname__}", [(p, _source_hash(p)) for p in packages],
+        jax.__version__, jax.lib.__version__, bool(jax.config.jax_enable_x64),
+        str(jax.config.jax_default_matmul_precision), str(jax.config.jax_numpy_dtype_promotion),
+        jax.default_backend(), str(tree), avals, statics,
+    ))
+    return folder / (hashlib.sha256(ident.encode()).hexdigest()[:40] + SUFFIX)
 
 
 def _load_or_trace(fun, jitted, static, tree, avals, statics, packages, folder):
@@ -129,13 +156,7 @@ def _load_or_trace(fun, jitted, static, tree, avals, statics, packages, folder):
 
     specs = [jax.ShapeDtypeStruct(s, np.dtype(d), weak_type=w) for s, d, w in avals]
     args, kwargs = jax.tree.unflatten(tree, specs)
-    ident = repr((
-        f"{fun.__module__}.{fun.__qualname__}", [(p, _source_hash(p)) for p in packages],
-        jax.__version__, jax.lib.__version__, bool(jax.config.jax_enable_x64),
-        str(jax.config.jax_default_matmul_precision), str(jax.config.jax_numpy_dtype_promotion),
-        jax.default_backend(), str(tree), avals, statics,
-    ))
-    path = folder / (hashlib.sha256(ident.encode()).hexdigest()[:40] + SUFFIX)
+    path = _entry(fun, tree, avals, statics, packages, folder)
     exp = None
     try:
         exp = export.deserialize(bytearray(path.read_bytes()))
