@@ -2,7 +2,8 @@
 
 Runs ``mecanum-jax identify`` (whole process, ``MECANUM_JAX_CACHE=DIR``) on simulated logs of
 several durations at 200 Hz, for this checkout and for a base revision (``--base``, extracted
-with ``git archive`` into a temporary folder and put first on ``PYTHONPATH``), side by side
+with ``git archive`` into a temporary folder; this checkout's packages are copied into another;
+each is put first on ``PYTHONPATH``), side by side
 (the versions alternate within every repeat), seconds of wall time:
 
 * cold: log A (``--first``, 17 s) with an empty cache;
@@ -84,7 +85,11 @@ def main() -> None:
         base.mkdir()
         archive = subprocess.run(["git", "archive", args.base], cwd=ROOT, capture_output=True, check=True)
         subprocess.run(["tar", "-x", "-C", str(base)], input=archive.stdout, check=True)
-        versions = {"base": base, "new": ROOT}
+        new = tmp / "new"  # a copy: editing the checkout during the run changes no trace key
+        new.mkdir()
+        for part in ("mecanum_jax", "identification"):
+            shutil.copytree(ROOT / part, new / part, ignore=shutil.ignore_patterns("__pycache__"))
+        versions = {"base": base, "new": new}
         durations = [args.first] + [float(d) for d in args.others.split(",")]
         logs = {}
         for d in durations:

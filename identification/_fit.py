@@ -12,7 +12,8 @@ handing the next a dataclass:
 4. ``_solver``: refinement of the simulation error by multiple shooting (``_model``, ``_lm``):
    parameters in log coordinates, window start states estimated with them, Levenberg-Marquardt
    with the exact forward-mode Jacobian (``method="lm"``, default) or optax L-BFGS / Adam on
-   the same loss, jitted once per fit structure; windows are vmapped, and in fleet mode
+   the same loss, jitted once per fit structure; windows are vmapped in chunks (shape buckets:
+   a log of another duration reuses the compiled programs, ``_solver``), and in fleet mode
    (``per_log=True``) so are the logs. Friction-sharpness continuation: the sigmoid (4.2)
    starts ``CONTINUATION_FACTOR**2`` times softer and is sharpened in stages to the model's,
    which keeps gradients useful where wheels cross dphi = 0. RK4 substeps are chosen so that

@@ -19,6 +19,9 @@ arguments), or when the cache is off, a :func:`cached_jit` function is plain ``j
 entry that cannot be read is traced again and rewritten; a trace that cannot be exported or
 written leaves the function to plain ``jax.jit`` for the rest of the process. Several processes
 may share the folder: entries are written atomically (``_io.write_bytes``).
+``f.stored(*shapes)`` of a :func:`cached_jit` function says whether a call with arguments of
+those shapes would find its trace (``identification``'s shape buckets use it to prefer chunk
+sizes an earlier process compiled).
 """
 
 from __future__ import annotations
