@@ -305,7 +305,10 @@ class Solver:
 
     def with_substeps(self, n_sub: int) -> Solver:
         """The same iterate with another RK4 substep count (another compiled structure)."""
-        return dataclasses.replace(self, spec=dataclasses.replace(self.spec, n_sub=n_sub))
+        spec = dataclasses.replace(self.spec, n_sub=n_sub)
+        _USED.setdefault(_structure(spec, self.z.shape[0], len(self.fields["fixed"][0])),
+                         set()).add(self.chunk)
+        return dataclasses.replace(self, spec=spec)
 
     def values(self) -> list[dict[str, float]]:
         """Physical values of all parameters of each group (NumPy)."""

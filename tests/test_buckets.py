@@ -127,3 +127,29 @@ def test_trace_cache_stored(tmp_path):
     finally:
         tc.set_directory(None)
     assert not f.stored(spec)  # cache off
+
+
+@pytest.mark.slow  # three command-line processes (simulate, two identify), about 1-2 min
+def test_cli_second_log_of_another_duration_compiles_nothing(tmp_path):
+    """The fast twin is ``test_another_duration_compiles_nothing_new`` (one process, no cache)."""
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
+    env |= {"JAX_PLATFORMS": "cpu", "MECANUM_JAX_CACHE": str(tmp_path / "cache")}
+    cli = [sys.executable, "-c", "import sys; from mecanum_jax.cli import main; sys.exit(main())"]
+    for d in (20, 11):
+        subprocess.run(cli + ["simulate", "--duration", str(d), "--noise", "realistic", "--out",
+                              str(tmp_path / f"{d}.mcap")], check=True, env=env, capture_output=True)
+    runs = {}
+    for d in (20, 11):
+        r = subprocess.run(cli + ["identify", str(tmp_path / f"{d}.mcap"), "--no-progress"],
+                           env=env | {"JAX_LOG_COMPILES": "1"}, capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr[-3000:]
+        runs[d] = r.stderr
+    assert "Finished tracing _ne_batched" in runs[20]
+    second = runs[11]
+    assert "Finished tracing _ne_batched" not in second  # the trace came from the cache
+    n_compiling = second.count("Compiling jit")
+    assert n_compiling > 0 and second.count("Persistent compilation cache hit") == n_compiling
