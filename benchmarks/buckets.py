@@ -130,7 +130,8 @@ def main() -> None:
         loads.append(os.getloadavg()[0])
         diffs = {f"{args.first:g}": _rel(_numbers(tmp / "new_first.json"), _numbers(tmp / "base_first.json"))}
         for d in durations[1:]:
-            diffs[f"{d:g} (again, new)"] = _rel(_numbers(tmp / f"new_{d:g}_again.json"), _numbers(tmp / f"new_{d:g}.json"))
+            diffs[f"{d:g} (again, new)"] = _rel(_numbers(tmp / f"new_{d:g}_again.json"),
+                                                _numbers(tmp / f"new_{d:g}.json"))
             diffs[f"{d:g}"] = _rel(_numbers(tmp / f"new_{d:g}.json"), _numbers(tmp / f"base_{d:g}.json"))
         print(f"load average (1 min) {min(loads):.1f}-{max(loads):.1f} on {os.cpu_count()} cores")
         print(f"\n| run | {args.base} best (all) | new best (all) | new / base | new / its second run |")
@@ -145,7 +146,8 @@ def main() -> None:
                   f"({', '.join(f'{t:.2f}' for t in n)}) | {min(n) / min(b):.2f} | {min(n) / min(again):.2f} |")
         for d in durations[1:]:
             a = times[("new", f"{d:g} again")]
-            print(f"| {d:g} s log, its own second run (new) | | {min(a):.2f} ({', '.join(f'{t:.2f}' for t in a)}) | | |")
+            all_a = ", ".join(f"{t:.2f}" for t in a)
+            print(f"| {d:g} s log, its own second run (new) | | {min(a):.2f} ({all_a}) | | |")
         print("\nlargest relative difference new vs base of every parameter value and std:")
         for k, v in diffs.items():
             print(f"  {k} s log: {v:.2e}")
