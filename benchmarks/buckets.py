@@ -90,7 +90,7 @@ def main() -> None:
         for part in ("mecanum_jax", "identification"):
             shutil.copytree(ROOT / part, new / part, ignore=shutil.ignore_patterns("__pycache__"))
         versions = {"base": base, "new": new}
-        durations = [args.first] + [float(d) for d in args.others.split(",")]
+        durations = [args.first] + [float(d) for d in args.others.split(",") if d.strip()]
         logs = {}
         for d in durations:
             logs[d] = tmp / f"log_{d:g}s.mcap"
