@@ -12,7 +12,8 @@ handing the next a dataclass:
 4. ``_solver``: refinement of the simulation error by multiple shooting (``_model``, ``_lm``):
    parameters in log coordinates, window start states estimated with them, Levenberg-Marquardt
    with the exact forward-mode Jacobian (``method="lm"``, default) or optax L-BFGS / Adam on
-   the same loss, jitted once per fit structure; windows are vmapped, and in fleet mode
+   the same loss, jitted once per fit structure; windows are vmapped in chunks (shape buckets:
+   a log of another duration reuses the compiled programs, ``_solver``), and in fleet mode
    (``per_log=True``) so are the logs. Friction-sharpness continuation: the sigmoid (4.2)
    starts ``CONTINUATION_FACTOR**2`` times softer and is sharpened in stages to the model's,
    which keeps gradients useful where wheels cross dphi = 0. RK4 substeps are chosen so that
@@ -43,7 +44,7 @@ from ._inputs import as_logs
 from ._model import Spec
 from ._options import FitOptions, check_known, options_from
 from ._setup import setup_group
-from ._solver import Solver, stack
+from ._solver import Solver, choose_chunk, stack
 from ._validate import FitContext, LogIdentity, resolve_mass
 
 H_LAMBDA = 0.25  # RK4 step x stiffest rate: local error ~ (0.25)^5 / 120 ~ 1e-5 of the mode
@@ -209,9 +210,11 @@ def _fit(logs, opts: FitOptions, model, geometry, mass, fix, init):
     if hold == "linear" and any(d.hold == "zoh" for d in data):
         warnings.append("logs mix zero-order-hold and interpolated effort; using linear "
                         "interpolation for all")
-    fields, X0s = stack(win, setups, names, chosen, opts.g)
     spec = Spec(chosen, names, fixed_names, hold, n_sub, win[0].L)
-    solver = Solver.create(fields, X0s, spec, opts.method, dt)
+    # shape buckets: the windows in chunks of a size an earlier fit compiled, where one fits
+    chunk = choose_chunk(max(w.y.shape[0] for w in win), spec, len(groups), len(fixed_names))
+    fields, X0s = stack(win, setups, names, chosen, opts.g, chunk)
+    solver = Solver.create(fields, X0s, spec, opts.method, dt, chunk)
     solver.lock(sharp)
     stages = ([sharp / CONTINUATION_FACTOR**2, sharp / CONTINUATION_FACTOR, sharp]
               if opts.continuation else [sharp])
