@@ -98,6 +98,7 @@ nav:
       - Monte Carlo studies: montecarlo.md
       - In your own JAX code: jax.md
       - Performance: performance.md
+      - Shape buckets: shape-buckets.md
   - Reference:
       - Command line: cli.md
       - mecanum_jax: api/mecanum_jax.md
