@@ -1,19 +1,69 @@
 """Test configuration: float64 everywhere (the library never changes JAX's configuration on
-import; only the tests do, here).
+import; only the tests do, here), and one persistent compilation cache for the whole run.
 
 Rank promotion is left at JAX's default: the kernels deliberately broadcast per-robot (B,)
 parameters against (4, B) wheel arrays in the structure-of-arrays batch layout.
+
+The run's compilation cache is a temporary folder (never the user's cache) made by the first
+process of the run and removed by it at the end. It is handed to pytest-xdist's workers and to
+every subprocess a test starts through JAX's own environment variables
+(``JAX_COMPILATION_CACHE_DIR``, ...), so a program one worker or process compiled is loaded,
+not compiled again, by the others. The CLI's cache (``MECANUM_JAX_CACHE``, with its traced
+programs) stays off: its own tests set it to their folders. ``MECANUM_TEST_JAX_CACHE=PATH``
+keeps the run's cache in PATH (kept afterwards: a second run then compiles almost nothing);
+``MECANUM_TEST_JAX_CACHE=off`` turns it off.
 """
 
 import os
+import shutil
+import tempfile
 
 import jax
 import pytest
 
+pytest_plugins = ("_compile_report",)  # --compile-report=PATH: per-test times and compilations
+
 jax.config.update("jax_enable_x64", True)
-# tests that call the CLI's main() in this process (and the processes they start) leave JAX's
-# persistent compilation cache off; a test about the cache sets MECANUM_JAX_CACHE itself
+# tests that call the CLI's main() in this process (and the processes they start) leave the
+# CLI's cache off; a test about the cache sets MECANUM_JAX_CACHE itself
 os.environ["MECANUM_JAX_CACHE"] = "off"
+
+RUN_CACHE_ENV = "MECANUM_TEST_JAX_CACHE"
+# JAX's settings of the run's cache, as environment variables that the processes tests start
+# inherit (a test whose subprocess must compile removes them: ``helpers.without_run_cache``)
+JAX_CACHE_ENV = {
+    "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS": "0",  # every program: most are small
+    "JAX_PERSISTENT_CACHE_MIN_ENTRY_SIZE_BYTES": "0",
+    "JAX_COMPILATION_CACHE_MAX_SIZE": str(8 << 30),  # bounded, so JAX locks the folder: the
+    # workers read and write it at once
+}
+_made_here = None  # the folder this process made (and removes at the end)
+
+
+def _run_cache() -> str | None:
+    global _made_here
+    value = os.environ.get(RUN_CACHE_ENV, "").strip()
+    if value.lower() in ("off", "0", "no", "false", "none"):
+        return None
+    if not value:  # the first process of the run: xdist's workers inherit the variable
+        value = _made_here = tempfile.mkdtemp(prefix="mecanum-jax-test-cache-")
+        os.environ[RUN_CACHE_ENV] = value
+    os.makedirs(value, exist_ok=True)
+    return value
+
+
+_cache = _run_cache()
+if _cache is not None:
+    os.environ.update(JAX_CACHE_ENV, JAX_COMPILATION_CACHE_DIR=_cache)
+    jax.config.update("jax_compilation_cache_dir", _cache)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+    jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+    jax.config.update("jax_compilation_cache_max_size", int(JAX_CACHE_ENV["JAX_COMPILATION_CACHE_MAX_SIZE"]))
+
+
+def pytest_unconfigure(config):
+    if _made_here is not None and not hasattr(config, "workerinput"):
+        shutil.rmtree(_made_here, ignore_errors=True)
 
 
 @pytest.fixture

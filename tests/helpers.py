@@ -45,3 +45,10 @@ def failing_run(exc):
         raise exc
 
     return run
+
+
+def without_run_cache(env: dict) -> dict:
+    """``env`` without the run's compilation cache (``tests/conftest.py``), for a subprocess
+    that must compile its programs itself (one that reads XLA's dumps, or tests a cache)."""
+    return {k: v for k, v in env.items()
+            if not (k.startswith("JAX_COMPILATION_CACHE") or k.startswith("JAX_PERSISTENT_CACHE"))}

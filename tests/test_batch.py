@@ -11,6 +11,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import without_run_cache
 
 import mecanum_jax as mj
 from mecanum_jax import montecarlo as mc
@@ -40,8 +41,12 @@ def _vmap_simulate(pb, s0, ms, model, integrator="rk4"):
     return jax.vmap(one, in_axes=(axes, 0))(pb, ms)
 
 
-@pytest.mark.parametrize("model", ["paper", "rolling"])
-@pytest.mark.parametrize("fast_trig", [False, True])
+# each model and each fast_trig once in the fast suite (each pair compiles its own rollout, ~10 s
+# here); the two other pairs in the slow suite
+@pytest.mark.parametrize("model, fast_trig", [
+    ("paper", False), ("rolling", True),
+    pytest.param("rolling", False, marks=pytest.mark.slow), pytest.param("paper", True, marks=pytest.mark.slow),
+])
 def test_rollout_equals_vmap_simulate(key, model, fast_trig):
     pb, ms = _batch(key, per_wheel_f=model == "paper")
     s0 = mj.State.from_body(mj.ModelParams.paper(), jnp.array([0.2, -0.1, 0.5]), beta=0.3)
@@ -155,8 +160,15 @@ def test_old_keywords_warn_and_give_the_same_result():
         mc.rollout(p, s0, tau, DT, 40, n_robots=3, n_path=2)
 
 
-@pytest.mark.parametrize("model", ["paper", "rolling"])
-@pytest.mark.parametrize("ref", [mc.Line(t_r=0.05, t_h=0.15), mc.FigureEight(size=0.5, turn=0.5, t_r=0.05, t_h=0.15)])
+_LINE, _EIGHT = mc.Line(t_r=0.05, t_h=0.15), mc.FigureEight(size=0.5, turn=0.5, t_r=0.05, t_h=0.15)
+
+
+# each model and each reference once in the fast suite (each pair compiles a closed-loop rollout
+# and simulate, ~20 s here); the two other pairs in the slow suite
+@pytest.mark.parametrize("model, ref", [
+    ("paper", _LINE), ("rolling", _EIGHT),
+    pytest.param("rolling", _LINE, marks=pytest.mark.slow), pytest.param("paper", _EIGHT, marks=pytest.mark.slow),
+], ids=["paper-line", "rolling-eight", "rolling-line", "paper-eight"])
 def test_closed_loop_rollout_equals_vmap_simulate(key, model, ref):
     # the controller's time-only part (the reference and its two derivatives) is tabulated
     # once per stage time in rollout and evaluated at every stage in simulate
@@ -279,7 +291,8 @@ def test_sharded_step_has_no_vector_division(tmp_path):
     # fused into the vector loop of the sharded program and run per element: 1.3x slower in
     # float64 (benchmarks/RESULTS.md). Scans XLA's dump of the compiled programs.
     flags = f"--xla_force_host_platform_device_count=2 --xla_dump_to={tmp_path} --xla_dump_hlo_as_text"
-    env = dict(os.environ, XLA_FLAGS=flags, JAX_PLATFORMS="cpu", MJ_DUMP=str(tmp_path))
+    # without the run's compilation cache: a program loaded from it is not compiled, so not dumped
+    env = dict(without_run_cache(os.environ), XLA_FLAGS=flags, JAX_PLATFORMS="cpu", MJ_DUMP=str(tmp_path))
     out = subprocess.run([sys.executable, "-c", NO_VECTOR_DIVISION], capture_output=True, text=True,
                          env=env, timeout=300)
     assert out.returncode == 0, out.stderr[-3000:]

@@ -34,7 +34,9 @@ def test_inverse_dynamics_grads(model, paper_params, key):
     check_param_grads(lambda p: mj.inverse_dynamics(p, dphi, ddphi, model=model), paper_params)
 
 
-@pytest.mark.parametrize("model", ["paper", "rolling"])
+# the rolling model's kernels are checked by test_forward_dynamics_grads and
+# test_inverse_dynamics_grads; its 1000-step gradient (another ~12 s compilation) in the slow suite
+@pytest.mark.parametrize("model", ["paper", pytest.param("rolling", marks=pytest.mark.slow)])
 def test_simulate_1000_steps_grads(model, paper_params, key):
     tau = mj.multisine(key, amplitude=0.05)
     s0 = mj.State.from_body(paper_params, jnp.array([0.2, 0.1, 0.5]))
@@ -54,8 +56,12 @@ def test_simulate_second_order_grads(paper_params, key):
                       fields=("A", "B", "C", "f"), order=2)
 
 
-@pytest.mark.parametrize("smoothing", ["paper", "sign", 50.0])
-@pytest.mark.parametrize("model", ["paper", "rolling"])
+# each model and each smoothing once in the fast suite: "paper" and a number share one compiled
+# simulate per model, "sign" is another (each ~5-10 s of compilation here); the rest is slow
+@pytest.mark.parametrize("model, smoothing", [
+    ("paper", "paper"), ("paper", 50.0), ("rolling", "sign"),
+    *(pytest.param(m, s, marks=pytest.mark.slow) for m, s in [("paper", "sign"), ("rolling", "paper"), ("rolling", 50.0)]),
+])
 def test_gradients_finite_at_rest(smoothing, model, paper_params):
     def loss(p):
         tr = mj.simulate(p, mj.State.zeros(), jnp.array([0.01, 0.0, -0.01, 0.0]), 1e-3, 50,

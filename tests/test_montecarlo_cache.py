@@ -6,6 +6,7 @@ import subprocess
 import sys
 
 import pytest
+from helpers import without_run_cache
 
 from mecanum_jax.cli import _cache
 
@@ -14,7 +15,7 @@ ARGS = ["montecarlo", "--robots", "3", "--duration", "0.01", "--dt", "1e-3", "--
 
 
 def _run(tmp_path, cache, out, *extra):
-    env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
+    env = without_run_cache({k: v for k, v in os.environ.items() if k != "XLA_FLAGS"})
     env |= {"JAX_PLATFORMS": "cpu", "JAX_LOG_COMPILES": "1", "MECANUM_JAX_CACHE": str(cache)}
     argv = [sys.executable, "-c", "import sys; from mecanum_jax.cli import main; sys.exit(main())",
             *extra, *ARGS, "--out", str(tmp_path / out)]
@@ -64,7 +65,11 @@ def test_tests_leave_the_cache_off():
     import jax
 
     assert os.environ["MECANUM_JAX_CACHE"] == "off"
-    assert jax.config.jax_compilation_cache_dir in (None, "")
+    # JAX's compilation cache is the run's temporary folder (tests/conftest.py), never the user's
+    run = os.environ.get("MECANUM_TEST_JAX_CACHE", "off")
+    assert jax.config.jax_compilation_cache_dir in ((None, "") if run == "off" else (run,))
+    user = _cache.cache_dir({**os.environ, "MECANUM_JAX_CACHE": ""})
+    assert jax.config.jax_compilation_cache_dir != str(user)
 
 
 def test_use_cache_turns_jax_cache_on_in_the_folder(tmp_path, monkeypatch):
@@ -73,12 +78,13 @@ def test_use_cache_turns_jax_cache_on_in_the_folder(tmp_path, monkeypatch):
     import jax
 
     monkeypatch.setenv("MECANUM_JAX_CACHE", str(tmp_path / "c"))
+    before = {k: getattr(jax.config, k) for k in ("jax_compilation_cache_dir", "jax_compilation_cache_max_size",
+                                                   "jax_persistent_cache_min_compile_time_secs")}
     try:
         _cache.use_cache(argparse.ArgumentParser(), ["paper"])
         assert jax.config.jax_compilation_cache_dir == str(tmp_path / "c") and (tmp_path / "c").is_dir()
         assert jax.config.jax_persistent_cache_min_compile_time_secs == 0.0
         assert jax.config.jax_compilation_cache_max_size == _cache.MAX_BYTES  # bounded: locked
-    finally:
-        jax.config.update("jax_compilation_cache_dir", None)
-        jax.config.update("jax_compilation_cache_max_size", -1)
-        jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+    finally:  # back to the run's cache (tests/conftest.py)
+        for k, v in before.items():
+            jax.config.update(k, v)

@@ -11,6 +11,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import without_run_cache
 from jax import export
 
 from mecanum_jax import _trace_cache as tc
@@ -124,7 +125,7 @@ def test_the_folder_is_bounded(folder, monkeypatch):
 
 
 def _identify(cache, out):
-    env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
+    env = without_run_cache({k: v for k, v in os.environ.items() if k != "XLA_FLAGS"})
     env |= {"JAX_PLATFORMS": "cpu", "JAX_LOG_COMPILES": "1", "MECANUM_JAX_CACHE": str(cache)}
     argv = [sys.executable, "-c", "import sys; from mecanum_jax.cli import main; sys.exit(main())",
             "identify", DATA, "--no-progress", "--json", str(out)]
