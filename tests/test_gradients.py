@@ -60,7 +60,8 @@ def test_simulate_second_order_grads(paper_params, key):
 # simulate per model, "sign" is another (each ~5-10 s of compilation here); the rest is slow
 @pytest.mark.parametrize("model, smoothing", [
     ("paper", "paper"), ("paper", 50.0), ("rolling", "sign"),
-    *(pytest.param(m, s, marks=pytest.mark.slow) for m, s in [("paper", "sign"), ("rolling", "paper"), ("rolling", 50.0)]),
+    *(pytest.param(m, s, marks=pytest.mark.slow)
+      for m, s in [("paper", "sign"), ("rolling", "paper"), ("rolling", 50.0)]),
 ])
 def test_gradients_finite_at_rest(smoothing, model, paper_params):
     def loss(p):
