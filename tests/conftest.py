@@ -12,6 +12,11 @@ not compiled again, by the others. The CLI's cache (``MECANUM_JAX_CACHE``, with 
 programs) stays off: its own tests set it to their folders. ``MECANUM_TEST_JAX_CACHE=PATH``
 keeps the run's cache in PATH (kept afterwards: a second run then compiles almost nothing);
 ``MECANUM_TEST_JAX_CACHE=off`` turns it off.
+
+Under ``pytest -n N --dist loadgroup`` (``make test``) the tests of a file run in one worker
+(its module-scoped fixtures are made once), and so do the files of one family that compile the
+same programs (:data:`GROUPS`): a worker that has traced and compiled the fit of a 20 s log
+uses it for every such file, where two workers would each trace it.
 """
 
 import os
@@ -37,6 +42,12 @@ JAX_CACHE_ENV = {
     "JAX_COMPILATION_CACHE_MAX_SIZE": str(8 << 30),  # bounded, so JAX locks the folder: the
     # workers read and write it at once
 }
+# xdist groups: files (by name prefix) that share compiled programs; any other file is a group
+GROUPS = {
+    "identification": ("test_identification", "test_validate", "test_design", "test_logs_consistency"),
+    "calibration": ("test_calibrate",),
+    "montecarlo": ("test_montecarlo",),
+}
 _made_here = None  # the folder this process made (and removes at the end)
 
 
@@ -59,6 +70,18 @@ if _cache is not None:
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
     jax.config.update("jax_compilation_cache_max_size", int(JAX_CACHE_ENV["JAX_COMPILATION_CACHE_MAX_SIZE"]))
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "xdist_group(name): tests of one group run in one xdist worker")
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if item.get_closest_marker("xdist_group") is None:
+            name = item.path.name
+            group = next((g for g, prefixes in GROUPS.items() if name.startswith(prefixes)), name)
+            item.add_marker(pytest.mark.xdist_group(group))
 
 
 def pytest_unconfigure(config):
