@@ -9,6 +9,7 @@ Fast tests check the boundary (nothing is fitted); the few end-to-end fits are s
 import dataclasses
 import json
 import math
+import os
 import pathlib
 import subprocess
 import sys
@@ -16,6 +17,7 @@ import warnings
 
 import numpy as np
 import pytest
+from helpers import without_run_cache
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -81,7 +83,8 @@ def test_full_disk_keeps_the_earlier_output(tmp_path, flag, name):
     proc = subprocess.run(
         [sys.executable, "-c", FULL_DISK, "identify", str(SAMPLE), "--no-progress", "--window",
          "0.5", "--max-iter", "2", flag, str(out)],
-        capture_output=True, text=True, timeout=600)
+        # not the run's compilation cache: an entry cut at the size limit would stay in it
+        capture_output=True, text=True, timeout=600, env=without_run_cache(os.environ))
     assert out.read_text() == good, proc.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == [name]
     assert proc.returncode == 2 and "Traceback" not in proc.stderr and name in proc.stderr, proc.stderr
