@@ -65,29 +65,41 @@ def test_json_that_is_the_input_is_refused(tmp_path, capsys):
 
 
 FULL_DISK = """
-import resource, signal, sys
+import json, resource, signal, sys
 signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a write past the limit fails with EFBIG
 resource.setrlimit(resource.RLIMIT_FSIZE, (1024, 1024))
 from mecanum_jax.cli import main
-sys.exit(main(sys.argv[1:]))
+for argv in json.loads(sys.argv[1]):  # one command line after the other, in this process
+    print("EXIT STATUS", main(argv), flush=True)
+    print("END OF RUN", file=sys.stderr, flush=True)
 """
 
 
-@pytest.mark.parametrize("flag, name", [("--json", "fit.json"), ("--plot", "fit.png")])
-def test_full_disk_keeps_the_earlier_output(tmp_path, flag, name):
+def test_full_disk_keeps_the_earlier_output(tmp_path):
     """Under ``ulimit -f 1`` the write fails: the earlier good file stays intact and no
-    temporary file is left beside it."""
-    out = tmp_path / name
+    temporary file is left beside it. The --json and the --plot run share one process (and
+    its compiled fit)."""
+    flags = {"--json": "fit.json", "--plot": "fit.png"}
     good = json.dumps({"kind": "fit", "params": {}, "note": "an earlier good result"})
-    out.write_text(good)
+    argvs = []
+    for flag, name in flags.items():
+        (tmp_path / flag[2:]).mkdir()
+        (tmp_path / flag[2:] / name).write_text(good)
+        argvs.append(["identify", str(SAMPLE), "--no-progress", "--window", "0.5", "--max-iter", "2", flag,
+                      str(tmp_path / flag[2:] / name)])
     proc = subprocess.run(
-        [sys.executable, "-c", FULL_DISK, "identify", str(SAMPLE), "--no-progress", "--window",
-         "0.5", "--max-iter", "2", flag, str(out)],
+        [sys.executable, "-c", FULL_DISK, json.dumps(argvs)],
         # not the run's compilation cache: an entry cut at the size limit would stay in it
         capture_output=True, text=True, timeout=600, env=without_run_cache(os.environ))
-    assert out.read_text() == good, proc.stderr
-    assert sorted(p.name for p in tmp_path.iterdir()) == [name]
-    assert proc.returncode == 2 and "Traceback" not in proc.stderr and name in proc.stderr, proc.stderr
+    assert proc.returncode == 0, proc.stderr  # the script itself ran to its end
+    statuses = [ln.split()[-1] for ln in proc.stdout.splitlines() if ln.startswith("EXIT STATUS")]
+    errs = proc.stderr.split("END OF RUN")[:-1]
+    assert len(statuses) == len(errs) == 2, (proc.stdout, proc.stderr)
+    for (flag, name), status, err in zip(flags.items(), statuses, errs, strict=True):
+        folder = tmp_path / flag[2:]
+        assert (folder / name).read_text() == good, err
+        assert sorted(p.name for p in folder.iterdir()) == [name]
+        assert status == "2" and "Traceback" not in err and name in err, err
 
 
 # 3. numbers that make no sense ------------------------------------------------------------
