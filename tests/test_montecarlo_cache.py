@@ -8,6 +8,7 @@ import sys
 import pytest
 from helpers import without_run_cache
 
+from mecanum_jax import _trace_cache
 from mecanum_jax.cli import _cache
 
 ARGS = ["montecarlo", "--robots", "3", "--duration", "0.01", "--dt", "1e-3", "--no-plots",
@@ -85,6 +86,7 @@ def test_use_cache_turns_jax_cache_on_in_the_folder(tmp_path, monkeypatch):
         assert jax.config.jax_compilation_cache_dir == str(tmp_path / "c") and (tmp_path / "c").is_dir()
         assert jax.config.jax_persistent_cache_min_compile_time_secs == 0.0
         assert jax.config.jax_compilation_cache_max_size == _cache.MAX_BYTES  # bounded: locked
-    finally:  # back to the run's cache (tests/conftest.py)
+    finally:  # back to the run's cache (tests/conftest.py), and no trace cache
         for k, v in before.items():
             jax.config.update(k, v)
+        _trace_cache.set_directory(None)
