@@ -8,7 +8,9 @@ tests. Example::
     .venv/bin/python -m pytest -q -m "not slow" -n 2 --compile-report=/tmp/report.jsonl
     .venv/bin/python benchmarks/suite_times.py /tmp/report.jsonl*
 
-A file's seconds are summed over its tests, whichever worker ran them (not the wall time).
+A file's seconds are summed over its tests, whichever worker ran them (not the wall time); with
+one report per worker, each worker's sums come first (a worker far above the others is the
+run's tail: see the xdist groups in ``tests/conftest.py``).
 """
 
 from __future__ import annotations
@@ -36,6 +38,11 @@ def main() -> None:
     parser.add_argument("--top", type=int, default=25, help="how many of the slowest tests to list")
     args = parser.parse_args()
     rows = load(args.reports)
+    if len(args.reports) > 1:  # one file per xdist worker: is the work balanced?
+        for path in args.reports:
+            own = load([path])
+            print(f"{path}: {len(own)} tests, {sum(map(seconds, own)):.1f} s, "
+                  f"{sum(r.get('cpu_s', 0.0) for r in own):.1f} CPU s")
     files: dict[str, dict] = collections.defaultdict(lambda: collections.Counter())
     for r in rows:
         c = files[r["nodeid"].split("::")[0]]
