@@ -2,8 +2,9 @@
 
 ``pytest --compile-report=PATH`` writes one JSON object a line to ``PATH`` (``PATH.gw0``,
 ``PATH.gw1``, ... under pytest-xdist, one file per worker): the test's node id, the seconds of
-its setup, call and teardown, the CPU seconds of the process in them (all its threads: a
-measure that depends less on what else the machine runs), and the number and seconds of the XLA compilations (JAX's
+its setup, call and teardown, its outcome, when it ended (Unix time), the CPU seconds of the
+process in them (all its threads: a measure that depends less on what else the machine runs),
+and the number and seconds of the XLA compilations (JAX's
 ``/jax/core/compile/backend_compile_duration`` events, persistent-cache hits included, as JAX
 counts them) and of the traces (``/jax/core/compile/jaxpr_trace_duration``) that happened
 during it, with the persistent-cache hits among them. A module- or session-scoped fixture's
@@ -58,7 +59,14 @@ class _Recorder:
         self.row[f"{when}_s"] = round(seconds, 4)
         self.row["cpu_s"] = round(self.row.get("cpu_s", 0.0) + cpu_seconds, 4)
 
+    def outcome(self, report) -> None:
+        if report.when == "call" or report.outcome != "passed":  # a failed setup or teardown counts
+            self.row.setdefault("outcome", report.outcome)
+            if report.outcome != "passed":
+                self.row["outcome"] = report.outcome
+
     def finish(self) -> None:
+        self.row["end"] = round(time.time(), 3)
         self.row.update({k: round(v, 4) if isinstance(v, float) else v for k, v in self.counts.items()})
         with open(self.path, "a") as f:
             f.write(json.dumps(self.row) + "\n")
@@ -88,6 +96,11 @@ def pytest_runtest_protocol(item, nextitem):
     yield
     if _recorder is not None:
         _recorder.finish()
+
+
+def pytest_runtest_logreport(report):
+    if _recorder is not None:
+        _recorder.outcome(report)
 
 
 def _timed(when):
