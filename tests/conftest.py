@@ -39,9 +39,12 @@ RUN_CACHE_ENV = "MECANUM_TEST_JAX_CACHE"
 JAX_CACHE_ENV = {
     "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS": "0",  # every program: most are small
     "JAX_PERSISTENT_CACHE_MIN_ENTRY_SIZE_BYTES": "0",
-    "JAX_COMPILATION_CACHE_MAX_SIZE": str(8 << 30),  # bounded, so JAX locks the folder: the
-    # workers read and write it at once
 }
+# Unbounded (JAX's default), so without JAX's eviction: that reads every entry's "-atime" file
+# on each write (quadratic in the entries) and warns on every later write once one entry lacks
+# it (a process stopped between its two writes). Unbounded, JAX takes no lock: a worker that
+# reads an entry another is still writing warns and compiles the program again (rare: the two
+# would have to need the same new program at the same moment).
 # xdist groups: files (by name prefix) that share compiled programs; any other file is a group
 GROUPS = {
     "identification": ("test_identification", "test_validate", "test_design", "test_logs_consistency"),
@@ -69,7 +72,6 @@ if _cache is not None:
     jax.config.update("jax_compilation_cache_dir", _cache)
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
-    jax.config.update("jax_compilation_cache_max_size", int(JAX_CACHE_ENV["JAX_COMPILATION_CACHE_MAX_SIZE"]))
 
 
 def pytest_configure(config):
