@@ -1,19 +1,94 @@
 """Test configuration: float64 everywhere (the library never changes JAX's configuration on
-import; only the tests do, here).
+import; only the tests do, here), and one persistent compilation cache for the whole run.
 
 Rank promotion is left at JAX's default: the kernels deliberately broadcast per-robot (B,)
 parameters against (4, B) wheel arrays in the structure-of-arrays batch layout.
+
+The run's compilation cache is a temporary folder (never the user's cache) made by the first
+process of the run and removed by it at the end. It is handed to pytest-xdist's workers and to
+every subprocess a test starts through JAX's own environment variables
+(``JAX_COMPILATION_CACHE_DIR``, ...), so a program one worker or process compiled is loaded,
+not compiled again, by the others. The CLI's cache (``MECANUM_JAX_CACHE``, with its traced
+programs) stays off: its own tests set it to their folders. ``MECANUM_TEST_JAX_CACHE=PATH``
+keeps the run's cache in PATH (kept afterwards: a second run then compiles almost nothing);
+``MECANUM_TEST_JAX_CACHE=off`` turns it off.
+
+Under ``pytest -n N --dist loadgroup`` (``make test``) the tests of a file run in one worker
+(its module-scoped fixtures are made once), and so do the files of one family that compile the
+same programs (:data:`GROUPS`): a worker that has traced and compiled the fit of a 20 s log
+uses it for every such file, where two workers would each trace it.
 """
 
 import os
+import shutil
+import tempfile
 
 import jax
 import pytest
 
+pytest_plugins = ("_compile_report",)  # --compile-report=PATH: per-test times and compilations
+
 jax.config.update("jax_enable_x64", True)
-# tests that call the CLI's main() in this process (and the processes they start) leave JAX's
-# persistent compilation cache off; a test about the cache sets MECANUM_JAX_CACHE itself
+# tests that call the CLI's main() in this process (and the processes they start) leave the
+# CLI's cache off; a test about the cache sets MECANUM_JAX_CACHE itself
 os.environ["MECANUM_JAX_CACHE"] = "off"
+
+RUN_CACHE_ENV = "MECANUM_TEST_JAX_CACHE"
+# JAX's settings of the run's cache, as environment variables that the processes tests start
+# inherit (a test whose subprocess must compile removes them: ``helpers.without_run_cache``)
+JAX_CACHE_ENV = {
+    "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS": "0",  # every program: most are small
+    "JAX_PERSISTENT_CACHE_MIN_ENTRY_SIZE_BYTES": "0",
+}
+# Unbounded (JAX's default), so without JAX's eviction: that reads every entry's "-atime" file
+# on each write (quadratic in the entries) and warns on every later write once one entry lacks
+# it (a process stopped between its two writes). Unbounded, JAX takes no lock: a worker that
+# reads an entry another is still writing warns and compiles the program again (rare: the two
+# would have to need the same new program at the same moment).
+# xdist groups: files (by name prefix) that share compiled programs; any other file is a group
+GROUPS = {
+    "identification": ("test_identification", "test_validate", "test_design", "test_logs_consistency"),
+    "calibration": ("test_calibrate",),
+    "montecarlo": ("test_montecarlo",),
+}
+_made_here = None  # the folder this process made (and removes at the end)
+
+
+def _run_cache() -> str | None:
+    global _made_here
+    value = os.environ.get(RUN_CACHE_ENV, "").strip()
+    if value.lower() in ("off", "0", "no", "false", "none"):
+        return None
+    if not value:  # the first process of the run: xdist's workers inherit the variable
+        value = _made_here = tempfile.mkdtemp(prefix="mecanum-jax-test-cache-")
+        os.environ[RUN_CACHE_ENV] = value
+    os.makedirs(value, exist_ok=True)
+    return value
+
+
+_cache = _run_cache()
+if _cache is not None:
+    os.environ.update(JAX_CACHE_ENV, JAX_COMPILATION_CACHE_DIR=_cache)
+    jax.config.update("jax_compilation_cache_dir", _cache)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+    jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "xdist_group(name): tests of one group run in one xdist worker")
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if item.get_closest_marker("xdist_group") is None:
+            name = item.path.name
+            group = next((g for g, prefixes in GROUPS.items() if name.startswith(prefixes)), name)
+            item.add_marker(pytest.mark.xdist_group(group))
+
+
+def pytest_unconfigure(config):
+    if _made_here is not None and not hasattr(config, "workerinput"):
+        shutil.rmtree(_made_here, ignore_errors=True)
 
 
 @pytest.fixture
