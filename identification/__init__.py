@@ -26,3 +26,7 @@ from ._synthetic import synthetic_log as synthetic_log
 from .calibration import CalibrationResult as CalibrationResult
 from .calibration import calibrate as calibrate
 from .calibration import calibration_log as calibration_log
+from .design import DesignOptions as DesignOptions
+from .design import ExcitationPlan as ExcitationPlan
+from .design import Limits as Limits
+from .design import design_excitation as design_excitation

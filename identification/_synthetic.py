@@ -38,18 +38,34 @@ class SensorNoise:
         rate_std: standard deviation of white wheel-rate noise [rad/s].
         effort_rel_std: effort noise standard deviation as a fraction of the effort's RMS.
         jitter_std: timestamp jitter standard deviation [s].
+        log_rate: the rate the wheel rates and efforts are logged at [Hz]; what experiment
+            design (:func:`identification.design_excitation`) counts samples at, the noise
+            above being per sample (:func:`synthetic_log` takes its own ``rate``).
     """
 
     ticks_per_rev: int | None = None
     rate_std: float = 0.0
     effort_rel_std: float = 0.0
     jitter_std: float = 0.0
+    log_rate: float = 200.0
 
     @classmethod
     def realistic(cls) -> SensorNoise:
         """A typical hobby-robot sensor set: 4096-count encoders, 0.05 rad/s rate noise, 2%
-        effort noise, 0.2 ms timestamp jitter."""
-        return cls(ticks_per_rev=4096, rate_std=0.05, effort_rel_std=0.02, jitter_std=2e-4)
+        effort noise, 0.2 ms timestamp jitter, logged at 200 Hz."""
+        return cls(ticks_per_rev=4096, rate_std=0.05, effort_rel_std=0.02, jitter_std=2e-4,
+                   log_rate=200.0)
+
+    def checked(self) -> SensorNoise:
+        """This noise model, its values checked (``OptionError`` naming the first bad one)."""
+        from mecanum_jax.internal import check_positive
+
+        if self.ticks_per_rev is not None:
+            check_int("ticks_per_rev", self.ticks_per_rev, minimum=1)
+        for name in ("rate_std", "effort_rel_std", "jitter_std"):
+            check_positive(name, getattr(self, name), allow_zero=True)
+        check_positive("log_rate", self.log_rate)
+        return self
 
 
 def _interp_rows(t_fine: np.ndarray, y: np.ndarray, t_query: np.ndarray) -> np.ndarray:

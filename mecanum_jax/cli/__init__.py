@@ -34,6 +34,7 @@ SUBCOMMANDS = {
     "identify": "mecanum_jax.cli._identify",
     "montecarlo": "mecanum_jax.cli._montecarlo",
     "calibrate": "mecanum_jax.cli._calibrate",
+    "excite": "mecanum_jax.cli._excite",
 }
 
 EXIT_USER_ERROR, EXIT_BUG, EXIT_SIGINT, EXIT_SIGTERM = 2, 1, 128 + signal.SIGINT, 128 + signal.SIGTERM

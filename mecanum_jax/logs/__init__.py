@@ -29,7 +29,8 @@ robot; settings :class:`WriteOptions`), :func:`simulate_log` (excite, integrate,
 :class:`Sensor` (realism). Reading: :func:`read_log`, :func:`read_log_segments` (split at
 gaps), settings :class:`ReadOptions`, ground truth :class:`Poses`, the velocity check
 :class:`RateCheck`, :func:`inspect_log` (what ``log-info`` prints), :func:`wheel_of`
-(joint-name recognition).
+(joint-name recognition). Plans: :func:`write_plan` (an excitation plan's ``/cmd_vel`` for
+``ros2 bag play``, with the expected motion on ``/plan/joint_states``).
 """
 
 from ._consistency import RateCheck as RateCheck
@@ -39,6 +40,8 @@ from ._info import inspect_log as inspect_log
 from ._joints import wheel_of as wheel_of
 from ._log import Log as Log
 from ._options import ReadOptions as ReadOptions
+from ._plan import CMD_TYPES as CMD_TYPES
+from ._plan import write_plan as write_plan
 from ._pose import Poses as Poses
 from ._read import EFFORT_MISSING as EFFORT_MISSING
 from ._read import read_log as read_log
@@ -51,7 +54,7 @@ from ._write import WriteOptions as WriteOptions
 from ._write import batch_paths as batch_paths
 from ._write import write_log as write_log
 
-__all__ = ["DEFAULT_JOINTS", "EFFORT_MISSING", "EXCITATIONS", "Log", "LogError", "LogInfo",
+__all__ = ["CMD_TYPES", "DEFAULT_JOINTS", "EFFORT_MISSING", "EXCITATIONS", "Log", "LogError", "LogInfo",
            "Poses", "RateCheck", "ReadOptions", "Sensor", "WriteOptions", "batch_paths",
            "inspect_log", "read_log", "read_log_segments", "simulate_log", "wheel_of",
-           "write_log"]
+           "write_log", "write_plan"]

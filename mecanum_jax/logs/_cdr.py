@@ -113,6 +113,17 @@ def odometry(frame_id: str = "odom", child_frame_id: str = "base_link") -> Templ
     return t
 
 
+def twist(*, stamped: bool = True, frame_id: str = "base_link") -> Template:
+    """geometry_msgs/msg/TwistStamped (slots stamp, twist: vx vy vz wx wy wz), or plain
+    geometry_msgs/msg/Twist (slot twist) with ``stamped=False``."""
+    t = Template()
+    if stamped:
+        t.time("stamp")
+        t.string(frame_id)
+    t.f64("twist", 6)
+    return t
+
+
 def tf_message(frames) -> Template:
     """tf2_msgs/msg/TFMessage with one TransformStamped per (parent, child) in ``frames``;
     slots stamp{i} and tf{i} (x y z qx qy qz qw)."""

@@ -38,6 +38,15 @@ _TOP = {
          "geometry_msgs/Pose", "geometry_msgs/Point", "geometry_msgs/Quaternion",
          "geometry_msgs/TwistWithCovariance", "geometry_msgs/Twist", "geometry_msgs/Vector3"],
     ),
+    "geometry_msgs/msg/TwistStamped": (
+        "std_msgs/Header header\ngeometry_msgs/Twist twist\n",
+        ["std_msgs/Header", "builtin_interfaces/Time", "geometry_msgs/Twist",
+         "geometry_msgs/Vector3"],
+    ),
+    "geometry_msgs/msg/Twist": (
+        "geometry_msgs/Vector3 linear\ngeometry_msgs/Vector3 angular\n",
+        ["geometry_msgs/Vector3"],
+    ),
     "tf2_msgs/msg/TFMessage": (
         "geometry_msgs/TransformStamped[] transforms\n",
         ["geometry_msgs/TransformStamped", "std_msgs/Header", "builtin_interfaces/Time",
@@ -48,10 +57,12 @@ _TOP = {
 JOINT_STATE = "sensor_msgs/msg/JointState"
 ODOMETRY = "nav_msgs/msg/Odometry"
 TF_MESSAGE = "tf2_msgs/msg/TFMessage"
+TWIST_STAMPED = "geometry_msgs/msg/TwistStamped"
+TWIST = "geometry_msgs/msg/Twist"
 
 
 def msgdef(datatype: str) -> str:
-    """The full ros2msg schema text of ``datatype`` (one of the three types above)."""
+    """The full ros2msg schema text of ``datatype`` (one of the types above)."""
     own, deps = _TOP[datatype]
     parts = [own] + [f"{_SEP}\nMSG: {d}\n{_DEFS[d]}" for d in deps]
     return "".join(parts)

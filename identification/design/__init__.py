@@ -1,0 +1,23 @@
+"""Experiment design: the reference motion that tells ``identify`` most about the robot.
+
+``design_excitation(nominal, DesignOptions(...), Limits(...), model=..., mass=...,
+noise=SensorNoise.realistic()) -> ExcitationPlan``. The CLI is ``mecanum-jax excite``
+(``mecanum_jax.cli._excite``); the plan MCAP is written by ``mecanum_jax.logs.write_plan``
+(this package imports no mcap).
+
+Modules, one concept each: ``_options`` (settings), ``_path`` (the Fourier pose path),
+``_signals`` (inverse kinematics and dynamics along it), ``_limits`` (usage per sample),
+``_targets`` (what to identify, and why), ``_information`` (Fisher information and the
+predicted covariance, from the fit's own simulation kernel), ``_problem`` (the jitted functions
+of a plan), ``_optimize`` (random starts, Adam), ``_baseline``, ``_plan`` (the result),
+``_design`` (the entry point), ``_plot`` (the figure).
+"""
+
+from ._design import default_footprint as default_footprint
+from ._design import design_excitation as design_excitation
+from ._options import CRITERIA as CRITERIA
+from ._options import DesignOptions as DesignOptions
+from ._options import Limits as Limits
+from ._path import FourierPath as FourierPath
+from ._plan import ExcitationPlan as ExcitationPlan
+from ._plan import Prediction as Prediction

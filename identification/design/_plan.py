@@ -1,0 +1,188 @@
+"""``ExcitationPlan``: a designed reference motion, what it costs the robot, what it buys the fit.
+
+The plan's arrays are on the log-rate grid of the design (``SensorNoise.log_rate``); the world
+pose is in room coordinates (the room spans [0, length] x [0, width], the start pose as given).
+Writers: :meth:`ExcitationPlan.to_json`, :meth:`ExcitationPlan.write_csv`; the MCAP that a ROS 2
+robot plays is written by ``mecanum_jax.logs.write_plan`` (``mecanum-jax excite --out``), with
+:meth:`ExcitationPlan.metadata` as its metadata record.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import json
+import math
+from typing import Any
+
+import numpy as np
+
+from .._uncertainty import Z95
+
+
+@dataclasses.dataclass(frozen=True)
+class Prediction:
+    """Predicted precision of one target.
+
+    Attributes:
+        value: the nominal value. rel_std: standard deviation of its log (relative std).
+        interval: predicted 95% interval about the nominal value.
+    """
+
+    value: float
+    rel_std: float
+    interval: list[float]
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"value": self.value, "rel_std": self.rel_std, "interval95": list(self.interval)}
+
+
+@dataclasses.dataclass(frozen=True)
+class ExcitationPlan:
+    """A designed excitation (returned by :func:`identification.design_excitation`).
+
+    Attributes:
+        t: (N,) time [s]. pose: (N, 3) world x, y [m], yaw [rad] (room coordinates).
+        v_body: (N, 3) body-frame v_x, v_y [m/s], w_z [rad/s]: the commands to play.
+        dphi: (N, 4) wheel rates [rad/s] (inverse kinematics (2.9)). tau: (N, 4) torques [N m]
+        the nominal robot needs (inverse dynamics (3.28) with friction). acc: (N, 3) world
+        acceleration of the pose.
+        path: the :class:`FourierPath` (a reference with ``kinematics(t)``).
+        nominal: the nominal ModelParams. model: the model designed for. mass: known mass or None.
+        targets: what the plan makes identifiable, and why (``Targets``).
+        predicted: target -> :class:`Prediction` of the fit of this plan's log.
+        baseline: target -> median :class:`Prediction` of random plans, or None.
+        usage: limit -> {'used', 'allowed', 'fraction', 'unit'} (largest over the samples).
+        limits, footprint, noise, options: what it was designed with.
+        criterion_value: the criterion at the plan. start_criteria: each start's.
+        notes: targets the plan cannot identify within the limits, said.
+        elapsed: design time [s].
+    """
+
+    t: np.ndarray
+    pose: np.ndarray
+    v_body: np.ndarray
+    dphi: np.ndarray
+    tau: np.ndarray
+    acc: np.ndarray
+    path: Any
+    nominal: Any
+    model: str
+    mass: float | None
+    targets: Any
+    predicted: dict[str, Prediction]
+    baseline: dict[str, Prediction] | None
+    usage: dict[str, dict[str, Any]]
+    limits: Any
+    footprint: tuple[float, float]
+    noise: Any
+    options: Any
+    criterion_value: float
+    start_criteria: list[float]
+    notes: list[str]
+    elapsed: float
+
+    @property
+    def duration(self) -> float:
+        """Length of the plan [s]."""
+        return float(self.t[-1] - self.t[0])
+
+    def worst_rel_std(self, which: str = "plan") -> float:
+        """The largest predicted relative std over the targets ('plan' or 'baseline')."""
+        pred = self.predicted if which == "plan" else self.baseline
+        if not pred:
+            return math.nan
+        return max(p.rel_std for p in pred.values())
+
+    def to_dict(self) -> dict[str, Any]:
+        """Everything but the arrays, as plain JSON types (the ``--json`` file's content)."""
+        n = self.nominal
+        return {
+            "model": self.model, "mass": self.mass, "duration": self.duration,
+            "criterion": self.options.criterion, "criterion_value": self.criterion_value,
+            "start_criteria": self.start_criteria, "seed": self.options.seed,
+            "targets": list(self.targets.names), "targets_reason": self.targets.reason,
+            "not_targets": dict(self.targets.not_targets),
+            "predicted": {k: v.as_dict() for k, v in self.predicted.items()},
+            "baseline": ({k: v.as_dict() for k, v in self.baseline.items()}
+                         if self.baseline else None),
+            "baseline_plans": self.options.baseline,
+            "limits": self.usage,
+            "room": list(self.limits.room), "footprint": list(self.footprint),
+            "start": list(self.limits.start_pose()),
+            "torque_margin": self.limits.torque_margin,
+            "nominal": {k: float(np.mean(np.asarray(getattr(n, k))))
+                        for k in ("A", "B", "C", "f", "R", "r", "sx", "sy", "g")},
+            "noise": dataclasses.asdict(self.noise),
+            "harmonics": int(np.asarray(self.path.a).shape[-1]),
+            "fourier": {"a": np.asarray(self.path.a).tolist(), "b": np.asarray(self.path.b).tolist(),
+                        "pose0": np.asarray(self.path.pose0).tolist(), "T": float(self.path.T)},
+            "notes": list(self.notes), "design_time_s": self.elapsed,
+        }
+
+    def to_json(self) -> str:
+        """The JSON text of :meth:`to_dict`."""
+        return json.dumps(self.to_dict(), indent=2)
+
+    def metadata(self) -> dict[str, str]:
+        """The MCAP metadata record ``plan`` (string values: limits, nominal, targets, intervals)."""
+        d = self.to_dict()
+        out = {k: json.dumps(d[k]) for k in ("limits", "nominal", "targets", "predicted", "baseline",
+                                             "not_targets", "noise", "room", "footprint", "start")}
+        out.update(model=self.model, mass=json.dumps(self.mass), duration=repr(self.duration),
+                   criterion=self.options.criterion, seed=str(self.options.seed),
+                   targets_reason=self.targets.reason, generator="mecanum-jax excite")
+        return out
+
+    def csv_text(self) -> str:
+        """CSV text: t, world x, y, yaw, body-frame vx, vy, wz (one row per sample)."""
+        buf = io.StringIO()
+        buf.write("t,x,y,yaw,vx,vy,wz\n")
+        rows = np.column_stack([self.t, self.pose, self.v_body])
+        np.savetxt(buf, rows, delimiter=",", fmt="%.9g")
+        return buf.getvalue()
+
+    def write_csv(self, path) -> None:
+        """Write :meth:`csv_text` atomically."""
+        from mecanum_jax.internal import write_text
+
+        write_text(path, self.csv_text())
+
+    def summary(self) -> str:
+        """What the plan is for and what it predicts, for a terminal."""
+        lines = [f"plan: {self.duration:g} s, model {self.model!r}, criterion "
+                 f"{self.options.criterion}, {len(self.start_criteria)} starts (seed "
+                 f"{self.options.seed}), designed in {self.elapsed:.1f} s"]
+        lines.append(f"targets: {', '.join(self.targets.names)} -- {self.targets.reason}")
+        for k, v in self.targets.not_targets.items():
+            lines.append(f"  not a target: {k}: {v}")
+        q = Z95
+        lines.append(f"predicted 95% intervals (noise: rate {self.noise.rate_std:g} rad/s, effort "
+                     f"{100 * self.noise.effort_rel_std:g}%, jitter {self.noise.jitter_std:g} s, "
+                     f"{self.noise.log_rate:g} Hz):")
+        head = f"  {'target':<6} {'nominal':>11} {'plan':>9}"
+        if self.baseline:
+            head += f" {'baseline':>9}   (median of {self.options.baseline} random plans at a limit)"
+        lines.append(head)
+        for n, p in self.predicted.items():
+            row = f"  {n:<6} {p.value:11.4g} {'+-' + format(100 * q * p.rel_std, '.3g') + '%':>9}"
+            if self.baseline:
+                b = self.baseline[n]
+                row += f" {'+-' + format(100 * q * b.rel_std, '.3g') + '%':>9}"
+            lines.append(row)
+        if self.baseline:
+            ratio = self.worst_rel_std("baseline") / self.worst_rel_std()
+            lines.append(f"  worst relative std: plan {self.worst_rel_std():.3g}, baseline "
+                         f"{self.worst_rel_std('baseline'):.3g} ({ratio:.3g}x smaller)")
+        lines.append("limits (used / allowed, largest over the plan):")
+        for n, u in self.usage.items():
+            if n == "room":
+                lines.append(f"  {'room':<13} footprint {self.footprint[0]:g} x {self.footprint[1]:g}"
+                             f" m in {self.limits.room[0]:g} x {self.limits.room[1]:g} m: "
+                             f"{100 * u['fraction']:.0f}% of the half size")
+            else:
+                extra = (f" ({100 * self.limits.torque_margin:.0f}% of {self.limits.torque:g} N m "
+                         "left for feedback)" if n == "torque" else "")
+                lines.append(f"  {n:<13} {u['used']:.3g} / {u['allowed']:.3g} {u['unit']}{extra}")
+        lines += [f"NOTE: {x}" for x in self.notes]
+        return "\n".join(lines)

@@ -1,0 +1,220 @@
+"""``mecanum-jax excite``: design the motion to drive so that ``identify`` learns most.
+
+Parse (every number checked: one line naming the value or limit), check the outputs (``--out``,
+``--csv``, ``--plot``, ``--json``: not an input, folder writable) before anything is computed,
+then load the nominal robot (the paper's, ``--params``, ``--from-fit``, ``--geometry``), compute
+(``identification.design_excitation``) and write: the summary on stdout (which targets and why,
+the predicted intervals beside the baseline's, limits used / allowed), the plan MCAP
+(``mecanum_jax.logs.write_plan``: ``/cmd_vel`` to play, ``/plan/joint_states`` expected), the CSV,
+the JSON and the figure, each atomically.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import pathlib
+
+from mecanum_jax.cli._options import geometry, number
+
+_FMT = argparse.ArgumentDefaultsHelpFormatter
+_FIGURES = ("png", "pdf", "svg", "jpg", "jpeg")
+
+
+def _positive(what: str):
+    def parse(text: str) -> float:
+        return number(text, what, positive=True)
+
+    return parse
+
+
+def _dims(what: str):
+    """``LxW`` [m], both > 0 (``3x2``)."""
+
+    def parse(text: str) -> tuple[float, float]:
+        parts = text.lower().replace("*", "x").split("x")
+        if len(parts) != 2:
+            raise argparse.ArgumentTypeError(f"{what}: expected LENGTHxWIDTH in m (e.g. 3x2), got {text!r}")
+        return tuple(number(p.strip(), what, positive=True) for p in parts)
+
+    return parse
+
+
+def _start(text: str) -> tuple[float, float, float]:
+    parts = text.split(",")
+    if len(parts) != 3:
+        raise argparse.ArgumentTypeError(f"--start: expected X,Y,YAW [m, m, rad], got {text!r}")
+    return tuple(number(p.strip(), "--start") for p in parts)
+
+
+def _int_at_least(what: str, low: int):
+    def parse(text: str) -> int:
+        try:
+            n = int(text)
+        except ValueError:
+            n = low - 1
+        if n < low:
+            raise argparse.ArgumentTypeError(f"{what}: {text!r} must be an integer >= {low}")
+        return n
+
+    return parse
+
+
+def add_parser(sub) -> None:
+    """Register the ``excite`` subcommand."""
+    p = sub.add_parser(
+        "excite", formatter_class=_FMT,
+        help="design the motion to drive for identify (a plan MCAP to play with ros2 bag play)",
+        description="Design a smooth reference path (a Fourier series of the world pose, at rest "
+                    "at both ends) that maximises what `identify` learns about the parameters it "
+                    "can identify for this model, within the robot's limits and the room; prints "
+                    "the targets and why, the predicted 95% intervals beside those of random "
+                    "plans, and the limits used. Play it with `ros2 bag play PLAN.mcap --topics "
+                    "/cmd_vel`.")
+    p.add_argument("--duration", type=_positive("--duration"), default=30.0, help="plan length [s]")
+    p.add_argument("--seed", type=_int_at_least("--seed", 0), default=0,
+                   help="seeds the optimiser's random starts and the baseline")
+    p.add_argument("--model", choices=("paper", "rolling"), default="rolling",
+                   help="the model `identify` will fit")
+    p.add_argument("--params", type=pathlib.Path, metavar="FILE",
+                   help="nominal parameters: TOML as `simulate --params` takes (default: the paper's robot)")
+    p.add_argument("--from-fit", type=pathlib.Path, metavar="FIT.json",
+                   help="nominal parameters from an `identify --json` result")
+    p.add_argument("--geometry", type=geometry, metavar="R=..,r=..,sx=..,sy=..|RESULT.json",
+                   help="wheel geometry [m] (overrides the nominal's)")
+    p.add_argument("--mass", type=_positive("--mass"), metavar="KG",
+                   help="known total mass m_pc [kg] (the fit's --mass: fixes A)")
+    p.add_argument("--criterion", choices=("d-optimal", "worst-std"), default="d-optimal",
+                   help="log-det of the targets' information, or their worst relative std")
+    g = p.add_argument_group("limits (enforced on the nominal robot at every sample)")
+    g.add_argument("--torque", type=_positive("--torque"), default=0.5, help="wheel torque limit [N m]")
+    g.add_argument("--torque-margin", type=float, default=0.3,
+                   help="fraction of --torque left for the robot's own feedback")
+    g.add_argument("--wheel-speed", type=_positive("--wheel-speed"), default=20.0, help="[rad/s]")
+    g.add_argument("--speed", type=_positive("--speed"), default=0.6, help="body speed [m/s]")
+    g.add_argument("--yaw-rate", type=_positive("--yaw-rate"), default=2.0, help="[rad/s]")
+    g.add_argument("--acceleration", type=_positive("--acceleration"), default=1.0,
+                   help="planar acceleration [m/s^2]")
+    g.add_argument("--room", type=_dims("--room"), default=(3.0, 2.0), metavar="LxW",
+                   help="free floor, length along x by width along y [m]")
+    g.add_argument("--footprint", type=_dims("--footprint"), metavar="LxW",
+                   help="robot outline [m] (default: from the geometry, 2(sx+R+r) x 2sy+R+r)")
+    g.add_argument("--start", type=_start, metavar="X,Y,YAW",
+                   help="start pose in the room [m, m, rad] (default: the room's centre, yaw 0)")
+    n = p.add_argument_group("sensor noise of the log to be recorded (default: realistic)")
+    n.add_argument("--log-rate", type=_positive("--log-rate"), default=200.0,
+                   help="rate the robot logs joint states at [Hz]")
+    n.add_argument("--velocity-noise", type=lambda s: number(s, "--velocity-noise", positive=True,
+                                                             allow_zero=True),
+                   default=0.05, help="wheel-rate noise std [rad/s]")
+    n.add_argument("--effort-noise", type=lambda s: number(s, "--effort-noise", positive=True,
+                                                           allow_zero=True),
+                   default=0.02, help="effort noise std, fraction of the RMS effort")
+    n.add_argument("--stamp-jitter", type=lambda s: number(s, "--stamp-jitter", positive=True,
+                                                           allow_zero=True),
+                   default=2e-4, help="timestamp jitter std [s]")
+    o = p.add_argument_group("optimiser")
+    o.add_argument("--starts", type=_int_at_least("--starts", 1), default=4, help="random starts")
+    o.add_argument("--steps", type=_int_at_least("--steps", 0), default=60, help="Adam steps per start")
+    o.add_argument("--harmonics", type=_int_at_least("--harmonics", 2),
+                   help="Fourier harmonics (default: duration x 0.4 Hz)")
+    o.add_argument("--baseline", type=_int_at_least("--baseline", 0), default=20,
+                   help="random plans of the baseline (0: none)")
+    w = p.add_argument_group("outputs")
+    w.add_argument("--out", type=pathlib.Path, metavar="PLAN.mcap", help="the plan MCAP to play")
+    w.add_argument("--rate", type=_positive("--rate"), default=50.0, help="/cmd_vel rate [Hz]")
+    w.add_argument("--cmd-type", choices=("twist_stamped", "twist"), default="twist_stamped",
+                   help="/cmd_vel message type (TwistStamped: stamp zero, frame base_link)")
+    w.add_argument("--csv", type=pathlib.Path, metavar="PLAN.csv",
+                   help="t, world x, y, yaw, body-frame vx, vy, wz")
+    w.add_argument("--plot", type=pathlib.Path, metavar="PLAN.png",
+                   help="path in the room, signals against their limits, intervals vs baseline")
+    w.add_argument("--json", type=pathlib.Path, metavar="OUT.json", help="the plan's summary")
+    p.set_defaults(func=run_excite)
+
+
+def _check_args(args) -> None:
+    from mecanum_jax import OptionError
+    from mecanum_jax.internal import check_output
+
+    if args.params and args.from_fit:
+        raise OptionError("--from-fit", str(args.from_fit), "and --params both give the nominal "
+                          "robot: give one of them")
+    if not (0.0 <= args.torque_margin < 1.0) or not math.isfinite(args.torque_margin):
+        raise OptionError("--torque-margin", args.torque_margin, "must be in [0, 1)")
+    inputs = [x for x in (args.params, args.from_fit) if x]
+    for src in inputs:
+        if not src.is_file():
+            raise OptionError("--params" if src == args.params else "--from-fit", str(src), "no such file")
+    outs = [(args.out, "--out"), (args.csv, "--csv"), (args.plot, "--plot"), (args.json, "--json")]
+    seen = {}
+    for path, what in outs:
+        if path is None:
+            continue
+        check_output(path, inputs, what=what)
+        key = path.expanduser().resolve()
+        if key in seen:
+            raise OptionError(what, str(path), f"is also {seen[key]}: give each output its own file")
+        seen[key] = what
+    if args.plot is not None and args.plot.suffix.lower().lstrip(".") not in _FIGURES:
+        raise OptionError("--plot", str(args.plot), f"must end in one of .{', .'.join(_FIGURES)}")
+
+
+def _nominal(args):
+    import mecanum_jax as mj
+
+    if args.params or args.from_fit:
+        from mecanum_jax.cli._simulate import load_params
+
+        p, _ = load_params(args.params or args.from_fit)
+    else:
+        p = mj.ModelParams.paper()
+    if args.geometry:
+        p = p.replace(**{k: float(v) for k, v in args.geometry.items()})
+    return p
+
+
+def run_excite(args) -> int:
+    """Design the plan and write what was asked."""
+    _check_args(args)
+    import jax
+
+    import identification as idf
+    from identification.design import DesignOptions, Limits
+
+    lim = Limits(torque=args.torque, torque_margin=args.torque_margin,
+                 wheel_speed=args.wheel_speed, speed=args.speed, yaw_rate=args.yaw_rate,
+                 acceleration=args.acceleration, room=args.room, footprint=args.footprint,
+                 start=args.start).checked()
+    opts = DesignOptions(duration=args.duration, criterion=args.criterion, seed=args.seed,
+                         starts=args.starts, steps=args.steps, harmonics=args.harmonics,
+                         baseline=args.baseline).checked()
+    noise = idf.SensorNoise(ticks_per_rev=4096, rate_std=args.velocity_noise,
+                            effort_rel_std=args.effort_noise, jitter_std=args.stamp_jitter,
+                            log_rate=args.log_rate).checked()
+    p = _nominal(args)
+    with jax.enable_x64(True):
+        plan = idf.design_excitation(p, opts, lim, model=args.model, mass=args.mass, noise=noise)
+    print(plan.summary())
+    if args.out:
+        from mecanum_jax.logs import write_plan
+
+        robot = {k: repr(float(getattr(plan.nominal, k))) for k in ("R", "r", "sx", "sy", "g")}
+        write_plan(args.out, plan.t, plan.v_body, dphi=plan.dphi, tau=plan.tau, rate=args.rate,
+                   cmd_type=args.cmd_type, metadata={"plan": plan.metadata()}, robot=robot)
+        print(f"wrote {args.out} (/cmd_vel at {args.rate:g} Hz, {args.cmd_type}; play it with "
+              f"`ros2 bag play {args.out} --topics /cmd_vel`)")
+    if args.csv:
+        plan.write_csv(args.csv)
+        print(f"wrote {args.csv}")
+    if args.json:
+        from mecanum_jax.internal import write_text
+
+        write_text(args.json, plan.to_json())
+        print(f"wrote {args.json}")
+    if args.plot:
+        from identification.design._plot import plot_plan
+
+        plot_plan(plan, args.plot)
+        print(f"wrote {args.plot}")
+    return 0
