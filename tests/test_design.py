@@ -1,0 +1,190 @@
+"""Experiment design (``identification.design``): the path family, the targets, the information
+against the fit's own kernel, limits at every sample, reproducibility, and bad input.
+
+One small plan (4 s, printed model, few optimiser steps) is designed once per module and shared;
+its program is compiled once (the CLI test in ``test_design_cli.py`` reuses the same structure).
+"""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from jax.test_util import check_grads
+
+import identification as idf
+import mecanum_jax as mj
+from identification.design import DesignOptions, FourierPath, Limits
+from identification.design._path import coefficient_scale, path_of
+from identification.design._targets import choose_targets
+
+SMALL = DesignOptions(duration=4.0, steps=3, starts=2, baseline=3, harmonics=4)
+LIMIT_TOL = 1e-9  # used / allowed may reach 1 up to rounding (the bisection stops inside)
+
+
+@pytest.fixture(scope="module")
+def plan():
+    return idf.design_excitation(mj.ModelParams.paper(), SMALL, model="paper")
+
+
+def test_path_rests_at_both_ends_and_returns():
+    rng = np.random.default_rng(0)
+    K, T = 6, 5.0
+    path = path_of(jnp.asarray(rng.standard_normal((3, 2, K))), coefficient_scale(K, T, (0.5, 0.5, 1.0)),
+                   jnp.asarray([1.0, 0.5, 0.2]), T)
+    for t in (0.0, T):
+        pose, vel, acc = path.kinematics(t)
+        np.testing.assert_allclose(pose, [1.0, 0.5, 0.2], atol=1e-12)
+        np.testing.assert_allclose(vel, 0.0, atol=1e-12)
+        np.testing.assert_allclose(acc, 0.0, atol=1e-12)
+    # sampled and pointwise kinematics agree, and velocity is the derivative of the pose
+    t = jnp.linspace(0.3, 4.7, 9)
+    pose, vel, acc = path.sample(t)
+    for i in range(len(t)):
+        p_i, v_i, a_i = path.kinematics(t[i])
+        np.testing.assert_allclose(pose[i], p_i, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(vel[i], jax.jacfwd(path.pose)(t[i]), rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(acc[i], a_i, rtol=1e-12, atol=1e-12)
+
+
+def test_path_is_a_pytree_with_gradients():
+    K, T = 4, 3.0
+    scale = coefficient_scale(K, T, (0.5, 0.5, 1.0))
+    u = jnp.asarray(np.random.default_rng(1).standard_normal((3, 2, K)))
+
+    def f(u):
+        pose, vel, acc = path_of(u, scale, jnp.zeros(3), T).sample(jnp.linspace(0, T, 7))
+        return jnp.sum(jnp.sin(pose)) + jnp.sum(vel**2) + jnp.sum(acc)
+
+    check_grads(f, (u,), order=1, modes=("rev",))
+    leaves = jax.tree.leaves(path_of(u, scale, jnp.zeros(3), T))
+    assert len(leaves) == 4 and isinstance(path_of(u, scale, jnp.zeros(3), T), FourierPath)
+
+
+@pytest.mark.parametrize("model,mass,expect", [
+    ("paper", False, ("2A+C", "4B+C", "Nf")), ("paper", True, ("B", "C", "f")),
+    ("rolling", False, ("A", "B", "C", "f")), ("rolling", True, ("B", "C", "f"))])
+def test_targets_follow_what_identify_can_report(model, mass, expect):
+    t = choose_targets(model, mass)
+    assert t.names == expect
+    assert len(t.names) + len(t.nuisance) == len(t.free)
+    if model == "paper" and not mass:
+        assert "f" in t.not_targets and "mass" in t.not_targets["f"]
+
+
+def test_information_matches_the_fit_kernel():
+    """The variational recurrence of ``_information`` against jacfwd through the fit's own window
+    simulation (``identification._model.simulate_window``), one window of a plan."""
+    from identification._model import Spec, simulate_window
+    from identification.design import _information as info
+    from identification.design._signals import signals
+
+    p = mj.ModelParams.paper()
+    rate, L = 200.0, 40
+    T = (L - 1) / rate
+    K = 3
+    u = jnp.asarray(np.random.default_rng(2).standard_normal((3, 2, K)))
+    path = path_of(u, coefficient_scale(K, 10.0, (0.4, 0.4, 1.5)), jnp.zeros(3), 10.0)
+    t = 3.0 + jnp.arange(L) / rate  # a stretch in motion
+    for model in ("paper", "rolling"):
+        sig = signals(path, p, t, model, 10.0)
+        Nf = float(mj.normal_force(p) * p.f)
+        refs = jnp.asarray([float(p.A), float(p.B), float(p.C), Nf])
+        geo = jnp.asarray([float(p.R), float(p.r), float(p.sx), float(p.sy), float(p.g)])
+        spec = Spec(model, ("A", "B", "C", "Nf"), (), "zoh", 8, L)
+        consts = (refs, jnp.zeros(0), geo, jnp.asarray(10.0))
+        setting = info.Setting(spec, choose_targets(model, False), rate, 1)
+        tau_w, x0, _ = info.windows(sig.tau, sig.dphi, L, 1, model)
+
+        def sim(z, x0, tau_w=tau_w, spec=spec):
+            return simulate_window(z, x0, tau_w[0], refs, jnp.zeros(0), geo, 1 / rate,
+                                   jnp.asarray(10.0), spec).reshape(-1)
+
+        Jg, Jl = jax.jacfwd(sim, argnums=(0, 1))(jnp.zeros(4), x0[0])
+        Phi, Gam, _ = info._step_maps(sig, consts, setting)
+        J = info._window_sensitivity(Phi, Gam, info._start_map(model, Phi.dtype)).reshape(4 * L, -1)
+        ref = np.concatenate([Jg, Jl], axis=1)
+        # trapezoidal recurrence vs RK4: second order in the sample period
+        err = np.abs(np.asarray(J) - ref).max() / np.abs(ref).max()
+        assert err < 2e-2, (model, err)
+        del T
+
+
+def _independent_usage(plan):
+    """Used / allowed of every limit from the plan's arrays, in NumPy (not the design's code)."""
+    lim = plan.limits
+    pose, v, tau, dphi, acc = plan.pose, plan.v_body, plan.tau, plan.dphi, plan.acc
+    L, W = plan.footprint
+    out = {"torque": np.abs(tau).max() / ((1 - lim.torque_margin) * lim.torque),
+           "wheel_speed": np.abs(dphi).max() / lim.wheel_speed,
+           "speed": np.hypot(v[:, 0], v[:, 1]).max() / lim.speed,
+           "yaw_rate": np.abs(v[:, 2]).max() / lim.yaw_rate,
+           "acceleration": np.hypot(acc[:, 0], acc[:, 1]).max() / lim.acceleration}
+    worst = 0.0
+    for sx, sy in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
+        c, s = np.cos(pose[:, 2]), np.sin(pose[:, 2])
+        x = pose[:, 0] + c * sx * L / 2 - s * sy * W / 2
+        y = pose[:, 1] + s * sx * L / 2 + c * sy * W / 2
+        assert np.all((x >= 0) & (x <= lim.room[0]) & (y >= 0) & (y <= lim.room[1]))
+        worst = max(worst, np.max(np.abs(x - lim.room[0] / 2) / (lim.room[0] / 2)),
+                    np.max(np.abs(y - lim.room[1] / 2) / (lim.room[1] / 2)))
+    out["room"] = worst
+    return out
+
+
+def test_plan_keeps_every_limit_at_every_sample(plan):
+    use = _independent_usage(plan)
+    for name, frac in use.items():
+        assert frac <= 1.0 + LIMIT_TOL, name
+        np.testing.assert_allclose(plan.usage[name]["fraction"], frac, rtol=1e-6, atol=1e-9)
+    assert max(use.values()) > 0.5  # the plan uses its limits, it is not a crawl
+    # rest at both ends, back at the start pose
+    np.testing.assert_allclose(plan.v_body[[0, -1]], 0.0, atol=1e-9)
+    np.testing.assert_allclose(plan.pose[-1], plan.pose[0], atol=1e-9)
+    # the torques are the nominal's inverse dynamics (3.28) of the wheel rates
+    p = mj.ModelParams.paper()
+    dphi = mj.inverse_kinematics(p, jnp.asarray(plan.v_body[100]))
+    np.testing.assert_allclose(plan.dphi[100], dphi, rtol=1e-10)
+
+
+def test_plan_predicts_targets_and_says_why(plan):
+    assert tuple(plan.predicted) == ("2A+C", "4B+C", "Nf")
+    assert "A, B, C apart" in plan.targets.not_targets
+    for n, pr in plan.predicted.items():
+        assert 0 < pr.rel_std < 1, n
+        lo, hi = pr.interval
+        assert lo < pr.value < hi
+        assert plan.baseline[n].rel_std > 0
+    text = plan.summary()
+    for word in ("targets: 2A+C, 4B+C, Nf", "baseline", "torque", "room", "not a target"):
+        assert word in text
+    d = plan.to_dict()
+    assert d["targets"] == ["2A+C", "4B+C", "Nf"] and set(d["limits"]) >= {"torque", "room"}
+
+
+def test_design_is_reproducible_from_the_seed(plan):
+    again = idf.design_excitation(mj.ModelParams.paper(), SMALL, model="paper")
+    np.testing.assert_array_equal(again.pose, plan.pose)
+    other = idf.design_excitation(mj.ModelParams.paper(), SMALL.replace(seed=1), model="paper")
+    assert not np.allclose(other.pose, plan.pose)
+
+
+@pytest.mark.parametrize("limits,options,word", [
+    (Limits(torque=0.02), None, "torque limit"),  # (1 - 0.3) x 0.02 < N f = 0.0177 N m
+    (Limits(room=(0.2, 0.2)), None, "room"),
+    (Limits(start=(2.9, 1.0, 0.0)), None, "start"),  # the footprint sticks out of the wall
+    (Limits(start=(5.0, 1.0, 0.0)), None, "outside the room"),
+    (Limits(speed=float("nan")), None, "speed"),
+    (Limits(speed=-1.0), None, "speed"),
+    (None, DesignOptions(duration=1.0), "duration"),
+    (None, DesignOptions(criterion="e-optimal"), "criterion"),
+])
+def test_bad_limits_give_one_line_naming_them(limits, options, word):
+    with pytest.raises(mj.OptionError) as e:
+        idf.design_excitation(mj.ModelParams.paper(), options, limits, model="paper")
+    msg = str(e.value)
+    assert word in msg and "\n" not in msg
+
+
+def test_noise_free_model_is_refused():
+    with pytest.raises(mj.OptionError, match="rate_std"):
+        idf.design_excitation(mj.ModelParams.paper(), SMALL, noise=idf.SensorNoise())
