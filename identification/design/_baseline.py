@@ -11,7 +11,7 @@ import numpy as np
 
 from ._optimize import scale_to_limits
 from ._plan import Prediction
-from ._problem import plan_signals
+from ._problem import jitted_signals
 
 
 def baseline(rng_seed: int, n: int, K: int, d, st, predict) -> dict[str, Prediction]:
@@ -26,7 +26,7 @@ def baseline(rng_seed: int, n: int, K: int, d, st, predict) -> dict[str, Predict
     c = scale_to_limits(us, d, st)
     preds = []
     for i in range(n):
-        _, sig = plan_signals(us[i] * c[i], d, st)
+        _, sig = jitted_signals(us[i] * c[i], d, st)
         preds.append(predict(sig))
     out = {}
     for name in preds[0]:

@@ -32,7 +32,7 @@ from ._optimize import START_FRACTION, optimize, scale_to_limits
 from ._options import DesignOptions, Limits
 from ._path import coefficient_scale, path_of
 from ._plan import ExcitationPlan, Prediction
-from ._problem import Data, Static, batched_max_usage, plan_signals
+from ._problem import Data, Static, batched_max_usage, jitted_signals
 from ._targets import choose_targets
 
 
@@ -162,7 +162,7 @@ def _design(nominal, opts: DesignOptions, lim: Limits, model, mass, noise, t_sta
                                   opts.steps, opts.learning_rate)
     best = int(np.argmin(crits))
     u = us[best]
-    path, sig = plan_signals(jnp.asarray(u), d, st)
+    path, sig = jitted_signals(jnp.asarray(u), d, st)
     pred = _prediction(sig, d, setting, noise, nominal_v, targets)
     base = None
     if opts.baseline:

@@ -80,7 +80,7 @@ def windows(sig_tau, sig_dphi, L: int, W: int, model: str):
     return tau, x0, idx
 
 
-def _step_maps(sig, consts, setting: Setting):
+def _step_maps(sig, consts, setting: Setting, effort: bool = True):
     """Per sample k: ``Phi_k`` (4, 4), ``Gamma_k`` (4, P), ``D_k`` (4, 4) of the variational
     recurrence ``s_(k+1) = Phi_k s_k + Gamma_k dz + D_k dtau_k`` (module docstring)."""
     refs, fixed, geo, sharp = consts
@@ -96,11 +96,16 @@ def _step_maps(sig, consts, setting: Setting):
     z0 = jnp.zeros(P, dtype=sig.tau.dtype)
 
     def one(dphi, tau):
-        Bz, A, C = jax.jacfwd(f, argnums=(0, 1, 2))(z0, dphi, tau)
+        if effort:
+            Bz, A, C = jax.jacfwd(f, argnums=(0, 1, 2))(z0, dphi, tau)
+        else:
+            Bz, A = jax.jacfwd(f, argnums=(0, 1))(z0, dphi, tau)
         I = jnp.eye(4, dtype=A.dtype)
         lhs = I - 0.5 * h * A  # trapezoidal rule: A-stable for the stiff friction modes
-        Phi = jnp.linalg.solve(lhs, I + 0.5 * h * A)
-        return Phi, jnp.linalg.solve(lhs, h * Bz), jnp.linalg.solve(lhs, h * C)
+        rhs = [I + 0.5 * h * A, h * Bz] + ([h * C] if effort else [])
+        sol = jnp.linalg.solve(lhs, jnp.concatenate(rhs, axis=1))
+        Phi, Gam = sol[:, :4], sol[:, 4 : 4 + Bz.shape[1]]
+        return Phi, Gam, (sol[:, 4 + Bz.shape[1] :] if effort else None)
 
     return jax.vmap(one)(sig.dphi, sig.tau)
 
@@ -147,7 +152,7 @@ def information(sig, consts, setting: Setting, noise) -> tuple[Any, Any]:
         ``(F, Jt)``: F (P, P) in log coordinates (with the fit's weak prior), Jt (W, 4 L, P).
     """
     L, W = setting.L, setting.W
-    Phi, Gam, _ = _step_maps(sig, consts, setting)
+    Phi, Gam, _ = _step_maps(sig, consts, setting, effort=False)
     X0 = _start_map(setting.spec.model, Phi.dtype)
     P = Gam.shape[-1]
     J = jax.vmap(lambda a, b: _window_sensitivity(a, b, X0))(_cut(Phi, L, W), _cut(Gam, L, W))

@@ -19,7 +19,7 @@ import numpy as np
 
 from ._problem import Data, Static, batched_loss_and_grad, batched_max_usage
 
-BISECTION_STEPS = 40
+BISECTION_STEPS = 30
 START_FRACTION = 0.9  # random starts begin at this fraction of their largest feasible scale
 
 

@@ -95,10 +95,14 @@ def loss(u, d: Data, st: Static):
     return crit + PENALTY_WEIGHT * pen, (crit, peak)
 
 
-@functools.partial(jax.jit, static_argnames=("st",))
+_max_usage = jax.jit(max_usage, static_argnames=("st",))
+jitted_signals = jax.jit(plan_signals, static_argnames=("st",))
+
+
 def batched_max_usage(us, d: Data, st: Static):
-    """``max_usage`` of a batch of coordinates (B, 3, 2, K) -> (B, len(NAMES))."""
-    return jax.vmap(lambda u: max_usage(u, d, st))(us)
+    """``max_usage`` of a batch of coordinates (B, 3, 2, K) -> (B, len(NAMES)), one plan at a
+    time (one compiled program whatever the batch size)."""
+    return jnp.stack([_max_usage(u, d, st) for u in jnp.asarray(us)])
 
 
 @functools.partial(jax.jit, static_argnames=("st",))

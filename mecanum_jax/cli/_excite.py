@@ -21,9 +21,9 @@ _FMT = argparse.ArgumentDefaultsHelpFormatter
 _FIGURES = ("png", "pdf", "svg", "jpg", "jpeg")
 
 
-def _positive(what: str):
+def _positive(what: str):  # noqa: ARG001 (argparse's message names the option)
     def parse(text: str) -> float:
-        return number(text, what, positive=True)
+        return number(text, positive=True)
 
     return parse
 
@@ -34,8 +34,8 @@ def _dims(what: str):
     def parse(text: str) -> tuple[float, float]:
         parts = text.lower().replace("*", "x").split("x")
         if len(parts) != 2:
-            raise argparse.ArgumentTypeError(f"{what}: expected LENGTHxWIDTH in m (e.g. 3x2), got {text!r}")
-        return tuple(number(p.strip(), what, positive=True) for p in parts)
+            raise argparse.ArgumentTypeError(f"expected LENGTHxWIDTH in m (e.g. 3x2), got {text!r}")
+        return tuple(number(p.strip(), positive=True) for p in parts)
 
     return parse
 
@@ -43,8 +43,8 @@ def _dims(what: str):
 def _start(text: str) -> tuple[float, float, float]:
     parts = text.split(",")
     if len(parts) != 3:
-        raise argparse.ArgumentTypeError(f"--start: expected X,Y,YAW [m, m, rad], got {text!r}")
-    return tuple(number(p.strip(), "--start") for p in parts)
+        raise argparse.ArgumentTypeError(f"expected X,Y,YAW [m, m, rad], got {text!r}")
+    return tuple(number(p.strip()) for p in parts)
 
 
 def _int_at_least(what: str, low: int):
@@ -54,7 +54,7 @@ def _int_at_least(what: str, low: int):
         except ValueError:
             n = low - 1
         if n < low:
-            raise argparse.ArgumentTypeError(f"{what}: {text!r} must be an integer >= {low}")
+            raise argparse.ArgumentTypeError(f"{text!r} must be an integer >= {low}")
         return n
 
     return parse
@@ -104,14 +104,11 @@ def add_parser(sub) -> None:
     n = p.add_argument_group("sensor noise of the log to be recorded (default: realistic)")
     n.add_argument("--log-rate", type=_positive("--log-rate"), default=200.0,
                    help="rate the robot logs joint states at [Hz]")
-    n.add_argument("--velocity-noise", type=lambda s: number(s, "--velocity-noise", positive=True,
-                                                             allow_zero=True),
+    n.add_argument("--velocity-noise", type=lambda s: number(s, positive=True, allow_zero=True),
                    default=0.05, help="wheel-rate noise std [rad/s]")
-    n.add_argument("--effort-noise", type=lambda s: number(s, "--effort-noise", positive=True,
-                                                           allow_zero=True),
+    n.add_argument("--effort-noise", type=lambda s: number(s, positive=True, allow_zero=True),
                    default=0.02, help="effort noise std, fraction of the RMS effort")
-    n.add_argument("--stamp-jitter", type=lambda s: number(s, "--stamp-jitter", positive=True,
-                                                           allow_zero=True),
+    n.add_argument("--stamp-jitter", type=lambda s: number(s, positive=True, allow_zero=True),
                    default=2e-4, help="timestamp jitter std [s]")
     o = p.add_argument_group("optimiser")
     o.add_argument("--starts", type=_int_at_least("--starts", 1), default=4, help="random starts")
