@@ -1,0 +1,78 @@
+"""Closed-loop check of a design's prediction: robots 10-30% off the nominal track the plan with
+``mecanum_jax.montecarlo``'s computed-torque controller (the nominal model), their logs
+(``SensorNoise.realistic()``) go through ``identification.fit``, and the fitted 95% intervals
+and the estimates' spread are compared with the truth and with the plan's predicted std.
+
+The slow test is the acceptance run (20 seeds, a 20 s plan for the rolling model; seed 0's
+plant has viscous wheel friction, seed 1's a 5 ms effort delay, which the model lacks); the
+fast twin runs two seeds (plants the model describes) of the small printed-model plan of
+``test_design`` (the same compiled program), with a looser check.
+"""
+
+import numpy as np
+import pytest
+from _design_util import closed_loop_log, estimate_of, perturbed, truth_of
+
+import identification as idf
+import mecanum_jax as mj
+
+SMALL = idf.DesignOptions(duration=4.0, steps=3, starts=2, baseline=3, harmonics=4)
+SPREAD_FACTOR = 1.5  # the issue's bound: RMS error about the truth within 1.5 x predicted std
+
+
+def _run(plan, model, seeds, viscous_seed=None, delay_seed=None):
+    rows = []
+    for seed in seeds:
+        p_true = perturbed(plan.nominal, seed)
+        if seed == viscous_seed:  # viscous wheel friction, about 20% of N f at 5 rad/s
+            p_true = p_true.replace(b=0.2 * float(mj.normal_force(p_true) * p_true.f) / 5.0)
+        log, states = closed_loop_log(plan, p_true, model=model, seed=seed,
+                                      delay_substeps=5 if seed == delay_seed else 0)
+        tau_max = plan.limits.torque
+        assert np.abs(log.tau).max() <= tau_max + 1e-12  # the controller's clip holds
+        _footprint_inside(plan, states)
+        res = idf.fit(log, model=model)
+        row = {}
+        for n, pr in plan.predicted.items():
+            e = estimate_of(res, n)
+            tr = truth_of(p_true, n)
+            assert e.identified, (seed, n, res.verdict)
+            row[n] = (np.log(e.value / tr), e.ci95[0] <= tr <= e.ci95[1], pr.rel_std)
+        rows.append((seed, row))
+    return rows
+
+
+def _footprint_inside(plan, states):
+    L, W = plan.footprint
+    x, y, b = (np.asarray(a) for a in (states.x_S, states.y_S, states.beta))
+    for sx, sy in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
+        cx = x + np.cos(b) * sx * L / 2 - np.sin(b) * sy * W / 2
+        cy = y + np.sin(b) * sx * L / 2 + np.cos(b) * sy * W / 2
+        assert np.all((cx >= 0) & (cx <= plan.limits.room[0]) & (cy >= 0) & (cy <= plan.limits.room[1]))
+
+
+def test_closed_loop_fast_twin():
+    plan = idf.design_excitation(mj.ModelParams.paper(), SMALL, model="paper")
+    rows = _run(plan, "paper", seeds=(0, 1))
+    for n in plan.predicted:
+        err = np.array([r[n][0] for _, r in rows])
+        assert sum(r[n][1] for _, r in rows) >= 1, n
+        assert np.all(np.abs(err) < 5 * plan.predicted[n].rel_std), (n, err)
+
+
+@pytest.mark.slow
+def test_closed_loop_coverage_20_seeds():
+    opts = idf.DesignOptions(duration=20.0, steps=40, starts=3, baseline=0)
+    plan = idf.design_excitation(mj.ModelParams.paper(), opts, model="rolling")
+    rows = _run(plan, "rolling", seeds=range(20), viscous_seed=0, delay_seed=1)
+    for n, pr in plan.predicted.items():
+        err = np.array([r[n][0] for _, r in rows])
+        cover = sum(r[n][1] for _, r in rows)
+        # the spread the prediction is about: the 18 plants the model describes; the two with
+        # what it lacks are reported beside (their error is a bias the noise model cannot predict)
+        spread = float(np.sqrt(np.mean(err[2:] ** 2)))
+        print(f"{n}: covered {cover}/20, RMS log error {spread:.3g} (18 model plants), predicted "
+              f"std {pr.rel_std:.3g}; viscous plant {err[0]:+.3g} (covered {rows[0][1][n][1]}), "
+              f"delay plant {err[1]:+.3g} (covered {rows[1][1][n][1]})")
+        assert cover >= 17, n
+        assert spread <= SPREAD_FACTOR * pr.rel_std, n
