@@ -148,6 +148,13 @@ class ExcitationPlan:
 
         write_text(path, self.csv_text())
 
+    def plot(self, path) -> None:
+        """Write the figure (path and footprint in the room, velocities and torques against their
+        limits, predicted intervals beside the baseline's) to ``path`` (needs matplotlib)."""
+        from ._plot import plot_plan
+
+        plot_plan(self, path)
+
     def summary(self) -> str:
         """What the plan is for and what it predicts, for a terminal."""
         lines = [f"plan: {self.duration:g} s, model {self.model!r}, criterion "

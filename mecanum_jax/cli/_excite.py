@@ -210,8 +210,6 @@ def run_excite(args) -> int:
         write_text(args.json, plan.to_json())
         print(f"wrote {args.json}")
     if args.plot:
-        from identification.design._plot import plot_plan
-
-        plot_plan(plan, args.plot)
+        plan.plot(args.plot)
         print(f"wrote {args.plot}")
     return 0
