@@ -7,6 +7,10 @@ and an identifiability verdict from the Fisher information in the modal basis of
 (whose eigenvectors do not depend on A, B, C, (3.27)). The CLI is ``mecanum-jax identify``
 (``mecanum_jax.cli._identify``).
 
+Experiment design (``identification.design``): ``design_excitation(nominal, DesignOptions(...),
+Limits(...)) -> ExcitationPlan``, the reference motion that makes the fit's targets most precise
+within the robot's limits (CLI ``mecanum-jax excite``).
+
 This package imports optax (lazily, inside the optax path) but not mcap.
 """
 

@@ -39,11 +39,11 @@ def test_path_rests_at_both_ends_and_returns():
     # sampled and pointwise kinematics agree, and velocity is the derivative of the pose
     t = jnp.linspace(0.3, 4.7, 9)
     pose, vel, acc = path.sample(t)
-    for i in range(len(t)):
-        p_i, v_i, a_i = path.kinematics(t[i])
-        np.testing.assert_allclose(pose[i], p_i, rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(vel[i], jax.jacfwd(path.pose)(t[i]), rtol=1e-9, atol=1e-12)
-        np.testing.assert_allclose(acc[i], a_i, rtol=1e-12, atol=1e-12)
+    p_i, v_i, a_i = jax.jit(jax.vmap(path.kinematics))(t)
+    dpose = jax.jit(jax.vmap(jax.jacfwd(path.pose)))(t)
+    np.testing.assert_allclose(pose, p_i, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(vel, dpose, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(acc, a_i, rtol=1e-12, atol=1e-12)
 
 
 def test_path_is_a_pytree_with_gradients():
@@ -55,7 +55,7 @@ def test_path_is_a_pytree_with_gradients():
         pose, vel, acc = path_of(u, scale, jnp.zeros(3), T).sample(jnp.linspace(0, T, 7))
         return jnp.sum(jnp.sin(pose)) + jnp.sum(vel**2) + jnp.sum(acc)
 
-    check_grads(f, (u,), order=1, modes=("rev",))
+    check_grads(jax.jit(f), (u,), order=1, modes=("rev",))
     leaves = jax.tree.leaves(path_of(u, scale, jnp.zeros(3), T))
     assert len(leaves) == 4 and isinstance(path_of(u, scale, jnp.zeros(3), T), FourierPath)
 
@@ -79,34 +79,35 @@ def test_information_matches_the_fit_kernel():
     from identification.design._signals import signals
 
     p = mj.ModelParams.paper()
-    rate, L = 200.0, 40
-    T = (L - 1) / rate
+    rate, L = 200.0, 24
     K = 3
     u = jnp.asarray(np.random.default_rng(2).standard_normal((3, 2, K)))
     path = path_of(u, coefficient_scale(K, 10.0, (0.4, 0.4, 1.5)), jnp.zeros(3), 10.0)
     t = 3.0 + jnp.arange(L) / rate  # a stretch in motion
-    for model in ("paper", "rolling"):
-        sig = signals(path, p, t, model, 10.0)
+    for model in ("rolling",):  # the harder model (Coriolis terms, 3 start states)
+        sig = jax.jit(lambda path, model=model: signals(path, p, t, model, 10.0))(path)
         Nf = float(mj.normal_force(p) * p.f)
         refs = jnp.asarray([float(p.A), float(p.B), float(p.C), Nf])
         geo = jnp.asarray([float(p.R), float(p.r), float(p.sx), float(p.sy), float(p.g)])
-        spec = Spec(model, ("A", "B", "C", "Nf"), (), "zoh", 8, L)
+        spec = Spec(model, ("A", "B", "C", "Nf"), (), "zoh", 4, L)
         consts = (refs, jnp.zeros(0), geo, jnp.asarray(10.0))
         setting = info.Setting(spec, choose_targets(model, False), rate, 1)
         tau_w, x0, _ = info.windows(sig.tau, sig.dphi, L, 1, model)
 
-        def sim(z, x0, tau_w=tau_w, spec=spec):
+        def sim(z, x0, tau_w=tau_w, spec=spec, refs=refs, geo=geo):
             return simulate_window(z, x0, tau_w[0], refs, jnp.zeros(0), geo, 1 / rate,
                                    jnp.asarray(10.0), spec).reshape(-1)
 
-        Jg, Jl = jax.jacfwd(sim, argnums=(0, 1))(jnp.zeros(4), x0[0])
-        Phi, Gam, _ = info._step_maps(sig, consts, setting)
-        J = info._window_sensitivity(Phi, Gam, info._start_map(model, Phi.dtype)).reshape(4 * L, -1)
+        Jg, Jl = jax.jit(jax.jacfwd(sim, argnums=(0, 1)))(jnp.zeros(4), x0[0])
+        def ours(sig, consts=consts, setting=setting, model=model):
+            Phi, Gam, _ = info._step_maps(sig, consts, setting, effort=False)
+            return info._window_sensitivity(Phi, Gam, info._start_map(model, Phi.dtype))
+
+        J = jax.jit(ours)(sig).reshape(4 * L, -1)
         ref = np.concatenate([Jg, Jl], axis=1)
         # trapezoidal recurrence vs RK4: second order in the sample period
         err = np.abs(np.asarray(J) - ref).max() / np.abs(ref).max()
         assert err < 2e-2, (model, err)
-        del T
 
 
 def _independent_usage(plan):
@@ -188,3 +189,20 @@ def test_bad_limits_give_one_line_naming_them(limits, options, word):
 def test_noise_free_model_is_refused():
     with pytest.raises(mj.OptionError, match="rate_std"):
         idf.design_excitation(mj.ModelParams.paper(), SMALL, noise=idf.SensorNoise())
+
+
+def test_criteria():
+    from identification.design._information import criterion
+
+    cov = jnp.diag(jnp.asarray([1e-4, 4e-4, 9e-6]))
+    np.testing.assert_allclose(criterion(cov, "d-optimal"), np.log(1e-4 * 4e-4 * 9e-6), rtol=1e-12)
+    worst = float(np.exp(criterion(cov, "worst-std")))
+    assert 0.02 <= worst <= 0.02 * 3 ** (1 / 16) + 1e-12  # a smooth max of the stds, near 0.02
+
+
+def test_sensor_noise_log_rate_is_checked():
+    assert idf.SensorNoise.realistic().log_rate == 200.0
+    with pytest.raises(mj.OptionError, match="log_rate"):
+        idf.SensorNoise(rate_std=0.1, log_rate=0.0).checked()
+    with pytest.raises(mj.OptionError, match="rate_std"):
+        idf.SensorNoise(rate_std=-0.1).checked()

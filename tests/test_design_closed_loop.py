@@ -65,6 +65,7 @@ def test_closed_loop_coverage_20_seeds():
     opts = idf.DesignOptions(duration=20.0, steps=40, starts=3, baseline=0)
     plan = idf.design_excitation(mj.ModelParams.paper(), opts, model="rolling")
     rows = _run(plan, "rolling", seeds=range(20), viscous_seed=0, delay_seed=1)
+    checks = []
     for n, pr in plan.predicted.items():
         err = np.array([r[n][0] for _, r in rows])
         cover = sum(r[n][1] for _, r in rows)
@@ -72,7 +73,10 @@ def test_closed_loop_coverage_20_seeds():
         # what it lacks are reported beside (their error is a bias the noise model cannot predict)
         spread = float(np.sqrt(np.mean(err[2:] ** 2)))
         print(f"{n}: covered {cover}/20, RMS log error {spread:.3g} (18 model plants), predicted "
-              f"std {pr.rel_std:.3g}; viscous plant {err[0]:+.3g} (covered {rows[0][1][n][1]}), "
-              f"delay plant {err[1]:+.3g} (covered {rows[1][1][n][1]})")
+              f"std {pr.rel_std:.3g} (ratio {spread / pr.rel_std:.3g}); viscous plant "
+              f"{err[0]:+.3g} (covered {rows[0][1][n][1]}), delay plant {err[1]:+.3g} (covered "
+              f"{rows[1][1][n][1]}); errors {np.array2string(err, precision=4)}")
+        checks.append((n, cover, spread, pr.rel_std))
+    for n, cover, spread, sd in checks:
         assert cover >= 17, n
-        assert spread <= SPREAD_FACTOR * pr.rel_std, n
+        assert spread <= SPREAD_FACTOR * sd, n

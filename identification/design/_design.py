@@ -30,7 +30,7 @@ from ._limits import NAMES, UNITS, allowed
 from ._limits import usage as limit_usage
 from ._optimize import START_FRACTION, optimize, scale_to_limits
 from ._options import DesignOptions, Limits
-from ._path import coefficient_scale, path_of
+from ._path import coefficient_scale
 from ._plan import ExcitationPlan, Prediction
 from ._problem import Data, Static, batched_max_usage, jitted_signals
 from ._targets import choose_targets

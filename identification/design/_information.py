@@ -36,11 +36,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from mecanum_jax.internal import E
+import mecanum_jax as mj
+from mecanum_jax.internal import E, modal
 
 from .._lm import PRIOR_LOG_STD
-import mecanum_jax as mj
-
 from .._model import Spec, model_of, values_of
 from ._targets import Targets, coordinates
 
