@@ -1,7 +1,8 @@
 """Closed-loop check of a design's prediction: robots 10-30% off the nominal track the plan with
 ``mecanum_jax.montecarlo``'s computed-torque controller (the nominal model), their logs
 (``SensorNoise.realistic()``) go through ``identification.fit``, and the fitted 95% intervals
-and the estimates' spread are compared with the truth and with the plan's predicted std.
+and the estimates' spread are compared with the truth and with the plan's predicted std (for
+each robot: ``ExcitationPlan.predict_for``; the nominal's is printed beside).
 
 The slow test is the acceptance run (20 seeds, a 20 s plan for the rolling model; seed 0's
 plant has viscous wheel friction, seed 1's a 5 ms effort delay, which the model lacks); the
@@ -32,12 +33,13 @@ def _run(plan, model, seeds, viscous_seed=None, delay_seed=None):
         assert np.abs(log.tau).max() <= tau_max + 1e-12  # the controller's clip holds
         _footprint_inside(plan, states)
         res = idf.fit(log, model=model)
+        own = plan.predict_for(p_true)  # the prediction for this robot on this plan
         row = {}
-        for n, pr in plan.predicted.items():
+        for n in plan.predicted:
             e = estimate_of(res, n)
             tr = truth_of(p_true, n)
             assert e.identified, (seed, n, res.verdict)
-            row[n] = (np.log(e.value / tr), e.ci95[0] <= tr <= e.ci95[1], pr.rel_std)
+            row[n] = (np.log(e.value / tr), e.ci95[0] <= tr <= e.ci95[1], own[n].rel_std)
         rows.append((seed, row))
     return rows
 
@@ -72,11 +74,14 @@ def test_closed_loop_coverage_20_seeds():
         # the spread the prediction is about: the 18 plants the model describes; the two with
         # what it lacks are reported beside (their error is a bias the noise model cannot predict)
         spread = float(np.sqrt(np.mean(err[2:] ** 2)))
-        print(f"{n}: covered {cover}/20, RMS log error {spread:.3g} (18 model plants), predicted "
-              f"std {pr.rel_std:.3g} (ratio {spread / pr.rel_std:.3g}); viscous plant "
+        own = np.array([r[n][2] for _, r in rows])
+        ratio = float(np.sqrt(np.mean((err[2:] / own[2:]) ** 2)))  # each against its own robot's
+        print(f"{n}: covered {cover}/20, RMS log error {spread:.3g} (18 model plants), nominal's "
+              f"predicted std {pr.rel_std:.3g} (ratio {spread / pr.rel_std:.3g}), RMS of error / "
+              f"the robot's own predicted std {ratio:.3g}; viscous plant "
               f"{err[0]:+.3g} (covered {rows[0][1][n][1]}), delay plant {err[1]:+.3g} (covered "
               f"{rows[1][1][n][1]}); errors {np.array2string(err, precision=4)}")
-        checks.append((n, cover, spread, pr.rel_std))
-    for n, cover, spread, sd in checks:
+        checks.append((n, cover, ratio))
+    for n, cover, ratio in checks:
         assert cover >= 17, n
-        assert spread <= SPREAD_FACTOR * sd, n
+        assert ratio <= SPREAD_FACTOR, n

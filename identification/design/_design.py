@@ -117,7 +117,8 @@ def _check_feasible(p, lim: Limits, footprint, nominal_v) -> None:
                               f"{L:g} x {W:g} m")
 
 
-def _design(nominal, opts: DesignOptions, lim: Limits, model, mass, noise, t_start):
+def _build(nominal, opts: DesignOptions, lim: Limits, model, mass, noise, n_sub=None):
+    """The design problem of a robot: ``(p, d, st, nominal values, targets, footprint)``."""
     p = jax.tree.map(lambda v: None if v is None else jnp.asarray(v, jnp.float64), nominal)
     p = p.replace(f=jnp.mean(p.f)) if np.ndim(p.f) else p
     footprint = tuple(float(v) for v in (lim.footprint or default_footprint(p)))
@@ -136,7 +137,8 @@ def _design(nominal, opts: DesignOptions, lim: Limits, model, mass, noise, t_sta
     if A_known is not None:
         p = p.replace(A=jnp.asarray(A_known))
         nominal_v = _nominal_values(p)
-    n_sub = n_substeps(nominal_v, dt, opts.smoothing, model)
+    if n_sub is None:
+        n_sub = n_substeps(nominal_v, dt, opts.smoothing, model)
     spec = Spec(model, targets.free, fixed_names, "zoh", n_sub, L)
     setting = Setting(spec, targets, rate, W)
     refs = jnp.asarray([nominal_v[n] for n in targets.free])
@@ -151,6 +153,13 @@ def _design(nominal, opts: DesignOptions, lim: Limits, model, mass, noise, t_sta
     d = Data(p, jnp.arange(N) * dt, scale, pose0, jnp.asarray(T), (refs, fixed, geo, sharp),
              Tmat, sharp)
     st = Static(setting, lim, footprint, noise, opts.criterion, model)
+    return p, d, st, nominal_v, targets, footprint
+
+
+def _design(nominal, opts: DesignOptions, lim: Limits, model, mass, noise, t_start):
+    p, d, st, nominal_v, targets, footprint = _build(nominal, opts, lim, model, mass, noise)
+    setting = st.setting
+    K = opts.n_harmonics()
     still = np.asarray(batched_max_usage(np.zeros((1, 3, 2, K)), d, st))[0]
     if still[NAMES.index("room")] > 1.0:
         raise OptionError("start", lim.start_pose(), f"puts the footprint {footprint[0]:g} x "
@@ -198,3 +207,26 @@ def _prediction(sig, d: Data, setting: Setting, noise, nominal_v, targets) -> di
                                                  "4B+C": 4 * nominal_v["B"] + nominal_v["C"]}[n]
         out[n] = Prediction(v, sd, [v * float(np.exp(-q * sd)), v * float(np.exp(q * sd))])
     return out
+
+
+def predict_for(plan: ExcitationPlan, robot: mj.ModelParams) -> dict[str, Prediction]:
+    """The predicted precision of the plan's targets for another robot following the same path.
+
+    Args:
+        plan: a designed plan. robot: the robot that drives it (e.g. a true robot that differs
+            from the nominal); its geometry should be the plan's.
+
+    Returns:
+        target -> :class:`Prediction` about that robot's values.
+    """
+    from ._signals import signals
+
+    with jax.enable_x64(True):
+        n_sub = _build(plan.nominal, plan.options, plan.limits, plan.model, plan.mass,
+                       plan.noise)[2].setting.spec.n_sub
+        p, d, st, values, targets, _ = _build(robot, plan.options, plan.limits, plan.model,
+                                              plan.mass, plan.noise, n_sub=n_sub)
+        path = jax.tree.map(jnp.asarray, plan.path)
+        sig = jax.jit(signals, static_argnames=("model",))(path, p, d.t, model=plan.model,
+                                                          smoothing=d.sharp)
+        return _prediction(sig, d, st.setting, plan.noise, values, targets)

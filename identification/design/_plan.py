@@ -148,6 +148,13 @@ class ExcitationPlan:
 
         write_text(path, self.csv_text())
 
+    def predict_for(self, robot) -> dict[str, Prediction]:
+        """The predicted precision of the targets for another robot (a ``ModelParams`` of the
+        same geometry) following this plan's path, e.g. a robot that differs from the nominal."""
+        from ._design import predict_for
+
+        return predict_for(self, robot)
+
     def plot(self, path) -> None:
         """Write the figure (path and footprint in the room, velocities and torques against their
         limits, predicted intervals beside the baseline's) to ``path`` (needs matplotlib)."""
