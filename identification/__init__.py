@@ -8,6 +8,10 @@ and an identifiability verdict from the Fisher information in the modal basis of
 (``mecanum_jax.cli._identify``). ``FitResult.validate(held_out)`` simulates the fit on logs it
 has not seen (``ValidationResult``; ``identify --validate``).
 
+Experiment design (``identification.design``): ``design_excitation(nominal, DesignOptions(...),
+Limits(...)) -> ExcitationPlan``, the reference motion that makes the fit's targets most precise
+within the robot's limits (CLI ``mecanum-jax excite``).
+
 This package imports optax (lazily, inside the optax path) but not mcap.
 """
 
@@ -30,3 +34,7 @@ from ._validation import ValidationResult as ValidationResult
 from .calibration import CalibrationResult as CalibrationResult
 from .calibration import calibrate as calibrate
 from .calibration import calibration_log as calibration_log
+from .design import DesignOptions as DesignOptions
+from .design import ExcitationPlan as ExcitationPlan
+from .design import Limits as Limits
+from .design import design_excitation as design_excitation
