@@ -92,6 +92,7 @@ nav:
       - The model: model.md
       - Logs: logs.md
       - Identify A, B, C, f: identify.md
+      - Design an experiment: experiment-design.md
       - Validate a fit: validate.md
       - Calibrate a real robot: calibrate.md
       - Calibration on messy motion capture: calibrate-faults.md
