@@ -45,8 +45,8 @@ from mecanum_jax.internal import E as mj_internal_E
 from mecanum_jax.internal import cached_jit
 from mecanum_jax.logs import Log
 
-from ._inputs import as_logs
 from ._data import savgol, validate_log
+from ._inputs import as_logs
 from ._model import Spec, simulate_window
 from ._params import GEOMETRY_KEYS, normal_force
 from ._validation import (
