@@ -274,7 +274,7 @@ def test_cli_reference_lists_every_command_and_option(site):
     from mecanum_jax import cli
 
     page = (site / "cli.html").read_text()
-    parser, _ = cli._build_parser([])
+    parser = cli._build_parser([])[0]
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     assert sub.choices
     for name, p in sub.choices.items():

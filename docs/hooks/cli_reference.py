@@ -74,7 +74,7 @@ def reference() -> str:
     os.environ.setdefault("COLUMNS", "100")  # argparse wraps the usage at the terminal width
     from mecanum_jax import cli
 
-    parser, _ = cli._build_parser([])  # with no command given, every subcommand is imported
+    parser = cli._build_parser([])[0]  # with no command given, every subcommand is imported
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     lines = _section("mecanum-jax", parser)
     helps = {c.dest: _expand(c.help or "", c, parser.prog) for c in sub._choices_actions}

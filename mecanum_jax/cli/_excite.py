@@ -190,8 +190,8 @@ def run_excite(args) -> int:
                             effort_rel_std=args.effort_noise, jitter_std=args.stamp_jitter,
                             log_rate=args.log_rate).checked()
     p = _nominal(args)
-    with jax.enable_x64(True):
-        plan = idf.design_excitation(p, opts, lim, model=args.model, mass=args.mass, noise=noise)
+    jax.config.update("jax_enable_x64", True)  # a command, not the library: design, plot in float64
+    plan = idf.design_excitation(p, opts, lim, model=args.model, mass=args.mass, noise=noise)
     print(plan.summary())
     if args.out:
         from mecanum_jax.logs import write_plan
