@@ -42,19 +42,27 @@ class ExcitationPlan:
     """A designed excitation (returned by :func:`identification.design_excitation`).
 
     Attributes:
-        t: (N,) time [s]. pose: (N, 3) world x, y [m], yaw [rad] (room coordinates).
+        t: (N,) time [s].
+        pose: (N, 3) world x, y [m], yaw [rad] (room coordinates).
         v_body: (N, 3) body-frame v_x, v_y [m/s], w_z [rad/s]: the commands to play.
-        dphi: (N, 4) wheel rates [rad/s] (inverse kinematics (2.9)). tau: (N, 4) torques [N m]
-        the nominal robot needs (inverse dynamics (3.28) with friction). acc: (N, 3) world
-        acceleration of the pose.
+        dphi: (N, 4) wheel rates [rad/s] (inverse kinematics (2.9)).
+        tau: (N, 4) torques [N m] the nominal robot needs (inverse dynamics (3.28) with
+            friction).
+        acc: (N, 3) world acceleration of the pose [m/s^2, rad/s^2].
         path: the :class:`FourierPath` (a reference with ``kinematics(t)``).
-        nominal: the nominal ModelParams. model: the model designed for. mass: known mass or None.
+        nominal: the nominal ModelParams.
+        model: the model designed for.
+        mass: known mass [kg] or None.
         targets: what the plan makes identifiable, and why (``Targets``).
         predicted: target -> :class:`Prediction` of the fit of this plan's log.
         baseline: target -> median :class:`Prediction` of random plans, or None.
         usage: limit -> {'used', 'allowed', 'fraction', 'unit'} (largest over the samples).
-        limits, footprint, noise, options: what it was designed with.
-        criterion_value: the criterion at the plan. start_criteria: each start's.
+        limits: the limits it was designed with.
+        footprint: the robot's outline L x W [m].
+        noise: the sensor-noise model of the prediction.
+        options: the design options.
+        criterion_value: the criterion at the plan.
+        start_criteria: each start's criterion.
         notes: targets the plan cannot identify within the limits, said.
         elapsed: design time [s].
     """
