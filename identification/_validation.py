@@ -54,7 +54,8 @@ class HorizonValidation:
     Attributes:
         horizon_s: window length [s] (each window restarted from the measured state), or None
             for the free run (one window from the first sample).
-        windows: complete windows simulated. samples: samples they hold.
+        windows: complete windows simulated.
+        samples: samples they hold.
         errors: ``"baseline"`` / ``"identified"`` -> quantity (``"dphi"``, ``"vx"``, ``"vy"``,
             ``"wz"``) -> :class:`Errors`.
         noise_rms: quantity -> RMS error the sensor noise alone explains (the rates' white
@@ -118,7 +119,8 @@ class ValidationResult:
     Attributes:
         baseline: what the first column is: ``"nominal"`` (the nominal robot), or the label
             given (``"--from-fit FILE"``).
-        baseline_values, identified_values: the parameter values simulated (physical units).
+        baseline_values: the baseline's parameter values simulated (physical units).
+        identified_values: the identified parameter values simulated (physical units).
         logs: per held-out log (:class:`LogValidation`).
         horizons: the errors pooled over all held-out logs (:class:`HorizonValidation` per
             horizon, the free run last).

@@ -31,6 +31,8 @@ from ._msgdefs import JOINT_STATE, TWIST, TWIST_STAMPED, msgdef
 from ._write import DEFAULT_JOINTS, DEFAULT_START_NS, _compression
 
 CMD_TYPES = ("twist_stamped", "twist")
+"""The message types :func:`write_plan` can write on ``/cmd_vel``: ``geometry_msgs/TwistStamped``
+(``"twist_stamped"``, header stamp zero, frame ``base_link``) or plain ``geometry_msgs/Twist``."""
 CMD_TOPIC = "/cmd_vel"
 PLAN_JOINTS_TOPIC = "/plan/joint_states"
 
@@ -75,10 +77,11 @@ def write_plan(
 
     Args:
         path: output file (its folder must exist; an existing file is replaced atomically).
-        t: (N,) plan time [s]. v_body: (N, 3) body-frame v_x, v_y [m/s], w_z [rad/s].
-        dphi: (N, 4) expected wheel rates [rad/s] and tau: (N, 4) torques [N m] of the nominal
-            robot, for ``/plan/joint_states`` (angles integrated from the rates); None: no such
-            topic.
+        t: (N,) plan time [s].
+        v_body: (N, 3) body-frame v_x, v_y [m/s], w_z [rad/s]: the commands.
+        dphi: (N, 4) expected wheel rates [rad/s] of the nominal robot, for
+            ``/plan/joint_states`` (angles integrated from the rates); None: no such topic.
+        tau: (N, 4) the nominal robot's torques [N m] on ``/plan/joint_states``, or None.
         rate: ``/cmd_vel`` rate [Hz].
         cmd_type: 'twist_stamped' (geometry_msgs/msg/TwistStamped, stamp zero, frame
             base_link) or 'twist' (geometry_msgs/msg/Twist).
