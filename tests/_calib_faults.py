@@ -9,9 +9,24 @@ wild has. Everything else of the file (joint states, metadata) is copied unchang
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 
 POSE_TYPES = ("geometry_msgs/msg/PoseStamped", "nav_msgs/msg/Odometry")
+
+
+def run_calibrate(path, *flags, capsys, json_path=None):
+    """rc, stdout, stderr and the JSON result (or None) of one ``mecanum-jax calibrate`` run."""
+    from mecanum_jax.cli import main
+
+    args = ["calibrate", str(path), *flags]
+    if json_path is not None:
+        args += ["--json", str(json_path)]
+    rc = main(args)
+    out = capsys.readouterr()
+    d = json.loads(json_path.read_text()) if json_path is not None and json_path.exists() else None
+    return rc, out.out, out.err, d
 
 
 def _pose_of(m):

@@ -25,6 +25,7 @@ from _calib_faults import (
     noise,
     on_a_stand,
     quaternion_wxyz,
+    run_calibrate,
     scaled_quaternion,
     then,
     y_up,
@@ -43,14 +44,7 @@ def folder(tmp_path_factory):
 
 
 def _run(path, *flags, capsys, json_path=None):
-    """rc, stdout, stderr and the JSON result (or None) of one calibrate run."""
-    args = ["calibrate", str(path), *flags]
-    if json_path is not None:
-        args += ["--json", str(json_path)]
-    rc = main(args)
-    out = capsys.readouterr()
-    d = json.loads(json_path.read_text()) if json_path is not None and json_path.exists() else None
-    return rc, out.out, out.err, d
+    return run_calibrate(path, *flags, capsys=capsys, json_path=json_path)
 
 
 @pytest.fixture(scope="module")

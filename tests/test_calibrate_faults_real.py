@@ -23,6 +23,7 @@ from _calib_faults import (
     millimetres,
     on_a_stand,
     quaternion_wxyz,
+    run_calibrate,
     scaled_quaternion,
     y_up,
 )
@@ -50,13 +51,7 @@ def _bag2():
 
 
 def _run(path, *flags, capsys, json_path=None):
-    args = ["calibrate", str(path), *READ, *flags]
-    if json_path is not None:
-        args += ["--json", str(json_path)]
-    rc = main(args)
-    out = capsys.readouterr()
-    d = json.loads(json_path.read_text()) if json_path is not None and json_path.exists() else None
-    return rc, out.out, out.err, d
+    return run_calibrate(path, *READ, *flags, capsys=capsys, json_path=json_path)
 
 
 @pytest.fixture(scope="module")
