@@ -25,7 +25,7 @@ from mecanum_jax.cli import main
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 LOG = ROOT / "data" / "multisine_paper_noisy.mcap"
 GROUPS = {"model", "fit", "validation", "simulation", "sensor realism", "path", "integration",
-          "study", "reading the log", "outputs"}
+          "study", "design", "limits", "reading the log", "outputs"}
 
 
 def _subparsers() -> dict[str, argparse.ArgumentParser]:
@@ -46,7 +46,7 @@ def _parse(argv: list[str]) -> argparse.Namespace:
 # --- --help -----------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("command", ["paper", "simulate", "log-info", "identify", "montecarlo",
-                                     "calibrate"])
+                                     "calibrate", "excite"])
 def test_help_groups_options_with_metavars_and_one_default(command):
     p = _subparsers()[command]
     text = p.format_help()

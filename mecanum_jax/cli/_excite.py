@@ -15,9 +15,9 @@ import argparse
 import math
 import pathlib
 
+from mecanum_jax.cli._help import DESIGN, LIMITS, MODEL, OUTPUTS, SENSOR, groups
 from mecanum_jax.cli._options import geometry, number
 
-_FMT = argparse.ArgumentDefaultsHelpFormatter
 _FIGURES = ("png", "pdf", "svg", "jpg", "jpeg")
 
 
@@ -63,7 +63,7 @@ def _int_at_least(what: str, low: int):
 def add_parser(sub) -> None:
     """Register the ``excite`` subcommand."""
     p = sub.add_parser(
-        "excite", formatter_class=_FMT,
+        "excite",
         help="design the motion to drive for identify (a plan MCAP to play with ros2 bag play)",
         description="Design a smooth reference path (a Fourier series of the world pose, at rest "
                     "at both ends) that maximises what `identify` learns about the parameters it "
@@ -71,55 +71,65 @@ def add_parser(sub) -> None:
                     "the targets and why, the predicted 95% intervals beside those of random "
                     "plans, and the limits used. Play it with `ros2 bag play PLAN.mcap --topics "
                     "/cmd_vel`.")
-    p.add_argument("--duration", type=_positive("--duration"), default=30.0, help="plan length [s]")
-    p.add_argument("--seed", type=_int_at_least("--seed", 0), default=0,
+    g = groups(p, MODEL, DESIGN, LIMITS, SENSOR, OUTPUTS)
+    g[MODEL].add_argument("--model", choices=("paper", "rolling"), default="rolling",
+                          help="the model `identify` will fit")
+    g[MODEL].add_argument("--params", type=pathlib.Path, metavar="FILE",
+                          help="nominal parameters: TOML as `simulate --params` takes (default: "
+                               "the paper's robot)")
+    g[MODEL].add_argument("--from-fit", type=pathlib.Path, metavar="FIT.json",
+                          help="nominal parameters from an `identify --json` result")
+    g[MODEL].add_argument("--geometry", type=geometry, metavar="R=..,r=..,sx=..,sy=..|RESULT.json",
+                          help="wheel geometry [m] (overrides the nominal's)")
+    g[MODEL].add_argument("--mass", type=_positive("--mass"), metavar="KG",
+                          help="known total mass m_pc [kg] (the fit's --mass: fixes A)")
+    d = g[DESIGN]
+    d.add_argument("--duration", type=_positive("--duration"), default=30.0, metavar="SECONDS",
+                   help="plan length [s]")
+    d.add_argument("--seed", type=_int_at_least("--seed", 0), default=0, metavar="N",
                    help="seeds the optimiser's random starts and the baseline")
-    p.add_argument("--model", choices=("paper", "rolling"), default="rolling",
-                   help="the model `identify` will fit")
-    p.add_argument("--params", type=pathlib.Path, metavar="FILE",
-                   help="nominal parameters: TOML as `simulate --params` takes (default: the paper's robot)")
-    p.add_argument("--from-fit", type=pathlib.Path, metavar="FIT.json",
-                   help="nominal parameters from an `identify --json` result")
-    p.add_argument("--geometry", type=geometry, metavar="R=..,r=..,sx=..,sy=..|RESULT.json",
-                   help="wheel geometry [m] (overrides the nominal's)")
-    p.add_argument("--mass", type=_positive("--mass"), metavar="KG",
-                   help="known total mass m_pc [kg] (the fit's --mass: fixes A)")
-    p.add_argument("--criterion", choices=("d-optimal", "worst-std"), default="d-optimal",
+    d.add_argument("--criterion", choices=("d-optimal", "worst-std"), default="d-optimal",
                    help="log-det of the targets' information, or their worst relative std")
-    g = p.add_argument_group("limits (enforced on the nominal robot at every sample)")
-    g.add_argument("--torque", type=_positive("--torque"), default=0.5, help="wheel torque limit [N m]")
-    g.add_argument("--torque-margin", type=float, default=0.3,
-                   help="fraction of --torque left for the robot's own feedback")
-    g.add_argument("--wheel-speed", type=_positive("--wheel-speed"), default=20.0, help="[rad/s]")
-    g.add_argument("--speed", type=_positive("--speed"), default=0.6, help="body speed [m/s]")
-    g.add_argument("--yaw-rate", type=_positive("--yaw-rate"), default=2.0, help="[rad/s]")
-    g.add_argument("--acceleration", type=_positive("--acceleration"), default=1.0,
-                   help="planar acceleration [m/s^2]")
-    g.add_argument("--room", type=_dims("--room"), default=(3.0, 2.0), metavar="LxW",
-                   help="free floor, length along x by width along y [m]")
-    g.add_argument("--footprint", type=_dims("--footprint"), metavar="LxW",
-                   help="robot outline [m] (default: from the geometry, 2(sx+R+r) x 2sy+R+r)")
-    g.add_argument("--start", type=_start, metavar="X,Y,YAW",
-                   help="start pose in the room [m, m, rad] (default: the room's centre, yaw 0)")
-    n = p.add_argument_group("sensor noise of the log to be recorded (default: realistic)")
-    n.add_argument("--log-rate", type=_positive("--log-rate"), default=200.0,
+    d.add_argument("--starts", type=_int_at_least("--starts", 1), default=4, metavar="N",
+                   help="random starts of the optimiser")
+    d.add_argument("--steps", type=_int_at_least("--steps", 0), default=60, metavar="N",
+                   help="Adam steps per start")
+    d.add_argument("--harmonics", type=_int_at_least("--harmonics", 2), metavar="N",
+                   help="Fourier harmonics (default: duration x 0.4 Hz)")
+    d.add_argument("--baseline", type=_int_at_least("--baseline", 0), default=20, metavar="N",
+                   help="random plans of the baseline (0: none)")
+    lim = g[LIMITS]  # each enforced on the nominal robot at every sample
+    lim.add_argument("--torque", type=_positive("--torque"), default=0.5, metavar="N_M",
+                     help="wheel torque limit [N m], enforced at every sample")
+    lim.add_argument("--torque-margin", type=float, default=0.3, metavar="FRACTION",
+                     help="fraction of --torque left for the robot's own feedback")
+    lim.add_argument("--wheel-speed", type=_positive("--wheel-speed"), default=20.0, metavar="RAD/S",
+                     help="wheel rate limit [rad/s]")
+    lim.add_argument("--speed", type=_positive("--speed"), default=0.6, metavar="M/S",
+                     help="body speed limit [m/s]")
+    lim.add_argument("--yaw-rate", type=_positive("--yaw-rate"), default=2.0, metavar="RAD/S",
+                     help="yaw rate limit [rad/s]")
+    lim.add_argument("--acceleration", type=_positive("--acceleration"), default=1.0, metavar="M/S2",
+                     help="planar acceleration limit [m/s^2]")
+    lim.add_argument("--room", type=_dims("--room"), default="3x2", metavar="LxW",
+                     help="free floor, length along x by width along y [m]")
+    lim.add_argument("--footprint", type=_dims("--footprint"), metavar="LxW",
+                     help="robot outline [m] (default: from the geometry, 2(sx+R+r) x 2sy+R+r)")
+    lim.add_argument("--start", type=_start, metavar="X,Y,YAW",
+                     help="start pose in the room [m, m, rad] (default: the room's centre, yaw 0)")
+    n = g[SENSOR]  # the log to be recorded; the defaults are SensorNoise.realistic()'s
+    n.add_argument("--log-rate", type=_positive("--log-rate"), default=200.0, metavar="HZ",
                    help="rate the robot logs joint states at [Hz]")
     n.add_argument("--velocity-noise", type=lambda s: number(s, positive=True, allow_zero=True),
-                   default=0.05, help="wheel-rate noise std [rad/s]")
+                   default=0.05, metavar="RAD/S", help="wheel-rate noise std [rad/s]")
     n.add_argument("--effort-noise", type=lambda s: number(s, positive=True, allow_zero=True),
-                   default=0.02, help="effort noise std, fraction of the RMS effort")
+                   default=0.02, metavar="FRACTION", help="effort noise std, fraction of the RMS effort")
     n.add_argument("--stamp-jitter", type=lambda s: number(s, positive=True, allow_zero=True),
-                   default=2e-4, help="timestamp jitter std [s]")
-    o = p.add_argument_group("optimiser")
-    o.add_argument("--starts", type=_int_at_least("--starts", 1), default=4, help="random starts")
-    o.add_argument("--steps", type=_int_at_least("--steps", 0), default=60, help="Adam steps per start")
-    o.add_argument("--harmonics", type=_int_at_least("--harmonics", 2),
-                   help="Fourier harmonics (default: duration x 0.4 Hz)")
-    o.add_argument("--baseline", type=_int_at_least("--baseline", 0), default=20,
-                   help="random plans of the baseline (0: none)")
-    w = p.add_argument_group("outputs")
+                   default=2e-4, metavar="SECONDS", help="timestamp jitter std [s]")
+    w = g[OUTPUTS]
     w.add_argument("--out", type=pathlib.Path, metavar="PLAN.mcap", help="the plan MCAP to play")
-    w.add_argument("--rate", type=_positive("--rate"), default=50.0, help="/cmd_vel rate [Hz]")
+    w.add_argument("--rate", type=_positive("--rate"), default=50.0, metavar="HZ",
+                   help="/cmd_vel rate [Hz]")
     w.add_argument("--cmd-type", choices=("twist_stamped", "twist"), default="twist_stamped",
                    help="/cmd_vel message type (TwistStamped: stamp zero, frame base_link)")
     w.add_argument("--csv", type=pathlib.Path, metavar="PLAN.csv",

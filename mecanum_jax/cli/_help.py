@@ -16,9 +16,9 @@ from __future__ import annotations
 import argparse
 
 # the groups a command's --help shows, in this order (a command uses the ones it needs)
-MODEL, FIT, VALIDATION, SIMULATION, SENSOR, PATH, INTEGRATION, STUDY, READING, OUTPUTS = (
-    "model", "fit", "validation", "simulation", "sensor realism", "path", "integration", "study",
-    "reading the log", "outputs")
+MODEL, FIT, VALIDATION, SIMULATION, SENSOR, PATH, INTEGRATION, STUDY, DESIGN, LIMITS, READING, \
+    OUTPUTS = ("model", "fit", "validation", "simulation", "sensor realism", "path", "integration",
+               "study", "design", "limits", "reading the log", "outputs")
 
 
 class HelpFormatter(argparse.HelpFormatter):
