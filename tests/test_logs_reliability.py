@@ -162,3 +162,16 @@ def test_simulate_geometry_from_values_or_a_result_file(tmp_path, capsys):
     assert read_log(out).geometry["R"] == 0.055
     _one_line_error(capsys, ["simulate", *FAST, "--geometry", str(calib), "--overwrite", "--out",
                              str(calib)], "also an input")
+
+
+@pytest.mark.parametrize("kw", [{"position_scale": 1e308}, {"velocity_scale": 1e308},
+                                {"gear_ratio": 1e-308, "encoder_side": "motor"}])
+def test_a_conversion_that_overflows_is_refused_in_one_line(small_log, kw):
+    """A scale far out of range: one LogError naming the field, not NumPy's overflow warning."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(LogError, match=r"field overflows when converted") as e:
+            read_log(small_log, **kw)
+    assert "\n" not in str(e.value)

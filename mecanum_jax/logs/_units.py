@@ -106,6 +106,20 @@ def derive(phi: np.ndarray, t: np.ndarray, max_gap: float) -> np.ndarray:
     return out
 
 
+def _converted(x: np.ndarray, factor, field: str, unit: str, path) -> np.ndarray:
+    """``x * factor``, refused in one line where a finite value overflows (a scale, gear ratio
+    or count per revolution far out of range), instead of NumPy's overflow warning and infs."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        out = x * factor
+    bad = np.isfinite(x) & ~np.isfinite(out)
+    if np.any(bad):
+        raise LogError(path, f"the {field} field overflows when converted from {unit} to "
+                       f"radians (largest value {float(np.max(np.abs(x[bad]))):g} times factor "
+                       f"{np.max(np.abs(np.broadcast_to(factor, (4,)))):g}): check the "
+                       f"{field} scale, gear_ratio and counts_per_rev")
+    return out
+
+
 def wheel_kinematics(pos, vel, t_ns, o: ReadOptions, path, warnings):
     """Wheel angles [rad] and rates [rad/s] (n, 4) from the raw fields (NaN where absent).
 
@@ -137,11 +151,13 @@ def wheel_kinematics(pos, vel, t_ns, o: ReadOptions, path, warnings):
             pos = _unroll_counter(pos, warnings)
         else:
             pos = _unwrap_angles(pos, t, o.position_unit, o.max_gap, warnings)
-        phi = pos * (unit_factor(o.position_unit, o) * per_wheel("position_scale",
-                                                                 o.position_scale) * sign_p)
+        phi = _converted(pos, unit_factor(o.position_unit, o)
+                         * per_wheel("position_scale", o.position_scale) * sign_p,
+                         "position", o.position_unit, path)
     if has_v:
-        dphi = vel * (unit_factor(o.velocity_unit, o) * per_wheel("velocity_scale",
-                                                                  o.velocity_scale) * sign_v)
+        dphi = _converted(vel, unit_factor(o.velocity_unit, o)
+                          * per_wheel("velocity_scale", o.velocity_scale) * sign_v,
+                          "velocity", o.velocity_unit, path)
     else:
         if o.velocity_unit != "derive":
             warnings.append("velocity missing: wheel rates differentiated from positions")
