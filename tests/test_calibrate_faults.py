@@ -241,6 +241,7 @@ def test_what_is_not_identified_is_said_truthfully_and_kept_nominal(tmp_path, ca
         e = r.params[name]
         if "held at its nominal value" in line:
             assert abs(e.value - r.nominal[name]) <= 0.05 * 0.1 * max(abs(r.nominal[name]), 1), line
+            assert "to within 5% of its starting uncertainty (fitted " in line, line
         if "determines it only to +-" in line:
             x = float(line.split("+-")[1].split()[0])
             need = float(line.split("identified needs +-")[1].split()[0])

@@ -3,6 +3,8 @@ parameters, and residuals over time (matplotlib, Agg backend)."""
 
 from __future__ import annotations
 
+import pathlib
+
 import numpy as np
 
 
@@ -40,13 +42,12 @@ def plot(result, path) -> None:
     ax[0].set_xlabel("x [m]")
     ax[0].set_ylabel("y [m]")
     ax[0].legend(loc="best", fontsize=8)
-    ax[0].set_title(f"{pr.name}: whole run from the first pose")
+    ax[0].set_title(f"{pathlib.PurePath(pr.name).name}: whole run from the first pose")  # no folders
     ax[1].set_xlabel("window start [s]")
     ax[1].set_ylabel("end error of a 10 s dead-reckoning window [m]")
     ax[1].legend(loc="best", fontsize=8)
     ax[1].set_title("residuals over time")
     fig.tight_layout()
-    import pathlib
 
     from mecanum_jax.internal import atomic_write
 

@@ -218,8 +218,10 @@ def build_result(*, logs, preps, names, z, cov, cov_naive, std_free, locked, n_b
                        f"identified needs +-{sc * identified_std * f:.2g} {unit})")
             if locked[i]:
                 start = "nominal" if abs(z_start[i]) < 1e-12 else "starting (coarse)"
-                why += (f"; held at its {start} value" if abs(z[i] - z_start[i]) < HELD
-                        else f"; fitted {v * f:.4g} {unit}, moved off its {start} value with the "
+                fitted = f"{v * f:.4g}" + (f" {unit}" if unit not in ("", "1") else "")
+                why += (f"; held at its {start} value to within {HELD:.0%} of its starting "
+                        f"uncertainty (fitted {fitted})" if abs(z[i] - z_start[i]) < HELD
+                        else f"; fitted {fitted}, moved off its {start} value with the "
                              "parameters it is tied to")
             verdict_no.append(f"{n}: {why}")
     ver = ["identified: " + (", ".join(verdict_yes) or "nothing")]
