@@ -19,10 +19,12 @@ from typing import Any
 
 import jax
 import jax.numpy as jnp
+from jax.typing import ArrayLike, DTypeLike
 
 from ._checks import check_finite, check_positive
 from ._dynamics import inverse_dynamics
 from ._errors import OptionError
+from ._friction import Smoothing
 from ._params import ModelParams
 from ._section5 import MAX_STEPS as MAX_STEPS  # duration / dt at most
 from ._simulate import simulate, simulate_platform
@@ -35,6 +37,7 @@ from ._trajectories import (
     T_H,
     T_R,
     V_UST,
+    PathPoint,
     path_wheel_kinematics,
     section5_path,
 )
@@ -62,7 +65,7 @@ class PathSpec:
     t_h: float = T_H
     duration: float = DURATION
 
-    def point(self, t):
+    def point(self, t: ArrayLike) -> PathPoint:
         return section5_path(t, self.alpha, self.beta, self.v_ust, self.c, self.t_r, self.t_h)
 
 
@@ -124,7 +127,8 @@ def section5_torque(p: ModelParams, spec: PathSpec, model: str = "paper", smooth
 
 def section5_check(
     p: ModelParams, spec: PathSpec = PathSpec(), dt: float = 1e-3, integrator: str = "rk4",
-    dtype=None, from_rest: bool = False, hold: str | None = None, smoothing="paper",
+    dtype: DTypeLike | None = None, from_rest: bool = False, hold: str | None = None,
+    smoothing: Smoothing = "paper",
 ) -> CheckResult:
     """Run the paper's check.
 

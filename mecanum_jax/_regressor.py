@@ -20,13 +20,14 @@ from ._dynamics import check_model
 from ._friction import Smoothing, sgn
 from ._kinematics import E, forward_kinematics, from_modal, modal
 from ._params import ModelParams, half_sum, rolling_radius
+from ._types import Wheels
 
 THETA_NAMES = ("A", "B", "C", "Nf")
 """Names of the regressor's parameter vector theta = (A, B, C, N f), in order [kg m^2, kg m^2, kg m^2, N m]."""
 
 
 def regressor(
-    p: ModelParams, dphi, ddphi, model: str = "paper", smoothing: Smoothing = "paper"
+    p: ModelParams, dphi: Wheels, ddphi: Wheels, model: str = "paper", smoothing: Smoothing = "paper"
 ):
     """Regressor Y and selection S with ``Y @ theta == S @ inverse_dynamics(...)``.
 

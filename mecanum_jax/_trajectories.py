@@ -18,6 +18,7 @@ from typing import Any
 
 import jax
 import jax.numpy as jnp
+from jax.typing import ArrayLike, DTypeLike
 
 from ._checks import check_finite, check_int, check_positive, check_shape, is_traced
 from ._errors import OptionError
@@ -32,7 +33,10 @@ from ._section5 import T_R as T_R
 from ._section5 import V_UST as V_UST
 
 
-def speed_profile(t, v_ust=V_UST, c=C_PROFILE, t_r=T_R, t_h=T_H):
+def speed_profile(
+    t: ArrayLike, v_ust: ArrayLike = V_UST, c: ArrayLike = C_PROFILE, t_r: ArrayLike = T_R,
+    t_h: ArrayLike = T_H,
+) -> jax.Array:
     """Speed of the point S, eq. (4.1): ``v_ust (sigma(c(t-t_r)) - sigma(c(t-t_h)))``.
 
     Args:
@@ -68,7 +72,8 @@ class PathPoint:
 
 
 def section5_path(
-    t, alpha=ALPHA_SECTION5, beta=BETA_SECTION5, v_ust=V_UST, c=C_PROFILE, t_r=T_R, t_h=T_H
+    t: ArrayLike, alpha: ArrayLike = ALPHA_SECTION5, beta: ArrayLike = BETA_SECTION5,
+    v_ust: ArrayLike = V_UST, c: ArrayLike = C_PROFILE, t_r: ArrayLike = T_R, t_h: ArrayLike = T_H,
 ) -> PathPoint:
     """The Section 5 path: S moves from the origin along ``y = tan(alpha) x`` (5.1) with speed (4.1).
 
@@ -147,7 +152,8 @@ class Multisine:
 
 
 def multisine(
-    key, amplitude=0.05, f_min=0.1, f_max=2.0, n_freqs=8, offset=0.0, dtype=None
+    key: jax.Array, amplitude: ArrayLike = 0.05, f_min: float = 0.1, f_max: float = 2.0,
+    n_freqs: int = 8, offset: ArrayLike = 0.0, dtype: DTypeLike | None = None,
 ) -> Multisine:
     """A random-phase multi-sine per wheel with independent phases on each wheel.
 
@@ -212,7 +218,10 @@ class Chirp:
         return self.amplitude * jnp.sin(arg + self.phase)
 
 
-def chirp(key, amplitude=0.05, f0=0.1, f1=3.0, duration=10.0, dtype=None) -> Chirp:
+def chirp(
+    key: jax.Array, amplitude: ArrayLike = 0.05, f0: float = 0.1, f1: float = 3.0,
+    duration: float = 10.0, dtype: DTypeLike | None = None,
+) -> Chirp:
     """A chirp with a random phase per wheel (so the four wheel modes are all excited).
 
     Args:

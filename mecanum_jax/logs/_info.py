@@ -17,6 +17,10 @@ from ._errors import LogError
 from ._joints import WHEELS
 from ._options import resolve
 
+TYPE_CHECKING = False  # typing.TYPE_CHECKING, without importing typing
+if TYPE_CHECKING:
+    from ._options import ReadOptions
+
 
 @dataclasses.dataclass
 class TopicInfo:
@@ -122,7 +126,7 @@ class LogInfo:
         return "\n".join(lines)
 
 
-def inspect_log(path: str | os.PathLike, options=None, **kwargs) -> LogInfo:
+def inspect_log(path: str | os.PathLike, options: ReadOptions | None = None, **kwargs) -> LogInfo:
     """Describe a log and try ``read_log_segments`` on it.
 
     Args:

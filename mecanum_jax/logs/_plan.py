@@ -30,6 +30,10 @@ from . import _cdr as cdr
 from ._msgdefs import JOINT_STATE, TWIST, TWIST_STAMPED, msgdef
 from ._write import DEFAULT_JOINTS, DEFAULT_START_NS, _compression
 
+TYPE_CHECKING = False  # typing.TYPE_CHECKING, without importing typing
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
 CMD_TYPES = ("twist_stamped", "twist")
 """The message types :func:`write_plan` can write on ``/cmd_vel``: ``geometry_msgs/TwistStamped``
 (``"twist_stamped"``, header stamp zero, frame ``base_link``) or plain ``geometry_msgs/Twist``."""
@@ -61,11 +65,11 @@ def command_samples(t, v_body, rate: float) -> tuple[np.ndarray, np.ndarray]:
 
 def write_plan(
     path: str | os.PathLike,
-    t,
-    v_body,
+    t: ArrayLike,
+    v_body: ArrayLike,
     *,
-    dphi=None,
-    tau=None,
+    dphi: ArrayLike | None = None,
+    tau: ArrayLike | None = None,
     rate: float = 50.0,
     cmd_type: str = "twist_stamped",
     joint_names: Sequence[str] = DEFAULT_JOINTS,

@@ -10,6 +10,10 @@ import math
 
 import numpy as np
 
+TYPE_CHECKING = False  # typing.TYPE_CHECKING, without importing typing
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
 
 @dataclasses.dataclass(frozen=True)
 class Sensor:
@@ -50,7 +54,7 @@ class Sensor:
     def to_metadata(self) -> dict[str, str]:
         return {f"sensor_{k}": repr(v) for k, v in dataclasses.asdict(self).items()}
 
-    def apply(self, t, phi, dphi, tau, seed: int = 0):
+    def apply(self, t: ArrayLike, phi: ArrayLike, dphi: ArrayLike, tau: ArrayLike, seed: int = 0):
         """Publishable samples from the true ones.
 
         Args:

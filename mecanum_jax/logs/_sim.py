@@ -21,6 +21,8 @@ from mecanum_jax import OptionError
 
 TYPE_CHECKING = False  # typing.TYPE_CHECKING, without importing typing
 if TYPE_CHECKING:
+    from mecanum_jax import ModelParams
+
     from ._sensor import Sensor
 
 # (NumPy, JAX, the checks and the writer are imported where used: `mecanum-jax simulate
@@ -82,11 +84,11 @@ def simulate_log(
     rate: float = 200.0,
     substeps: int = 5,
     model: str = "paper",
-    params=None,
+    params: ModelParams | None = None,
     seed: int = 0,
     amplitude: float | None = None,
     hold: str = "zoh",
-    smoothing="paper",
+    smoothing: str | float = "paper",
     sensor: Sensor | None = None,
     **write_options,
 ):

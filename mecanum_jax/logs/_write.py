@@ -47,6 +47,10 @@ from . import _cdr as cdr
 from ._msgdefs import JOINT_STATE, ODOMETRY, TF_MESSAGE, msgdef
 from ._sensor import Sensor
 
+TYPE_CHECKING = False  # typing.TYPE_CHECKING, without importing typing
+if TYPE_CHECKING:
+    from mecanum_jax import ModelParams, Trajectory
+
 DEFAULT_JOINTS = ("front_left_wheel_joint", "front_right_wheel_joint",
                   "rear_left_wheel_joint", "rear_right_wheel_joint")
 """The wheel joint names :func:`write_log` uses, in wheel order 1 FL, 2 FR, 3 RL, 4 RR."""
@@ -180,8 +184,8 @@ def _check(o: WriteOptions) -> None:
 
 def write_log(
     path: str | os.PathLike,
-    traj,
-    params,
+    traj: Trajectory,
+    params: ModelParams,
     options: WriteOptions | None = None,
     **kwargs,
 ) -> pathlib.Path | list[pathlib.Path]:
