@@ -6,7 +6,8 @@ folder, under a file lock so that pytest-xdist workers share one build). Code bl
 ``docs/*.md``: every ```` ```python ```` and ```` ```sh ```` block runs, the fast blocks of a
 page together (one process per page and language), in a scratch folder holding ``data/`` and
 ``examples/`` (links to the repository's). A comment on the line before a block changes that:
-``<!-- docs-test: slow (why) -->`` (only with ``-m slow`` / ``make test-all``),
+``<!-- docs-test: slow (why) -->`` (only with ``-m slow`` / ``make test-all``; the slow blocks of
+a page and language run together, like the fast ones),
 ``<!-- docs-test: real-logs -->`` (slow, and only where ``../shared/real-logs`` exists),
 ``<!-- docs-test: skip (why) -->`` (never).
 """
@@ -327,12 +328,16 @@ def _cases():
             fast = [b for b in blocks if b[0] == lang and b[1] == "fast"]
             if fast:
                 cases.append(pytest.param(rel, lang, [b[2] for b in fast], id=f"{rel}-{lang}"))
+            # the slow blocks of a page and language run together too (a later one may use what
+            # an earlier one made), named by the first one's line
+            slow = [b for b in blocks if b[0] == lang and b[1] == "slow"]
+            if slow:
+                cases.append(pytest.param(rel, lang, [b[2] for b in slow], id=f"{rel}:{slow[0][3]}-{lang}",
+                                          marks=[pytest.mark.slow]))
         for lang, tier, code, line in blocks:
-            if tier in ("slow", "real-logs"):
-                marks = [pytest.mark.slow]
-                if tier == "real-logs":
-                    marks.append(pytest.mark.skipif(not REAL_LOGS.is_dir(),
-                                                    reason=f"needs the real robot's logs ({REAL_LOGS} is absent)"))
+            if tier == "real-logs":
+                marks = [pytest.mark.slow, pytest.mark.skipif(
+                    not REAL_LOGS.is_dir(), reason=f"needs the real robot's logs ({REAL_LOGS} is absent)")]
                 cases.append(pytest.param(rel, lang, [code], id=f"{rel}:{line}-{lang}", marks=marks))
     return cases
 
