@@ -6,18 +6,17 @@ metadata, a log given twice, one bad effort channel); 7. options that overlap or
 Fast tests check the boundary (nothing is fitted); the few end-to-end fits are short logs.
 """
 
+import contextlib
 import dataclasses
 import json
 import math
-import os
 import pathlib
-import subprocess
-import sys
+import resource
+import signal
 import warnings
 
 import numpy as np
 import pytest
-from helpers import without_run_cache
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -64,42 +63,37 @@ def test_json_that_is_the_input_is_refused(tmp_path, capsys):
     assert rc == 2 and ".png" in _one_error_line(err)
 
 
-FULL_DISK = """
-import json, resource, signal, sys
-signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a write past the limit fails with EFBIG
-resource.setrlimit(resource.RLIMIT_FSIZE, (1024, 1024))
-from mecanum_jax.cli import main
-for argv in json.loads(sys.argv[1]):  # one command line after the other, in this process
-    print("EXIT STATUS", main(argv), flush=True)
-    print("END OF RUN", file=sys.stderr, flush=True)
-"""
+@contextlib.contextmanager
+def _file_size_limit(nbytes):
+    """``ulimit -f``: a write past ``nbytes`` fails with EFBIG (SIGXFSZ ignored), then restored."""
+    soft, hard = resource.getrlimit(resource.RLIMIT_FSIZE)
+    handler = signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+    resource.setrlimit(resource.RLIMIT_FSIZE, (nbytes, hard))
+    try:
+        yield
+    finally:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (soft, hard))
+        signal.signal(signal.SIGXFSZ, handler)
 
 
-def test_full_disk_keeps_the_earlier_output(tmp_path):
+def test_full_disk_keeps_the_earlier_output(tmp_path, capsys):
     """Under ``ulimit -f 1`` the write fails: the earlier good file stays intact and no
-    temporary file is left beside it. The --json and the --plot run share one process (and
-    its compiled fit)."""
-    flags = {"--json": "fit.json", "--plot": "fit.png"}
+    temporary file is left beside it. In this process: a first run without the limit compiles
+    the fit and draws a figure, so that under the limit nothing but the outputs is written (no
+    entry of the run's compilation cache, no font cache)."""
+    fit = [SAMPLE, "--no-progress", "--window", "0.5", "--max-iter", "2"]
+    rc, _, err = _cli([*fit, "--json", tmp_path / "warm.json", "--plot", tmp_path / "warm.png"], capsys)
+    assert rc == 0, err
     good = json.dumps({"kind": "fit", "params": {}, "note": "an earlier good result"})
-    argvs = []
-    for flag, name in flags.items():
-        (tmp_path / flag[2:]).mkdir()
-        (tmp_path / flag[2:] / name).write_text(good)
-        argvs.append(["identify", str(SAMPLE), "--no-progress", "--window", "0.5", "--max-iter", "2", flag,
-                      str(tmp_path / flag[2:] / name)])
-    proc = subprocess.run(
-        [sys.executable, "-c", FULL_DISK, json.dumps(argvs)],
-        # not the run's compilation cache: an entry cut at the size limit would stay in it
-        capture_output=True, text=True, timeout=600, env=without_run_cache(os.environ))
-    assert proc.returncode == 0, proc.stderr  # the script itself ran to its end
-    statuses = [ln.split()[-1] for ln in proc.stdout.splitlines() if ln.startswith("EXIT STATUS")]
-    errs = proc.stderr.split("END OF RUN")[:-1]
-    assert len(statuses) == len(errs) == 2, (proc.stdout, proc.stderr)
-    for (flag, name), status, err in zip(flags.items(), statuses, errs, strict=True):
+    for flag, name in {"--json": "fit.json", "--plot": "fit.png"}.items():
         folder = tmp_path / flag[2:]
+        folder.mkdir()
+        (folder / name).write_text(good)
+        with _file_size_limit(1024):
+            rc, _, err = _cli([*fit, flag, folder / name], capsys)
         assert (folder / name).read_text() == good, err
         assert sorted(p.name for p in folder.iterdir()) == [name]
-        assert status == "2" and "Traceback" not in err and name in err, err
+        assert rc == 2 and "Traceback" not in err and name in _one_error_line(err), err
 
 
 # 3. numbers that make no sense ------------------------------------------------------------
