@@ -170,11 +170,13 @@ def on_a_stand(pos=5e-4):
     return f
 
 
-def lost_tracking(count=40, run=5):
-    """``count`` runs of ``run`` samples at the origin with the identity orientation."""
+def lost_tracking(count=40, run=5, part=(0.0, 1.0)):
+    """``count`` runs of ``run`` samples at the origin with the identity orientation, in the
+    ``part`` (fractions of the log, start and end) of the log."""
     def f(a, rng):
         n = len(a["p"])
-        for s in rng.choice(np.arange(10, n - run - 10), count, replace=False):
+        lo, hi = max(10, int(part[0] * n)), min(n - run - 10, int(part[1] * n))
+        for s in rng.choice(np.arange(lo, hi), count, replace=False):
             a["p"][s:s + run] = 0.0
             a["q"][s:s + run] = [0.0, 0.0, 0.0, 1.0]
         return a

@@ -147,7 +147,10 @@ def test_a_robot_on_a_stand_is_refused(folder, capsys):
 
 @pytest.mark.parametrize("wheel_check", [True, False])
 def test_lost_tracking_samples_are_dropped(clean, folder, capsys, wheel_check):
-    path = _fault(folder, "lost", lost_tracking())
+    # in the second half: the first half's windows keep all their capture samples, so the
+    # windows' arrays have the clean copy's shapes (its compiled fit; where the runs fall is not
+    # what is checked)
+    path = _fault(folder, "lost", lost_tracking(part=(0.5, 1.0)))
     flags = () if wheel_check else ("--no-wheel-check",)
     rc, out, err, d = _run(path, *flags, capsys=capsys, json_path=folder / "lost.json")
     assert rc == 0, err
