@@ -10,6 +10,7 @@ wild has. Everything else of the file (joint states, metadata) is copied unchang
 from __future__ import annotations
 
 import json
+import struct
 
 import numpy as np
 
@@ -33,11 +34,30 @@ def _pose_of(m):
     return m.pose.pose if hasattr(m.pose, "pose") else m.pose
 
 
-def copy_with(src, dst, fault, seed: int = 0):
-    """Copy ``src`` to ``dst`` with the ground truth changed by ``fault(arrays, rng)``."""
+_SOURCES: dict = {}  # what copy_with read of each source file (read and decoded once per process)
+
+
+def _cdr_offsets(data: bytes, odometry: bool) -> tuple[str, int]:
+    """Byte order and offset of the pose (position x, y, z, orientation x, y, z, w: float64) in
+    one CDR-encoded PoseStamped or Odometry: after the 4-byte encapsulation header, the stamp
+    (int32 sec, uint32 nanosec at bytes 4-12), frame_id (and child_frame_id) as uint32 length +
+    bytes, then 8-byte aligned from the end of the encapsulation header."""
+    order = "<" if data[1] & 1 else ">"
+    off = 12
+    for _ in range(2 if odometry else 1):
+        off += -(off - 4) % 4
+        off += 4 + struct.unpack_from(order + "I", data, off)[0]
+    return order, off + -(off - 4) % 8
+
+
+def _read_source(src):
+    """The summary, metadata and records of ``src``, and its ground truth: arrays and where each
+    message holds them (checked against mcap_ros2's decoding of every message)."""
+    key = str(src)
+    if key in _SOURCES:
+        return _SOURCES[key]
     from mcap.reader import make_reader
-    from mcap.writer import Writer
-    from mcap_ros2._dynamic import generate_dynamic, serialize_dynamic
+    from mcap_ros2._dynamic import generate_dynamic
 
     with open(src, "rb") as fh:
         r = make_reader(fh)
@@ -47,28 +67,35 @@ def copy_with(src, dst, fault, seed: int = 0):
                        if summary.schemas[c.schema_id].name in POSE_TYPES)
         sch = summary.schemas[pose_ch.schema_id]
         dec = generate_dynamic(sch.name, sch.data.decode())[sch.name]
-        enc = serialize_dynamic(sch.name, sch.data.decode())[sch.name]
         records, msgs = [], []
         for _, ch, m in r.iter_messages(log_time_order=False):
             records.append((ch.id, m))
             if ch.id == pose_ch.id:
                 msgs.append((dec(m.data), m))
+    odometry = sch.name == "nav_msgs/msg/Odometry"
     st = np.array([d.header.stamp.sec * 10**9 + d.header.stamp.nanosec for d, _ in msgs], np.int64)
     a = {"stamp": st, "log": np.array([m.log_time for _, m in msgs], np.int64),
          "p": np.array([[_pose_of(d).position.x, _pose_of(d).position.y, _pose_of(d).position.z]
                         for d, _ in msgs]),
          "q": np.array([[_pose_of(d).orientation.x, _pose_of(d).orientation.y,
                          _pose_of(d).orientation.z, _pose_of(d).orientation.w] for d, _ in msgs])}
-    a = fault(a, np.random.default_rng(seed))
-    payload = {}
-    for j, (d, m) in enumerate(msgs):
-        sec, nsec = divmod(int(a["stamp"][j]), 10**9)
-        d.header.stamp.sec, d.header.stamp.nanosec = sec, nsec
-        ps = _pose_of(d)
-        ps.position.x, ps.position.y, ps.position.z = (float(v) for v in a["p"][j])
-        o = ps.orientation
-        o.x, o.y, o.z, o.w = (float(v) for v in a["q"][j])
-        payload[id(m)] = (bytes(enc(d)), int(a["log"][j]))
+    where = {}
+    for j, (_, m) in enumerate(msgs):
+        order, off = _cdr_offsets(m.data, odometry)
+        sec, nsec = struct.unpack_from(order + "iI", m.data, 4)
+        pose = struct.unpack_from(order + "7d", m.data, off)
+        assert sec * 10**9 + nsec == st[j] and pose == (*a["p"][j], *a["q"][j]), (src, j)
+        where[id(m)] = (j, order, off)
+    _SOURCES[key] = (summary, meta, records, where, a)
+    return _SOURCES[key]
+
+
+def copy_with(src, dst, fault, seed: int = 0):
+    """Copy ``src`` to ``dst`` with the ground truth changed by ``fault(arrays, rng)``."""
+    from mcap.writer import Writer
+
+    summary, meta, records, where, clean = _read_source(src)
+    a = fault({k: v.copy() for k, v in clean.items()}, np.random.default_rng(seed))
     with open(dst, "wb") as fh:
         w = Writer(fh)
         w.start(profile="ros2", library="tests")
@@ -78,7 +105,13 @@ def copy_with(src, dst, fault, seed: int = 0):
                                         schema_id=sids[c.schema_id], metadata=dict(c.metadata))
                 for cid, c in summary.channels.items()}
         for cid, m in records:
-            data, lt = payload.get(id(m), (m.data, m.log_time))
+            data, lt = m.data, m.log_time
+            if id(m) in where:  # a ground-truth message: its stamp, log time and pose changed
+                j, order, off = where[id(m)]
+                buf = bytearray(data)
+                struct.pack_into(order + "iI", buf, 4, *divmod(int(a["stamp"][j]), 10**9))
+                struct.pack_into(order + "7d", buf, off, *map(float, a["p"][j]), *map(float, a["q"][j]))
+                data, lt = bytes(buf), int(a["log"][j])
             w.add_message(channel_id=cids[cid], log_time=lt, publish_time=lt, sequence=m.sequence,
                           data=data)
         for name, md in meta:
