@@ -69,7 +69,10 @@ def test_no_rotation_gives_s_not_identified():
 
 
 def test_logs_pool_into_one_calibration():
-    flat, turning = calibration_log(7, rotation=False, duration=30), calibration_log(8, duration=30)
+    # seeds whose windows hold as many capture samples as the 60 s logs' (the same buckets): the
+    # pooled fit runs test_recovers_truth_one_seed's compiled programs, the flat log alone those
+    # of the other 30 s logs (test_calibrate_faults.py)
+    flat, turning = calibration_log(9, rotation=False, duration=30), calibration_log(10, duration=30)
     alone = calibrate(flat)
     pooled = calibrate([flat, turning])
     assert not alone.params["s"].identified and pooled.params["s"].identified
