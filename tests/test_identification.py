@@ -80,6 +80,17 @@ def test_noisy_paper_within_2_percent(noisy_paper_fit):
     assert r.fit["noise_std"] == pytest.approx(idf.SensorNoise.realistic().rate_std, rel=0.2)
 
 
+def test_a_second_log_compiles_nothing(noisy_paper_fit):
+    """Another log of the same duration, rate and model (another seed) runs the programs the
+    first fit compiled: no trace, no new entry in the jit cache."""
+    from identification import _solver
+
+    n, traces = _solver._ne_batched._cache_size(), _solver.TRACES["ne"]
+    r = idf.fit(idf.synthetic_log(duration=DURATION, model="paper", noise=idf.SensorNoise.realistic(), seed=5))
+    assert _solver._ne_batched._cache_size() == n and _solver.TRACES["ne"] == traces
+    assert r.fit["windows"] == noisy_paper_fit[1].fit["windows"]
+
+
 def test_rolling_mixed_log(rolling_log):
     r = idf.fit(rolling_log)
     assert r.model == "rolling"

@@ -70,9 +70,10 @@ def test_schur_solve_matches_dense():
     pr = _lm.Problem(y=None, tau=None, weight=None, pad=np.zeros(W), refs=None, fixed=None,
                      geo=None, z_prior=np.zeros(P), prior_prec=np.eye(P) * 0.01, dt=None,
                      sharp=None)
-    ne = _lm.normal_equations(jnp.asarray(z), jnp.asarray(r), jnp.asarray(J), pr, P)
+    # jitted: two compiled programs instead of one per operation run eagerly
+    ne = jax.jit(_lm.normal_equations, static_argnums=4)(jnp.asarray(z), jnp.asarray(r), jnp.asarray(J), pr, P)
     lam = 0.1
-    dz, dX = _lm.schur_solve(ne, lam)
+    dz, dX = jax.jit(_lm.schur_solve)(ne, lam)
     # dense system over (z, x0_1..x0_W)
     N = P + W * nx
     Jd = np.zeros((W * n, N))
@@ -189,16 +190,6 @@ def test_synthetic_noise_model():
     # a rolling log's wheel rates lie in range(J): dphi1 + dphi2 = dphi3 + dphi4
     roll = idf.synthetic_log(duration=2.0, seed=4, model="rolling")
     assert np.max(np.abs(roll.dphi[:, 0] + roll.dphi[:, 1] - roll.dphi[:, 2] - roll.dphi[:, 3])) < 1e-9
-
-
-def test_no_recompilation_for_a_second_log():
-    from identification import _solver
-
-    logs = [idf.synthetic_log(duration=20.0, seed=s, noise=idf.SensorNoise.realistic()) for s in (5, 6)]
-    idf.fit(logs[0])
-    n, traces = _solver._ne_batched._cache_size(), _solver.TRACES["ne"]
-    idf.fit(logs[1])
-    assert _solver._ne_batched._cache_size() == n and _solver.TRACES["ne"] == traces
 
 
 def test_import_is_light():
