@@ -1,8 +1,10 @@
 """simulate -> write -> read reproduces the arrays, for both encodings and both models."""
 
+import dataclasses
 import os
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 from mcap.reader import make_reader
@@ -91,7 +93,8 @@ def test_zoh_log_effort_is_what_drove_the_motion(run):
 
 
 def test_noisy_log(tmp_path):
-    f, traj = simulate_log(tmp_path / "n.mcap", duration=3.0, sensor=Sensor.realistic(), seed=1)
+    # 2 s at 200 Hz, as the module's logs: the same compiled simulation
+    f, traj = simulate_log(tmp_path / "n.mcap", duration=2.0, sensor=Sensor.realistic(), seed=1)
     lg = read_log(f)
     assert len(lg.t) == len(traj.t)  # dropped messages filled
     assert lg.dt == pytest.approx(1 / RATE, rel=1e-4)
@@ -116,19 +119,14 @@ def test_current_effort_with_kt(tmp_path, run):
     assert any("current" in w for w in lg.warnings)
 
 
-def test_batch_written_to_one_file_each(tmp_path):
+def test_batch_written_to_one_file_each(tmp_path, run):
+    """A batch (robots on the leading axis, as ``jax.vmap(simulate)`` gives): here the module's
+    trajectory twice, the second robot's torques negated (their values are not what is checked)."""
+    _, _, traj = run
     p = mj.ModelParams.paper()
-    keys = jax.random.split(jax.random.key(0), 2)
-    t = np.arange(301) / RATE
-
     A = np.array([1.0e-3, 1.2e-3])  # one parameter set per robot
-
-    def one(k, a):
-        tau = jax.vmap(mj.multisine(k))(t)
-        return mj.simulate(p.replace(A=a), mj.State.zeros(), tau, 1 / RATE, 300,
-                           sample_dt=1 / RATE)
-
-    batch = jax.vmap(one)(keys, A)
+    batch = jax.tree.map(lambda a: jnp.stack([a, a]), traj)
+    batch = dataclasses.replace(batch, tau=jnp.stack([traj.tau, -traj.tau]))
     paths = write_log(tmp_path / "robot_{i:02d}.mcap", batch, p.replace(A=A))
     assert [x.name for x in paths] == ["robot_00.mcap", "robot_01.mcap"]
     for i, f in enumerate(paths):
