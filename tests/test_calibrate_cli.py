@@ -6,6 +6,7 @@ arm or time offset.
 """
 
 import json
+import pathlib
 
 import pytest
 from _logs_util import write_joint_log
@@ -14,27 +15,27 @@ from mecanum_jax.cli import main
 
 
 @pytest.fixture(scope="module")
-def simulated(tmp_path_factory):
-    from mecanum_jax.logs import simulate_log
+def simulated():
+    """A shipped simulated log (20 s at 200 Hz, rolling model) and the geometry it records: its
+    calibration has the shapes of test_calibrate_faults.py's clean copy (the same compiled fit)."""
+    from mecanum_jax.logs import read_log
 
-    path = tmp_path_factory.mktemp("sim") / "run.mcap"
-    simulate_log(path, excitation="multisine", duration=20.0, rate=100.0, model="rolling", seed=1)
-    return path
+    path = pathlib.Path(__file__).resolve().parents[1] / "data" / "turn_rolling.mcap"
+    return path, read_log(path).geometry
 
 
 def test_calibrate_a_simulated_log_gives_back_its_geometry(simulated, tmp_path, capsys):
-    import mecanum_jax as mj
     from mecanum_jax.cli._options import geometry
 
+    path, geo = simulated
     out, fig = tmp_path / "calib.json", tmp_path / "calib.png"
-    rc = main(["calibrate", str(simulated), "--validate", str(simulated), "--json", str(out),
+    rc = main(["calibrate", str(path), "--validate", str(path), "--json", str(out),
                "--plot", str(fig)])
     text = capsys.readouterr().out
     assert rc == 0 and "validation on" in text, text
-    p = mj.ModelParams.paper()
     d = json.loads(out.read_text())
-    assert d["params"]["k"]["value"] == pytest.approx(float(p.R + p.r), rel=1e-4)
-    assert d["params"]["s"]["value"] == pytest.approx(float(p.sx + p.sy), rel=1e-4)
+    assert d["params"]["k"]["value"] == pytest.approx(geo["R"] + geo["r"], rel=1e-4)
+    assert d["params"]["s"]["value"] == pytest.approx(geo["sx"] + geo["sy"], rel=1e-4)
     assert abs(d["params"]["heading_offset"]["value"]) < 1e-4
     assert abs(d["params"]["time_offset"]["value"]) < 1e-3
     g = geometry(str(out))  # the shared --geometry FILE parser reads it
