@@ -181,20 +181,35 @@ def test_fix_f_and_A_in_any_order():
         idf.fit(log, mass=3.6, fix={"A": t["A"]})
 
 
-def test_kt_is_the_conversion_and_kt_start_the_start(tmp_path, capsys):
+KT = 0.08  # N m / A: the current log's torque constant
+
+
+@pytest.fixture(scope="module")
+def current_log(tmp_path_factory):
+    """The sample log with its effort written as motor current ``tau / KT`` (the metadata saying
+    so): the fits of it have the sample log's shapes (one compiled fit for this file's CLI runs)."""
+    from _logs_util import write_joint_log
+
+    from mecanum_jax.logs import read_log
+
+    lg = read_log(SAMPLE)
+    meta = {name: dict(rec) for name, rec in lg.metadata.items()}
+    meta["robot"]["effort"] = "current"
+    meta["simulation"]["kt"] = repr(KT)
+    path = tmp_path_factory.mktemp("current") / "current.mcap"
+    write_joint_log(path, n=len(lg.t), dt=lg.dt, phi=lg.phi, dphi=lg.dphi, tau=lg.tau / KT, metadata=meta)
+    return path
+
+
+def test_kt_is_the_conversion_and_kt_start_the_start(current_log, tmp_path, capsys):
     """``--kt K`` converts the current with a known K (held fixed); ``--kt-start`` starts a
     fitted one."""
-    from mecanum_jax.logs import simulate_log
-
-    kt = 0.08
-    path = tmp_path / "current.mcap"
-    simulate_log(path, duration=6.0, model="rolling", kt=kt, seed=3)
     out = tmp_path / "fit.json"
-    rc, text, err = _cli([path, "--effort", "current", "--kt", kt, "--window", "0.5",
+    rc, text, err = _cli([current_log, "--effort", "current", "--kt", KT, "--window", "0.5",
                           "--no-progress", "--json", out], capsys)
     assert rc == 0, err
     d = json.loads(out.read_text())
-    assert d["params"]["kt"]["fixed"] and d["params"]["kt"]["value"] == pytest.approx(kt)
+    assert d["params"]["kt"]["fixed"] and d["params"]["kt"]["value"] == pytest.approx(KT)
     assert d["params"]["A"]["value"] == pytest.approx(d["fit"]["truth"]["A"], rel=0.01)
 
 
@@ -216,13 +231,9 @@ def test_velocity_in_rpm_is_refused(tmp_path, capsys):
     assert rc == 2 and "velocity" in _one_error_line(err)
 
 
-def test_torque_override_of_a_current_log_is_unreliable(tmp_path, capsys):
+def test_torque_override_of_a_current_log_is_unreliable(current_log, capsys):
     """``--effort torque`` on a log whose metadata says current: the verdict names both."""
-    from mecanum_jax.logs import simulate_log
-
-    path = tmp_path / "current.mcap"
-    simulate_log(path, duration=6.0, model="rolling", kt=0.05, seed=4)
-    rc, text, err = _cli([path, "--effort", "torque", "--window", "0.5", "--no-progress"], capsys)
+    rc, text, err = _cli([current_log, "--effort", "torque", "--window", "0.5", "--no-progress"], capsys)
     assert rc == 0, err
     line = next(ln for ln in text.splitlines() if ln.startswith("verdict: UNRELIABLE"))
     assert "torque" in line and "current" in line
