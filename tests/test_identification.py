@@ -124,6 +124,8 @@ def test_no_rotation_log(other_robot):
     assert any("no rotation" in v for v in r.verdict)
 
 
+@pytest.mark.slow  # a fit structure of its own (A fixed, kt free); fast twin on the same behaviour:
+# test_identification_cli.py::test_identify_current_log_with_mass (kt within 1%, Nf within 2%)
 def test_current_with_mass_known():
     kt = 0.0625
     log = idf.synthetic_log(duration=DURATION, model="rolling", effort_scale=kt,

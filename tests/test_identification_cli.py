@@ -12,6 +12,7 @@ from mecanum_jax.logs import simulate_log
 
 DATA = pathlib.Path(__file__).resolve().parents[1] / "data"
 KT_RTOL = 0.01  # issue 4: torque constant with the mass known
+NOISY_RTOL = 0.02  # issue 4: realistic sensor noise
 
 
 def test_identify_sample_log(tmp_path, capsys):
@@ -52,6 +53,10 @@ def test_identify_current_log_with_mass(tmp_path, capsys):
     d = json.loads(out.read_text())
     assert d["model"] == "rolling" and d["params"]["A"].get("fixed")
     assert abs(d["params"]["kt"]["value"] - kt) < KT_RTOL * kt, d["params"]["kt"]
+    # the known mass makes the rest absolute again (also test_identification.py's slow
+    # test_current_with_mass_known, on the API)
+    nf, truth = d["combinations"]["Nf"]["value"], d["fit"]["truth"]["Nf"]
+    assert abs(nf - truth) < NOISY_RTOL * truth, (nf, truth)
     # the Monte Carlo issue samples from this file (`montecarlo --from-fit`)
     from mecanum_jax.montecarlo._study import FitSampler
 
