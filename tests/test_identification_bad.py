@@ -6,18 +6,17 @@ metadata, a log given twice, one bad effort channel); 7. options that overlap or
 Fast tests check the boundary (nothing is fitted); the few end-to-end fits are short logs.
 """
 
+import contextlib
 import dataclasses
 import json
 import math
-import os
 import pathlib
-import subprocess
-import sys
+import resource
+import signal
 import warnings
 
 import numpy as np
 import pytest
-from helpers import without_run_cache
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -64,42 +63,37 @@ def test_json_that_is_the_input_is_refused(tmp_path, capsys):
     assert rc == 2 and ".png" in _one_error_line(err)
 
 
-FULL_DISK = """
-import json, resource, signal, sys
-signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a write past the limit fails with EFBIG
-resource.setrlimit(resource.RLIMIT_FSIZE, (1024, 1024))
-from mecanum_jax.cli import main
-for argv in json.loads(sys.argv[1]):  # one command line after the other, in this process
-    print("EXIT STATUS", main(argv), flush=True)
-    print("END OF RUN", file=sys.stderr, flush=True)
-"""
+@contextlib.contextmanager
+def _file_size_limit(nbytes):
+    """``ulimit -f``: a write past ``nbytes`` fails with EFBIG (SIGXFSZ ignored), then restored."""
+    soft, hard = resource.getrlimit(resource.RLIMIT_FSIZE)
+    handler = signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+    resource.setrlimit(resource.RLIMIT_FSIZE, (nbytes, hard))
+    try:
+        yield
+    finally:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (soft, hard))
+        signal.signal(signal.SIGXFSZ, handler)
 
 
-def test_full_disk_keeps_the_earlier_output(tmp_path):
+def test_full_disk_keeps_the_earlier_output(tmp_path, capsys):
     """Under ``ulimit -f 1`` the write fails: the earlier good file stays intact and no
-    temporary file is left beside it. The --json and the --plot run share one process (and
-    its compiled fit)."""
-    flags = {"--json": "fit.json", "--plot": "fit.png"}
+    temporary file is left beside it. In this process: a first run without the limit compiles
+    the fit and draws a figure, so that under the limit nothing but the outputs is written (no
+    entry of the run's compilation cache, no font cache)."""
+    fit = [SAMPLE, "--no-progress", "--window", "0.5", "--max-iter", "2"]
+    rc, _, err = _cli([*fit, "--json", tmp_path / "warm.json", "--plot", tmp_path / "warm.png"], capsys)
+    assert rc == 0, err
     good = json.dumps({"kind": "fit", "params": {}, "note": "an earlier good result"})
-    argvs = []
-    for flag, name in flags.items():
-        (tmp_path / flag[2:]).mkdir()
-        (tmp_path / flag[2:] / name).write_text(good)
-        argvs.append(["identify", str(SAMPLE), "--no-progress", "--window", "0.5", "--max-iter", "2", flag,
-                      str(tmp_path / flag[2:] / name)])
-    proc = subprocess.run(
-        [sys.executable, "-c", FULL_DISK, json.dumps(argvs)],
-        # not the run's compilation cache: an entry cut at the size limit would stay in it
-        capture_output=True, text=True, timeout=600, env=without_run_cache(os.environ))
-    assert proc.returncode == 0, proc.stderr  # the script itself ran to its end
-    statuses = [ln.split()[-1] for ln in proc.stdout.splitlines() if ln.startswith("EXIT STATUS")]
-    errs = proc.stderr.split("END OF RUN")[:-1]
-    assert len(statuses) == len(errs) == 2, (proc.stdout, proc.stderr)
-    for (flag, name), status, err in zip(flags.items(), statuses, errs, strict=True):
+    for flag, name in {"--json": "fit.json", "--plot": "fit.png"}.items():
         folder = tmp_path / flag[2:]
+        folder.mkdir()
+        (folder / name).write_text(good)
+        with _file_size_limit(1024):
+            rc, _, err = _cli([*fit, flag, folder / name], capsys)
         assert (folder / name).read_text() == good, err
         assert sorted(p.name for p in folder.iterdir()) == [name]
-        assert status == "2" and "Traceback" not in err and name in err, err
+        assert rc == 2 and "Traceback" not in err and name in _one_error_line(err), err
 
 
 # 3. numbers that make no sense ------------------------------------------------------------
@@ -187,20 +181,35 @@ def test_fix_f_and_A_in_any_order():
         idf.fit(log, mass=3.6, fix={"A": t["A"]})
 
 
-def test_kt_is_the_conversion_and_kt_start_the_start(tmp_path, capsys):
+KT = 0.08  # N m / A: the current log's torque constant
+
+
+@pytest.fixture(scope="module")
+def current_log(tmp_path_factory):
+    """The sample log with its effort written as motor current ``tau / KT`` (the metadata saying
+    so): the fits of it have the sample log's shapes (one compiled fit for this file's CLI runs)."""
+    from _logs_util import write_joint_log
+
+    from mecanum_jax.logs import read_log
+
+    lg = read_log(SAMPLE)
+    meta = {name: dict(rec) for name, rec in lg.metadata.items()}
+    meta["robot"]["effort"] = "current"
+    meta["simulation"]["kt"] = repr(KT)
+    path = tmp_path_factory.mktemp("current") / "current.mcap"
+    write_joint_log(path, n=len(lg.t), dt=lg.dt, phi=lg.phi, dphi=lg.dphi, tau=lg.tau / KT, metadata=meta)
+    return path
+
+
+def test_kt_is_the_conversion_and_kt_start_the_start(current_log, tmp_path, capsys):
     """``--kt K`` converts the current with a known K (held fixed); ``--kt-start`` starts a
     fitted one."""
-    from mecanum_jax.logs import simulate_log
-
-    kt = 0.08
-    path = tmp_path / "current.mcap"
-    simulate_log(path, duration=6.0, model="rolling", kt=kt, seed=3)
     out = tmp_path / "fit.json"
-    rc, text, err = _cli([path, "--effort", "current", "--kt", kt, "--window", "0.5",
+    rc, text, err = _cli([current_log, "--effort", "current", "--kt", KT, "--window", "0.5",
                           "--no-progress", "--json", out], capsys)
     assert rc == 0, err
     d = json.loads(out.read_text())
-    assert d["params"]["kt"]["fixed"] and d["params"]["kt"]["value"] == pytest.approx(kt)
+    assert d["params"]["kt"]["fixed"] and d["params"]["kt"]["value"] == pytest.approx(KT)
     assert d["params"]["A"]["value"] == pytest.approx(d["fit"]["truth"]["A"], rel=0.01)
 
 
@@ -222,13 +231,9 @@ def test_velocity_in_rpm_is_refused(tmp_path, capsys):
     assert rc == 2 and "velocity" in _one_error_line(err)
 
 
-def test_torque_override_of_a_current_log_is_unreliable(tmp_path, capsys):
+def test_torque_override_of_a_current_log_is_unreliable(current_log, capsys):
     """``--effort torque`` on a log whose metadata says current: the verdict names both."""
-    from mecanum_jax.logs import simulate_log
-
-    path = tmp_path / "current.mcap"
-    simulate_log(path, duration=6.0, model="rolling", kt=0.05, seed=4)
-    rc, text, err = _cli([path, "--effort", "torque", "--window", "0.5", "--no-progress"], capsys)
+    rc, text, err = _cli([current_log, "--effort", "torque", "--window", "0.5", "--no-progress"], capsys)
     assert rc == 0, err
     line = next(ln for ln in text.splitlines() if ln.startswith("verdict: UNRELIABLE"))
     assert "torque" in line and "current" in line
