@@ -14,6 +14,7 @@ is exactly what drove the motion):
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 
@@ -28,11 +29,14 @@ if TYPE_CHECKING:
 EXCITATIONS = ("multisine", "chirp", "paper", "turn")
 """The excitations :func:`simulate_log` and ``mecanum-jax simulate --excitation`` know."""
 MAX_STEPS = 1e9  # integrator steps of one simulated log (memory: a few GB of float64 state)
+CHUNK = 1024  # samples per compiled integration call: a log of any duration runs the same program
 
 
 def excitation_torque(name: str, p, t, *, seed: int = 0, amplitude: float | None = None,
-                      model: str = "paper"):
-    """Torque samples (len(t), 4) [N m] and the initial state of one excitation."""
+                      model: str = "paper", duration: float | None = None):
+    """Torque samples (len(t), 4) [N m] and the initial state (at ``t[0]``) of one excitation
+    lasting ``duration`` [s] (default ``t[-1]``: the chirp's sweep and the Section 5 path's
+    braking depend on it; ``t`` may cover only part of it)."""
     import jax
     import jax.numpy as jnp
     import numpy as np
@@ -42,16 +46,17 @@ def excitation_torque(name: str, p, t, *, seed: int = 0, amplitude: float | None
     key = jax.random.key(seed)
     t = jnp.asarray(t)
     dtype = t.dtype
+    duration = float(t[-1]) if duration is None else float(duration)
     state0 = State.zeros(dtype)
     if name == "multisine":
         sig = multisine(key, amplitude=0.05 if amplitude is None else amplitude, dtype=dtype)
         return np.asarray(jax.vmap(sig)(t)), state0
     if name == "chirp":
         sig = chirp(key, amplitude=0.05 if amplitude is None else amplitude,
-                    duration=float(t[-1]), dtype=dtype)
+                    duration=duration, dtype=dtype)
         return np.asarray(jax.vmap(sig)(t)), state0
     if name == "paper":
-        t_h = max(float(t[-1]) - 2.0, 2.5)
+        t_h = max(duration - 2.0, 2.5)
 
         def tau_at(ti):
             pt = section5_path(ti, t_r=2.0, t_h=t_h)
@@ -120,9 +125,7 @@ def simulate_log(
         Simulates in the default JAX float type: enable ``jax_enable_x64`` for float64 logs
         (the ``mecanum-jax simulate`` command does).
     """
-    import jax.numpy as jnp
-
-    from mecanum_jax import ModelParams, simulate
+    from mecanum_jax import ModelParams
     from mecanum_jax.internal import check_choice, check_int, check_output, check_positive, check_range
 
     from ._write import write_log
@@ -140,16 +143,51 @@ def simulate_log(
         raise OptionError("duration * rate", duration * rate, "must give at least 2 samples")
     check_output(path)
     p = ModelParams.paper() if params is None else params
-    t = jnp.arange(n + 1) / rate
-    tau, state0 = excitation_torque(excitation, p, t, seed=seed, amplitude=amplitude, model=model)
-    tau = jnp.asarray(tau, t.dtype)
-    traj = simulate(p, state0, tau, 1.0 / (rate * substeps), n * substeps, model=model,
-                    hold=hold, sample_dt=1.0 / rate, save_every=substeps, smoothing=smoothing)
+    traj = _simulate_chunked(p, excitation, duration, rate, substeps, n, seed=seed, amplitude=amplitude,
+                             model=model, hold=hold, smoothing=smoothing)
     sm = smoothing if isinstance(smoothing, str) else repr(float(smoothing))
     info = {"excitation": excitation, "smoothing": sm, "duration": repr(float(duration)),
             "rate": repr(float(rate)), "dt": repr(1.0 / (rate * substeps)),
-            "integrator": "rk4", "seed": str(seed), "dtype": str(t.dtype)}
+            "integrator": "rk4", "seed": str(seed), "dtype": str(traj.t.dtype)}
     info.update(write_options.pop("simulation_info", None) or {})
     out = write_log(path, traj, p, model=model, hold=hold, sensor=sensor, seed=seed,
                     simulation_info=info, **write_options)
     return out, traj
+
+
+def _simulate_chunked(p, excitation, duration, rate, substeps, n, *, seed, amplitude, model, hold,
+                      smoothing):
+    """The excitation's ``n + 1`` samples integrated in calls of :data:`CHUNK` samples each.
+
+    Shape buckets (issue 17): every call has the same shapes (``CHUNK + 1`` torque samples,
+    ``CHUNK * substeps`` steps), so a log of another duration runs the programs an earlier one
+    compiled. Each call starts from the previous one's last state, at a sample instant, and sees
+    the same torque samples as one call over the whole log would, so the states are that call's
+    up to rounding; the last call's samples past ``n`` are dropped (they change no saved sample).
+    The torques are computed chunk by chunk too (their eager programs then have fixed shapes).
+    """
+    import jax
+    import jax.numpy as jnp
+    import numpy as np
+
+    from mecanum_jax import State, Trajectory, simulate
+
+    dtype = np.dtype(jnp.result_type(float))  # the default float type (float64 with x64)
+    steps = np.arange(CHUNK + 1)
+    pieces, state = [], None
+    for k in range(-(-n // CHUNK)):
+        t = ((k * CHUNK + steps).astype(dtype) / dtype.type(rate)).astype(dtype)
+        tau, state0 = excitation_torque(excitation, p, jax.device_put(t), seed=seed,
+                                        amplitude=amplitude, model=model, duration=duration)
+        tau = np.asarray(tau, dtype)
+        traj = simulate(p, state0 if state is None else state, tau, 1.0 / (rate * substeps),
+                        CHUNK * substeps, model=model, hold=hold, sample_dt=1.0 / rate,
+                        save_every=substeps, smoothing=smoothing)
+        traj = jax.tree.map(np.asarray, traj)
+        state = State(*(getattr(traj, f)[-1] for f in ("phi", "dphi", "x_S", "y_S", "beta")))
+        keep = min(CHUNK, n - k * CHUNK) + (k == -(-n // CHUNK) - 1)  # the last instant once
+        pieces.append(jax.tree.map(lambda a, keep=keep: a[:keep], traj))
+    out = jax.tree.map(lambda *a: np.concatenate(a), *pieces)
+    dt = 1.0 / (rate * substeps)  # the times as one call computes them: dt * (substeps * j)
+    t = (dtype.type(dt) * (substeps * np.arange(n + 1)).astype(dtype)).astype(dtype)
+    return jax.device_put(dataclasses.replace(out, t=t))
