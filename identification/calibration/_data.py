@@ -189,9 +189,10 @@ def _bucket(n: int, step: int) -> int:
     return max(step, -(-n // step) * step)
 
 
-def windows(preps: list[Prepared], window: float):
-    """Cut the logs into windows of ``window`` s: arrays (W, ...) padded to fixed buckets (so a
-    second calibration of similar size reuses the compiled fit) and the log of each window."""
+def windows(preps: list[Prepared], window: float, padded=None):
+    """Cut the logs into windows of ``window`` s: arrays (W, ...) padded to ``padded(n, L, G)``
+    windows (n windows of L samples and G capture samples; default n: the fit pads them to a
+    whole number of chunks, ``_solve.choose_chunk``) and the log of each window."""
     items = []
     for li, pr in enumerate(preps):
         dt = float(np.median(np.diff(pr.t)))
@@ -211,8 +212,7 @@ def windows(preps: list[Prepared], window: float):
         lo, hi = pr.t[a] + pr.lag0 - MARGIN, pr.t[b] + pr.lag0 + MARGIN
         gsel.append(np.flatnonzero((pr.tg >= lo) & (pr.tg <= hi)))
     G = _bucket(max(len(s) for s in gsel) + 2, 64)
-    W = max(16, 1 << (len(items) - 1).bit_length())  # powers of two: logs of similar length share
-    # one compiled fit
+    W = len(items) if padded is None else padded(len(items), L, G)
     dph = np.zeros((W, L, 4))
     t = np.zeros((W, L + 1))
     t[:] = np.arange(L + 1)  # padding windows: increasing times

@@ -270,51 +270,60 @@ def _passes(preps, window, pnames, nom, heading0, max_iter, per_wheel):
     solution (z, X), the weighted windows, noise levels, prior, locked parameters, windows."""
     P = len(pnames)
     try:
-        dph, t, valid, gt, pad, items = _data.windows(preps, window)
+        dph, t, valid, gt, pad, items = _data.windows(preps, window, lambda n, L, G: _padded(n, L, G, P))
     except DataError as e:  # name the logs (the windows' message is about all of them)
         raise DataError(f"{', '.join(pr.name for pr in preps)}: {e}") from None
     z0 = np.zeros(P)
     lag0 = np.array([preps[li].lag0 for li, _, _ in items])
     z0[pnames.index("time_offset")] = float(np.median(lag0)) / SCALE["time_offset"]
     z0[pnames.index("heading_offset")] = heading0 / SCALE["heading_offset"]
-    win = Window(jnp.asarray(dph), jnp.asarray(t), jnp.asarray(np.repeat(valid[..., None], 3, -1)),
-                 jnp.asarray(gt))  # valid: (W, G) capture samples inside each window
+    size = _solve.choose_chunk(len(items), dph.shape[1], gt.shape[2], P)
+    win = Window(dph, t, np.repeat(valid[..., None], 3, -1), gt)  # valid: (W, G) capture samples
+    # inside each window
     weak = np.eye(P) / _solve._lm.PRIOR_LOG_STD**2
     prior = _solve.Prior(jnp.asarray(weak), jnp.asarray(pad), jnp.asarray(z0))
     sigma = jnp.asarray(SIGMA0)
     z = jnp.asarray(z0)
-    X = _solve.start_states(z, win, nom)
+    chunks = _solve.chunked(win, pad, size)
+    X = _solve.start_states(z, chunks, nom)
     mask = valid > 0
-    plain, ones = win, jnp.ones(2)  # unweighted residuals [m, rad], for noise level and weights
+    plain, ones = chunks, jnp.ones(2)  # unweighted residuals [m, rad], for noise level and weights
     decided = None
     passes = [0, 1, 2]
     while passes:
         it = passes.pop(0)
-        z, X, _, _ = _solve.solve(z, X, win, nom, sigma, prior, max_iter=max_iter)
+        z, X, _, _ = _solve.solve(z, X, chunks, nom, sigma, prior, max_iter=max_iter)
         r3 = np.asarray(_solve.residuals(z, X, plain, nom, ones)).reshape(len(pad), -1, 3)
         if it == 0:
             r = r3 / np.asarray(sigma)[[0, 0, 1]]
             s2 = float(np.sum(r**2) / max(np.count_nonzero(r) - P, 1))
-            prec, locked, n_weak = _lock(z, X, win, nom, sigma, per_wheel, pad, P, s2)
+            prec, locked, n_weak = _lock(z, X, chunks, nom, sigma, per_wheel, pad, P, s2)
             prior = prior._replace(prior_prec=jnp.asarray(prec))
             decided = (tuple(locked), n_weak)
         sig = _robust_sigma(r3, mask)
         sigma = jnp.asarray(np.maximum(sig, [1e-6, 1e-6]))
-        win = win._replace(weight=jnp.asarray(_huber(r3 / np.asarray(sigma)[[0, 0, 1]], mask)))
+        win = win._replace(weight=_huber(r3 / np.asarray(sigma)[[0, 0, 1]], mask))
+        chunks = _solve.chunked(win, pad, size)
         if it == 2 and decided is not None:
             # identifiability decided again on the robust weights: a few capture outliers can
             # hide in the first, unweighted pass what the log determines
-            r = np.asarray(_solve.residuals(z, X, win, nom, sigma))
+            r = np.asarray(_solve.residuals(z, X, chunks, nom, sigma))
             s2 = float(np.sum(r**2) / max(np.count_nonzero(r) - P, 1))
-            prec2, locked2, n_weak2 = _lock(z, X, win, nom, sigma, per_wheel, pad, P, s2)
+            prec2, locked2, n_weak2 = _lock(z, X, chunks, nom, sigma, per_wheel, pad, P, s2)
             if (tuple(locked2), n_weak2) != decided:
                 prior = prior._replace(prior_prec=jnp.asarray(prec2))
                 locked = locked2
                 passes = [1, 2]
             decided = None
-    z, X, cost, iters = _solve.solve(z, X, win, nom, sigma, prior, max_iter=max_iter)
-    return {"z": np.asarray(z), "X": X, "win": win, "sigma": sigma, "prior": prior,
+    z, X, cost, iters = _solve.solve(z, X, chunks, nom, sigma, prior, max_iter=max_iter)
+    return {"z": np.asarray(z), "X": X, "win": chunks, "sigma": sigma, "prior": prior,
             "locked": locked, "items": items, "pad": pad, "iters": iters, "z0": z0}
+
+
+def _padded(n: int, L: int, G: int, P: int) -> int:
+    """Windows after padding: ``n`` rounded up to a whole number of chunks (shape buckets)."""
+    size = _solve.choose_chunk(n, L, G, P)
+    return max(size, -(-n // size) * size)
 
 
 def _linearized(z, X, win, nom, sigma, per_wheel: bool):
