@@ -170,7 +170,7 @@ def _simulate_chunked(p, excitation, duration, rate, substeps, n, *, seed, ampli
     import jax.numpy as jnp
     import numpy as np
 
-    from mecanum_jax import State, Trajectory, simulate
+    from mecanum_jax import State, simulate
 
     dtype = np.dtype(jnp.result_type(float))  # the default float type (float64 with x64)
     steps = np.arange(CHUNK + 1)
