@@ -29,10 +29,10 @@ def _run(tmp_path, cache, out, *extra):
 def test_a_second_process_loads_the_rollout_from_the_cache(tmp_path):
     cache = tmp_path / "cache"
     first = _run(tmp_path, cache, "a")
-    assert "Persistent compilation cache hit for 'jit__rollout_impl'" not in first
+    assert "Persistent compilation cache hit for 'jit__segment_impl'" not in first
     assert any(cache.iterdir())
     second = _run(tmp_path, cache, "b")  # a fresh --out: nothing to resume
-    assert "Persistent compilation cache hit for 'jit__rollout_impl'" in second, second[-3000:]
+    assert "Persistent compilation cache hit for 'jit__segment_impl'" in second, second[-3000:]
     off = _run(tmp_path, cache, "c", "--no-cache")
     assert "Persistent compilation cache hit" not in off
 

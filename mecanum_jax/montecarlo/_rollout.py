@@ -162,6 +162,49 @@ def rollout(
     names = [s.name for s in summaries]
     if len(set(names)) != len(names):
         raise OptionError("summaries", names, "names must be unique")
+    prep = _prepare(p, state0, tau, tau_args, b, n_steps, smoothing, batched_tau, execution, tile)
+    dtype, n_pad = prep.dtype, prep.n_pad
+    out = _rollout_jit(
+        prep.p, prep.state0, prep.dyn, jnp.asarray(dt, dtype), jnp.asarray(t0, dtype), prep.sharp,
+        jnp.asarray(max_wheel_rate, dtype),
+        static=prep.static, p_axes=_freeze(prep.p_axes), d_axes=_freeze(prep.d_axes), n_steps=n_steps,
+        model=model, integrator=integrator, kind=prep.kind, summaries=tuple(summaries),
+        n_paths=n_paths, path_every=path_every, fast_trig=bool(execution.fast_trig),
+        batched_tau=batched_tau, n_tiles=prep.n_tiles, split=prep.split,
+    )
+    if jax.process_count() > 1:  # several hosts: every process gets the whole result
+        from jax.experimental import multihost_utils
+
+        out = multihost_utils.process_allgather(out, tiled=True)
+    if n_pad:
+        out = out._replace(
+            final=jax.tree.map(lambda x: x[:b], out.final),
+            summaries={k: v[:b] for k, v in out.summaries.items()},
+            status=out.status[:b], peak_wheel_rate=out.peak_wheel_rate[:b],
+        )
+    return out
+
+
+class _Prepared(NamedTuple):
+    """The batch laid out for the jitted loop (``_prepare``)."""
+
+    p: Any
+    state0: Any
+    dyn: Any
+    static: Any
+    p_axes: Any
+    d_axes: Any
+    kind: str
+    sharp: Any
+    dtype: Any
+    n_tiles: int
+    n_pad: int
+    split: str | None
+
+
+def _prepare(p, state0, tau, tau_args, b, n_steps, smoothing, batched_tau, execution, tile) -> _Prepared:
+    """Cast to the state's dtype, pad the robots to whole tiles, shard them over the devices,
+    and decide how a split torque's time-only part is evaluated."""
     kind, sharp = split_smoothing(smoothing)
     dyn, static = partition((tau, tau_args))
     dtype = jnp.result_type(*jax.tree.leaves(state0))
@@ -191,25 +234,7 @@ def rollout(
     if (callable(tau) and isinstance(tau, TimeSplit) and not batched_tau and tau_args is None
             and all(a < 0 for a in jax.tree.leaves(d_axes))):
         split = "table" if 2 * n_steps + 3 <= MAX_TABLE_ROWS else "stage"
-    out = _rollout_jit(
-        p, state0, dyn, jnp.asarray(dt, dtype), jnp.asarray(t0, dtype), sharp,
-        jnp.asarray(max_wheel_rate, dtype),
-        static=static, p_axes=_freeze(p_axes), d_axes=_freeze(d_axes), n_steps=n_steps,
-        model=model, integrator=integrator, kind=kind, summaries=tuple(summaries),
-        n_paths=n_paths, path_every=path_every, fast_trig=bool(execution.fast_trig),
-        batched_tau=batched_tau, n_tiles=n_tiles, split=split,
-    )
-    if jax.process_count() > 1:  # several hosts: every process gets the whole result
-        from jax.experimental import multihost_utils
-
-        out = multihost_utils.process_allgather(out, tiled=True)
-    if n_pad:
-        out = out._replace(
-            final=jax.tree.map(lambda x: x[:b], out.final),
-            summaries={k: v[:b] for k, v in out.summaries.items()},
-            status=out.status[:b], peak_wheel_rate=out.peak_wheel_rate[:b],
-        )
-    return out
+    return _Prepared(p, state0, dyn, static, p_axes, d_axes, kind, sharp, dtype, n_tiles, n_pad, split)
 
 
 class _Frozen(tuple):

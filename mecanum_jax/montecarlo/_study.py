@@ -26,10 +26,10 @@ from mecanum_jax import OptionError
 from mecanum_jax.internal import Progress, check_int, check_output, check_positive, check_range
 
 from ._controller import ComputedTorque, reference_state
-from ._options import Execution, Plant, SavePaths, deprecated
+from ._options import Plant, SavePaths, deprecated
 from ._reference import Line
-from ._rollout import rollout
 from ._sampling import NON_NEGATIVE, FitSampler, robot_keys, sample_params, sampled_fields
+from ._segments import rollout_segments
 from ._statistics import INVALID, LIMIT, OK, summarise
 from ._store import ChunkStore, save_npz, save_text
 from ._summaries import PEAK_TORQUE, Summary, heading_error, position_error
@@ -317,11 +317,11 @@ def _run_chunk(idx, ctx: _Chunk) -> dict:
     axes = jax.tree.map(lambda x: 0 if jnp.ndim(x) >= 1 and jnp.shape(x)[0] == len(idx) else None, p)
     tau = ctx.controller if ctx.shared else jax.vmap(ctx.controller, (0, axes))(keys, p)
     state0 = jax.vmap(ctx.initial_state, (0, axes))(keys, p)
-    res = rollout(
+    # in segments of a fixed number of steps: a study of another duration compiles nothing new
+    res = rollout_segments(
         p, state0, tau, ctx.dt, ctx.n_steps, n_robots=len(idx), model=ctx.plant.model,
         smoothing=ctx.plant.smoothing, integrator=ctx.plant.integrator, summaries=ctx.outcomes,
-        save=SavePaths(ctx.n_keep, ctx.path_every), max_wheel_rate=ctx.plant.max_wheel_rate,
-        execution=Execution(),
+        n_paths=ctx.n_keep, path_every=ctx.path_every, max_wheel_rate=ctx.plant.max_wheel_rate,
     )
     status = np.asarray(res.status).copy()
     if "peak_torque" in res.summaries and math.isfinite(ctx.tau_max):
