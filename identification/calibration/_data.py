@@ -23,6 +23,7 @@ NumPy only (runs once per calibration, before anything is traced). Per log:
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
@@ -211,7 +212,11 @@ def windows(preps: list[Prepared], window: float, padded=None):
         pr = preps[li]
         lo, hi = pr.t[a] + pr.lag0 - MARGIN, pr.t[b] + pr.lag0 + MARGIN
         gsel.append(np.flatnonzero((pr.tg >= lo) & (pr.tg <= hi)))
-    G = _bucket(max(len(s) for s in gsel) + 2, 64)
+    # capture samples per window: at least what the capture rate gives for a window and its
+    # margins (so logs of one robot at one rate share G whatever their held or dropped samples)
+    span = max(L * float(np.median(np.diff(pr.t))) for pr in preps) + 2 * MARGIN
+    nominal = max(span / float(np.median(np.diff(pr.tg))) for pr in preps)
+    G = _bucket(max(max(len(s) for s in gsel) + 2, math.ceil(1.02 * nominal) + 4), 64)
     W = len(items) if padded is None else padded(len(items), L, G)
     dph = np.zeros((W, L, 4))
     t = np.zeros((W, L + 1))

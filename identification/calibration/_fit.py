@@ -281,7 +281,7 @@ def _passes(preps, window, pnames, nom, heading0, max_iter, per_wheel):
     win = Window(dph, t, np.repeat(valid[..., None], 3, -1), gt)  # valid: (W, G) capture samples
     # inside each window
     weak = np.eye(P) / _solve._lm.PRIOR_LOG_STD**2
-    prior = _solve.Prior(jnp.asarray(weak), jnp.asarray(pad), jnp.asarray(z0))
+    prior = _solve.Prior(jnp.asarray(weak), pad, jnp.asarray(z0))  # pad: NumPy (its shape varies)
     sigma = jnp.asarray(SIGMA0)
     z = jnp.asarray(z0)
     chunks = _solve.chunked(win, pad, size)
