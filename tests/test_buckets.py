@@ -153,3 +153,156 @@ def test_cli_second_log_of_another_duration_compiles_nothing(tmp_path):
     assert "Finished tracing _ne_batched" not in second  # the trace came from the cache
     n_compiling = second.count("Compiling jit")
     assert n_compiling > 0 and second.count("Persistent compilation cache hit") == n_compiling
+
+
+# --- calibrate, simulate, montecarlo (issue 17 part 2, the other commands) -------------------
+
+
+def _count_compiles(fn):
+    """``fn()`` and the XLA compilations it ran."""
+    compiles = _Compiles()
+    compiles.on = True
+    try:
+        with jax.log_compiles(True):
+            out = fn()
+    finally:
+        compiles.on = False
+    return out, compiles.n
+
+
+def _close(a, b, what):
+    """Equal to RTOL relative to the array's largest magnitude (samples pass through zero)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    assert a.shape == b.shape, what
+    scale = max(float(np.max(np.abs(b))) if b.size else 0.0, 1e-300)
+    assert np.all(np.abs(a - b) <= RTOL * scale) or np.array_equal(a, b, equal_nan=True), what
+
+
+@pytest.fixture(scope="module")
+def calibrations():
+    """A 12 s calibration log (6 windows of 2 s) first, then 7 s and 24 s (3 and 12 windows)."""
+    from identification.calibration import _solve
+    from identification.calibration._synthetic import calibration_log
+
+    _solve._USED.clear()
+    logs = {d: calibration_log(seed=3, duration=d) for d in (12.0, 7.0, 24.0)}
+    first = idf.calibrate(logs[12.0])
+    later, n = _count_compiles(lambda: {d: idf.calibrate(logs[d]) for d in (7.0, 24.0)})
+    return logs, first, later, n
+
+
+def test_calibrate_another_duration_compiles_nothing_new(calibrations):
+    _, first, later, n_compiles = calibrations
+    assert first.metrics["windows"] == 6
+    assert [later[d].metrics["windows"] for d in (7.0, 24.0)] == [3, 12]
+    assert n_compiles == 0
+
+
+def _calibration_values(res) -> dict[str, float]:
+    out = {}
+    for k, e in res.params.items():
+        out[f"{k}.value"] = e.value
+        if e.std is not None:
+            out[f"{k}.std"] = e.std
+    out.update({f"metrics.{k}": float(v) for k, v in res.metrics.items()
+                if isinstance(v, (int, float)) and not isinstance(v, bool)})
+    return out
+
+
+def test_calibrate_padded_equals_unpadded(calibrations, monkeypatch):
+    """The 7 s log's 3 windows ran in one chunk of 6 (3 of them padding); unpadded: a chunk of 3."""
+    from identification.calibration import _solve
+
+    logs, _, later, _ = calibrations
+    monkeypatch.setattr(_solve, "choose_chunk", lambda W, *a: W)
+    plain = idf.calibrate(logs[7.0])
+    a, b = _calibration_values(later[7.0]), _calibration_values(plain)
+    assert a.keys() == b.keys()
+    for k in b:
+        assert a[k] == pytest.approx(b[k], rel=RTOL, abs=1e-300), k
+
+
+def test_calibrate_chunk_choice():
+    from identification.calibration import _solve
+
+    _solve._USED.clear()
+    assert _solve.choose_chunk(10, 100, 320, 7) == 10  # nothing compiled: one chunk, own bucket
+    _solve._USED.add((100, 320, bool(jax.config.jax_enable_x64), 10))
+    assert _solve.choose_chunk(5, 100, 320, 7) == 10  # half: one chunk of the earlier size
+    assert _solve.choose_chunk(20, 100, 320, 7) == 10  # twice: two chunks of it
+    assert _solve.choose_chunk(20, 100, 384, 7) == 20  # other capture-sample count: own size
+    _solve._USED.clear()
+
+
+_TRAJ = ("t", "phi", "dphi", "ddphi", "tau", "x_S", "y_S", "beta", "v_body", "v_world")
+
+
+def _simulated(path, duration, **kw):
+    from mecanum_jax.logs import Sensor, simulate_log
+
+    return simulate_log(path, duration=duration, rate=100.0, seed=4, sensor=Sensor.realistic(), **kw)[1]
+
+
+def test_simulate_another_duration_compiles_nothing_new(tmp_path):
+    """12 s (two calls of 1024 samples) after 6 s (one), and 3 s: the same programs."""
+    for exc in ("multisine", "chirp"):
+        _simulated(tmp_path / f"{exc}_6.mcap", 6.0, excitation=exc)
+        trajs, n = _count_compiles(lambda exc=exc: [_simulated(tmp_path / f"{exc}_{d:g}.mcap", d, excitation=exc)
+                                                     for d in (3.0, 12.0)])
+        assert n == 0, exc
+        assert [len(tr.t) for tr in trajs] == [301, 1201]
+
+
+@pytest.mark.parametrize(("excitation", "model", "hold"), [("multisine", "paper", "zoh"),
+                                                           ("paper", "rolling", "linear")])
+def test_simulate_padded_equals_unpadded(tmp_path, monkeypatch, excitation, model, hold):
+    """Two calls of 1024 sample periods (847 of the second past the end) against one call of
+    exactly the log's 1201: every saved sample equal."""
+    from mecanum_jax.logs import _sim
+
+    kw = {"excitation": excitation, "model": model, "hold": hold, "substeps": 2}
+    padded = _simulated(tmp_path / "padded.mcap", 12.01, **kw)
+    monkeypatch.setattr(_sim, "CHUNK", 1201)
+    plain = _simulated(tmp_path / "plain.mcap", 12.01, **kw)
+    for f in _TRAJ:
+        _close(getattr(padded, f), getattr(plain, f), f)
+
+
+def _study(duration, **kw):
+    import jax.numpy as jnp
+
+    import mecanum_jax as mj
+    from mecanum_jax import montecarlo as mc
+    from mecanum_jax.montecarlo._sampling import parse_spread
+
+    sampler = parse_spread("A=5%,B=10%,C=10%,f=30%", mj.ModelParams.paper())
+    return mc.run_study(6, sampler, duration=duration, dt=2e-3, dtype=jnp.float64, chunk_size=6,
+                        save=mc.SavePaths(n=3), progress=False, n_boot=10, **kw)
+
+
+def test_montecarlo_another_duration_compiles_nothing_new():
+    """2.5 s (1250 steps: two segments) after 1.5 s (one), and 0.8 s: the same programs."""
+    _study(1.5)
+    res, n = _count_compiles(lambda: [_study(d) for d in (0.8, 2.5)])
+    assert n == 0
+    assert [r.paths.shape[0] for r in res] == [201, 251]
+
+
+def test_montecarlo_segments_equal_one_rollout(monkeypatch):
+    """Two segments of 1024 steps (774 of the second past the end) against one ``rollout`` of
+    the 1250 steps: every per-robot result and saved pose equal."""
+    from mecanum_jax import montecarlo as mc
+    from mecanum_jax.montecarlo import _study as study
+
+    padded = _study(2.5, plant=mc.Plant(model="rolling"))
+
+    def plain(p, state0, tau, dt, n_steps, *, n_paths, path_every, **kw):
+        return mc.rollout(p, state0, tau, dt, n_steps, save=mc.SavePaths(n_paths, path_every), **kw)
+
+    monkeypatch.setattr(study, "rollout_segments", plain)
+    one = _study(2.5, plant=mc.Plant(model="rolling"))
+    assert padded.robots.keys() == one.robots.keys()
+    for k in one.robots:
+        _close(padded.robots[k], one.robots[k], k)
+    _close(padded.paths, one.paths, "paths")
+    _close(padded.t_paths, one.t_paths, "t_paths")
