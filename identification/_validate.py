@@ -325,7 +325,7 @@ def _simulate_log(ctx: FitContext, base: dict[str, float], log: Log, steps: tupl
     idx = np.arange(K)[:, None] * L1 + np.arange(L1 + 2)[None, :]  # into [before, tau, pad]
     taus = []
     for a in (tau, noisy):  # the sample before the first, the log, one past its end (never used)
-        a = np.concatenate([a[:1], a, np.repeat(a[-1:], K * L1 + 2 - T, axis=0)])
+        a = np.concatenate([a[:1], a, np.repeat(a[-1:], max(0, K * L1 + 1 - T), axis=0)])
         taus.append(a[idx])  # (K, L1 + 2, 4)
     seg = np.stack([taus[1 if mbr == 2 else 0] for mbr in member_of], axis=1)  # (K, lanes, ..)
     st = np.array([steps[h] for h in horizon_of])
