@@ -37,6 +37,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 from jax import lax
+from jax.typing import ArrayLike
 
 from ._checks import check_finite, check_shape
 from ._dynamics import check_model, forward_dynamics, platform_rates
@@ -47,6 +48,8 @@ from ._simulate_args import HOLDS as HOLDS
 from ._simulate_args import INTEGRATORS as INTEGRATORS
 from ._simulate_args import check_call, check_options, check_time, prepare
 from ._state import State, Trajectory
+
+Torque = Any  # a callable tau(t, state[, tau_args]), an (n_samples, 4) or a (4,) array [N m]
 
 _TABLEAU = {  # (stage times c, weights b); explicit methods whose stage i uses stage i-1 only
     "euler": ((0.0,), (1.0,)),
@@ -141,7 +144,10 @@ def _wheel_stages(p, source, model, smoothing):
     return wheel_stage
 
 
-def vector_field(t, y: State, args, *, model: str = "paper", smoothing: Smoothing = "paper"):
+def vector_field(
+    t: ArrayLike, y: State, args: tuple[ModelParams, Any], *, model: str = "paper",
+    smoothing: Smoothing = "paper",
+) -> State:
     """Right-hand side ``dy/dt`` of the wheel-space model, in the form diffrax takes.
 
     Args:
@@ -168,8 +174,8 @@ def _resolve_dtype(state0) -> Any:
 
 
 def step(
-    p: ModelParams, state: State, t, dt, tau, *, model: str = "paper", integrator: str = "rk4",
-    smoothing: Smoothing = "paper", tau_args=None,
+    p: ModelParams, state: State, t: ArrayLike, dt: ArrayLike, tau: Torque, *, model: str = "paper",
+    integrator: str = "rk4", smoothing: Smoothing = "paper", tau_args: Any = None,
 ) -> State:
     """One integrator step of the wheel-space model from time t (pure; jit or vmap it).
 
@@ -236,9 +242,10 @@ def _integrate(rates, y0, n_steps, dt, integrator, save_every, remat):
 
 
 def simulate(
-    p: ModelParams, state0: State, tau, dt, n_steps: int | None = None, *, model: str = "paper",
-    integrator: str = "rk4", smoothing: Smoothing = "paper", hold: str = "zoh", sample_dt=None,
-    save_every: int = 1, remat: bool = False, tau_args=None, t0=0.0,
+    p: ModelParams, state0: State, tau: Torque, dt: ArrayLike, n_steps: int | None = None, *,
+    model: str = "paper", integrator: str = "rk4", smoothing: Smoothing = "paper", hold: str = "zoh",
+    sample_dt: ArrayLike | None = None, save_every: int = 1, remat: bool = False, tau_args: Any = None,
+    t0: ArrayLike = 0.0,
 ) -> Trajectory:
     """Integrate the wheel-space dynamics (3.29) (or the rolling model) with the pose of S.
 
@@ -331,9 +338,10 @@ def _trajectory(p, t, ys: State, ddphi, taus) -> Trajectory:
 
 
 def simulate_platform(
-    p: ModelParams, state0: State, tau, dt, n_steps: int | None = None, *, model: str = "paper",
-    integrator: str = "rk4", smoothing: Smoothing = "paper", hold: str = "zoh", sample_dt=None,
-    save_every: int = 1, remat: bool = False, tau_args=None, t0=0.0,
+    p: ModelParams, state0: State, tau: Torque, dt: ArrayLike, n_steps: int | None = None, *,
+    model: str = "paper", integrator: str = "rk4", smoothing: Smoothing = "paper", hold: str = "zoh",
+    sample_dt: ArrayLike | None = None, save_every: int = 1, remat: bool = False, tau_args: Any = None,
+    t0: ArrayLike = 0.0,
 ) -> Trajectory:
     """Integrate the world-frame platform form (3.48)-(3.50): pose and world velocity of S.
 
