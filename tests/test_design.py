@@ -200,6 +200,19 @@ def test_criteria():
     assert 0.02 <= worst <= 0.02 * 3 ** (1 / 16) + 1e-12  # a smooth max of the stds, near 0.02
 
 
+def test_worst_std_criterion():
+    """``criterion='worst-std'``: the plan's criterion is the smooth maximum (16-norm) of its
+    targets' predicted relative stds, and every limit holds at every sample."""
+    plan = idf.design_excitation(mj.ModelParams.paper(), SMALL.replace(criterion="worst-std",
+                                                                       baseline=0), model="paper")
+    sd = np.array([p.rel_std for p in plan.predicted.values()])
+    np.testing.assert_allclose(np.exp(plan.criterion_value), np.sum(sd**16) ** (1 / 16), rtol=1e-9)
+    assert plan.criterion_value == min(plan.start_criteria)
+    assert plan.to_dict()["criterion"] == "worst-std" and plan.baseline is None
+    for name, frac in _independent_usage(plan).items():
+        assert frac <= 1.0 + LIMIT_TOL, name
+
+
 def test_sensor_noise_log_rate_is_checked():
     assert idf.SensorNoise.realistic().log_rate == 200.0
     with pytest.raises(mj.OptionError, match="log_rate"):

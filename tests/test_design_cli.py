@@ -5,11 +5,14 @@ The design's structure matches ``test_design.SMALL``, so in one pytest process t
 program is shared.
 """
 
+import contextlib
+import io
 import json
 
 import numpy as np
 import pytest
 
+import mecanum_jax as mj
 from mecanum_jax.cli import main
 
 SMALL = ["--duration", "4", "--steps", "3", "--starts", "2", "--baseline", "3", "--harmonics", "4",
@@ -108,6 +111,8 @@ def test_plain_twist_option(tmp_path):
     (["--room", "3"], "--room"),
     (["--duration", "1"], "duration"),
     (["--torque-margin", "1.5"], "--torque-margin"),
+    (["--params", "robot.toml", "--from-fit", "fit.json"], "give one of them"),
+    (["--from-fit", "/nonexistent/fit.json"], "no such file"),
 ])
 def test_bad_input_is_one_line(extra, word, capsys, tmp_path):
     with pytest.raises(SystemExit) if extra[0] in ("--speed", "--room") and word.startswith("--") \
@@ -126,3 +131,60 @@ class _nothing:
 
     def __exit__(self, *a):
         return False
+
+
+# a robot 10% off the paper's (A, C up; B, f down): the nominal a fit or a parameter file gives
+OFF = {"A": 1.1, "B": 0.9, "C": 1.1, "f": 0.9}
+
+
+def _excite(args):
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        rc = main(["excite", *SMALL, *args])
+    return rc, buf.getvalue()
+
+
+def _off_values():
+    p = mj.ModelParams.paper()
+    return {k: float(getattr(p, k)) * s for k, s in OFF.items()}, p
+
+
+def _designed_for(plan, values):
+    """The plan was designed for ``values``: its nominal, and its targets' nominal values."""
+    for k, v in values.items():
+        assert plan["nominal"][k] == pytest.approx(v, rel=1e-12), k
+    pred = plan["predicted"]
+    assert pred["2A+C"]["value"] == pytest.approx(2 * values["A"] + values["C"], rel=1e-12)
+    assert pred["4B+C"]["value"] == pytest.approx(4 * values["B"] + values["C"], rel=1e-12)
+    lo, hi = pred["2A+C"]["interval95"]
+    assert lo < pred["2A+C"]["value"] < hi
+
+
+def test_from_fit_designs_for_the_fitted_robot(tmp_path):
+    """``--from-fit FIT.json``: an ``identify --json`` result (its layout: kind, model, geometry,
+    params with value/std/ci95/identified) gives the nominal robot."""
+    values, p = _off_values()
+    fit = tmp_path / "fit.json"
+    fit.write_text(json.dumps({
+        "kind": "fit", "model": "paper",
+        "geometry": {k: float(getattr(p, k)) for k in ("R", "r", "sx", "sy")},
+        "params": {k: {"value": v, "std": 0.01 * v, "ci95": [0.98 * v, 1.02 * v],
+                       "identified": True} for k, v in values.items()}}))
+    out = tmp_path / "plan.json"
+    rc, text = _excite(["--from-fit", str(fit), "--json", str(out)])
+    assert rc == 0 and f"wrote {out}" in text
+    plan = json.loads(out.read_text())
+    _designed_for(plan, values)
+    assert plan["nominal"]["R"] == pytest.approx(float(p.R))
+
+
+def test_params_file_as_simulate_takes_it(tmp_path):
+    """``--params FILE``: the TOML ``simulate --params`` reads (a [params] table; what it lacks
+    takes the paper's values)."""
+    values, _ = _off_values()
+    toml = tmp_path / "robot.toml"
+    toml.write_text("[params]\n" + "".join(f"{k} = {v!r}\n" for k, v in values.items()))
+    out = tmp_path / "plan.json"
+    rc, _ = _excite(["--params", str(toml), "--json", str(out)])
+    assert rc == 0
+    _designed_for(json.loads(out.read_text()), values)

@@ -25,14 +25,14 @@ from .._synthetic import SensorNoise
 from .._uncertainty import MIN_CLUSTERS_PER_PARAM, Z95, t_quantile
 from .._verdict import IDENTIFIED_REL_STD
 from ._baseline import baseline
-from ._information import Setting, predicted_covariance, target_covariance, target_transform
+from ._information import Setting, criterion, predicted_covariance, target_covariance, target_transform
 from ._limits import NAMES, UNITS, allowed
 from ._limits import usage as limit_usage
-from ._optimize import START_FRACTION, optimize, scale_to_limits
+from ._optimize import GRID, START_FRACTION, optimize, scale_to_limits
 from ._options import DesignOptions, Limits
-from ._path import coefficient_scale
+from ._path import basis, coefficient_scale
 from ._plan import ExcitationPlan, Prediction
-from ._problem import Data, Static, batched_max_usage, jitted_signals
+from ._problem import Data, Static, decimation, jitted_signals, scaled_max_usage
 from ._targets import choose_targets
 
 
@@ -150,9 +150,10 @@ def _build(nominal, opts: DesignOptions, lim: Limits, model, mass, noise, n_sub=
     scale = coefficient_scale(K, T, (lim.speed, lim.speed, lim.yaw_rate))
     Tmat = target_transform(nominal_v, targets)
     pose0 = jnp.asarray(lim.start_pose())
-    d = Data(p, jnp.arange(N) * dt, scale, pose0, jnp.asarray(T), (refs, fixed, geo, sharp),
-             Tmat, sharp)
-    st = Static(setting, lim, footprint, noise, opts.criterion, model)
+    t = jnp.arange(N) * dt
+    d = Data(p, t, scale, pose0, jnp.asarray(T), (refs, fixed, geo, sharp), Tmat, sharp,
+             basis(t, K, T))
+    st = Static(setting, lim, footprint, noise, opts.criterion, model, decimation(rate, L))
     return p, d, st, nominal_v, targets, footprint
 
 
@@ -160,19 +161,25 @@ def _design(nominal, opts: DesignOptions, lim: Limits, model, mass, noise, t_sta
     p, d, st, nominal_v, targets, footprint = _build(nominal, opts, lim, model, mass, noise)
     setting = st.setting
     K = opts.n_harmonics()
-    still = np.asarray(batched_max_usage(np.zeros((1, 3, 2, K)), d, st))[0]
+    still = np.asarray(scaled_max_usage(np.zeros((3, 2, K)), np.zeros(GRID), d, st))[0]
     if still[NAMES.index("room")] > 1.0:
         raise OptionError("start", lim.start_pose(), f"puts the footprint {footprint[0]:g} x "
                           f"{footprint[1]:g} m outside the room {lim.room[0]:g} x {lim.room[1]:g} m")
     rng = np.random.default_rng(opts.seed)
     u0 = rng.standard_normal((opts.starts, 3, 2, K))
     c = scale_to_limits(u0, d, st)
-    us, crits, history = optimize(u0 * (START_FRACTION * c)[:, None, None, None], d, st,
-                                  opts.steps, opts.learning_rate)
+    cand = optimize(u0 * (START_FRACTION * c)[:, None, None, None], d, st, opts.steps,
+                    opts.learning_rate)
+    # each start's best and last iterates, inside the limits, judged by the full prediction
+    scored = []
+    for u in cand:
+        path, sig = jitted_signals(jnp.asarray(u), d, st)
+        pred, cov_t = _prediction(sig, d, setting, noise, nominal_v, targets, with_cov=True)
+        scored.append((float(criterion(jnp.asarray(cov_t), opts.criterion)), path, sig, pred))
+    crits = [x[0] for x in scored]
+    crits_start = [min(a, b) for a, b in zip(crits[: opts.starts], crits[opts.starts :], strict=True)]
     best = int(np.argmin(crits))
-    u = us[best]
-    path, sig = jitted_signals(jnp.asarray(u), d, st)
-    pred = _prediction(sig, d, setting, noise, nominal_v, targets)
+    _, path, sig, pred = scored[best]
     base = None
     if opts.baseline:
         base = baseline(rng_seed=opts.seed + 1, n=opts.baseline, K=K, d=d, st=st,
@@ -190,12 +197,12 @@ def _design(nominal, opts: DesignOptions, lim: Limits, model, mass, noise, t_sta
         path=jax.tree.map(np.asarray, path), nominal=jax.tree.map(np.asarray, p), model=model,
         mass=mass, targets=targets, predicted=pred, baseline=base, usage=usage,
         limits=lim, footprint=footprint, noise=noise, options=opts,
-        criterion_value=float(crits[best]), start_criteria=[float(x) for x in crits],
+        criterion_value=float(crits[best]), start_criteria=[float(x) for x in crits_start],
         notes=notes, elapsed=time.perf_counter() - t_start,
     )
 
 
-def _prediction(sig, d: Data, setting: Setting, noise, nominal_v, targets) -> dict[str, Prediction]:
+def _prediction(sig, d: Data, setting: Setting, noise, nominal_v, targets, with_cov=False):
     cov_z = predicted_covariance(sig, d.consts, setting, noise)
     cov_t = np.asarray(target_covariance(jnp.asarray(cov_z), d.Tmat, len(targets.names)))
     P = len(targets.free)
@@ -206,7 +213,7 @@ def _prediction(sig, d: Data, setting: Setting, noise, nominal_v, targets) -> di
         v = nominal_v[n] if n in nominal_v else {"2A+C": 2 * nominal_v["A"] + nominal_v["C"],
                                                  "4B+C": 4 * nominal_v["B"] + nominal_v["C"]}[n]
         out[n] = Prediction(v, sd, [v * float(np.exp(-q * sd)), v * float(np.exp(q * sd))])
-    return out
+    return (out, cov_t) if with_cov else out
 
 
 def predict_for(plan: ExcitationPlan, robot: mj.ModelParams) -> dict[str, Prediction]:

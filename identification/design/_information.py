@@ -144,8 +144,14 @@ def _cut(x, L: int, W: int):
     return x[: W * L].reshape((W, L) + x.shape[1:])
 
 
-def information(sig, consts, setting: Setting, noise) -> tuple[Any, Any]:
+def information(sig, consts, setting: Setting, noise, weight=1.0) -> tuple[Any, Any]:
     """White-noise information of the free parameters and the per-window profiled sensitivities.
+
+    Args:
+        sig: the plan's signals on the grid of ``setting`` (its rate). consts: the fit
+            kernel's constants. setting: the structure. noise: the sensor-noise model.
+        weight: samples of the log each grid sample stands for (``q`` on a grid of every
+            ``q``-th sample: the information's quadrature, ``_problem``).
 
     Returns:
         ``(F, Jt)``: F (P, P) in log coordinates (with the fit's weak prior), Jt (W, 4 L, P).
@@ -158,7 +164,7 @@ def information(sig, consts, setting: Setting, noise) -> tuple[Any, Any]:
     Jt = jax.vmap(lambda j: _profile(j, P))(J)
     S = jnp.einsum("wnp,wnq->pq", Jt, Jt)
     s2 = white_variance(sig, noise)
-    F = S / s2 + jnp.eye(P, dtype=S.dtype) / PRIOR_LOG_STD**2
+    F = weight * S / s2 + jnp.eye(P, dtype=S.dtype) / PRIOR_LOG_STD**2
     return F, Jt
 
 

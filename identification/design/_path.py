@@ -68,13 +68,31 @@ class FourierPath:
 
     def sample(self, t):
         """Pose, velocity and acceleration on a grid ``t`` (N,): three (N, 3) arrays."""
+        return self.sample_basis(basis(t, self.a.shape[-1], self.T))
+
+    def sample_basis(self, cs):
+        """:meth:`sample` from a grid's Fourier basis (the same three (N, 3) arrays).
+
+        Args:
+            cs: ``(cos, sin)`` of ``2 pi k t / T`` on the grid, each (N, K) (``_path.basis``).
+        """
+        c, s = cs
         w = self._omega()
-        wt = t[:, None] * w[None, :]
-        c, s = jnp.cos(wt), jnp.sin(wt)
         pose = self.pose0 + (1.0 - c) @ self.a.T + s @ self.b.T
         vel = s @ (self.a * w).T + c @ (self.b * w).T
         acc = c @ (self.a * w**2).T - s @ (self.b * w**2).T
         return pose, vel, acc
+
+
+def basis(t, K: int, T):
+    """``(cos, sin)`` of ``2 pi k t / T``, k = 1..K, on a grid ``t`` (N,): each (N, K).
+
+    It does not depend on the coefficients: a design computes it once per grid, and every
+    path of the family is then sampled by matrix products (:meth:`FourierPath.sample_basis`).
+    """
+    t = jnp.asarray(t)
+    wt = t[:, None] * (2.0 * math.pi * jnp.arange(1, K + 1, dtype=t.dtype) / T)[None, :]
+    return jnp.cos(wt), jnp.sin(wt)
 
 
 def coefficient_scale(K: int, T: float, speeds, dtype=jnp.float64):

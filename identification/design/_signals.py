@@ -50,7 +50,11 @@ def signals(path, p: mj.ModelParams, t, model: str, smoothing) -> Signals:
         p: the nominal parameters. t: (N,) instants [s].
         model: 'paper' or 'rolling'. smoothing: the friction sgn approximation.
     """
-    pose, vel, acc = path.sample(t)
+    return signals_of_samples(t, *path.sample(t), p, model, smoothing)
+
+
+def signals_of_samples(t, pose, vel, acc, p: mj.ModelParams, model: str, smoothing) -> Signals:
+    """:func:`signals` from the path's samples: pose, velocity and acceleration, each (N, 3)."""
 
     def one(pose, vel, acc):
         yaw = pose[2]
