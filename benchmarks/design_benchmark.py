@@ -1,13 +1,23 @@
 """Experiment design: what a designed plan buys over random plans, and what it costs to design.
 
-1. Precision: the designed plan's worst predicted relative std over its targets against the
-   baseline's (the median of ``--baseline`` seeded random plans of the same Fourier family,
-   duration and limits, each scaled until one limit is active), both from the same prediction
-   (``identification.design``'s sandwich covariance of the fit under ``SensorNoise.realistic()``).
+1. Precision, both forms of issue 16's target, from the same prediction
+   (``identification.design``'s sandwich covariance of the fit under ``SensorNoise.realistic()``):
+   a. equal duration: the designed ``--duration`` s plan's worst predicted relative std over its
+      targets against the baseline's (the median of ``--baseline`` seeded random plans of the
+      same Fourier family, duration and limits, each scaled until one limit is active); the
+      target is a ratio >= 3;
+   b. a third of the duration: a plan designed for ``--duration / 3`` s (same limits, its own
+      default harmonics) against the same ``--duration`` s baseline; the target is a ratio
+      >= 1 (the same worst std, or better, in at most a third of the time).
 2. Speed: designing a ``--duration`` s plan against one ``identification.fit`` of a log of the
    same length (a multisine ``synthetic_log`` at 200 Hz, realistic noise), cold (the first call
    in this fresh process, JAX's persistent cache off: compile + run) and warm (a second call of
-   the same structure: run only), with the absolute times beside the ratios.
+   the same structure, another seed / log: run only), with the absolute times beside the ratios;
+   the target is a ratio <= 10 both ways.
+
+The baseline is of the design's own family (its harmonics); the baseline of the 12-harmonic
+family (``--other-harmonics``, the default before one harmonic per 5 s) is printed beside, so
+that the gain is not read off a weaker family alone.
 
 Run: ``.venv/bin/python benchmarks/design_benchmark.py [--duration 30] [--model rolling]``.
 """
@@ -32,13 +42,23 @@ def cpu_model() -> str:
     return platform.processor() or "unknown"
 
 
+def load() -> str:
+    try:
+        return " ".join(open("/proc/loadavg").read().split()[:3])
+    except OSError:
+        return "unknown"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--duration", type=float, default=30.0)
     ap.add_argument("--model", default="rolling")
-    ap.add_argument("--steps", type=int, default=60)
-    ap.add_argument("--starts", type=int, default=4)
+    ap.add_argument("--steps", type=int, default=None, help="default: DesignOptions'")
+    ap.add_argument("--starts", type=int, default=None, help="default: DesignOptions'")
     ap.add_argument("--baseline", type=int, default=20)
+    ap.add_argument("--criterion", default="d-optimal")
+    ap.add_argument("--other-harmonics", type=int, default=None,
+                    help="a second baseline of this many harmonics (default: duration x 0.4 Hz)")
     args = ap.parse_args()
 
     import jax
@@ -48,14 +68,18 @@ def main() -> None:
     import mecanum_jax as mj
 
     p = mj.ModelParams.paper()
-    opts = idf.DesignOptions(duration=args.duration, steps=args.steps, starts=args.starts,
-                             baseline=args.baseline)
+    opts = idf.DesignOptions(duration=args.duration, baseline=args.baseline,
+                             criterion=args.criterion)
+    opts = opts.replace(**{k: getattr(args, k) for k in ("steps", "starts")
+                           if getattr(args, k) is not None})
+    print(f"CPU: {cpu_model()} ({os.cpu_count()} cores); jax {jax.__version__}; load average "
+          f"at the start {load()}", flush=True)
     times = {}
     t0 = time.perf_counter()
     plan = idf.design_excitation(p, opts, model=args.model)
     times["design cold"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    idf.design_excitation(p, opts.replace(seed=1), model=args.model)
+    plan_warm = idf.design_excitation(p, opts.replace(seed=1), model=args.model)
     times["design warm"] = time.perf_counter() - t0
     logs = [idf.synthetic_log(p, duration=args.duration, model=args.model, seed=s,
                               noise=idf.SensorNoise.realistic()) for s in (0, 1)]
@@ -65,18 +89,41 @@ def main() -> None:
     t0 = time.perf_counter()
     idf.fit(logs[1], model=args.model)
     times["identify warm"] = time.perf_counter() - t0
+    third = opts.replace(duration=args.duration / 3.0, baseline=0)
+    plan_third = idf.design_excitation(p, third, model=args.model)
+    k_other = args.other_harmonics or max(3, round(args.duration * 0.4))
+    other = idf.design_excitation(p, opts.replace(harmonics=k_other, steps=0, starts=1),
+                                  model=args.model)  # its baseline only
 
-    print(f"CPU: {cpu_model()} ({os.cpu_count()} cores); jax {jax.__version__}")
-    print(f"plan: {args.duration:g} s, model {args.model!r}, {args.starts} starts x {args.steps} "
-          f"Adam steps, baseline {args.baseline} random plans")
+    print(f"plan: {args.duration:g} s, model {args.model!r}, {opts.criterion}, {opts.starts} "
+          f"starts x {opts.steps} Adam steps, {opts.n_harmonics()} harmonics, baseline "
+          f"{args.baseline} random plans")
     print(plan.summary())
-    worst, base = plan.worst_rel_std(), plan.worst_rel_std("baseline")
-    print(f"\nworst predicted relative std: design {worst:.4g}, baseline {base:.4g}: "
-          f"{base / worst:.3g}x smaller (target >= 3x)")
+    base = plan.worst_rel_std("baseline")
+    print("\nprecision (worst predicted relative std over the targets):")
+    for name, pl in ((f"{args.duration:g} s plan, seed 0", plan),
+                     (f"{args.duration:g} s plan, seed 1", plan_warm),
+                     (f"{args.duration / 3:g} s plan ({third.n_harmonics()} harmonics)", plan_third)):
+        w = pl.worst_rel_std()
+        per = ", ".join(f"{n} {v.rel_std:.3g}" for n, v in pl.predicted.items())
+        print(f"  {name:<34} {w:.4g} ({per}): baseline ({args.duration:g} s) / plan = "
+              f"{base / w:.3g}x")
+    print(f"  {'baseline, ' + format(args.duration, 'g') + ' s':<34} {base:.4g} (median of "
+          f"{args.baseline} random plans)")
+    base_o = other.worst_rel_std("baseline")
+    print(f"  {'baseline, ' + format(args.duration, 'g') + f' s, {k_other} harmonics':<34} "
+          f"{base_o:.4g} (median of {args.baseline} random plans of that family)")
+    for name, b in (("own family", base), (f"{k_other}-harmonic family", base_o)):
+        print(f"  against the baseline of the {name}: equal duration "
+              f"{b / plan.worst_rel_std():.3g}x and {b / plan_warm.worst_rel_std():.3g}x (seeds 0, 1; "
+              f"target >= 3x); a third of the duration {b / plan_third.worst_rel_std():.3g}x "
+              "(target >= 1x)")
+    print("\nspeed:")
     for k, v in times.items():
-        print(f"{k:>14}: {v:8.2f} s")
-    print(f"design / identify: cold {times['design cold'] / times['identify cold']:.3g}x, warm "
+        print(f"  {k:>14}: {v:8.2f} s")
+    print(f"  design / identify: cold {times['design cold'] / times['identify cold']:.3g}x, warm "
           f"{times['design warm'] / times['identify warm']:.3g}x (target <= 10x)")
+    print(f"load average at the end {load()}")
 
 
 if __name__ == "__main__":

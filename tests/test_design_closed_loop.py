@@ -7,7 +7,7 @@ each robot: ``ExcitationPlan.predict_for``; the nominal's is printed beside).
 The slow test is the acceptance run (20 seeds, a 20 s plan for the rolling model; seed 0's
 plant has viscous wheel friction, seed 1's a 5 ms effort delay, which the model lacks); the
 fast twin runs two seeds (plants the model describes) of the small printed-model plan of
-``test_design`` (the same compiled program), with a looser check.
+``test_design`` (the same compiled program), with a looser check against the prediction.
 """
 
 import numpy as np
@@ -16,6 +16,7 @@ from _design_util import closed_loop_log, estimate_of, perturbed, truth_of
 
 import identification as idf
 import mecanum_jax as mj
+from identification._uncertainty import Z95
 
 SMALL = idf.DesignOptions(duration=4.0, steps=3, starts=2, baseline=3, harmonics=4)
 SPREAD_FACTOR = 1.5  # the issue's bound: RMS error about the truth within 1.5 x predicted std
@@ -58,7 +59,11 @@ def test_closed_loop_fast_twin():
     rows = _run(plan, "paper", seeds=(0, 1))
     for n in plan.predicted:
         err = np.array([r[n][0] for _, r in rows])
-        assert sum(r[n][1] for _, r in rows) >= 1, n
+        own = np.array([r[n][2] for _, r in rows])
+        # the prediction's 95% interval (each robot's own) holds the truth at least once; the
+        # fit's own interval is not the check here: on a 4 s log (4 windows) its cluster
+        # covariance can be several times too narrow (N f: 0.05% against a 0.2% error)
+        assert np.sum(np.abs(err) <= Z95 * own) >= 1, (n, err, own)
         assert np.all(np.abs(err) < 5 * plan.predicted[n].rel_std), (n, err)
 
 

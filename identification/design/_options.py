@@ -102,7 +102,9 @@ class DesignOptions:
             (minimise the largest relative standard deviation of a target).
         harmonics: Fourier harmonics of the path per coordinate; None: one per
             ``1 / max_frequency`` s (at least 3).
-        max_frequency: highest harmonic's frequency when ``harmonics`` is None [Hz].
+        max_frequency: highest harmonic's frequency when ``harmonics`` is None [Hz]. 0.2 Hz
+            (one harmonic per 5 s): the optimiser found more precise 30 s plans with 6
+            harmonics than with 12 (``benchmarks/RESULTS.md``).
         starts: random starts of the optimiser.
         steps: optimiser (Adam) steps per start.
         learning_rate: Adam's step size (coordinates are O(1)).
@@ -116,7 +118,7 @@ class DesignOptions:
     duration: float = 30.0
     criterion: str = "d-optimal"
     harmonics: int | None = None
-    max_frequency: float = 0.4
+    max_frequency: float = 0.2
     starts: int = 4
     steps: int = 60
     learning_rate: float = 0.08

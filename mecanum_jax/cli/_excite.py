@@ -95,7 +95,7 @@ def add_parser(sub) -> None:
     d.add_argument("--steps", type=_int_at_least("--steps", 0), default=60, metavar="N",
                    help="Adam steps per start")
     d.add_argument("--harmonics", type=_int_at_least("--harmonics", 2), metavar="N",
-                   help="Fourier harmonics (default: duration x 0.4 Hz)")
+                   help="Fourier harmonics (default: duration x 0.2 Hz, at least 3)")
     d.add_argument("--baseline", type=_int_at_least("--baseline", 0), default=20, metavar="N",
                    help="random plans of the baseline (0: none)")
     lim = g[LIMITS]  # each enforced on the nominal robot at every sample
