@@ -61,9 +61,10 @@ def _argv(cmd: str, d: float, tmp: pathlib.Path, out: pathlib.Path) -> list[str]
             "--dt", "2e-3", "--no-plots", "--no-progress", "--out", str(out / "mc")]
 
 
-def _run(src, cache, argv, out: pathlib.Path) -> float:
+def _run(src, cache, cmd, d, tmp, out: pathlib.Path) -> float:
     shutil.rmtree(out, ignore_errors=True)
     out.mkdir(parents=True)
+    argv = _argv(cmd, d, tmp, out)
     env = {k: v for k, v in os.environ.items() if k not in ("XLA_FLAGS", "JAX_LOG_COMPILES")}
     env |= {"PYTHONPATH": str(src), "MECANUM_JAX_CACHE": str(cache), "JAX_PLATFORMS": "cpu"}
     t0 = time.perf_counter()
@@ -147,7 +148,7 @@ def main() -> None:
                 for v, src in versions.items():
                     shutil.rmtree(folder[v], ignore_errors=True)
                     times.setdefault((v, "cold"), []).append(
-                        _run(src, folder[v], _argv(cmd, first, tmp, outs[v]), outs[v] / "first"))
+                        _run(src, folder[v], cmd, first, tmp, outs[v] / "first"))
             for v in versions:
                 shutil.copytree(folder[v], snap[v])
             for _ in range(args.repeats):
@@ -155,13 +156,13 @@ def main() -> None:
                 for v, src in versions.items():
                     restore(v)
                     times.setdefault((v, "second"), []).append(
-                        _run(src, folder[v], _argv(cmd, first, tmp, outs[v]), outs[v] / "second"))
+                        _run(src, folder[v], cmd, first, tmp, outs[v] / "second"))
                     for d in others:
                         restore(v)
                         times.setdefault((v, f"{d:g}"), []).append(
-                            _run(src, folder[v], _argv(cmd, d, tmp, outs[v]), outs[v] / f"{d:g}"))
+                            _run(src, folder[v], cmd, d, tmp, outs[v] / f"{d:g}"))
                         times.setdefault((v, f"{d:g} again"), []).append(
-                            _run(src, folder[v], _argv(cmd, d, tmp, outs[v]), outs[v] / f"{d:g}_again"))
+                            _run(src, folder[v], cmd, d, tmp, outs[v] / f"{d:g}_again"))
             loads.append(os.getloadavg()[0])
             fmt = lambda ts: f"{min(ts):.2f} ({', '.join(f'{t:.2f}' for t in ts)})"  # noqa: E731
             print(f"\n### {cmd} (load average, 1 min: {min(loads):.1f}-{max(loads):.1f} on "

@@ -63,6 +63,10 @@ def _linearize(z, X, win: Window, nominal, sigma):
 # the command-line program turns its cache on (``cached_jit``); ``choose_chunk`` asks it.
 
 
+if hasattr(jax.export, "register_namedtuple_serialization"):  # traces kept on disk name it
+    jax.export.register_namedtuple_serialization(Window, serialized_name="identification.calibration.Window")
+
+
 def _add(a, b):
     return jax.tree.map(jnp.add, a, b)
 
