@@ -84,7 +84,7 @@ def _numbers(cmd: str, out: pathlib.Path) -> dict[str, np.ndarray]:
         from mecanum_jax.logs import read_log
 
         log = read_log(out / "run.mcap")
-        arrays = {"t": log.t, "phi": log.phi, "dphi": log.dphi, "effort": log.effort}
+        arrays = {"t": log.t, "phi": log.phi, "dphi": log.dphi, "effort": log.tau}
         if getattr(log, "pose", None) is not None:
             arrays |= {f"pose.{f}": getattr(log.pose, f) for f in ("x", "y", "yaw")}
         return {k: np.asarray(v, float) for k, v in arrays.items() if v is not None}
