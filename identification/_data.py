@@ -70,6 +70,26 @@ def savgol(x: np.ndarray, dt: float, window_s: float = SG_WINDOW_S) -> tuple[np.
     return xs, dxs, m
 
 
+def smoothed_at(x: np.ndarray, dt: float, rows: np.ndarray) -> np.ndarray:
+    """:func:`savgol`'s smoothed signal at the samples ``rows`` alone (the raw samples where
+    its window does not fit, as window starts take them: ``make_windows``).
+
+    Args:
+        x: (T, C) samples at period ``dt``.
+        dt: sample period [s].
+        rows: (n,) sample indices in ``0 .. T-1``.
+    """
+    m = max(SG_ORDER, int(round(SG_WINDOW_S / dt / 2)))
+    h0, _ = savgol_coefficients(m)
+    rows = np.asarray(rows)
+    inner = (rows >= m) & (rows < x.shape[0] - m)
+    out = np.array(x[rows], float)
+    if inner.any():
+        win = x[rows[inner][:, None] + np.arange(-m, m + 1)[None, :]]  # (n, 2m+1, C)
+        out[inner] = np.einsum("twc,w->tc", win, h0)
+    return out
+
+
 def noise_std(dphi: np.ndarray, dt: float) -> float:
     """Sensor-noise standard deviation of the wheel rates, from the Savitzky-Golay residual.
 

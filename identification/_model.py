@@ -26,9 +26,10 @@ import dataclasses
 from typing import Any
 
 import jax.numpy as jnp
+from jax import lax
 
 import mecanum_jax as mj
-from mecanum_jax.internal import from_modal
+from mecanum_jax.internal import explicit_step, from_modal
 
 from ._params import normal_force, positive
 
@@ -136,6 +137,51 @@ def simulate_window(z, x0, tau, refs, fixed_vals, geo, dt, sharp, spec: Spec, sa
         smoothing=sharp, hold=spec.hold, sample_dt=dt, save_every=every,
     )
     return traj.dphi[:: spec.n_sub // every]
+
+
+def simulate_rates(z, x0, tau, refs, fixed_vals, geo, dt, sharp, spec: Spec):
+    """Simulated wheel rates (L, 4) of one window: the numbers of ``simulate_window``, cheaper.
+
+    The same RK4 steps (``spec.n_sub`` per sample) of the same dynamics, (3.29) or the rolling
+    model (``mecanum_jax.forward_dynamics``), from the same start and effort (delay, scale and
+    bias as ``simulate_window`` applies them), integrating the wheel rates alone: they do not
+    depend on the wheel angles or the pose, which ``mecanum_jax.simulate`` also integrates. A
+    scan over samples holds each sample's effort (``zoh``) or interpolates it linearly over the
+    sample (``linear``), with a loop over its substeps inside: a smaller program per step, for
+    long runs (``_validate``: thousands of sequential steps), equal to ``simulate_window`` to
+    rounding (``tests/test_validate.py``).
+    """
+    v = values_of(z, refs, fixed_vals, spec)
+    p, kt, bias = model_of(v, geo)
+    if "delay" in v:  # as simulate_window
+        a = v["delay"] / dt
+        tau = (1.0 - a) * tau[1:] + a * tau[:-1]
+    else:
+        tau = tau[1:]
+    u = kt * tau + bias  # (L, 4) effort samples in torque units
+    d0 = start_rates(x0, spec.model)
+    if spec.model == "rolling":  # mecanum_jax.simulate projects the start onto range(J)
+        d0 = mj.inverse_kinematics(p, mj.forward_kinematics(p, d0))
+    h = dt / spec.n_sub
+
+    def sample(d, u01):
+        u0, u1 = u01
+
+        def substep(i, y):
+            def rates(y, n, c):
+                if spec.hold == "zoh":
+                    uc = u0
+                else:  # the linear hold's weight at the stage time (i + c) h within the sample
+                    w = (i + c) / spec.n_sub
+                    uc = (1.0 - w) * u0 + w * u1
+                return mj.forward_dynamics(p, y, uc, spec.model, sharp), None
+
+            return explicit_step(rates, y, i, h, "rk4")[0]
+
+        return lax.fori_loop(0, spec.n_sub, substep, d), d
+
+    d_end, ds = lax.scan(sample, d0, (u[:-1], u[1:]))
+    return jnp.concatenate([ds, d_end[None]], axis=0)
 
 
 def window_residual(z, x0, y, tau, weight, refs, fixed_vals, geo, dt, sharp, spec: Spec):

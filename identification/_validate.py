@@ -1,19 +1,23 @@
 """Validation of a fit on held-out logs: the simulation error of the fitted model (issue 16).
 
-A held-out log is simulated with the fit's own window kernel (``_model.simulate_window``: the
-fitted model, friction sharpness, RK4 substeps, effort scale, bias and delay), driven by the
-log's own measured effort, in windows restarted from the measured state (the Savitzky-Golay
-smoothed wheel rates, as the fit's windows start, ``_data``), for each horizon (1 s and 5 s by
-default) and in a free run from the first sample, with two parameter sets side by side: a
-baseline (the nominal robot, or an earlier fit) and the identified one.
+A held-out log is simulated with the fit's model (``_model.simulate_rates``: the numbers of the
+fit's window kernel ``_model.simulate_window``, with the fitted model, friction sharpness, RK4
+substeps, effort scale, bias and delay, integrating the wheel rates alone), driven by the log's
+own measured effort, in windows restarted from the measured state (the Savitzky-Golay smoothed
+wheel rates, as the fit's windows start, ``_data``), for each horizon (1 s and 5 s by default)
+and in a free run from the first sample, with two parameter sets side by side: a baseline (the
+nominal robot, or an earlier fit) and the identified one.
 
-All horizons run as lanes of one program. The log is cut into consecutive segments of the
-shortest horizon (overlapping by one sample: a segment's last simulated state is the next
-one's start); one vmapped call advances every lane by one segment, and a lane restarts from the
-measured state at the start of each of its windows (every segment for the shortest horizon,
-every fifth for 5 s, only the first for the free run) and otherwise carries its own simulated
-state on. So the compiled program depends on the segment length, the substeps and the model,
-not on the log's length or the horizons, and it is compiled once per fit structure.
+All horizons run as lanes of one program, called once per log. The log is cut into consecutive
+segments of the shortest horizon (overlapping by one sample: a segment's last simulated state
+is the next one's start); a scan over the segments advances every lane (vmapped) by one segment
+at a time, and a lane restarts from the measured state at the start of each of its windows
+(every segment for the shortest horizon, every fifth for 5 s, only the first for the free run)
+and otherwise carries its own simulated state on. The lanes are padded to a multiple of
+:data:`LANE_MULTIPLE` and the segments to a size of the fit's geometric series
+(``_solver.SIZES``, at most 19% more): the program depends on the segment length, the
+substeps, the model and that size, so logs of similar durations share it. The free run's
+thousands of sequential RK4 steps set the time; the other lanes ride along in the same steps.
 
 Errors (simulated minus measured) are reported for the wheel rates and for the body velocities
 ``v = J_od dphi`` (2.16)-(2.18) of [HR2017] of both: RMS and 95th percentile of the absolute
@@ -45,10 +49,11 @@ from mecanum_jax.internal import E as mj_internal_E
 from mecanum_jax.internal import cached_jit
 from mecanum_jax.logs import Log
 
-from ._data import savgol, validate_log
+from ._data import smoothed_at, validate_log
 from ._inputs import as_logs
-from ._model import Spec, simulate_window
+from ._model import Spec, simulate_rates
 from ._params import GEOMETRY_KEYS, normal_force
+from ._solver import SIZES
 from ._validation import (
     QUANTITIES,
     Errors,
@@ -61,6 +66,8 @@ HORIZONS = (1.0, 5.0)  # s: the default restart horizons
 MEMBERS = ("baseline", "identified", "noisy")  # parameter sets of the lanes ("noisy": effort noise)
 GEOMETRY_TOL = 1e-9  # m: as the fit's check of logs pooled in one fit
 MASS_RTOL = 1e-6  # relative: masses recorded in metadata as decimal text
+LANE_MULTIPLE = 4  # lanes padded to a multiple: XLA:CPU runs 12 lanes' RK4 step in 0.75x the
+# time of 9 (benchmarks/RESULTS.md, "identify --validate" speed)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -253,19 +260,34 @@ def state_coordinates(dphi, model: str):
 
 def _lane(fixed_vals, x0, tau, geo, dt, sharp, spec: Spec):
     z = jnp.zeros((0,), fixed_vals.dtype)  # every parameter is 'fixed': no fit coordinates
-    return simulate_window(z, x0, tau, z, fixed_vals, geo, dt, sharp, spec, save_every=1)
+    return simulate_rates(z, x0, tau, z, fixed_vals, geo, dt, sharp, spec)
 
 
 @functools.partial(cached_jit, static_argnames=("spec",))
-def _segment(fixed_vals, x0, tau, geo, dt, sharp, spec):
-    """Every lane one segment on: (lanes, L, 4) wheel rates (``spec.L`` = segment + 1 samples).
+def _run(fixed_vals, x_meas, reset, tau, effort_of, geo, dt, sharp, spec):
+    """Every lane over every segment of a log: (K, lanes, L - 1, 4) wheel rates.
+
+    One scan over the K segments (``spec.L`` = segment + 1 samples); each lane restarts from
+    the measured state where ``reset`` says and otherwise carries its own simulated state on
+    (the last sample of a segment is the next one's start).
 
     Args:
-        fixed_vals: (lanes, P) parameter values (``spec.fixed`` order). x0: (lanes, nx) start
-            states. tau: (lanes, L + 1, 4) effort, the sample before the segment first.
+        fixed_vals: (lanes, P) parameter values (``spec.fixed`` order). x_meas: (K, nx)
+            measured states at the segments' starts. reset: (K, lanes) bool (all true at k = 0).
+        tau: (2, K, L + 1, 4) the clean and the noisy effort of each segment, the sample before
+            the segment first. effort_of: (lanes,) int, which of the two each lane is driven by.
     """
     run = jax.vmap(functools.partial(_lane, spec=spec), in_axes=(0, 0, 0, None, None, None))
-    return run(fixed_vals, x0, tau, geo, dt, sharp)
+
+    def segment(x, inputs):
+        xm, rs, ta = inputs
+        x = jnp.where(rs[:, None], xm[None, :], x)
+        out = run(fixed_vals, x, ta[effort_of], geo, dt, sharp)  # (lanes, L, 4)
+        return state_coordinates(out[:, -1], spec.model), out[:, :-1]
+
+    x0 = jnp.broadcast_to(x_meas[0], (fixed_vals.shape[0], x_meas.shape[1]))
+    _, sims = jax.lax.scan(segment, x0, (x_meas, reset, jnp.swapaxes(tau, 0, 1)))
+    return sims
 
 
 def body_matrix(geometry: dict[str, float]) -> np.ndarray:
@@ -308,39 +330,33 @@ def _simulate_log(ctx: FitContext, base: dict[str, float], log: Log, steps: tupl
     spec = Spec(ctx.model, (), names, d.hold, int(n_sub), L1 + 1)
     T = len(d.t)
     K = T // L1
-    xs, _, m = savgol(d.dphi, d.dt)
-    smooth = d.dphi.copy()
-    smooth[m:-m] = xs
     rng = np.random.default_rng(seed)
     tau = d.tau
     noisy = tau + rng.normal(size=tau.shape) * d.tau_sigma
     H = len(steps)
     vals = np.array([[base[n] for n in names], [ctx.values[n] for n in names],
                      [ctx.values[n] for n in names]], float)
-    lanes_vals = np.repeat(vals, H, axis=0)  # lane = member * H + horizon
-    member_of = np.repeat(np.arange(3), H)
-    horizon_of = np.tile(np.arange(H), 3)
+    n_lanes = -(-3 * H // LANE_MULTIPLE) * LANE_MULTIPLE  # padded: lane = member * H + horizon
+    member_of = np.resize(np.repeat(np.arange(3), H), n_lanes)  # padding lanes repeat the first
+    horizon_of = np.resize(np.tile(np.arange(H), 3), n_lanes)
+    lanes_vals = vals[member_of]
     geo = np.array([ctx.geometry[k] for k in GEOMETRY_KEYS] + [ctx.g], float)
 
-    idx = np.arange(K)[:, None] * L1 + np.arange(L1 + 2)[None, :]  # into [before, tau, pad]
+    Kp = next(c for c in SIZES if c >= K)  # segments padded to a bucket: fewer programs
+    idx = np.arange(Kp)[:, None] * L1 + np.arange(L1 + 2)[None, :]  # into [before, tau, pad]
     taus = []
-    for a in (tau, noisy):  # the sample before the first, the log, one past its end (never used)
-        a = np.concatenate([a[:1], a, np.repeat(a[-1:], max(0, K * L1 + 1 - T), axis=0)])
-        taus.append(a[idx])  # (K, L1 + 2, 4)
-    seg = np.stack([taus[1 if mbr == 2 else 0] for mbr in member_of], axis=1)  # (K, lanes, ..)
+    for a in (tau, noisy):  # the sample before the first, the log, then its last (never used)
+        a = np.concatenate([a[:1], a, np.repeat(a[-1:], max(0, Kp * L1 + 1 - T), axis=0)])
+        taus.append(a[idx])  # (Kp, L1 + 2, 4)
     st = np.array([steps[h] for h in horizon_of])
-    x_meas = state_coordinates(smooth[np.arange(K) * L1], ctx.model)
-    fv = jax.device_put(lanes_vals)
-    geo_j, dt_j, sharp_j = (jax.device_put(np.asarray(a, float)) for a in (geo, d.dt, ctx.sharpness))
-    x = np.zeros((len(member_of), x_meas.shape[1]))
-    sims = np.zeros((len(member_of), K * L1, 4))
-    for k in range(K):
-        reset = np.where(st == 0, k == 0, k % np.maximum(st, 1) == 0)
-        x = np.where(reset[:, None], x_meas[k][None, :], x)
-        out = np.asarray(_segment(fv, jax.device_put(x), jax.device_put(seg[k]), geo_j, dt_j,
-                                  sharp_j, spec=spec))
-        sims[:, k * L1:(k + 1) * L1] = out[:, :L1]
-        x = state_coordinates(out[:, L1], ctx.model)
+    k = np.arange(Kp)[:, None]
+    reset = np.where(st == 0, k == 0, k % np.maximum(st, 1) == 0)  # (Kp, lanes)
+    starts = np.minimum(np.arange(Kp) * L1, T - 1)
+    x_meas = state_coordinates(smoothed_at(d.dphi, d.dt, starts), ctx.model)
+    args = (lanes_vals, x_meas, reset, np.stack(taus), (member_of == 2).astype(np.int32), geo,
+            np.asarray(d.dt, float), np.asarray(ctx.sharpness, float))
+    out = np.asarray(_run(*jax.device_put(args), spec=spec))  # (Kp, lanes, L1, 4)
+    sims = np.swapaxes(out[:K], 0, 1).reshape(n_lanes, K * L1, 4)
     y = d.dphi[: K * L1]
     err, noise_d, windows = {}, {}, {}
     for h, st in enumerate(steps):
@@ -354,7 +370,7 @@ def _simulate_log(ctx: FitContext, base: dict[str, float], log: Log, steps: tupl
     h5 = min(range(H), key=lambda h: abs(steps[h] * L1 * d.dt - 5.0) if steps[h] else math.inf)
     plot = {"t": d.t[: K * L1], "measured": y, "J": body_matrix(ctx.geometry), "horizon_s": steps[h5] * L1 * d.dt,
             "baseline": sims[0 * H + h5], "identified": sims[1 * H + h5],
-            "free_baseline": sims[0 * H], "free_identified": sims[1 * H]}
+            "free_baseline": sims[0 * H + H - 1], "free_identified": sims[1 * H + H - 1]}
     return _Raw(d.name, float(d.dt * (T - 1)), float(d.sigma_raw), float(d.tau_sigma), err,
                 noise_d, windows, plot)
 

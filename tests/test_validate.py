@@ -3,6 +3,7 @@
 import dataclasses
 import json
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -80,6 +81,41 @@ def test_windows_chain_like_one_simulation(off_fit):
     traj = mj.simulate(r.model_params, s0, tau, dt / n_sub, n_steps=(L - 1) * n_sub, model=r.model,
                        smoothing=r.fit["smoothing"], hold="zoh", sample_dt=dt, save_every=n_sub)
     np.testing.assert_allclose(d["identified"][:L], np.asarray(traj.dphi), atol=CHAIN_ATOL)
+
+
+@pytest.mark.parametrize(("model", "hold"), [("paper", "zoh"), ("rolling", "linear")])
+def test_simulate_rates_equals_the_fit_window(model, hold):
+    """The validation's integrator (wheel rates alone, effort held per sample) gives the fit's
+    window kernel's numbers (``mecanum_jax.simulate``) to rounding: delay, scale and bias too."""
+    from identification._model import Spec, simulate_rates, simulate_window
+
+    p = mj.ModelParams.paper()
+    names = ("A", "B", "C", "Nf", "kt", "delay", "bias1", "bias2", "bias3", "bias4")
+    dt = 1.0 / RATE
+    vals = jnp.array([p.A, p.B, p.C, 0.017, 0.9, 0.3 * dt, 2e-3, -1e-3, 5e-4, 0.0])
+    geo = jnp.array([p.R, p.r, p.sx, p.sy, p.g])
+    rng = np.random.default_rng(0)
+    spec = Spec(model, (), names, hold, 3, 40)
+    x0 = jnp.asarray(rng.normal(size=spec.nx) * 3.0)
+    tau = jnp.asarray(rng.normal(size=(spec.L + 1, 4)) * 0.05)
+    z = jnp.zeros(0)
+    args = (z, x0, tau, z, vals, geo, dt, 10.0)
+    a = jax.jit(simulate_rates, static_argnames="spec")(*args, spec=spec)
+    b = jax.jit(simulate_window, static_argnames="spec")(*args, spec=spec)
+    assert a.shape == (spec.L, 4)
+    np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=0, atol=1e-12)
+
+
+def test_log_of_any_length(off_fit):
+    """A held-out log that is not a whole number of windows long: the trailing part is left
+    out (it once failed when more than two samples trailed)."""
+    r, _, held, _ = off_fit
+    n = int(8.7 * RATE)
+    cut = dataclasses.replace(held, t=held.t[:n], phi=held.phi[:n], dphi=held.dphi[:n],
+                              tau=held.tau[:n], digest="", odom=None)
+    v = r.validate(cut)
+    assert [h.windows for h in v.horizons] == [8, 1, 1]
+    assert v.horizon(1.0).samples == 8 * int(RATE) and np.isfinite(v.rms(None))
 
 
 def test_baseline_given(off_fit):
