@@ -1,6 +1,6 @@
 """What ``identify --validate`` adds to ``identify`` (issue 16: at most 20%), cold and warm.
 
-Run: ``.venv/bin/python benchmarks/validate_benchmark.py [--duration 20] [--repeat 2]``
+Run: ``.venv/bin/python benchmarks/validate_benchmark.py [--duration 20] [--repeat 2] [--against DIR]``
 
 Logs: a training and a held-out MCAP log of the same robot (``simulate_log``, paper model,
 200 Hz, ``Sensor.realistic()``, ``--duration`` seconds each), and a second training log of the
@@ -9,14 +9,17 @@ same shape for the in-process warm fits.
 * CLI cold: ``mecanum-jax identify TRAIN`` and ``mecanum-jax identify TRAIN --validate HELD``
   in fresh processes, each with a new empty cache folder (``MECANUM_JAX_CACHE``), so every
   program is traced and compiled; the two commands alternate, ``--repeat`` times each.
-* CLI warm: the same commands again, each in a fresh process reusing its own cache folder from
-  the cold run (a second run of the same command: traces and compiled programs from disk).
+* CLI warm: the same commands again, ``--warm`` times, each in a fresh process reusing its own
+  cache folder from the cold run (traces and compiled programs from disk).
 * Library warm: in one process, after one ``fit`` + ``validate`` (compilation), ``fit`` of the
   second training log and ``FitResult.validate`` of the held-out log, ``--repeat`` times.
 
 Wall times of whole processes (start-up, imports, reading the logs, the fit, printing) for the
-CLI; of the calls for the library. Ratios are (with validation) / (without), medians, measured
-side by side in one run.
+CLI; of the calls for the library (in a child process). CPU times: user + system of the process,
+all threads. Ratios are (with validation) / (without), medians, measured side by side in one
+run. ``--against DIR``: also the same measurements of another source tree (its ``mecanum_jax``
+and ``identification`` first on ``PYTHONPATH``; e.g. a ``git worktree`` of main), every repeat
+running both versions in turn, so that the two tables share the machine's load.
 """
 
 from __future__ import annotations
@@ -62,9 +65,16 @@ def make_logs(folder: Path, duration: float) -> dict[str, Path]:
     return out
 
 
-def run_cli(args: list[str], cache: Path) -> tuple[float, float]:
+def _env(source: str | None, **extra: str) -> dict[str, str]:
+    env = {**os.environ, **extra}
+    if source:
+        env["PYTHONPATH"] = os.pathsep.join([source, *filter(None, [env.get("PYTHONPATH")])])
+    return env
+
+
+def run_cli(args: list[str], cache: Path, source: str | None = None) -> tuple[float, float]:
     """Wall and CPU (user + system, all threads) seconds of one ``identify`` process."""
-    env = {**os.environ, "MECANUM_JAX_CACHE": str(cache)}
+    env = _env(source, MECANUM_JAX_CACHE=str(cache))
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-m", "mecanum_jax.cli", "identify", *args, "--no-progress"],
@@ -74,7 +84,18 @@ def run_cli(args: list[str], cache: Path) -> tuple[float, float]:
     return wall, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
 
 
-def library_warm(logs: dict[str, Path], repeat: int) -> tuple[list[float], list[float]]:
+def library_warm(logs: dict[str, Path], repeat: int, source: str | None = None):
+    """``(fits, validations)``: (wall, CPU) seconds of each, in a child process."""
+    import json
+
+    out = subprocess.run([sys.executable, __file__, "--library-worker", json.dumps(
+        {k: str(v) for k, v in logs.items()}), str(repeat)], env=_env(source), check=True,
+        capture_output=True, text=True).stdout
+    fits, vals = json.loads(out.strip().splitlines()[-1])
+    return [tuple(f) for f in fits], [tuple(v) for v in vals]
+
+
+def _library_worker(logs: dict[str, Path], repeat: int) -> tuple[list, list]:
     import jax
 
     jax.config.update("jax_enable_x64", True)
@@ -97,29 +118,46 @@ def library_warm(logs: dict[str, Path], repeat: int) -> tuple[list[float], list[
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--duration", type=float, default=20.0, help="log length [s]")
-    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--repeat", type=int, default=2, help="cold runs of each command")
+    ap.add_argument("--warm", type=int, default=2, help="warm runs after each cold run")
+    ap.add_argument("--against", default=None, metavar="DIR",
+                    help="another source tree measured in the same run (e.g. main's worktree)")
+    ap.add_argument("--library-worker", nargs=2, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.library_worker:
+        import json
+
+        logs = {k: Path(v) for k, v in json.loads(args.library_worker[0]).items()}
+        print(json.dumps(_library_worker(logs, int(args.library_worker[1]))))
+        return
+    versions = {"this tree": None, **({f"--against {args.against}": args.against} if args.against else {})}
+    loads = []
     with tempfile.TemporaryDirectory(prefix="validate_bench_") as tmp:
         tmp = Path(tmp)
         logs = make_logs(tmp, args.duration)
         plain = [str(logs["train"])]
         valid = [str(logs["train"]), "--validate", str(logs["held"])]
-        cold = {"plain": [], "validate": []}
-        warm = {"plain": [], "validate": []}
+        res = {v: {"cold": {"plain": [], "validate": []}, "warm": {"plain": [], "validate": []},
+                   "fits": [], "vals": []} for v in versions}
         for i in range(args.repeat):
             order = ("plain", "validate") if i % 2 == 0 else ("validate", "plain")
-            for kind in order:
-                cache = tmp / f"cache_{kind}_{i}"
-                a = plain if kind == "plain" else valid
-                cold[kind].append(run_cli(a, cache))
-                warm[kind].append(run_cli(a, cache))
-        fits, vals = library_warm(logs, args.repeat + 1)
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+            vs = list(versions.items())
+            for name, source in vs if i % 2 == 0 else vs[::-1]:
+                for kind in order:
+                    cache = tmp / f"cache_{len(loads)}_{kind}_{i}"
+                    a = plain if kind == "plain" else valid
+                    res[name]["cold"][kind].append(run_cli(a, cache, source))
+                    for _ in range(args.warm):
+                        res[name]["warm"][kind].append(run_cli(a, cache, source))
+                    loads.append(os.getloadavg()[0])
+        for name, source in versions.items():
+            fits, vals = library_warm(logs, args.repeat + 1, source)
+            res[name]["fits"], res[name]["vals"] = fits, vals
+            loads.append(os.getloadavg()[0])
     med = statistics.median
-    print(f"CPU: {cpu_model()} ({os.cpu_count()} cores), load {load:.1f} at the end; logs "
-          f"{args.duration:g} s at 200 Hz (training and held-out); {args.repeat} runs each")
-    print("| | clock | identify | identify --validate | ratio (medians) | all runs (identify / --validate) |")
-    print("|---|---|---|---|---|---|")
+    print(f"CPU: {cpu_model()} ({os.cpu_count()} cores); 1-minute load average {min(loads):.1f}-"
+          f"{max(loads):.1f} during the runs; logs {args.duration:g} s at 200 Hz (training and "
+          f"held-out); {args.repeat} cold and {args.repeat * args.warm} warm runs of each command")
 
     def row(name, a, b, unit_digits=2):
         for j, clock in enumerate(("wall", "CPU")):
@@ -128,10 +166,15 @@ def main() -> None:
                   f"{med(y) / med(x):.3f} | {', '.join(f'{v:.{unit_digits}f}' for v in x)} / "
                   f"{', '.join(f'{v:.{unit_digits}f}' for v in y)} |")
 
-    row("CLI cold (fresh process, empty cache)", cold["plain"], cold["validate"])
-    row("CLI warm (fresh process, cache filled)", warm["plain"], warm["validate"])
-    both = [(f[0] + v[0], f[1] + v[1]) for f, v in zip(fits, vals, strict=True)]
-    row("library warm (one process): fit / fit + validate", fits, both, 3)
+    for name, r in res.items():
+        print(f"\n{name}:\n")
+        print("| | clock | identify | identify --validate | ratio (medians) | all runs (identify / --validate) |")
+        print("|---|---|---|---|---|---|")
+        row("CLI cold (fresh process, empty cache)", r["cold"]["plain"], r["cold"]["validate"])
+        row("CLI warm (fresh process, cache filled)", r["warm"]["plain"], r["warm"]["validate"])
+        both = [(f[0] + v[0], f[1] + v[1]) for f, v in zip(r["fits"], r["vals"], strict=True)]
+        row("library warm (one process): fit / fit + validate", r["fits"], both, 3)
+
 
 if __name__ == "__main__":
     main()
