@@ -11,8 +11,10 @@ same shape for the in-process warm fits.
   program is traced and compiled; the two commands alternate, ``--repeat`` times each.
 * CLI warm: the same commands again, ``--warm`` times, each in a fresh process reusing its own
   cache folder from the cold run (traces and compiled programs from disk).
-* Library warm: in one process, after one ``fit`` + ``validate`` (compilation), ``fit`` of the
-  second training log and ``FitResult.validate`` of the held-out log, ``--repeat`` times.
+* Library cold: in a fresh process (no cache), the first ``fit`` (compiling it) and the first
+  ``FitResult.validate`` (compiling it), CPU and wall of each call.
+* Library warm: in the same process, then ``fit`` of the second training log (or the first)
+  and ``FitResult.validate`` of the held-out log, twice per process (``--repeat`` processes).
 
 Wall times of whole processes (start-up, imports, reading the logs, the fit, printing) for the
 CLI; of the calls for the library (in a child process). CPU times: user + system of the process,
@@ -85,17 +87,17 @@ def run_cli(args: list[str], cache: Path, source: str | None = None) -> tuple[fl
 
 
 def library_warm(logs: dict[str, Path], repeat: int, source: str | None = None):
-    """``(fits, validations)``: (wall, CPU) seconds of each, in a child process."""
+    """``(fits, validations, [first fit, first validation])``: (wall, CPU) seconds of each, in
+    a fresh child process (no cache)."""
     import json
 
     out = subprocess.run([sys.executable, __file__, "--library-worker", json.dumps(
         {k: str(v) for k, v in logs.items()}), str(repeat)], env=_env(source), check=True,
         capture_output=True, text=True).stdout
-    fits, vals = json.loads(out.strip().splitlines()[-1])
-    return [tuple(f) for f in fits], [tuple(v) for v in vals]
+    return [[tuple(x) for x in part] for part in json.loads(out.strip().splitlines()[-1])]
 
 
-def _library_worker(logs: dict[str, Path], repeat: int) -> tuple[list, list]:
+def _library_worker(logs: dict[str, Path], repeat: int) -> tuple[list, list, list]:
     import jax
 
     jax.config.update("jax_enable_x64", True)
@@ -103,7 +105,11 @@ def _library_worker(logs: dict[str, Path], repeat: int) -> tuple[list, list]:
     from mecanum_jax.logs import read_log
 
     train, held, train2 = (read_log(logs[k]) for k in ("train", "held", "train2"))
-    idf.fit(train).validate(held)  # compile both
+    t0, c0 = time.perf_counter(), time.process_time()
+    r = idf.fit(train)  # compiles the fit...
+    t1, c1 = time.perf_counter(), time.process_time()
+    r.validate(held)  # ...and the validation
+    cold = [(t1 - t0, c1 - c0), (time.perf_counter() - t1, time.process_time() - c1)]
     fits, vals = [], []
     for i in range(repeat):
         t0, c0 = time.perf_counter(), time.process_time()
@@ -112,7 +118,7 @@ def _library_worker(logs: dict[str, Path], repeat: int) -> tuple[list, list]:
         r.validate(held)
         fits.append((t1 - t0, c1 - c0))
         vals.append((time.perf_counter() - t1, time.process_time() - c1))
-    return fits, vals
+    return fits, vals, cold
 
 
 def main() -> None:
@@ -122,6 +128,7 @@ def main() -> None:
     ap.add_argument("--warm", type=int, default=2, help="warm runs after each cold run")
     ap.add_argument("--against", default=None, metavar="DIR",
                     help="another source tree measured in the same run (e.g. main's worktree)")
+    ap.add_argument("--library-only", action="store_true", help="only the library rows")
     ap.add_argument("--library-worker", nargs=2, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.library_worker:
@@ -138,22 +145,23 @@ def main() -> None:
         plain = [str(logs["train"])]
         valid = [str(logs["train"]), "--validate", str(logs["held"])]
         res = {v: {"cold": {"plain": [], "validate": []}, "warm": {"plain": [], "validate": []},
-                   "fits": [], "vals": []} for v in versions}
+                   "fits": [], "vals": [], "cold_lib": []} for v in versions}
         for i in range(args.repeat):
             order = ("plain", "validate") if i % 2 == 0 else ("validate", "plain")
             vs = list(versions.items())
             for name, source in vs if i % 2 == 0 else vs[::-1]:
-                for kind in order:
+                fits, vals, cold = library_warm(logs, 2, source)
+                res[name]["fits"] += fits
+                res[name]["vals"] += vals
+                res[name]["cold_lib"].append(cold)
+                loads.append(os.getloadavg()[0])
+                for kind in order if not args.library_only else ():
                     cache = tmp / f"cache_{len(loads)}_{kind}_{i}"
                     a = plain if kind == "plain" else valid
                     res[name]["cold"][kind].append(run_cli(a, cache, source))
                     for _ in range(args.warm):
                         res[name]["warm"][kind].append(run_cli(a, cache, source))
                     loads.append(os.getloadavg()[0])
-        for name, source in versions.items():
-            fits, vals = library_warm(logs, args.repeat + 1, source)
-            res[name]["fits"], res[name]["vals"] = fits, vals
-            loads.append(os.getloadavg()[0])
     med = statistics.median
     print(f"CPU: {cpu_model()} ({os.cpu_count()} cores); 1-minute load average {min(loads):.1f}-"
           f"{max(loads):.1f} during the runs; logs {args.duration:g} s at 200 Hz (training and "
@@ -170,8 +178,12 @@ def main() -> None:
         print(f"\n{name}:\n")
         print("| | clock | identify | identify --validate | ratio (medians) | all runs (identify / --validate) |")
         print("|---|---|---|---|---|---|")
-        row("CLI cold (fresh process, empty cache)", r["cold"]["plain"], r["cold"]["validate"])
-        row("CLI warm (fresh process, cache filled)", r["warm"]["plain"], r["warm"]["validate"])
+        if not args.library_only:
+            row("CLI cold (fresh process, empty cache)", r["cold"]["plain"], r["cold"]["validate"])
+            row("CLI warm (fresh process, cache filled)", r["warm"]["plain"], r["warm"]["validate"])
+        first = [(f[0] + v[0], f[1] + v[1]) for f, v in r["cold_lib"]]
+        row("library cold (fresh process): first fit / first fit + first validate",
+            [f for f, _ in r["cold_lib"]], first)
         both = [(f[0] + v[0], f[1] + v[1]) for f, v in zip(r["fits"], r["vals"], strict=True)]
         row("library warm (one process): fit / fit + validate", r["fits"], both, 3)
 
