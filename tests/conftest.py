@@ -23,8 +23,22 @@ import os
 import shutil
 import tempfile
 
-import jax
-import pytest
+# Cheaper XLA compilation for the test run (and the processes it starts): the suite is
+# compilation-bound, and these two flags take about 45% off the CPU seconds of compiling a
+# simulate gradient or a rollout on this project's CPU (benchmarks/RESULTS.md, "Test-suite time,
+# part 2"): LLVM's optimisation level 0 for the generated code, and XLA's classic loop emitters
+# instead of the MLIR fusion emitters. They leave the HLO (what tests/test_batch.py scans) alone
+# and change results by an ulp or so; every comparison in the tests is within one program or to
+# a tolerance well above that. Programs run somewhat slower, which the tests' sizes do not feel.
+# A flag already in XLA_FLAGS is kept as given; MECANUM_TEST_XLA_FLAGS=off leaves XLA's defaults.
+TEST_XLA_FLAGS = {"--xla_backend_optimization_level": "0", "--xla_cpu_use_fusion_emitters": "false"}
+if os.environ.get("MECANUM_TEST_XLA_FLAGS", "").strip().lower() not in ("off", "0", "no", "false"):
+    _flags = os.environ.get("XLA_FLAGS", "")
+    _add = [f"{k}={v}" for k, v in TEST_XLA_FLAGS.items() if k not in _flags]
+    os.environ["XLA_FLAGS"] = " ".join([_flags, *_add]).strip()
+
+import jax  # noqa: E402  (after XLA_FLAGS: XLA reads them when the backend starts)
+import pytest  # noqa: E402
 
 pytest_plugins = ("_compile_report",)  # --compile-report=PATH: per-test times and compilations
 
