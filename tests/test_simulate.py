@@ -8,15 +8,22 @@ import pytest
 from scipy.integrate import simpson, solve_ivp
 
 import mecanum_jax as mj
-from mecanum_jax._paper_check import PathSpec, section5_check
+from mecanum_jax._paper_check import section5_check
 
 # Section 5 acceptance thresholds: RK4, dt = 1e-3, 10 s, from the set state
 POS_TOL, VEL_TOL = 1e-10, 1e-9
 
 
+@functools.cache
+def _check(hold=None, dt=1e-3, from_rest=False):
+    """section5_check of the paper's robot on the whole Section 5 path, each run once: the tests
+    share the runs (and so the shapes, and the compiled programs)."""
+    return section5_check(mj.ModelParams.paper(), dt=dt, hold=hold, from_rest=from_rest)
+
+
 @pytest.fixture(scope="module")
 def section5():
-    return section5_check(mj.ModelParams.paper())
+    return _check()
 
 
 @pytest.mark.parametrize("form", ["wheel", "platform"])
@@ -38,7 +45,7 @@ HOLD_ERRORS = {"zoh": 2.2e-4, "linear": 3.7e-7}
 @pytest.mark.parametrize("hold", sorted(HOLD_ERRORS))
 def test_hold_accuracy_on_section5_path(hold):
     """A held torque is another input: its error is that of the hold, not of the integrator."""
-    res = section5_check(mj.ModelParams.paper(), hold=hold)
+    res = _check(hold)
     for form in ("wheel", "platform"):
         err = max(res.errors[form]["x_S"], res.errors[form]["y_S"])
         assert f"{err:.1e}" == f"{HOLD_ERRORS[hold]:.1e}", (form, err)  # the README's two digits
@@ -46,8 +53,7 @@ def test_hold_accuracy_on_section5_path(hold):
 
 def test_section5_from_rest_leaves_profile_offset():
     """Starting from rest misses v_S(0) ~ 2.3e-5 m/s: an offset of order 1e-6 m remains."""
-    spec = PathSpec(duration=4.0)
-    rest = section5_check(mj.ModelParams.paper(), spec, from_rest=True).errors["wheel"]
+    rest = _check(from_rest=True).errors["wheel"]
     v0 = float(mj.speed_profile(0.0))
     assert 1e-5 < v0 < 1e-4
     assert 1e-7 < rest["x_S"] < 1e-5
@@ -55,12 +61,9 @@ def test_section5_from_rest_leaves_profile_offset():
 
 def test_section5_zero_order_hold_is_first_order():
     """Sampled, held torque cannot reach the function's accuracy: error halves with dt."""
-    spec = PathSpec(duration=3.0)
-    e = [section5_check(mj.ModelParams.paper(), spec, dt=dt, hold="zoh").errors["wheel"]["x_S"] for dt in (2e-3, 1e-3)]
+    e = [_check("zoh", dt).errors["wheel"]["x_S"] for dt in (2e-3, 1e-3)]
     assert 1.7 < e[0] / e[1] < 2.3, e
-    lin = [
-        section5_check(mj.ModelParams.paper(), spec, dt=dt, hold="linear").errors["wheel"]["x_S"] for dt in (2e-3, 1e-3)
-    ]
+    lin = [_check("linear", dt).errors["wheel"]["x_S"] for dt in (2e-3, 1e-3)]
     assert 3.0 < lin[0] / lin[1] < 5.0, lin  # linear hold: second order
 
 
@@ -70,9 +73,11 @@ def test_integrator_order(integrator, order, paper_params, key):
     s0 = mj.State.from_body(paper_params, jnp.array([0.2, 0.1, 0.5]))
     ref = mj.simulate(paper_params, s0, tau, 1e-3 / 8, 8 * 800, integrator="rk4")
     errs = []
-    for n in (400, 800):  # coarser steps are outside RK4's asymptotic range for the stiff e4 mode
-        tr = mj.simulate(paper_params, s0, tau, 0.8 / n, n, integrator=integrator)
-        errs.append(float(jnp.max(jnp.abs(tr.dphi[-1] - ref.dphi[-1]))))
+    # steps of 2 ms and 1 ms to t = 0.8 s (coarser steps are outside RK4's asymptotic range for
+    # the stiff e4 mode), as one program: 800 steps of dt, read at step 0.8 s / dt
+    for dt in (2e-3, 1e-3):
+        tr = mj.simulate(paper_params, s0, tau, dt, 800, integrator=integrator)
+        errs.append(float(jnp.max(jnp.abs(tr.dphi[round(0.8 / dt)] - ref.dphi[-1]))))
     rate = np.log2(errs[0] / errs[1])
     assert abs(rate - order) < 0.4, (errs, rate)
 
