@@ -52,3 +52,14 @@ def without_run_cache(env: dict) -> dict:
     that must compile its programs itself (one that reads XLA's dumps, or tests a cache)."""
     return {k: v for k, v in env.items()
             if not (k.startswith("JAX_COMPILATION_CACHE") or k.startswith("JAX_PERSISTENT_CACHE"))}
+
+
+def run_xla_flags(*extra: str) -> str:
+    """The run's ``XLA_FLAGS`` (``tests/conftest.py``: cheaper compilation) without a
+    ``--xla_force_host_platform_device_count``, plus ``extra``: for a subprocess that sets its own
+    devices and should still compile as cheaply as the run."""
+    import os
+
+    kept = [f for f in os.environ.get("XLA_FLAGS", "").split()
+            if not f.startswith("--xla_force_host_platform_device_count")]
+    return " ".join([*kept, *extra])

@@ -11,7 +11,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import without_run_cache
+from helpers import run_xla_flags, without_run_cache
 
 import mecanum_jax as mj
 from mecanum_jax import montecarlo as mc
@@ -256,7 +256,7 @@ SHARDED = textwrap.dedent("""
 
 
 def test_sharded_equals_unsharded():
-    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=4", JAX_PLATFORMS="cpu")
+    env = dict(os.environ, XLA_FLAGS=run_xla_flags("--xla_force_host_platform_device_count=4"), JAX_PLATFORMS="cpu")
     out = subprocess.run([sys.executable, "-c", SHARDED], capture_output=True, text=True, env=env,
                          timeout=300)
     assert out.returncode == 0, out.stderr[-3000:]
@@ -334,8 +334,7 @@ def test_two_processes_with_jax_distributed(tmp_path):
     with socket.socket() as s:
         s.bind(("localhost", 0))
         port = s.getsockname()[1]
-    env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
-    env["JAX_PLATFORMS"] = "cpu"
+    env = dict(os.environ, XLA_FLAGS=run_xla_flags(), JAX_PLATFORMS="cpu")  # one device each
     procs = [subprocess.Popen([sys.executable, "-c", DISTRIBUTED, str(port), str(i), str(tmp_path / f"{i}.npy")],
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
              for i in range(2)]
