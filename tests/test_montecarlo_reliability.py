@@ -18,7 +18,9 @@ from mecanum_jax.montecarlo import _rollout, _study
 
 P = mj.ModelParams.paper()
 SHORT = dict(duration=0.3, dt=2e-3, reference=mc.Line(t_r=0.1, t_h=0.2), n_boot=20)
-CLI = ["montecarlo", "--robots", "4", "--duration", "0.02", "--dt", "2e-3", "--no-plots", "--no-progress"]
+# the studies run 5 robots at a time where the count is not the point, as in test_montecarlo.py
+# (one xdist group): one compiled study program for most tests of both files
+CLI = ["montecarlo", "--robots", "5", "--duration", "0.3", "--dt", "2e-3", "--no-plots", "--no-progress"]
 
 
 def _spread():
@@ -32,40 +34,41 @@ def _chunks(out):
 # ------------------------------------------------------------------ class 2: studies cannot mix
 def test_chunks_of_another_study_are_refused_also_without_study_json(tmp_path):
     out = tmp_path / "study"
-    mc.run_study(6, _spread(), chunk_size=3, out=str(out), **SHORT)
+    mc.run_study(10, _spread(), chunk_size=5, out=str(out), **SHORT)
     (out / "study.json").unlink()
     with pytest.raises(mj.OptionError, match=r"chunk_00000.npz was computed with other settings"):
-        mc.run_study(6, _spread(), chunk_size=3, seed=1, out=str(out), **SHORT)
+        mc.run_study(10, _spread(), chunk_size=5, seed=1, out=str(out), **SHORT)
     with pytest.raises(mj.OptionError, match=r"holds a different study \(settings differ: seed\)"):
-        mc.run_study(6, _spread(), chunk_size=3, out=str(out), **SHORT)  # writes study.json again
-        mc.run_study(6, _spread(), chunk_size=3, seed=1, out=str(out), **SHORT)
+        mc.run_study(10, _spread(), chunk_size=5, out=str(out), **SHORT)  # writes study.json again
+        mc.run_study(10, _spread(), chunk_size=5, seed=1, out=str(out), **SHORT)
 
 
 def test_a_truncated_chunk_is_recomputed_with_a_warning(tmp_path):
     out = tmp_path / "study"
-    full = mc.run_study(6, _spread(), chunk_size=3, out=str(out), **SHORT)
+    full = mc.run_study(10, _spread(), chunk_size=5, out=str(out), **SHORT)
     first = _chunks(out)[0]
     first.write_bytes(first.read_bytes()[:100])  # a killed copy, a full disk
     with pytest.warns(mc.StudyWarning, match="chunk_00000.npz is corrupt.*recomputing it"):
-        again = mc.run_study(6, _spread(), chunk_size=3, out=str(out), **SHORT)
+        again = mc.run_study(10, _spread(), chunk_size=5, out=str(out), **SHORT)
     for k in full.robots:
         np.testing.assert_array_equal(again.robots[k], full.robots[k], err_msg=k)
     with np.load(first) as z:  # and written back whole
-        assert len(z["robot"]) == 3
+        assert len(z["robot"]) == 5
 
 
 def test_the_device_count_is_part_of_the_settings(tmp_path, monkeypatch):
     out = tmp_path / "study"
-    mc.run_study(3, _spread(), out=str(out), **SHORT)
+    mc.run_study(5, _spread(), out=str(out), **SHORT)
     assert json.loads((out / "study.json").read_text())["config"]["devices"].endswith("x cpu")
     monkeypatch.setattr(_study, "_devices", lambda: "64 x cpu")
     with pytest.raises(mj.OptionError, match="settings differ: devices"):
-        mc.run_study(3, _spread(), out=str(out), **SHORT)
+        mc.run_study(5, _spread(), out=str(out), **SHORT)
 
 
 def test_chunk_size_does_not_change_a_robot_bitwise():
-    # the README's statement: per-robot results do not depend on the chunk size (bitwise)
-    a = mc.run_study(7, _spread(), chunk_size=7, **SHORT)
+    # the README's statement: per-robot results do not depend on the chunk size (bitwise); chunks
+    # of 5 (the file's one batch shape) and of 2, the last chunk of each padded
+    a = mc.run_study(7, _spread(), chunk_size=5, **SHORT)
     b = mc.run_study(7, _spread(), chunk_size=2, **SHORT)
     for k in a.robots:
         np.testing.assert_array_equal(a.robots[k], b.robots[k], err_msg=k)
@@ -95,7 +98,7 @@ def test_out_that_is_the_fit_or_under_a_file_is_refused(tmp_path, capsys):
 
 def test_outputs_are_written_atomically(tmp_path, monkeypatch):
     out = tmp_path / "study"
-    mc.run_study(3, _spread(), out=str(out), **SHORT)
+    mc.run_study(5, _spread(), out=str(out), **SHORT)
     before = (out / "robots.npz").read_bytes()
     real = np.savez_compressed
 
@@ -107,7 +110,7 @@ def test_outputs_are_written_atomically(tmp_path, monkeypatch):
 
     monkeypatch.setattr(np, "savez_compressed", full_disk)
     with pytest.raises(OSError, match="No space left"):
-        mc.run_study(3, _spread(), out=str(out), **SHORT)
+        mc.run_study(5, _spread(), out=str(out), **SHORT)
     assert (out / "robots.npz").read_bytes() == before
     assert not [p for p in out.rglob("*") if p.name.endswith(".part")]
 
@@ -162,13 +165,13 @@ def test_saturated_robots_are_counted_and_the_table_says_what_was_left_out(tmp_p
     assert s["n"] == 5 and s["n_by_status"] == {"torque_limit": 5} and np.isfinite(s["q50"][0])
     assert main([*CLI, "--out", str(tmp_path / "mc"), "--tau-max", "1e-3"]) == 0
     text = capsys.readouterr().out
-    assert re.search(r"path_deviation \[m\]\s+4\s+4\s", text), text
+    assert re.search(r"path_deviation \[m\]\s+5\s+5\s", text), text
     assert "statistics over every robot" in text and "nan" not in text
 
 
 def test_diverged_and_invalid_draws_are_left_out_and_said_so():
     wide = mc.ParamSampler(P, {"A": mc.Normal(float(P.A), 2 * float(P.A))})
-    r = mc.run_study(30, wide, **SHORT)
+    r = mc.run_study(30, wide, chunk_size=5, **SHORT)
     bad = r.robots["status"] == mc.INVALID
     assert bad.any() and (~bad).any()
     assert r.summary["path_deviation"]["n"] == int((~bad).sum())
@@ -179,11 +182,11 @@ def test_diverged_and_invalid_draws_are_left_out_and_said_so():
 
 
 def test_a_study_with_no_valid_robot_says_so_in_one_line():
-    r = mc.run_study(4, _spread(), plant=mc.Plant(max_wheel_rate=1e-3), **SHORT)
+    r = mc.run_study(5, _spread(), plant=mc.Plant(max_wheel_rate=1e-3), **SHORT)
     from mecanum_jax.cli._montecarlo import format_table
 
     text = format_table(r.summary)
-    assert text == "no valid robot: all 4 robots were left out (diverged: 4)"
+    assert text == "no valid robot: all 5 robots were left out (diverged: 5)"
 
 
 # ------------------------------------------------------------------ the keywords of the previous release
@@ -211,4 +214,7 @@ def test_long_rollouts_evaluate_the_reference_per_stage_with_the_same_result(mon
         warnings.simplefilter("error")
         stage = mc.rollout(pb, s0, ctrl, 2e-3, 100, summaries=outs)
     np.testing.assert_allclose(stage.final.x_S, table.final.x_S, rtol=1e-14)
-    np.testing.assert_allclose(stage.summaries["path_deviation"], table.summaries["path_deviation"], rtol=1e-12)
+    # atol: the nominal robot stays on the path to round-off (1e-11 m), which another compilation
+    # of the same arithmetic (tests/conftest.py's XLA flags) changes by 1e-18 m
+    np.testing.assert_allclose(stage.summaries["path_deviation"], table.summaries["path_deviation"], rtol=1e-12,
+                               atol=1e-15)
