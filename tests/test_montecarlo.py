@@ -12,6 +12,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import run_xla_flags
 
 import mecanum_jax as mj
 from mecanum_jax import montecarlo as mc
@@ -223,8 +224,7 @@ def test_cli_help(capsys):
 
 def test_cli_splits_the_host_into_cpu_devices(tmp_path):
     # a fresh process: one CPU device per --cpu-devices (default: per core), the batch split
-    env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
-    env["JAX_PLATFORMS"] = "cpu"
+    env = dict(os.environ, XLA_FLAGS=run_xla_flags(), JAX_PLATFORMS="cpu")  # no device count
     argv = [sys.executable, "-c", "import sys; from mecanum_jax.cli import main; sys.exit(main())",
             "montecarlo", "--robots", "6", "--duration", "0.01", "--dt", "1e-3", "--no-plots",
             "--no-progress", "--cpu-devices", "3", "--out", str(tmp_path / "mc")]
@@ -264,12 +264,12 @@ def test_cli_geometry_from_values_and_a_calibration_file(tmp_path, capsys):
                                  "geometry": {"R": 0.04, "r": 0.015, "sx": 0.1, "sy": 0.16}}))
     for i, g in enumerate(("R=0.04,r=0.015,sx=0.1,sy=0.16", str(calib))):
         out = tmp_path / f"mc{i}"
-        rc = main(["montecarlo", "--robots", "3", "--duration", "0.1", "--dt", "2e-3", "--no-plots",
-                   "--geometry", g, "--out", str(out)])
+        rc = main(["montecarlo", "--robots", "5", "--duration", "0.3", "--dt", "2e-3", "--no-plots",
+                   "--geometry", g, "--out", str(out)])  # the CLI study of test_montecarlo_reliability.py
         assert rc == 0, capsys.readouterr()
         assert json.loads((out / "study.json").read_text())["config"]["nominal"]["R"] == 0.04
     capsys.readouterr()
-    rc = main(["montecarlo", "--robots", "3", "--duration", "0.1", "--dt", "2e-3", "--no-plots",
+    rc = main(["montecarlo", "--robots", "5", "--duration", "0.3", "--dt", "2e-3", "--no-plots",
                "--geometry", "R=0.05,r=0.015,sx=0.1,sy=0.16", "--out", str(tmp_path / "mc0")])
     err = capsys.readouterr().err
     assert rc == 2 and "different study" in err and "nominal" in err, err
