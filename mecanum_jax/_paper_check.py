@@ -14,6 +14,7 @@ step size removes; ``from_rest=True`` shows it.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Callable
 from typing import Any
 
@@ -115,14 +116,27 @@ class CheckResult:
     errors: dict[str, dict[str, float]]  # form -> quantity -> max |error|
 
 
+@functools.partial(jax.tree_util.register_dataclass, data_fields=["p"], meta_fields=["spec", "model", "smoothing"])
+@dataclasses.dataclass(frozen=True)
+class _Section5Torque:
+    """The torque of the Section 5 check, ``tau(t, state)``: inverse dynamics (3.28) along the set
+    path. A pytree with the parameters as leaves and the (hashable) path as static data:
+    :func:`simulate` compiles it once for every parameter set and start on one path (a closure
+    would be a new static argument, so a new compilation, at every call)."""
+
+    p: ModelParams
+    spec: PathSpec
+    model: str = "paper"
+    smoothing: Any = "paper"
+
+    def __call__(self, t, state=None):
+        dphi, ddphi = path_wheel_kinematics(self.p, self.spec.point(t))
+        return inverse_dynamics(self.p, dphi, ddphi, self.model, self.smoothing)  # (3.28)
+
+
 def section5_torque(p: ModelParams, spec: PathSpec, model: str = "paper", smoothing="paper"):
     """The torque of the Section 5 check as a function of time, ``tau(t, state)``."""
-
-    def tau(t, state=None):
-        dphi, ddphi = path_wheel_kinematics(p, spec.point(t))
-        return inverse_dynamics(p, dphi, ddphi, model, smoothing)  # (3.28)
-
-    return tau
+    return _Section5Torque(p, spec, model, smoothing)
 
 
 def section5_check(
