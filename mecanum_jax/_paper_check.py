@@ -116,11 +116,12 @@ class CheckResult:
     errors: dict[str, dict[str, float]]  # form -> quantity -> max |error|
 
 
-@functools.partial(jax.tree_util.register_dataclass, data_fields=["p"], meta_fields=["spec", "model", "smoothing"])
+@functools.partial(jax.tree_util.register_dataclass, data_fields=["p", "smoothing"], meta_fields=["spec", "model"])
 @dataclasses.dataclass(frozen=True)
 class _Section5Torque:
     """The torque of the Section 5 check, ``tau(t, state)``: inverse dynamics (3.28) along the set
-    path. A pytree with the parameters as leaves and the (hashable) path as static data:
+    path. A pytree with the parameters and the smoothing (a name or a number, which
+    :func:`simulate` keeps static, or an array) as leaves and the (hashable) path as static data:
     :func:`simulate` compiles it once for every parameter set and start on one path (a closure
     would be a new static argument, so a new compilation, at every call)."""
 
