@@ -128,14 +128,15 @@ class _Section5Torque:
     p: ModelParams
     spec: PathSpec
     model: str = "paper"
-    smoothing: Any = "paper"
+    smoothing: Smoothing = "paper"
 
-    def __call__(self, t, state=None):
+    def __call__(self, t: Any, state: Any = None) -> Any:
         dphi, ddphi = path_wheel_kinematics(self.p, self.spec.point(t))
         return inverse_dynamics(self.p, dphi, ddphi, self.model, self.smoothing)  # (3.28)
 
 
-def section5_torque(p: ModelParams, spec: PathSpec, model: str = "paper", smoothing="paper"):
+def section5_torque(p: ModelParams, spec: PathSpec, model: str = "paper",
+                    smoothing: Smoothing = "paper") -> _Section5Torque:
     """The torque of the Section 5 check as a function of time, ``tau(t, state)``."""
     return _Section5Torque(p, spec, model, smoothing)
 
