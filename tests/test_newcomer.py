@@ -24,6 +24,9 @@ from mecanum_jax.cli import main
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 LOG = ROOT / "data" / "multisine_paper_noisy.mcap"
+# with the identification tests in one xdist worker (tests/conftest.py): the fit of this log
+# is test_identification_cli.py's, compiled there
+pytestmark = pytest.mark.xdist_group("identification")
 GROUPS = {"model", "fit", "validation", "simulation", "sensor realism", "path", "integration",
           "study", "design", "limits", "reading the log", "outputs"}
 
