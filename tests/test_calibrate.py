@@ -160,7 +160,7 @@ def test_no_ground_truth_is_one_line():
 
 
 def test_nan_poses_and_gaps_are_dropped_and_said():
-    log = calibration_log(5)
+    log = calibration_log(9)  # a seed whose windows keep the 60 s logs' buckets after the drops
     p = log.pose
     keep = ~((p.t > 20) & (p.t < 21.5))  # a 1.5 s gap in the capture
     x = np.where(np.arange(len(p.t)) % 50 == 0, np.nan, p.x)  # and some NaN poses
