@@ -27,9 +27,6 @@ import tempfile
 # compilation-bound, and these two flags take about 45% off the CPU seconds of compiling a
 # simulate gradient or a rollout on this project's CPU (benchmarks/RESULTS.md, "Test-suite time,
 # part 2"): LLVM's optimisation level 0 for the generated code, and XLA's classic loop emitters
-# instead of the MLIR fusion emitters. They leave the HLO (what tests/test_batch.py scans) alone
-# and change results by an ulp or so; every comparison in the tests is within one program or to
-# a tolerance well above that. Programs run somewhat slower, which the tests' sizes do not feel.
 # instead of the MLIR fusion emitters. Results change by an ulp or so: the comparisons in the
 # tests are within one program or to tolerances above that (one of a round-off-sized quantity,
 # in test_montecarlo_reliability.py, has an atol for it). Programs run somewhat slower, which
