@@ -16,9 +16,11 @@ of wall time:
 Inputs: ``calibrate`` reads logs simulated beforehand (rolling model, 100 Hz, seed 1, as
 ``tests/test_calibrate_cli.py``); ``simulate`` writes a log of that duration (200 Hz, realistic
 sensor); ``montecarlo`` runs a small study (``--robots 256 --chunk-size 256 --dt 2e-3``).
-Results: the largest relative difference (to each array's largest magnitude) of every output
-number between the versions, per input: the ``--json`` result of ``calibrate``, the decoded log
-of ``simulate``, ``robots.npz`` and ``paths.npz`` of ``montecarlo``.
+Results: the largest relative difference of every output number between the versions, per
+input: the ``--json`` result of ``calibrate`` (each value and standard deviation relative to the
+larger of the value's magnitude and its standard deviation: a value that is zero within its
+uncertainty has no relative accuracy), the decoded log of ``simulate`` and ``robots.npz`` and
+``paths.npz`` of ``montecarlo`` (relative to each array's largest magnitude).
 
     .venv/bin/python benchmarks/buckets_commands.py [--base 04c8521] [--repeats 3] \\
         [--commands calibrate,simulate,montecarlo]
@@ -76,9 +78,10 @@ def _run(src, cache, cmd, d, tmp, out: pathlib.Path) -> float:
 
 
 def _numbers(cmd: str, out: pathlib.Path) -> dict[str, np.ndarray]:
-    if cmd == "calibrate":
+    if cmd == "calibrate":  # each value and std with its scale: the larger of |value| and std
         res = json.loads((out / "result.json").read_text())
-        return {f"{k}.{f}": np.asarray(float(e[f])) for k, e in res["params"].items()
+        scale = lambda e: max(abs(float(e["value"])), float(e.get("std") or 0.0))  # noqa: E731
+        return {f"{k}.{f}": np.asarray([float(e[f]), scale(e)]) for k, e in res["params"].items()
                 for f in ("value", "std") if isinstance(e.get(f), (int, float))}
     if cmd == "simulate":
         from mecanum_jax.logs import read_log
@@ -102,7 +105,9 @@ def _rel(a: dict, b: dict) -> float:
     for k in b:
         if a[k].shape != b[k].shape:
             return float("inf")
-        if a[k].size:
+        if k.endswith((".value", ".std")):  # calibrate: [number, its scale]
+            worst = max(worst, abs(float(a[k][0] - b[k][0])) / max(float(b[k][1]), 1e-300))
+        elif a[k].size:
             scale = max(float(np.max(np.abs(b[k]))), 1e-300)
             worst = max(worst, float(np.max(np.abs(a[k] - b[k]))) / scale)
     return worst
