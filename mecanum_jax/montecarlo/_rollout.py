@@ -301,6 +301,34 @@ def _summary_fns(summaries, tabulated):
     return fns
 
 
+def _step_fns(ps, torque, s_fns, summaries, model, smoothing, fast_trig, dtype, t0, dt):
+    """``rates(y, (n, rows), c)``: the state's rates and torque at stage c of step n (the
+    integrator's right-hand side), and ``observe(acc, y, (n, rows), tau)``: the running peak wheel
+    rate and summaries updated with instant n, in the internal (structure-of-arrays) layout."""
+
+    def rates(y, step, c):
+        n, rows = step
+        row = None if rows is None or rows[0] is None else _soa(rows[0], c)
+        tau_nc = torque(t0 + (n.astype(dtype) + c) * dt, row, y)
+        ddphi = forward_dynamics(ps, y.dphi, tau_nc, model, smoothing)  # (3.29) / rolling
+        v = forward_kinematics(ps, y.dphi)  # (2.15)-(2.18)
+        dx, dy = to_world(sincos_of(y.beta, fast_trig), v)  # (3.31)-(3.32) inverted
+        return State(y.dphi, ddphi, dx, dy, v[2]), tau_nc
+
+    def observe(acc, y, step, tau_n):
+        n, rows = step
+        t = t0 + n.astype(dtype) * dt
+        peak, sums = acc
+        peak = jnp.maximum(peak, jnp.max(jnp.abs(y.dphi), axis=0))
+        s_rows = [None if rows is None or r is None else _soa(r, 0) for r in
+                  (rows[1] if rows is not None else [None] * len(summaries))]
+        sums = tuple(reduce_update(s.reduce, a, f(t, r, y, tau_n).astype(dtype))
+                     for s, f, a, r in zip(summaries, s_fns, sums, s_rows, strict=True))
+        return peak, sums
+
+    return rates, observe
+
+
 def _rollout_impl(p, state0, dyn, dt, t0, sharp, max_rate, *, static, p_axes, d_axes, n_steps,
                   model, integrator, kind, summaries, n_paths, path_every, fast_trig, batched_tau,
                   n_tiles, split):
@@ -329,25 +357,8 @@ def _rollout_impl(p, state0, dyn, dt, t0, sharp, max_rate, *, static, p_axes, d_
         torque = _torque_fn(dyn, static, d_axes, batched_tau, dtype, split)
         s_fns = _summary_fns(summaries, s_split)
 
-        def rates(y, step, c):
-            n, rows = step
-            row = None if rows is None or rows[0] is None else _soa(rows[0], c)
-            tau_nc = torque(t0 + (n.astype(dtype) + c) * dt, row, y)
-            ddphi = forward_dynamics(ps, y.dphi, tau_nc, model, smoothing)  # (3.29) / rolling
-            v = forward_kinematics(ps, y.dphi)  # (2.15)-(2.18)
-            dx, dy = to_world(sincos_of(y.beta, fast_trig), v)  # (3.31)-(3.32) inverted
-            return State(y.dphi, ddphi, dx, dy, v[2]), tau_nc
-
-        def observe(acc, y, step, tau_n):
-            n, rows = step
-            t = t0 + n.astype(dtype) * dt
-            peak, sums = acc
-            peak = jnp.maximum(peak, jnp.max(jnp.abs(y.dphi), axis=0))
-            s_rows = [None if rows is None or r is None else _soa(r, 0) for r in
-                      (rows[1] if rows is not None else [None] * len(summaries))]
-            sums = tuple(reduce_update(s.reduce, a, f(t, r, y, tau_n).astype(dtype))
-                         for s, f, a, r in zip(summaries, s_fns, sums, s_rows, strict=True))
-            return peak, sums
+        rates, observe = _step_fns(ps, torque, s_fns, summaries, model, smoothing, fast_trig,
+                                   dtype, t0, dt)
 
         def one_step(carry, _):
             y, n, rows, acc = carry

@@ -25,16 +25,25 @@ import jax.numpy as jnp
 import numpy as np
 from jax import lax
 
-from mecanum_jax import State, forward_dynamics, forward_kinematics, inverse_kinematics
+from mecanum_jax import forward_kinematics, inverse_kinematics
 from mecanum_jax.internal import combine, explicit_step
 
 from . import _tiling as tl
 from ._controller import TimeSplit
 from ._options import Execution
-from ._rollout import RolloutResult, _freeze, _prepare, _rows_at, _soa, _summary_fns, _thaw, _torque_fn, rollout
-from ._sincos import sincos_of, to_world
+from ._rollout import (
+    RolloutResult,
+    _freeze,
+    _prepare,
+    _rows_at,
+    _step_fns,
+    _summary_fns,
+    _thaw,
+    _torque_fn,
+    rollout,
+)
 from ._statistics import DIVERGED, OK
-from ._summaries import reduce_init, reduce_update
+from ._summaries import reduce_init
 
 SEGMENT = 1024  # steps per call: a study of any duration runs the same programs
 _STATIC = ("static", "p_axes", "d_axes", "model", "integrator", "kind", "summaries", "n_paths",
@@ -80,25 +89,8 @@ def _segment_impl(p, y0, acc0, dyn, dt, t0, sharp, max_rate, n0, n_end, *, stati
     torque = _torque_fn(dyn, static, d_axes, False, dtype, split)
     s_fns = _summary_fns(summaries, s_split)
 
-    def rates(y, step, c):
-        n, rows = step
-        row = None if rows is None or rows[0] is None else _soa(rows[0], c)
-        tau_nc = torque(t0 + (n.astype(dtype) + c) * dt, row, y)
-        ddphi = forward_dynamics(ps, y.dphi, tau_nc, model, smoothing)  # (3.29) / rolling
-        v = forward_kinematics(ps, y.dphi)  # (2.15)-(2.18)
-        dx, dy = to_world(sincos_of(y.beta, fast_trig), v)  # (3.31)-(3.32) inverted
-        return State(y.dphi, ddphi, dx, dy, v[2]), tau_nc
-
-    def observe(acc, y, step, tau_n):
-        n, rows = step
-        t = t0 + n.astype(dtype) * dt
-        peak, sums = acc
-        peak = jnp.maximum(peak, jnp.max(jnp.abs(y.dphi), axis=0))
-        s_rows = [None if rows is None or r is None else _soa(r, 0) for r in
-                  (rows[1] if rows is not None else [None] * len(summaries))]
-        sums = tuple(reduce_update(s.reduce, a, f(t, r, y, tau_n).astype(dtype))
-                     for s, f, a, r in zip(summaries, s_fns, sums, s_rows, strict=True))
-        return peak, sums
+    rates, observe = _step_fns(ps, torque, s_fns, summaries, model, smoothing, fast_trig, dtype,
+                               t0, dt)
 
     keep = lambda live, new, old: jax.tree.map(lambda a, b: jnp.where(live, a, b), new, old)  # noqa: E731
 
