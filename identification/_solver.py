@@ -72,6 +72,14 @@ def choose_chunk(W: int, spec: Spec, G: int, F: int) -> int:
     def known(C: int) -> bool:
         return C in used or _ne_batched.stored(*_ne_args(spec, G, F, C), spec=spec)
 
+    return pick_chunk(W, known)
+
+
+def pick_chunk(W: int, known) -> int:
+    """The chunk size for ``W`` windows: the smallest of :data:`SIZES` that holds them all if
+    ``known(size)`` (its programs compiled or traced before), else a known size that cuts them
+    into at most :data:`MAX_CHUNKS` chunks of at most :data:`MAX_PADDING` times the windows
+    (fewest padded windows first), else the one-chunk size. Shared with the calibration."""
     own = next(C for C in SIZES if C >= W)
     if known(own):
         return own

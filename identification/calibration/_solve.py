@@ -15,7 +15,6 @@ below the white-noise Gauss-Newton one on the diagonal.
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import jax
@@ -25,6 +24,7 @@ import numpy as np
 from mecanum_jax.internal import cached_jit
 
 from .. import _lm
+from .._solver import pick_chunk
 from ._model import Window, start_state, window_residual
 
 NX = 3  # a window's start pose: x, y, beta of the centre
@@ -125,10 +125,7 @@ def _start_chunk(z, win: Window, nominal):
 _linearize_chunk = cached_jit(_linearize)
 _residuals_chunk = cached_jit(_residuals)
 
-BUCKET_RATIO = 2**0.25  # chunk sizes: a geometric series, at most 19% padding in one chunk
-SIZES = tuple(sorted({math.ceil(4 * BUCKET_RATIO**k - 1e-9) for k in range(80)}))  # 4, 5, 6, ...
-MAX_CHUNKS = 4  # an earlier calibration's chunk size is reused for up to this many chunks...
-MAX_PADDING = 2.5  # ...and up to this many times the windows (half the duration: 2 x 1.19)
+# chunk sizes and their reuse: identify's (SIZES, MAX_CHUNKS, MAX_PADDING of _solver)
 _USED: set[tuple] = set()  # (L, G, x64, chunk) run in this process
 
 
@@ -149,15 +146,7 @@ def choose_chunk(W: int, L: int, G: int, P: int) -> int:
     def known(C: int) -> bool:
         return (L, G, x64, C) in _USED or (x64 and _chunk_ne.stored(*_ne_shapes(C, L, G, P)))
 
-    own = next(C for C in SIZES if C >= W)
-    if known(own):
-        return own
-    fits = [(-(-W // C) * C, -(-W // C), C) for C in SIZES
-            if -(-W // C) <= MAX_CHUNKS and -(-W // C) * C <= MAX_PADDING * W and C != own]
-    for _, _, C in sorted(fits):  # fewest padded windows first, then fewest chunks
-        if known(C):
-            return C
-    return own
+    return pick_chunk(W, known)
 
 
 class Chunked(NamedTuple):
