@@ -44,6 +44,19 @@ simulate_log(sys.argv[1], duration=float(sys.argv[2]), rate=200.0, substeps=5, h
 CLI = "import sys; from mecanum_jax.cli import main; sys.exit(main())"
 
 
+def source_trees(tmp: pathlib.Path, rev: str) -> dict[str, pathlib.Path]:
+    """``{"base": REV's tree (git archive), "new": a copy of this checkout's packages}`` under
+    ``tmp`` (a copy: editing the checkout during the run changes no trace key)."""
+    base, new = tmp / "base", tmp / "new"
+    base.mkdir()
+    archive = subprocess.run(["git", "archive", rev], cwd=ROOT, capture_output=True, check=True)
+    subprocess.run(["tar", "-x", "-C", str(base)], input=archive.stdout, check=True)
+    new.mkdir()
+    for part in ("mecanum_jax", "identification"):
+        shutil.copytree(ROOT / part, new / part, ignore=shutil.ignore_patterns("__pycache__"))
+    return {"base": base, "new": new}
+
+
 def _run(src: pathlib.Path, cache: pathlib.Path, log: pathlib.Path, out: pathlib.Path) -> float:
     env = {k: v for k, v in os.environ.items() if k not in ("XLA_FLAGS", "JAX_LOG_COMPILES")}
     env |= {"PYTHONPATH": str(src), "MECANUM_JAX_CACHE": str(cache), "JAX_PLATFORMS": "cpu"}
@@ -81,15 +94,7 @@ def main() -> None:
     args = ap.parse_args()
     tmp = pathlib.Path(tempfile.mkdtemp(prefix="buckets-"))
     try:
-        base = tmp / "base"
-        base.mkdir()
-        archive = subprocess.run(["git", "archive", args.base], cwd=ROOT, capture_output=True, check=True)
-        subprocess.run(["tar", "-x", "-C", str(base)], input=archive.stdout, check=True)
-        new = tmp / "new"  # a copy: editing the checkout during the run changes no trace key
-        new.mkdir()
-        for part in ("mecanum_jax", "identification"):
-            shutil.copytree(ROOT / part, new / part, ignore=shutil.ignore_patterns("__pycache__"))
-        versions = {"base": base, "new": new}
+        versions = source_trees(tmp, args.base)
         durations = [args.first] + [float(d) for d in args.others.split(",") if d.strip()]
         logs = {}
         for d in durations:

@@ -39,6 +39,7 @@ import tempfile
 import time
 
 import numpy as np
+from buckets import source_trees  # the sibling script (benchmarks/ is on sys.path)
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 CLI = "import sys; from mecanum_jax.cli import main; sys.exit(main())"
@@ -123,15 +124,7 @@ def main() -> None:
     commands = [c for c in args.commands.split(",") if c]
     tmp = pathlib.Path(tempfile.mkdtemp(prefix="buckets-cmd-"))
     try:
-        base = tmp / "base"
-        base.mkdir()
-        archive = subprocess.run(["git", "archive", args.base], cwd=ROOT, capture_output=True, check=True)
-        subprocess.run(["tar", "-x", "-C", str(base)], input=archive.stdout, check=True)
-        new = tmp / "new"  # a copy: editing the checkout during the run changes no trace key
-        new.mkdir()
-        for part in ("mecanum_jax", "identification"):
-            shutil.copytree(ROOT / part, new / part, ignore=shutil.ignore_patterns("__pycache__"))
-        versions = {"base": base, "new": new}
+        versions = source_trees(tmp, args.base)
         if "calibrate" in commands:
             first, others = DURATIONS["calibrate"]
             for d in (first, *others):
