@@ -63,3 +63,18 @@ def run_xla_flags(*extra: str) -> str:
     kept = [f for f in os.environ.get("XLA_FLAGS", "").split()
             if not f.startswith("--xla_force_host_platform_device_count")]
     return " ".join([*kept, *extra])
+
+
+def user_xla_env(env: dict) -> dict:
+    """``env`` without the test run's cheaper XLA flags (``tests/conftest.py``) and without the
+    run's compilation cache: for a subprocess whose results must be bit for bit those of a
+    user's process (the shipped data's generator)."""
+    from conftest import TEST_XLA_FLAGS
+
+    env = without_run_cache(env)
+    kept = [f for f in env.get("XLA_FLAGS", "").split() if f.split("=")[0] not in TEST_XLA_FLAGS]
+    if kept:
+        env["XLA_FLAGS"] = " ".join(kept)
+    else:
+        env.pop("XLA_FLAGS", None)
+    return env

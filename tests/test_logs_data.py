@@ -1,6 +1,5 @@
 """The shipped sample logs in data/: readable, and they hold what data/generate.py says."""
 
-import importlib.util
 import math
 import pathlib
 
@@ -69,8 +68,17 @@ def test_turn_log_translates_and_turns():
 
 @pytest.mark.slow
 def test_generator_reproduces_shipped_files(tmp_path):
-    spec = importlib.util.spec_from_file_location("generate", DATA / "generate.py")
-    gen = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(gen)
-    for f in gen.main(tmp_path):
-        assert f.read_bytes() == (DATA / f.name).read_bytes(), f.name
+    """`make data` gives back the shipped files byte for byte (in a process compiled as a user's
+    is: the test run's cheaper XLA flags move results by an ulp, and so the compressed bytes)."""
+    import os
+    import subprocess
+    import sys
+
+    from helpers import user_xla_env
+
+    subprocess.run([sys.executable, str(DATA / "generate.py"), str(tmp_path)], check=True,
+                   env=user_xla_env(dict(os.environ)), capture_output=True)
+    names = sorted(p.name for p in DATA.glob("*.mcap"))
+    assert sorted(p.name for p in tmp_path.glob("*.mcap")) == names
+    for name in names:
+        assert (tmp_path / name).read_bytes() == (DATA / name).read_bytes(), name
