@@ -1,8 +1,10 @@
 """Differentiable pipeline: optimise a torque sequence through `simulate` with optax so the
 robot reaches a target pose (x_S, y_S, beta) at t = T, with a small effort penalty.
 
-Run: python examples/optimal_torques.py
+Run: python examples/optimal_torques.py [--steps N]   (200 Adam steps by default)
 """
+
+import argparse
 
 import jax
 import jax.numpy as jnp
@@ -47,6 +49,8 @@ def optimise(steps=200, lr=1e-2):
 
 
 if __name__ == "__main__":
-    u = optimise()
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=200, metavar="N", help="Adam steps (default 200)")
+    u = optimise(steps=ap.parse_args().steps)
     pose, _ = final_pose(u)
     print("final pose", pose, "target", TARGET, "error", float(jnp.linalg.norm(pose - TARGET)))

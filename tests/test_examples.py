@@ -5,6 +5,8 @@ import re
 import subprocess
 import sys
 
+import pytest
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
@@ -19,10 +21,21 @@ def test_readme_quick_start():
     assert "(1000, 21)" in out
 
 
+def _target_error(out: str) -> float:
+    return float(re.search(r"error ([0-9.e-]+)", out).group(1))
+
+
+def test_optimal_torques_moves_towards_target():
+    """Fast twin of the slow test below: 50 Adam steps through ``simulate`` (the same program)
+    bring the final pose from |target| = 0.62 to about 0.24 of it."""
+    out = run(["examples/optimal_torques.py", "--steps", "50"])
+    assert _target_error(out) < 0.4, out
+
+
+@pytest.mark.slow  # 200 Adam steps: ~15 s here (the fast twin above runs 50)
 def test_optimal_torques_reaches_target():
     out = run(["examples/optimal_torques.py"])
-    err = float(re.search(r"error ([0-9.e-]+)", out).group(1))
-    assert err < 0.02, out  # 2 cm / rad of the target after 200 Adam steps
+    assert _target_error(out) < 0.02, out  # 2 cm / rad of the target after 200 Adam steps
 
 
 def test_linearisation_predicts_perturbation():

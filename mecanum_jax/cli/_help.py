@@ -14,6 +14,8 @@
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 
 # the groups a command's --help shows, in this order (a command uses the ones it needs)
 MODEL, FIT, VALIDATION, SIMULATION, SENSOR, PATH, INTEGRATION, STUDY, DESIGN, LIMITS, READING, \
@@ -26,7 +28,16 @@ class HelpFormatter(argparse.HelpFormatter):
 
     Left out where the default is None (nothing given), a bool (a switch: present or not),
     an empty list, or where the help text already names its default.
+
+    The width is the terminal's, as ``argparse`` finds it, without importing ``shutil``
+    (which imports ``bz2`` and ``lzma``: a few milliseconds of every command's start-up, since
+    ``add_argument`` makes a formatter to check each option).
     """
+
+    def __init__(self, prog: str, indent_increment: int = 2, max_help_position: int = 24,
+                 width: int | None = None):
+        super().__init__(prog, indent_increment, max_help_position,
+                         _columns() - 2 if width is None else width)
 
     def _get_help_string(self, action: argparse.Action) -> str:
         text = action.help or ""
@@ -35,6 +46,21 @@ class HelpFormatter(argparse.HelpFormatter):
                 or isinstance(d, bool) or d == [] or "default" in text.lower()):
             return text
         return (text + " " if text else "") + "(default: %(default)s)"
+
+
+def _columns() -> int:
+    """The terminal's width in columns: ``$COLUMNS``, else the terminal of stdout, else 80
+    (what ``shutil.get_terminal_size`` returns)."""
+    try:
+        columns = int(os.environ["COLUMNS"])
+    except (KeyError, ValueError):
+        columns = 0
+    if columns <= 0:
+        try:
+            columns = os.get_terminal_size(sys.__stdout__.fileno()).columns
+        except (AttributeError, ValueError, OSError):
+            columns = 0
+    return columns if columns > 0 else 80
 
 
 class Parser(argparse.ArgumentParser):

@@ -7,7 +7,9 @@ reason is printed), 2 when the file cannot be read (one line, from the dispatche
 
 from __future__ import annotations
 
+import os
 import pathlib
+import sys
 
 from mecanum_jax.cli._read_flags import add_read_arguments, read_options
 
@@ -29,6 +31,10 @@ def add_parser(sub) -> None:
 
 def run_log_info(args) -> int:
     """Print a log's summary; 0 if its wheel data read into a log, 1 if not."""
+    if "numpy" not in sys.modules:
+        # reading a log does no linear algebra: NumPy's OpenBLAS need not start its thread pool
+        # (a third of `import numpy` on a busy 2-core machine; a variable the user set is kept)
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     from mecanum_jax.logs import inspect_log
 
     info = inspect_log(args.log, **read_options(args))
