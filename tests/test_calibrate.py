@@ -15,6 +15,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from _calib_shared import flat_calibration
 from jax.test_util import check_grads
 
 from identification import CalibrationResult, calibrate, calibration_log
@@ -58,8 +59,19 @@ def test_recovers_truth_one_seed(turning):
     assert any("N = 42" in n or "N = 41.9" in n for n in r.notes), r.notes
 
 
+@pytest.mark.slow
+def test_no_rotation_gives_s_not_identified_on_60_s():
+    """Fast twin: test_no_rotation_gives_s_not_identified (the same checks, a 30 s log)."""
+    check_no_rotation(calibrate(calibration_log(1, rotation=False)))
+
+
 def test_no_rotation_gives_s_not_identified():
-    r = calibrate(calibration_log(1, rotation=False))
+    # the flat 30 s log of test_logs_pool_into_one_calibration (one calibration for both, and
+    # test_calibrate_faults.py's verdict test); the 60 s log: the slow twin above
+    check_no_rotation(flat_calibration()[1])
+
+
+def check_no_rotation(r: CalibrationResult) -> None:
     for n in ("s", "lever_x", "lever_y"):
         assert not r.params[n].identified, n
         assert r.params[n].ci95 is None
@@ -72,8 +84,8 @@ def test_logs_pool_into_one_calibration():
     # seeds whose windows hold as many capture samples as the 60 s logs' (the same buckets): the
     # pooled fit runs test_recovers_truth_one_seed's compiled programs, the flat log alone those
     # of the other 30 s logs (test_calibrate_faults.py)
-    flat, turning = calibration_log(9, rotation=False, duration=30), calibration_log(10, duration=30)
-    alone = calibrate(flat)
+    flat, alone = flat_calibration()  # calibration_log(9, rotation=False, duration=30) alone
+    turning = calibration_log(10, duration=30)
     pooled = calibrate([flat, turning])
     assert not alone.params["s"].identified and pooled.params["s"].identified
     check_accuracy(pooled, turning.truth)
@@ -81,17 +93,30 @@ def test_logs_pool_into_one_calibration():
     assert pooled.params["k"].std < alone.params["k"].std
 
 
+@pytest.mark.slow  # fast twin: test_messy_capture_and_ticks_are_repaired_and_said
 def test_capture_outliers_do_not_pull_the_fit():
     log = calibration_log(4, outliers=40)
     check_accuracy(calibrate(log), log.truth)
 
 
-def test_per_wheel_radii_when_the_data_support_them():
-    wheel = np.array([1.004, 0.997, 1.0, 0.999])
-    wheel = wheel / np.exp(np.mean(np.log(wheel)))  # k is the radii's geometric mean
-    log = calibration_log(3, truth={"wheel": wheel})
-    common = calibrate(log)
+@pytest.mark.slow
+def test_per_wheel_radii_supported_by_the_common_fit_with_unequal_radii():
+    """Fast twin: test_per_wheel_radii_when_the_data_support_them (the verdict of the common fit
+    on the same motion with equal radii)."""
+    common = calibrate(calibration_log(3, truth={"wheel": WHEEL}))
     assert any(v.startswith("per-wheel radii: supported") for v in common.verdict), common.verdict
+
+
+WHEEL = np.array([1.004, 0.997, 1.0, 0.999])
+WHEEL = WHEEL / np.exp(np.mean(np.log(WHEEL)))  # k is the radii's geometric mean
+
+
+def test_per_wheel_radii_when_the_data_support_them(turning):
+    # the common fit's verdict on the same motion (seed 3) with equal radii: the turning
+    # fixture's; on the log with these radii: the slow twin above
+    assert any(v.startswith("per-wheel radii: supported") for v in turning[1].verdict)
+    wheel = WHEEL
+    log = calibration_log(3, truth={"wheel": wheel})
     r = calibrate(log, per_wheel=True)
     for i in range(4):
         e = r.params[f"k{i + 1}"]
@@ -100,9 +125,19 @@ def test_per_wheel_radii_when_the_data_support_them():
 
 
 
+@pytest.mark.slow
+def test_forward_only_motion_on_60_s():
+    """Fast twin: test_forward_only_motion_supports_neither_lateral_scale_nor_per_wheel_radii
+    (the same checks, a 30 s log)."""
+    check_forward_only(calibrate(calibration_log(1, sideways=0.0)))
+
+
 def test_forward_only_motion_supports_neither_lateral_scale_nor_per_wheel_radii():
     # (a wheel-radius pattern e4 = [1, 1, -1, -1] shows only as rotation during sideways motion)
-    r = calibrate(calibration_log(1, sideways=0.0))
+    check_forward_only(calibrate(calibration_log(1, sideways=0.0, duration=30)))
+
+
+def check_forward_only(r: CalibrationResult) -> None:
     assert not r.params["lateral"].identified
     assert any(v.startswith("not identified: lateral: little sideways motion") for v in r.verdict)
     assert any(v.startswith("per-wheel radii: not supported") for v in r.verdict), r.verdict
@@ -159,6 +194,7 @@ def test_no_ground_truth_is_one_line():
     assert "\n" not in str(e.value)
 
 
+@pytest.mark.slow  # fast twin: test_messy_capture_and_ticks_are_repaired_and_said
 def test_nan_poses_and_gaps_are_dropped_and_said():
     log = calibration_log(9)  # a seed whose windows keep the 60 s logs' buckets after the drops
     p = log.pose
@@ -172,12 +208,31 @@ def test_nan_poses_and_gaps_are_dropped_and_said():
     assert any("gap(s) longer than" in n for n in r.notes)
 
 
+@pytest.mark.slow  # fast twin: test_messy_capture_and_ticks_are_repaired_and_said
 def test_ticks_that_roll_over_are_repaired_and_said():
     log = calibration_log(6)
     jump = 65536 * 2 * np.pi / (42 * 5)
     log.phi[1500:, 2] -= jump  # a 16-bit counter rolled over on the rear-left wheel
     r = calibrate(log)
     check_accuracy(r, log.truth)
+    assert any("rolled over" in n and "RL" in n for n in r.notes)
+
+
+def test_messy_capture_and_ticks_are_repaired_and_said():
+    """One log with the faults of the three slow tests above (capture outliers, NaN poses and a
+    capture gap, a rolled-over tick counter): one calibration instead of three, each fault
+    repaired (or down-weighted) and said, and the accuracy kept."""
+    log = calibration_log(9, outliers=40)  # seed 9: windows in the 60 s logs' buckets after the drops
+    p = log.pose
+    keep = ~((p.t > 20) & (p.t < 21.5))
+    x = np.where(np.arange(len(p.t)) % 50 == 0, np.nan, p.x)
+    log.pose = type(p)(t=p.t[keep], x=x[keep], y=p.y[keep], yaw=p.yaw[keep], topic=p.topic,
+                       msgtype=p.msgtype, frame=p.frame)
+    log.phi[1500:, 2] -= 65536 * 2 * np.pi / (42 * 5)
+    r = calibrate(log)
+    check_accuracy(r, log.truth)
+    assert any("not finite: dropped" in n for n in r.notes)
+    assert any("gap(s) longer than" in n for n in r.notes)
     assert any("rolled over" in n and "RL" in n for n in r.notes)
 
 

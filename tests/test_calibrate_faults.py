@@ -84,7 +84,8 @@ def _one_line_refusal(rc, err, *words):
 
 
 # -- 1. time offsets beyond the old search ---------------------------------------------------------
-@pytest.mark.parametrize("seconds", [1.5, 2.0])
+# 2.0 s slow; fast twin: 1.5 s (the same search over the whole log)
+@pytest.mark.parametrize("seconds", [1.5, pytest.param(2.0, marks=pytest.mark.slow)])
 def test_late_capture_is_found_over_the_whole_log(clean, folder, capsys, seconds):
     path = _fault(folder, f"late{seconds}", late(seconds))
     rc, out, err, d = _run(path, capsys=capsys, json_path=folder / f"late{seconds}.json")
@@ -124,11 +125,21 @@ def test_scaled_quaternions_are_normalised_with_a_warning(clean, folder, capsys)
     _assert_right(d, clean[1])
 
 
-@pytest.mark.parametrize("fault, flag", [
-    (quaternion_wxyz, ("--quat-order", "wxyz")),
-    (y_up, ("--gt-up", "y")),
-    (millimetres, ("--gt-unit", "mm")),
-])
+MISREAD = [(quaternion_wxyz, ("--quat-order", "wxyz")), (y_up, ("--gt-up", "y")),
+           (millimetres, ("--gt-unit", "mm"))]
+
+
+@pytest.mark.parametrize("fault, flag", MISREAD)
+def test_a_misread_ground_truth_is_refused_naming_the_flag(folder, capsys, fault, flag):
+    """The refusals alone (no fit): the fast twin, with the calibration fixed by --quat-order
+    below, of the slow y_up and millimetres cases of the next test."""
+    path = _fault(folder, fault.__name__, fault())
+    rc, _, err, _ = _run(path, capsys=capsys)
+    _one_line_refusal(rc, err, " ".join(flag))
+
+
+@pytest.mark.parametrize("fault, flag", [MISREAD[0], *(pytest.param(*f, marks=pytest.mark.slow)
+                                                        for f in MISREAD[1:])])
 def test_a_misread_ground_truth_is_refused_naming_the_flag_that_fixes_it(clean, folder, capsys,
                                                                         fault, flag):
     path = _fault(folder, fault.__name__, fault())
@@ -145,7 +156,8 @@ def test_a_robot_on_a_stand_is_refused(folder, capsys):
     _one_line_refusal(rc, err, "stands still", "on a stand")
 
 
-@pytest.mark.parametrize("wheel_check", [True, False])
+# --no-wheel-check slow; fast twin: the default (the same drops, the check passes)
+@pytest.mark.parametrize("wheel_check", [True, pytest.param(False, marks=pytest.mark.slow)])
 def test_lost_tracking_samples_are_dropped(clean, folder, capsys, wheel_check):
     # in the second half: the first half's windows keep all their capture samples, so the
     # windows' arrays have the clean copy's shapes (its compiled fit; where the runs fall is not
@@ -160,7 +172,8 @@ def test_lost_tracking_samples_are_dropped(clean, folder, capsys, wheel_check):
 
 
 # -- 3. outliers ----------------------------------------------------------------------------------
-@pytest.mark.parametrize("burst", [1, 5])
+# single glitches slow; fast twin: bursts of 5 (the same despiking)
+@pytest.mark.parametrize("burst", [pytest.param(1, marks=pytest.mark.slow), 5])
 def test_capture_glitches_are_dropped_before_the_fit(clean, folder, capsys, burst):
     path = _fault(folder, f"glitch{burst}", glitches(20, burst))
     rc, out, err, d = _run(path, capsys=capsys, json_path=folder / f"glitch{burst}.json")
@@ -227,9 +240,10 @@ def test_little_sideways_motion_cannot_tell_front_from_rear():
 
 # -- 5. verdict, JSON and values agree ------------------------------------------------------------
 def _no_rotation_calibration():
-    from identification import calibrate, calibration_log
+    """The flat 30 s log's calibration test_calibrate.py checks too (run once for both)."""
+    from _calib_shared import flat_calibration
 
-    return calibrate(calibration_log(1, rotation=False, duration=30.0))
+    return flat_calibration()[1]
 
 
 def test_what_is_not_identified_is_said_truthfully_and_kept_nominal(tmp_path, capsys):

@@ -56,10 +56,21 @@ def _run(path, *flags, capsys, json_path=None):
 
 @pytest.fixture(scope="module")
 def clean(tmp_path_factory):
+    """bag2's calibration with READ: test_calibrate_real.py's CLI run (``_calib_shared``: made
+    once for both files; its --validate bag1 does not change the fit); bag1 absent: this file's
+    own run."""
+    from _calib_shared import REAL_READ, real_cli_calibration
+
     path = _bag2()
-    out = tmp_path_factory.mktemp("real_faults") / "clean.json"
+    folder = tmp_path_factory.mktemp("real_faults")
+    bag1 = ROOT / "bag1.mcap"
+    if READ == REAL_READ and bag1.is_file():
+        rc, _, err, d, _, _ = real_cli_calibration(str(path), str(bag1))
+        assert rc == 0, err
+        return path, d, folder
+    out = folder / "clean.json"
     assert main(["calibrate", str(path), *READ, "--json", str(out)]) == 0
-    return path, json.loads(out.read_text()), out.parent
+    return path, json.loads(out.read_text()), folder
 
 
 def test_the_clean_log_gives_the_readme_figures(clean):

@@ -10,6 +10,7 @@ import os
 import pathlib
 
 import pytest
+from _calib_shared import real_cli_calibration
 
 from identification import calibrate
 from mecanum_jax.logs import ReadOptions, read_log
@@ -34,43 +35,61 @@ def _log(name):
 
 
 @pytest.fixture(scope="module")
-def bag2_calibration():
-    return calibrate(_log("bag2"), nominal=NOMINAL, counts_per_rev=42, gear_ratio=5)
+def bag2_cli():
+    """``mecanum-jax calibrate bag2 --validate bag1 --json --plot`` with the robot's read flags,
+    run once for this file and test_calibrate_faults_real.py (``_calib_shared``): the CLI calls
+    ``calibrate`` and ``CalibrationResult.validate`` as the slow API twin below does."""
+    rc, out, err, d, json_path, plot = real_cli_calibration(str(_path("bag2")), str(_path("bag1")))
+    assert rc == 0, err
+    return out, d, json_path, plot
 
 
-def test_bag2_calibration_halves_the_error_on_bag1(bag2_calibration):
-    r = bag2_calibration
+def check_halves(params, validation):
     for n in ("k", "s", "heading_offset"):
-        assert r.params[n].identified, (n, r.verdict)
-    v = r.validate(_log("bag1"))[0]
+        assert params[n]["identified"], n
+    v = validation[0]
     assert v["calibrated"]["windows"] >= 30
     assert v["calibrated"]["mean_m"] <= 0.5 * v["nominal"]["mean_m"], v
     assert v["calibrated"]["mean_pct"] <= 0.5 * v["nominal"]["mean_pct"], v
 
 
-def test_bag1_alone_does_not_claim_s(bag2_calibration):
-    r1 = calibrate(_log("bag1"), nominal=NOMINAL)
-    s1, s2 = r1.params["s"], bag2_calibration.params["s"]
-    assert (not s1.identified) or (s1.ci95[0] <= s2.value <= s1.ci95[1])
+def check_bag1_alone(r1, s2_value, k2_ci95):
+    s1 = r1.params["s"]
+    assert (not s1.identified) or (s1.ci95[0] <= s2_value <= s1.ci95[1])
     # k is seen by both logs: their intervals overlap
-    k1, k2 = r1.params["k"], bag2_calibration.params["k"]
-    assert k1.ci95[0] <= k2.ci95[1] and k2.ci95[0] <= k1.ci95[1]
+    k1 = r1.params["k"]
+    assert k1.ci95[0] <= k2_ci95[1] and k2_ci95[0] <= k1.ci95[1]
 
 
-def test_cli_calibrate_validate_json_and_plot(tmp_path, capsys):
-    from mecanum_jax.cli import main
+@pytest.mark.slow
+def test_bag2_calibration_halves_the_error_on_bag1_api():
+    """Through the API (fast twins: the next two tests, on the CLI's run of the same calls)."""
+    r = calibrate(_log("bag2"), nominal=NOMINAL, counts_per_rev=42, gear_ratio=5)
+    params = {n: {"identified": e.identified} for n, e in r.params.items()}
+    check_halves(params, r.validate(_log("bag1")))
+    check_bag1_alone(calibrate(_log("bag1"), nominal=NOMINAL), r.params["s"].value,
+                     r.params["k"].ci95)
 
-    out = tmp_path / "calib.json"
-    rc = main(["calibrate", str(_path("bag2")), "--validate", str(_path("bag1")),
-               "--position-unit", "ticks", "--counts-per-rev", "42", "--gear-ratio", "5",
-               "--velocity-unit", "rad/min", "--nominal", "k=0.07,s=0.369", "--json", str(out),
-               "--plot", str(tmp_path / "calib.png")])
-    text = capsys.readouterr().out
-    assert rc == 0 and "validation on" in text and "k = R + r" in text
+
+def test_bag2_calibration_halves_the_error_on_bag1(bag2_cli):
+    _, d, _, _ = bag2_cli
+    check_halves(d["params"], d["validation"])
+
+
+def test_bag1_alone_does_not_claim_s(bag2_cli):
+    _, d, _, _ = bag2_cli
+    r1 = calibrate(_log("bag1"), nominal=NOMINAL)
+    check_bag1_alone(r1, d["params"]["s"]["value"], d["params"]["k"]["ci95"])
+
+
+def test_cli_calibrate_validate_json_and_plot(bag2_cli):
+    text, _, out, plot = bag2_cli
+    assert "validation on" in text and "k = R + r" in text
     from mecanum_jax.cli._options import geometry
 
     g = geometry(str(out))
     assert 0.06 < g["R"] + g["r"] < 0.09
+    assert plot.stat().st_size > 10_000
 
 
 def test_cli_refuses_an_input_as_output(capsys):
