@@ -313,7 +313,9 @@ def test_the_velocity_scale_threshold_is_relative():
 
     log = calibration_log(3, duration=30.0)
     log.dphi = log.dphi * 67.05
-    r = calibrate(log)
+    # the velocity field's scale and lag are fitted apart from the kinematic fit (from the
+    # wheel data alone): two LM iterations, not a converged fit, are enough to check them
+    r = calibrate(log, max_iter=2)
     v = r.params["velocity_scale"]
     assert v.identified and v.value == pytest.approx(67.05, rel=0.01), v
 
