@@ -71,6 +71,16 @@ def test_no_rotation_gives_s_not_identified():
     check_no_rotation(flat_calibration()[1])
 
 
+def test_a_log_that_never_turns_does_not_claim_s_against_a_turning_one(turning):
+    """test_calibrate_real.py::test_bag1_alone_does_not_claim_s's checks (slow there) on the
+    synthetic logs: the flat log's s unidentified or its interval holding the turning log's,
+    and the two logs' k intervals overlapping (the same true k)."""
+    from test_calibrate_real import check_bag1_alone
+
+    r2 = turning[1]
+    check_bag1_alone(flat_calibration()[1], r2.params["s"].value, r2.params["k"].ci95)
+
+
 def check_no_rotation(r: CalibrationResult) -> None:
     for n in ("s", "lever_x", "lever_y"):
         assert not r.params[n].identified, n

@@ -63,12 +63,10 @@ def check_bag1_alone(r1, s2_value, k2_ci95):
 
 @pytest.mark.slow
 def test_bag2_calibration_halves_the_error_on_bag1_api():
-    """Through the API (fast twins: the next two tests, on the CLI's run of the same calls)."""
+    """Through the API (fast twin: the next test, on the CLI's run of the same calls)."""
     r = calibrate(_log("bag2"), nominal=NOMINAL, counts_per_rev=42, gear_ratio=5)
     params = {n: {"identified": e.identified} for n, e in r.params.items()}
     check_halves(params, r.validate(_log("bag1")))
-    check_bag1_alone(calibrate(_log("bag1"), nominal=NOMINAL), r.params["s"].value,
-                     r.params["k"].ci95)
 
 
 def test_bag2_calibration_halves_the_error_on_bag1(bag2_cli):
@@ -76,7 +74,10 @@ def test_bag2_calibration_halves_the_error_on_bag1(bag2_cli):
     check_halves(d["params"], d["validation"])
 
 
+@pytest.mark.slow
 def test_bag1_alone_does_not_claim_s(bag2_cli):
+    """Slow (bag1's own calibration); fast twin, the same checks on synthetic logs:
+    test_calibrate.py::test_a_log_that_never_turns_does_not_claim_s_against_a_turning_one."""
     _, d, _, _ = bag2_cli
     r1 = calibrate(_log("bag1"), nominal=NOMINAL)
     check_bag1_alone(r1, d["params"]["s"]["value"], d["params"]["k"]["ci95"])
