@@ -47,3 +47,13 @@ def real_cli_calibration(bag2: str, bag1: str):
                    "--plot", str(fig)])
     d = json.loads(out.read_text()) if out.exists() else None
     return rc, so.getvalue(), se.getvalue(), d, out, fig
+
+
+def check_bag1_alone(r1, s2_value: float, k2_ci95) -> None:
+    """A log that hardly turns (result ``r1``) against one that turns (its s and k's interval):
+    s not identified, or its interval holds the other's s; the two k intervals overlap (k is
+    seen by both logs)."""
+    s1 = r1.params["s"]
+    assert (not s1.identified) or (s1.ci95[0] <= s2_value <= s1.ci95[1])
+    k1 = r1.params["k"]
+    assert k1.ci95[0] <= k2_ci95[1] and k2_ci95[0] <= k1.ci95[1]

@@ -15,7 +15,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from _calib_shared import flat_calibration
+from _calib_shared import check_bag1_alone, flat_calibration
 from jax.test_util import check_grads
 
 from identification import CalibrationResult, calibrate, calibration_log
@@ -75,8 +75,6 @@ def test_a_log_that_never_turns_does_not_claim_s_against_a_turning_one(turning):
     """test_calibrate_real.py::test_bag1_alone_does_not_claim_s's checks (slow there) on the
     synthetic logs: the flat log's s unidentified or its interval holding the turning log's,
     and the two logs' k intervals overlapping (the same true k)."""
-    from test_calibrate_real import check_bag1_alone
-
     r2 = turning[1]
     check_bag1_alone(flat_calibration()[1], r2.params["s"].value, r2.params["k"].ci95)
 

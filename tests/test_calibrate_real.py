@@ -10,7 +10,7 @@ import os
 import pathlib
 
 import pytest
-from _calib_shared import real_cli_calibration
+from _calib_shared import check_bag1_alone, real_cli_calibration
 
 from identification import calibrate
 from mecanum_jax.logs import ReadOptions, read_log
@@ -51,14 +51,6 @@ def check_halves(params, validation):
     assert v["calibrated"]["windows"] >= 30
     assert v["calibrated"]["mean_m"] <= 0.5 * v["nominal"]["mean_m"], v
     assert v["calibrated"]["mean_pct"] <= 0.5 * v["nominal"]["mean_pct"], v
-
-
-def check_bag1_alone(r1, s2_value, k2_ci95):
-    s1 = r1.params["s"]
-    assert (not s1.identified) or (s1.ci95[0] <= s2_value <= s1.ci95[1])
-    # k is seen by both logs: their intervals overlap
-    k1 = r1.params["k"]
-    assert k1.ci95[0] <= k2_ci95[1] and k2_ci95[0] <= k1.ci95[1]
 
 
 @pytest.mark.slow
