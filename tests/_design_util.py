@@ -24,6 +24,16 @@ from mecanum_jax import montecarlo as mc
 N_SUB = 5  # RK4 substeps per log sample (1 ms at 200 Hz), as synthetic_log
 
 
+SMALL = idf.DesignOptions(duration=4.0, steps=3, starts=2, baseline=3, harmonics=4)
+
+
+@functools.cache
+def small_plan() -> idf.ExcitationPlan:
+    """The small printed-model plan (4 s, few optimiser steps) of ``test_design`` and the
+    closed-loop fast twin: designed once per process (a plan is read, never changed)."""
+    return idf.design_excitation(mj.ModelParams.paper(), SMALL, model="paper")
+
+
 def perturbed(nominal: mj.ModelParams, seed: int, low: float = 0.1, high: float = 0.3):
     """A robot whose A, B, C, f each differ from the nominal by 10-30% (random sign)."""
     rng = np.random.default_rng(10_000 + seed)

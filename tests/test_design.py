@@ -9,6 +9,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from _design_util import SMALL, small_plan
 from jax.test_util import check_grads
 
 import identification as idf
@@ -17,13 +18,12 @@ from identification.design import DesignOptions, FourierPath, Limits
 from identification.design._path import coefficient_scale, path_of
 from identification.design._targets import choose_targets
 
-SMALL = DesignOptions(duration=4.0, steps=3, starts=2, baseline=3, harmonics=4)
 LIMIT_TOL = 1e-9  # used / allowed may reach 1 up to rounding (the bisection stops inside)
 
 
 @pytest.fixture(scope="module")
 def plan():
-    return idf.design_excitation(mj.ModelParams.paper(), SMALL, model="paper")
+    return small_plan()  # shared with test_design_closed_loop.py in one process
 
 
 def test_path_rests_at_both_ends_and_returns():
@@ -81,33 +81,35 @@ def test_information_matches_the_fit_kernel():
     p = mj.ModelParams.paper()
     rate, L = 200.0, 24
     K = 3
+    model = "rolling"  # the harder model (Coriolis terms, 3 start states)
     u = jnp.asarray(np.random.default_rng(2).standard_normal((3, 2, K)))
-    path = path_of(u, coefficient_scale(K, 10.0, (0.4, 0.4, 1.5)), jnp.zeros(3), 10.0)
-    t = 3.0 + jnp.arange(L) / rate  # a stretch in motion
-    for model in ("rolling",):  # the harder model (Coriolis terms, 3 start states)
-        sig = jax.jit(lambda path, model=model: signals(path, p, t, model, 10.0))(path)
-        Nf = float(mj.normal_force(p) * p.f)
-        refs = jnp.asarray([float(p.A), float(p.B), float(p.C), Nf])
-        geo = jnp.asarray([float(p.R), float(p.r), float(p.sx), float(p.sy), float(p.g)])
-        spec = Spec(model, ("A", "B", "C", "Nf"), (), "zoh", 4, L)
-        consts = (refs, jnp.zeros(0), geo, jnp.asarray(10.0))
-        setting = info.Setting(spec, choose_targets(model, False), rate, 1)
+    Nf = float(mj.normal_force(p) * p.f)
+    refs = jnp.asarray([float(p.A), float(p.B), float(p.C), Nf])
+    geo = jnp.asarray([float(p.R), float(p.r), float(p.sx), float(p.sy), float(p.g)])
+    spec = Spec(model, ("A", "B", "C", "Nf"), (), "zoh", 4, L)
+    consts = (refs, jnp.zeros(0), geo, jnp.asarray(10.0))
+    setting = info.Setting(spec, choose_targets(model, False), rate, 1)
+
+    @jax.jit  # one program for both (eagerly, each small operation compiles one of its own)
+    def both(u):
+        path = path_of(u, coefficient_scale(K, 10.0, (0.4, 0.4, 1.5)), jnp.zeros(3), 10.0)
+        t = 3.0 + jnp.arange(L) / rate  # a stretch in motion
+        sig = signals(path, p, t, model, 10.0)
         tau_w, x0, _ = info.windows(sig.tau, sig.dphi, L, 1, model)
 
-        def sim(z, x0, tau_w=tau_w, spec=spec, refs=refs, geo=geo):
+        def sim(z, x0):
             return simulate_window(z, x0, tau_w[0], refs, jnp.zeros(0), geo, 1 / rate,
                                    jnp.asarray(10.0), spec).reshape(-1)
 
-        Jg, Jl = jax.jit(jax.jacfwd(sim, argnums=(0, 1)))(jnp.zeros(4), x0[0])
-        def ours(sig, consts=consts, setting=setting, model=model):
-            Phi, Gam, _ = info._step_maps(sig, consts, setting, effort=False)
-            return info._window_sensitivity(Phi, Gam, info._start_map(model, Phi.dtype))
+        Jg, Jl = jax.jacfwd(sim, argnums=(0, 1))(jnp.zeros(4), x0[0])
+        Phi, Gam, _ = info._step_maps(sig, consts, setting, effort=False)
+        J = info._window_sensitivity(Phi, Gam, info._start_map(model, Phi.dtype))
+        return J.reshape(4 * L, -1), jnp.concatenate([Jg, Jl], axis=1)
 
-        J = jax.jit(ours)(sig).reshape(4 * L, -1)
-        ref = np.concatenate([Jg, Jl], axis=1)
-        # trapezoidal recurrence vs RK4: second order in the sample period
-        err = np.abs(np.asarray(J) - ref).max() / np.abs(ref).max()
-        assert err < 2e-2, (model, err)
+    J, ref = (np.asarray(a) for a in both(u))
+    # trapezoidal recurrence vs RK4: second order in the sample period
+    err = np.abs(J - ref).max() / np.abs(ref).max()
+    assert err < 2e-2, (model, err)
 
 
 def _independent_usage(plan):

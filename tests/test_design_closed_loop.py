@@ -12,13 +12,12 @@ fast twin runs two seeds (plants the model describes) of the small printed-model
 
 import numpy as np
 import pytest
-from _design_util import closed_loop_log, estimate_of, perturbed, truth_of
+from _design_util import closed_loop_log, estimate_of, perturbed, small_plan, truth_of
 
 import identification as idf
 import mecanum_jax as mj
 from identification._uncertainty import Z95
 
-SMALL = idf.DesignOptions(duration=4.0, steps=3, starts=2, baseline=3, harmonics=4)
 SPREAD_FACTOR = 1.5  # the bound: RMS error about the truth within 1.5 x predicted std
 
 
@@ -55,7 +54,7 @@ def _footprint_inside(plan, states):
 
 
 def test_closed_loop_fast_twin():
-    plan = idf.design_excitation(mj.ModelParams.paper(), SMALL, model="paper")
+    plan = small_plan()  # test_design.py's plan (designed once per process)
     rows = _run(plan, "paper", seeds=(0, 1))
     for n in plan.predicted:
         err = np.array([r[n][0] for _, r in rows])

@@ -76,12 +76,28 @@ def _file_size_limit(nbytes):
         signal.signal(signal.SIGXFSZ, handler)
 
 
-def test_full_disk_keeps_the_earlier_output(tmp_path, capsys):
+@pytest.fixture(scope="module")
+def half_sample(tmp_path_factory):
+    """The sample log's first 10 s (20 windows of 0.5 s): the quick CLI fits below run on it;
+    the chunk of 20 windows it compiles is the one the full sample log's fits reuse (two chunks)."""
+    from _logs_util import write_joint_log
+
+    from mecanum_jax.logs import read_log
+
+    lg = read_log(SAMPLE)
+    n = len(lg.t) // 2
+    path = tmp_path_factory.mktemp("half") / "half.mcap"
+    write_joint_log(path, n=n, dt=lg.dt, phi=lg.phi[:n], dphi=lg.dphi[:n], tau=lg.tau[:n],
+                    metadata=lg.metadata)
+    return path
+
+
+def test_full_disk_keeps_the_earlier_output(half_sample, tmp_path, capsys):
     """Under ``ulimit -f 1`` the write fails: the earlier good file stays intact and no
     temporary file is left beside it. In this process: a first run without the limit compiles
     the fit and draws a figure, so that under the limit nothing but the outputs is written (no
     entry of the run's compilation cache, no font cache)."""
-    fit = [SAMPLE, "--no-progress", "--window", "0.5", "--max-iter", "2"]
+    fit = [half_sample, "--no-progress", "--window", "0.5", "--max-iter", "2"]
     rc, _, err = _cli([*fit, "--json", tmp_path / "warm.json", "--plot", tmp_path / "warm.png"], capsys)
     assert rc == 0, err
     good = json.dumps({"kind": "fit", "params": {}, "note": "an earlier good result"})
@@ -285,7 +301,8 @@ def test_diagnosis_of_a_good_log_and_of_a_model_misfit(noisy_log):
 
     d = _data.validate_log(noisy_log)
     assert _diagnosis.effort_channels([d], "paper", 10.0, dict(noisy_log.truth)).findings == []
-    rolling = idf.synthetic_log(duration=10.0, model="rolling", noise=idf.SensorNoise.realistic(), seed=32)
+    # 20 s: the simulation of test_identification.py's rolling log (compiled once per process)
+    rolling = idf.synthetic_log(duration=20.0, model="rolling", noise=idf.SensorNoise.realistic(), seed=32)
     d = _data.validate_log(rolling)
     assert _diagnosis.effort_channels([d], "paper", 10.0, dict(rolling.truth)).findings == []
 
@@ -335,7 +352,7 @@ def test_duplicates_in_fleet_mode_are_a_warning():
     assert any("same data" in w for w in check.warnings)
 
 
-def test_deprecated_sharpness_and_geometry_from_a_result_file(tmp_path, capsys):
+def test_deprecated_sharpness_and_geometry_from_a_result_file(half_sample, tmp_path, capsys):
     """``--sharpness`` still works (with a notice); ``--geometry`` takes a result JSON."""
     from mecanum_jax.logs import read_log
 
@@ -343,7 +360,7 @@ def test_deprecated_sharpness_and_geometry_from_a_result_file(tmp_path, capsys):
     geo.write_text(json.dumps({"kind": "calibration", "params": {},
                                "geometry": read_log(SAMPLE).geometry}))
     out = tmp_path / "fit.json"
-    rc, text, err = _cli([SAMPLE, "--sharpness", "10", "--geometry", geo, "--window", "0.5",
+    rc, text, err = _cli([half_sample, "--sharpness", "10", "--geometry", geo, "--window", "0.5",
                           "--max-iter", "2", "--no-progress", "--json", out], capsys)
     assert rc == 0, err
     assert "--sharpness is deprecated; use --smoothing" in err

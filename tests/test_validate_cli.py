@@ -7,13 +7,14 @@ import pytest
 
 from mecanum_jax import cli
 
-DURATION, RATE = 10.0, 100.0
+DURATION, RATE = 10.0, 125.0  # test_validate.py's logs: in one process the fit and the
+# validation of the training and held-out logs below run the programs that file compiled
 
 
 @pytest.fixture(scope="module")
 def logs(tmp_path_factory):
-    """Training and held-out MCAP logs of one robot (rolling model, realistic sensors), and a
-    log of another robot (another wheel radius)."""
+    """Training and held-out MCAP logs of one robot (realistic sensors; the robot, model and
+    shapes of test_validate.py's ``off_fit``), and a log of another robot (another wheel radius)."""
     import jax
 
     jax.config.update("jax_enable_x64", True)
@@ -22,11 +23,11 @@ def logs(tmp_path_factory):
 
     d = tmp_path_factory.mktemp("validate")
     p = mj.ModelParams.paper()
-    q = dataclasses.replace(p, A=p.A * 1.2, C=p.C * 0.8)
+    q = dataclasses.replace(p, A=p.A * 1.25, B=p.B * 0.8, C=p.C * 1.1, f=p.f * 0.88)  # test_validate._off
     out = {}
     for name, params, seed in (("train", q, 0), ("held", q, 1), ("other", dataclasses.replace(q, R=p.R * 1.2), 2)):
         path = d / f"{name}.mcap"
-        simulate_log(path, excitation="multisine", duration=DURATION, rate=RATE, model="rolling",
+        simulate_log(path, excitation="multisine", duration=DURATION, rate=RATE, model="paper",
                      params=params, sensor=Sensor.realistic(), seed=seed)
         out[name] = path
     out["dir"] = d
