@@ -6,9 +6,12 @@ another duration compiled again. :func:`rollout_segments` runs the same time loo
 the internal layout: every call has the same shapes, and a study of any duration runs the
 programs an earlier one compiled. Each call sees the global step index, so every stage time,
 table row and reduction is computed with the same operations, in the same order, as one
-``rollout`` over all the steps; in the last call the steps past the end leave the state, the
-step index and the reductions as they are (``where``), so they change no result. The poses of
-the kept robots are saved at every step and decimated on the host to ``path_every``.
+``rollout`` over all the steps. The steps run in blocks from one saved instant (a multiple of
+``path_every``, a traced argument: it depends on the duration) to the next, each block a
+``while_loop`` that stops at the segment's or the study's end: no step past the end is taken,
+so nothing is masked, and the kept robots' poses are written to the segment's buffer only at the
+saved instants (earlier: a pose output and a ``where`` on the whole state at every step cost
+1.3x the run time of one ``rollout``; benchmarks/RESULTS.md).
 
 Used by :func:`~mecanum_jax.montecarlo.run_study` (not by ``rollout``, whose programs stay
 keyed by its ``n_steps``); a batch in several cache tiles, or a ``mean`` summary, runs as one
@@ -25,7 +28,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax import lax
 
-from mecanum_jax import forward_kinematics, inverse_kinematics
+from mecanum_jax import OptionError, forward_kinematics, inverse_kinematics
 from mecanum_jax.internal import combine, explicit_step
 
 from . import _tiling as tl
@@ -66,13 +69,14 @@ def _start_impl(p, state0, *, p_axes, model, summaries):
     return y0, (like, tuple(reduce_init(s.reduce, like) for s in summaries))
 
 
-def _segment_impl(p, y0, acc0, dyn, dt, t0, sharp, max_rate, n0, n_end, *, static, p_axes, d_axes,
-                  model, integrator, kind, summaries, n_paths, fast_trig, split):
+def _segment_impl(p, y0, acc0, dyn, dt, t0, sharp, max_rate, n0, n_end, every, *, static, p_axes,
+                  d_axes, model, integrator, kind, summaries, n_paths, fast_trig, split):
     """Steps ``n0 .. min(n0 + SEGMENT, n_end) - 1`` from ``y0`` with the reductions ``acc0``.
 
     Returns the state and reductions after them (to carry on), the poses of the kept robots at
-    every instant of the segment, and the result as if the rollout ended there (the last
-    instant observed, as ``rollout`` does).
+    the instants of the segment that are multiples of ``every`` (the first ``count`` rows of a
+    ``(SEGMENT, n_paths, 3)`` buffer) and ``count``, and the result as if the rollout ended
+    there (the last instant observed, as ``rollout`` does).
     """
     dtype = dt.dtype
     p_axes, d_axes = _thaw(p_axes), _thaw(d_axes)
@@ -92,30 +96,32 @@ def _segment_impl(p, y0, acc0, dyn, dt, t0, sharp, max_rate, n0, n_end, *, stati
     rates, observe = _step_fns(ps, torque, s_fns, summaries, model, smoothing, fast_trig, dtype,
                                t0, dt)
 
-    keep = lambda live, new, old: jax.tree.map(lambda a, b: jnp.where(live, a, b), new, old)  # noqa: E731
-
-    def one_step(carry, _):
+    def one_step(carry):
         y, n, rows, acc = carry
         y1, tau_n = explicit_step(rates, y, (n, rows), dt, integrator)
-        acc1 = observe(acc, y, (n, rows), tau_n)
-        live = n < n_end  # past the end: nothing moves
-        n1 = jnp.where(live, n + 1, n)
-        rows1 = None if tables is None else _rows_at(tables, n1 - n0)
-        return (keep(live, y1, y), n1, rows1, keep(live, acc1, acc)), None
+        acc = observe(acc, y, (n, rows), tau_n)
+        return y1, n + 1, None if tables is None else _rows_at(tables, n + 1 - n0), acc
 
+    # No step past the end is taken (the loops stop there: nothing to mask), and the poses are
+    # taken only at the saved instants: blocks of steps from one multiple of ``every`` to the
+    # next (the first and last block of a segment cut at its ends).
+    seg_end = jnp.minimum(n0 + S, n_end)
     pose = lambda y: jnp.stack([y.x_S[:n_paths], y.y_S[:n_paths], y.beta[:n_paths]], -1)  # noqa: E731
+
+    def block(state):
+        carry, buf, count = state
+        n = carry[1]
+        if n_paths:  # written at row count; kept (count + 1) only at a saved instant
+            buf = lax.dynamic_update_slice_in_dim(buf, pose(carry[0])[None], count, axis=0)
+            count = count + (n % every == 0).astype(jnp.int32)
+        stop = jnp.minimum((n // every + 1) * every, seg_end)
+        carry = lax.while_loop(lambda c: c[1] < stop, one_step, carry)
+        return carry, buf, count
+
     rows0 = None if tables is None else _rows_at(tables, jnp.zeros((), jnp.int32))
-    carry0 = (y0, n0, rows0, acc0)
-    if n_paths:
-
-        def saved(carry, _):
-            return one_step(carry, None)[0], pose(carry[0])
-
-        carry, paths = lax.scan(saved, carry0, None, length=S)
-        paths = jnp.concatenate([paths, pose(carry[0])[None]], axis=0)
-    else:
-        carry, _ = lax.scan(one_step, carry0, None, length=S)
-        paths = jnp.zeros((0, 0, 3), dtype)
+    buf0 = jnp.zeros((S if n_paths else 0, n_paths, 3), dtype)
+    state = (y0, n0, rows0, acc0), buf0, jnp.zeros((), jnp.int32)
+    carry, paths, count = lax.while_loop(lambda st: st[0][1] < seg_end, block, state)
     y_end, n_last, rows_end, acc = carry
     _, tau_end = rates(y_end, (n_last, rows_end), 0.0)
     peak, sums = observe(acc, y_end, (n_last, rows_end), tau_end)  # the last instant
@@ -125,7 +131,7 @@ def _segment_impl(p, y0, acc0, dyn, dt, t0, sharp, max_rate, n0, n_end, *, stati
         finite = finite & jnp.all(jnp.isfinite(leaf).reshape(-1, leaf.shape[-1]), axis=0)
     status = jnp.where(finite & (peak <= max_rate), OK, DIVERGED).astype(jnp.int32)
     final = jax.tree.map(lambda x: jnp.moveaxis(x, -1, 0), y_end)
-    return (y_end, acc), paths, (final, out, status, peak)
+    return (y_end, acc), (paths, count), (final, out, status, peak)
 
 
 _start_jit = jax.jit(_start_impl, static_argnames=("p_axes", "model", "summaries"))
@@ -140,10 +146,15 @@ def rollout_segments(p, state0, tau, dt, n_steps: int, *, n_robots: int, model: 
 
     Falls back to one ``rollout`` where the batch is not :func:`segmentable` or one process
     drives several hosts.
+
+    Raises:
+        OptionError: ``path_every`` does not divide ``n_steps`` (with poses to save).
     """
     from ._options import SavePaths
 
     b = n_robots
+    if n_paths and n_steps % path_every:
+        raise OptionError("save.every", path_every, f"must divide n_steps ({n_steps})")
     execution = Execution()
     prep = _prepare(p, state0, tau, None, b, SEGMENT, smoothing, False, execution, execution.tile)
     n_paths = min(n_paths, b)
@@ -155,23 +166,26 @@ def rollout_segments(p, state0, tau, dt, n_steps: int, *, n_robots: int, model: 
     split = prep.split  # "table" for a shared split torque (2 SEGMENT + 3 <= MAX_TABLE_ROWS)
     p_axes = _freeze(prep.p_axes)
     y, acc = _start_jit(prep.p, prep.state0, p_axes=p_axes, model=model, summaries=tuple(summaries))
+    if len(y.x_S.sharding.device_set) > 1:  # the neutral reductions laid out as the state (XLA
+        # leaves constants replicated): the segments' inputs keep one sharding from the first
+        # call on, so one program serves all (two were compiled)
+        acc = jax.device_put(acc, y.x_S.sharding)
     args = (jnp.asarray(dt, dtype), jnp.asarray(t0, dtype), prep.sharp, jnp.asarray(max_wheel_rate, dtype))
-    n_end = jnp.asarray(n_steps, jnp.int32)
+    n_end, every = jnp.asarray(n_steps, jnp.int32), jnp.asarray(path_every, jnp.int32)
     saved = []
     for k in range(math.ceil(n_steps / SEGMENT)):
-        n0 = k * SEGMENT
-        (y, acc), paths, result = _segment_jit(
-            prep.p, y, acc, prep.dyn, *args, jnp.asarray(n0, jnp.int32), n_end,
+        (y, acc), (paths, count), result = _segment_jit(
+            prep.p, y, acc, prep.dyn, *args, jnp.asarray(k * SEGMENT, jnp.int32), n_end, every,
             static=prep.static, p_axes=p_axes, d_axes=_freeze(prep.d_axes), model=model,
             integrator=integrator, kind=prep.kind, summaries=tuple(summaries), n_paths=n_paths,
             fast_trig=bool(execution.fast_trig), split=split)
-        if n_paths:  # instants n0 .. n0 + SEGMENT: those on the decimated grid, up to the end
-            paths = np.asarray(paths)
-            j = np.arange(n0, n0 + SEGMENT + (k == math.ceil(n_steps / SEGMENT) - 1))
-            sel = (j % path_every == 0) & (j <= n_steps)
-            saved.append(paths[: len(j)][sel])
+        saved.append((paths, count))  # read after the loop: the calls are dispatched back to back
     final, out, status, peak = result
-    if n_paths:
+    if n_paths:  # the segments' instants on the decimated grid, and the last one (n_steps is a
+        # multiple of path_every): the final state
+        saved = [np.asarray(paths)[: int(count)] for paths, count in saved]
+        saved.append(np.stack([np.asarray(final.x_S)[:n_paths], np.asarray(final.y_S)[:n_paths],
+                               np.asarray(final.beta)[:n_paths]], -1)[None])
         paths = np.concatenate(saved, axis=0)
         t_paths = (np.asarray(t0, dtype) + np.asarray(dt, dtype)
                    * (path_every * np.arange(paths.shape[0])).astype(dtype)).astype(dtype)
