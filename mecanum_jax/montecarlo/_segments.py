@@ -27,6 +27,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 from jax import lax
+from jax.sharding import NamedSharding
+from jax.sharding import PartitionSpec as P
 
 from mecanum_jax import OptionError, forward_kinematics, inverse_kinematics
 from mecanum_jax.internal import combine, explicit_step
@@ -138,6 +140,26 @@ _start_jit = jax.jit(_start_impl, static_argnames=("p_axes", "model", "summaries
 _segment_jit = jax.jit(_segment_impl, static_argnames=_STATIC)
 
 
+def _committed(tree, like):
+    """Every leaf of ``tree`` on the devices of the sharding ``like``, once: a leaf already
+    split over them as it is, the others replicated.
+
+    With several devices, the segments' inputs then keep one sharding from call to call, and a
+    call does not move the shared leaves and scalars to the devices again (about 5 ms a call).
+    The neutral reductions are constants, which XLA leaves replicated: they are split as the
+    state (:func:`rollout_segments`), or the first call would compile a program of its own.
+    """
+    if len(like.device_set) == 1:
+        return tree
+    leaves, treedef = jax.tree.flatten(tree)
+    move = [i for i, x in enumerate(leaves) if not (isinstance(getattr(x, "sharding", None), NamedSharding)
+                                                    and x.sharding.mesh == like.mesh)]
+    moved = jax.device_put([leaves[i] for i in move], NamedSharding(like.mesh, P()))  # one transfer
+    for i, x in zip(move, moved, strict=True):
+        leaves[i] = x
+    return jax.tree.unflatten(treedef, leaves)
+
+
 def rollout_segments(p, state0, tau, dt, n_steps: int, *, n_robots: int, model: str, integrator: str,
                      smoothing, summaries, n_paths: int, path_every: int, max_wheel_rate: float,
                      t0=0.0) -> RolloutResult:
@@ -166,16 +188,16 @@ def rollout_segments(p, state0, tau, dt, n_steps: int, *, n_robots: int, model: 
     split = prep.split  # "table" for a shared split torque (2 SEGMENT + 3 <= MAX_TABLE_ROWS)
     p_axes = _freeze(prep.p_axes)
     y, acc = _start_jit(prep.p, prep.state0, p_axes=p_axes, model=model, summaries=tuple(summaries))
-    if len(y.x_S.sharding.device_set) > 1:  # the neutral reductions laid out as the state (XLA
-        # leaves constants replicated): the segments' inputs keep one sharding from the first
-        # call on, so one program serves all (two were compiled)
-        acc = jax.device_put(acc, y.x_S.sharding)
     args = (jnp.asarray(dt, dtype), jnp.asarray(t0, dtype), prep.sharp, jnp.asarray(max_wheel_rate, dtype))
-    n_end, every = jnp.asarray(n_steps, jnp.int32), jnp.asarray(path_every, jnp.int32)
+    n0s = [jnp.asarray(k * SEGMENT, jnp.int32) for k in range(math.ceil(n_steps / SEGMENT))]
+    ends = (jnp.asarray(n_steps, jnp.int32), jnp.asarray(path_every, jnp.int32))
+    p_seg, dyn, args, n0s, ends = _committed((prep.p, prep.dyn, args, n0s, ends), y.x_S.sharding)
+    if len(y.x_S.sharding.device_set) > 1:  # the neutral reductions split as the state
+        acc = jax.device_put(acc, y.x_S.sharding)
     saved = []
     for k in range(math.ceil(n_steps / SEGMENT)):
         (y, acc), (paths, count), result = _segment_jit(
-            prep.p, y, acc, prep.dyn, *args, jnp.asarray(k * SEGMENT, jnp.int32), n_end, every,
+            p_seg, y, acc, dyn, *args, n0s[k], *ends,
             static=prep.static, p_axes=p_axes, d_axes=_freeze(prep.d_axes), model=model,
             integrator=integrator, kind=prep.kind, summaries=tuple(summaries), n_paths=n_paths,
             fast_trig=bool(execution.fast_trig), split=split)
