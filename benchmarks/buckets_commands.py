@@ -114,12 +114,43 @@ def _rel(a: dict, b: dict) -> float:
     return worst
 
 
+def _second_runs(cmd: str, versions: dict, tmp: pathlib.Path, n: int, base: str) -> None:
+    """Second runs only: every input once per version (its cache filled), then ``n`` repeats of
+    every input, base and new alternating run by run; best and median of each."""
+    first, others = DURATIONS[cmd]
+    durations = (first, *others)
+    cache = {v: tmp / f"cache2_{cmd}_{v}" for v in versions}
+    out = {v: tmp / f"out2_{cmd}_{v}" for v in versions}
+    for v, src in versions.items():
+        for d in durations:
+            _run(src, cache[v], cmd, d, tmp, out[v])
+    times = {(v, d): [] for v in versions for d in durations}
+    loads = [os.getloadavg()[0]]
+    for _ in range(n):
+        for d in durations:
+            for v, src in versions.items():
+                times[(v, d)].append(_run(src, cache[v], cmd, d, tmp, out[v]))
+        loads.append(os.getloadavg()[0])
+    print(f"\n### {cmd}, second runs only ({n} each, load average, 1 min: {min(loads):.1f}-"
+          f"{max(loads):.1f} on {os.cpu_count()} cores)\n")
+    print(f"| input | {base} best / median | new best / median | new / base, best | new / base, median |")
+    print("|---|---|---|---|---|")
+    for d in durations:
+        b, m = times[("base", d)], times[("new", d)]
+        print(f"| {d:g} s | {min(b):.2f} / {np.median(b):.2f} | {min(m):.2f} / {np.median(m):.2f} "
+              f"| {min(m) / min(b):.2f} | {np.median(m) / np.median(b):.2f} |")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--base", default="04c8521", help="git revision to compare with")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--cold-repeats", type=int, default=1)
     ap.add_argument("--commands", default="calibrate,simulate,montecarlo")
+    ap.add_argument("--second-runs", type=int, default=0, metavar="N",
+                    help="instead of the tables: one run of every input per version to fill its "
+                    "cache, then N repeats of every input's second run, the versions alternating "
+                    "run by run (the ratio of second runs alone, with more samples)")
     args = ap.parse_args()
     commands = [c for c in args.commands.split(",") if c]
     tmp = pathlib.Path(tempfile.mkdtemp(prefix="buckets-cmd-"))
@@ -131,6 +162,9 @@ def main() -> None:
                 subprocess.run([sys.executable, "-c", MAKE_LOG, str(tmp / f"cal_{d:g}.mcap"), str(d)],
                                check=True, cwd=ROOT, env=os.environ | {"PYTHONPATH": str(ROOT)})
         for cmd in commands:
+            if args.second_runs:
+                _second_runs(cmd, versions, tmp, args.second_runs, args.base)
+                continue
             first, others = DURATIONS[cmd]
             times: dict[tuple[str, str], list[float]] = {}
             loads = [os.getloadavg()[0]]
