@@ -306,3 +306,50 @@ def test_montecarlo_segments_equal_one_rollout(monkeypatch):
         _close(padded.robots[k], one.robots[k], k)
     _close(padded.paths, one.paths, "paths")
     _close(padded.t_paths, one.t_paths, "t_paths")
+
+
+_TWO_DEVICES = """
+import jax
+jax.config.update("jax_enable_x64", True)
+import jax.numpy as jnp, numpy as np
+import mecanum_jax as mj
+from mecanum_jax import montecarlo as mc
+from mecanum_jax.montecarlo import _segments, _study
+from mecanum_jax.montecarlo._sampling import parse_spread
+
+assert len(jax.devices()) == 2
+sampler = parse_spread("A=5%,B=10%,C=10%,f=30%", mj.ModelParams.paper())
+go = lambda d: mc.run_study(6, sampler, duration=d, dt=2e-3, dtype=jnp.float64, chunk_size=6,
+                            save=mc.SavePaths(n=4), progress=False, n_boot=10)
+padded = go(2.5)
+go(0.8)
+n_programs = _segments._segment_jit._cache_size()
+def plain(p, state0, tau, dt, n_steps, *, n_paths, path_every, **kw):
+    return mc.rollout(p, state0, tau, dt, n_steps, save=mc.SavePaths(n_paths, path_every), **kw)
+_study.rollout_segments = plain
+one = go(2.5)
+pairs = [(padded.robots[k], one.robots[k]) for k in one.robots] + [(padded.paths, one.paths),
+                                                                     (padded.t_paths, one.t_paths)]
+rel = lambda a, b: float(np.max(np.abs(np.asarray(a, float) - b)) / max(np.max(np.abs(np.asarray(b, float))), 1e-300))
+print("programs", n_programs, "worst", max(rel(a, b) for a, b in pairs), "paths", padded.paths.shape)
+"""
+
+
+def test_montecarlo_segments_on_two_devices():
+    """The robots split over two devices: one segment program for a study of two segments and
+    one of one (the first call's inputs laid out as the later calls'; two were compiled), and
+    the results and poses (robots 0-3: both devices' halves) one ``rollout``'s (bit for bit
+    with XLA's default flags; to round-off, ~1e-17, with the test run's cheaper ones)."""
+    import os
+    import subprocess
+    import sys
+
+    from helpers import run_xla_flags
+
+    env = dict(os.environ, JAX_PLATFORMS="cpu", XLA_FLAGS=run_xla_flags("--xla_force_host_platform_device_count=2"))
+    r = subprocess.run([sys.executable, "-c", _TWO_DEVICES], capture_output=True, text=True, env=env,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    words = r.stdout.split()
+    assert words[:2] == ["programs", "1"] and float(words[3]) <= RTOL, r.stdout
+    assert words[5:] == ["(251,", "4,", "3)"], r.stdout
