@@ -190,7 +190,8 @@ def rollout_segments(p, state0, tau, dt, n_steps: int, *, n_robots: int, model: 
     y, acc = _start_jit(prep.p, prep.state0, p_axes=p_axes, model=model, summaries=tuple(summaries))
     args = (jnp.asarray(dt, dtype), jnp.asarray(t0, dtype), prep.sharp, jnp.asarray(max_wheel_rate, dtype))
     n0s = [jnp.asarray(k * SEGMENT, jnp.int32) for k in range(math.ceil(n_steps / SEGMENT))]
-    ends = (jnp.asarray(n_steps, jnp.int32), jnp.asarray(path_every, jnp.int32))
+    # no poses to keep: blocks of a whole segment
+    ends = (jnp.asarray(n_steps, jnp.int32), jnp.asarray(path_every if n_paths else SEGMENT, jnp.int32))
     p_seg, dyn, args, n0s, ends = _committed((prep.p, prep.dyn, args, n0s, ends), y.x_S.sharding)
     if len(y.x_S.sharding.device_set) > 1:  # the neutral reductions split as the state
         acc = jax.device_put(acc, y.x_S.sharding)
