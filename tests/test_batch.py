@@ -264,20 +264,21 @@ def test_sharded_equals_unsharded():
 
 
 NO_VECTOR_DIVISION = textwrap.dedent("""
-    import glob, os, re
+    import glob, os, re, sys
     import jax
     jax.config.update("jax_enable_x64", True)
     import jax.numpy as jnp
     import mecanum_jax as mj
     from mecanum_jax import montecarlo as mc
     p = mj.ModelParams.paper()
+    dtypes = [getattr(jnp, name) for name in sys.argv[1:]]
     for model in ("paper", "rolling"):
-        for dtype in (jnp.float32, jnp.float64):
+        for dtype in dtypes:
             mc.rollout(p.astype(dtype), mj.State.zeros(dtype), jnp.full(4, 0.05, dtype), 1e-3, 5,
                        n_robots=1000, model=model, execution=mc.Execution(shard=True, tile=128))
     vector_div = re.compile(r"= f(16|32|64)\\[\\d[^\\]]*\\]\\S* divide\\(")
     dumps = glob.glob(os.path.join(os.environ["MJ_DUMP"], "*_rollout_impl*after_optimizations.txt"))
-    assert len(dumps) == 4, dumps
+    assert len(dumps) == 2 * len(dtypes), dumps
     for f in dumps:
         bad = [ln.strip()[:120] for ln in open(f) if vector_div.search(ln)]
         assert not bad, (f, bad[:3])
@@ -285,7 +286,10 @@ NO_VECTOR_DIVISION = textwrap.dedent("""
 """)
 
 
-def test_sharded_step_has_no_vector_division(tmp_path):
+# float64 (where the regression was found) in the fast suite; float32's programs, another ~4 s
+# of compiling with XLA's default flags, in the slow one
+@pytest.mark.parametrize("dtype", ["float64", pytest.param("float32", marks=pytest.mark.slow)])
+def test_sharded_step_has_no_vector_division(tmp_path, dtype):
     # With parameters shared by all robots, every division of the compiled sharded rollout is of
     # scalars. A division by a per-robot quantity written inside a kernel (u / (4 lambda)) was
     # fused into the vector loop of the sharded program and run per element: 1.3x slower in
@@ -293,7 +297,7 @@ def test_sharded_step_has_no_vector_division(tmp_path):
     flags = f"--xla_force_host_platform_device_count=2 --xla_dump_to={tmp_path} --xla_dump_hlo_as_text"
     # without the run's compilation cache: a program loaded from it is not compiled, so not dumped
     env = dict(without_run_cache(os.environ), XLA_FLAGS=flags, JAX_PLATFORMS="cpu", MJ_DUMP=str(tmp_path))
-    out = subprocess.run([sys.executable, "-c", NO_VECTOR_DIVISION], capture_output=True, text=True,
+    out = subprocess.run([sys.executable, "-c", NO_VECTOR_DIVISION, dtype], capture_output=True, text=True,
                          env=env, timeout=300)
     assert out.returncode == 0, out.stderr[-3000:]
     assert "NO-VECTOR-DIVISION-OK" in out.stdout

@@ -335,6 +335,10 @@ print("programs", n_programs, "worst", max(rel(a, b) for a, b in pairs), "paths"
 """
 
 
+# a process of its own (two CPU devices): ~7-15 s here, so slow; the fast suite runs the segments
+# on two devices in test_montecarlo.py::test_cli_splits_the_host_into_cpu_devices and counts the
+# compilations across durations in test_montecarlo_another_duration_compiles_nothing_new
+@pytest.mark.slow
 def test_montecarlo_segments_on_two_devices():
     """The robots split over two devices: one segment program for a study of two segments and
     one of one (the first call's inputs laid out as the later calls'; two were compiled), and

@@ -175,6 +175,15 @@ def test_save_every_and_remat_give_the_same(paper_params, key):
     for name in ("t", "phi", "dphi", "ddphi", "tau", "x_S", "v_world"):
         np.testing.assert_allclose(getattr(sparse, name), getattr(full, name)[::10], rtol=1e-13, atol=1e-15)
 
+
+# two gradient programs (~5 s of compiling here): slow; in the fast suite gradients through
+# remat=True drive test_examples.py::test_optimal_torques_moves_towards_target, and the forward
+# pass with save_every and remat is compared above
+@pytest.mark.slow
+def test_remat_gives_the_same_gradient(paper_params, key):
+    tau = mj.multisine(key)
+    s0 = mj.State.from_body(paper_params, jnp.array([0.2, 0.1, 0.5]))
+
     def loss(A, remat):
         tr = mj.simulate(paper_params.replace(A=A), s0, tau, 1e-3, 100, save_every=10, remat=remat)
         return jnp.sum(tr.x_S**2)

@@ -94,12 +94,8 @@ def test_import_is_light_and_leaves_config_alone():
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
-def test_checked_entry_points_pass_traced_values_and_do_not_retrace(paper_params, key):
-    """The boundary checks (tests/test_bad_inputs.py) look at concrete values only: under jit,
-    vmap and grad the same entry points take traced dt, parameters, states and torques, and new
-    values of them compile nothing new."""
-    traces = []
-    tau = mj.multisine(key, amplitude=0.05)
+def _entry_points(tau, traces):
+    """One jitted function through simulate, simulate_platform and step, with traced values."""
 
     @jax.jit
     def final_x(p, v_body, dt, samples):
@@ -110,12 +106,28 @@ def test_checked_entry_points_pass_traced_values_and_do_not_retrace(paper_params
         c = mj.step(p, s0, 0.0, dt, samples[0])
         return a.x_S[-1] + b.x_S[-1] + c.x_S
 
+    return final_x
+
+
+def test_checked_entry_points_pass_traced_values_and_do_not_retrace(paper_params, key):
+    """The boundary checks (tests/test_bad_inputs.py) look at concrete values only: under jit
+    the same entry points take traced dt, parameters, states and torques, and new values of them
+    compile nothing new (vmap's and grad's tracers: the slow test below)."""
+    traces = []
+    final_x = _entry_points(mj.multisine(key, amplitude=0.05), traces)
     v = jnp.array([0.2, 0.1, 0.3])
     samples = jnp.zeros((20, 4))
     x1 = final_x(paper_params, v, 1e-3, samples)
     x2 = final_x(paper_params.replace(A=2e-3), 0.5 * v, 2e-3, samples + 0.01)
     assert len(traces) == 1 and x1 != x2  # new values, same shapes: no retrace
 
+
+@pytest.mark.slow  # two more programs of the three entry points (~6 s here)
+def test_checked_entry_points_take_vmap_and_grad_tracers(paper_params, key):
+    final_x = _entry_points(mj.multisine(key, amplitude=0.05), [])
+    v = jnp.array([0.2, 0.1, 0.3])
+    samples = jnp.zeros((20, 4))
+    x1 = final_x(paper_params, v, 1e-3, samples)
     many = jax.vmap(final_x, in_axes=(None, 0, 0, None))(paper_params, jnp.stack([v, 2 * v]),
                                                          jnp.array([1e-3, 2e-3]), samples)
     np.testing.assert_allclose(many[0], x1, rtol=1e-12)
