@@ -57,6 +57,32 @@ def source_trees(tmp: pathlib.Path, rev: str) -> dict[str, pathlib.Path]:
     return {"base": base, "new": new}
 
 
+class Caches:
+    """Each version's compilation-cache folder under ``tmp`` and a snapshot of it after the cold
+    runs. JAX's cache keys depend on the cache's path, so every run of a version uses the same
+    folder, restored from the snapshot (:meth:`restore`) before each later run."""
+
+    def __init__(self, tmp: pathlib.Path, versions, tag: str = ""):
+        self.folder = {v: tmp / f"cache_{tag}{v}" for v in versions}
+        self.snap = {v: tmp / f"snap_{tag}{v}" for v in versions}
+
+    def cold(self, versions: dict[str, pathlib.Path], repeats: int, run, times: dict) -> None:
+        """``run(version, source, cache_folder)`` ``repeats`` times per version on an emptied
+        cache (the seconds appended to ``times[(version, "cold")]``), then the snapshot."""
+        for _ in range(repeats):
+            for v, src in versions.items():
+                shutil.rmtree(self.folder[v], ignore_errors=True)
+                times.setdefault((v, "cold"), []).append(run(v, src, self.folder[v]))
+        for v in versions:
+            shutil.copytree(self.folder[v], self.snap[v])
+
+    def restore(self, v: str) -> pathlib.Path:
+        """Version ``v``'s cache folder as the last cold run left it; returns the folder."""
+        shutil.rmtree(self.folder[v], ignore_errors=True)
+        shutil.copytree(self.snap[v], self.folder[v])
+        return self.folder[v]
+
+
 def _run(src: pathlib.Path, cache: pathlib.Path, log: pathlib.Path, out: pathlib.Path) -> float:
     env = {k: v for k, v in os.environ.items() if k not in ("XLA_FLAGS", "JAX_LOG_COMPILES")}
     env |= {"PYTHONPATH": str(src), "MECANUM_JAX_CACHE": str(cache), "JAX_PLATFORMS": "cpu"}
@@ -103,22 +129,10 @@ def main() -> None:
                            cwd=ROOT, env=os.environ | {"PYTHONPATH": str(ROOT)})
         times: dict[tuple[str, str], list[float]] = {}
         loads = [os.getloadavg()[0]]
-        # JAX's compilation-cache keys depend on the cache's path: every run of a version uses the
-        # same folder, restored from the snapshot taken after A's cold run
-        folder = {v: tmp / f"cache_{v}" for v in versions}
-        snap = {v: tmp / f"snap_{v}" for v in versions}
-
-        def restore(v):
-            shutil.rmtree(folder[v], ignore_errors=True)
-            shutil.copytree(snap[v], folder[v])
-
-        for _ in range(args.cold_repeats):
-            for v, src in versions.items():
-                shutil.rmtree(folder[v], ignore_errors=True)
-                times.setdefault((v, "cold"), []).append(
-                    _run(src, folder[v], logs[args.first], tmp / f"{v}_first.json"))
-        for v in versions:
-            shutil.copytree(folder[v], snap[v])
+        caches = Caches(tmp, versions)  # every later run starts from the cache A's cold run left
+        caches.cold(versions, args.cold_repeats,
+                    lambda v, src, cache: _run(src, cache, logs[args.first], tmp / f"{v}_first.json"), times)
+        folder, restore = caches.folder, caches.restore
         for _ in range(args.repeats):
             loads.append(os.getloadavg()[0])
             for v, src in versions.items():

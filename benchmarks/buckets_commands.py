@@ -39,7 +39,7 @@ import tempfile
 import time
 
 import numpy as np
-from buckets import source_trees  # the sibling script (benchmarks/ is on sys.path)
+from buckets import Caches, source_trees  # the sibling script (benchmarks/ is on sys.path)
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 CLI = "import sys; from mecanum_jax.cli import main; sys.exit(main())"
@@ -168,21 +168,14 @@ def main() -> None:
             first, others = DURATIONS[cmd]
             times: dict[tuple[str, str], list[float]] = {}
             loads = [os.getloadavg()[0]]
-            folder = {v: tmp / f"cache_{cmd}_{v}" for v in versions}
-            snap = {v: tmp / f"snap_{cmd}_{v}" for v in versions}
             outs = {v: tmp / f"out_{cmd}_{v}" for v in versions}
+            caches = Caches(tmp, versions, tag=f"{cmd}_")
 
-            def restore(v, folder=folder, snap=snap):
-                shutil.rmtree(folder[v], ignore_errors=True)
-                shutil.copytree(snap[v], folder[v])
+            def first_run(v, src, cache, outs=outs, cmd=cmd, first=first):
+                return _run(src, cache, cmd, first, tmp, outs[v] / "first")
 
-            for _ in range(args.cold_repeats):
-                for v, src in versions.items():
-                    shutil.rmtree(folder[v], ignore_errors=True)
-                    times.setdefault((v, "cold"), []).append(
-                        _run(src, folder[v], cmd, first, tmp, outs[v] / "first"))
-            for v in versions:
-                shutil.copytree(folder[v], snap[v])
+            caches.cold(versions, args.cold_repeats, first_run, times)
+            folder, restore = caches.folder, caches.restore
             for _ in range(args.repeats):
                 loads.append(os.getloadavg()[0])
                 for v, src in versions.items():
