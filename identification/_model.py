@@ -113,8 +113,9 @@ def start_rates(x0, model: str):
 
 
 def simulate_window(z, x0, tau, refs, fixed_vals, geo, dt, sharp, spec: Spec, save_every=None):
-    """Simulated wheel rates (L, 4) of one window.
+    """Simulated wheel rates (L, 4) of one window, by the public ``mecanum_jax.simulate``.
 
+    The reference the fit's kernel ``simulate_rates`` is checked against (``tests/test_validate.py``).
     ``save_every=1`` saves every substep and keeps each sample's (the same numbers; a program
     quicker to trace and compile, for code that runs once, as the validation does)."""
     v = values_of(z, refs, fixed_vals, spec)
@@ -147,8 +148,9 @@ def simulate_rates(z, x0, tau, refs, fixed_vals, geo, dt, sharp, spec: Spec):
     bias as ``simulate_window`` applies them), integrating the wheel rates alone: they do not
     depend on the wheel angles or the pose, which ``mecanum_jax.simulate`` also integrates. A
     scan over samples holds each sample's effort (``zoh``) or interpolates it linearly over the
-    sample (``linear``), with a loop over its substeps inside: a smaller program per step, for
-    long runs (``_validate``: thousands of sequential steps), equal to ``simulate_window`` to
+    sample (``linear``), with a loop over its substeps inside: a smaller program per step,
+    quicker to trace and compile, that the fit's windows (``window_residual``) and the long runs
+    of ``_validate`` (thousands of sequential steps) use; equal to ``simulate_window`` to
     rounding (``tests/test_validate.py``).
     """
     v = values_of(z, refs, fixed_vals, spec)
@@ -185,6 +187,10 @@ def simulate_rates(z, x0, tau, refs, fixed_vals, geo, dt, sharp, spec: Spec):
 
 
 def window_residual(z, x0, y, tau, weight, refs, fixed_vals, geo, dt, sharp, spec: Spec):
-    """Weighted wheel-rate residuals of one window, flattened to (4 L,)."""
-    sim = simulate_window(z, x0, tau, refs, fixed_vals, geo, dt, sharp, spec)
+    """Weighted wheel-rate residuals of one window, flattened to (4 L,).
+
+    The window is simulated by ``simulate_rates``: the numbers of ``simulate_window`` (the
+    public ``mecanum_jax.simulate``) to rounding, in a program that traces and compiles in
+    about two thirds of the time (it integrates the wheel rates alone)."""
+    sim = simulate_rates(z, x0, tau, refs, fixed_vals, geo, dt, sharp, spec)
     return ((sim - y) * weight[:, None]).reshape(-1)

@@ -100,7 +100,8 @@ def test_window_residual_grads_in_log_coordinates(model):
     L = 8
     spec = _model.Spec(model, ("A", "B", "C", "Nf"), ("kt",), "zoh", 2, L)
     rng = np.random.default_rng(2)
-    tau = jnp.asarray(0.05 * rng.normal(size=(L, 4)))
+    # the fit's windows: L samples of wheel rates, L + 1 of effort (the first the sample before)
+    tau = jnp.asarray(0.05 * rng.normal(size=(L + 1, 4)))
     y = jnp.asarray(rng.normal(size=(L, 4)))
     x0 = jnp.asarray(2.0 + rng.uniform(size=spec.nx))  # away from sgn(0)
 
