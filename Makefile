@@ -23,11 +23,16 @@ paper: $(STAMP)
 data: $(STAMP)
 	$(BIN)/python data/generate.py
 
+# PYTHONDONTWRITEBYTECODE emptied: the test processes (both xdist workers, the processes tests
+# start) then reuse the compiled and assertion-rewritten modules instead of each compiling them
+# again (2-3 s of every worker's start on this project's machine, which sets it).
+TEST_ENV := PYTHONDONTWRITEBYTECODE=
+
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -m "not slow" -n auto --dist loadgroup
+	$(TEST_ENV) $(BIN)/python -m pytest -q -m "not slow" -n auto --dist loadgroup
 
 test-all: $(STAMP)
-	$(BIN)/python -m pytest -q -n auto --dist loadgroup
+	$(TEST_ENV) $(BIN)/python -m pytest -q -n auto --dist loadgroup
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

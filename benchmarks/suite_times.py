@@ -10,7 +10,8 @@ tests. Example::
 
 A file's seconds are summed over its tests, whichever worker ran them (not the wall time); with
 one report per worker, each worker's sums come first (a worker far above the others is the
-run's tail: see the xdist groups in ``tests/conftest.py``).
+run's tail: see the xdist groups in ``tests/conftest.py``). ``--weights`` prints the per-file
+seconds that ``tests/conftest.py`` orders the xdist groups by (``FILE_SECONDS``).
 """
 
 from __future__ import annotations
@@ -36,8 +37,20 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("reports", nargs="+", help="JSON-lines files written by --compile-report")
     parser.add_argument("--top", type=int, default=25, help="how many of the slowest tests to list")
+    parser.add_argument("--weights", action="store_true",
+                        help="print only tests/conftest.py's FILE_SECONDS (files of 2 s or more), from these reports")
     args = parser.parse_args()
     rows = load(args.reports)
+    if args.weights:
+        per_file = collections.Counter()
+        for r in rows:
+            per_file[r["nodeid"].split("::")[0].split("/")[-1]] += seconds(r)
+        print("FILE_SECONDS = {")
+        for name, s in sorted(per_file.items(), key=lambda kv: -kv[1]):
+            if s >= 2.0:
+                print(f'    "{name}": {round(s)},')
+        print("}")
+        return
     if len(args.reports) > 1:  # one file per xdist worker: is the work balanced?
         for path in args.reports:
             own = load([path])

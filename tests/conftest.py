@@ -67,6 +67,21 @@ GROUPS = {
     "calibration": ("test_calibrate",),
     "montecarlo": ("test_montecarlo",),
 }
+# Seconds of each file's fast tests (`make test` on this project's 2-core machine; printed by
+# ``benchmarks/suite_times.py --weights``): the run hands the xdist groups to the workers
+# longest first, so that it does not end on one long group while the other worker idles
+# (xdist's own order is by number of tests: test_examples.py's four tests, 20 s, came last).
+# A file not listed counts 0.05 s a test. Stale figures only cost balance, never a result.
+FILE_SECONDS = {
+    "test_batch.py": 37, "test_buckets.py": 29, "test_calibrate.py": 23, "test_simulate.py": 22,
+    "test_montecarlo.py": 21, "test_examples.py": 20, "test_calibrate_faults.py": 17,
+    "test_identification.py": 17, "test_gradients.py": 16, "test_identification_bad.py": 16,
+    "test_design.py": 16, "test_docs.py": 15, "test_controller.py": 12, "test_transforms.py": 11,
+    "test_validate.py": 11, "test_montecarlo_reliability.py": 9, "test_calibrate_faults_real.py": 8,
+    "test_design_closed_loop.py": 8, "test_identification_cli.py": 7, "test_identification_units.py": 7,
+    "test_cli_paper.py": 7, "test_calibrate_cli.py": 5, "test_bad_inputs.py": 4, "test_startup.py": 3,
+    "test_logs_cli.py": 3, "test_properties.py": 3,
+}
 _made_here = None  # the folder this process made (and removes at the end)
 
 
@@ -92,14 +107,37 @@ if _cache is not None:
 
 def pytest_configure(config):
     config.addinivalue_line("markers", "xdist_group(name): tests of one group run in one xdist worker")
+    if hasattr(config.option, "loadscopereorder"):  # xdist: keep the order made below
+        config.option.loadscopereorder = False
+
+
+def _group(item) -> str:
+    mark = item.get_closest_marker("xdist_group")
+    if mark is not None:
+        return mark.args[0] if mark.args else mark.kwargs.get("name", "default")
+    name = item.path.name
+    return next((g for g, prefixes in GROUPS.items() if name.startswith(prefixes)), name)
 
 
 def pytest_collection_modifyitems(config, items):
+    """Mark each test with its xdist group; order the groups longest first (``FILE_SECONDS``),
+    each group's tests in their file's order."""
+    seconds: dict[str, float] = {}
+    per_test: dict[str, float] = {}
+    counted: set = set()
     for item in items:
+        group = _group(item)
         if item.get_closest_marker("xdist_group") is None:
-            name = item.path.name
-            group = next((g for g, prefixes in GROUPS.items() if name.startswith(prefixes)), name)
             item.add_marker(pytest.mark.xdist_group(group))
+        name = item.path.name
+        if name in FILE_SECONDS:
+            if (group, name) not in counted:
+                counted.add((group, name))
+                seconds[group] = seconds.get(group, 0.0) + FILE_SECONDS[name]
+        else:
+            per_test[group] = per_test.get(group, 0.0) + 0.05
+    weight = {g: seconds.get(g, 0.0) + per_test.get(g, 0.0) for g in {*seconds, *per_test}}
+    items.sort(key=lambda item: -weight[_group(item)])  # stable: a file keeps its order
 
 
 def pytest_unconfigure(config):
