@@ -19,9 +19,12 @@ from __future__ import annotations
 
 import argparse
 import os
-import pathlib
 import sys
 from collections.abc import Sequence
+
+TYPE_CHECKING = False  # typing.TYPE_CHECKING without importing typing
+if TYPE_CHECKING:
+    import pathlib
 
 ENV = "MECANUM_JAX_CACHE"
 OFF = ("off", "0", "no", "false", "none")
@@ -31,6 +34,8 @@ TRACES = "traces"  # subfolder of traced programs (mecanum_jax/_trace_cache.py)
 
 def cache_dir(environ=None) -> pathlib.Path | None:
     """The cache folder from the environment, or None when it is turned off."""
+    import pathlib  # here: pathlib (with urllib.parse) is 8 ms of a command's start-up
+
     environ = os.environ if environ is None else environ
     value = environ.get(ENV, "").strip()
     if value.lower() in OFF:

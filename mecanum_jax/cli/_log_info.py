@@ -8,7 +8,6 @@ reason is printed), 2 when the file cannot be read (one line, from the dispatche
 from __future__ import annotations
 
 import os
-import pathlib
 import sys
 
 from mecanum_jax.cli._read_flags import add_read_arguments, read_options
@@ -23,7 +22,7 @@ def add_parser(sub) -> None:
         "mapping, units, effort, ground truth, time base problems, and per command "
         "(identify, calibrate, simulate) whether the log can feed it and why (exit status 1 "
         "when its content gives no log, 2 when the file cannot be read).")
-    i.add_argument("log", type=pathlib.Path, metavar="FILE.mcap|BAG_DIR|FILE.bag",
+    i.add_argument("log", metavar="FILE.mcap|BAG_DIR|FILE.bag",
                    help="the log (anywhere on the line)")
     add_read_arguments(i)
     i.set_defaults(func=run_log_info, uses_jax=False)  # reads with NumPy: no JAX, no cache

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import pathlib
 import sys
 
 GEOMETRY = ("R", "r", "sx", "sy")  # the geometry fields of ModelParams (internal.GEOMETRY; no JAX here)
@@ -73,6 +72,8 @@ def geometry(text: str) -> dict[str, float]:
     its ``R + r`` and ``sx + sy``).
     """
     if "=" not in text:
+        import pathlib
+
         from mecanum_jax.internal import read_result_file
 
         path = pathlib.Path(text)

@@ -9,8 +9,8 @@ convert them.
 
 from __future__ import annotations
 
+import glob
 import os
-import pathlib
 import re
 
 from ._errors import LogError
@@ -20,15 +20,18 @@ from ._ros1 import is_ros1, ros1_to_mcap
 SQLITE_MAGIC = b"SQLite format 3\x00"
 CONVERT_HINT = ("convert it to MCAP with `ros2 bag convert -i BAG -o out.yaml`, where out.yaml "
                 "holds `output_bags: [{uri: BAG_mcap, storage_id: mcap, all_topics: true}]`")
+# os.path, not pathlib, in what every read runs: pathlib (with urllib.parse) is 8 ms of the
+# start-up of `mecanum-jax log-info`, which imports no JAX to answer quickly
 
 
-def _natural(p: pathlib.Path):
-    return [int(s) if s.isdigit() else s for s in re.split(r"(\d+)", p.name)]
+def _natural(p: str):
+    return [int(s) if s.isdigit() else s for s in re.split(r"(\d+)", os.path.basename(p))]
 
 
-def _yaml_files(meta: pathlib.Path) -> tuple[str | None, list[str]]:
+def _yaml_files(meta: str) -> tuple[str | None, list[str]]:
     """storage_identifier and relative_file_paths of a rosbag2 metadata.yaml (no YAML dep)."""
-    text = meta.read_text(errors="replace")
+    with open(meta, errors="replace") as fh:
+        text = fh.read()
     m = re.search(r"^\s*storage_identifier:\s*['\"]?([\w-]+)", text, re.M)
     storage = m.group(1) if m else None
     files = []
@@ -39,33 +42,46 @@ def _yaml_files(meta: pathlib.Path) -> tuple[str | None, list[str]]:
     return storage, files
 
 
-def bag_files(path: str | os.PathLike) -> list[pathlib.Path]:
+def _clean(path: str | os.PathLike) -> str:
+    """The path as ``str(pathlib.Path(path))`` writes it: no trailing or repeated separator,
+    no ``.`` component."""
+    p = os.fspath(path)
+    if isinstance(p, bytes):
+        p = os.fsdecode(p)
+    if os.altsep:  # Windows: either separator
+        p = p.replace(os.sep, "/")
+    lead = "/" if p.startswith("/") else ""
+    parts = [c for c in p.split("/") if c not in ("", ".")]
+    return lead + "/".join(parts) or ("/" if lead else ".")
+
+
+def bag_files(path: str | os.PathLike) -> list[str]:
     """The MCAP files of ``path`` (a file, a bag directory or its metadata.yaml), in order.
 
     Raises:
         LogError: missing path, a SQLite bag, a bag without MCAP files or with missing splits.
     """
-    p = pathlib.Path(path)
-    if p.name == "metadata.yaml" and p.is_file():
-        p = p.parent
-    if not p.exists():
+    p = _clean(path)
+    if os.path.basename(p) == "metadata.yaml" and os.path.isfile(p):
+        p = os.path.dirname(p) or "."
+    if not os.path.exists(p):
         raise LogError(p, "no such file or directory")
-    if p.is_file():
-        if p.suffix == ".db3" or _head(p) == SQLITE_MAGIC:
+    if os.path.isfile(p):
+        if p.endswith(".db3") or _head(p) == SQLITE_MAGIC:
             raise LogError(p, f"this is a SQLite (.db3) rosbag2 file, not MCAP; {CONVERT_HINT}")
         return [p]
-    meta = p / "metadata.yaml"
-    storage, listed = _yaml_files(meta) if meta.is_file() else (None, [])
-    if storage == "sqlite3" or any(p.glob("*.db3")):
+    meta = os.path.join(p, "metadata.yaml")
+    storage, listed = _yaml_files(meta) if os.path.isfile(meta) else (None, [])
+    if storage == "sqlite3" or glob.glob(os.path.join(glob.escape(p), "*.db3")):
         raise LogError(p, f"this is a SQLite (.db3) rosbag2 bag, not MCAP; {CONVERT_HINT}")
     if listed:
-        files = [p / f for f in listed]
-        missing = [str(f.name) for f in files if not f.is_file()]
+        files = [_clean(os.path.join(p, f)) for f in listed]
+        missing = [os.path.basename(f) for f in files if not os.path.isfile(f)]
         if missing:
             raise LogError(p, f"bag lists files that are missing: {', '.join(missing)}")
     else:
-        files = sorted(p.glob("*.mcap"), key=_natural)
-        if len(files) > 1 and not meta.is_file():
+        files = sorted((f for f in glob.glob(os.path.join(glob.escape(p), "*.mcap"))), key=_natural)
+        if len(files) > 1 and not os.path.isfile(meta):
             raise LogError(p, f"directory holds {len(files)} .mcap files but no metadata.yaml, "
                               "so it is not one rosbag2 bag; pass one file")
     if not files:
@@ -73,7 +89,7 @@ def bag_files(path: str | os.PathLike) -> list[pathlib.Path]:
     return files
 
 
-def _head(p: pathlib.Path) -> bytes:
+def _head(p: str) -> bytes:
     with open(p, "rb") as fh:
         return fh.read(16)
 

@@ -9,7 +9,7 @@ states, ground truth, clocks) is the same for ROS 1 and ROS 2 logs.
 from __future__ import annotations
 
 import io
-import pathlib
+import os
 
 from ._errors import LogError
 
@@ -22,7 +22,7 @@ def is_ros1(head: bytes) -> bool:
     return head.startswith(ROS1_MAGIC)
 
 
-def ros1_to_mcap(path: pathlib.Path) -> bytes:
+def ros1_to_mcap(path: str | os.PathLike) -> bytes:
     """The MCAP bytes (profile ros2, CDR) of a ROS 1 bag's messages, in log-time order.
 
     Raises:
@@ -33,6 +33,8 @@ def ros1_to_mcap(path: pathlib.Path) -> bytes:
         from rosbags.typesys import Stores, get_typestore
     except ImportError:
         raise LogError(path, EXTRA_HINT) from None
+    import pathlib
+
     from mcap.writer import CompressionType, Writer
 
     out = io.BytesIO()
