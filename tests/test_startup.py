@@ -79,8 +79,9 @@ import sys
 from mecanum_jax.logs import ReadOptions, inspect_log, read_log
 lg = read_log({str(LOG)!r})
 info = inspect_log({str(LOG)!r})
-print(lg.phi.shape[1], info.readable, [m for m in {HEAVY!r} if m in sys.modules])
+print(lg.phi.shape[1], info.readable, [m for m in {HEAVY!r} + ("pathlib",) if m in sys.modules])
 """
+    # nor pathlib (with urllib.parse, 4% of log-info's start-up): the reader uses os.path
     assert _python(code, tmp_path) == "4 True []"
 
 
