@@ -1,7 +1,7 @@
 """Validation of a fit on held-out logs: the simulation error of the fitted model (issue 16).
 
-A held-out log is simulated with the fit's model (``_model.simulate_rates``: the numbers of the
-fit's window kernel ``_model.simulate_window``, with the fitted model, friction sharpness, RK4
+A held-out log is simulated with the fit's model (``_model.simulate_rates``, the fit's window
+kernel: the numbers of ``mecanum_jax.simulate`` to rounding, with the fitted model, friction sharpness, RK4
 substeps, effort scale, bias and delay, integrating the wheel rates alone), driven by the log's
 own measured effort, in windows restarted from the measured state (the Savitzky-Golay smoothed
 wheel rates, as the fit's windows start, ``_data``), for each horizon (1 s and 5 s by default)

@@ -79,6 +79,22 @@ def test_a_log_that_never_turns_does_not_claim_s_against_a_turning_one(turning):
     check_bag1_alone(flat_calibration()[1], r2.params["s"].value, r2.params["k"].ci95)
 
 
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_coarse_time_offset_of_a_short_log_that_never_turns(seed):
+    """The wheel/capture time-offset search of a 20 s log that never turns: the turn rate is noise
+    there and is left out, so it cannot outvote the speed's peak (seed 1 was refused: the search
+    locked onto +10.45 s with half the log overlapping; seed 3 started 0.27 s off). NumPy only:
+    the data preparation."""
+    from identification.calibration import _data
+    from identification.calibration._synthetic import NOMINAL, TRUTH
+
+    log = calibration_log(seed, rotation=False, duration=20)
+    pr = _data.prepare(log, (NOMINAL["k"], NOMINAL["s"]), 0.1)
+    assert pr.lag_problem == ""
+    # coarse: the fine fit takes it from there (seed 3 was at -0.23 s, which it still reached)
+    assert pr.lag0 == pytest.approx(TRUTH["time_offset"], abs=0.1)
+
+
 def check_no_rotation(r: CalibrationResult) -> None:
     for n in ("s", "lever_x", "lever_y"):
         assert not r.params[n].identified, n

@@ -20,6 +20,8 @@ NumPy only, once per log (``_data.prepare`` calls these in this order):
    the edge of the search, or one that leaves less than half the log overlapping, is refused
    (the clocks; after the wheel check, since a swapped wheel misleads the correlation too); one
    whose correlation is too weak to mean anything (a nearly still log) is said and not used.
+   A signal the wheels hardly move (the turn rate of a log that never turns) is left out: its
+   noise would correlate by chance somewhere and outvote the other's peak.
 """
 
 from __future__ import annotations
@@ -172,10 +174,16 @@ def coarse_lag(name: str, t, dph, dt: float, g, k: float, s: float,
     v_c, w_c = _truth_rates(grid, g)
     sig_w = [np.interp(grid, tm, v_w), np.interp(grid, tm, w_w)]
     sig_c = [v_c, w_c]
+    # a signal the wheels hardly move (the turn rate of a log that never turns, the speed of one
+    # that turns on the spot) is noise: its chance correlation at some lag would outvote the
+    # other's real peak, so only signals above check_speeds' and check_turn_rate's floors count
+    moves = [_rms(sig_w[0][on_w]) >= 1e-3, _rms(sig_w[1][on_w]) >= TURN_MIN]
     corr, cnt = 0.0, None
     max_lag = int((1 - MIN_SEARCH) * span)
     used = 0
-    for a, b in zip(sig_w, sig_c, strict=True):
+    for a, b, m in zip(sig_w, sig_c, moves, strict=True):
+        if not m:
+            continue
         a = np.where(on_w, a - a[on_w].mean(), 0.0)
         b = np.where(on_g, b - b[on_g].mean(), 0.0)
         sa, sb = np.std(a[on_w]), np.std(b[on_g])

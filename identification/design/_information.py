@@ -1,8 +1,8 @@
 """Predicted precision of the targets: the Fisher information a plan gives the fit.
 
 The prediction is for the estimator ``identification.fit`` runs: multiple shooting over windows
-of ``window`` seconds, each simulated (``identification._model.simulate_window``, the fit's own
-kernel, RK4 with the fit's substeps) from its start state, which is estimated with the
+of ``window`` seconds, each simulated (the fit's own kernel, ``identification._model``'s
+``simulate_rates``, RK4 with the fit's substeps) from its start state, which is estimated with the
 parameters, with the logged effort held between samples. At the nominal robot, with the plan's
 torques and wheel rates sampled at the log rate:
 
