@@ -223,14 +223,22 @@ def _integrate(rates, y0, n_steps, dt, integrator, save_every, remat):
 
     def block(carry, _):
         y, n = carry
-        y1, aux = one(y, n)
-        if save_every > 1:
+        if save_every == 1:
+            y1, aux = one(y, n)
+            return (y1, n + 1), (y, aux)
+        # the block's save_every steps in one loop, whose body is the step's only copy in the
+        # program (a first step outside the loop, for its aux, doubled the code to compile); the
+        # aux of the saved instant (the first step's) is kept by a select
+        aux0 = jax.tree.map(lambda a: jnp.zeros(a.shape, a.dtype), jax.eval_shape(lambda: one(y, n)[1]))
 
-            def inner(c, _):
-                return (one(c[0], c[1])[0], c[1] + 1), None
+        def inner(c, i):
+            y_, n_, a = c
+            y_next, aux_ = one(y_, n_)
+            a = jax.tree.map(lambda new, old: jnp.where(i == 0, new, old), aux_, a)
+            return (y_next, n_ + 1, a), None
 
-            (y1, _), _ = lax.scan(inner, (y1, n + 1), None, length=save_every - 1)
-        return (y1, n + save_every), (y, aux)
+        (y1, n1, aux), _ = lax.scan(inner, (y, n, aux0), jnp.arange(save_every))
+        return (y1, n1), (y, aux)
 
     if remat and save_every > 1:
         block = jax.checkpoint(block)
