@@ -122,22 +122,20 @@ def _group(item) -> str:
 def pytest_collection_modifyitems(config, items):
     """Mark each test with its xdist group; order the groups longest first (``FILE_SECONDS``),
     each group's tests in their file's order."""
-    seconds: dict[str, float] = {}
-    per_test: dict[str, float] = {}
-    counted: set = set()
+    weight: dict[str, float] = {}  # seconds of each group
+    group_of: dict[str, str] = {}
+    counted: set = set()  # (group, file) pairs whose FILE_SECONDS are in weight
     for item in items:
-        group = _group(item)
+        group = group_of[item.nodeid] = _group(item)
         if item.get_closest_marker("xdist_group") is None:
             item.add_marker(pytest.mark.xdist_group(group))
         name = item.path.name
-        if name in FILE_SECONDS:
-            if (group, name) not in counted:
-                counted.add((group, name))
-                seconds[group] = seconds.get(group, 0.0) + FILE_SECONDS[name]
-        else:
-            per_test[group] = per_test.get(group, 0.0) + 0.05
-    weight = {g: seconds.get(g, 0.0) + per_test.get(g, 0.0) for g in {*seconds, *per_test}}
-    items.sort(key=lambda item: -weight[_group(item)])  # stable: a file keeps its order
+        if name not in FILE_SECONDS:
+            weight[group] = weight.get(group, 0.0) + 0.05
+        elif (group, name) not in counted:
+            counted.add((group, name))
+            weight[group] = weight.get(group, 0.0) + FILE_SECONDS[name]
+    items.sort(key=lambda item: -weight[group_of[item.nodeid]])  # stable: a file keeps its order
 
 
 def pytest_unconfigure(config):

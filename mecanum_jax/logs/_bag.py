@@ -80,7 +80,7 @@ def bag_files(path: str | os.PathLike) -> list[str]:
         if missing:
             raise LogError(p, f"bag lists files that are missing: {', '.join(missing)}")
     else:
-        files = sorted((f for f in glob.glob(os.path.join(glob.escape(p), "*.mcap"))), key=_natural)
+        files = sorted(glob.glob(os.path.join(glob.escape(p), "*.mcap")), key=_natural)
         if len(files) > 1 and not os.path.isfile(meta):
             raise LogError(p, f"directory holds {len(files)} .mcap files but no metadata.yaml, "
                               "so it is not one rosbag2 bag; pass one file")
