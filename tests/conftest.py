@@ -74,7 +74,7 @@ GROUPS = {
 # A file not listed counts 0.05 s a test. Stale figures only cost balance, never a result.
 FILE_SECONDS = {
     "test_batch.py": 37, "test_buckets.py": 29, "test_calibrate.py": 23, "test_simulate.py": 22,
-    "test_montecarlo.py": 21, "test_examples.py": 20, "test_calibrate_faults.py": 17,
+    "test_montecarlo.py": 21, "test_examples.py": 13, "test_calibrate_faults.py": 17,
     "test_identification.py": 17, "test_gradients.py": 16, "test_identification_bad.py": 16,
     "test_design.py": 16, "test_docs.py": 15, "test_controller.py": 12, "test_transforms.py": 11,
     "test_validate.py": 11, "test_montecarlo_reliability.py": 9, "test_calibrate_faults_real.py": 8,
