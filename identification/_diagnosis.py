@@ -9,11 +9,18 @@ torque direction is projected out of the equations. If the corrected equations' 
 below ``EXPLAINS`` of the uncorrected one, the channels whose scale is negative (flipped), off
 by more than ``SCALE_TOL`` (mis-scaled) or dead are named; otherwise nothing is, and the
 misfit is the model's.
+
+Four free scales also absorb part of a model's error: the printed model's missing terms of a
+robot that translates and turns at once look like one wheel's effort logged off scale. So a
+fit of the printed model is checked against the rolling model's equations, with A, B, C, N f
+fitted by least squares and every channel as logged: if they leave no more than the corrected
+channels do, the other model is the simpler explanation, and no channel is blamed.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
@@ -35,19 +42,45 @@ class ChannelDiagnosis:
             (1 = as the others; NaN for a dead channel).
         residual_ratio: inverse-dynamics residual with the scales over without.
         findings: one phrase per bad channel (empty when none explains the misfit).
+        other_model_ratio: for a fit of the printed model that a channel correction would explain,
+            the rolling model's residual (its least-squares A, B, C, N f, every channel as logged)
+            over the corrected one, both in units of each equation's effort RMS; at most 1: the
+            rolling model explains the misfit at least as well, and no channel is blamed. Else None.
     """
 
     scale: list[float]
     residual_ratio: float
     findings: list[str]
+    other_model_ratio: float | None = None
 
     def to_dict(self) -> dict:
         return {"effort_scale": self.scale, "residual_ratio": self.residual_ratio,
-                "findings": list(self.findings)}
+                "other_model_ratio": self.other_model_ratio, "findings": list(self.findings)}
 
 
 def _lstsq(X, y):
     return np.linalg.lstsq(X, y, rcond=None)[0]
+
+
+def _system(group: list[LogData], model: str, sharp: float):
+    """Regressor (T, neq, 4), efforts (T, 4) and selection (neq, 4) of the group's equations."""
+    eqs = [equations(d, model, sharp) for d in group]
+    return np.concatenate([e.Y for e in eqs]), np.concatenate([e.tau for e in eqs]), eqs[0].S
+
+
+def _weights(cols, kt):
+    """1 / each equation's effort RMS: every equation counts alike, in units of its effort."""
+    eq_rms = np.sqrt(np.mean((cols.sum(-1) * kt) ** 2, axis=0))
+    return 1.0 / np.maximum(eq_rms, 1e-3 * np.median(eq_rms) + 1e-300)
+
+
+def _unexplained(Y, tau, S, kt) -> float:
+    """RMS residual of ``Y theta = kt S tau`` (weighted: ``_weights``) at the least-squares theta."""
+    cols = tau[:, None, :] * S[None, :, :]
+    w = _weights(cols, kt)
+    A = (Y * w[None, :, None]).reshape(-1, Y.shape[-1])
+    b = (kt * cols.sum(-1) * w).reshape(-1)
+    return float(np.sqrt(np.mean((A @ _lstsq(A, b) - b) ** 2)))
 
 
 def effort_channels(group: list[LogData], model: str, sharp: float, values: dict) -> ChannelDiagnosis:
@@ -58,10 +91,7 @@ def effort_channels(group: list[LogData], model: str, sharp: float, values: dict
         model, sharp: the model fitted and its friction sharpness.
         values: the fitted values (A, B, C, Nf or Nf1..Nf4, kt).
     """
-    eqs = [equations(d, model, sharp) for d in group]
-    Y = np.concatenate([e.Y for e in eqs])  # (T, neq, 4)
-    tau = np.concatenate([e.tau for e in eqs])  # (T, 4)
-    S = eqs[0].S  # (neq, 4)
+    Y, tau, S = _system(group, model, sharp)  # (T, neq, 4), (T, 4), (neq, 4)
     if "Nf1" in values:  # per-wheel friction: its mean in the theta column, the rest is small
         nf = float(np.mean([values[f"Nf{i}"] for i in range(1, 5)]))
     else:
@@ -72,8 +102,7 @@ def effort_channels(group: list[LogData], model: str, sharp: float, values: dict
     dead = np.array([rms[i] < DEAD_REL * np.median(np.delete(rms, i)) for i in range(4)])
     live = ~dead
     cols = tau[:, None, :] * S[None, :, :]  # (T, neq, 4): wheel i's torque in every equation
-    eq_rms = np.sqrt(np.mean((cols.sum(-1) * kt) ** 2, axis=0))  # weight each equation by 1/its RMS
-    w = 1.0 / np.maximum(eq_rms, 1e-3 * np.median(eq_rms) + 1e-300)
+    w = _weights(cols, kt)
     before = np.sqrt(np.mean(((Y @ theta - kt * cols.sum(-1)) * w) ** 2))
     Proj = np.eye(S.shape[0])
     if dead.any():
@@ -95,8 +124,11 @@ def effort_channels(group: list[LogData], model: str, sharp: float, values: dict
     ratio = float(after / before) if before > 0 else 1.0
     scale = np.full(4, np.nan)
     scale[live] = s / kt
+    other = None
+    if model == "paper" and ratio < EXPLAINS:  # would blame a channel: is the model the cause?
+        other = _unexplained(*_system(group, "rolling", sharp), kt) / after if after > 0 else math.inf
     findings = []
-    if ratio < EXPLAINS:
+    if ratio < EXPLAINS and not (other is not None and other <= 1.0):
         for i in range(4):
             if dead[i]:
                 findings.append(f"wheel {i + 1}'s effort channel is dead (its RMS is "
@@ -108,4 +140,4 @@ def effort_channels(group: list[LogData], model: str, sharp: float, values: dict
                 findings.append(f"wheel {i + 1}'s effort is mis-scaled (logged at "
                                 f"{1 / scale[i]:.3g} x the others' scale)")
     return ChannelDiagnosis([float(x) if np.isfinite(x) else float("nan") for x in scale],
-                            ratio, findings)
+                            ratio, findings, other)

@@ -110,7 +110,10 @@ def test_paper_fit_of_rolling_log_is_misfit(rolling_log):
     r = idf.fit(rolling_log, model="paper", max_iter=5)
     assert r.model == "paper" and r.model_reason == "chosen with --model"
     assert r.misfit
-    assert any("MISFIT" in v for v in r.verdict)
+    # the model is blamed, not an effort channel: free per-wheel scales absorb part of the
+    # printed model's missing terms (wheel 3 "logged at 1.37 x" here), the rolling model more
+    line = next(v for v in r.verdict if "MISFIT" in v)
+    assert "does not describe this log" in line and "effort" not in line, line
 
 
 def test_no_rotation_log(other_robot):
