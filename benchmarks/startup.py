@@ -45,7 +45,11 @@ def cpu_model() -> str:
 
 
 def cases() -> list[tuple[str, list[str]]]:
-    cli = [sys.executable, "-m", "mecanum_jax.cli"]  # what the mecanum-jax script runs
+    # the command itself: the console script pip installed beside this Python (it imports
+    # mecanum_jax.cli and calls main(); with --baseline, PYTHONPATH puts the other tree first),
+    # else what it runs (`python -m` adds runpy's ~6-9 ms)
+    script = pathlib.Path(sys.executable).with_name("mecanum-jax")
+    cli = [str(script)] if script.is_file() else [sys.executable, "-m", "mecanum_jax.cli"]
     out = [('python -c "import jax"', [sys.executable, "-c", "import jax"]),
            ("mecanum-jax --help", [*cli, "--help"])]
     out += [(f"mecanum-jax {c} --help", [*cli, c, "--help"]) for c in COMMANDS]
