@@ -362,7 +362,7 @@ def _rollout_impl(p, state0, dyn, dt, t0, sharp, max_rate, *, static, p_axes, d_
 
         def one_step(carry, _):
             y, n, rows, acc = carry
-            y1, tau_n = explicit_step(rates, y, (n, rows), dt, integrator)
+            y1, tau_n = explicit_step(rates, y, (n, rows), dt, integrator, static_c=True)  # rows by c
             acc = observe(acc, y, (n, rows), tau_n)
             return (y1, n + 1, None if tables is None else _rows_at(tables, n + 1), acc), None
 

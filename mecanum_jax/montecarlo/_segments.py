@@ -100,7 +100,7 @@ def _segment_impl(p, y0, acc0, dyn, dt, t0, sharp, max_rate, n0, n_end, every, *
 
     def one_step(carry):
         y, n, rows, acc = carry
-        y1, tau_n = explicit_step(rates, y, (n, rows), dt, integrator)
+        y1, tau_n = explicit_step(rates, y, (n, rows), dt, integrator, static_c=True)  # rows by c
         acc = observe(acc, y, (n, rows), tau_n)
         return y1, n + 1, None if tables is None else _rows_at(tables, n + 1 - n0), acc
 
