@@ -39,7 +39,7 @@ import numpy as np
 from jax import lax
 from jax.typing import ArrayLike
 
-from ._checks import check_finite, check_shape
+from ._checks import check_finite, check_shape, is_traced
 from ._dynamics import check_model, forward_dynamics, platform_rates
 from ._friction import Smoothing, split_smoothing
 from ._kinematics import body_to_world, forward_kinematics, inverse_kinematics, world_to_body
@@ -71,10 +71,13 @@ def _explicit_step(rates, y, n, dt, integrator, static_c: bool = False):
     ``static_c`` for a ``rates`` that needs its value (RK4's two stages at c = 1/2 share one
     trace). So the dynamics is traced and lowered once, not once per stage; XLA inlines the
     calls, and the compiled step and its results are those of the stages written out.
-    Compiling a 1000-step simulate gradient takes ~20-30% less.
+    Compiling a 1000-step simulate gradient takes ~20-30% less. Outside a trace (an eager
+    :func:`step`) the stages are called as they are: a new inner jit would compile each call.
     """
     cs, bs = _TABLEAU[integrator]
-    if static_c:
+    if not is_traced(y):
+        stage, at = rates, lambda c: c
+    elif static_c:
         stage, at = jax.jit(rates, static_argnums=2), lambda c: c
     else:
         dtype = jax.tree.leaves(y)[0].dtype

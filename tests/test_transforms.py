@@ -61,6 +61,25 @@ def test_same_shapes_do_not_retrace(paper_params, key):
     assert len(traces) > n_first
 
 
+def test_eager_step_compiles_nothing_on_a_second_call(paper_params):
+    """``step`` outside jit runs op by op: after a first call, another with new values compiles
+    no program (an inner jit of the stages, built anew each call, would compile every one)."""
+    compiles = []
+
+    def on(event, duration, **kw):
+        if event == "/jax/core/compile/backend_compile_duration":
+            compiles.append(duration)
+
+    tau, tau2 = jnp.full(4, 0.05), jnp.full(4, 0.1)
+    s = mj.step(paper_params, mj.State.zeros(), 0.0, 1e-3, tau, model="rolling")
+    jax.monitoring.register_event_duration_secs_listener(on)
+    try:
+        s = mj.step(paper_params, s, 1e-3, 1e-3, tau2, model="rolling")
+    finally:
+        jax.monitoring.unregister_event_duration_listener(on)
+    assert compiles == [] and float(s.x_S) > 0
+
+
 def test_float32_in_float32_out(key):
     p = mj.ModelParams.paper().astype(jnp.float32)
     s0 = jax.tree.map(lambda x: jnp.asarray(x, jnp.float32), mj.State.zeros())
