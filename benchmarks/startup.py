@@ -44,22 +44,28 @@ def cpu_model() -> str:
     return platform.processor() or platform.machine()
 
 
+SCRIPT = pathlib.Path(sys.executable).with_name("mecanum-jax")
+# the command itself: the console script pip installed beside this Python, else what it runs
+# (`python -m` adds runpy's ~6-9 ms)
+CLI = [str(SCRIPT)] if SCRIPT.is_file() else [sys.executable, "-m", "mecanum_jax.cli"]
+# with --baseline (PYTHONPATH puts the other tree first), what that tree's console script ran:
+# its entry point was `main`, and the installed script names this tree's, which it may lack
+BASE_CLI = [sys.executable, "-c", "import sys; from mecanum_jax.cli import main; sys.exit(main())"]
+YARDSTICK = 'python -c "import jax"'
+
+
 def cases() -> list[tuple[str, list[str]]]:
-    # the command itself: the console script pip installed beside this Python (it imports
-    # mecanum_jax.cli and calls main(); with --baseline, PYTHONPATH puts the other tree first),
-    # else what it runs (`python -m` adds runpy's ~6-9 ms)
-    script = pathlib.Path(sys.executable).with_name("mecanum-jax")
-    cli = [str(script)] if script.is_file() else [sys.executable, "-m", "mecanum_jax.cli"]
-    out = [('python -c "import jax"', [sys.executable, "-c", "import jax"]),
-           ("mecanum-jax --help", [*cli, "--help"])]
-    out += [(f"mecanum-jax {c} --help", [*cli, c, "--help"]) for c in COMMANDS]
-    out.append((f"mecanum-jax log-info {LOG.relative_to(ROOT)}", [*cli, "log-info", str(LOG)]))
+    """(name, arguments): the yardstick's whole command line, the others' after the command."""
+    out = [(YARDSTICK, [sys.executable, "-c", "import jax"]), ("mecanum-jax --help", ["--help"])]
+    out += [(f"mecanum-jax {c} --help", [c, "--help"]) for c in COMMANDS]
+    out.append((f"mecanum-jax log-info {LOG.relative_to(ROOT)}", ["log-info", str(LOG)]))
     return out
 
 
-def once(argv: list[str], source: pathlib.Path | None = None) -> float:
-    """Seconds ``argv`` takes as a fresh process; ``source``: import mecanum_jax from there."""
+def once(name: str, args: list[str], source: pathlib.Path | None = None) -> float:
+    """Seconds case ``name`` takes as a fresh process; ``source``: import mecanum_jax from there."""
     env = ENV if source is None else {**ENV, "PYTHONPATH": str(source)}
+    argv = args if name == YARDSTICK else (CLI if source is None else BASE_CLI) + args
     t0 = time.perf_counter()
     r = subprocess.run(argv, cwd=source or ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
     dt = time.perf_counter() - t0
@@ -81,11 +87,11 @@ def main() -> int:
     for _ in range(args.repeat):
         for name, argv in todo:
             for k, src in sources.items():
-                if k == "baseline" and name == todo[0][0]:
+                if k == "baseline" and name == YARDSTICK:
                     continue  # the yardstick does not import this package
-                best[k, name] = min(best[k, name], once(argv, src))
+                best[k, name] = min(best[k, name], once(name, argv, src))
     versions = ", ".join(f"{p} {importlib.metadata.version(p)}" for p in ("jax", "jaxlib", "numpy"))
-    yard = best["now", todo[0][0]]
+    yard = best["now", YARDSTICK]
     print(f"CPU: {cpu_model()} ({os.cpu_count()} cores); Python {platform.python_version()}; {versions}")
     print(f"best of {args.repeat}, each a fresh process, run side by side in rounds\n")
     head = f"| {'command':<52} | {'now [s]':>8} | {'/ import jax':>12} |"
@@ -98,11 +104,11 @@ def main() -> int:
     worst = 0.0
     for name, _ in todo:
         ratio = best["now", name] / yard
-        if name != todo[0][0]:
+        if name != YARDSTICK:
             worst = max(worst, ratio)
         row = f"| {name:<52} | {best['now', name]:8.3f} | {ratio:12.3f} |"
         if args.baseline:
-            b = best["now", name] if name == todo[0][0] else best["baseline", name]
+            b = best["now", name] if name == YARDSTICK else best["baseline", name]
             row += f" {b:12.3f} | {b / yard:12.3f} |"
         print(row)
     print(f"\nslowest command now: {worst:.3f} x import jax (target <= {TARGET})")

@@ -72,6 +72,62 @@ print(json.dumps(out))
     assert "identify:" in runs[-1][3]  # log-info did read the log
 
 
+def test_log_info_loads_no_module_it_does_not_use(tmp_path):
+    """What log-info does not need stays unloaded: JSON (a CDR log), glob (a file, not a bag
+    directory), hashlib and OpenSSL (it shows no digest), threads (a small file). Each was
+    0.5-3 ms of its ~140 ms (benchmarks/RESULTS.md)."""
+    code = f"""
+import contextlib, io, sys
+from mecanum_jax.cli import main
+with contextlib.redirect_stdout(io.StringIO()):
+    rc = main(["log-info", {str(LOG)!r}])
+print(rc, [m for m in ("json", "glob", "hashlib", "_hashlib", "threading", "concurrent.futures")
+           if m in sys.modules])
+"""
+    assert _python(code, tmp_path) == "0 []"
+
+
+def _program(argv: list[str], home: pathlib.Path) -> subprocess.CompletedProcess:
+    """``mecanum-jax argv`` through :func:`mecanum_jax.cli.console` (what the console script
+    runs), an exit hook reporting on stderr whether the interpreter's teardown ran and the
+    state of the garbage collector then; stdout to a file (block-buffered, as in a pipe)."""
+    code = f"""
+import atexit, gc, sys
+atexit.register(lambda: print("teardown; collector on:", gc.isenabled(), file=sys.stderr))
+sys.argv = ["mecanum-jax", *{argv!r}]
+from mecanum_jax.cli import console
+console()
+"""
+    out = home / "stdout.txt"
+    with open(out, "w") as f:
+        r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, stdout=f, stderr=subprocess.PIPE,
+                           text=True, env={"PATH": "", "MECANUM_JAX_CACHE": "off", "HOME": str(home)})
+    r.stdout = out.read_text()
+    return r
+
+
+def test_the_program_ends_log_info_without_teardown_and_loses_no_output(tmp_path):
+    """``log-info`` ends with ``os._exit`` after flushing: its whole summary reaches a file,
+    its exit status is kept (0 read, 2 unreadable, with the one-line error), and no exit hook
+    runs (the teardown is skipped)."""
+    ok = _program(["log-info", str(LOG)], tmp_path)
+    assert ok.returncode == 0, ok.stderr
+    assert ok.stdout.startswith("log:") and ok.stdout.rstrip().splitlines()[-1].startswith("simulate:")
+    assert "teardown" not in ok.stderr
+    bad = _program(["log-info", str(tmp_path / "missing.mcap")], tmp_path)
+    assert bad.returncode == 2
+    assert bad.stderr.splitlines() == [f"mecanum-jax log-info: error: {tmp_path / 'missing.mcap'}: "
+                                       "no such file or directory"]
+
+
+def test_the_program_turns_the_collector_back_on_for_a_command_that_computes(tmp_path):
+    """The garbage collector, off while the program starts, is on again for a command that
+    computes (here one refused after JAX and the cache came up), which exits the usual way."""
+    r = _program(["paper", "--dt", "0"], tmp_path)
+    assert r.returncode == 2
+    assert r.stderr.splitlines()[-1] == "teardown; collector on: True", r.stderr
+
+
 def test_the_logs_package_reads_a_log_without_jax(tmp_path):
     """``mecanum_jax.logs`` (what log-info uses) imports and reads with NumPy alone."""
     code = f"""

@@ -16,16 +16,24 @@ its ``run``, and the compilation cache, which imports JAX, is turned on after pa
 for a command that computes: a subcommand that does not sets ``uses_jax=False`` as a parser
 default). Every subcommand parses with :class:`~mecanum_jax.cli._help.Parser`: its logs may
 stand anywhere on the line, and its ``--help`` groups the options by topic.
+
+The program (:func:`console`: the console script and ``python -m mecanum_jax.cli``) starts with
+the cyclic garbage collector off, and a command that only prints and imports no JAX
+(``log-info``: ``exits_fast=True`` as a parser default) keeps it off and ends with
+``os._exit`` once its output is flushed: the collector's passes and the interpreter's teardown
+of NumPy and the reader's modules were ~6 and ~10 ms of a ~160 ms ``log-info``. :func:`main`,
+called in a process of one's own, changes neither and always returns.
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import gc
 import importlib
+import os
 import signal
 import sys
-import threading
 from collections.abc import Iterator, Sequence
 
 from mecanum_jax import MecanumError
@@ -59,10 +67,11 @@ def _raise_terminated(signum, frame):
 @contextlib.contextmanager
 def _sigterm_unwinds() -> Iterator[None]:
     """While inside, SIGTERM raises :class:`Terminated` (main thread only; restored after)."""
-    if threading.current_thread() is not threading.main_thread():
+    try:
+        previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    except ValueError:  # not the main thread (of the main interpreter): signals stay as they are
         yield
         return
-    previous = signal.signal(signal.SIGTERM, _raise_terminated)
     try:
         yield
     finally:
@@ -106,12 +115,53 @@ def _first_line(e: BaseException, limit: int | None = None) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``mecanum-jax`` with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
-    argv = list(sys.argv[1:] if argv is None else argv)
-    parser, argv, no_cache = _build_parser(argv)
+    parsed = _parse(argv)
+    return EXIT_USER_ERROR if parsed is None else _execute(*parsed)
+
+
+def console() -> None:
+    """The ``mecanum-jax`` program: :func:`main` on ``sys.argv[1:]``, then exit with its status.
+
+    The cyclic garbage collector is off while the program starts (imports and parsing make no
+    garbage cycles; its passes were ~6 ms of a ``log-info``) and back on for a command that
+    computes. A command that only prints (``log-info``) keeps it off and ends the process with
+    ``os._exit`` once stdout and stderr are flushed (no interpreter teardown: it imported no JAX
+    and holds no open file); a flush that fails (a closed pipe) exits the usual way.
+
+    Raises:
+        SystemExit: always, with the exit status.
+    """
+    gc.disable()
+    parsed = _parse(None)
+    if parsed is None:
+        sys.exit(EXIT_USER_ERROR)
+    fast = getattr(parsed[0], "exits_fast", False)
+    if not fast:
+        gc.enable()
+    rc = _execute(*parsed)
+    if fast:
+        try:
+            sys.stdout.flush()
+            sys.stderr.flush()
+        except (OSError, ValueError):
+            sys.exit(rc)
+        os._exit(rc)
+    sys.exit(rc)
+
+
+def _parse(argv: Sequence[str] | None) -> tuple[argparse.Namespace, bool] | None:
+    """The parsed arguments of ``mecanum-jax argv`` and whether ``--no-cache`` was given; None
+    (after printing the help) when no command was given."""
+    parser, argv, no_cache = _build_parser(list(sys.argv[1:] if argv is None else argv))
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
-        return EXIT_USER_ERROR
+        return None
+    return args, no_cache
+
+
+def _execute(args: argparse.Namespace, no_cache: bool) -> int:
+    """Run the parsed command; its exit status (errors print as one line, module docstring)."""
     if getattr(args, "uses_jax", True):
         turn_on(no_cache)  # imports JAX: only for a command that computes
     prog = f"mecanum-jax {args.command}"
@@ -136,4 +186,4 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    console()

@@ -1,5 +1,5 @@
 """``python -m mecanum_jax.cli``: the ``mecanum-jax`` command."""
 
-from . import main
+from . import console
 
-raise SystemExit(main())
+console()

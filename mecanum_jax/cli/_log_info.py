@@ -25,7 +25,7 @@ def add_parser(sub) -> None:
     i.add_argument("log", metavar="FILE.mcap|BAG_DIR|FILE.bag",
                    help="the log (anywhere on the line)")
     add_read_arguments(i)
-    i.set_defaults(func=run_log_info, uses_jax=False)  # reads with NumPy: no JAX, no cache
+    i.set_defaults(func=run_log_info, uses_jax=False, exits_fast=True)  # NumPy only; prints only
 
 
 def run_log_info(args) -> int:

@@ -9,7 +9,6 @@ convert them.
 
 from __future__ import annotations
 
-import glob
 import os
 import re
 
@@ -70,6 +69,8 @@ def bag_files(path: str | os.PathLike) -> list[str]:
         if p.endswith(".db3") or _head(p) == SQLITE_MAGIC:
             raise LogError(p, f"this is a SQLite (.db3) rosbag2 file, not MCAP; {CONVERT_HINT}")
         return [p]
+    import glob  # here: a file (the usual log) does not load it
+
     meta = os.path.join(p, "metadata.yaml")
     storage, listed = _yaml_files(meta) if os.path.isfile(meta) else (None, [])
     if storage == "sqlite3" or glob.glob(os.path.join(glob.escape(p), "*.db3")):

@@ -16,7 +16,6 @@ options vs metadata.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import math
 
 import numpy as np
@@ -173,6 +172,8 @@ def rate_check(phi, dphi, dt, o) -> RateCheck:
 
 def digest(*arrays, dt: float) -> str:
     """SHA-256 (hex) of the arrays' float64 bytes and the period: equal for equal wheel data."""
+    import hashlib  # here: log-info, which shows no digest, does not load OpenSSL for it
+
     h = hashlib.sha256(np.float64(dt).tobytes())
     for a in arrays:
         if a is not None:

@@ -175,14 +175,14 @@ def inspect_log(path: str | os.PathLike, options: ReadOptions | None = None, **k
         duration=(t_max - t_min) * 1e-9 if t_min is not None else 0.0, message_count=total,
         topics=topics, metadata=md, warnings=[w for f in files for w in f.warnings])
     try:
-        logs = _read(path, o, files)  # the files scanned above, not again
+        logs = _read(path, o, files, digests=False)  # the files scanned above, not again
         info.readable = True
     except LogError as e:
         info.reason = e.problem
         logs = None
         if o.effort != "absent":  # still report joints, time base, ground truth
             try:
-                logs = _read(path, dataclasses.replace(o, effort="absent"), files)
+                logs = _read(path, dataclasses.replace(o, effort="absent"), files, digests=False)
             except LogError:
                 logs = None
     if logs:

@@ -13,7 +13,6 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import io
-import json
 import re
 
 import numpy as np
@@ -232,6 +231,8 @@ def decode_groups(f: McapFile, ch: Channel, path) -> list[JointGroup]:
 
 
 def _decode_json(msgs, ch, path) -> list[JointGroup]:
+    import json  # here: a CDR log (the usual one) does not load it
+
     parts: dict = {}
     for i, data in enumerate(msgs.payloads()):
         try:

@@ -6,8 +6,6 @@ The pose gives x, y and the yaw (unwrapped; key ``yaw``, as in ``Poses``); the t
 
 from __future__ import annotations
 
-import json
-
 import numpy as np
 
 from ._cdr import yaw_of
@@ -72,6 +70,8 @@ def _odometry_rows(f: McapFile, ch, path):
         return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 10)), ""
     log_ns = msgs.log_time.astype(np.int64)
     if ch.message_encoding == "json":
+        import json  # here: a CDR log (the usual one) does not load it
+
         rows, stamps, frame = [], [], ""
         for i, d in enumerate(msgs.payloads()):
             try:

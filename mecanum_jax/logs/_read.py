@@ -90,9 +90,10 @@ def read_log(path: str | os.PathLike, options: ReadOptions | None = None, **kwar
     return segs[0]
 
 
-def _read(path, o: ReadOptions, files=None) -> list[Log]:
+def _read(path, o: ReadOptions, files=None, *, digests: bool = True) -> list[Log]:
     """The segments of ``path`` read with ``o``; ``files``: its scanned MCAP files, where the
-    caller has them already (``inspect_log``: the file is scanned once)."""
+    caller has them already (``inspect_log``: the file is scanned once); ``digests=False``
+    leaves ``Log.digest`` empty ("no digest", for ``inspect_log``, which shows none)."""
     if files is None:
         files = open_source(path, validate_crcs=o.validate_crcs, allow_truncated=o.allow_truncated)
     warnings = [w for f in files for w in f.warnings]
@@ -173,7 +174,7 @@ def _read(path, o: ReadOptions, files=None) -> list[Log]:
             joint_names=raw.names, effort_kind=kind, source=str(path), warnings=warnings,
             metadata=metadata, start_ns=start_ns, clock=clock, topic=topic, rate_check=rc,
             digest=digest(seg.values["phi"], seg.values["dphi"], seg.values.get("tau"),
-                          dt=seg.dt),
+                          dt=seg.dt) if digests else "",
             meta_effort=metadata.get("robot", {}).get("effort")))
         logs[-1].warnings = seg_warnings
     if not logs:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import struct
+from typing import NamedTuple
 
 import numpy as np
 
@@ -64,10 +65,9 @@ class _Fields:
         return out
 
 
-
-
-@dataclasses.dataclass(frozen=True)
-class Schema:
+# the immutable records are NamedTuples: a frozen dataclass takes ~0.7 ms to define, a
+# NamedTuple ~0.2 ms, and every `log-info` (~0.14 s in all) defines them (issue 17)
+class Schema(NamedTuple):
     """An MCAP Schema record."""
 
     id: int
@@ -76,8 +76,7 @@ class Schema:
     data: bytes
 
 
-@dataclasses.dataclass(frozen=True)
-class Channel:
+class Channel(NamedTuple):
     """An MCAP Channel record; ``schema`` is None for schemaless channels (schema id 0)."""
 
     id: int
@@ -87,8 +86,7 @@ class Channel:
     metadata: dict[str, str]
 
 
-@dataclasses.dataclass(frozen=True)
-class Attachment:
+class Attachment(NamedTuple):
     """An MCAP Attachment record."""
 
     log_time: int
