@@ -17,12 +17,10 @@ for a command that computes: a subcommand that does not sets ``uses_jax=False`` 
 default). Every subcommand parses with :class:`~mecanum_jax.cli._help.Parser`: its logs may
 stand anywhere on the line, and its ``--help`` groups the options by topic.
 
-The program (:func:`console`: the console script and ``python -m mecanum_jax.cli``) starts with
-the cyclic garbage collector off, and a command that only prints and imports no JAX
-(``log-info``: ``exits_fast=True`` as a parser default) keeps it off and ends with
-``os._exit`` once its output is flushed: the collector's passes and the interpreter's teardown
-of NumPy and the reader's modules were ~6 and ~10 ms of a ~160 ms ``log-info``. :func:`main`,
-called in a process of one's own, changes neither and always returns.
+The program is :func:`console` (the console script and ``python -m mecanum_jax.cli``): it
+also manages the garbage collector and, for a command that sets ``exits_fast=True`` as a parser
+default (``log-info``), the exit. :func:`main`, called in a process of one's own, does neither
+and always returns.
 """
 
 from __future__ import annotations
