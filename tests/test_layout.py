@@ -144,3 +144,171 @@ def test_the_checker_keeps_the_subpackages_apart(tmp_path, monkeypatch):
     assert any("may not import identification.design" in f for f in found)
     assert any("imports mcap" in f for f in found)
     assert any("_c.py" in f and "underscore module of identification.calibration" in f for f in found)
+
+
+# --- the module graph: cycles and underscore names -------------------------------------------
+
+def _is_type_checking(node: ast.If) -> bool:
+    test = node.test
+    return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
+        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING")
+
+
+def _runtime_nodes(tree: ast.AST):
+    """Every node of a module except what sits under ``if TYPE_CHECKING:`` (never run)."""
+    stack = [tree]
+    while stack:
+        node = stack.pop()
+        yield node
+        for child in ast.iter_child_nodes(node):
+            if isinstance(child, ast.If) and _is_type_checking(child):
+                stack.extend(child.orelse)
+                continue
+            stack.append(child)
+
+
+def _modules() -> dict[str, pathlib.Path]:
+    return {module_name(p): p for p in package_files()}
+
+
+def _resolve(path: pathlib.Path, node: ast.ImportFrom) -> str:
+    mod = module_name(path)
+    pkg_parts = mod.split(".") if path.name == "__init__.py" else mod.split(".")[:-1]
+    if not node.level:
+        return node.module or ""
+    base = pkg_parts[: len(pkg_parts) - (node.level - 1)]
+    return ".".join(base + ([node.module] if node.module else []))
+
+
+def _package_exports(modules: dict[str, pathlib.Path]) -> dict[str, dict[str, str]]:
+    """package -> {public name: the module that defines it}, from its ``__init__``'s imports
+    (the lazy ones under ``TYPE_CHECKING`` included: a use of the name imports that module)."""
+    out = {}
+    for mod, path in modules.items():
+        if path.name != "__init__.py":
+            continue
+        names = {}
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.ImportFrom) and node.level:
+                target = _resolve(path, node)
+                for a in node.names:
+                    names[a.asname or a.name] = f"{target}.{a.name}" if f"{target}.{a.name}" in modules else target
+        out[mod] = names
+    return out
+
+
+def import_graph() -> dict[str, set[str]]:
+    """module -> the project modules it imports when it runs (function-local imports included)."""
+    modules = _modules()
+    exports = _package_exports(modules)
+    graph: dict[str, set[str]] = {m: set() for m in modules}
+    for mod, path in modules.items():
+        for node in _runtime_nodes(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.Import):
+                graph[mod] |= {a.name for a in node.names if a.name in modules}
+            elif isinstance(node, ast.ImportFrom):
+                target = _resolve(path, node)
+                for a in node.names:
+                    if f"{target}.{a.name}" in modules:
+                        graph[mod].add(f"{target}.{a.name}")
+                    elif target in modules:
+                        graph[mod].add(exports.get(target, {}).get(a.name, target))
+        graph[mod].discard(mod)
+    return graph
+
+
+def import_cycles() -> list[list[str]]:
+    """The strongly connected components of more than one module (Tarjan), each sorted."""
+    graph = import_graph()
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    found = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in sorted(graph[v]):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                found.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return sorted(found)
+
+
+def underscore_names() -> list[str]:
+    """Every use of another module's underscore name: ``from m import _x`` (``_x`` not a module)
+    and ``m._x`` on an imported module ``m``."""
+    modules = _modules()
+    found = []
+    for mod, path in modules.items():
+        tree = ast.parse(path.read_text(), str(path))
+        aliases = {}  # local name -> project module it is bound to
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom):
+                target = _resolve(path, node)
+                for a in node.names:
+                    if f"{target}.{a.name}" in modules:
+                        aliases[a.asname or a.name] = f"{target}.{a.name}"
+                    elif target in modules and a.name.startswith("_") and not a.name.startswith("__"):
+                        found.append(f"{path.relative_to(ROOT)}:{node.lineno} imports {a.name} from {target}")
+            elif isinstance(node, ast.Import):
+                for a in node.names:
+                    if a.name in modules and a.asname:
+                        aliases[a.asname] = a.name
+        for node in ast.walk(tree):
+            if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
+                    and node.value.id in aliases and node.attr.startswith("_")
+                    and not node.attr.startswith("__")
+                    and f"{aliases[node.value.id]}.{node.attr}" not in modules):
+                found.append(f"{path.relative_to(ROOT)}:{node.lineno} uses {node.attr} of "
+                             f"{aliases[node.value.id]}")
+    return found
+
+
+def test_no_import_cycles():
+    """No two modules import each other, directly or around a circle, even inside a function."""
+    assert import_cycles() == []
+
+
+def test_no_underscore_names_across_modules():
+    """A name with a leading underscore belongs to its module: no other module imports it."""
+    assert underscore_names() == []
+
+
+def test_the_checker_finds_a_cycle_and_an_underscore_name(tmp_path, monkeypatch):
+    """The scans themselves work: a planted circle of three modules (one link a function-local
+    import, one through a package's lazy re-export) and planted underscore names are found; an
+    import under ``if TYPE_CHECKING:`` makes no link."""
+    pkg = tmp_path / "mecanum_jax"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("TYPE_CHECKING = False\nif TYPE_CHECKING:\n    from ._c import C as C\n")
+    (pkg / "_a.py").write_text("from ._b import b\n")
+    (pkg / "_b.py").write_text("def b():\n    from mecanum_jax import C\n    return C\n")
+    (pkg / "_c.py").write_text("from . import _a\nC = _a\n")
+    (pkg / "_d.py").write_text("TYPE_CHECKING = False\nif TYPE_CHECKING:\n    from ._e import E\n"
+                               "from ._c import _hidden\nfrom . import _a as a\nx = a._secret\n")
+    (pkg / "_e.py").write_text("from ._d import x\n")
+    monkeypatch.setattr(sys.modules[__name__], "ROOT", tmp_path)
+    assert import_cycles() == [["mecanum_jax._a", "mecanum_jax._b", "mecanum_jax._c"]]
+    found = underscore_names()
+    assert len(found) == 2, found
+    assert any("_hidden from mecanum_jax._c" in f for f in found)
+    assert any("_secret of mecanum_jax._a" in f for f in found)

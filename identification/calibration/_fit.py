@@ -37,6 +37,7 @@ import numpy as np
 
 from mecanum_jax import DataError, OptionError
 
+from .. import _lm
 from .._inputs import as_logs
 from . import _checks, _data, _solve, _truth
 from ._model import LOG_PARAMS, SCALE, Window, names
@@ -232,13 +233,13 @@ def calibrate(
     Jt = _solve.profiled(J, P)
     blocks = _solve.block_of(items, len(pad))
     cov, cov_naive, info, s2, B = _solve.jackknife(r, Jt, blocks, np.asarray(prior.prior_prec))
-    weak = np.eye(P) / _solve._lm.PRIOR_LOG_STD**2
+    weak = np.eye(P) / _lm.PRIOR_LOG_STD**2
     std_free = np.sqrt(np.maximum(np.diag(np.linalg.pinv(info + weak, hermitian=True)), 0))
     wheel_std = None
     if not per_wheel:  # would the log support a radius per wheel? (all parameters free)
         Ja = _solve.profiled(J_all, len(names(True)))
         info_all = np.einsum("wnp,wnq->pq", Ja[pad == 0], Ja[pad == 0]) / s2
-        cov_all = np.linalg.pinv(info_all + np.eye(len(info_all)) / _solve._lm.PRIOR_LOG_STD**2,
+        cov_all = np.linalg.pinv(info_all + np.eye(len(info_all)) / _lm.PRIOR_LOG_STD**2,
                                  hermitian=True)
         wheel_std = np.sqrt(np.maximum(np.diag(cov_all)[P:], 0))
     vel = _checks.velocity_field(preps)
@@ -280,7 +281,7 @@ def _passes(preps, window, pnames, nom, heading0, max_iter, per_wheel):
     size = _solve.choose_chunk(len(items), dph.shape[1], gt.shape[2], P)
     win = Window(dph, t, np.repeat(valid[..., None], 3, -1), gt)  # valid: (W, G) capture samples
     # inside each window
-    weak = np.eye(P) / _solve._lm.PRIOR_LOG_STD**2
+    weak = np.eye(P) / _lm.PRIOR_LOG_STD**2
     prior = _solve.Prior(jnp.asarray(weak), pad, jnp.asarray(z0))  # pad: NumPy (its shape varies)
     sigma = jnp.asarray(SIGMA0)
     z = jnp.asarray(z0)
