@@ -258,7 +258,7 @@ def underscore_names() -> list[str]:
     and ``m._x`` on an imported module ``m``."""
     modules = _modules()
     found = []
-    for mod, path in modules.items():
+    for path in modules.values():
         tree = ast.parse(path.read_text(), str(path))
         aliases = {}  # local name -> project module it is bound to
         for node in ast.walk(tree):
