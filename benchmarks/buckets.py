@@ -1,4 +1,4 @@
-"""Shape buckets: does a log of another duration pay the compilation again? (issue 17, part 2)
+"""Shape buckets: does a log of another duration pay the compilation again?
 
 Runs ``mecanum-jax identify`` (whole process, ``MECANUM_JAX_CACHE=DIR``) on simulated logs of
 several durations at 200 Hz, for this checkout and for a base revision (``--base``, extracted

@@ -1,4 +1,4 @@
-"""Shape buckets for ``calibrate``, ``simulate`` and ``montecarlo`` (issue 17, part 2).
+"""Shape buckets for ``calibrate``, ``simulate`` and ``montecarlo``.
 
 The sibling of ``benchmarks/buckets.py`` (which measures ``identify``): for each command, the
 whole ``mecanum-jax COMMAND`` process with ``MECANUM_JAX_CACHE=DIR``, this checkout against a

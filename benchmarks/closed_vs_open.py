@@ -1,4 +1,4 @@
-"""Closed loop over open loop, side by side in one process (issue 12's 45% target).
+"""Closed loop over open loop, side by side in one process (target: closed at least 45% of open's throughput).
 
 For each dtype and model: ``throughput.jax_case`` (open loop) and ``throughput.jax_closed_case``
 (computed torque on the figure eight), 100k robots x 200 steps, best of 3 after a warm-up call,

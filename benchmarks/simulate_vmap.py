@@ -1,4 +1,4 @@
-"""Robot-steps per second of the user-facing ``jax.vmap(simulate)`` (issue 2's first benchmark),
+"""Robot-steps per second of the user-facing ``jax.vmap(simulate)``,
 beside ``montecarlo.rollout`` (the structure-of-arrays batch path) in the same run.
 
 Run: python benchmarks/simulate_vmap.py [--robots 10000] [--steps 500]

@@ -1,6 +1,6 @@
 """Start-up time of the commands that need no JAX, side by side with ``python -c "import jax"``.
 
-Issue 17's target: ``mecanum-jax --help``, every ``mecanum-jax COMMAND --help`` and
+The target: ``mecanum-jax --help``, every ``mecanum-jax COMMAND --help`` and
 ``mecanum-jax log-info LOG`` take at most a quarter of the time of ``python -c "import jax"`` on
 the same machine. Each round runs every command once, in turn, as a fresh process (so the
 machine's load falls on all of them alike); the table gives the best of ``--repeat`` rounds and

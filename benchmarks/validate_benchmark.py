@@ -1,4 +1,4 @@
-"""What ``identify --validate`` adds to ``identify`` (issue 16: at most 20%), cold and warm.
+"""What ``identify --validate`` adds to ``identify`` (target: at most 20%), cold and warm.
 
 Run: ``.venv/bin/python benchmarks/validate_benchmark.py [--duration 20] [--repeat 2] [--against DIR]``
 

@@ -1,4 +1,4 @@
-"""Faulty copies of a log with ground truth, one realistic fault each (issue 19's test bed).
+"""Faulty copies of a log with ground truth, one realistic fault each.
 
 ``copy_with(src, dst, fault)`` copies an MCAP file record by record, the ground-truth messages
 (geometry_msgs PoseStamped or nav_msgs Odometry) changed by ``fault``: a function of a dict

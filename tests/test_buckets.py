@@ -155,7 +155,7 @@ def test_cli_second_log_of_another_duration_compiles_nothing(tmp_path):
     assert n_compiling > 0 and second.count("Persistent compilation cache hit") == n_compiling
 
 
-# --- calibrate, simulate, montecarlo (issue 17 part 2, the other commands) -------------------
+# --- calibrate, simulate, montecarlo (the other commands) -------------------
 
 
 def _count_compiles(fn):

@@ -1,4 +1,4 @@
-"""``calibrate`` on messy captures (issue 19): faulty copies of a shipped simulated log.
+"""``calibrate`` on messy captures: faulty copies of a shipped simulated log.
 
 The clean copy is ``data/turn_rolling.mcap`` (translating and turning, 20 s at 200 Hz) with
 capture noise added to its ground truth (0.5 mm, 0.1 deg: a simulator's is exact). Each test

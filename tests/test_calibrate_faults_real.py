@@ -1,4 +1,4 @@
-"""``calibrate`` on faulty copies of the real robot's ``bag2.mcap`` (issue 19), and its clean figures.
+"""``calibrate`` on faulty copies of the real robot's ``bag2.mcap``, and its clean figures.
 
 The logs are read from ``$MECANUM_REAL_LOGS/polimi-2022`` (default ``<repo>/../shared/real-logs``,
 as ``test_calibrate_real.py``); without them every test here skips with the reason. The copies

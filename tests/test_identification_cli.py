@@ -11,8 +11,8 @@ from mecanum_jax import cli
 from mecanum_jax.logs import simulate_log
 
 DATA = pathlib.Path(__file__).resolve().parents[1] / "data"
-KT_RTOL = 0.01  # issue 4: torque constant with the mass known
-NOISY_RTOL = 0.02  # issue 4: realistic sensor noise
+KT_RTOL = 0.01  # torque constant with the mass known
+NOISY_RTOL = 0.02  # realistic sensor noise
 
 
 def test_identify_sample_log(tmp_path, capsys):

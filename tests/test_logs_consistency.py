@@ -38,7 +38,7 @@ def test_consistent_log_has_no_warning(tmp_path):
     (1.12, "rad/s", 1.12, "a factor of 1.12 that matches no unit"),
 ])
 def test_velocity_in_other_units_is_named_with_its_factor(tmp_path, field, unit, ratio, words):
-    """Issue 11 class 4 (the reader's share): rpm read as rad/s gave a confident 9.5x fit."""
+    """rpm read as rad/s gave a confident 9.5x fit."""
     lg = read_log(_log(tmp_path, field), velocity_unit=unit)  # field: the logged unit per rad/s
     rc = lg.rate_check
     assert not rc.consistent and words in rc.message, rc.message
@@ -57,7 +57,7 @@ def test_no_rate_check_without_both_fields(tmp_path):
 
 
 def test_digest_detects_the_same_content(tmp_path):
-    """Issue 11 class 4: the same log passed twice must be recognisable."""
+    """The same log passed twice must be recognisable."""
     a = _log(tmp_path, name="a.mcap")
     b = tmp_path / "b.mcap"
     shutil.copy(a, b)
@@ -67,7 +67,7 @@ def test_digest_detects_the_same_content(tmp_path):
 
 
 def test_effort_override_contradicting_the_metadata_is_a_warning(tmp_path):
-    """Issue 11 class 4: --effort torque on a log whose metadata says current, unflagged."""
+    """--effort torque on a log whose metadata says current, unflagged."""
     f = _log(tmp_path, metadata={"robot": {"effort": "current"}})
     lg = read_log(f, effort="torque")
     assert lg.meta_effort == "current"
@@ -76,7 +76,7 @@ def test_effort_override_contradicting_the_metadata_is_a_warning(tmp_path):
 
 
 def test_log_info_says_per_command_why(tmp_path, capsys):
-    """Issue 10: `log-info --effort absent` said "identification: yes", then identify refused."""
+    """`log-info --effort absent` said "identification: yes", then identify refused."""
     f = _log(tmp_path)
     assert cli.main(["log-info", "--effort", "absent", str(f)]) == 0
     out = capsys.readouterr().out

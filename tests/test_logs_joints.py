@@ -1,4 +1,4 @@
-"""Joint states merged by joint name and time (issue 11 class 6): passive joints in their own
+"""Joint states merged by joint name and time: passive joints in their own
 messages, one message per wheel joint (as robot_state_publisher users publish them)."""
 
 import numpy as np

@@ -76,7 +76,7 @@ def test_named_topic_of_the_wrong_type_is_a_log_error(tmp_path):
 
 
 def test_pose_topic_through_the_old_odom_topic_keyword(tmp_path):
-    """Issue 10: odom_topic='/robot/pose' (a PoseStamped) died with an AttributeError."""
+    """odom_topic='/robot/pose' (a PoseStamped) died with an AttributeError."""
     f, _ = _log(tmp_path)
     with pytest.warns(DeprecationWarning):
         lg = read_log(f, effort="absent", odom_topic="/robot/pose")

@@ -19,7 +19,7 @@ BAGS = {"bag1": 58.8, "bag2": 103.4}  # name -> duration [s] (README there)
 POLIMI = ReadOptions(effort="absent", position_unit="ticks", counts_per_rev=42, gear_ratio=5,
                      velocity_unit="rad/min")
 R_NOMINAL = 0.070  # rolling radius [m], the robot's documentation
-PATH_RTOL = 0.15  # nominal geometry dead-reckons 4-8% of the path wrong (issue 10); 300x units fail
+PATH_RTOL = 0.15  # nominal geometry dead-reckons 4-8% of the path wrong; 300x units fail
 
 
 def _bag(name):
@@ -50,7 +50,7 @@ def test_real_log_units_and_ground_truth(name):
 
 
 def test_real_log_ticks_are_never_unwrapped():
-    """Issue 10: np.unwrap on cumulative ticks; read as radians they stay as logged."""
+    """np.unwrap on cumulative ticks; read as radians they stay as logged."""
     f = _bag("bag1")
     lg = read_log(f, effort="absent", pose_topic=None)
     assert any("cumulative, so they are not unwrapped" in w for w in lg.warnings), lg.warnings

@@ -1,4 +1,4 @@
-"""Bad inputs to the log commands (issue 11 classes 1, 3 and 8 in logs/ and ``simulate``):
+"""Bad inputs to the log commands (in logs/ and ``simulate``):
 outputs that would destroy data, numbers that make no sense, hints that name the CLI flag."""
 
 import math

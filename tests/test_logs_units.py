@@ -58,7 +58,7 @@ def test_degrees_scales_and_derive(tmp_path):
 
 
 def test_wrapped_angles_unwrapped_before_differentiating(tmp_path):
-    """Issue 11 class 5: angles in (-pi, pi] without a velocity field gave 600 rad/s spikes."""
+    """Angles in (-pi, pi] without a velocity field gave 600 rad/s spikes."""
     _, phi, dphi, _ = wheel_signals(N)
     wrapped = np.angle(np.exp(1j * phi))
     f = _log(tmp_path, wrapped, np.full_like(phi, np.nan))
@@ -68,7 +68,7 @@ def test_wrapped_angles_unwrapped_before_differentiating(tmp_path):
 
 
 def test_gap_does_not_shift_the_next_segment(tmp_path):
-    """Issue 11 class 5: a 2 s gap shifted the second segment by 2 pi k with a "wrap" warning."""
+    """A 2 s gap shifted the second segment by 2 pi k with a "wrap" warning."""
     n = 1200
     t = DT * np.arange(n)
     t = np.where(t > 2.0, t + 2.0, t)  # a 2 s gap after 2 s

@@ -1,4 +1,4 @@
-"""What a newcomer tripped over (issue 17, part 4), one test per point; each fails on c8caf03.
+"""What a newcomer tripped over, one test per point; each fails on c8caf03.
 
 * ``--help`` of every command: options in groups, each with a metavar, a default shown once;
 * the fit summary names which residual/noise ratio decides the verdict (``make demo``);

@@ -1,4 +1,4 @@
-"""Start-up (issue 17, part 1): ``--help``, every ``COMMAND --help`` and ``log-info`` import no
+"""Start-up: ``--help``, every ``COMMAND --help`` and ``log-info`` import no
 JAX, and the lazy ``import mecanum_jax`` keeps every public name, ``dir()`` and static typing.
 
 The timings are a benchmark (``benchmarks/startup.py``, results in ``benchmarks/RESULTS.md``),

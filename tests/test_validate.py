@@ -1,4 +1,4 @@
-"""``FitResult.validate``: the simulation error of a fit on held-out logs (issue 16, section 2)."""
+"""``FitResult.validate``: the simulation error of a fit on held-out logs."""
 
 import dataclasses
 import json
@@ -14,8 +14,8 @@ from mecanum_jax import DataError, OptionError
 
 DURATION, RATE = 10.0, 125.0  # s, Hz: two 5 s windows, ten 1 s windows (5.65 h lambda / 0.25: 6
 # RK4 substeps for the paper robot and the one below, whatever the starting estimate)
-HALF = 0.5  # issue 16: truth 10-30% off nominal -> identified 5 s RMS at most half the nominal's
-SAME = 0.10  # issue 16: truth = nominal -> identified 5 s RMS within 10% of the nominal's
+HALF = 0.5  # truth 10-30% off nominal -> identified 5 s RMS at most half the nominal's
+SAME = 0.10  # truth = nominal -> identified 5 s RMS within 10% of the nominal's
 CHAIN_ATOL = 1e-9  # rad/s: chained segments vs one simulation (float64 rounding, 2000 RK4 steps)
 
 

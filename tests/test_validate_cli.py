@@ -1,4 +1,4 @@
-"""``mecanum-jax identify LOG... --validate HELD_OUT...`` end to end on MCAP files (issue 16)."""
+"""``mecanum-jax identify LOG... --validate HELD_OUT...`` end to end on MCAP files."""
 
 import dataclasses
 import json
