@@ -28,7 +28,7 @@ from ._result import FitResult as FitResult
 from ._synthetic import SensorNoise as SensorNoise
 from ._synthetic import log_from_trajectory as log_from_trajectory
 from ._synthetic import synthetic_log as synthetic_log
-from ._validate import check_held_out as check_held_out
+from ._held_out import check_held_out as check_held_out
 from ._validation import HorizonValidation as HorizonValidation
 from ._validation import ValidationResult as ValidationResult
 from .calibration import CalibrationResult as CalibrationResult

@@ -17,14 +17,14 @@ handing the next a dataclass:
    (``per_log=True``) so are the logs. Friction-sharpness continuation: the sigmoid (4.2)
    starts ``CONTINUATION_FACTOR**2`` times softer and is sharpened in stages to the model's,
    which keeps gradients useful where wheels cross dphi = 0. RK4 substeps are chosen so that
-   ``h * lambda <= H_LAMBDA`` for the stiffest friction mode (about ``N f k_s / (2 C)``), and
-   re-checked at the solution.
-5. ``_estimates`` (with ``_uncertainty``, ``_verdict``, ``_diagnosis``): the ``FitResult``.
+   ``h * lambda <= H_LAMBDA`` for the stiffest friction mode (about ``N f k_s / (2 C)``,
+   ``_substeps``), and re-checked at the solution.
+5. ``_estimates`` (with ``_uncertainty``, ``_verdict``, ``_diagnosis``): the ``FitResult``,
+   with the ``_context.FitContext`` that ``FitResult.validate`` needs.
 """
 
 from __future__ import annotations
 
-import math
 import os
 import time
 from collections.abc import Sequence
@@ -38,17 +38,19 @@ from mecanum_jax.internal import PAPER_SHARPNESS, Progress, check_model
 from mecanum_jax.logs import Log
 
 from ._checks import check_logs
+from ._context import FitContext, LogIdentity, resolve_mass
 from ._data import make_windows, modal_excitation, validate_log
 from ._estimates import Run, build_results
 from ._inputs import as_logs
 from ._model import Spec
 from ._options import FitOptions, check_known, options_from
+from ._result import FitResult
 from ._setup import setup_group
 from ._solver import Solver, choose_chunk, stack
-from ._validate import FitContext, LogIdentity, resolve_mass
+from ._substeps import H_LAMBDA as H_LAMBDA
+from ._substeps import MAX_SUBSTEPS as MAX_SUBSTEPS
+from ._substeps import n_substeps
 
-H_LAMBDA = 0.25  # RK4 step x stiffest rate: local error ~ (0.25)^5 / 120 ~ 1e-5 of the mode
-MAX_SUBSTEPS = 64
 CONTINUATION_FACTOR = 3.0  # sharpness ratio between continuation stages
 STAGE_RTOL = 1e-4  # relative cost decrease ending an intermediate continuation stage
 STAGE_MAX_ITER = 15
@@ -116,20 +118,6 @@ def resolve_smoothing(logs: Sequence[Log], smoothing, warnings: list[str]) -> fl
     return PAPER_SHARPNESS
 
 
-def n_substeps(values: dict, dt: float, sharp: float, model: str) -> int:
-    """RK4 substeps per sample keeping ``h lambda <= H_LAMBDA`` for the stiffest friction mode."""
-    nf = max(values.get("Nf", 0.0), *(values.get(f"Nf{i}", 0.0) for i in range(1, 5)))
-    if model == "paper":
-        inertia = values["C"]
-    else:
-        inertia = min(2 * values["A"] + values["C"], 4 * values["B"] + values["C"])
-    lam = nf * sharp / (2.0 * inertia)
-    if "b" in values or "b1" in values:
-        b = max(abs(values.get("b", 0.0)), *(abs(values.get(f"b{i}", 0.0)) for i in range(1, 5)))
-        lam += b / inertia
-    return int(min(MAX_SUBSTEPS, max(1, math.ceil(dt * lam / H_LAMBDA))))
-
-
 def fit(
     logs: Log | str | os.PathLike | Sequence[Log | str | os.PathLike],
     options: FitOptions | None = None,
@@ -140,7 +128,7 @@ def fit(
     fix: dict[str, float] | None = None,
     init: Any = None,
     **settings: Any,
-):
+) -> FitResult | list[FitResult]:
     """Fit the dynamics parameters to one or more logs.
 
     Args:
@@ -241,7 +229,7 @@ def _fit(logs, opts: FitOptions, model, geometry, mass, fix, init):
     results = build_results(run)
     log_groups = [[lg] for lg in logs] if opts.per_log else [logs]
     for r, st, lgs, v in zip(results, setups, log_groups, solver.values(), strict=True):
-        r.context = FitContext(  # what FitResult.validate needs (``_validate``)
+        r.context = FitContext(  # what FitResult.validate needs
             model=chosen, sharpness=sharp, n_sub=solver.spec.n_sub, dt=dt, g=opts.g,
             geometry=dict(st.geometry), override=dict(geometry) if geometry else None,
             values=dict(v), nominal={**st.prior, **st.fixed}, mass=resolve_mass(mass, lgs),

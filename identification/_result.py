@@ -24,11 +24,17 @@ import math
 import pathlib
 from typing import Any
 
+import jax
 import numpy as np
 
+import mecanum_jax as mj
 from mecanum_jax.internal import atomic_write
 
+from ._context import FitContext
+from ._inputs import as_logs
 from ._params import UNITS
+from ._validate import validate_fit
+from ._validation import ValidationResult, plot_validation
 
 
 @dataclasses.dataclass
@@ -194,15 +200,15 @@ class FitResult:
     fit: FitMetrics
     verdict: list[str]
     warnings: list[str]
-    model_params: Any
+    model_params: mj.ModelParams
     regression: dict[str, float] | None
     plot_data: dict[str, np.ndarray]
-    validation: Any = None
-    context: Any = dataclasses.field(default=None, repr=False, compare=False)  # ``_validate.FitContext``
+    validation: ValidationResult | None = None
+    context: FitContext | None = dataclasses.field(default=None, repr=False, compare=False)
 
     def validate(self, logs, *, baseline: Any = None, horizons=(1.0, 5.0),
-                 baseline_label: str | None = None):
-        """Simulation error of the fit on held-out logs, beside a baseline's (issue 16).
+                 baseline_label: str | None = None) -> ValidationResult:
+        """Simulation error of the fit on held-out logs, beside a baseline's.
 
         Each log is simulated with the fitted model (its friction sharpness, substeps, effort
         scale, bias, delay) driven by the log's own measured effort, in windows of each horizon
@@ -233,11 +239,6 @@ class FitResult:
                 of another geometry, mass or effort kind, or unusable (``fit``'s checks).
             OptionError: bad horizons or baseline values.
         """
-        import jax
-
-        from ._inputs import as_logs
-        from ._validate import validate_fit
-
         logs = as_logs(logs)
         if self.context is None:
             raise TypeError("this FitResult was not made by identification.fit: nothing to validate")
@@ -260,9 +261,9 @@ class FitResult:
             "combinations": {k: v.to_dict() for k, v in self.combinations.items()},
             "covariance": {"names": self.covariance_names,
                            "matrix": np.asarray(self.covariance).tolist()},
-            "fit": _jsonable(self.fit.to_dict()),
+            "fit": jsonable(self.fit.to_dict()),
             "warnings": list(self.warnings),
-            **({"validation": _jsonable(self.validation.to_dict())} if self.validation else {}),
+            **({"validation": jsonable(self.validation.to_dict())} if self.validation else {}),
         }
 
     def to_json(self, indent: int = 2) -> str:
@@ -323,8 +324,6 @@ class FitResult:
             fig, axes = plt.subplots(4, 2, figsize=(12, 9), sharex=True)
             top = fig
         else:  # the fit on top, the held-out validation below
-            from ._validation import plot_validation
-
             fig = plt.figure(figsize=(12, 15), layout="constrained")
             top, bottom = fig.subfigures(2, 1, height_ratios=[9, 6])
             axes = top.subplots(4, 2, sharex=True)
@@ -354,11 +353,13 @@ class FitResult:
             plt.close(fig)
 
 
-def _jsonable(x):
+def jsonable(x: Any) -> Any:
+    """``x`` with NumPy scalars and arrays made Python numbers and lists, tuples made lists, keys
+    made strings, and NaN or infinity made None (what ``json.dumps(allow_nan=False)`` takes)."""
     if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
+        return {str(k): jsonable(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
+        return [jsonable(v) for v in x]
     if isinstance(x, (np.floating, float)):
         return float(x) if math.isfinite(float(x)) else None
     if isinstance(x, (np.integer,)):
@@ -366,7 +367,7 @@ def _jsonable(x):
     if isinstance(x, np.bool_):
         return bool(x)
     if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
+        return jsonable(x.tolist())
     return x
 
 

@@ -1,4 +1,4 @@
-"""Validation of a fit on held-out logs: the simulation error of the fitted model (issue 16).
+"""Validation of a fit on held-out logs: the simulation error of the fitted model.
 
 A held-out log is simulated with the fit's model (``_model.simulate_rates``, the fit's window
 kernel: the numbers of ``mecanum_jax.simulate`` to rounding, with the fitted model, friction sharpness, RK4
@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import hashlib
 import math
 from collections.abc import Sequence
 from typing import Any
@@ -43,17 +42,19 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-import mecanum_jax as mj
 from mecanum_jax import DataError, OptionError
 from mecanum_jax.internal import E as mj_internal_E
 from mecanum_jax.internal import cached_jit
 from mecanum_jax.logs import Log
 
+from ._baseline import baseline_values
+from ._context import FitContext
 from ._data import smoothed_at, validate_log
-from ._inputs import as_logs
+from ._held_out import check_against
 from ._model import Spec, simulate_rates
-from ._params import GEOMETRY_KEYS, normal_force
+from ._params import GEOMETRY_KEYS
 from ._solver import SIZES
+from ._substeps import n_substeps
 from ._validation import (
     QUANTITIES,
     Errors,
@@ -64,185 +65,7 @@ from ._validation import (
 
 HORIZONS = (1.0, 5.0)  # s: the default restart horizons
 MEMBERS = ("baseline", "identified", "noisy")  # parameter sets of the lanes ("noisy": effort noise)
-GEOMETRY_TOL = 1e-9  # m: as the fit's check of logs pooled in one fit
-MASS_RTOL = 1e-6  # relative: masses recorded in metadata as decimal text
-LANE_MULTIPLE = 4  # lanes padded to a multiple: XLA:CPU runs 12 lanes' RK4 step in 0.75x the
-# time of 9 (benchmarks/RESULTS.md, "identify --validate" speed)
-
-
-@dataclasses.dataclass(frozen=True)
-class LogIdentity:
-    """What a held-out log is compared against: one training log, summarised.
-
-    Attributes:
-        name: its source. digest: the reader's content hash ('' for logs built in memory).
-        content: SHA-256 of its sample period and wheel arrays (any log). geometry: as recorded.
-        mass: as recorded [kg]. effort_kind: 'torque' or 'current'.
-    """
-
-    name: str
-    digest: str
-    content: str
-    geometry: dict[str, float]
-    mass: float | None
-    effort_kind: str
-
-    @classmethod
-    def of(cls, log: Log) -> LogIdentity:
-        return cls(log.source or "log", log.digest or "", content_digest(log),
-                   {k: float(v) for k, v in (log.geometry or {}).items() if k in GEOMETRY_KEYS},
-                   None if log.mass is None else float(log.mass), log.effort_kind)
-
-
-@dataclasses.dataclass(frozen=True)
-class FitContext:
-    """What :meth:`FitResult.validate` needs of the fit (kept on the result, not in the JSON).
-
-    Attributes:
-        model, sharpness: as fitted. n_sub: RK4 substeps per sample at ``dt``. dt: the fit's
-        sample period [s]. g: gravity [m/s^2]. geometry: R, r, sx, sy [m] fitted with.
-        override: geometry given to the fit (``geometry=``), applied to held-out logs too.
-        values: identified values of every parameter (free and fixed). nominal: the nominal
-        robot's (the fit's prior centre, the paper's robot unless ``init`` says otherwise, with
-        the known values ``mass`` and ``fix``). mass: the known mass [kg], if given.
-        training: the fitted logs (:class:`LogIdentity`).
-    """
-
-    model: str
-    sharpness: float
-    n_sub: int
-    dt: float
-    g: float
-    geometry: dict[str, float]
-    override: dict[str, float] | None
-    values: dict[str, float]
-    nominal: dict[str, float]
-    mass: float | None
-    training: tuple[LogIdentity, ...]
-
-
-def content_digest(log: Log) -> str:
-    """SHA-256 (hex) of a log's sample period and wheel arrays (t, phi, dphi, tau)."""
-    h = hashlib.sha256(np.float64(log.dt).tobytes())
-    for a in (log.t, log.phi, log.dphi, log.tau):
-        if a is not None:
-            h.update(np.ascontiguousarray(a, np.float64).tobytes())
-    return h.hexdigest()
-
-
-def resolve_mass(mass, logs: Sequence[Log]) -> float | None:
-    """The known mass of a fit's ``mass=`` argument [kg] (None when not given)."""
-    if mass is None:
-        return None
-    if mass == "metadata":
-        ms = [lg.mass for lg in logs if lg.mass is not None]
-        return float(np.mean(ms)) if ms else None
-    return float(mass)
-
-
-def check_held_out(held_out: Log | Sequence[Log], training: Log | Sequence[Log], *,
-                   geometry: dict[str, float] | None = None, mass: float | str | None = None) -> None:
-    """Refuse held-out logs that cannot validate a fit of ``training``.
-
-    Args:
-        held_out: the logs to validate on (logs or paths, as :func:`fit` takes them).
-        training: the logs fitted (or to be fitted).
-        geometry: the geometry given to the fit [m] (``fit(geometry=...)``), if any.
-        mass: the known mass given to the fit [kg] or 'metadata', if any.
-
-    Raises:
-        TypeError: ``held_out`` or ``training`` is neither logs nor paths.
-        DataError: a held-out log with the same content as a training log (equal digests), or
-            whose recorded geometry, recorded mass or effort kind differs from the training
-            logs' (the message names both logs and the value).
-    """
-    held_out = as_logs(held_out, "held_out")
-    training = as_logs(training, "training")
-    ids = tuple(LogIdentity.of(lg) for lg in training)
-    for lg in held_out:
-        _check_one(lg, ids, geometry, resolve_mass(mass, training))
-
-
-def _check_one(log: Log, training: Sequence[LogIdentity], fitted_geometry: dict | None,
-               known_mass: float | None) -> None:
-    me = LogIdentity.of(log)
-    for t in training:
-        same = (me.digest == t.digest) if (me.digest and t.digest) else (me.content == t.content)
-        if same:
-            raise DataError(f"{me.name}: holds the same data as the training log {t.name} (equal "
-                            "digests): validate on a log the fit has not seen")
-    ref = next((t for t in training if set(t.geometry) >= set(GEOMETRY_KEYS)), None)
-    if set(me.geometry) >= set(GEOMETRY_KEYS):
-        against = ref.geometry if ref is not None else fitted_geometry
-        for k in GEOMETRY_KEYS:
-            if against is not None and k in against and abs(me.geometry[k] - against[k]) > GEOMETRY_TOL:
-                who = f"the training log {ref.name}'s" if ref is not None else "the fit's"
-                raise DataError(f"{me.name}: geometry {k}={me.geometry[k]:g} m differs from {who} "
-                                f"{against[k]:g} m: validate on a log of the same robot")
-    if me.mass is not None:
-        tm = next((t for t in training if t.mass is not None), None)
-        ref_mass, who = ((tm.mass, f"the training log {tm.name}'s") if tm is not None
-                         else (known_mass, "the known mass"))
-        if ref_mass is not None and abs(me.mass - ref_mass) > MASS_RTOL * abs(ref_mass):
-            raise DataError(f"{me.name}: mass {me.mass:g} kg differs from {who} {ref_mass:g} kg: "
-                            "validate on a log of the same robot")
-    kinds = {t.effort_kind for t in training}
-    if me.effort_kind not in kinds:
-        raise DataError(f"{me.name}: effort is a {me.effort_kind} but the training logs' is a "
-                        f"{'/'.join(sorted(kinds))}: read it with the same --effort")
-
-
-def baseline_values(ctx: FitContext, baseline: Any) -> tuple[dict[str, float], str]:
-    """The baseline's value of every parameter the fit has, and its label.
-
-    ``None``: the nominal robot. A dict (``A, B, C`` [kg m^2], ``f`` [m] or ``Nf`` [N m],
-    ``kt``, nuisance names) or a :class:`mecanum_jax.ModelParams` overrides the nominal values
-    it names; parameters it lacks keep the nominal ones (nuisance parameters 0).
-    """
-    nominal = dict(ctx.nominal)
-    label = "nominal"
-    given: dict[str, float] = {}
-    if baseline is not None:
-        label = "baseline"
-        if isinstance(baseline, mj.ModelParams):
-            given = {k: float(np.mean(np.asarray(getattr(baseline, k)))) for k in ("A", "B", "C")}
-            given["Nf"] = float(np.mean(np.asarray(mj.normal_force(baseline) * baseline.f)))
-        elif isinstance(baseline, dict):
-            given = {}
-            for k, v in baseline.items():
-                try:
-                    given[str(k)] = float(v)
-                except (TypeError, ValueError):
-                    raise OptionError("baseline", k, f"must be a number, got {v!r}") from None
-        else:
-            raise OptionError("baseline", type(baseline).__name__,
-                              "must be None, a dict of parameter values or a ModelParams")
-        bad = [k for k in ("A", "B", "C", "f", "Nf", "kt") if k in given
-               and not (given[k] > 0 and math.isfinite(given[k]))]
-        if bad:
-            raise OptionError("baseline", bad[0], f"must be a finite number > 0, got {given[bad[0]]!r}")
-        if "Nf" not in given and "f" in given:
-            geo = ctx.geometry
-            A = given.get("A", nominal["A"])
-            given["Nf"] = given["f"] * float(normal_force(A, geo["R"], geo["r"], ctx.g))
-        fw = [given[f"f{i}"] for i in range(1, 5) if f"f{i}" in given]
-        if len(fw) == 4:  # per-wheel friction arms: per-wheel N f_i, and their mean as N f
-            geo = ctx.geometry
-            N = float(normal_force(given.get("A", nominal["A"]), geo["R"], geo["r"], ctx.g))
-            for i in range(1, 5):
-                given.setdefault(f"Nf{i}", given[f"f{i}"] * N)
-            given.setdefault("Nf", float(np.mean(fw)) * N)
-    out = {}
-    for k in ctx.values:
-        if k in given:
-            out[k] = given[k]
-        elif k.startswith("Nf") and k != "Nf" and "Nf" in given:
-            out[k] = given["Nf"]
-        elif k in ("A", "B", "C", "Nf", "kt") or (k.startswith("Nf") and k in nominal):
-            out[k] = float(nominal.get(k, nominal.get("Nf", 0.0)))
-        else:  # effort bias, viscous friction, delay: none in the nominal robot
-            out[k] = float(nominal.get(k, 0.0)) if k in nominal else 0.0
-    return out, label
+LANE_MULTIPLE = 4  # lanes padded to a multiple: XLA:CPU runs 12 lanes' RK4 step in 0.75x the time of 9
 
 
 def state_coordinates(dphi, model: str):
@@ -317,8 +140,6 @@ def _simulate_log(ctx: FitContext, base: dict[str, float], log: Log, steps: tupl
                   L1: int, seed: int) -> _Raw:
     """Run every lane over one held-out log; ``steps[h]`` segments per window of horizon h
     (0: the free run)."""
-    from ._fit import n_substeps
-
     d = validate_log(log, ctx.override)
     delay = max(base.get("delay", 0.0), ctx.values.get("delay", 0.0))
     if delay > d.dt:
@@ -422,7 +243,7 @@ def validate_fit(ctx: FitContext, logs: Log | Sequence[Log], baseline: Any = Non
     for lg in logs:
         if not isinstance(lg, Log):
             raise OptionError("logs", type(lg).__name__, "must be mecanum_jax.logs.Log objects")
-        _check_one(lg, ctx.training, ctx.geometry, ctx.mass)
+        check_against(lg, ctx.training, ctx.geometry, ctx.mass)
     base, label = baseline_values(ctx, baseline)
     label = baseline_label or label
     raws = []

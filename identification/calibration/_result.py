@@ -26,7 +26,7 @@ import numpy as np
 
 from mecanum_jax.internal import write_text
 
-from .._result import Estimate, _jsonable
+from .._result import Estimate, jsonable
 from .._uncertainty import t_quantile
 from ._data import prepare
 from ._model import SCALE, UNITS
@@ -150,7 +150,7 @@ class CalibrationResult:
              "calibration": {"logs": self.logs, "verdict": self.verdict, "notes": self.notes,
                              "metrics": self.metrics},
              "validation": self.validation, "warnings": self.warnings}
-        return json.dumps(_jsonable(d), indent=2)
+        return json.dumps(jsonable(d), indent=2)
 
     def write_json(self, path) -> None:
         """Write :meth:`to_json` atomically."""

@@ -1,0 +1,28 @@
+"""How many RK4 substeps per log sample the fit and its validation integrate with.
+
+The stiffest mode of the friction sigmoid (4.2) of [HR2017] decays at about
+``lambda = N f k_s / (2 I)`` (``I`` the smallest modal inertia: ``C`` for the printed model,
+min(2A + C, 4B + C) for the rolling one, (3.27)), plus ``b / I`` with viscous friction; the
+substep ``h`` keeps ``h lambda <= H_LAMBDA``.
+"""
+
+from __future__ import annotations
+
+import math
+
+H_LAMBDA = 0.25  # RK4 step x stiffest rate: local error ~ (0.25)^5 / 120 ~ 1e-5 of the mode
+MAX_SUBSTEPS = 64
+
+
+def n_substeps(values: dict, dt: float, sharp: float, model: str) -> int:
+    """RK4 substeps per sample keeping ``h lambda <= H_LAMBDA`` for the stiffest friction mode."""
+    nf = max(values.get("Nf", 0.0), *(values.get(f"Nf{i}", 0.0) for i in range(1, 5)))
+    if model == "paper":
+        inertia = values["C"]
+    else:
+        inertia = min(2 * values["A"] + values["C"], 4 * values["B"] + values["C"])
+    lam = nf * sharp / (2.0 * inertia)
+    if "b" in values or "b1" in values:
+        b = max(abs(values.get("b", 0.0)), *(abs(values.get(f"b{i}", 0.0)) for i in range(1, 5)))
+        lam += b / inertia
+    return int(min(MAX_SUBSTEPS, max(1, math.ceil(dt * lam / H_LAMBDA))))
