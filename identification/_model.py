@@ -105,6 +105,22 @@ def model_of(v: dict[str, Any], geo) -> tuple[mj.ModelParams, Any, Any]:
     return p, kt, bias
 
 
+def effort_torque(tau, v: dict[str, Any], kt, bias, dt):
+    """The torque (L, 4) acting over each of a window's samples, from its logged effort (L + 1, 4)
+    (the sample before the window first): delayed, scaled by ``kt`` and offset by ``bias``.
+
+    The effort acts ``delay`` after it was logged (``v["delay"]`` in [0, dt], when fitted): over
+    each sample interval the delayed held effort averages to ``(1 - a) tau_j + a tau_(j-1)``,
+    ``a = delay / dt``.
+    """
+    if "delay" in v:
+        a = v["delay"] / dt
+        tau = (1.0 - a) * tau[1:] + a * tau[:-1]
+    else:
+        tau = tau[1:]
+    return kt * tau + bias  # effort samples in torque units
+
+
 def start_rates(x0, model: str):
     """Wheel rates at a window's start from its state coordinates."""
     if model == "rolling":
@@ -120,14 +136,7 @@ def simulate_window(z, x0, tau, refs, fixed_vals, geo, dt, sharp, spec: Spec, sa
     quicker to trace and compile, for code that runs once, as the validation does)."""
     v = values_of(z, refs, fixed_vals, spec)
     p, kt, bias = model_of(v, geo)
-    if "delay" in v:
-        # effort acting ``delay`` after it was logged, delay in [0, dt]: over each sample interval
-        # the delayed held effort averages to (1 - a) tau_j + a tau_(j-1), a = delay / dt
-        a = v["delay"] / dt
-        tau = (1.0 - a) * tau[1:] + a * tau[:-1]
-    else:
-        tau = tau[1:]
-    u = kt * tau + bias  # (L, 4) effort samples in torque units
+    u = effort_torque(tau, v, kt, bias, dt)
     if spec.hold == "zoh":
         u = u[: spec.L - 1]
     dphi0 = start_rates(x0, spec.model)
@@ -145,7 +154,7 @@ def simulate_rates(z, x0, tau, refs, fixed_vals, geo, dt, sharp, spec: Spec):
 
     The same RK4 steps (``spec.n_sub`` per sample) of the same dynamics, (3.29) or the rolling
     model (``mecanum_jax.forward_dynamics``), from the same start and effort (delay, scale and
-    bias as ``simulate_window`` applies them), integrating the wheel rates alone: they do not
+    bias of ``effort_torque``), integrating the wheel rates alone: they do not
     depend on the wheel angles or the pose, which ``mecanum_jax.simulate`` also integrates. A
     scan over samples holds each sample's effort (``zoh``) or interpolates it linearly over the
     sample (``linear``), with a loop over its substeps inside: a smaller program per step,
@@ -155,12 +164,7 @@ def simulate_rates(z, x0, tau, refs, fixed_vals, geo, dt, sharp, spec: Spec):
     """
     v = values_of(z, refs, fixed_vals, spec)
     p, kt, bias = model_of(v, geo)
-    if "delay" in v:  # as simulate_window
-        a = v["delay"] / dt
-        tau = (1.0 - a) * tau[1:] + a * tau[:-1]
-    else:
-        tau = tau[1:]
-    u = kt * tau + bias  # (L, 4) effort samples in torque units
+    u = effort_torque(tau, v, kt, bias, dt)
     d0 = start_rates(x0, spec.model)
     if spec.model == "rolling":  # mecanum_jax.simulate projects the start onto range(J)
         d0 = mj.inverse_kinematics(p, mj.forward_kinematics(p, d0))
