@@ -12,29 +12,103 @@ Experiment design (``identification.design``): ``design_excitation(nominal, Desi
 Limits(...)) -> ExcitationPlan``, the reference motion that makes the fit's targets most precise
 within the robot's limits (CLI ``mecanum-jax excite``).
 
-This package imports optax (lazily, inside the optax path) but not mcap.
+This package imports optax (lazily, inside the optax path) but not mcap. Like ``mecanum_jax``,
+its public names load their modules on first use (``mecanum_jax.internal.lazy_attach``), so
+``mecanum-jax identify --help`` lists the option choices (``FIXABLE``, ``METHODS``, ...)
+without loading JAX or NumPy.
 """
 
-from ._data import noise_std as noise_std
-from ._data import savgol as savgol
-from ._fit import choose_model as choose_model
-from ._fit import fit as fit
-from ._options import FitOptions as FitOptions
-from ._regression import RegressionResult as RegressionResult
-from ._regression import regression as regression
-from ._result import Estimate as Estimate
-from ._result import FitMetrics as FitMetrics
-from ._result import FitResult as FitResult
-from ._synthetic import SensorNoise as SensorNoise
-from ._synthetic import log_from_trajectory as log_from_trajectory
-from ._synthetic import synthetic_log as synthetic_log
-from ._held_out import check_held_out as check_held_out
-from ._validation import HorizonValidation as HorizonValidation
-from ._validation import ValidationResult as ValidationResult
-from .calibration import CalibrationResult as CalibrationResult
-from .calibration import calibrate as calibrate
-from .calibration import calibration_log as calibration_log
-from .design import DesignOptions as DesignOptions
-from .design import ExcitationPlan as ExcitationPlan
-from .design import Limits as Limits
-from .design import design_excitation as design_excitation
+from mecanum_jax.internal import lazy_attach as _attach
+
+TYPE_CHECKING = False  # typing.TYPE_CHECKING without importing typing (mypy, pyright read it so)
+if TYPE_CHECKING:  # what type checkers and editors see; at run time, _LAZY
+    from ._choices import INITIALS as INITIALS
+    from ._choices import METHODS as METHODS
+    from ._choices import VISCOUS as VISCOUS
+    from ._data import noise_std as noise_std
+    from ._data import savgol as savgol
+    from ._fit import choose_model as choose_model
+    from ._fit import fit as fit
+    from ._held_out import check_held_out as check_held_out
+    from ._options import FitOptions as FitOptions
+    from ._params import FIXABLE as FIXABLE
+    from ._regression import RegressionResult as RegressionResult
+    from ._regression import regression as regression
+    from ._result import Estimate as Estimate
+    from ._result import FitMetrics as FitMetrics
+    from ._result import FitResult as FitResult
+    from ._synthetic import SensorNoise as SensorNoise
+    from ._synthetic import log_from_trajectory as log_from_trajectory
+    from ._synthetic import synthetic_log as synthetic_log
+    from ._validation import HorizonValidation as HorizonValidation
+    from ._validation import ValidationResult as ValidationResult
+    from .calibration import CalibrationResult as CalibrationResult
+    from .calibration import calibrate as calibrate
+    from .calibration import calibration_log as calibration_log
+    from .design import DesignOptions as DesignOptions
+    from .design import ExcitationPlan as ExcitationPlan
+    from .design import Limits as Limits
+    from .design import design_excitation as design_excitation
+
+del TYPE_CHECKING
+
+_LAZY = {  # public name -> its module (the same names as the imports above)
+    "INITIALS": "_choices",
+    "METHODS": "_choices",
+    "VISCOUS": "_choices",
+    "noise_std": "_data",
+    "savgol": "_data",
+    "choose_model": "_fit",
+    "fit": "_fit",
+    "check_held_out": "_held_out",
+    "FitOptions": "_options",
+    "FIXABLE": "_params",
+    "RegressionResult": "_regression",
+    "regression": "_regression",
+    "Estimate": "_result",
+    "FitMetrics": "_result",
+    "FitResult": "_result",
+    "SensorNoise": "_synthetic",
+    "log_from_trajectory": "_synthetic",
+    "synthetic_log": "_synthetic",
+    "HorizonValidation": "_validation",
+    "ValidationResult": "_validation",
+    "CalibrationResult": "calibration",
+    "calibrate": "calibration",
+    "calibration_log": "calibration",
+    "DesignOptions": "design",
+    "ExcitationPlan": "design",
+    "Limits": "design",
+    "design_excitation": "design",
+}
+
+__getattr__, __dir__, _ = _attach(__name__, _LAZY)
+__all__ = [
+    "CalibrationResult",
+    "DesignOptions",
+    "Estimate",
+    "ExcitationPlan",
+    "FIXABLE",
+    "FitMetrics",
+    "FitOptions",
+    "FitResult",
+    "HorizonValidation",
+    "INITIALS",
+    "Limits",
+    "METHODS",
+    "RegressionResult",
+    "SensorNoise",
+    "VISCOUS",
+    "ValidationResult",
+    "calibrate",
+    "calibration_log",
+    "check_held_out",
+    "choose_model",
+    "design_excitation",
+    "fit",
+    "log_from_trajectory",
+    "noise_std",
+    "regression",
+    "savgol",
+    "synthetic_log",
+]

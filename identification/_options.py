@@ -15,6 +15,8 @@ from typing import Any
 from mecanum_jax import OptionError
 from mecanum_jax.internal import check_choice, check_int, check_positive
 
+from ._choices import INITIALS, METHODS, VISCOUS
+
 RENAMED = {"sharpness": "smoothing"}  # old keyword -> new (deprecated for one release)
 
 
@@ -65,9 +67,9 @@ class FitOptions:
 
     def checked(self) -> FitOptions:
         """These options, their values checked (``OptionError`` naming the first bad one)."""
-        check_choice("initial", self.initial, ("regression", "given"))
-        check_choice("method", self.method, ("lm", "lbfgs", "adam"))
-        check_choice("viscous", self.viscous, (None, "scalar", "wheel"))
+        check_choice("initial", self.initial, INITIALS)
+        check_choice("method", self.method, METHODS)
+        check_choice("viscous", self.viscous, (None, *VISCOUS))
         check_positive("window", self.window)
         check_positive("rtol", self.rtol)
         check_positive("g", self.g)

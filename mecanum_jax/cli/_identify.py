@@ -22,12 +22,13 @@ import sys
 from mecanum_jax.cli._help import FIT, MODEL, OUTPUTS, VALIDATION, groups
 from mecanum_jax.cli._options import assignments, geometry, number
 
-_FIXABLE = ("A", "B", "C", "Nf", "f", "kt")
 _FIGURES = ("png", "pdf", "svg", "jpg", "jpeg", "eps", "tif", "tiff", "webp")  # matplotlib writes these
 
 
 def _fix(text: str) -> dict[str, float]:
-    out = assignments(text, _FIXABLE, "--fix")
+    from identification import FIXABLE  # lazy: no JAX, no NumPy
+
+    out = assignments(text, FIXABLE, "--fix")
     bad = [k for k, v in out.items() if not v > 0]
     if bad:
         raise argparse.ArgumentTypeError(f"--fix {bad[0]}: {out[bad[0]]!r} must be > 0")
@@ -80,6 +81,7 @@ class _Deprecated(argparse.Action):
 
 def add_parser(sub) -> None:
     """Register the ``identify`` subcommand."""
+    from identification import INITIALS, METHODS, VISCOUS  # lazy: no JAX, no NumPy
     from mecanum_jax.cli._logs import add_read_arguments
 
     p = sub.add_parser(
@@ -106,7 +108,7 @@ def add_parser(sub) -> None:
                           help="starting value of the fitted torque constant [N m/A] (current logs; "
                                "--kt instead converts the current with a known K)")
     g[MODEL].add_argument("--bias", action="store_true", help="fit a constant effort bias per wheel")
-    g[MODEL].add_argument("--viscous", choices=("scalar", "wheel"), help="fit viscous friction b dphi")
+    g[MODEL].add_argument("--viscous", choices=VISCOUS, help="fit viscous friction b dphi")
     g[MODEL].add_argument("--per-wheel-f", action="store_true", help="fit N f per wheel")
     g[MODEL].add_argument("--delay", action="store_true",
                           help="fit a constant delay (up to one sample) between effort and motion")
@@ -122,11 +124,11 @@ def add_parser(sub) -> None:
                              "(one shared parameter set) instead of being refused")
     g[FIT].add_argument("--window", type=_positive("--window"), default=1.0, metavar="SECONDS",
                         help="shooting window [s]")
-    g[FIT].add_argument("--method", choices=("lm", "lbfgs", "adam"), default="lm",
+    g[FIT].add_argument("--method", choices=METHODS, default=METHODS[0],
                         help="optimiser of the refinement")
     g[FIT].add_argument("--max-iter", type=_max_iter, default=100, metavar="N",
                         help="iterations of the final stage")
-    g[FIT].add_argument("--initial", choices=("regression", "given"), default="regression",
+    g[FIT].add_argument("--initial", choices=INITIALS, default=INITIALS[0],
                         help="start from the closed-form estimate or from the paper's robot")
     g[VALIDATION].add_argument("--validate", nargs="+", type=pathlib.Path, default=[], metavar="LOG",
                                help="held-out logs (not fitted) to validate on: simulation error of the "
