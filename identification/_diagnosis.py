@@ -24,7 +24,10 @@ import math
 
 import numpy as np
 
+import mecanum_jax as mj
+
 from ._data import LogData
+from ._params import friction_of
 from ._regression import equations
 
 DEAD_REL = 0.05  # effort RMS below 5% of the median of the other wheels': a dead channel
@@ -83,20 +86,25 @@ def _unexplained(Y, tau, S, kt) -> float:
     return float(np.sqrt(np.mean((A @ _lstsq(A, b) - b) ** 2)))
 
 
+def _theta_value(values: dict, name: str) -> float:
+    """The fitted value of the regressor parameter ``name``: a per-wheel friction torque's mean
+    in its column (the rest is small)."""
+    t = friction_of(name)
+    if t is not None and t.key not in values:
+        return float(np.mean([values[k] for k in t.wheel_keys]))
+    return float(values[name])
+
+
 def effort_channels(group: list[LogData], model: str, sharp: float, values: dict) -> ChannelDiagnosis:
     """Fit per-wheel effort scales on the logs of one group (module docstring).
 
     Args:
         group: validated logs sharing one parameter set.
         model, sharp: the model fitted and its friction sharpness.
-        values: the fitted values (A, B, C, Nf or Nf1..Nf4, kt).
+        values: the fitted values (A, B, C, the friction torques or their per-wheel ones, kt).
     """
     Y, tau, S = _system(group, model, sharp)  # (T, neq, 4), (T, 4), (neq, 4)
-    if "Nf1" in values:  # per-wheel friction: its mean in the theta column, the rest is small
-        nf = float(np.mean([values[f"Nf{i}"] for i in range(1, 5)]))
-    else:
-        nf = float(values["Nf"])
-    theta = np.array([values["A"], values["B"], values["C"], nf])
+    theta = np.array([_theta_value(values, n) for n in mj.THETA_NAMES])
     kt = float(values.get("kt", 1.0))
     rms = np.sqrt(np.mean(tau**2, axis=0))
     dead = np.array([rms[i] < DEAD_REL * np.median(np.delete(rms, i)) for i in range(4)])

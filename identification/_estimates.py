@@ -24,15 +24,14 @@ from ._data import LogData, Windows
 from ._diagnosis import effort_channels
 from ._model import model_of, values_of
 from ._options import FitOptions
-from ._params import kind, normal_force, positive
+from ._params import COMBINATIONS, FRICTION, FRICTION_KEYS, INERTIAS, PHYSICAL, kind, normal_force, positive
 from ._result import Estimate, FitMetrics, FitResult
 from ._setup import Setup
 from ._solver import Solver
 from ._uncertainty import covariance, interval, t_quantile
 from ._verdict import IDENTIFIED_REL_STD, excitation_notes, fisher_directions, misfit, verdict
 
-BASE = ("A", "B", "C", "f")
-COMBINATIONS = ("2A+C", "4B+C", "Nf")
+BASE = PHYSICAL  # A, B, C and the friction fields
 
 
 @dataclasses.dataclass(frozen=True)
@@ -68,11 +67,13 @@ def _derived(z, refs, fixed, geo, spec, names_out):
     """Reported quantities (log of the positive ones) as a function of z."""
     v = values_of(z, refs, fixed, spec)
     p, _, _ = model_of(v, geo)
-    f = jnp.atleast_1d(p.f)
-    q = {"A": p.A, "B": p.B, "C": p.C, "f": jnp.mean(f), "2A+C": 2 * p.A + p.C,
-         "4B+C": 4 * p.B + p.C, "Nf": jnp.mean(f) * normal_force(p.A, geo[0], geo[1], geo[4])}
-    if f.shape[0] == 4:
-        q.update({f"f{i + 1}": f[i] for i in range(4)})
+    q = {"A": p.A, "B": p.B, "C": p.C, "2A+C": 2 * p.A + p.C, "4B+C": 4 * p.B + p.C}
+    for t in FRICTION:  # each field (its mean over the wheels) and its torque
+        f = jnp.atleast_1d(getattr(p, t.field))
+        q[t.field] = jnp.mean(f)
+        q[t.key] = t.torque(jnp.mean(f), normal_force(p.A, geo[0], geo[1], geo[4]))
+        if f.shape[0] == 4:
+            q.update(dict(zip(t.wheel_fields, (f[i] for i in range(4)), strict=True)))
     q.update({n: v[n] for n in v if kind(n) == "nuisance"})
     return jnp.stack([jnp.log(q[n]) if positive(n) else q[n] for n in names_out])
 
@@ -115,8 +116,7 @@ def _build(run: Run) -> list[FitResult]:
         r, J = r_all[gi, :W], J_all[gi, :W]
         cv = covariance(r, J, np.zeros(W), P)
         refs, fixed, geo, z = (np.asarray(a)[gi] for a in (pr.refs, pr.fixed, pr.geo, solver.z))
-        per_wheel = spec.has("Nf1")
-        extra = [f"f{i}" for i in range(1, 5)] if per_wheel else []
+        extra = [k for t in FRICTION if spec.has(t.wheel_keys[0]) for k in t.wheel_fields]
         extra += [n for n in spec.names if kind(n) == "nuisance"]
         if "kt" in spec.fixed and "kt" not in extra and any(d.effort_kind == "current" for d in gr):
             extra.append("kt")
@@ -154,7 +154,7 @@ def _build(run: Run) -> list[FitResult]:
         # the JSON's covariance holds model parameters only (what `montecarlo --from-fit`
         # samples); the nuisance parameters' joint covariance goes to fit["covariance_all"]
         cnames = [n for n in BASE if est[n].identified and not est[n].fixed]
-        allnames = [n for n in list(BASE) + extra + ["Nf"] if est[n].identified and not est[n].fixed]
+        allnames = [n for n in list(BASE) + extra + list(FRICTION_KEYS) if est[n].identified and not est[n].fixed]
         y = win.y
         res = r.reshape(W, -1, 4) / win.weight[:, :, None]
         rms = float(np.sqrt(np.mean(res**2)))
@@ -256,7 +256,7 @@ def _truth(group: list[LogData], g: float) -> dict[str, float]:
         return {}
     t0 = truths[0]
     out = {}
-    for k in ("A", "B", "C", "f", "kt", "delay"):
+    for k in (*PHYSICAL, "kt", "delay"):
         try:
             out[k] = float(t0[k])
         except (KeyError, TypeError, ValueError):
@@ -264,22 +264,24 @@ def _truth(group: list[LogData], g: float) -> dict[str, float]:
     if all(k in out for k in ("A", "B", "C")):
         out["2A+C"] = 2 * out["A"] + out["C"]
         out["4B+C"] = 4 * out["B"] + out["C"]
-    if "Nf" in t0:
-        out["Nf"] = float(t0["Nf"])
-    elif "A" in out and "f" in out:
-        gm = group[0].geometry
-        gt = t0.get("g", g)
-        gt = float(gt) if not isinstance(gt, str) else g
-        out["Nf"] = out["f"] * float(normal_force(out["A"], gm["R"], gm["r"], gt))
+    for t in FRICTION:
+        if t.key in t0:
+            out[t.key] = float(t0[t.key])
+        elif "A" in out and t.field in out:
+            gm = group[0].geometry
+            gt = t0.get("g", g)
+            gt = float(gt) if not isinstance(gt, str) else g
+            out[t.key] = t.torque(out[t.field], float(normal_force(out["A"], gm["R"], gm["r"], gt)))
     return out
 
 
 def _fixed_quantities(fixed: tuple[str, ...]) -> set[str]:
-    out = {n for n in fixed if n in ("A", "B", "C", "kt")}
-    if "Nf" in fixed or "Nf1" in fixed:
-        out.add("Nf")
-        if "A" in fixed:
-            out.add("f")
+    out = {n for n in fixed if n in (*INERTIAS, "kt")}
+    for t in FRICTION:
+        if t.key in fixed or t.wheel_keys[0] in fixed:
+            out.add(t.key)
+            if "A" in fixed:
+                out.add(t.field)
     if "A" in fixed and "C" in fixed:
         out.add("2A+C")
     if "B" in fixed and "C" in fixed:

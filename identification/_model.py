@@ -5,9 +5,9 @@ positive quantities (A, B, C, N f, the torque constant: log coordinates, so they
 and ``value = ref * z`` for signed ones (effort biases, viscous friction). ``ref`` is the
 starting value (or a scale), so every coordinate starts near 0 or 1 whatever the robot's size.
 
-The friction parameter fitted is ``N f`` [N m] (the torque the friction applies), as in the
-regressor ``theta = (A, B, C, N f)``; ``f = N f / N`` with ``N = m_pc g / 4 = 2 A g / k^2``
-(3.47) is derived from it (``_params.normal_force``).
+The friction parameters fitted are torques (``N f`` [N m], the torque the friction applies), as
+in the regressor ``theta = (A, B, C, N f)``; the field ``f = N f / N`` with
+``N = m_pc g / 4 = 2 A g / k^2`` (3.47) is derived from it (``_params.FRICTION``, ``normal_force``).
 
 An optional effort delay ``delay`` [s] (between 0 and one sample period; signed coordinate)
 shifts the held effort: over a sample interval the delayed signal averages to
@@ -31,7 +31,7 @@ from jax import lax
 import mecanum_jax as mj
 from mecanum_jax.internal import explicit_step, from_modal
 
-from ._params import normal_force, positive
+from ._params import FRICTION, normal_force, positive
 
 
 @dataclasses.dataclass(frozen=True)
@@ -86,10 +86,10 @@ def model_of(v: dict[str, Any], geo) -> tuple[mj.ModelParams, Any, Any]:
     """
     R, r, sx, sy, g = geo[0], geo[1], geo[2], geo[3], geo[4]
     N = normal_force(v["A"], R, r, g)
-    if "Nf" in v:
-        f = v["Nf"] / N
-    else:
-        f = jnp.stack([v[f"Nf{i}"] for i in range(1, 5)]) / N
+    friction = {}
+    for t in FRICTION:  # each term's field from its torque, one or per wheel
+        torque = v[t.key] if t.key in v else jnp.stack([v[k] for k in t.wheel_keys])
+        friction[t.field] = t.of_torque(torque, N)
     if "b" in v:
         b = v["b"]
     elif "b1" in v:
@@ -101,7 +101,7 @@ def model_of(v: dict[str, Any], geo) -> tuple[mj.ModelParams, Any, Any]:
         bias = jnp.stack([v[f"bias{i}"] for i in range(1, 5)])
     else:
         bias = jnp.zeros(4, dtype=jnp.result_type(v["A"]))
-    p = mj.ModelParams(A=v["A"], B=v["B"], C=v["C"], f=f, R=R, r=r, sx=sx, sy=sy, g=g, b=b)
+    p = mj.ModelParams(A=v["A"], B=v["B"], C=v["C"], **friction, R=R, r=r, sx=sx, sy=sy, g=g, b=b)
     return p, kt, bias
 
 

@@ -12,6 +12,10 @@ A quantity's kind is a field of :class:`Quantity`, never read from its name:
 ``wheel`` (1-4) marks the per-wheel variants (``Nf1``.., ``f1``.., ``bias1``.., ``b1``..).
 ``positive`` quantities are fitted in log coordinates (``value = ref * exp(z)``) and get
 log-normal intervals; signed ones are fitted as ``value = ref * z``.
+
+The friction terms are a table too (:data:`FRICTION`, one :class:`FrictionTerm` each): the fit's
+modules read a term's keys, units and scaling from it and never spell them out, so a new term is
+its entry here (and, in the core, its ``ModelParams`` field, its torque and its regressor column).
 """
 
 from __future__ import annotations
@@ -42,26 +46,87 @@ class Quantity:
     wheel: int | None = None
 
 
+@dataclasses.dataclass(frozen=True)
+class FrictionTerm:
+    """One friction term of the model: its fitted torque and the ``ModelParams`` field it sets.
+
+    The fit's coordinate is the torque the term applies (linear in the regressor's column of the
+    same name, ``mecanum_jax.THETA_NAMES``); the core's field is that torque over the normal
+    force per wheel ``N = m_pc g / 4 = 2 A g / k^2``, (3.47) of [HR2017].
+
+    Attributes:
+        key: the fitted torque's name (``fix=``, ``FitResult.combinations``, the JSON).
+        field: the ``ModelParams`` field, ``key`` over N (``FitResult.params``).
+        unit: unit of ``key``.
+        field_unit: unit of ``field``.
+        label: what the term is, in words.
+    """
+
+    key: str
+    field: str
+    unit: str
+    field_unit: str
+    label: str
+
+    @property
+    def wheel_keys(self) -> tuple[str, ...]:
+        """The per-wheel torques, wheels 1-4 (``per_wheel_f``)."""
+        return tuple(f"{self.key}{i}" for i in range(1, 5))
+
+    @property
+    def wheel_fields(self) -> tuple[str, ...]:
+        """The per-wheel fields, wheels 1-4."""
+        return tuple(f"{self.field}{i}" for i in range(1, 5))
+
+    def torque(self, field_value, N):
+        """The torque ``field_value * N`` [N m] of a field value and the normal force N [N]."""
+        return field_value * N
+
+    def of_torque(self, torque, N):
+        """The field value ``torque / N`` of a torque and the normal force N [N]."""
+        return torque / N
+
+
+FRICTION: tuple[FrictionTerm, ...] = (
+    FrictionTerm("Nf", "f", "N m", "m", "rolling friction: arm f (3.39), torque N f"),
+)
+ROLLING = FRICTION[0]  # the rolling friction of the sigmoid (4.2): stiffness and viscous scales
+FRICTION_KEYS = tuple(t.key for t in FRICTION)  # the fitted friction torques
+FRICTION_FIELDS = tuple(t.field for t in FRICTION)  # their ModelParams fields
+INERTIAS = ("A", "B", "C")  # the lumped inertias (3.9)-(3.11)
+MODAL = ("2A+C", "4B+C")  # the eigenvalues of M a log determines, (3.27)
+PHYSICAL = (*INERTIAS, *FRICTION_FIELDS)  # ``FitResult.params``' model parameters, in order
+COMBINATIONS = (*MODAL, *FRICTION_KEYS)  # ``FitResult.combinations``, in order
+THETA = (*INERTIAS, *FRICTION_KEYS)  # the regressor's parameters (``mecanum_jax.THETA_NAMES``)
+
+
 def _table() -> dict[str, Quantity]:
-    q = [Quantity("A", "physical", True, "kg m^2"), Quantity("B", "physical", True, "kg m^2"),
-         Quantity("C", "physical", True, "kg m^2"), Quantity("f", "physical", True, "m"),
-         Quantity("2A+C", "combination", True, "kg m^2"),
-         Quantity("4B+C", "combination", True, "kg m^2"), Quantity("Nf", "combination", True, "N m"),
-         Quantity("kt", "nuisance", True, "N m per effort unit"),
-         Quantity("b", "nuisance", False, "N m s/rad"), Quantity("delay", "nuisance", False, "s")]
+    q = [Quantity(n, "physical", True, "kg m^2") for n in INERTIAS]
+    q += [Quantity(t.field, "physical", True, t.field_unit) for t in FRICTION]
+    q += [Quantity(n, "combination", True, "kg m^2") for n in MODAL]
+    q += [Quantity(t.key, "combination", True, t.unit) for t in FRICTION]
+    q += [Quantity("kt", "nuisance", True, "N m per effort unit"),
+          Quantity("b", "nuisance", False, "N m s/rad"), Quantity("delay", "nuisance", False, "s")]
     for i in range(1, 5):
-        q += [Quantity(f"f{i}", "physical", True, "m", i),
-              Quantity(f"Nf{i}", "combination", True, "N m", i),
-              Quantity(f"bias{i}", "nuisance", False, "N m", i),
+        q += [Quantity(t.wheel_fields[i - 1], "physical", True, t.field_unit, i) for t in FRICTION]
+        q += [Quantity(t.wheel_keys[i - 1], "combination", True, t.unit, i) for t in FRICTION]
+        q += [Quantity(f"bias{i}", "nuisance", False, "N m", i),
               Quantity(f"b{i}", "nuisance", False, "N m s/rad", i)]
     return {x.name: x for x in q}
 
 
 QUANTITIES: dict[str, Quantity] = _table()
-FIXABLE = ("A", "B", "C", "Nf", "f", "kt")  # what ``fix=`` / ``--fix`` may hold
-UNITS = {"A": "kg m^2", "B": "kg m^2", "C": "kg m^2", "f": "m", "2A+C": "kg m^2",
-         "4B+C": "kg m^2", "Nf": "N m", "kt": "N m per effort unit", "bias": "N m",
+FIXABLE = (*INERTIAS, *FRICTION_KEYS, *FRICTION_FIELDS, "kt")  # what ``fix=`` / ``--fix`` may hold
+UNITS = {**{n: QUANTITIES[n].unit for n in (*PHYSICAL, *COMBINATIONS, "kt")}, "bias": "N m",
          "b": "N m s/rad", "delay": "s", "geometry": "m"}
+
+
+def friction_of(name: str) -> FrictionTerm | None:
+    """The friction term whose torque, field or per-wheel variant ``name`` is (None if none)."""
+    for t in FRICTION:
+        if name in (t.key, t.field, *t.wheel_keys, *t.wheel_fields):
+            return t
+    return None
 
 
 def positive(name: str) -> bool:
@@ -83,7 +148,7 @@ def normal_force(A, R, r, g):
 def paper_prior() -> dict[str, float]:
     """The start of last resort: the paper's robot (``ModelParams.paper()``, Section 4), kt = 1."""
     p = mj.ModelParams.paper()
-    out = {k: float(getattr(p, k)) for k in ("A", "B", "C")}
-    out["Nf"] = float(mj.normal_force(p) * p.f)
+    out = {k: float(getattr(p, k)) for k in INERTIAS}
+    out.update({t.key: float(t.torque(getattr(p, t.field), mj.normal_force(p))) for t in FRICTION})
     out["kt"] = 1.0
     return out

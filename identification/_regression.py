@@ -27,6 +27,7 @@ import mecanum_jax as mj
 from mecanum_jax.internal import cached_jit
 
 from ._data import LogData, savgol
+from ._params import FRICTION
 
 RIDGE_REL = 1e-8  # prior weight relative to the mean diagonal of the normal matrix
 ROWS = 1024  # samples per call of the rows' program (fixed: a log of any length compiles nothing new)
@@ -118,9 +119,10 @@ def _columns(log: LogData, model: str, sharp: float, names: tuple[str, ...]):
     """Per-sample regressor columns X (T, neq, len(names)) and the measured torques S tau."""
     eq = equations(log, model, sharp)
     Y, S, sg, dphi_s, tau_s = eq.Y, eq.S, eq.sgn, eq.dphi, eq.tau
-    cols = {"A": Y[..., 0], "B": Y[..., 1], "C": Y[..., 2], "Nf": Y[..., 3]}
+    cols = {n: Y[..., j] for j, n in enumerate(mj.THETA_NAMES)}  # A, B, C and the friction torques
     for i in range(4):
-        cols[f"Nf{i + 1}"] = S[None, :, i] * sg[:, None, i]
+        for t in FRICTION:  # a wheel's own friction torque acts through its sgn(dphi_i) (4.2)
+            cols[t.wheel_keys[i]] = S[None, :, i] * sg[:, None, i]
         cols[f"bias{i + 1}"] = -np.broadcast_to(S[None, :, i], Y[..., 0].shape)
         cols[f"b{i + 1}"] = S[None, :, i] * dphi_s[:, None, i]
     cols["b"] = dphi_s @ S.T

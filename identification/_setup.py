@@ -18,7 +18,7 @@ from mecanum_jax import DataError, OptionError
 
 from ._data import LogData
 from ._options import FitOptions
-from ._params import normal_force, paper_prior, positive
+from ._params import FRICTION, FRICTION_FIELDS, INERTIAS, ROLLING, THETA, normal_force, paper_prior, positive
 from ._regression import RegressionResult, regression
 
 REGRESSION_TRUST = 0.5  # use a regression value as start only when its rel. std is below this
@@ -56,19 +56,21 @@ class Setup:
 
 
 def init_values(init: Any) -> dict[str, float]:
-    """Starting values from ``init`` (a ModelParams or a dict of A, B, C, Nf/f, kt)."""
+    """Starting values from ``init`` (a ModelParams or a dict of A, B, C, a friction torque
+    (Nf) or field (f), kt)."""
     if init is None:
         return {}
     if isinstance(init, mj.ModelParams):
-        d = {k: float(np.mean(np.asarray(getattr(init, k)))) for k in ("A", "B", "C")}
-        d["Nf"] = float(np.mean(np.asarray(mj.normal_force(init) * init.f)))
+        d = {k: float(np.mean(np.asarray(getattr(init, k)))) for k in INERTIAS}
+        for t in FRICTION:
+            d[t.key] = float(np.mean(np.asarray(t.torque(getattr(init, t.field), mj.normal_force(init)))))
         return d
     return {k: float(v) for k, v in dict(init).items()}
 
 
 def _known(group: list[LogData], mass, fix: dict[str, float] | None, g: float) -> dict[str, float]:
-    """Known values from ``mass`` and ``fix``; ``f`` is turned into N f once A is known, in
-    whatever order they were given."""
+    """Known values from ``mass`` and ``fix``; a friction field (``f``) is turned into its
+    torque (N f) once A is known, in whatever order they were given."""
     geo = group[0].geometry
     fixed: dict[str, float] = {}
     if mass is not None:
@@ -82,13 +84,15 @@ def _known(group: list[LogData], mass, fix: dict[str, float] | None, g: float) -
             m = float(mass)
         fixed["A"] = m * (geo["R"] + geo["r"]) ** 2 / 8.0  # (3.9)
     fix = dict(fix or {})
-    fixed.update({k: float(v) for k, v in fix.items() if k != "f"})
-    if "f" in fix:
+    fixed.update({k: float(v) for k, v in fix.items() if k not in FRICTION_FIELDS})
+    for t in FRICTION:
+        if t.field not in fix:
+            continue
         if "A" not in fixed:
-            raise OptionError("fix", "f", "needs A known (--mass or --fix A=...); fix Nf instead")
-        if "Nf" in fix:
-            raise OptionError("fix", "f", "and Nf both set the friction: give only one of them")
-        fixed["Nf"] = float(fix["f"]) * float(normal_force(fixed["A"], geo["R"], geo["r"], g))
+            raise OptionError("fix", t.field, f"needs A known (--mass or --fix A=...); fix {t.key} instead")
+        if t.key in fix:
+            raise OptionError("fix", t.field, f"and {t.key} both set the friction: give only one of them")
+        fixed[t.key] = t.torque(float(fix[t.field]), float(normal_force(fixed["A"], geo["R"], geo["r"], g)))
     return fixed
 
 
@@ -100,7 +104,9 @@ def setup_group(group: list[LogData], model: str, smoothing: float, mass, fix, i
     fixed = _known(group, mass, fix, g)
     current = any(d.effort_kind == "current" for d in group)
     fit_kt = current if opts.effort_scale is None else bool(opts.effort_scale)
-    names = ["A", "B", "C"] + ([f"Nf{i}" for i in range(1, 5)] if opts.per_wheel_f else ["Nf"])
+    names = list(INERTIAS)
+    for t in FRICTION:
+        names += list(t.wheel_keys) if opts.per_wheel_f else [t.key]
     if fit_kt:
         names.append("kt")
     if opts.bias:
@@ -116,9 +122,10 @@ def setup_group(group: list[LogData], model: str, smoothing: float, mass, fix, i
         names += [f"b{i}" for i in range(1, 5)]
     if opts.delay:
         names.append("delay")
-    if opts.per_wheel_f and "Nf" in fixed:
-        v = fixed.pop("Nf")
-        fixed.update({f"Nf{i}": v for i in range(1, 5)})
+    for t in FRICTION:
+        if opts.per_wheel_f and t.key in fixed:
+            v = fixed.pop(t.key)
+            fixed.update({k: v for k in t.wheel_keys})
     given = init_values(init)
     if not fit_kt:
         if "kt" in given and "kt" not in fixed:
@@ -128,14 +135,16 @@ def setup_group(group: list[LogData], model: str, smoothing: float, mass, fix, i
     names = [n for n in names if n not in fixed]
     prior = paper_prior()
     prior.update(given)
-    if "f" in given and "Nf" not in given:
-        prior["Nf"] = given["f"] * float(normal_force(prior["A"], geo["R"], geo["r"], g))
-    for i in range(1, 5):
-        prior.setdefault(f"Nf{i}", prior["Nf"])
+    for t in FRICTION:
+        if t.field in given and t.key not in given:
+            prior[t.key] = t.torque(given[t.field], float(normal_force(prior["A"], geo["R"], geo["r"], g)))
+        for k in t.wheel_keys:
+            prior.setdefault(k, prior[t.key])
     tau_rms = float(np.sqrt(np.mean(np.concatenate([d.tau for d in group]) ** 2)))
     rate_rms = float(np.sqrt(np.mean(np.concatenate([d.dphi for d in group]) ** 2)))
     scales = {f"bias{i}": tau_rms * prior.get("kt", 1.0) for i in range(1, 5)}
-    scales.update({n: prior["Nf"] / max(rate_rms, 1e-9) for n in ["b"] + [f"b{i}" for i in range(1, 5)]})
+    # viscous friction on the scale of the rolling friction's torque at the RMS wheel rate
+    scales.update({n: prior[ROLLING.key] / max(rate_rms, 1e-9) for n in ["b"] + [f"b{i}" for i in range(1, 5)]})
     scales["delay"] = group[0].dt
     start = {n: (prior[n] if positive(n) else 0.0) for n in names}
     reg = None
@@ -146,13 +155,13 @@ def setup_group(group: list[LogData], model: str, smoothing: float, mass, fix, i
 
 def _regression_start(group, model, smoothing, names, fixed, prior, scales, start, warnings):
     """Run the closed-form regression and take its trusted values into ``start`` (in place)."""
-    absolute = any(n in fixed for n in ("A", "B", "C", "Nf"))
+    absolute = any(n in fixed for n in THETA)
     reg_names = [n for n in names if not (n == "kt" and not absolute) and n != "delay"]
     reg_fixed = dict(fixed)
     if "kt" in names and not absolute:
         reg_fixed["kt"] = prior["kt"]
-        warnings.append("the torque constant scales A, B, C and Nf together: it cannot be "
-                        "identified without --mass or --fix C=...")
+        warnings.append(f"the torque constant scales {', '.join(THETA[:-1])} and {THETA[-1]} together: "
+                        "it cannot be identified without --mass or --fix C=...")
     pri = {n: prior[n] for n in reg_names if positive(n)}
     reg = None
     for _ in range(2):  # second pass re-centres the ridge on the first pass's positive values

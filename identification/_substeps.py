@@ -10,13 +10,16 @@ from __future__ import annotations
 
 import math
 
+from ._params import ROLLING
+
 H_LAMBDA = 0.25  # RK4 step x stiffest rate: local error ~ (0.25)^5 / 120 ~ 1e-5 of the mode
 MAX_SUBSTEPS = 64
 
 
 def n_substeps(values: dict, dt: float, sharp: float, model: str) -> int:
     """RK4 substeps per sample keeping ``h lambda <= H_LAMBDA`` for the stiffest friction mode."""
-    nf = max(values.get("Nf", 0.0), *(values.get(f"Nf{i}", 0.0) for i in range(1, 5)))
+    t = ROLLING
+    nf = max(values.get(t.key, 0.0), *(values.get(k, 0.0) for k in t.wheel_keys))
     if model == "paper":
         inertia = values["C"]
     else:

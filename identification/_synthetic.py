@@ -28,6 +28,8 @@ from mecanum_jax import OptionError
 from mecanum_jax.internal import E, check_int
 from mecanum_jax.logs import Log
 
+from ._params import FRICTION, PHYSICAL
+
 
 @dataclasses.dataclass(frozen=True)
 class SensorNoise:
@@ -134,9 +136,9 @@ def log_from_trajectory(
         rms = float(np.sqrt(np.mean(tau**2)))
         tau = tau + rng.normal(0.0, noise.effort_rel_std * rms, tau.shape)
     geometry = {k: float(getattr(p, k)) for k in ("R", "r", "sx", "sy")}
-    truth = {k: float(np.mean(np.asarray(getattr(p, k)))) for k in ("A", "B", "C", "f")}
+    truth = {k: float(np.mean(np.asarray(getattr(p, k)))) for k in PHYSICAL}
     truth.update(model=model, smoothing=smoothing if isinstance(smoothing, str) else float(smoothing))
-    truth["Nf"] = float(mj.normal_force(p)) * truth["f"]
+    truth.update({t.key: t.torque(truth[t.field], float(mj.normal_force(p))) for t in FRICTION})
     return Log(
         t=t, phi=phi, dphi=dphi, tau=tau, dt=dt, hold=hold, geometry=geometry,
         mass=float(mj.platform_mass(p)), truth=truth, joint_names=(), effort_kind="torque",

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._params import COMBINATIONS, FRICTION_KEYS, MODAL, PHYSICAL, THETA
 from ._uncertainty import Z95
 
 IDENTIFIED_REL_STD = 0.25  # 95% interval within a factor ~1.6 of the value
@@ -75,7 +76,7 @@ def verdict(est: dict, notes: dict[str, str], model: str, bad: bool, ratio: floa
         unreliable: why the data cannot be trusted (``_checks``).
     """
     out = [f"UNRELIABLE: {u}" for u in unreliable]
-    keys = ("A", "B", "C", "f", "2A+C", "4B+C", "Nf")
+    keys = (*PHYSICAL, *COMBINATIONS)
     ident = [n for n in keys if est[n].identified]
     nope = [n for n in keys if not est[n].identified]
     out.append("identified: " + (", ".join(
@@ -86,7 +87,7 @@ def verdict(est: dict, notes: dict[str, str], model: str, bad: bool, ratio: floa
         out.append("NOT identified: " + ", ".join(nope) + (" -- " + "; ".join(why) if why else
                    f" (relative std above {IDENTIFIED_REL_STD:g})"))
     if "kt" in est and not est["kt"].identified:
-        out.append("NOT identified: kt (the torque constant scales A, B, C, Nf together: give "
+        out.append(f"NOT identified: kt (the torque constant scales {', '.join(THETA)} together: give "
                    "--mass or --fix C=...)")
     if bad and channels:
         out.append(f"MISFIT: residuals are {ratio:.3g} x what the sensor noise explains, explained "
@@ -105,7 +106,7 @@ def verdict(est: dict, notes: dict[str, str], model: str, bad: bool, ratio: floa
 def fisher_directions(info, z, refs, spec) -> list[dict]:
     """Principal directions of the information in the modal basis (or the free parameters)."""
     names = list(spec.names)
-    core = ["A", "B", "C", "Nf"]
+    core = list(THETA)
     idx = [names.index(n) for n in core if n in names]
     rest = [i for i in range(len(names)) if i not in idx]
     F = np.asarray(info)
@@ -115,12 +116,12 @@ def fisher_directions(info, z, refs, spec) -> list[dict]:
     else:
         F = F[np.ix_(idx, idx)]
     sub = [names[i] for i in idx]
-    if sub == core:  # modal coordinates m = log(2A+C, 4B+C, C, Nf), z_i = log(theta_i / ref_i)
-        A, B, C, _ = np.exp(np.asarray(z)[idx]) * np.asarray(refs)[idx]
-        # dm/dz: rows m, columns z (A, B, C, Nf)
-        T = np.array([[2 * A / (2 * A + C), 0, C / (2 * A + C), 0],
-                      [0, 4 * B / (4 * B + C), C / (4 * B + C), 0],
-                      [0, 0, 1, 0], [0, 0, 0, 1]])
+    if sub == core:  # modal coordinates m = log(2A+C, 4B+C, C, N f..), z_i = log(theta_i / ref_i)
+        A, B, C = (np.exp(np.asarray(z)[idx]) * np.asarray(refs)[idx])[:3]
+        # dm/dz: rows m, columns z (A, B, C, the friction torques: the identity)
+        T = np.eye(len(core))
+        T[0, :3] = [2 * A / (2 * A + C), 0, C / (2 * A + C)]
+        T[1, :3] = [0, 4 * B / (4 * B + C), C / (4 * B + C)]
         Ti = np.linalg.inv(T)
-        return principal_directions(Ti.T @ F @ Ti, ["2A+C", "4B+C", "C", "Nf"])
+        return principal_directions(Ti.T @ F @ Ti, [*MODAL, "C", *FRICTION_KEYS])
     return principal_directions(F, sub)

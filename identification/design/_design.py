@@ -21,6 +21,7 @@ from mecanum_jax.internal import check_model
 
 from .._fit import n_substeps
 from .._model import Spec
+from .._params import FRICTION, FRICTION_KEYS
 from .._synthetic import SensorNoise
 from .._uncertainty import MIN_CLUSTERS_PER_PARAM, Z95, t_quantile
 from .._verdict import IDENTIFIED_REL_STD
@@ -43,9 +44,11 @@ def default_footprint(p: mj.ModelParams) -> tuple[float, float]:
 
 
 def _nominal_values(p: mj.ModelParams) -> dict[str, float]:
-    f = float(np.mean(np.asarray(p.f)))
-    return {"A": float(p.A), "B": float(p.B), "C": float(p.C),
-            "Nf": float(mj.normal_force(p)) * f, "f": f}
+    out = {"A": float(p.A), "B": float(p.B), "C": float(p.C)}
+    for t in FRICTION:  # each friction torque (N f) and field (f)
+        f = float(np.mean(np.asarray(getattr(p, t.field))))
+        out.update({t.key: t.torque(f, float(mj.normal_force(p))), t.field: f})
+    return out
 
 
 def design_excitation(
@@ -105,10 +108,11 @@ def design_excitation(
 
 def _check_feasible(p, lim: Limits, footprint, nominal_v) -> None:
     tau_ok = (1.0 - lim.torque_margin) * lim.torque
-    if tau_ok <= nominal_v["Nf"]:
+    friction = sum(nominal_v[k] for k in FRICTION_KEYS)
+    if tau_ok <= friction:
         raise OptionError("torque limit", lim.torque, f"leaves {tau_ok:.3g} N m for the plan "
                           f"after the {lim.torque_margin:.0%} feedback margin, not above the "
-                          f"nominal friction torque N f = {nominal_v['Nf']:.3g} N m: no plan "
+                          f"nominal friction torque N f = {friction:.3g} N m: no plan "
                           "can move the robot")
     L, W = footprint
     if L >= lim.room[0] or W >= lim.room[1]:

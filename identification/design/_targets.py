@@ -23,6 +23,8 @@ import dataclasses
 
 import jax.numpy as jnp
 
+from .._params import FRICTION, FRICTION_FIELDS, FRICTION_KEYS
+
 
 @dataclasses.dataclass(frozen=True)
 class Targets:
@@ -50,19 +52,19 @@ def choose_targets(model: str, mass_known: bool) -> Targets:
         e4 = ("a reference path moves the wheels kinematically consistently (dphi = J v), so "
               "the 4th wheel mode [1,1,-1,-1], whose inertia is C, is not excited")
         if mass_known:
-            return Targets(("B", "C", "f"), (), ("B", "C", "Nf"),
+            return Targets(("B", "C", *FRICTION_FIELDS), (), ("B", "C", *FRICTION_KEYS),
                            "printed model with a known mass: the mass fixes A (3.9), so 2A+C "
                            "gives C and 4B+C gives B; N f gives f", {"A": "known from the mass"})
-        return Targets(("2A+C", "4B+C", "Nf"), ("C",), ("A", "B", "C", "Nf"),
+        return Targets(("2A+C", "4B+C", *FRICTION_KEYS), ("C",), ("A", "B", "C", *FRICTION_KEYS),
                        "printed model: a path determines the eigenvalues 2A+C (translation) "
                        "and 4B+C (rotation) of M (3.27) and the friction torque N f",
                        {"A, B, C apart": e4 + "; give the mass (--mass) to separate them",
                         "f": "f = N f / N needs the mass (N = m_pc g / 4, (3.47))"})
     if mass_known:
-        return Targets(("B", "C", "f"), (), ("B", "C", "Nf"),
+        return Targets(("B", "C", *FRICTION_FIELDS), (), ("B", "C", *FRICTION_KEYS),
                        "rolling model with a known mass: the mass fixes A (3.9); 2A+C gives C, "
                        "4B+C gives B, N f gives f", {"A": "known from the mass"})
-    return Targets(("A", "B", "C", "f"), (), ("A", "B", "C", "Nf"),
+    return Targets(("A", "B", "C", *FRICTION_FIELDS), (), ("A", "B", "C", *FRICTION_KEYS),
                    "rolling model: the Coriolis terms m_pc w v of translation mixed with "
                    "rotation separate A from C", {})
 
@@ -78,6 +80,7 @@ def coordinates(z, nominal: dict[str, float], targets: Targets):
     v = dict(nominal)
     for i, n in enumerate(targets.free):
         v[n] = nominal[n] * jnp.exp(z[i])
-    q = {"A": v["A"], "B": v["B"], "C": v["C"], "Nf": v["Nf"], "2A+C": 2 * v["A"] + v["C"],
-         "4B+C": 4 * v["B"] + v["C"], "f": v["Nf"] / v["A"]}  # f = N f / N, N proportional to A
+    q = {"A": v["A"], "B": v["B"], "C": v["C"], "2A+C": 2 * v["A"] + v["C"], "4B+C": 4 * v["B"] + v["C"],
+         **{t.key: v[t.key] for t in FRICTION},
+         **{t.field: v[t.key] / v["A"] for t in FRICTION}}  # f = N f / N, N proportional to A
     return jnp.log(jnp.stack([q[n] for n in targets.names + targets.nuisance]))
