@@ -32,6 +32,8 @@ if TYPE_CHECKING:  # what type checkers and editors see; at run time, _LAZY
     from ._held_out import check_held_out as check_held_out
     from ._options import FitOptions as FitOptions
     from ._params import FIXABLE as FIXABLE
+    from ._params import FRICTION as FRICTION
+    from ._params import FrictionTerm as FrictionTerm
     from ._regression import RegressionResult as RegressionResult
     from ._regression import regression as regression
     from ._result import Estimate as Estimate
@@ -63,6 +65,8 @@ _LAZY = {  # public name -> its module (the same names as the imports above)
     "check_held_out": "_held_out",
     "FitOptions": "_options",
     "FIXABLE": "_params",
+    "FRICTION": "_params",
+    "FrictionTerm": "_params",
     "RegressionResult": "_regression",
     "regression": "_regression",
     "Estimate": "_result",
@@ -89,9 +93,11 @@ __all__ = [
     "Estimate",
     "ExcitationPlan",
     "FIXABLE",
+    "FRICTION",
     "FitMetrics",
     "FitOptions",
     "FitResult",
+    "FrictionTerm",
     "HorizonValidation",
     "INITIALS",
     "Limits",

@@ -16,6 +16,7 @@ from mecanum_jax import OptionError
 from mecanum_jax.internal import check_choice, check_int, check_positive
 
 from ._choices import INITIALS, METHODS, VISCOUS
+from ._params import FIXABLE, GEOMETRY_KEYS
 
 RENAMED = {"sharpness": "smoothing"}  # old keyword -> new (deprecated for one release)
 
@@ -112,8 +113,6 @@ def options_from(options: FitOptions | None, kwargs: dict[str, Any]) -> FitOptio
 def check_known(geometry: dict[str, float] | None, mass: Any, fix: dict[str, float] | None,
                 init: Any) -> None:
     """Concrete checks of what ``fit`` is told about the robot (before any log is touched)."""
-    from ._params import FIXABLE, GEOMETRY_KEYS
-
     for key, val in (geometry or {}).items():
         if key not in GEOMETRY_KEYS:
             raise OptionError("geometry", key, f"unknown key (use {', '.join(GEOMETRY_KEYS)})")

@@ -292,6 +292,7 @@ def run(args) -> int:
 
 def _baseline(path: pathlib.Path) -> dict[str, float]:
     """The parameter values of an earlier ``identify`` result (``--from-fit``)."""
+    from identification import FRICTION
     from mecanum_jax import OptionError
     from mecanum_jax.internal import read_result_file
 
@@ -299,9 +300,9 @@ def _baseline(path: pathlib.Path) -> dict[str, float]:
     if res.kind != "fit":
         raise OptionError("--from-fit", str(path), f"is a {res.kind} result, not an identify fit")
     missing = [k for k in ("A", "B", "C") if k not in res.values]
-    if missing or not ("f" in res.values or "Nf" in res.values):
+    if missing or any(t.field not in res.values and t.key not in res.values for t in FRICTION):
         raise OptionError("--from-fit", str(path), "lacks the values of "
-                          + ", ".join(missing + ([] if "f" in res.values else ["f"])))
+                          + ", ".join(missing + [t.field for t in FRICTION if t.field not in res.values]))
     return dict(res.values)
 
 
