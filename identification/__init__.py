@@ -18,6 +18,8 @@ its public names load their modules on first use (``mecanum_jax.internal.lazy_at
 without loading JAX or NumPy.
 """
 
+import importlib as _importlib
+
 from mecanum_jax.internal import lazy_attach as _attach
 
 TYPE_CHECKING = False  # typing.TYPE_CHECKING without importing typing (mypy, pyright read it so)
@@ -86,7 +88,14 @@ _LAZY = {  # public name -> its module (the same names as the imports above)
     "design_excitation": "design",
 }
 
-__getattr__, __dir__, _ = _attach(__name__, _LAZY)
+_public, __dir__, _ = _attach(__name__, _LAZY)
+_SUBPACKAGES = ("calibration", "design")  # attributes of the package, as when it imported them
+
+
+def __getattr__(name: str) -> object:
+    if name in _SUBPACKAGES:
+        return _importlib.import_module(f"{__name__}.{name}")
+    return _public(name)
 __all__ = [
     "CalibrationResult",
     "DesignOptions",

@@ -6,7 +6,8 @@ substeps, effort scale, bias and delay, integrating the wheel rates alone), driv
 own measured effort, in windows restarted from the measured state (the Savitzky-Golay smoothed
 wheel rates, as the fit's windows start, ``_data``), for each horizon (1 s and 5 s by default)
 and in a free run from the first sample, with two parameter sets side by side: a baseline (the
-nominal robot, or an earlier fit) and the identified one.
+nominal robot, or an earlier fit, ``_baseline``) and the identified one, on logs the checks of
+``_held_out`` accepted.
 
 All horizons run as lanes of one program, called once per log. The log is cut into consecutive
 segments of the shortest horizon (overlapping by one sample: a segment's last simulated state

@@ -25,6 +25,7 @@ from mecanum_jax.internal import read_result_file
 
 FIELDS = tuple(f.name for f in dataclasses.fields(ModelParams))  # what a sampler may draw
 NON_NEGATIVE = ("f", "b")  # fields that may be 0 (friction); the rest must be > 0
+TORQUES = {"Nf": "f"}  # a fit's friction torque -> the field it sets, torque / N (3.47)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -158,7 +159,7 @@ def parse_spread(text: str, nominal: ModelParams) -> ParamSampler:
 
 def _canon(name: str) -> str:
     n = name.replace(" ", "").replace("_", "").replace("*", "")
-    return "Nf" if n.lower() == "nf" else n
+    return next((t for t in TORQUES if t.lower() == n.lower()), n)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -203,7 +204,7 @@ class FitSampler:
         names = [_canon(n) for n in fit.covariance_names]
         # Nuisance quantities of the fit (torque constant, biases, per-wheel arms) are not
         # parameters of the model: drop them, which leaves the marginal normal of the rest.
-        keep = [i for i, n in enumerate(names) if (n in FIELDS or n == "Nf") and identified.get(n, True)]
+        keep = [i for i, n in enumerate(names) if (n in FIELDS or n in TORQUES) and identified.get(n, True)]
         matrix = fit.covariance[np.ix_(keep, keep)]
         names = [names[i] for i in keep]
         for n in names:
@@ -220,15 +221,17 @@ class FitSampler:
     def draw(self, key, dtype) -> dict:
         z = jax.random.normal(key, (len(self.names),), dtype)
         x = jnp.asarray(self.mean, dtype) + jnp.asarray(self.chol, dtype) @ z
-        out = {n: x[i] for i, n in enumerate(self.names) if n != "Nf"}
-        if "Nf" in self.names:
+        out = {n: x[i] for i, n in enumerate(self.names) if n not in TORQUES}
+        drawn = [t for t in TORQUES if t in self.names]
+        if drawn:
             p = self.nominal.replace(**out)
-            out["f"] = x[self.names.index("Nf")] / normal_force(p)  # (3.47)
+            for t in drawn:
+                out[TORQUES[t]] = x[self.names.index(t)] / normal_force(p)  # (3.47)
         return out
 
     @property
     def sampled_fields(self) -> tuple[str, ...]:
-        return tuple(sorted({("f" if n == "Nf" else n) for n in self.names}))
+        return tuple(sorted({TORQUES.get(n, n) for n in self.names}))
 
     def describe(self) -> dict:
         return {"kind": "fit", "names": list(self.names), "mean": list(self.mean),
