@@ -5,9 +5,9 @@ positive quantities (A, B, C, N f, the torque constant: log coordinates, so they
 and ``value = ref * z`` for signed ones (effort biases, viscous friction). ``ref`` is the
 starting value (or a scale), so every coordinate starts near 0 or 1 whatever the robot's size.
 
-The friction parameter fitted is ``N f`` [N m] (the torque the friction applies), as in the
-regressor ``theta = (A, B, C, N f)``; ``f = N f / N`` with ``N = m_pc g / 4 = 2 A g / k^2``
-(3.47) is derived from it (``_params.normal_force``).
+The friction parameters fitted are torques (``N f`` [N m], the torque the friction applies), as
+in the regressor ``theta = (A, B, C, N f)``; the field ``f = N f / N`` with
+``N = m_pc g / 4 = 2 A g / k^2`` (3.47) is derived from it (``_params.FRICTION``, ``normal_force``).
 
 An optional effort delay ``delay`` [s] (between 0 and one sample period; signed coordinate)
 shifts the held effort: over a sample interval the delayed signal averages to
@@ -31,7 +31,7 @@ from jax import lax
 import mecanum_jax as mj
 from mecanum_jax.internal import explicit_step, from_modal
 
-from ._params import normal_force, positive
+from ._params import FRICTION, normal_force, positive
 
 
 @dataclasses.dataclass(frozen=True)
@@ -86,10 +86,10 @@ def model_of(v: dict[str, Any], geo) -> tuple[mj.ModelParams, Any, Any]:
     """
     R, r, sx, sy, g = geo[0], geo[1], geo[2], geo[3], geo[4]
     N = normal_force(v["A"], R, r, g)
-    if "Nf" in v:
-        f = v["Nf"] / N
-    else:
-        f = jnp.stack([v[f"Nf{i}"] for i in range(1, 5)]) / N
+    friction = {}
+    for t in FRICTION:  # each term's field from its torque, one or per wheel
+        torque = v[t.key] if t.key in v else jnp.stack([v[k] for k in t.wheel_keys])
+        friction[t.field] = t.of_torque(torque, N)
     if "b" in v:
         b = v["b"]
     elif "b1" in v:
@@ -101,8 +101,24 @@ def model_of(v: dict[str, Any], geo) -> tuple[mj.ModelParams, Any, Any]:
         bias = jnp.stack([v[f"bias{i}"] for i in range(1, 5)])
     else:
         bias = jnp.zeros(4, dtype=jnp.result_type(v["A"]))
-    p = mj.ModelParams(A=v["A"], B=v["B"], C=v["C"], f=f, R=R, r=r, sx=sx, sy=sy, g=g, b=b)
+    p = mj.ModelParams(A=v["A"], B=v["B"], C=v["C"], **friction, R=R, r=r, sx=sx, sy=sy, g=g, b=b)
     return p, kt, bias
+
+
+def effort_torque(tau, v: dict[str, Any], kt, bias, dt):
+    """The torque (L, 4) acting over each of a window's samples, from its logged effort (L + 1, 4)
+    (the sample before the window first): delayed, scaled by ``kt`` and offset by ``bias``.
+
+    The effort acts ``delay`` after it was logged (``v["delay"]`` in [0, dt], when fitted): over
+    each sample interval the delayed held effort averages to ``(1 - a) tau_j + a tau_(j-1)``,
+    ``a = delay / dt``.
+    """
+    if "delay" in v:
+        a = v["delay"] / dt
+        tau = (1.0 - a) * tau[1:] + a * tau[:-1]
+    else:
+        tau = tau[1:]
+    return kt * tau + bias  # effort samples in torque units
 
 
 def start_rates(x0, model: str):
@@ -120,14 +136,7 @@ def simulate_window(z, x0, tau, refs, fixed_vals, geo, dt, sharp, spec: Spec, sa
     quicker to trace and compile, for code that runs once, as the validation does)."""
     v = values_of(z, refs, fixed_vals, spec)
     p, kt, bias = model_of(v, geo)
-    if "delay" in v:
-        # effort acting ``delay`` after it was logged, delay in [0, dt]: over each sample interval
-        # the delayed held effort averages to (1 - a) tau_j + a tau_(j-1), a = delay / dt
-        a = v["delay"] / dt
-        tau = (1.0 - a) * tau[1:] + a * tau[:-1]
-    else:
-        tau = tau[1:]
-    u = kt * tau + bias  # (L, 4) effort samples in torque units
+    u = effort_torque(tau, v, kt, bias, dt)
     if spec.hold == "zoh":
         u = u[: spec.L - 1]
     dphi0 = start_rates(x0, spec.model)
@@ -145,7 +154,7 @@ def simulate_rates(z, x0, tau, refs, fixed_vals, geo, dt, sharp, spec: Spec):
 
     The same RK4 steps (``spec.n_sub`` per sample) of the same dynamics, (3.29) or the rolling
     model (``mecanum_jax.forward_dynamics``), from the same start and effort (delay, scale and
-    bias as ``simulate_window`` applies them), integrating the wheel rates alone: they do not
+    bias of ``effort_torque``), integrating the wheel rates alone: they do not
     depend on the wheel angles or the pose, which ``mecanum_jax.simulate`` also integrates. A
     scan over samples holds each sample's effort (``zoh``) or interpolates it linearly over the
     sample (``linear``), with a loop over its substeps inside: a smaller program per step,
@@ -155,12 +164,7 @@ def simulate_rates(z, x0, tau, refs, fixed_vals, geo, dt, sharp, spec: Spec):
     """
     v = values_of(z, refs, fixed_vals, spec)
     p, kt, bias = model_of(v, geo)
-    if "delay" in v:  # as simulate_window
-        a = v["delay"] / dt
-        tau = (1.0 - a) * tau[1:] + a * tau[:-1]
-    else:
-        tau = tau[1:]
-    u = kt * tau + bias  # (L, 4) effort samples in torque units
+    u = effort_torque(tau, v, kt, bias, dt)
     d0 = start_rates(x0, spec.model)
     if spec.model == "rolling":  # mecanum_jax.simulate projects the start onto range(J)
         d0 = mj.inverse_kinematics(p, mj.forward_kinematics(p, d0))

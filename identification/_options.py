@@ -15,6 +15,9 @@ from typing import Any
 from mecanum_jax import OptionError
 from mecanum_jax.internal import check_choice, check_int, check_positive
 
+from ._choices import INITIALS, METHODS, VISCOUS
+from ._params import FIXABLE, GEOMETRY_KEYS
+
 RENAMED = {"sharpness": "smoothing"}  # old keyword -> new (deprecated for one release)
 
 
@@ -65,9 +68,9 @@ class FitOptions:
 
     def checked(self) -> FitOptions:
         """These options, their values checked (``OptionError`` naming the first bad one)."""
-        check_choice("initial", self.initial, ("regression", "given"))
-        check_choice("method", self.method, ("lm", "lbfgs", "adam"))
-        check_choice("viscous", self.viscous, (None, "scalar", "wheel"))
+        check_choice("initial", self.initial, INITIALS)
+        check_choice("method", self.method, METHODS)
+        check_choice("viscous", self.viscous, (None, *VISCOUS))
         check_positive("window", self.window)
         check_positive("rtol", self.rtol)
         check_positive("g", self.g)
@@ -110,8 +113,6 @@ def options_from(options: FitOptions | None, kwargs: dict[str, Any]) -> FitOptio
 def check_known(geometry: dict[str, float] | None, mass: Any, fix: dict[str, float] | None,
                 init: Any) -> None:
     """Concrete checks of what ``fit`` is told about the robot (before any log is touched)."""
-    from ._params import FIXABLE, GEOMETRY_KEYS
-
     for key, val in (geometry or {}).items():
         if key not in GEOMETRY_KEYS:
             raise OptionError("geometry", key, f"unknown key (use {', '.join(GEOMETRY_KEYS)})")
