@@ -3,7 +3,8 @@
 Implements Hendzel & Rykala (2017), "Modelling of dynamics of a wheeled mobile robot with
 mecanum wheels with the use of Lagrange equations of the second kind", Int. J. of Applied
 Mechanics and Engineering 22(1), cited as [HR2017] with its equation numbers, and a corrected
-rolling-without-slip model (``model="rolling"``).
+rolling-without-slip model (``model="rolling"``): the models are objects in the table
+``MODELS`` (``Model``; ``model_of`` looks one up by name).
 
 Importing this package imports neither JAX, mcap nor optax, and changes no JAX configuration:
 the public names load their modules on first use (``mecanum_jax/_lazy.py``; SPEC 1), so
@@ -37,6 +38,11 @@ if TYPE_CHECKING:  # what type checkers and editors see; at run time, _LAZY
     from ._mass_matrix import eigenvalues as eigenvalues
     from ._mass_matrix import mass_matrix as mass_matrix
     from ._mass_matrix import mass_matrix_inv as mass_matrix_inv
+    from ._models import MODELS as MODELS
+    from ._models import Model as Model
+    from ._models import model_of as model_of
+    from ._models._paper import PaperModel as PaperModel
+    from ._models._rolling import RollingModel as RollingModel
     from ._paper_check import PathSpec as PathSpec
     from ._paper_check import section5_check as section5_check
     from ._params import ModelParams as ModelParams
@@ -83,6 +89,11 @@ _LAZY = {  # public name -> its module (tests/test_startup.py: the same names as
     "eigenvalues": "_mass_matrix",
     "mass_matrix": "_mass_matrix",
     "mass_matrix_inv": "_mass_matrix",
+    "MODELS": "_models",
+    "Model": "_models",
+    "model_of": "_models",
+    "PaperModel": "_models._paper",
+    "RollingModel": "_models._rolling",
     "PathSpec": "_paper_check",
     "section5_check": "_paper_check",
     "ModelParams": "_params",
@@ -112,12 +123,13 @@ _LAZY = {  # public name -> its module (tests/test_startup.py: the same names as
 __getattr__, __dir__, _ = _attach(__name__, _LAZY,
                                   eager=("DataError", "MecanumError", "OptionError", "OutputError"))
 # the public names, literal for static tools (tests/test_startup.py: the lazy map's and the errors)
-__all__ = ["Chirp", "DataError", "MecanumError", "ModelParams", "Multisine", "NULL_TORQUE",
-           "OptionError", "OutputError", "PathSpec", "PhysicalParams", "State", "THETA_NAMES",
+__all__ = ["Chirp", "DataError", "MODELS", "MecanumError", "Model", "ModelParams", "Multisine", "NULL_TORQUE",
+           "OptionError", "OutputError", "PaperModel", "PathSpec", "PhysicalParams", "RollingModel", "State",
+           "THETA_NAMES",
            "Trajectory", "body_acceleration", "body_to_world", "chirp", "effective_inertia",
            "effective_mass", "eigenvalues", "forward_dynamics", "forward_kinematics",
            "friction_torque", "inverse_dynamics", "inverse_kinematics", "jacobian",
-           "jacobian_pinv", "kinetic_energy", "mass_matrix", "mass_matrix_inv", "multisine",
+           "jacobian_pinv", "kinetic_energy", "mass_matrix", "mass_matrix_inv", "model_of", "multisine",
            "normal_force", "path_wheel_kinematics", "platform_dynamics", "platform_mass", "power",
            "regressor", "section5_check", "section5_path", "sgn", "simulate", "simulate_platform",
            "speed_profile", "step", "theta_of", "vector_field", "world_to_body"]

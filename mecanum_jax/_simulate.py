@@ -35,15 +35,17 @@ from typing import Any
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 from jax import lax
 from jax.typing import ArrayLike
 
-from ._checks import check_finite, check_shape, is_traced
-from ._dynamics import check_model, forward_dynamics, platform_rates
+from ._checks import check_finite, check_shape
+from ._dynamics import platform_rates
 from ._friction import Smoothing, split_smoothing
 from ._kinematics import body_to_world, forward_kinematics, inverse_kinematics, world_to_body
+from ._models import Model, model_of
 from ._params import ModelParams
+from ._pytree_split import combine, partition
+from ._runge_kutta import explicit_step
 from ._simulate_args import HOLDS as HOLDS
 from ._simulate_args import INTEGRATORS as INTEGRATORS
 from ._simulate_args import check_call, check_options, check_time, prepare
@@ -51,68 +53,7 @@ from ._state import State, Trajectory
 
 Torque = Any  # a callable tau(t, state[, tau_args]), an (n_samples, 4) or a (4,) array [N m]
 
-_TABLEAU = {  # (stage times c, weights b); explicit methods whose stage i uses stage i-1 only
-    "euler": ((0.0,), (1.0,)),
-    "heun": ((0.0, 1.0), (0.5, 0.5)),
-    "rk4": ((0.0, 0.5, 0.5, 1.0), (1 / 6, 1 / 3, 1 / 3, 1 / 6)),
-}
 _ZOH_NUDGE = 1e-3  # fraction of a step: stages at a step's end see the held value of that step
-
-
-def _axpy(a, x, y):
-    return jax.tree.map(lambda xi, yi: yi + a * xi, x, y)
-
-
-def _explicit_step(rates, y, n, dt, integrator, static_c: bool = False):
-    """One explicit Runge-Kutta step; also returns the aux of the first stage (at y).
-
-    ``rates(y, n, c)`` is called through one inner ``jax.jit`` with the stage's time fraction
-    ``c`` as an argument: traced (one trace of ``rates`` serves every stage), or static with
-    ``static_c`` for a ``rates`` that needs its value (RK4's two stages at c = 1/2 share one
-    trace). So the dynamics is traced and lowered once, not once per stage; XLA inlines the
-    calls, and the compiled step and its results are those of the stages written out.
-    Compiling a 1000-step simulate gradient takes ~20-30% less. Outside a trace (an eager
-    :func:`step`) the stages are called as they are: a new inner jit would compile each call.
-    """
-    cs, bs = _TABLEAU[integrator]
-    if not is_traced(y):
-        stage, at = rates, lambda c: c
-    elif static_c:
-        stage, at = jax.jit(rates, static_argnums=2), lambda c: c
-    else:
-        dtype = jax.tree.leaves(y)[0].dtype
-        stage, at = jax.jit(rates), lambda c: jnp.asarray(c, dtype)
-    k, aux0 = stage(y, n, at(cs[0]))
-    acc = jax.tree.map(lambda ki: bs[0] * ki, k)
-    for c, b in zip(cs[1:], bs[1:], strict=True):
-        k, _ = stage(_axpy(c * dt, k, y), n, at(c))
-        acc = _axpy(b, k, acc)
-    return _axpy(dt, acc, y), aux0
-
-
-def _is_array(x) -> bool:
-    return isinstance(x, (jax.Array, np.ndarray, np.generic, float, int)) and not isinstance(x, bool)
-
-
-def _node_types(treedef):
-    """The node types of a treedef, nested: PyTreeDefs of two register_dataclass classes with
-    the same fields compare equal in jax 0.10, so the static key of jit must name the types."""
-    data = treedef.node_data()
-    if data is None:
-        return None
-    return (data[0], tuple(_node_types(c) for c in treedef.children()))
-
-
-def _partition(tree):
-    leaves, treedef = jax.tree.flatten(tree)
-    dyn = [x if _is_array(x) else None for x in leaves]
-    static = tuple(None if _is_array(x) else x for x in leaves)
-    return dyn, (treedef, static, _node_types(treedef))
-
-
-def _combine(dyn, static):
-    treedef, st = static[:2]
-    return jax.tree.unflatten(treedef, [d if s is None else s for d, s in zip(dyn, st, strict=True)])
 
 
 def _torque_source(tau, tau_args, hold, sample_dt, dt, t0, dtype):
@@ -143,13 +84,13 @@ def _torque_source(tau, tau_args, hold, sample_dt, dt, t0, dtype):
     return linear
 
 
-def _wheel_rates(p, y: State, tau, model, smoothing):
-    ddphi = forward_dynamics(p, y.dphi, tau, model, smoothing)  # (3.29) or the rolling model
+def _wheel_rates(p, y: State, tau, model: Model, smoothing):
+    ddphi = model.forward_dynamics(p, y.dphi, tau, smoothing)  # (3.29) or the rolling model
     vw = body_to_world(y.beta, forward_kinematics(p, y.dphi))  # (2.15), (3.31)-(3.32)
     return State(y.dphi, ddphi, vw[0], vw[1], vw[2]), ddphi
 
 
-def _wheel_stages(p, source, model, smoothing):
+def _wheel_stages(p, source, model: Model, smoothing):
     """The stage function ``(y, n, c) -> (dy/dt, (ddphi, tau))`` of the wheel-space model."""
 
     def wheel_stage(y, n, c):
@@ -161,7 +102,7 @@ def _wheel_stages(p, source, model, smoothing):
 
 
 def vector_field(
-    t: ArrayLike, y: State, args: tuple[ModelParams, Any], *, model: str = "paper",
+    t: ArrayLike, y: State, args: tuple[ModelParams, Any], *, model: str | Model = "paper",
     smoothing: Smoothing = "paper",
 ) -> State:
     """Right-hand side ``dy/dt`` of the wheel-space model, in the form diffrax takes.
@@ -171,7 +112,7 @@ def vector_field(
         y: a :class:`State`.
         args: ``(p, tau)`` with ``p`` a :class:`ModelParams` and ``tau`` a (4,) torque array [N m]
             or a callable ``tau(t, y)``.
-        model: 'paper' or 'rolling' (keyword; bind it with ``functools.partial``).
+        model: 'paper' or 'rolling', or a :class:`Model` (keyword; bind it with ``functools.partial``).
         smoothing: sgn approximation of the friction (:func:`friction_torque`; keyword).
 
     Returns:
@@ -182,7 +123,7 @@ def vector_field(
     """
     p, tau = args
     tau_t = tau(t, y) if callable(tau) else tau
-    return _wheel_rates(p, y, tau_t, check_model(model), smoothing)[0]
+    return _wheel_rates(p, y, tau_t, model_of(model), smoothing)[0]
 
 
 def _resolve_dtype(state0) -> Any:
@@ -190,7 +131,7 @@ def _resolve_dtype(state0) -> Any:
 
 
 def step(
-    p: ModelParams, state: State, t: ArrayLike, dt: ArrayLike, tau: Torque, *, model: str = "paper",
+    p: ModelParams, state: State, t: ArrayLike, dt: ArrayLike, tau: Torque, *, model: str | Model = "paper",
     integrator: str = "rk4", smoothing: Smoothing = "paper", tau_args: Any = None,
 ) -> State:
     """One integrator step of the wheel-space model from time t (pure; jit or vmap it).
@@ -204,7 +145,7 @@ def step(
         dt: step [s].
         tau: a (4,) torque array [N m] held over the step, or a callable
             ``tau(t, state[, tau_args])`` evaluated at every stage.
-        model: 'paper' or 'rolling'.
+        model: 'paper' or 'rolling' (a name in :data:`MODELS`), or a :class:`Model`.
         integrator: 'rk4', 'heun' or 'euler'.
         smoothing: sgn approximation of the friction (:func:`friction_torque`).
         tau_args: pytree passed as the third argument of a callable ``tau``.
@@ -224,15 +165,15 @@ def step(
         check_finite("tau", check_shape("tau", tau, (4,)))
     dtype = _resolve_dtype(state)
     source = _torque_source(tau, tau_args, "zoh", dt, dt, t, dtype)
-    stage = _wheel_stages(p, source, model, smoothing)
-    return _explicit_step(stage, state, jnp.zeros((), jnp.int32), dt, integrator)[0]
+    stage = _wheel_stages(p, source, model_of(model), smoothing)
+    return explicit_step(stage, state, jnp.zeros((), jnp.int32), dt, integrator)[0]
 
 
 def _integrate(rates, y0, n_steps, dt, integrator, save_every, remat):
     """Scan the step; returns saved states (time leading, n_steps/save_every + 1) and aux."""
 
     def one(y, n):
-        return _explicit_step(rates, y, n, dt, integrator)
+        return explicit_step(rates, y, n, dt, integrator)
 
     if remat:
         one = jax.checkpoint(one)
@@ -267,7 +208,7 @@ def _integrate(rates, y0, n_steps, dt, integrator, save_every, remat):
 
 def simulate(
     p: ModelParams, state0: State, tau: Torque, dt: ArrayLike, n_steps: int | None = None, *,
-    model: str = "paper", integrator: str = "rk4", smoothing: Smoothing = "paper", hold: str = "zoh",
+    model: str | Model = "paper", integrator: str = "rk4", smoothing: Smoothing = "paper", hold: str = "zoh",
     sample_dt: ArrayLike | None = None, save_every: int = 1, remat: bool = False, tau_args: Any = None,
     t0: ArrayLike = 0.0,
 ) -> Trajectory:
@@ -275,8 +216,9 @@ def simulate(
 
     Args:
         p: parameters (pytree; vmap over it for many robots).
-        state0: initial :class:`State`. For ``model="rolling"`` its dphi is projected onto the
-            range of J (the rolling model has three degrees of freedom).
+        state0: initial :class:`State`. Its dphi is projected onto the model's rates
+            (``Model.project_rates``): for ``model="rolling"`` onto the range of J (the rolling
+            model has three degrees of freedom).
         tau: torque input [N m]: a callable ``tau(t, state)`` (or ``tau(t, state, tau_args)``)
             evaluated at every integrator stage (a controller closed around the robot); an
             array of samples (n_samples, 4) at period ``sample_dt``, sample j applying from
@@ -284,7 +226,7 @@ def simulate(
             callable is static for ``jax.jit``: define it once and reuse it.
         dt: integrator step [s].
         n_steps: number of steps (default for samples: their span divided by dt).
-        model: 'paper' or 'rolling'.
+        model: 'paper' or 'rolling' (a name in :data:`MODELS`), or a :class:`Model`.
         integrator: 'rk4', 'heun' or 'euler'.
         smoothing: sgn approximation (``friction_torque``); a number is traced, so changing it
             does not recompile.
@@ -317,10 +259,10 @@ def _run(jitted, p, state0, tau, dt, n_steps, model, integrator, smoothing, hold
     check_time("t0", t0)
     n_steps, sample_dt = prepare(tau, dt, n_steps, hold, sample_dt, save_every)
     kind, sharp = split_smoothing(smoothing)
-    dyn, static = _partition((tau, tau_args))
+    dyn, static = partition((tau, tau_args))
     return jitted(
         p, state0, dyn, dt, sample_dt, t0, sharp,
-        static=static, n_steps=n_steps, model=model, integrator=integrator, kind=kind,
+        static=static, n_steps=n_steps, model=model_of(model), integrator=integrator, kind=kind,
         hold=hold, save_every=save_every, remat=remat,
     )
 
@@ -334,12 +276,11 @@ def _smoothing_of(kind, sharp):
 
 def _simulate_jit_impl(p, state0, dyn, dt, sample_dt, t0, sharp, *, static, n_steps, model,
                   integrator, kind, hold, save_every, remat):
-    tau, tau_args = _combine(dyn, static)
+    tau, tau_args = combine(dyn, static)
     smoothing = _smoothing_of(kind, sharp)
     dtype = _resolve_dtype(state0)
-    if model == "rolling":
-        state0 = State(state0.phi, inverse_kinematics(p, forward_kinematics(p, state0.dphi)),
-                       state0.x_S, state0.y_S, state0.beta)
+    # the model's own rates (the rolling model's in the range of J: three degrees of freedom)
+    state0 = State(state0.phi, model.project_rates(p, state0.dphi), state0.x_S, state0.y_S, state0.beta)
     source = _torque_source(tau, tau_args, hold, sample_dt, dt, t0, dtype)
     stage = _wheel_stages(p, source, model, smoothing)
     ys, (ddphi, taus) = _integrate(stage, state0, n_steps, dt, integrator, save_every, remat)
@@ -363,7 +304,7 @@ def _trajectory(p, t, ys: State, ddphi, taus) -> Trajectory:
 
 def simulate_platform(
     p: ModelParams, state0: State, tau: Torque, dt: ArrayLike, n_steps: int | None = None, *,
-    model: str = "paper", integrator: str = "rk4", smoothing: Smoothing = "paper", hold: str = "zoh",
+    model: str | Model = "paper", integrator: str = "rk4", smoothing: Smoothing = "paper", hold: str = "zoh",
     sample_dt: ArrayLike | None = None, save_every: int = 1, remat: bool = False, tau_args: Any = None,
     t0: ArrayLike = 0.0,
 ) -> Trajectory:
@@ -379,7 +320,7 @@ def simulate_platform(
         tau: torque input [N m], as for :func:`simulate`.
         dt: integrator step [s].
         n_steps: number of steps (default for samples: their span divided by dt).
-        model: 'paper' or 'rolling'.
+        model: 'paper' or 'rolling' (a name in :data:`MODELS`), or a :class:`Model`.
         integrator: 'rk4', 'heun' or 'euler'.
         smoothing: sgn approximation of the friction (:func:`friction_torque`).
         hold: 'zoh' or 'linear' for sampled torques.
@@ -401,7 +342,7 @@ def simulate_platform(
 
 def _platform_jit_impl(p, state0, dyn, dt, sample_dt, t0, sharp, *, static, n_steps, model,
                        integrator, kind, hold, save_every, remat):
-    tau, tau_args = _combine(dyn, static)
+    tau, tau_args = combine(dyn, static)
     smoothing = _smoothing_of(kind, sharp)
     dtype = _resolve_dtype(state0)
     source = _torque_source(tau, tau_args, hold, sample_dt, dt, t0, dtype)

@@ -11,9 +11,9 @@ from __future__ import annotations
 import jax.numpy as jnp
 
 from ._checks import check_choice, check_finite, check_int, check_positive, check_shape, is_traced, shape_of
-from ._dynamics import check_model
 from ._errors import OptionError
 from ._friction import split_smoothing
+from ._models import check_model
 from ._params import ModelParams, check_params
 from ._state import check_state
 

@@ -52,8 +52,20 @@ def speed_profile(
     return v_ust * (jax.nn.sigmoid(c * (t - t_r)) - jax.nn.sigmoid(c * (t - t_h)))
 
 
-def _distance(t, v_ust, c, t_r, t_h):
-    """Integral of (4.1) from 0 to t (softplus is the integral of the logistic sigmoid)."""
+def distance(t, v_ust, c, t_r, t_h):
+    """Distance travelled by S, the integral of (4.1) from 0 to t (softplus is the integral of
+    the logistic sigmoid).
+
+    Args:
+        t: time [s], any shape.
+        v_ust: steady speed [m/s].
+        c: steepness of the ramps [1/s].
+        t_r: time of the speed-up ramp [s].
+        t_h: time of the braking ramp [s].
+
+    Returns:
+        The distance [m], the shape of ``t``.
+    """
 
     def prim(t):
         return v_ust / c * (jax.nn.softplus(c * (t - t_r)) - jax.nn.softplus(c * (t - t_h)))
@@ -94,7 +106,7 @@ def section5_path(
     """
 
     def s_of(t):
-        return _distance(t, v_ust, c, t_r, t_h)
+        return distance(t, v_ust, c, t_r, t_h)
 
     s, v = jax.jvp(s_of, (t,), (jnp.ones_like(t),))
     a = jax.jvp(lambda t: jax.jvp(s_of, (t,), (jnp.ones_like(t),))[1], (t,), (jnp.ones_like(t),))[1]

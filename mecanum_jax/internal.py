@@ -22,8 +22,6 @@ if TYPE_CHECKING:
     from ._checks import check_range as check_range
     from ._checks import check_shape as check_shape
     from ._checks import is_traced as is_traced
-    from ._dynamics import MODELS as MODELS
-    from ._dynamics import check_model as check_model
     from ._dynamics import platform_rates as platform_rates
     from ._errors import LogError as LogError
     from ._errors import one_line as one_line
@@ -37,13 +35,21 @@ if TYPE_CHECKING:
     from ._kinematics import from_modal as from_modal
     from ._kinematics import modal as modal
     from ._lazy import attach as lazy_attach
+    from ._models import MODELS as MODELS
+    from ._models import Model as Model
+    from ._models import check_model as check_model
+    from ._models import model_of as model_of
     from ._paper_check import check_section5 as check_section5
     from ._params import GEOMETRY as GEOMETRY
     from ._params import half_sum as half_sum
     from ._params import rolling_radius as rolling_radius
     from ._progress import Progress as Progress
+    from ._pytree_split import combine as combine
+    from ._pytree_split import node_types as node_types
+    from ._pytree_split import partition as partition
     from ._result_file import ResultFile as ResultFile
     from ._result_file import read_result_file as read_result_file
+    from ._runge_kutta import explicit_step as explicit_step
     from ._section5 import ALPHA_SECTION5 as ALPHA_SECTION5
     from ._section5 import BETA_SECTION5 as BETA_SECTION5
     from ._section5 import C_PROFILE as C_PROFILE
@@ -54,14 +60,10 @@ if TYPE_CHECKING:
     from ._section5 import V_UST as V_UST
     from ._simulate import HOLDS as HOLDS
     from ._simulate import INTEGRATORS as INTEGRATORS
-    from ._simulate import _combine as combine
-    from ._simulate import _explicit_step as explicit_step
-    from ._simulate import _node_types as node_types
-    from ._simulate import _partition as partition
     from ._simulate_args import check_options as check_options
     from ._trace_cache import cached_jit as cached_jit
     from ._trace_cache import set_directory as set_trace_directory
-    from ._trajectories import _distance as distance
+    from ._trajectories import distance as distance
 
 del TYPE_CHECKING
 
@@ -73,8 +75,6 @@ _LAZY = {  # public name -> its module (or module:name where the name differs)
     "check_range": "_checks",
     "check_shape": "_checks",
     "is_traced": "_checks",
-    "MODELS": "_dynamics",
-    "check_model": "_dynamics",
     "platform_rates": "_dynamics",
     "LogError": "_errors",
     "one_line": "_errors",
@@ -88,6 +88,10 @@ _LAZY = {  # public name -> its module (or module:name where the name differs)
     "from_modal": "_kinematics",
     "modal": "_kinematics",
     "lazy_attach": "_lazy:attach",
+    "MODELS": "_models",
+    "Model": "_models",
+    "check_model": "_models",
+    "model_of": "_models",
     "SECTION5_MAX_STEPS": "_section5:MAX_STEPS",
     "check_section5": "_paper_check",
     "GEOMETRY": "_params",
@@ -98,10 +102,10 @@ _LAZY = {  # public name -> its module (or module:name where the name differs)
     "read_result_file": "_result_file",
     "HOLDS": "_simulate",
     "INTEGRATORS": "_simulate",
-    "combine": "_simulate:_combine",
-    "explicit_step": "_simulate:_explicit_step",
-    "node_types": "_simulate:_node_types",
-    "partition": "_simulate:_partition",
+    "combine": "_pytree_split",
+    "explicit_step": "_runge_kutta",
+    "node_types": "_pytree_split",
+    "partition": "_pytree_split",
     "check_options": "_simulate_args",
     "cached_jit": "_trace_cache",
     "set_trace_directory": "_trace_cache:set_directory",
@@ -112,7 +116,7 @@ _LAZY = {  # public name -> its module (or module:name where the name differs)
     "T_H": "_section5",
     "T_R": "_section5",
     "V_UST": "_section5",
-    "distance": "_trajectories:_distance",
+    "distance": "_trajectories",
 }
 
 __getattr__, __dir__, _ = _attach(__name__, _LAZY)
@@ -127,6 +131,7 @@ __all__ = [
     "INTEGRATORS",
     "LogError",
     "MODELS",
+    "Model",
     "PAPER_SHARPNESS",
     "Progress",
     "ResultFile",
@@ -154,6 +159,7 @@ __all__ = [
     "is_traced",
     "lazy_attach",
     "modal",
+    "model_of",
     "node_types",
     "one_line",
     "partition",

@@ -29,7 +29,7 @@ EAGER_NAMES = sorted("""
     mass_matrix_inv multisine normal_force path_wheel_kinematics platform_dynamics platform_mass
     power regressor section5_check section5_path sgn simulate simulate_platform speed_profile step
     theta_of vector_field world_to_body
-""".split())
+""".split() + "MODELS Model PaperModel RollingModel model_of".split())  # plus the models (added since)
 
 
 def _python(code: str, home: pathlib.Path) -> str:
