@@ -29,7 +29,6 @@ from typing import Any, Protocol, runtime_checkable
 import jax.numpy as jnp
 
 from mecanum_jax import ModelParams, inverse_dynamics, inverse_kinematics, world_to_body
-from mecanum_jax.internal import check_model
 
 from ._reference import pytree, wrap_angle
 from ._sincos import sincos, to_body
@@ -71,7 +70,8 @@ class ComputedTorque:
         kp: pose-error gain [1/s] (outer loop).
         kd: wheel-rate error gain [1/s] (inner loop).
         tau_max: motor torque limit [N m] (``inf``: none).
-        model: the controller's model, 'paper' or 'rolling' (static).
+        model: the controller's model, 'paper' or 'rolling' (a name in ``mecanum_jax.MODELS``;
+            static).
         feedback: ``False`` gives the open-loop feed-forward torques (static).
     """
 
@@ -101,7 +101,7 @@ class ComputedTorque:
         pose_r, vel_r, v_r, a_r = row
         ddphi_ff = inverse_kinematics(p, a_r)  # (2.9) differentiated
         if not self.feedback:
-            tau = inverse_dynamics(p, inverse_kinematics(p, v_r), ddphi_ff, check_model(self.model))
+            tau = inverse_dynamics(p, inverse_kinematics(p, v_r), ddphi_ff, self.model)
         else:
             e = jnp.stack([pose_r[0] - state.x_S, pose_r[1] - state.y_S,
                            wrap_angle(pose_r[2] - state.beta)])
@@ -109,7 +109,7 @@ class ComputedTorque:
             vx, vy = to_body(sincos(state.beta), w)  # (3.31)-(3.32); sincos vectorises
             dphi_ref = inverse_kinematics(p, jnp.stack([vx, vy, w[2]]))  # (2.9)
             ddphi = ddphi_ff + self.kd * (dphi_ref - state.dphi)
-            tau = inverse_dynamics(p, state.dphi, ddphi, check_model(self.model))  # (3.28)
+            tau = inverse_dynamics(p, state.dphi, ddphi, self.model)  # (3.28)
         return jnp.clip(tau, -self.tau_max, self.tau_max)
 
 

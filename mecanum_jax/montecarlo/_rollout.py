@@ -32,22 +32,30 @@ from typing import Any, NamedTuple
 import jax
 import jax.numpy as jnp
 from jax import lax
-from jax.sharding import NamedSharding
 
-from mecanum_jax import ModelParams, OptionError, State, forward_dynamics, forward_kinematics, inverse_kinematics
-from mecanum_jax.internal import check_int, check_options, combine, explicit_step, is_traced, partition, split_smoothing
+from mecanum_jax import Model, ModelParams, OptionError, State, model_of
+from mecanum_jax.internal import check_int, check_options, combine, explicit_step, is_traced
 
 from . import _tiling as tl
 from ._controller import TimeSplit
+from ._engine import (
+    MAX_TABLE_ROWS,
+    freeze,
+    outcome,
+    params_layout,
+    prepare,
+    rows_at,
+    start_layout,
+    step_fns,
+    summary_fns,
+    thaw,
+    torque_fn,
+)
 from ._options import AUTO, Execution, SavePaths, deprecated
-from ._sincos import sincos_of, to_world
 from ._statistics import DIVERGED, LIMIT, OK
-from ._summaries import Summary, reduce_init, reduce_update
+from ._summaries import Summary, reduce_init
 
 __all__ = ["DIVERGED", "LIMIT", "OK", "RolloutResult", "rollout", "stack_params"]
-
-MAX_TABLE_ROWS = 1 << 19  # stage times tabulated at most (longer rollouts evaluate per stage)
-
 
 class RolloutResult(NamedTuple):
     """Result of :func:`rollout`, robot index leading.
@@ -99,7 +107,7 @@ def _legacy(save, execution, old):
 
 def rollout(
     p: ModelParams, state0: State, tau, dt, n_steps: int, *, n_robots: int | None = None,
-    model: str = "paper", integrator: str = "rk4", smoothing="paper", tau_args=None,
+    model: str | Model = "paper", integrator: str = "rk4", smoothing="paper", tau_args=None,
     batched_tau: bool = False, summaries: Sequence[Summary] = (), save: SavePaths = _NO_PATHS,
     max_wheel_rate: float = math.inf, execution: Execution = _DEFAULT, t0=0.0, **old,
 ) -> RolloutResult:
@@ -109,7 +117,8 @@ def rollout(
         p: parameters; each leaf shared or per robot (leading dimension n); cast to the
             dtype of ``state0``, which sets the precision of the run.
         state0: initial :class:`State`, shared (leaves (4,), ()) or per robot ((n, 4), (n,)).
-            For ``model="rolling"`` its dphi is projected onto the range of J, as in simulate.
+            Its dphi is projected onto the model's rates (for ``model="rolling"`` onto the range
+            of J), as in simulate.
         tau: torque: a callable ``tau(t, state)`` or ``tau(t, state, tau_args)`` for ONE robot
             (vmapped over the batch; a controller closes the loop through ``state``), or a
             constant (4,) or (n, 4) array. Callables are static for jit; array leaves of a
@@ -117,7 +126,8 @@ def rollout(
         dt: step [s].
         n_steps: number of steps.
         n_robots: n; inferred from ``state0.x_S`` or ``p.A`` when they are batched.
-        model: 'paper' or 'rolling', as in :func:`~mecanum_jax.simulate`.
+        model: 'paper' or 'rolling' (or a :class:`~mecanum_jax.Model`), as in
+            :func:`~mecanum_jax.simulate`.
         integrator: 'rk4', 'heun' or 'euler'.
         smoothing: the friction sgn approximation (:func:`~mecanum_jax.friction_torque`).
         tau_args: pytree passed to a callable tau (leaves with leading dimension n per robot).
@@ -162,13 +172,13 @@ def rollout(
     names = [s.name for s in summaries]
     if len(set(names)) != len(names):
         raise OptionError("summaries", names, "names must be unique")
-    prep = _prepare(p, state0, tau, tau_args, b, n_steps, smoothing, batched_tau, execution, tile)
+    prep = prepare(p, state0, tau, tau_args, b, n_steps, smoothing, batched_tau, execution, tile)
     dtype, n_pad = prep.dtype, prep.n_pad
     out = _rollout_jit(
         prep.p, prep.state0, prep.dyn, jnp.asarray(dt, dtype), jnp.asarray(t0, dtype), prep.sharp,
         jnp.asarray(max_wheel_rate, dtype),
-        static=prep.static, p_axes=_freeze(prep.p_axes), d_axes=_freeze(prep.d_axes), n_steps=n_steps,
-        model=model, integrator=integrator, kind=prep.kind, summaries=tuple(summaries),
+        static=prep.static, p_axes=freeze(prep.p_axes), d_axes=freeze(prep.d_axes), n_steps=n_steps,
+        model=model_of(model), integrator=integrator, kind=prep.kind, summaries=tuple(summaries),
         n_paths=n_paths, path_every=path_every, fast_trig=bool(execution.fast_trig),
         batched_tau=batched_tau, n_tiles=prep.n_tiles, split=prep.split,
     )
@@ -185,160 +195,14 @@ def rollout(
     return out
 
 
-class _Prepared(NamedTuple):
-    """The batch laid out for the jitted loop (``_prepare``)."""
-
-    p: Any
-    state0: Any
-    dyn: Any
-    static: Any
-    p_axes: Any
-    d_axes: Any
-    kind: str
-    sharp: Any
-    dtype: Any
-    n_tiles: int
-    n_pad: int
-    split: str | None
-
-
-def _prepare(p, state0, tau, tau_args, b, n_steps, smoothing, batched_tau, execution, tile) -> _Prepared:
-    """Cast to the state's dtype, pad the robots to whole tiles, shard them over the devices,
-    and decide how a split torque's time-only part is evaluated."""
-    kind, sharp = split_smoothing(smoothing)
-    dyn, static = partition((tau, tau_args))
-    dtype = jnp.result_type(*jax.tree.leaves(state0))
-    state0 = jax.tree.map(lambda x: jnp.asarray(x, dtype), state0)
-    p = jax.tree.map(lambda x: jnp.asarray(x, dtype), p)  # the state's dtype is the caller's
-
-    devices = jax.devices()
-    shard = len(devices) > 1 if execution.shard is None else bool(execution.shard)
-    nd = len(devices) if shard else 1
-    n_tiles, per = tl.plan(b, nd, tile, dtype, devices[0].platform)
-    n_pad = n_tiles * per - b
-    p_axes, s_axes = tl.robot_axes(p, b), tl.robot_axes(state0, b)
-    d_axes = tl.robot_axes(dyn, b, trailing=batched_tau)
-    full = lambda x, a: tl.pad(x if a == 0 else jnp.broadcast_to(x, (b, *jnp.shape(x))), n_pad)  # noqa: E731
-    state0 = jax.tree.map(full, state0, s_axes)  # the state is always per robot
-    pad_if = lambda x, a: tl.pad(jnp.asarray(x), n_pad, a) if a >= 0 else x  # noqa: E731
-    p, dyn = jax.tree.map(pad_if, p, p_axes), jax.tree.map(pad_if, dyn, d_axes)
-    p_axes, d_axes = tl.robot_axes(p, b + n_pad), tl.robot_axes(dyn, b + n_pad, trailing=batched_tau)
-    if shard:
-        mesh = jax.make_mesh((nd,), (tl.AXIS,), devices=devices,
-                             axis_types=(jax.sharding.AxisType.Auto,))  # GSPMD propagation
-        put = lambda x, a: tl.put(x, NamedSharding(mesh, tl.spec(x, a))) if a >= 0 else x  # noqa: E731
-        state0 = jax.tree.map(lambda x: put(x, 0), state0)
-        p, dyn = jax.tree.map(put, p, p_axes), jax.tree.map(put, dyn, d_axes)
-    # the time-only part of a shared split torque is computed once per stage time for all robots
-    split = None
-    if (callable(tau) and isinstance(tau, TimeSplit) and not batched_tau and tau_args is None
-            and all(a < 0 for a in jax.tree.leaves(d_axes))):
-        split = "table" if 2 * n_steps + 3 <= MAX_TABLE_ROWS else "stage"
-    return _Prepared(p, state0, dyn, static, p_axes, d_axes, kind, sharp, dtype, n_tiles, n_pad, split)
-
-
-class _Frozen(tuple):
-    """A hashable stand-in for a pytree of axes (static argument of jit)."""
-
-
-def _freeze(axes):
-    leaves, treedef = jax.tree.flatten(axes)
-    return _Frozen((treedef, tuple(leaves)))
-
-
-def _thaw(frozen):
-    treedef, leaves = frozen
-    return jax.tree.unflatten(treedef, list(leaves))
-
-
-def _rows_at(tables, n):
-    """The table rows of step n: half-steps 2n, 2n + 1, 2n + 2 (times t, t + dt/2, t + dt)."""
-    return jax.tree.map(lambda x: lax.dynamic_slice_in_dim(x, 2 * n, 3, axis=0), tables)
-
-
-def _soa(row, c):
-    """Stage c's row (c in 0, 0.5, 1) of a step's rows, each leaf with a trailing robot axis of
-    1 so that it broadcasts against the internal layout."""
-    return jax.tree.map(lambda x: x[round(2 * c)][..., None], row)
-
-
-def _torque_fn(dyn, static, d_axes, batched_tau, dtype, split):
-    """``torque(t, row, y)`` in the internal layout (``row``: the step's table rows, or None)."""
-    tau, tau_args = combine(dyn, static)
-    if not callable(tau):
-        tau_soa = tl.to_soa(tau, jnp.ndim(tau) == 2)
-        return lambda t, row, y: jnp.broadcast_to(tau_soa, y.dphi.shape).astype(dtype)
-    if batched_tau:
-        return lambda t, row, y: (tau(t, y) if tau_args is None else tau(t, y, tau_args)).astype(dtype)
-    if split == "table":  # shared and split: the tabulated row, the state part on the whole layout
-        # broadcast: a torque of time only (feed-forward) comes back with a robot axis of 1
-        return lambda t, row, y: jnp.broadcast_to(tau.from_table(row, y), y.dphi.shape).astype(dtype)
-    if split == "stage":  # shared and split, too long to tabulate: the time part once per stage
-        trail = lambda tree: jax.tree.map(lambda x: x[..., None], tree)  # noqa: E731
-        return lambda t, row, y: jnp.broadcast_to(tau.from_table(trail(tau.time_table(t)), y),
-                                                  y.dphi.shape).astype(dtype)
-
-    # One robot's function, vmapped over the minor (robot) axis of the state and the leading
-    # axis of per-robot leaves of the torque pytree and its arguments.
-    def one(t, y, d):
-        tau1, args1 = combine(d, static)
-        return tau1(t, y) if args1 is None else tau1(t, y, args1)
-
-    in_d = jax.tree.map(lambda a: None if a < 0 else 0, d_axes)
-    vm = jax.vmap(one, in_axes=(None, -1, in_d), out_axes=-1)
-    return lambda t, row, y: vm(t, y, dyn).astype(dtype)
-
-
-def _summary_fns(summaries, tabulated):
-    """Per summary, ``f(t, row, y, tau)`` in the internal layout (``row``: its table row)."""
-    fns = []
-    for s, tab in zip(summaries, tabulated, strict=True):
-        if tab:
-            fns.append(lambda t, row, y, tau, f=s.fn.from_table: f(row, y, tau))
-        else:
-            vm = jax.vmap(s.fn, in_axes=(None, -1, -1))
-            fns.append(lambda t, row, y, tau, vm=vm: vm(t, y, tau))
-    return fns
-
-
-def _step_fns(ps, torque, s_fns, summaries, model, smoothing, fast_trig, dtype, t0, dt):
-    """``rates(y, (n, rows), c)``: the state's rates and torque at stage c of step n (the
-    integrator's right-hand side), and ``observe(acc, y, (n, rows), tau)``: the running peak wheel
-    rate and summaries updated with instant n, in the internal (structure-of-arrays) layout."""
-
-    def rates(y, step, c):
-        n, rows = step
-        row = None if rows is None or rows[0] is None else _soa(rows[0], c)
-        tau_nc = torque(t0 + (n.astype(dtype) + c) * dt, row, y)
-        ddphi = forward_dynamics(ps, y.dphi, tau_nc, model, smoothing)  # (3.29) / rolling
-        v = forward_kinematics(ps, y.dphi)  # (2.15)-(2.18)
-        dx, dy = to_world(sincos_of(y.beta, fast_trig), v)  # (3.31)-(3.32) inverted
-        return State(y.dphi, ddphi, dx, dy, v[2]), tau_nc
-
-    def observe(acc, y, step, tau_n):
-        n, rows = step
-        t = t0 + n.astype(dtype) * dt
-        peak, sums = acc
-        peak = jnp.maximum(peak, jnp.max(jnp.abs(y.dphi), axis=0))
-        s_rows = [None if rows is None or r is None else _soa(r, 0) for r in
-                  (rows[1] if rows is not None else [None] * len(summaries))]
-        sums = tuple(reduce_update(s.reduce, a, f(t, r, y, tau_n).astype(dtype))
-                     for s, f, a, r in zip(summaries, s_fns, sums, s_rows, strict=True))
-        return peak, sums
-
-    return rates, observe
-
-
 def _rollout_impl(p, state0, dyn, dt, t0, sharp, max_rate, *, static, p_axes, d_axes, n_steps,
                   model, integrator, kind, summaries, n_paths, path_every, fast_trig, batched_tau,
                   n_tiles, split):
     dtype = dt.dtype
-    p_axes, d_axes = _thaw(p_axes), _thaw(d_axes)
+    p_axes, d_axes = thaw(p_axes), thaw(d_axes)
     smoothing = "sign" if kind == "sign" else sharp
-    ps = jax.tree.map(lambda x, a: tl.to_soa(x, a == 0), p, p_axes)  # (n,), (4, n) or shared
-    y0 = jax.tree.map(lambda x: tl.to_soa(x, True), state0)
-    if model == "rolling":  # three degrees of freedom: dphi in the range of J, as in simulate
-        y0 = dataclasses.replace(y0, dphi=inverse_kinematics(ps, forward_kinematics(ps, y0.dphi)))
+    ps = params_layout(p, p_axes)  # (n,), (4, n) or shared
+    y0 = start_layout(ps, state0, model)  # the model's rates (rolling: in the range of J), as simulate
     # Time-only parts tabulated on the half-step grid, row j at t0 + (j / 2) dt (the same numbers
     # as t0 + (n + c) dt below), two rows past the end so every step has three. The rows of the
     # next step ride in the scan carry: read from the table inside the robots' kernels, XLA:CPU
@@ -354,20 +218,20 @@ def _rollout_impl(p, state0, dyn, dt, t0, sharp, max_rate, *, static, p_axes, d_
 
     def run(ps, y0, dyn, n_local):
         """The whole time loop for one block of robots (all of them, or one tile)."""
-        torque = _torque_fn(dyn, static, d_axes, batched_tau, dtype, split)
-        s_fns = _summary_fns(summaries, s_split)
+        torque = torque_fn(dyn, static, d_axes, batched_tau, dtype, split)
+        s_fns = summary_fns(summaries, s_split)
 
-        rates, observe = _step_fns(ps, torque, s_fns, summaries, model, smoothing, fast_trig,
+        rates, observe = step_fns(ps, torque, s_fns, summaries, model, smoothing, fast_trig,
                                    dtype, t0, dt)
 
         def one_step(carry, _):
             y, n, rows, acc = carry
             y1, tau_n = explicit_step(rates, y, (n, rows), dt, integrator, static_c=True)  # rows by c
             acc = observe(acc, y, (n, rows), tau_n)
-            return (y1, n + 1, None if tables is None else _rows_at(tables, n + 1), acc), None
+            return (y1, n + 1, None if tables is None else rows_at(tables, n + 1), acc), None
 
         n0 = jnp.zeros((), jnp.int32)
-        rows0 = None if tables is None else _rows_at(tables, n0)
+        rows0 = None if tables is None else rows_at(tables, n0)
         _, tau_first = rates(y0, (n0, rows0), 0.0)
         first = observe((jnp.zeros_like(y0.x_S), tuple(jnp.zeros_like(y0.x_S) for _ in summaries)),
                         y0, (n0, rows0), tau_first)[1]
@@ -404,11 +268,7 @@ def _rollout_impl(p, state0, dyn, dt, t0, sharp, max_rate, *, static, p_axes, d_
 
     out = {s.name: a / (n_steps + 1) if s.reduce == "mean" else a
            for s, a in zip(summaries, sums, strict=True)}
-    finite = jnp.isfinite(peak)
-    for leaf in jax.tree.leaves(y_end):
-        finite = finite & jnp.all(jnp.isfinite(leaf).reshape(-1, leaf.shape[-1]), axis=0)
-    status = jnp.where(finite & (peak <= max_rate), OK, DIVERGED).astype(jnp.int32)
-    final = jax.tree.map(lambda x: jnp.moveaxis(x, -1, 0), y_end)
+    final, status = outcome(y_end, peak, max_rate)
     return RolloutResult(final, out, status, peak, t_paths, paths)
 
 

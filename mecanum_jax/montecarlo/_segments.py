@@ -1,4 +1,4 @@
-"""A study's rollouts in segments of :data:`SEGMENT` steps (shape buckets, issue 17 part 2).
+"""A study's rollouts in segments of :data:`SEGMENT` steps (shape buckets).
 
 :func:`~mecanum_jax.montecarlo.rollout` compiles one program per number of steps, so a study of
 another duration compiled again. :func:`rollout_segments` runs the same time loop in calls of
@@ -20,7 +20,6 @@ keyed by its ``n_steps``); a batch in several cache tiles, or a ``mean`` summary
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import jax
@@ -30,24 +29,24 @@ from jax import lax
 from jax.sharding import NamedSharding
 from jax.sharding import PartitionSpec as P
 
-from mecanum_jax import OptionError, forward_kinematics, inverse_kinematics
+from mecanum_jax import Model, OptionError, model_of
 from mecanum_jax.internal import combine, explicit_step
 
-from . import _tiling as tl
 from ._controller import TimeSplit
-from ._options import Execution
-from ._rollout import (
-    RolloutResult,
-    _freeze,
-    _prepare,
-    _rows_at,
-    _step_fns,
-    _summary_fns,
-    _thaw,
-    _torque_fn,
-    rollout,
+from ._engine import (
+    freeze,
+    outcome,
+    params_layout,
+    prepare,
+    rows_at,
+    start_layout,
+    step_fns,
+    summary_fns,
+    thaw,
+    torque_fn,
 )
-from ._statistics import DIVERGED, OK
+from ._options import Execution, SavePaths
+from ._rollout import RolloutResult, rollout
 from ._summaries import reduce_init
 
 SEGMENT = 1024  # steps per call: a study of any duration runs the same programs
@@ -61,12 +60,9 @@ def segmentable(summaries, n_tiles: int) -> bool:
 
 
 def _start_impl(p, state0, *, p_axes, model, summaries):
-    """The internal layout of the first state (projected for the rolling model, as simulate)
-    and the neutral reductions."""
-    ps = jax.tree.map(lambda x, a: tl.to_soa(x, a == 0), p, _thaw(p_axes))
-    y0 = jax.tree.map(lambda x: tl.to_soa(x, True), state0)
-    if model == "rolling":
-        y0 = dataclasses.replace(y0, dphi=inverse_kinematics(ps, forward_kinematics(ps, y0.dphi)))
+    """The internal layout of the first state (the model's rates, as simulate starts) and the
+    neutral reductions."""
+    y0 = start_layout(params_layout(p, thaw(p_axes)), state0, model)
     like = jnp.zeros_like(y0.x_S)
     return y0, (like, tuple(reduce_init(s.reduce, like) for s in summaries))
 
@@ -81,9 +77,9 @@ def _segment_impl(p, y0, acc0, dyn, dt, t0, sharp, max_rate, n0, n_end, every, *
     there (the last instant observed, as ``rollout`` does).
     """
     dtype = dt.dtype
-    p_axes, d_axes = _thaw(p_axes), _thaw(d_axes)
+    p_axes, d_axes = thaw(p_axes), thaw(d_axes)
     smoothing = "sign" if kind == "sign" else sharp
-    ps = jax.tree.map(lambda x, a: tl.to_soa(x, a == 0), p, p_axes)
+    ps = params_layout(p, p_axes)
     S = SEGMENT
     s_split = tuple(isinstance(s.fn, TimeSplit) for s in summaries)
     tables = None
@@ -92,17 +88,17 @@ def _segment_impl(p, y0, acc0, dyn, dt, t0, sharp, max_rate, n0, n_end, every, *
         tau_table = jax.vmap(combine(dyn, static)[0].time_table)(t_half) if split == "table" else None
         tables = (tau_table, tuple(jax.vmap(s.fn.time_table)(t_half) if ok else None
                                    for s, ok in zip(summaries, s_split, strict=True)))
-    torque = _torque_fn(dyn, static, d_axes, False, dtype, split)
-    s_fns = _summary_fns(summaries, s_split)
+    torque = torque_fn(dyn, static, d_axes, False, dtype, split)
+    s_fns = summary_fns(summaries, s_split)
 
-    rates, observe = _step_fns(ps, torque, s_fns, summaries, model, smoothing, fast_trig, dtype,
+    rates, observe = step_fns(ps, torque, s_fns, summaries, model, smoothing, fast_trig, dtype,
                                t0, dt)
 
     def one_step(carry):
         y, n, rows, acc = carry
         y1, tau_n = explicit_step(rates, y, (n, rows), dt, integrator, static_c=True)  # rows by c
         acc = observe(acc, y, (n, rows), tau_n)
-        return y1, n + 1, None if tables is None else _rows_at(tables, n + 1 - n0), acc
+        return y1, n + 1, None if tables is None else rows_at(tables, n + 1 - n0), acc
 
     # No step past the end is taken (the loops stop there: nothing to mask), and the poses are
     # taken only at the saved instants: blocks of steps from one multiple of ``every`` to the
@@ -120,7 +116,7 @@ def _segment_impl(p, y0, acc0, dyn, dt, t0, sharp, max_rate, n0, n_end, every, *
         carry = lax.while_loop(lambda c: c[1] < stop, one_step, carry)
         return carry, buf, count
 
-    rows0 = None if tables is None else _rows_at(tables, jnp.zeros((), jnp.int32))
+    rows0 = None if tables is None else rows_at(tables, jnp.zeros((), jnp.int32))
     buf0 = jnp.zeros((S if n_paths else 0, n_paths, 3), dtype)
     state = (y0, n0, rows0, acc0), buf0, jnp.zeros((), jnp.int32)
     carry, paths, count = lax.while_loop(lambda st: st[0][1] < seg_end, block, state)
@@ -128,11 +124,7 @@ def _segment_impl(p, y0, acc0, dyn, dt, t0, sharp, max_rate, n0, n_end, every, *
     _, tau_end = rates(y_end, (n_last, rows_end), 0.0)
     peak, sums = observe(acc, y_end, (n_last, rows_end), tau_end)  # the last instant
     out = {s.name: a for s, a in zip(summaries, sums, strict=True)}
-    finite = jnp.isfinite(peak)
-    for leaf in jax.tree.leaves(y_end):
-        finite = finite & jnp.all(jnp.isfinite(leaf).reshape(-1, leaf.shape[-1]), axis=0)
-    status = jnp.where(finite & (peak <= max_rate), OK, DIVERGED).astype(jnp.int32)
-    final = jax.tree.map(lambda x: jnp.moveaxis(x, -1, 0), y_end)
+    final, status = outcome(y_end, peak, max_rate)
     return (y_end, acc), (paths, count), (final, out, status, peak)
 
 
@@ -160,7 +152,7 @@ def _committed(tree, like):
     return jax.tree.unflatten(treedef, leaves)
 
 
-def rollout_segments(p, state0, tau, dt, n_steps: int, *, n_robots: int, model: str, integrator: str,
+def rollout_segments(p, state0, tau, dt, n_steps: int, *, n_robots: int, model: str | Model, integrator: str,
                      smoothing, summaries, n_paths: int, path_every: int, max_wheel_rate: float,
                      t0=0.0) -> RolloutResult:
     """:func:`~mecanum_jax.montecarlo.rollout` of a study's chunk (the options it uses), in
@@ -172,13 +164,12 @@ def rollout_segments(p, state0, tau, dt, n_steps: int, *, n_robots: int, model: 
     Raises:
         OptionError: ``path_every`` does not divide ``n_steps`` (with poses to save).
     """
-    from ._options import SavePaths
-
     b = n_robots
     if n_paths and n_steps % path_every:
         raise OptionError("save.every", path_every, f"must divide n_steps ({n_steps})")
     execution = Execution()
-    prep = _prepare(p, state0, tau, None, b, SEGMENT, smoothing, False, execution, execution.tile)
+    model = model_of(model)
+    prep = prepare(p, state0, tau, None, b, SEGMENT, smoothing, False, execution, execution.tile)
     n_paths = min(n_paths, b)
     if not segmentable(summaries, prep.n_tiles) or jax.process_count() > 1:
         return rollout(p, state0, tau, dt, n_steps, n_robots=b, model=model, integrator=integrator,
@@ -186,7 +177,7 @@ def rollout_segments(p, state0, tau, dt, n_steps: int, *, n_robots: int, model: 
                        max_wheel_rate=max_wheel_rate, execution=execution, t0=t0)
     dtype = prep.dtype
     split = prep.split  # "table" for a shared split torque (2 SEGMENT + 3 <= MAX_TABLE_ROWS)
-    p_axes = _freeze(prep.p_axes)
+    p_axes = freeze(prep.p_axes)
     y, acc = _start_jit(prep.p, prep.state0, p_axes=p_axes, model=model, summaries=tuple(summaries))
     args = (jnp.asarray(dt, dtype), jnp.asarray(t0, dtype), prep.sharp, jnp.asarray(max_wheel_rate, dtype))
     n0s = [jnp.asarray(k * SEGMENT, jnp.int32) for k in range(math.ceil(n_steps / SEGMENT))]
@@ -199,7 +190,7 @@ def rollout_segments(p, state0, tau, dt, n_steps: int, *, n_robots: int, model: 
     for k in range(math.ceil(n_steps / SEGMENT)):
         (y, acc), (paths, count), result = _segment_jit(
             p_seg, y, acc, dyn, *args, n0s[k], *ends,
-            static=prep.static, p_axes=p_axes, d_axes=_freeze(prep.d_axes), model=model,
+            static=prep.static, p_axes=p_axes, d_axes=freeze(prep.d_axes), model=model,
             integrator=integrator, kind=prep.kind, summaries=tuple(summaries), n_paths=n_paths,
             fast_trig=bool(execution.fast_trig), split=split)
         saved.append((paths, count))  # read after the loop: the calls are dispatched back to back
