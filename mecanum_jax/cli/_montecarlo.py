@@ -18,7 +18,7 @@ import os
 import sys
 import warnings
 
-from mecanum_jax import OptionError
+from mecanum_jax import MODELS, OptionError
 from mecanum_jax.cli._help import MODEL, OUTPUTS, STUDY, groups
 from mecanum_jax.cli._options import geometry
 
@@ -46,9 +46,9 @@ def add_parser(sub) -> None:
     g[MODEL].add_argument("--geometry", type=geometry, default=None, metavar="R=..,r=..,sx=..,sy=..|FILE",
                           help="nominal geometry [m], or an identify / calibrate result file "
                                "(default: the paper's)")
-    g[MODEL].add_argument("--plant-model", choices=("paper", "rolling"), default="paper",
+    g[MODEL].add_argument("--plant-model", choices=tuple(MODELS), default="paper",
                           help="model the robots follow")
-    g[MODEL].add_argument("--controller-model", choices=("paper", "rolling"), default="paper",
+    g[MODEL].add_argument("--controller-model", choices=tuple(MODELS), default="paper",
                           help="model the controller is built on")
     g[STUDY].add_argument("--robots", type=int, default=10_000, metavar="N", help="number of robots")
     g[STUDY].add_argument("--duration", type=float, default=10.0, metavar="SECONDS",

@@ -50,7 +50,7 @@ def add_parser(sub) -> None:
         "MCAP log (/joint_states, /odom, /tf; metadata 'robot' and 'simulation'), or as a "
         "Foxglove JSON log. The effort is sampled at the log rate and held as --hold says.")
     g = groups(s, MODEL, SIMULATION, SENSOR, OUTPUTS)
-    g[MODEL].add_argument("--model", choices=("paper", "rolling"), default="paper", help="model simulated")
+    g[MODEL].add_argument("--model", choices=tuple(mj.MODELS), default="paper", help="model simulated")
     g[MODEL].add_argument("--params", type=pathlib.Path, metavar="FILE",
                           help="parameters: TOML (A, B, C, f, R, r, sx, sy[, g] or the physical m_p, "
                           "m_k, I_k, I_pzp, I_kzp, ...), or an `identify --json` result (default: "
