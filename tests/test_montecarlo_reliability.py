@@ -14,7 +14,7 @@ import pytest
 import mecanum_jax as mj
 from mecanum_jax import montecarlo as mc
 from mecanum_jax.cli import main
-from mecanum_jax.montecarlo import _rollout, _study
+from mecanum_jax.montecarlo import _engine, _study
 
 P = mj.ModelParams.paper()
 SHORT = dict(duration=0.3, dt=2e-3, reference=mc.Line(t_r=0.1, t_h=0.2), n_boot=20)
@@ -209,7 +209,7 @@ def test_long_rollouts_evaluate_the_reference_per_stage_with_the_same_result(mon
     pb = P.replace(A=P.A * jnp.linspace(0.8, 1.2, 5))
     outs = (mc.PEAK_TORQUE, mc.position_error(ref))
     table = mc.rollout(pb, s0, ctrl, 2e-3, 100, summaries=outs)
-    monkeypatch.setattr(_rollout, "MAX_TABLE_ROWS", 0)
+    monkeypatch.setattr(_engine, "MAX_TABLE_ROWS", 0)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         stage = mc.rollout(pb, s0, ctrl, 2e-3, 100, summaries=outs)

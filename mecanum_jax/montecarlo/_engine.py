@@ -10,7 +10,7 @@ fixed number of steps).
 * :func:`torque_fn`, :func:`summary_fns`, :func:`step_fns`: the torque, the summaries and the
   right-hand side of a step in that layout (``forward_dynamics`` (3.29) or the rolling model,
   ``forward_kinematics`` (2.15)-(2.18), the rotation (3.31)-(3.32));
-* :func:`rows_at`: the tabulated time-only rows of a step;
+* :func:`tabulates`, :func:`rows_at`: whether the time-only parts are tabulated, and a step's rows;
 * :func:`outcome`: the final state, robot index leading, and each robot's status.
 """
 
@@ -34,6 +34,12 @@ from ._statistics import DIVERGED, OK
 from ._summaries import reduce_update
 
 MAX_TABLE_ROWS = 1 << 19  # stage times tabulated at most (longer rollouts evaluate per stage)
+
+
+def tabulates(n_steps: int) -> bool:
+    """Whether the time-only parts of ``n_steps`` steps are tabulated (their ``2 n_steps + 3``
+    half-step rows fit :data:`MAX_TABLE_ROWS`) rather than evaluated per stage."""
+    return 2 * n_steps + 3 <= MAX_TABLE_ROWS
 
 
 class Prepared(NamedTuple):
@@ -84,7 +90,7 @@ def prepare(p, state0, tau, tau_args, b, n_steps, smoothing, batched_tau, execut
     split = None
     if (callable(tau) and isinstance(tau, TimeSplit) and not batched_tau and tau_args is None
             and all(a < 0 for a in jax.tree.leaves(d_axes))):
-        split = "table" if 2 * n_steps + 3 <= MAX_TABLE_ROWS else "stage"
+        split = "table" if tabulates(n_steps) else "stage"
     return Prepared(p, state0, dyn, static, p_axes, d_axes, kind, sharp, dtype, n_tiles, n_pad, split)
 
 

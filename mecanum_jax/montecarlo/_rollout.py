@@ -39,7 +39,6 @@ from mecanum_jax.internal import check_int, check_options, combine, explicit_ste
 from . import _tiling as tl
 from ._controller import TimeSplit
 from ._engine import (
-    MAX_TABLE_ROWS,
     freeze,
     outcome,
     params_layout,
@@ -48,6 +47,7 @@ from ._engine import (
     start_layout,
     step_fns,
     summary_fns,
+    tabulates,
     thaw,
     torque_fn,
 )
@@ -207,7 +207,7 @@ def _rollout_impl(p, state0, dyn, dt, t0, sharp, max_rate, *, static, p_axes, d_
     # as t0 + (n + c) dt below), two rows past the end so every step has three. The rows of the
     # next step ride in the scan carry: read from the table inside the robots' kernels, XLA:CPU
     # would fuse the lookup into them and not vectorise them (benchmarks/RESULTS.md).
-    tabulate = 2 * n_steps + 3 <= MAX_TABLE_ROWS
+    tabulate = tabulates(n_steps)
     s_split = tuple(tabulate and isinstance(s.fn, TimeSplit) for s in summaries)
     tables = None
     if tabulate and (split == "table" or any(s_split)):
