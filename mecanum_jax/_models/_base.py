@@ -43,6 +43,9 @@ class Model(abc.ABC):
     name: str
     n_dof: int
 
+    def __init__(self) -> None:  # no arguments (the signature the API reference shows)
+        """A model has no arguments: its equations are its class's methods."""
+
     @abc.abstractmethod
     def forward_dynamics(self, p: ModelParams, dphi: Wheels, tau: Wheels,
                          smoothing: Smoothing = "paper") -> Wheels:
