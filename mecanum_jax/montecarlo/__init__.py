@@ -5,9 +5,10 @@ Importing this module imports neither mcap nor optax.
 
 Modules: ``_reference`` (paths), ``_controller`` (computed torque), ``_sincos`` (vectorisable
 trigonometry and rotation), ``_options`` (settings objects), ``_summaries`` (per-robot outcomes),
-``_tiling`` (batch layout), ``_rollout`` (the batched integrator), ``_sampling`` (parameter
-draws), ``_statistics`` (quantiles, statuses), ``_store`` (the output folder), ``_study``
-(the chunked study runner).
+``_tiling`` (batch layout), ``_engine`` (the batched time loop), ``_rollout`` (its driver over
+all the steps at once), ``_segments`` (its driver in segments of fixed length, for studies),
+``_sampling`` (parameter draws), ``_statistics`` (quantiles, statuses), ``_store`` (the output
+folder), ``_study`` (the chunked study runner).
 """
 
 from ._controller import ComputedTorque as ComputedTorque
