@@ -1,7 +1,9 @@
 """Fixed-step integration in ``lax.scan``: ``vector_field``, ``step``, ``simulate``,
 ``simulate_platform``.
 
-Integrators: ``"rk4"`` (classical, 4th order), ``"heun"`` (2nd order), ``"euler"`` (1st order).
+Integrators (``_runge_kutta``): ``"rk4"`` (classical, 4th order), ``"heun"`` (2nd order),
+``"euler"`` (1st order). The model (``_models``) gives the dynamics and the start: ``simulate``
+starts from ``Model.project_rates`` of the given rates.
 
 Torque input, ``tau``:
 

@@ -45,6 +45,7 @@ class Model(abc.ABC):
 
     def __init__(self) -> None:  # no arguments (the signature the API reference shows)
         """A model has no arguments: its equations are its class's methods."""
+        super().__init__()
 
     @abc.abstractmethod
     def forward_dynamics(self, p: ModelParams, dphi: Wheels, tau: Wheels,
