@@ -25,6 +25,7 @@ import math
 import numpy as np
 
 import mecanum_jax as mj
+from mecanum_jax.internal import model_of
 
 from ._data import LogData
 from ._params import friction_of
@@ -133,8 +134,9 @@ def effort_channels(group: list[LogData], model: str, sharp: float, values: dict
     scale = np.full(4, np.nan)
     scale[live] = s / kt
     other = None
-    if model == "paper" and ratio < EXPLAINS:  # would blame a channel: is the model the cause?
-        other = _unexplained(*_system(group, "rolling", sharp), kt) / after if after > 0 else math.inf
+    corrected = model_of(model).corrected_by
+    if corrected and ratio < EXPLAINS:  # would blame a channel: is the model the cause?
+        other = _unexplained(*_system(group, corrected, sharp), kt) / after if after > 0 else math.inf
     findings = []
     if ratio < EXPLAINS and not (other is not None and other <= 1.0):
         for i in range(4):

@@ -34,7 +34,7 @@ import jax
 import numpy as np
 
 from mecanum_jax import DataError, OptionError
-from mecanum_jax.internal import PAPER_SHARPNESS, Progress, check_model
+from mecanum_jax.internal import MODELS, PAPER_SHARPNESS, Progress, check_model
 from mecanum_jax.logs import Log
 
 from ._checks import check_logs
@@ -77,14 +77,14 @@ def choose_model(logs: Log | str | os.PathLike | Sequence[Log | str | os.PathLik
         return model, "chosen with --model"
     for lg in logs:
         m = (lg.truth or {}).get("model") or _meta_model(lg.metadata or {})
-        if m in ("paper", "rolling"):
+        if m in MODELS:
             return m, f"the log's metadata says it was produced by the {m!r} model"
     return "rolling", "the log does not name a model; 'rolling' is the physically right one for a robot on the ground"
 
 
 def _meta_model(meta: dict) -> str | None:
     for rec in meta.values():
-        if isinstance(rec, dict) and rec.get("model") in ("paper", "rolling"):
+        if isinstance(rec, dict) and rec.get("model") in MODELS:
             return rec["model"]
     return None
 

@@ -29,7 +29,7 @@ import jax.numpy as jnp
 from jax import lax
 
 import mecanum_jax as mj
-from mecanum_jax.internal import explicit_step, from_modal
+from mecanum_jax.internal import explicit_step
 
 from ._params import FRICTION, normal_force, positive
 
@@ -57,7 +57,7 @@ class Spec:
     @property
     def nx(self) -> int:
         """Window start-state size: 4 wheel rates, or 3 modal rates for the rolling model."""
-        return 3 if self.model == "rolling" else 4
+        return mj.model_of(self.model).n_dof
 
     @property
     def is_log(self) -> tuple[bool, ...]:
@@ -121,13 +121,6 @@ def effort_torque(tau, v: dict[str, Any], kt, bias, dt):
     return kt * tau + bias  # effort samples in torque units
 
 
-def start_rates(x0, model: str):
-    """Wheel rates at a window's start from its state coordinates."""
-    if model == "rolling":
-        return from_modal(x0[0], x0[1], x0[2], 0.0 * x0[0]) / 4.0  # in range(J)
-    return x0
-
-
 def simulate_window(z, x0, tau, refs, fixed_vals, geo, dt, sharp, spec: Spec, save_every=None):
     """Simulated wheel rates (L, 4) of one window, by the public ``mecanum_jax.simulate``.
 
@@ -139,7 +132,7 @@ def simulate_window(z, x0, tau, refs, fixed_vals, geo, dt, sharp, spec: Spec, sa
     u = effort_torque(tau, v, kt, bias, dt)
     if spec.hold == "zoh":
         u = u[: spec.L - 1]
-    dphi0 = start_rates(x0, spec.model)
+    dphi0 = mj.model_of(spec.model).rates_of_state(x0)
     state0 = mj.State(jnp.zeros_like(dphi0), dphi0, 0.0 * dphi0[0], 0.0 * dphi0[0], 0.0 * dphi0[0])
     every = spec.n_sub if save_every is None else save_every
     traj = mj.simulate(
@@ -165,9 +158,8 @@ def simulate_rates(z, x0, tau, refs, fixed_vals, geo, dt, sharp, spec: Spec):
     v = values_of(z, refs, fixed_vals, spec)
     p, kt, bias = model_of(v, geo)
     u = effort_torque(tau, v, kt, bias, dt)
-    d0 = start_rates(x0, spec.model)
-    if spec.model == "rolling":  # mecanum_jax.simulate projects the start onto range(J)
-        d0 = mj.inverse_kinematics(p, mj.forward_kinematics(p, d0))
+    m = mj.model_of(spec.model)
+    d0 = m.project_rates(p, m.rates_of_state(x0))  # where mecanum_jax.simulate starts
     h = dt / spec.n_sub
 
     def sample(d, u01):

@@ -29,7 +29,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from mecanum_jax.internal import Progress, cached_jit
+from mecanum_jax.internal import Progress, cached_jit, model_of
 
 from . import _lm
 from ._data import Windows
@@ -117,9 +117,7 @@ def stack(win: list[Windows], setups: list[Setup], names, model: str, g: float, 
         gm = s.geometry
         fields["geo"].append(np.array([gm["R"], gm["r"], gm["sx"], gm["sy"], g], float))
         X0 = pad(w.x0)
-        if model == "rolling":
-            X0 = np.stack([X0.sum(1), -X0[:, 0] + X0[:, 1] + X0[:, 2] - X0[:, 3],
-                           -X0[:, 0] + X0[:, 1] - X0[:, 2] + X0[:, 3]], axis=1)
+        X0 = model_of(model).state_coordinates(X0)
         X0s.append(X0)
     return fields, X0s
 

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import math
 
+from mecanum_jax.internal import model_of
+
 from ._params import ROLLING
 
 H_LAMBDA = 0.25  # RK4 step x stiffest rate: local error ~ (0.25)^5 / 120 ~ 1e-5 of the mode
@@ -20,10 +22,9 @@ def n_substeps(values: dict, dt: float, sharp: float, model: str) -> int:
     """RK4 substeps per sample keeping ``h lambda <= H_LAMBDA`` for the stiffest friction mode."""
     t = ROLLING
     nf = max(values.get(t.key, 0.0), *(values.get(k, 0.0) for k in t.wheel_keys))
-    if model == "paper":
-        inertia = values["C"]
-    else:
-        inertia = min(2 * values["A"] + values["C"], 4 * values["B"] + values["C"])
+    # the smallest modal inertia among the model's states: 2A+C (e1, e2), 4B+C (e3), C (e4)
+    modes = [2 * values["A"] + values["C"], 4 * values["B"] + values["C"], values["C"]]
+    inertia = min(modes[:model_of(model).n_dof - 1])
     lam = nf * sharp / (2.0 * inertia)
     if "b" in values or "b1" in values:
         b = max(abs(values.get("b", 0.0)), *(abs(values.get(f"b{i}", 0.0)) for i in range(1, 5)))

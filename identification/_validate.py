@@ -45,7 +45,7 @@ import numpy as np
 
 from mecanum_jax import DataError, OptionError
 from mecanum_jax.internal import E as mj_internal_E
-from mecanum_jax.internal import cached_jit
+from mecanum_jax.internal import cached_jit, model_of
 from mecanum_jax.logs import Log
 
 from ._baseline import baseline_values
@@ -67,19 +67,6 @@ from ._validation import (
 HORIZONS = (1.0, 5.0)  # s: the default restart horizons
 MEMBERS = ("baseline", "identified", "noisy")  # parameter sets of the lanes ("noisy": effort noise)
 LANE_MULTIPLE = 4  # lanes padded to a multiple: XLA:CPU runs 12 lanes' RK4 step in 0.75x the time of 9
-
-
-def state_coordinates(dphi, model: str):
-    """Window start coordinates from wheel rates (..., 4): the rolling model's 3 modal rates
-    (its state lies in range(J)), as ``_solver.stack`` makes them; else the rates. NumPy or
-    JAX arrays."""
-    if model != "rolling":
-        return dphi
-    xp = np if isinstance(dphi, np.ndarray) else jnp
-    d = dphi
-    return xp.stack([d[..., 0] + d[..., 1] + d[..., 2] + d[..., 3],
-                     -d[..., 0] + d[..., 1] + d[..., 2] - d[..., 3],
-                     -d[..., 0] + d[..., 1] - d[..., 2] + d[..., 3]], axis=-1)
 
 
 def _lane(fixed_vals, x0, tau, geo, dt, sharp, spec: Spec):
@@ -107,7 +94,7 @@ def _run(fixed_vals, x_meas, reset, tau, effort_of, geo, dt, sharp, spec):
         xm, rs, ta = inputs
         x = jnp.where(rs[:, None], xm[None, :], x)
         out = run(fixed_vals, x, ta[effort_of], geo, dt, sharp)  # (lanes, L, 4)
-        return state_coordinates(out[:, -1], spec.model), out[:, :-1]
+        return model_of(spec.model).state_coordinates(out[:, -1]), out[:, :-1]
 
     x0 = jnp.broadcast_to(x_meas[0], (fixed_vals.shape[0], x_meas.shape[1]))
     _, sims = jax.lax.scan(segment, x0, (x_meas, reset, jnp.swapaxes(tau, 0, 1)))
@@ -174,7 +161,7 @@ def _simulate_log(ctx: FitContext, base: dict[str, float], log: Log, steps: tupl
     k = np.arange(Kp)[:, None]
     reset = np.where(st == 0, k == 0, k % np.maximum(st, 1) == 0)  # (Kp, lanes)
     starts = np.minimum(np.arange(Kp) * L1, T - 1)
-    x_meas = state_coordinates(smoothed_at(d.dphi, d.dt, starts), ctx.model)
+    x_meas = model_of(ctx.model).state_coordinates(smoothed_at(d.dphi, d.dt, starts))
     args = (lanes_vals, x_meas, reset, np.stack(taus), (member_of == 2).astype(np.int32), geo,
             np.asarray(d.dt, float), np.asarray(ctx.sharpness, float))
     out = np.asarray(_run(*jax.device_put(args), spec=spec))  # (Kp, lanes, L1, 4)

@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from mecanum_jax.internal import model_of
+
 from ._params import COMBINATIONS, FRICTION_KEYS, MODAL, PHYSICAL, THETA
 from ._uncertainty import Z95
 
@@ -39,10 +41,11 @@ def excitation_notes(exc: dict[str, float], model: str) -> dict[str, str]:
         notes["4B+C"] = "the log has no rotation"
     if weak["forward"] and weak["sideways"]:
         notes["2A+C"] = "the log has no translation"
-    if model == "paper" and weak["null"]:
+    m = model_of(model)
+    if m.n_dof == 4 and weak["null"]:
         notes["C"] = ("the 4th wheel mode [1,1,-1,-1] is not excited (kinematically consistent "
                       "motion): only 2A+C, 4B+C and Nf are determined")
-    if model == "rolling" and (weak["rotation"] or (weak["forward"] and weak["sideways"])):
+    if m.coriolis and (weak["rotation"] or (weak["forward"] and weak["sideways"])):
         notes["C"] = ("A and C separate only through the Coriolis terms m_pc w v of translation "
                       "mixed with rotation, which this log lacks")
     return notes
@@ -95,8 +98,8 @@ def verdict(est: dict, notes: dict[str, str], model: str, bad: bool, ratio: floa
     elif bad:
         out.append(f"MISFIT: residuals are {ratio:.3g} x what the sensor noise explains: the {model!r} model "
                    "does not describe this log" + (
-                       " (a robot on the ground follows the 'rolling' model)"
-                       if model == "paper" else ""))
+                       f" (a robot on the ground follows the {model_of(model).corrected_by!r} model)"
+                       if model_of(model).corrected_by else ""))
     else:
         out.append(f"model fits: residuals {ratio:.3g} x what the sensor noise explains (rate and "
                    f"effort noise; misfit above {MISFIT_RATIO:g})")

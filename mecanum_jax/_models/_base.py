@@ -28,6 +28,10 @@ class Model(abc.ABC):
         name: the model's key in ``MODELS`` and its name on the command line.
         n_dof: degrees of freedom of the wheel rates: 4 where every ``dphi`` is a state
             of the model, 3 where the rates lie in the range of J (2.11).
+        coriolis: whether the platform equations carry the Coriolis terms ``m_pc w v`` (then
+            translation mixed with rotation separates A from C).
+        corrected_by: the name of the model that adds what this one is known to lack, or
+            None.
 
     Example:
         ```python
@@ -42,6 +46,8 @@ class Model(abc.ABC):
 
     name: str
     n_dof: int
+    coriolis: bool
+    corrected_by: str | None = None
 
     def __init__(self) -> None:  # no arguments (the signature the API reference shows)
         """A model has no arguments: its equations are its class's methods."""
@@ -122,6 +128,29 @@ class Model(abc.ABC):
 
         Returns:
             The projected rates [rad/s], the shape of ``dphi``.
+        """
+
+    @abc.abstractmethod
+    def state_coordinates(self, dphi):
+        """The model's ``n_dof`` state coordinates of wheel rates, on the last axis.
+
+        Args:
+            dphi: wheel rates [rad/s], last axis 4 (NumPy or JAX).
+
+        Returns:
+            The coordinates [rad/s], last axis ``n_dof``, of the array type of ``dphi``.
+        """
+
+    @abc.abstractmethod
+    def rates_of_state(self, x):
+        """Wheel rates from the model's state coordinates (the inverse of
+        ``state_coordinates`` on the model's admissible rates).
+
+        Args:
+            x: state coordinates [rad/s], last axis ``n_dof``.
+
+        Returns:
+            Wheel rates [rad/s], last axis 4.
         """
 
     def __eq__(self, other: object) -> bool:

@@ -41,6 +41,8 @@ class PaperModel(Model):
 
     name = "paper"
     n_dof = 4
+    coriolis = False
+    corrected_by = "rolling"  # the Coriolis terms its Lagrange equations lose
 
     def forward_dynamics(self, p: ModelParams, dphi: Wheels, tau: Wheels,
                          smoothing: Smoothing = "paper") -> Wheels:
@@ -79,3 +81,9 @@ class PaperModel(Model):
     def project_rates(self, p: ModelParams, dphi: Wheels) -> Wheels:
         """``dphi`` itself: every wheel rate is a state of the printed model."""
         return dphi
+
+    def state_coordinates(self, dphi):
+        return dphi  # all four rates are states
+
+    def rates_of_state(self, x):
+        return x

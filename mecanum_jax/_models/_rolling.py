@@ -35,6 +35,7 @@ so ``Y`` is 3 x 4 and ``S = [e1; e2; e3]`` (the e4 component of tau does not ent
 from __future__ import annotations
 
 import jax.numpy as jnp
+import numpy as np
 
 from .._friction import Smoothing, friction_torque, sgn
 from .._kinematics import E, forward_kinematics, from_modal, inverse_kinematics, modal
@@ -64,6 +65,7 @@ class RollingModel(Model):
 
     name = "rolling"
     n_dof = 3
+    coriolis = True
 
     def forward_dynamics(self, p: ModelParams, dphi: Wheels, tau: Wheels,
                          smoothing: Smoothing = "paper") -> Wheels:
@@ -136,3 +138,18 @@ class RollingModel(Model):
     def project_rates(self, p: ModelParams, dphi: Wheels) -> Wheels:
         """``J J_od dphi``: the rates in the range of J (2.11), the e4 part removed."""
         return inverse_kinematics(p, forward_kinematics(p, dphi))
+
+    def state_coordinates(self, dphi):
+        # the modal rates u1, u2, u3 of modal() (the e4 part is not a state), last axis
+        xp = np if isinstance(dphi, np.ndarray) else jnp
+        d = dphi
+        return xp.stack([d[..., 0] + d[..., 1] + d[..., 2] + d[..., 3],
+                         -d[..., 0] + d[..., 1] + d[..., 2] - d[..., 3],
+                         -d[..., 0] + d[..., 1] - d[..., 2] + d[..., 3]], axis=-1)
+
+    def rates_of_state(self, x):
+        # from_modal(u1, u2, u3, 0) / 4 on the last axis: rates in range(J)
+        xp = np if isinstance(x, np.ndarray) else jnp
+        u1, u2, u3 = x[..., 0], x[..., 1], x[..., 2]
+        u4 = 0.0 * u1
+        return xp.stack([u1 - u2 - u3 + u4, u1 + u2 + u3 + u4, u1 + u2 - u3 - u4, u1 - u2 + u3 - u4], axis=-1) / 4.0

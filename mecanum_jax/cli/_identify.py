@@ -19,6 +19,7 @@ import functools
 import pathlib
 import sys
 
+from mecanum_jax import MODELS
 from mecanum_jax.cli._help import FIT, MODEL, OUTPUTS, VALIDATION, groups
 from mecanum_jax.cli._options import assignments, geometry, number
 
@@ -94,7 +95,7 @@ def add_parser(sub) -> None:
     p.add_argument("logs", nargs="+", type=pathlib.Path, metavar="LOG.mcap",
                    help="MCAP files or rosbag2 bag directories (anywhere on the line)")
     g = groups(p, MODEL, FIT, VALIDATION, OUTPUTS)
-    g[MODEL].add_argument("--model", choices=("paper", "rolling"),
+    g[MODEL].add_argument("--model", choices=tuple(MODELS),
                           help="model to fit (default: the one the log's metadata names, else rolling)")
     g[MODEL].add_argument("--geometry", type=geometry, metavar="R=..,r=..,sx=..,sy=..|RESULT.json",
                           help="wheel geometry [m], or an identify/calibrate result file (default: "
