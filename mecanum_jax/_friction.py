@@ -11,7 +11,8 @@
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Callable
+from typing import Any, NamedTuple
 
 import jax.numpy as jnp
 
@@ -58,6 +59,25 @@ def sgn(dphi: Wheels, smoothing: Smoothing = "paper") -> Wheels:
     return jnp.tanh(0.5 * k * dphi)
 
 
+class FrictionTerm(NamedTuple):
+    """One friction term of the dynamics: torque ``N_i * field_i * shape(dphi_i)`` per wheel.
+
+    Attributes:
+        key: the name of the term's torque in the regressor's theta (``THETA_NAMES``).
+        field: the ``ModelParams`` field that scales it (scalar or per wheel).
+        shape: ``shape(dphi, smoothing)``, the torque per unit of ``N * field`` [1]; also the
+            term's regressor column.
+    """
+
+    key: str
+    field: str
+    shape: Callable[[Wheels, Smoothing], Wheels]
+
+
+FRICTION_TERMS = (FrictionTerm("Nf", "f", sgn),)  # rolling friction N_i f_i sgn(dphi_i), (3.47)
+"""The friction terms of both models, in the order of their regressor columns."""
+
+
 def friction_torque(p: ModelParams, dphi: Wheels, smoothing: Smoothing = "paper") -> Wheels:
     """Resisting wheel torques ``N_i f_i sgn(dphi_i) (+ b_i dphi_i)``, (3.20)-(3.23), (3.47).
 
@@ -74,7 +94,10 @@ def friction_torque(p: ModelParams, dphi: Wheels, smoothing: Smoothing = "paper"
         The viscous term ``b dphi`` is an extension beyond the paper; with ``b=None`` it costs
         nothing.
     """
-    out = normal_force(p) * p.f * sgn(dphi, smoothing)  # N_i f_i sgn(dphi_i), (3.47)
+    out = None
+    for t in FRICTION_TERMS:  # N_i f_i sgn(dphi_i), (3.47)
+        term = normal_force(p) * getattr(p, t.field) * t.shape(dphi, smoothing)
+        out = term if out is None else out + term
     if p.b is not None:
         out = out + p.b * dphi
     return out

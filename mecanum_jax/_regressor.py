@@ -17,12 +17,12 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from ._friction import Smoothing
+from ._friction import FRICTION_TERMS, Smoothing
 from ._models import Model, model_of
-from ._params import ModelParams
+from ._params import ModelParams, normal_force
 from ._types import Wheels
 
-THETA_NAMES = ("A", "B", "C", "Nf")
+THETA_NAMES = ("A", "B", "C", *(t.key for t in FRICTION_TERMS))
 """Names of the regressor's parameter vector theta = (A, B, C, N f), in order [kg m^2, kg m^2, kg m^2, N m]."""
 
 
@@ -55,6 +55,5 @@ def theta_of(p: ModelParams):
     Returns:
         A (4,) array [kg m^2, kg m^2, kg m^2, N m], in the order of :data:`THETA_NAMES`.
     """
-    from ._params import normal_force
-
-    return jnp.stack([p.A, p.B, p.C, normal_force(p) * p.f])
+    N = normal_force(p)
+    return jnp.stack([p.A, p.B, p.C, *(N * getattr(p, t.field) for t in FRICTION_TERMS)])

@@ -25,7 +25,9 @@ if TYPE_CHECKING:
     from ._dynamics import platform_rates as platform_rates
     from ._errors import LogError as LogError
     from ._errors import one_line as one_line
+    from ._friction import FRICTION_TERMS as FRICTION_TERMS
     from ._friction import PAPER_SHARPNESS as PAPER_SHARPNESS
+    from ._friction import FrictionTerm as FrictionTerm
     from ._friction import split_smoothing as split_smoothing
     from ._io import atomic_write as atomic_write
     from ._io import check_output as check_output
@@ -78,6 +80,8 @@ _LAZY = {  # public name -> its module (or module:name where the name differs)
     "platform_rates": "_dynamics",
     "LogError": "_errors",
     "one_line": "_errors",
+    "FRICTION_TERMS": "_friction",
+    "FrictionTerm": "_friction",
     "PAPER_SHARPNESS": "_friction",
     "split_smoothing": "_friction",
     "atomic_write": "_io",
@@ -126,6 +130,8 @@ __all__ = [
     "C_PROFILE",
     "DURATION",
     "E",
+    "FRICTION_TERMS",
+    "FrictionTerm",
     "GEOMETRY",
     "HOLDS",
     "INTEGRATORS",

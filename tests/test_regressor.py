@@ -34,3 +34,14 @@ def test_least_squares_recovers_theta(paper_params, key):
     rhs = jnp.einsum("nij,nj->ni", S, tau).reshape(-1)
     theta, *_ = jnp.linalg.lstsq(Y.reshape(-1, 4), rhs)
     np.testing.assert_allclose(theta, mj.theta_of(paper_params), rtol=1e-9)
+
+
+def test_the_friction_terms_are_one_table_across_packages():
+    """The core's friction terms (torque, regressor column, theta name) and identification's
+    (what the fit reports of each) name the same terms in the same order."""
+    import identification
+    from mecanum_jax.internal import FRICTION_TERMS
+
+    core = [(t.key, t.field) for t in FRICTION_TERMS]
+    assert [(t.key, t.field) for t in identification.FRICTION] == core
+    assert mj.THETA_NAMES == ("A", "B", "C", *(k for k, _ in core))

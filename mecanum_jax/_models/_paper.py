@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from .._friction import Smoothing, friction_torque, sgn
+from .._friction import FRICTION_TERMS, Smoothing, friction_torque
 from .._kinematics import from_modal, modal
 from .._mass_matrix import apply_mass_matrix, eigenvalues, solve_mass_matrix
 from .._params import ModelParams
@@ -71,11 +71,11 @@ class PaperModel(Model):
 
     def regressor(self, p: ModelParams, dphi: Wheels, ddphi: Wheels, smoothing: Smoothing = "paper"):
         """``Y`` (4, 4) of (3.28) (module docstring) and ``S = I``."""
-        sg = sgn(dphi, smoothing)
         u1, u2, u3, _ = modal(ddphi)
         ya = from_modal(u1 / 2.0, u2 / 2.0, 0.0 * u1, 0.0 * u1)  # M_A ddphi
         yb = from_modal(0.0 * u1, 0.0 * u1, u3, 0.0 * u1)  # M_B ddphi
-        Y = jnp.stack([ya, yb, ddphi, sg], axis=-1)  # (3.28)
+        friction = [t.shape(dphi, smoothing) for t in FRICTION_TERMS]
+        Y = jnp.stack([ya, yb, ddphi, *friction], axis=-1)  # (3.28)
         return Y, jnp.eye(4, dtype=Y.dtype)
 
     def project_rates(self, p: ModelParams, dphi: Wheels) -> Wheels:

@@ -37,7 +37,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 
-from .._friction import Smoothing, friction_torque, sgn
+from .._friction import FRICTION_TERMS, Smoothing, friction_torque
 from .._kinematics import E, forward_kinematics, from_modal, inverse_kinematics, modal
 from .._mass_matrix import eigenvalues
 from .._params import ModelParams, effective_inertia, effective_mass, half_sum, platform_mass, rolling_radius
@@ -119,18 +119,17 @@ class RollingModel(Model):
 
     def regressor(self, p: ModelParams, dphi: Wheels, ddphi: Wheels, smoothing: Smoothing = "paper"):
         """``Y`` (3, 4) of the body-space equations (module docstring) and ``S = [e1; e2; e3]``."""
-        sg = sgn(dphi, smoothing)
         k = rolling_radius(p)
         s = half_sum(p)
         v = forward_kinematics(p, dphi)
         a = forward_kinematics(p, ddphi)
-        g1, g2, g3, _ = modal(sg)
+        g = [modal(t.shape(dphi, smoothing))[:3] for t in FRICTION_TERMS]  # e1, e2, e3 parts
         zero = 0.0 * a[0]
         Y = jnp.stack(
             [
-                jnp.stack([8.0 / k * (a[0] - v[2] * v[1]), zero, 4.0 / k * a[0], g1]),
-                jnp.stack([8.0 / k * (a[1] + v[2] * v[0]), zero, 4.0 / k * a[1], g2]),
-                jnp.stack([zero, 16.0 * s / k * a[2], 4.0 * s / k * a[2], g3]),
+                jnp.stack([8.0 / k * (a[0] - v[2] * v[1]), zero, 4.0 / k * a[0], *(gi[0] for gi in g)]),
+                jnp.stack([8.0 / k * (a[1] + v[2] * v[0]), zero, 4.0 / k * a[1], *(gi[1] for gi in g)]),
+                jnp.stack([zero, 16.0 * s / k * a[2], 4.0 * s / k * a[2], *(gi[2] for gi in g)]),
             ]
         )
         return Y, jnp.asarray(E[:3], dtype=Y.dtype)

@@ -21,11 +21,11 @@ import jax.numpy as jnp
 import numpy as np
 
 from mecanum_jax import ModelParams, OptionError, normal_force
-from mecanum_jax.internal import read_result_file
+from mecanum_jax.internal import FRICTION_TERMS, read_result_file
 
 FIELDS = tuple(f.name for f in dataclasses.fields(ModelParams))  # what a sampler may draw
 NON_NEGATIVE = ("f", "b")  # fields that may be 0 (friction); the rest must be > 0
-TORQUES = {"Nf": "f"}  # a fit's friction torque -> the field it sets, torque / N (3.47)
+TORQUES = {t.key: t.field for t in FRICTION_TERMS}  # a fit's friction torque -> its field, torque / N (3.47)
 
 
 @dataclasses.dataclass(frozen=True)
