@@ -23,10 +23,10 @@ from mcap.writer import Writer
 from mcap_ros2.decoder import DecoderFactory
 
 from mecanum_jax.logs import DEFAULT_JOINTS, read_log
-from mecanum_jax.logs import _cdr as cdr
-from mecanum_jax.logs._fast import decode_joint_states
-from mecanum_jax.logs._mcap import scan
-from mecanum_jax.logs._msgdefs import JOINT_STATE, msgdef
+from mecanum_jax.logs._codecs._joint_state import decode_joint_states
+from mecanum_jax.logs._container import _cdr as cdr
+from mecanum_jax.logs._container._mcap import scan
+from mecanum_jax.logs._container._msgdefs import JOINT_STATE, msgdef
 
 
 def write(path: pathlib.Path, n: int, rate: float) -> None:

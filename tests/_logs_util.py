@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 from mcap.writer import CompressionType, IndexType, Writer
 
-from mecanum_jax.logs import _cdr as cdr
-from mecanum_jax.logs._msgdefs import JOINT_STATE, msgdef
-from mecanum_jax.logs._write import DEFAULT_JOINTS
+from mecanum_jax.logs._container import _cdr as cdr
+from mecanum_jax.logs._container._msgdefs import JOINT_STATE, msgdef
+from mecanum_jax.logs._write._writer import DEFAULT_JOINTS
 
 START = 1_700_000_000 * 10**9
 
@@ -97,7 +97,7 @@ _STAMPED = {
 
 def stamped_msgdef(msgtype: str) -> str:
     """ros2msg text of PoseStamped, PoseWithCovarianceStamped or Imu (for test logs)."""
-    from mecanum_jax.logs._msgdefs import _DEFS, _SEP
+    from mecanum_jax.logs._container._msgdefs import _DEFS, _SEP
 
     own, deps = _STAMPED[msgtype]
     return own + "".join(f"{_SEP}\nMSG: {d}\n{_DEFS[d]}" for d in deps)

@@ -258,7 +258,7 @@ def test_simulate_another_duration_compiles_nothing_new(tmp_path):
 def test_simulate_padded_equals_unpadded(tmp_path, monkeypatch, excitation, model, hold):
     """Two calls of 1024 sample periods (847 of the second past the end) against one call of
     exactly the log's 1201: every saved sample equal."""
-    from mecanum_jax.logs import _sim
+    from mecanum_jax.logs._write import _simulate as _sim
 
     kw = {"excitation": excitation, "model": model, "hold": hold, "substeps": 2}
     padded = _simulated(tmp_path / "padded.mcap", 12.01, **kw)

@@ -298,7 +298,7 @@ def test_an_old_result_file_is_read_with_its_unidentified_geometry(tmp_path):
 def test_the_rate_check_runs_when_the_positions_barely_turn():
     """Positions read with N 100x too large barely turn: the velocity field still says so."""
     from mecanum_jax.logs import ReadOptions
-    from mecanum_jax.logs._consistency import rate_check
+    from mecanum_jax.logs._read._consistency import rate_check
 
     dt = 0.02
     t = np.arange(0, 30, dt)

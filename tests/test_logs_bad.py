@@ -8,7 +8,7 @@ from _logs_util import START, write_joint_log
 
 from mecanum_jax import cli
 from mecanum_jax.logs import EFFORT_MISSING, LogError, read_log
-from mecanum_jax.logs._msgdefs import JOINT_STATE, msgdef
+from mecanum_jax.logs._container._msgdefs import JOINT_STATE, msgdef
 
 N = 400
 

@@ -7,9 +7,9 @@ from _logs_util import START, wheel_signals
 from mcap.writer import Writer
 
 from mecanum_jax import cli
-from mecanum_jax.logs import _cdr as cdr
 from mecanum_jax.logs import read_log
-from mecanum_jax.logs._msgdefs import JOINT_STATE, msgdef
+from mecanum_jax.logs._container import _cdr as cdr
+from mecanum_jax.logs._container._msgdefs import JOINT_STATE, msgdef
 
 N = 400
 DT = 0.005

@@ -10,7 +10,7 @@ from _logs_util import write_joint_log
 from mcap.reader import make_reader
 
 from mecanum_jax.logs import LogError, read_log
-from mecanum_jax.logs._mcap import scan
+from mecanum_jax.logs._container._mcap import scan
 
 DATA = pathlib.Path(__file__).parent / "data"
 CONFORMANCE = sorted((DATA / "conformance").glob("*/*.mcap"))

@@ -20,7 +20,7 @@ import pytest
 
 import mecanum_jax as mj
 from mecanum_jax.logs import Sensor, read_log, simulate_log, write_log
-from mecanum_jax.logs._mcap import scan
+from mecanum_jax.logs._container._mcap import scan
 
 NODE_DIR = pathlib.Path(__file__).parent / "node"
 DATA = pathlib.Path(__file__).parents[1] / "data"

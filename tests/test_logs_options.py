@@ -9,8 +9,8 @@ from mcap.writer import Writer
 from mcap_ros2._dynamic import serialize_dynamic
 
 from mecanum_jax.logs import LogError, read_log, read_log_segments, wheel_of
-from mecanum_jax.logs import _cdr as cdr
-from mecanum_jax.logs._msgdefs import JOINT_STATE, msgdef
+from mecanum_jax.logs._container import _cdr as cdr
+from mecanum_jax.logs._container._msgdefs import JOINT_STATE, msgdef
 
 N = 400
 FLOAT64_MULTI_ARRAY = (

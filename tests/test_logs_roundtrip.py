@@ -12,8 +12,8 @@ from mcap_ros2.decoder import DecoderFactory
 
 import mecanum_jax as mj
 from mecanum_jax.logs import Sensor, read_log, simulate_log, write_log
-from mecanum_jax.logs._fast import decode_joint_states
-from mecanum_jax.logs._mcap import scan
+from mecanum_jax.logs._codecs._joint_state import decode_joint_states
+from mecanum_jax.logs._container._mcap import scan
 
 RATE = 200.0
 JSON_TOL = 0.0  # json.dumps writes repr(float): exact
@@ -140,7 +140,7 @@ def test_batch_written_to_one_file_each(tmp_path, run):
 
 def test_write_is_atomic(tmp_path, run, monkeypatch):
     _, _, traj = run
-    import mecanum_jax.logs._write as w
+    import mecanum_jax.logs._write._writer as w
 
     f = tmp_path / "a.mcap"
 
@@ -159,7 +159,7 @@ def test_write_is_atomic(tmp_path, run, monkeypatch):
 def _channel_from_rows(tmp_path, rows):
     from mcap.writer import Writer
 
-    from mecanum_jax.logs._msgdefs import JOINT_STATE, msgdef
+    from mecanum_jax.logs._container._msgdefs import JOINT_STATE, msgdef
 
     f = tmp_path / "rows.mcap"
     with open(f, "wb") as fh:
@@ -179,8 +179,8 @@ def test_fast_decoder_padding_and_mixed_layouts(tmp_path):
     the fast path templates each layout, the generic decoder takes what it cannot."""
     from mcap_ros2._dynamic import generate_dynamic
 
-    from mecanum_jax.logs import _cdr as cdr
-    from mecanum_jax.logs._msgdefs import JOINT_STATE, msgdef
+    from mecanum_jax.logs._container import _cdr as cdr
+    from mecanum_jax.logs._container._msgdefs import JOINT_STATE, msgdef
 
     names = ("fl", "fr", "rl", "rr")
     rng = np.random.default_rng(0)

@@ -7,9 +7,9 @@ from mcap_ros2._dynamic import serialize_dynamic
 
 import mecanum_jax as mj
 from mecanum_jax.logs import Sensor, read_log, write_log
-from mecanum_jax.logs import _cdr as cdr
-from mecanum_jax.logs._mcap import scan
-from mecanum_jax.logs._msgdefs import JOINT_STATE, ODOMETRY, TF_MESSAGE, msgdef
+from mecanum_jax.logs._container import _cdr as cdr
+from mecanum_jax.logs._container._mcap import scan
+from mecanum_jax.logs._container._msgdefs import JOINT_STATE, ODOMETRY, TF_MESSAGE, msgdef
 
 
 def _encoder(datatype):

@@ -215,7 +215,7 @@ def test_write_log_refuses_a_start_time_the_file_cannot_hold(tmp_path, traj, sta
 def test_write_log_refuses_times_running_past_the_range(tmp_path, traj):
     import mecanum_jax as mj
     from mecanum_jax.logs import write_log
-    from mecanum_jax.logs._write import MAX_STAMP_NS
+    from mecanum_jax.logs._write._writer import MAX_STAMP_NS
 
     with pytest.raises(OptionError, match=r"gives stamps from \d+ to \d+ ns; they must lie in"):
         write_log(tmp_path / "x.mcap", traj, mj.ModelParams.paper(), start_ns=MAX_STAMP_NS - 10**8)
@@ -228,7 +228,7 @@ def test_write_log_refuses_nan_times_and_too_many_sequence_numbers(tmp_path, tra
 
     import mecanum_jax as mj
     from mecanum_jax.logs import write_log
-    from mecanum_jax.logs._write import MAX_SEQUENCE, check_sequence
+    from mecanum_jax.logs._write._writer import MAX_SEQUENCE, check_sequence
 
     bad = dataclasses.replace(traj, t=np.where(np.arange(20) == 5, np.nan, traj.t))
     with pytest.raises(OptionError, match="traj.t"):

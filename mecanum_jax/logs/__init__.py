@@ -39,50 +39,50 @@ from mecanum_jax.internal import lazy_attach as _attach
 
 TYPE_CHECKING = False  # typing.TYPE_CHECKING without importing typing (mypy, pyright read it so)
 if TYPE_CHECKING:
-    from ._consistency import RateCheck as RateCheck
     from ._errors import LogError as LogError
-    from ._info import LogInfo as LogInfo
-    from ._info import inspect_log as inspect_log
-    from ._joints import wheel_of as wheel_of
     from ._log import Log as Log
-    from ._options import ReadOptions as ReadOptions
-    from ._plan import CMD_TYPES as CMD_TYPES
-    from ._plan import write_plan as write_plan
-    from ._pose import Poses as Poses
-    from ._read import EFFORT_MISSING as EFFORT_MISSING
-    from ._read import read_log as read_log
-    from ._read import read_log_segments as read_log_segments
-    from ._sensor import Sensor as Sensor
-    from ._sim import EXCITATIONS as EXCITATIONS
-    from ._sim import simulate_log as simulate_log
-    from ._write import DEFAULT_JOINTS as DEFAULT_JOINTS
-    from ._write import WriteOptions as WriteOptions
-    from ._write import batch_paths as batch_paths
-    from ._write import write_log as write_log
+    from ._read._consistency import RateCheck as RateCheck
+    from ._read._effort import EFFORT_MISSING as EFFORT_MISSING
+    from ._read._ground_truth import Poses as Poses
+    from ._read._info import LogInfo as LogInfo
+    from ._read._info import inspect_log as inspect_log
+    from ._read._options import ReadOptions as ReadOptions
+    from ._read._pipeline import read_log as read_log
+    from ._read._pipeline import read_log_segments as read_log_segments
+    from ._read._wheels import wheel_of as wheel_of
+    from ._write._plan import CMD_TYPES as CMD_TYPES
+    from ._write._plan import write_plan as write_plan
+    from ._write._sensor import Sensor as Sensor
+    from ._write._simulate import EXCITATIONS as EXCITATIONS
+    from ._write._simulate import simulate_log as simulate_log
+    from ._write._writer import DEFAULT_JOINTS as DEFAULT_JOINTS
+    from ._write._writer import WriteOptions as WriteOptions
+    from ._write._writer import batch_paths as batch_paths
+    from ._write._writer import write_log as write_log
 
 del TYPE_CHECKING
 
 _LAZY = {  # public name -> its module
-    "RateCheck": "_consistency",
+    "RateCheck": "_read._consistency",
     "LogError": "_errors",
-    "LogInfo": "_info",
-    "inspect_log": "_info",
-    "wheel_of": "_joints",
+    "LogInfo": "_read._info",
+    "inspect_log": "_read._info",
+    "wheel_of": "_read._wheels",
     "Log": "_log",
-    "ReadOptions": "_options",
-    "CMD_TYPES": "_plan",
-    "write_plan": "_plan",
-    "Poses": "_pose",
-    "EFFORT_MISSING": "_read",
-    "read_log": "_read",
-    "read_log_segments": "_read",
-    "Sensor": "_sensor",
-    "EXCITATIONS": "_sim",
-    "simulate_log": "_sim",
-    "DEFAULT_JOINTS": "_write",
-    "WriteOptions": "_write",
-    "batch_paths": "_write",
-    "write_log": "_write",
+    "ReadOptions": "_read._options",
+    "CMD_TYPES": "_write._plan",
+    "write_plan": "_write._plan",
+    "Poses": "_read._ground_truth",
+    "EFFORT_MISSING": "_read._effort",
+    "read_log": "_read._pipeline",
+    "read_log_segments": "_read._pipeline",
+    "Sensor": "_write._sensor",
+    "EXCITATIONS": "_write._simulate",
+    "simulate_log": "_write._simulate",
+    "DEFAULT_JOINTS": "_write._writer",
+    "WriteOptions": "_write._writer",
+    "batch_paths": "_write._writer",
+    "write_log": "_write._writer",
 }
 
 __getattr__, __dir__, _ = _attach(__name__, _LAZY)

@@ -1,5 +1,5 @@
-"""MCAP records: the opcodes, a cursor over one record's fields (``_Fields``), and what the
-scanner (``logs/_mcap.py``) returns: schemas, channels, attachments, and the messages of each
+"""MCAP records: the opcodes, a cursor over one record's fields (``Fields``), and what the
+scanner (``_container/_mcap.py``) returns: schemas, channels, attachments, and the messages of each
 channel as (buffer, offset) segments that decoders gather from with NumPy."""
 
 from __future__ import annotations
@@ -14,15 +14,15 @@ MESSAGE_HEAD = 22  # channel_id u16, sequence u32, log_time u64, publish_time u6
 MAGIC = b"\x89MCAP0\r\n"
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06
 OP_MESSAGE_INDEX, OP_ATTACHMENT, OP_STATISTICS, OP_METADATA, OP_DATA_END = 0x07, 0x09, 0x0B, 0x0C, 0x0F
-_U16, _U32, _U64 = struct.Struct("<H"), struct.Struct("<I"), struct.Struct("<Q")
+_U16, _U32, U64 = struct.Struct("<H"), struct.Struct("<I"), struct.Struct("<Q")
 
 
-class _Short(Exception):
+class Short(Exception):
     """A field runs past the end of its record (internal; becomes a LogError)."""
 
 
-class _Fields:
-    """Cursor over one record's content; raises _Short past its end."""
+class Fields:
+    """Cursor over one record's content; raises Short past its end."""
 
     __slots__ = ("mv", "pos", "end")
 
@@ -32,7 +32,7 @@ class _Fields:
     def take(self, n: int) -> int:
         p = self.pos
         if n < 0 or p + n > self.end:
-            raise _Short
+            raise Short
         self.pos = p + n
         return p
 
@@ -43,7 +43,7 @@ class _Fields:
         return _U32.unpack_from(self.mv, self.take(4))[0]
 
     def u64(self) -> int:
-        return _U64.unpack_from(self.mv, self.take(8))[0]
+        return U64.unpack_from(self.mv, self.take(8))[0]
 
     def raw(self, n: int) -> bytes:
         p = self.take(n)
@@ -57,7 +57,7 @@ class _Fields:
 
     def map(self) -> dict[str, str]:
         n = self.u32()
-        sub = _Fields(self.mv, self.take(n), self.pos)
+        sub = Fields(self.mv, self.take(n), self.pos)
         out = {}
         while sub.pos < sub.end:
             k = sub.string()
@@ -66,7 +66,7 @@ class _Fields:
 
 
 # the immutable records are NamedTuples: a frozen dataclass takes ~0.7 ms to define, a
-# NamedTuple ~0.2 ms, and every `log-info` (~0.14 s in all) defines them (issue 17)
+# NamedTuple ~0.2 ms, and every `log-info` (~0.14 s in all) defines them
 class Schema(NamedTuple):
     """An MCAP Schema record."""
 
@@ -115,7 +115,7 @@ class Messages:
 
     def _field(self, at: int, dtype: str) -> np.ndarray:
         size = np.dtype(dtype).itemsize
-        out = [_gather(buf, off + 9 + at, size).view(dtype).ravel()
+        out = [gather(buf, off + 9 + at, size).view(dtype).ravel()
                for buf, off, _ in self.segments]
         return np.concatenate(out) if out else np.zeros(0, dtype)
 
@@ -138,7 +138,7 @@ class Messages:
         """Yield each message's data as ``bytes`` (for generic decoders)."""
         for buf, offs, _ in self.segments:
             mv = memoryview(buf)
-            lens = _gather(buf, offs + 1, 8).view("<u8").ravel()
+            lens = gather(buf, offs + 1, 8).view("<u8").ravel()
             for o, n in zip(offs.tolist(), lens.tolist(), strict=True):
                 yield bytes(mv[o + 9 + MESSAGE_HEAD : o + 9 + n])
 
@@ -190,12 +190,12 @@ class McapFile:
 def _message_at(buf: np.ndarray, o: int):
     """(sequence, log_time, publish_time, data) of the Message record at ``buf[o]``."""
     mv = memoryview(buf)
-    n = _U64.unpack_from(mv, o + 1)[0]
+    n = U64.unpack_from(mv, o + 1)[0]
     _, seq, lt, pt = struct.unpack_from("<HIQQ", mv, o + 9)
     return seq, lt, pt, bytes(mv[o + 9 + MESSAGE_HEAD : o + 9 + n])
 
 
-def _rows(buf: np.ndarray, starts: np.ndarray, size: int) -> np.ndarray:
+def byte_rows(buf: np.ndarray, starts: np.ndarray, size: int) -> np.ndarray:
     """(n, size) uint8 bytes of ``buf`` at ``starts``: a zero-copy strided view when the
     starts are evenly spaced (one channel, or channels interleaved in a fixed pattern),
     else a gathered copy."""
@@ -211,6 +211,6 @@ def _rows(buf: np.ndarray, starts: np.ndarray, size: int) -> np.ndarray:
     return buf[starts[:, None] + np.arange(size)]
 
 
-def _gather(buf: np.ndarray, starts: np.ndarray, size: int) -> np.ndarray:
+def gather(buf: np.ndarray, starts: np.ndarray, size: int) -> np.ndarray:
     """(n, size) uint8 contiguous copy of the bytes of ``buf`` at ``starts``."""
-    return np.ascontiguousarray(_rows(buf, starts, size))
+    return np.ascontiguousarray(byte_rows(buf, starts, size))

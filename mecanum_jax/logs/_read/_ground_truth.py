@@ -17,26 +17,15 @@ import dataclasses
 
 import numpy as np
 
-from ._cdr import yaw_of
-from ._errors import LogError
-from ._fast import decode_fixed
-from ._joints import channels_of, find_channel, ros2_decoder
-from ._mcap import McapFile
-from ._odom import ODOMETRY_TYPES, odometry_rows
+from .._codecs import _imu
+from .._codecs._channels import find_channel, topic_types
+from .._codecs._registry import CODECS, GROUND_TRUTH, types_of
+from .._container._cdr import yaw_of
+from .._container._records import McapFile
+from .._errors import LogError
 from ._pose_checks import sense
-from ._time import _monotonic_problem
+from ._time import monotonic_problem
 
-# type -> (strings after the stamp, float64 numbers); the pose is the first 7 numbers
-POSE_TYPES = {
-    "geometry_msgs/msg/PoseStamped": (1, 7),
-    "geometry_msgs/PoseStamped": (1, 7),
-    "geometry_msgs/msg/PoseWithCovarianceStamped": (1, 43),
-    "geometry_msgs/PoseWithCovarianceStamped": (1, 43),
-}
-TF_TYPES = ("tf2_msgs/msg/TFMessage", "tf2_msgs/TFMessage")
-GROUND_TRUTH_TYPES = (*POSE_TYPES, *ODOMETRY_TYPES)  # found automatically
-IMU_TYPES = ("sensor_msgs/msg/Imu", "sensor_msgs/Imu")
-_IMU_YAW_RATE = 15  # angular_velocity.z after orientation (4) and its covariance (9)
 _POSE_WORDS = ("pose", "odom", "tf", "transform", "imu")
 
 
@@ -92,18 +81,9 @@ class _Raw:
     findings: tuple[str, ...] = ()
 
 
-def _types(files: list[McapFile]) -> dict[str, str]:
-    out = {}
-    for f in files:
-        for c in f.channels.values():
-            s = f.schema_of(c)
-            out.setdefault(c.topic, s.name if s else "")
-    return out
-
-
 def pose_like(files: list[McapFile]) -> str:
     """``topic [type], ...`` of the topics that look like ground truth (else every topic)."""
-    types = _types(files)
+    types = topic_types(files)
     like = {t: ty for t, ty in types.items()
             if any(w in (t + " " + ty).lower() for w in _POSE_WORDS)}
     shown = like or types
@@ -112,20 +92,20 @@ def pose_like(files: list[McapFile]) -> str:
 
 def _choose(files, o, path, warnings) -> tuple[str, str] | None:
     """(topic, type) of the ground truth, or None."""
-    types = _types(files)
+    types = topic_types(files)
     if o.pose_topic is None:
         return None
     if o.pose_topic != "auto":
         find_channel(files, o.pose_topic, path, (), "ground-truth")  # must exist
         ty = types[o.pose_topic]
-        if ty not in GROUND_TRUTH_TYPES and ty not in TF_TYPES:
+        if ty not in types_of(*GROUND_TRUTH, "transform"):
             raise LogError(path, f"pose_topic {o.pose_topic!r} has type {ty or 'no schema'!r}; "
                                  "ground truth must be a geometry_msgs/msg/PoseStamped, "
                                  "PoseWithCovarianceStamped, nav_msgs/msg/Odometry or "
                                  "tf2_msgs/msg/TFMessage (with pose_frames)")
         return o.pose_topic, ty
     if o.pose_frames is not None:
-        tf = [t for t, ty in types.items() if ty in TF_TYPES]
+        tf = [t for t, ty in types.items() if ty in types_of("transform")]
         if "/tf" in tf:
             return "/tf", types["/tf"]
         if len(tf) == 1:
@@ -133,7 +113,7 @@ def _choose(files, o, path, warnings) -> tuple[str, str] | None:
         raise LogError(path, f"pose_frames={tuple(o.pose_frames)} needs a TFMessage topic; "
                              + (f"several: {tf}; choose one with pose_topic= (CLI: --pose-topic)"
                                 if tf else f"pose-like topics: {pose_like(files)}"))
-    found = [t for t, ty in types.items() if ty in GROUND_TRUTH_TYPES]
+    found = [t for t, ty in types.items() if ty in types_of(*GROUND_TRUTH)]
     if len(found) == 1:
         return found[0], types[found[0]]
     if len(found) > 1:
@@ -142,84 +122,12 @@ def _choose(files, o, path, warnings) -> tuple[str, str] | None:
     return None
 
 
-def _tf_rows(f, ch, path, frames, pairs_seen):
-    """Stamps and (n, 7) transforms of one (parent, child) pair on a TFMessage channel."""
-    dec = ros2_decoder(f, ch, path)
-    msgs = f.messages.get(ch.id)
-    if msgs is None:
-        return [], [], [], []
-    want = tuple(s.strip("/") for s in frames) if frames else None
-    stamps, logs, rows = [], [], []
-    for lt, data in zip(msgs.log_time.tolist(), msgs.payloads(), strict=True):
-        for tr in dec(data).transforms:
-            pair = (tr.header.frame_id.strip("/"), tr.child_frame_id.strip("/"))
-            pairs_seen.add(pair)
-            if pair == want:
-                p, q = tr.transform.translation, tr.transform.rotation
-                stamps.append(tr.header.stamp.sec * 10**9 + tr.header.stamp.nanosec)
-                logs.append(lt)
-                rows.append((p.x, p.y, p.z, q.x, q.y, q.z, q.w))
-    return stamps, logs, rows, want
-
-
-def _decode(files, topic, msgtype, o, path):
-    """(stamp_ns, log_ns, (n, 7) x y z qx qy qz qw, frame) of every message of the topic."""
-    stamps, logs, rows, frame = [], [], [], ""
-    if msgtype in TF_TYPES:
-        pairs: set = set()
-        for f in files:
-            for ch in channels_of(f, topic):
-                s, lt, r, want = _tf_rows(f, ch, path, o.pose_frames, pairs)
-                stamps += s
-                logs += lt
-                rows += r
-        if o.pose_frames is None or not rows:
-            shown = ", ".join(f"{a}->{b}" for a, b in sorted(pairs)) or "none"
-            need = ("pose_frames=(parent, child) (CLI: --pose-frames PARENT,CHILD) must name "
-                    "the transform to take" if o.pose_frames is None else
-                    f"no transform {o.pose_frames[0]}->{o.pose_frames[1]} on it")
-            raise LogError(path, f"TF topic {topic!r}: {need}; its transforms: {shown}")
-        return (np.array(stamps, np.int64), np.array(logs, np.int64), np.array(rows, float),
-                o.pose_frames[0])
-    if msgtype in ODOMETRY_TYPES:
-        parts = [odometry_rows(f, ch, path) for f in files for ch in channels_of(f, topic)]
-        parts = [p for p in parts if len(p[0])]
-        if not parts:
-            return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 7)), ""
-        return (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]),
-                np.concatenate([p[2][:, :7] for p in parts]), parts[0][3])
-    n_str, n_f = POSE_TYPES[msgtype]
-
-    def values_of(m):
-        pp = m.pose.pose if n_f == 43 else m.pose  # PoseWithCovarianceStamped, PoseStamped
-        p, q = pp.position, pp.orientation
-        return (m.header.frame_id,), [p.x, p.y, p.z, q.x, q.y, q.z, q.w] + [0.0] * (n_f - 7)
-
-    for f in files:
-        for ch in channels_of(f, topic):
-            msgs = f.messages.get(ch.id)
-            if msgs is None or msgs.count == 0:
-                continue
-            if ch.message_encoding != "cdr":
-                raise LogError(path, f"pose_topic {topic!r} uses message encoding "
-                                     f"{ch.message_encoding!r}; ground truth is read from CDR")
-            sec, nsec, vals, names = decode_fixed(msgs, ros2_decoder(f, ch, path), n_str, n_f,
-                                                  values_of)
-            stamps.append(sec * 10**9 + nsec)
-            logs.append(msgs.log_time.astype(np.int64))
-            rows.append(vals[:, :7])
-            frame = frame or (names[0] if names else "")
-    if not rows:
-        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 7)), frame
-    return np.concatenate(stamps), np.concatenate(logs), np.concatenate(rows), frame
-
-
 def _times(stamp, log, clock, what, warnings):
     """The clock to use for a ground-truth or IMU topic, as for the joints."""
-    if clock == "header" and not _monotonic_problem(stamp, "header.stamp") and np.any(stamp):
+    if clock == "header" and not monotonic_problem(stamp, "header.stamp") and np.any(stamp):
         return stamp, "header"
     if clock == "header":
-        why = _monotonic_problem(stamp, "header.stamp") or "zero in every message"
+        why = monotonic_problem(stamp, "header.stamp") or "zero in every message"
         warnings.append(f"{what}: header.stamp unusable ({why}): using log time")
     return log, "log"
 
@@ -239,7 +147,7 @@ def read_poses(files, o, path, clock, warnings) -> _Raw | None:
                                  f"(CLI: --pose-topic); pose-like topics: {pose_like(files)}")
         return None
     topic, msgtype = chosen
-    stamp, log, a, frame = _decode(files, topic, msgtype, o, path)
+    stamp, log, a, frame = CODECS[msgtype].poses(files, topic, path, o.pose_frames)
     what = f"ground truth on {topic!r}"
     if len(a) == 0:
         if o.require_pose:
@@ -278,39 +186,24 @@ def read_poses(files, o, path, clock, warnings) -> _Raw | None:
 
 
 def _read_imu(files, o, path, clock, warnings):
-    types = _types(files)
+    types = topic_types(files)
     if o.imu_topic is None:
         return None
     if o.imu_topic == "auto":
-        found = [t for t, ty in types.items() if ty in IMU_TYPES]
+        found = [t for t, ty in types.items() if ty in types_of("imu")]
         if len(found) != 1:
             return None
         topic = found[0]
     else:
         find_channel(files, o.imu_topic, path, (), "IMU")
         topic = o.imu_topic
-        if types[topic] not in IMU_TYPES:
+        if types[topic] not in types_of("imu"):
             raise LogError(path, f"imu_topic {topic!r} has type {types[topic] or 'no schema'!r}, "
                                  "not sensor_msgs/msg/Imu")
-    parts = []
-    for f in files:
-        for ch in channels_of(f, topic):
-            msgs = f.messages.get(ch.id)
-            if msgs is None or msgs.count == 0:
-                continue
-
-            def values_of(m):
-                q, w = m.orientation, m.angular_velocity
-                return (m.header.frame_id,), [q.x, q.y, q.z, q.w, *m.orientation_covariance,
-                                              w.x, w.y, w.z, *m.angular_velocity_covariance,
-                                              0.0, 0.0, 0.0, *([0.0] * 9)]
-
-            sec, nsec, vals, _ = decode_fixed(msgs, ros2_decoder(f, ch, path), 1, 37, values_of)
-            parts.append((sec * 10**9 + nsec, msgs.log_time.astype(np.int64),
-                          vals[:, _IMU_YAW_RATE]))
-    if not parts:
+    rates = _imu.yaw_rates(files, topic, path)
+    if rates is None:
         return None
-    stamp, log, w = (np.concatenate(c) for c in zip(*parts, strict=True))
+    stamp, log, w = rates
     t_ns, _ = _times(stamp, log, clock, f"IMU on {topic!r}", warnings)
     ok = np.isfinite(w)
     order = np.argsort(t_ns[ok], kind="stable")

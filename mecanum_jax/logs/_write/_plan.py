@@ -26,9 +26,9 @@ import numpy as np
 from mecanum_jax import OptionError
 from mecanum_jax.internal import atomic_write, check_choice, check_output, check_positive
 
-from . import _cdr as cdr
-from ._msgdefs import JOINT_STATE, TWIST, TWIST_STAMPED, msgdef
-from ._write import DEFAULT_JOINTS, DEFAULT_START_NS, _compression
+from .._container import _cdr as cdr
+from .._container._msgdefs import JOINT_STATE, TWIST, TWIST_STAMPED, msgdef
+from ._writer import DEFAULT_JOINTS, DEFAULT_START_NS, compression_type
 
 TYPE_CHECKING = False  # typing.TYPE_CHECKING, without importing typing
 if TYPE_CHECKING:
@@ -128,7 +128,7 @@ def write_plan(
 def _write(fh, tc, tw, js, cmd_type, names, md, start_ns) -> None:
     from mcap.writer import Writer
 
-    w = Writer(fh, chunk_size=1 << 20, compression=_compression("zstd"), enable_crcs=True,
+    w = Writer(fh, chunk_size=1 << 20, compression=compression_type("zstd"), enable_crcs=True,
                enable_data_crcs=True)
     w.start(profile="ros2", library="mecanum-jax")
 

@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from ._errors import LogError
+from .._errors import LogError
 from ._options import ReadOptions, per_wheel
 
 _TO_RAD = {"rad": 1.0, "deg": math.pi / 180.0, "rad/s": 1.0, "rpm": 2 * math.pi / 60.0,

@@ -130,7 +130,7 @@ def simulate_log(
     from mecanum_jax import ModelParams
     from mecanum_jax.internal import check_choice, check_int, check_output, check_positive, check_range
 
-    from ._write import write_log
+    from ._writer import write_log
 
     check_choice("excitation", excitation, EXCITATIONS)
     check_positive("duration", duration)
@@ -161,7 +161,7 @@ def _simulate_chunked(p, excitation, duration, rate, substeps, n, *, seed, ampli
                       smoothing):
     """The excitation's ``n + 1`` samples integrated in calls of :data:`CHUNK` samples each.
 
-    Shape buckets (issue 17): every call has the same shapes (``CHUNK + 1`` torque samples,
+    Shape buckets: every call has the same shapes (``CHUNK + 1`` torque samples,
     ``CHUNK * substeps`` steps), so a log of another duration runs the programs an earlier one
     compiled. Each call starts from the previous one's last state, at a sample instant, and sees
     the same torque samples as one call over the whole log would, so the states are that call's

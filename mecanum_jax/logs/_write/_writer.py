@@ -43,8 +43,8 @@ from mecanum_jax.internal import (
     check_positive,
 )
 
-from . import _cdr as cdr
-from ._msgdefs import JOINT_STATE, ODOMETRY, TF_MESSAGE, msgdef
+from .._container import _cdr as cdr
+from .._container._msgdefs import JOINT_STATE, ODOMETRY, TF_MESSAGE, msgdef
 from ._sensor import Sensor
 
 TYPE_CHECKING = False  # typing.TYPE_CHECKING, without importing typing
@@ -284,7 +284,8 @@ def check_sequence(n: int) -> None:
                           "(MCAP's unsigned 32-bit sequence)")
 
 
-def _compression(name: str):
+def compression_type(name: str):
+    """The ``mcap`` writer's compression of a :data:`COMPRESSIONS` name."""
     from mcap.writer import CompressionType
 
     return {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
@@ -294,7 +295,7 @@ def _compression(name: str):
 def _write_mcap(fh, d, md, o: WriteOptions) -> None:
     from mcap.writer import Writer
 
-    w = Writer(fh, chunk_size=o.chunk_size, compression=_compression(o.compression),
+    w = Writer(fh, chunk_size=o.chunk_size, compression=compression_type(o.compression),
                enable_crcs=True, enable_data_crcs=True)
     w.start(profile="ros2" if o.encoding == "cdr" else "", library="mecanum-jax")
     topics = (_cdr_topics if o.encoding == "cdr" else _json_topics)(w, d, o.wheel_tf)
@@ -338,7 +339,7 @@ def _cdr_topics(w, d, wheel_tf):
 
 def foxglove_schema(name: str) -> bytes:
     """The JSON Schema of ``foxglove.<name>`` shipped with the package."""
-    return resources.files("mecanum_jax.logs").joinpath("schemas", f"foxglove.{name}.json").read_bytes()
+    return resources.files("mecanum_jax.logs._write").joinpath("schemas", f"foxglove.{name}.json").read_bytes()
 
 
 def _json_topics(w, d, wheel_tf):

@@ -15,13 +15,13 @@ import dataclasses
 
 import numpy as np
 
-from ._errors import LogError
-from ._nd import median
+from .._errors import LogError
+from .._nd import median
 
 _SNAP_JITTER = 0.05  # RMS jitter, as a fraction of the period, up to which 'auto' snaps
 
 
-def _monotonic_problem(t_ns: np.ndarray, what: str) -> str:
+def monotonic_problem(t_ns: np.ndarray, what: str) -> str:
     d = np.diff(t_ns)
     if np.any(d < 0):
         i = int(np.argmax(d < 0)) + 1
@@ -35,8 +35,8 @@ def _monotonic_problem(t_ns: np.ndarray, what: str) -> str:
 
 def choose_clock(stamp_ns, stamp_bad, log_ns, clock, path, warnings) -> tuple[np.ndarray, str]:
     """The timestamps to use [ns] and the clock's name ('header' or 'log')."""
-    header = stamp_bad or _monotonic_problem(stamp_ns, "header.stamp")
-    log = _monotonic_problem(log_ns, "log time")
+    header = stamp_bad or monotonic_problem(stamp_ns, "header.stamp")
+    log = monotonic_problem(log_ns, "log time")
     if clock == "header" or (clock == "auto" and not header):
         if header:
             raise LogError(path, f"unusable timestamps: {header}")

@@ -1,4 +1,4 @@
-"""Joint-state topics: find them, decode them, and map joint names to the paper's wheel order.
+"""Wheel joints: map joint names to the paper's wheel order, and merge the joint states into it.
 
 Wheel order is 1 front-left, 2 front-right, 3 rear-left, 4 rear-right. Names are recognised
 case-insensitively from their words (split at ``_``, ``-``, ``/``, ``.``, spaces and camelCase):
@@ -10,20 +10,18 @@ whose name says ``wheel``.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
-import io
 import re
 
 import numpy as np
 
-from ._errors import LogError
-from ._fast import JointGroup, decode_joint_states
-from ._mcap import Channel, McapFile
-from ._nd import median
+from .._codecs._channels import channels_of, find_channel
+from .._codecs._joint_state import decode
+from .._codecs._registry import types_of
+from .._container._records import McapFile
+from .._errors import LogError
+from .._nd import median
 
-JOINT_STATE_TYPES = ("sensor_msgs/msg/JointState", "sensor_msgs/JointState")
-FOXGLOVE_JOINT_STATES = "foxglove.JointStates"
 WHEELS = ("front-left", "front-right", "rear-left", "rear-right")
 _CORNER = {"fl": 0, "lf": 0, "fr": 1, "rf": 1, "rl": 2, "lr": 2, "bl": 2, "lb": 2,
            "rr": 3, "br": 3, "rb": 3}
@@ -95,32 +93,6 @@ def map_joints(names, path, joints=None) -> list[int]:
     return cols
 
 
-def find_channel(files: list[McapFile], topic: str | None, path, types, what: str) -> str:
-    """The topic to read: ``topic`` if given (must exist), else the one of a known type."""
-    topics = {}
-    for f in files:
-        for c in f.channels.values():
-            s = f.schema_of(c)
-            topics.setdefault(c.topic, s.name if s else "")
-    if topic is not None:
-        if topic not in topics:
-            raise LogError(path, f"topic {topic!r} not found; topics: {_list(topics)}")
-        return topic
-    found = [t for t, ty in topics.items() if ty in types]
-    if not found:
-        raise LogError(path, f"no {what} topic ({' or '.join(types)}); topics: {_list(topics)}")
-    for pref in ("/joint_states", "/odom"):
-        if pref in found:
-            return pref
-    if len(found) > 1:
-        raise LogError(path, f"several {what} topics {found}; choose one with topic= (CLI: --topic)")
-    return found[0]
-
-
-def _list(topics: dict) -> str:
-    return ", ".join(f"{t} [{ty or 'no schema'}]" for t, ty in topics.items()) or "none"
-
-
 @dataclasses.dataclass
 class RawJoints:
     """Joint states in message order with the wheels in paper order (NaN where absent).
@@ -131,6 +103,7 @@ class RawJoints:
         phi, dphi, effort: (n, 4).
         names: the joint names in wheel order.
         notes: one-line warnings about how the messages were merged.
+        topic: the joint-state topic.
     """
 
     log_ns: np.ndarray
@@ -141,126 +114,22 @@ class RawJoints:
     effort: np.ndarray
     names: tuple[str, ...]
     notes: list[str] = dataclasses.field(default_factory=list)
+    topic: str = ""
 
 
-def channels_of(f: McapFile, topic: str) -> list[Channel]:
-    return [c for c in f.channels.values() if c.topic == topic]
+def read_wheels(files: list[McapFile], o, path) -> RawJoints:
+    """The joint states of the log's joint-state topic (``o.topic``, else the one of a
+    joint-state type), in wheel order.
 
-
-def ros2_decoder(f: McapFile, ch: Channel, path):
-    """mcap-ros2-support's decoder for a CDR channel, built on its first message (the fast
-    decoders of ``_fast`` leave most logs without one: ``log-info`` then imports neither mcap
-    nor mcap-ros2-support); LogError when the schema is not ros2msg (at once) or the parser
-    rejects it (at the first message it is needed for)."""
-    s = f.schema_of(ch)
-    if s is None or s.encoding != "ros2msg":
-        raise LogError(path, f"topic {ch.topic!r} has schema encoding "
-                             f"{s.encoding if s else 'none'!r}; only ros2msg CDR is decoded")
-    built = []
-
-    def lazy(data):
-        if not built:
-            built.append(_ros2_decoder(s, ch, path))
-        return built[0](data)
-
-    return lazy
-
-
-def _ros2_decoder(s, ch: Channel, path):
-    from mcap.records import Schema as McapSchema
-    from mcap_ros2.decoder import DecoderFactory
-
-    try:
-        with contextlib.redirect_stderr(io.StringIO()):  # the parser also prints its error
-            dec = DecoderFactory().decoder_for(ch.message_encoding, McapSchema(
-                id=s.id, name=s.name, encoding=s.encoding, data=s.data))
-    except Exception as e:  # the ros2msg parser raises several types
-        raise LogError(path, f"the ROS 2 parser rejects the schema {s.name!r} of "
-                             f"{ch.topic!r}: {str(e).splitlines()[0] if str(e) else type(e).__name__}"
-                       ) from e
-    if dec is None:
-        raise LogError(path, f"cannot decode {ch.topic!r} ({ch.message_encoding})")
-
-    def safe(data):
-        try:
-            return dec(data)
-        except Exception as e:
-            raise LogError(path, f"a message on {ch.topic!r} does not decode as {s.name}: {e}"
-                           ) from e
-
-    return safe
-
-
-_STANDARD_FIELDS = ("header", "string[] name", "float64[] position", "float64[] velocity",
-                    "float64[] effort")
-
-
-def is_standard_joint_state(schema_text: bytes) -> bool:
-    """Whether a ros2msg schema's own fields are exactly sensor_msgs/msg/JointState's (the
-    layout the fast decoder assumes)."""
-    own = schema_text.decode("utf-8", "replace").split("\n" + "=" * 10)[0]
-    lines = [ln.split("#")[0].split() for ln in own.splitlines()]
-    lines = [ln for ln in lines if ln]
-    if len(lines) != 5 or lines[0][-1] != "header" or lines[0][0] not in (
-            "std_msgs/Header", "std_msgs/msg/Header", "Header"):
-        return False
-    return all(" ".join(ln) == want for ln, want in zip(lines[1:], _STANDARD_FIELDS[1:],
-                                                       strict=True))
-
-
-def decode_groups(f: McapFile, ch: Channel, path) -> list[JointGroup]:
-    """All JointState messages of one channel, as groups (fast CDR, generic or JSON)."""
-    msgs = f.messages.get(ch.id)
-    if msgs is None or msgs.count == 0:
-        return []
-    enc = ch.message_encoding
-    if enc == "cdr":
-        generic = ros2_decoder(f, ch, path)
-        try:
-            if not is_standard_joint_state(f.schema_of(ch).data):
-                return decode_joint_states(msgs, generic, fast=False)
-            return decode_joint_states(msgs, generic)
-        except (ValueError, TypeError, AttributeError) as e:
-            if isinstance(e, LogError):
-                raise
-            raise LogError(path, f"joint states on {ch.topic!r} do not decode: {e}") from e
-    if enc == "json":
-        return _decode_json(msgs, ch, path)
-    raise LogError(path, f"topic {ch.topic!r} uses message encoding {enc!r}, which this reader "
-                         "does not decode (cdr or json)")
-
-
-def _decode_json(msgs, ch, path) -> list[JointGroup]:
-    import json  # here: a CDR log (the usual one) does not load it
-
-    parts: dict = {}
-    for i, data in enumerate(msgs.payloads()):
-        try:
-            m = json.loads(data)
-            if "joints" in m:  # foxglove.JointStates
-                ts = m["timestamp"]
-                sec, nsec = ts["sec"], ts.get("nsec", ts.get("nanosec"))
-                names = tuple(j["name"] for j in m["joints"])
-                vals = [[j.get(k, np.nan) for j in m["joints"]]
-                        for k in ("position", "velocity", "effort")]
-            else:  # a ROS-style JointState as JSON
-                ts = m["header"]["stamp"]
-                sec, nsec = ts["sec"], ts.get("nanosec", ts.get("nsec"))
-                names = tuple(m["name"])
-                vals = [m.get(k) or [] for k in ("position", "velocity", "effort")]
-            arrs = [np.asarray([v], float).reshape(1, -1) if len(v) else np.zeros((1, 0))
-                    for v in vals]
-        except (ValueError, KeyError, TypeError) as e:
-            raise LogError(path, f"message {i} on {ch.topic!r} is not a JSON joint state: {e}"
-                           ) from e
-        key = (names, tuple(a.shape[1] for a in arrs))
-        parts.setdefault(key, []).append((np.array([i]), np.array([sec], np.int64),
-                                          np.array([nsec], np.int64), *arrs))
-    out = []
-    for (names, _), rows in parts.items():
-        cat = [np.concatenate(c) for c in zip(*rows, strict=True)]
-        out.append(JointGroup(cat[0], names, *cat[1:]))
-    return out
+    Raises:
+        LogError: no such topic, no wheel joints, or fewer than 2 messages.
+    """
+    topic = find_channel(files, o.topic, path, types_of("joint_state"), "joint-state")
+    raw = read_joints(files, topic, path, o.joints)
+    if len(raw.log_ns) < 2:
+        raise LogError(path, f"topic {topic!r} has only {len(raw.log_ns)} message")
+    raw.topic = topic
+    return raw
 
 
 def read_joints(files: list[McapFile], topic: str, path, joints=None) -> RawJoints:
@@ -273,7 +142,7 @@ def read_joints(files: list[McapFile], topic: str, path, joints=None) -> RawJoin
     pieces = []  # per (file, channel): (log_ns of its messages, groups)
     for f in files:
         for ch in channels_of(f, topic):
-            groups = decode_groups(f, ch, path)
+            groups = decode(f, ch, path)
             if groups:
                 pieces.append((f.messages[ch.id].log_time.astype(np.int64), groups))
     if not pieces:

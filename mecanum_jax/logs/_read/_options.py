@@ -5,7 +5,7 @@ field's ``metadata`` holds its help text (and, where the flag is not ``--field-n
 :func:`resolve` turns ``read_log``'s keyword arguments into a checked ``ReadOptions``; it is
 where the deprecated ``odom_topic`` keyword becomes ``pose_topic``.
 
-Units (:mod:`mecanum_jax.logs._units` converts): the position field holds wheel angles in
+Units (:mod:`mecanum_jax.logs._read._units` converts): the position field holds wheel angles in
 ``position_unit`` ('rad', 'deg' or encoder 'ticks', ``counts_per_rev`` of them per revolution of
 the encoder's shaft), the velocity field rates in ``velocity_unit`` ('rad/s', 'rpm', 'rad/min',
 'ticks/s', or 'derive': ignore the field and differentiate the positions). ``encoder_side``

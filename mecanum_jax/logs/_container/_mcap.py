@@ -12,7 +12,7 @@ speed and for clear errors; the ``mcap`` package is the reference the tests comp
   (gathered with NumPy); records they do not cover (schemas, channels, messages of an
   incomplete index) are scanned one by one. Chunks without an index are scanned one by one.
 * Messages are kept as (buffer, record offset) pairs per channel, so a decoder can gather the
-  payloads of a whole channel with NumPy (``logs/_fast.py``) or one at a time.
+  payloads of a whole channel with NumPy (``logs/_codecs/_template.py``) or one at a time.
 
 Every problem (bad magic, truncation, a record running past its container, a CRC mismatch,
 an unknown compression, a message on an undefined channel) raises :class:`LogError` naming the
@@ -27,11 +27,11 @@ import zlib
 
 import numpy as np
 
-from ._errors import LogError
-from ._nd import unique
+from .._errors import LogError
+from .._nd import unique
 from ._records import (
-    _U64,
     MAGIC,
+    MESSAGE_HEAD,
     OP_ATTACHMENT,
     OP_CHANNEL,
     OP_CHUNK,
@@ -43,17 +43,16 @@ from ._records import (
     OP_METADATA,
     OP_SCHEMA,
     OP_STATISTICS,
+    U64,
     Attachment,
     Channel,
+    Fields,
     McapFile,
     Messages,
     Schema,
-    _Fields,
-    _Short,
+    Short,
+    gather,
 )
-from ._records import MESSAGE_HEAD as MESSAGE_HEAD
-from ._records import _gather as _gather
-from ._records import _rows as _rows
 
 THREADS_FROM_BYTES = 4 << 20  # compressed chunks; below, one thread decompresses faster
 
@@ -91,7 +90,7 @@ class _Scanner:
                 return None
             self.fail(f"truncated MCAP file: no footer at the end ({len(d)} bytes); pass "
                       "allow_truncated=True (CLI: --allow-truncated) to read what is complete")
-        if _U64.unpack_from(self.mv, tail + 1)[0] != 20:
+        if U64.unpack_from(self.mv, tail + 1)[0] != 20:
             self.fail("corrupt MCAP footer (bad record length)")
         summary_start, _, summary_crc = struct.unpack_from("<QQI", self.mv, tail + 9)
         if summary_start > tail or (summary_start and summary_start < len(MAGIC)):
@@ -109,7 +108,7 @@ class _Scanner:
             if pos + 9 > end:
                 raise _Truncated(pos, where)
             op = mv[pos]
-            n = _U64.unpack_from(mv, pos + 1)[0]
+            n = U64.unpack_from(mv, pos + 1)[0]
             if pos + 9 + n > end:
                 raise _Truncated(pos, where)
             yield op, pos, pos + 9, pos + 9 + n
@@ -145,7 +144,7 @@ class _Scanner:
             self.flush_top()
             if data_end_at is not None and not truncated:
                 self.summary(data_end_at, limit)
-        except _Short:
+        except Short:
             self.fail("corrupt MCAP: a record's fields run past its end")
         except UnicodeDecodeError:
             self.fail("corrupt MCAP: a string field is not valid UTF-8")
@@ -170,15 +169,15 @@ class _Scanner:
             return dict(pool.map(self.decompress, chunk_recs))
 
     def data_end(self, c0, c1):
-        crc = _Fields(self.mv, c0, c1).u32()
+        crc = Fields(self.mv, c0, c1).u32()
         if self.validate and crc and zlib.crc32(self.mv[:c0 - 9]) != crc:
             self.fail("CRC mismatch in the data section: the file is corrupted")
 
     def summary(self, data_end_at, limit):
-        pos = data_end_at + 9 + _U64.unpack_from(self.mv, data_end_at + 1)[0]
+        pos = data_end_at + 9 + U64.unpack_from(self.mv, data_end_at + 1)[0]
         try:
             for op, _, c0, c1 in self.records(self.mv, pos, limit, "summary"):
-                f = _Fields(self.mv, c0, c1)
+                f = Fields(self.mv, c0, c1)
                 if op == OP_SCHEMA:
                     self.add_schema(f, c0)
                 elif op == OP_CHANNEL:
@@ -189,7 +188,7 @@ class _Scanner:
                               chunk_count=f.u32(), message_start_time=f.u64(),
                               message_end_time=f.u64())
                     n = f.u32()
-                    sub = _Fields(self.mv, f.take(n), f.pos)
+                    sub = Fields(self.mv, f.take(n), f.pos)
                     counts = {}
                     while sub.pos < sub.end:
                         cid = sub.u16()
@@ -200,7 +199,7 @@ class _Scanner:
             self.fail(f"corrupt MCAP: summary record at byte {e.pos} runs past the summary")
 
     def top_record(self, op, start, c0, c1):
-        f = _Fields(self.mv, c0, c1)
+        f = Fields(self.mv, c0, c1)
         if op == OP_HEADER:
             self.out.profile = f.string()
             self.out.library = f.string()
@@ -224,7 +223,7 @@ class _Scanner:
 
     def decompress(self, rec) -> tuple[int, bytes]:
         _, start, c0, c1 = rec
-        f = _Fields(self.mv, c0, c1)
+        f = Fields(self.mv, c0, c1)
         f.u64(), f.u64()
         size = f.u64()
         crc = f.u32()
@@ -254,7 +253,7 @@ class _Scanner:
             self.fail(f"CRC mismatch in the chunk at byte {start}: the file is corrupted")
         return start, body
 
-    def chunk(self, f: _Fields, start: int):
+    def chunk(self, f: Fields, start: int):
         self.pending = (start, self.bodies[start])
         self.pending_index = []
 
@@ -282,7 +281,7 @@ class _Scanner:
         try:
             for a, b in regions:
                 for op, s, c0, c1 in self.records(mv, a, b, where):
-                    self.inner_record(op, _Fields(mv, c0, c1), s, mv, found, where)
+                    self.inner_record(op, Fields(mv, c0, c1), s, mv, found, where)
         except _Truncated as e:
             self.fail(f"corrupt MCAP: record at byte {e.pos} of the {where} runs past its end")
         if covered is not None and len(covered[0]):
@@ -290,7 +289,7 @@ class _Scanner:
             offs = np.sort(np.concatenate([covered[0], np.array(more, np.int64)]))
         else:
             offs = np.array(sorted(o for v in found.values() for o in v), np.int64)
-        cids = _gather(arr, offs + 9, 2).view("<u2").ravel()
+        cids = gather(arr, offs + 9, 2).view("<u2").ravel()
         for cid in unique(cids):
             self.add_messages(cid, arr, offs[cids == cid], start)
 
@@ -306,7 +305,7 @@ class _Scanner:
             self.out.warnings.append(f"bad MessageIndex after the chunk at byte {start}: scanned it")
             return None
         ops = arr[offs]
-        lens = _gather(arr, offs + 1, 8).view("<u8").ravel().astype(np.int64)
+        lens = gather(arr, offs + 1, 8).view("<u8").ravel().astype(np.int64)
         ends = offs + 9 + lens
         if np.any(ops != OP_MESSAGE) or np.any(lens < MESSAGE_HEAD) or np.any(ends > len(arr)) \
                 or np.any(ends[:-1] > offs[1:]):
@@ -322,7 +321,7 @@ class _Scanner:
             self.add_messages(cid, self.arr, np.array(offs, np.int64), None)
         self.top = {}
 
-    def inner_record(self, op, f: _Fields, start, mv, found, where="file"):
+    def inner_record(self, op, f: Fields, start, mv, found, where="file"):
         if op == OP_SCHEMA:
             self.add_schema(f, start)
         elif op == OP_CHANNEL:
@@ -344,7 +343,7 @@ class _Scanner:
                 self.fail(f"CRC mismatch in the attachment {name!r} at byte {start}")
             self.out.attachments.append(Attachment(log_time, create_time, name, media, data))
 
-    def add_schema(self, f: _Fields, start):
+    def add_schema(self, f: Fields, start):
         sid = f.u16()
         s = Schema(sid, f.string(), f.string(), f.bytes32())
         if sid == 0:
@@ -353,7 +352,7 @@ class _Scanner:
         if old != s:
             self.fail(f"two different Schema records share id {sid}")
 
-    def add_channel(self, f: _Fields, start):
+    def add_channel(self, f: Fields, start):
         cid = f.u16()
         sid = f.u16()
         c = Channel(cid, f.string(), f.string(), sid, f.map())

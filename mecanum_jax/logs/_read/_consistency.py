@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from ._nd import median, percentile
+from .._nd import median, percentile
 from ._options import POSITION_UNITS, VELOCITY_UNITS
 
 RATE_WINDOW = 0.5  # [s] windows over which velocity and positions are compared

@@ -1,5 +1,5 @@
 """Opening what a user points at: one MCAP file, a rosbag2 bag directory of split files, or a
-ROS 1 ``.bag`` file (converted in memory by :mod:`mecanum_jax.logs._ros1`, the ``ros1`` extra).
+ROS 1 ``.bag`` file (converted in memory by :mod:`mecanum_jax.logs._container._ros1`, the ``ros1`` extra).
 
 A rosbag2 bag is a directory with ``metadata.yaml`` and one or several storage files
 (``name_0.mcap``, ``name_1.mcap``, ... when ``ros2 bag record`` splits by size or duration).
@@ -12,8 +12,9 @@ from __future__ import annotations
 import os
 import re
 
-from ._errors import LogError
-from ._mcap import McapFile, scan
+from .._errors import LogError
+from ._mcap import scan
+from ._records import McapFile
 from ._ros1 import is_ros1, ros1_to_mcap
 
 SQLITE_MAGIC = b"SQLite format 3\x00"

@@ -12,10 +12,12 @@ from typing import Any
 
 import numpy as np
 
-from ._bag import bag_files, open_source
-from ._errors import LogError
-from ._joints import WHEELS
+from .._container._bag import bag_files, open_source
+from .._errors import LogError
+from ._ground_truth import pose_like
 from ._options import resolve
+from ._pipeline import read_segments
+from ._wheels import WHEELS
 
 TYPE_CHECKING = False  # typing.TYPE_CHECKING, without importing typing
 if TYPE_CHECKING:
@@ -141,8 +143,6 @@ def inspect_log(path: str | os.PathLike, options: ReadOptions | None = None, **k
     Raises:
         LogError: the file itself cannot be read (corrupt, truncated, not MCAP, a .db3 bag).
     """
-    from ._read import _read
-
     o = resolve(options, kwargs)
     files = open_source(path, validate_crcs=o.validate_crcs, allow_truncated=o.allow_truncated)
     per_topic: dict[str, list] = {}
@@ -175,14 +175,15 @@ def inspect_log(path: str | os.PathLike, options: ReadOptions | None = None, **k
         duration=(t_max - t_min) * 1e-9 if t_min is not None else 0.0, message_count=total,
         topics=topics, metadata=md, warnings=[w for f in files for w in f.warnings])
     try:
-        logs = _read(path, o, files, digests=False)  # the files scanned above, not again
+        logs = read_segments(path, o, files, digests=False)  # the files scanned above, not again
         info.readable = True
     except LogError as e:
         info.reason = e.problem
         logs = None
         if o.effort != "absent":  # still report joints, time base, ground truth
             try:
-                logs = _read(path, dataclasses.replace(o, effort="absent"), files, digests=False)
+                logs = read_segments(path, dataclasses.replace(o, effort="absent"), files,
+                                     digests=False)
             except LogError:
                 logs = None
     if logs:
@@ -208,8 +209,6 @@ def _units(r) -> str:
 
 
 def _commands(info, files, logs) -> dict[str, tuple[bool, str]]:
-    from ._pose import pose_like
-
     out = {}
     if info.usable:
         out["identify"] = (True, f"{info.effort} effort")
