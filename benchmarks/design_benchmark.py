@@ -1,7 +1,7 @@
 """Experiment design: what a designed plan buys over random plans, and what it costs to design.
 
 1. Precision, both forms of issue 16's target, from the same prediction
-   (``identification.design``'s sandwich covariance of the fit under ``SensorNoise.realistic()``):
+   (``identification.design``'s sandwich covariance of the fit under ``Sensor.realistic()``):
    a. equal duration: the designed ``--duration`` s plan's worst predicted relative std over its
       targets against the baseline's (the median of ``--baseline`` seeded random plans of the
       same Fourier family, duration and limits, each scaled until one limit is active); the
@@ -66,6 +66,7 @@ def main() -> None:
     jax.config.update("jax_enable_x64", True)
     import identification as idf
     import mecanum_jax as mj
+    from mecanum_jax.logs import Sensor
 
     p = mj.ModelParams.paper()
     opts = idf.DesignOptions(duration=args.duration, baseline=args.baseline,
@@ -82,7 +83,7 @@ def main() -> None:
     plan_warm = idf.design_excitation(p, opts.replace(seed=1), model=args.model)
     times["design warm"] = time.perf_counter() - t0
     logs = [idf.synthetic_log(p, duration=args.duration, model=args.model, seed=s,
-                              noise=idf.SensorNoise.realistic()) for s in (0, 1)]
+                              sensor=Sensor.realistic()) for s in (0, 1)]
     t0 = time.perf_counter()
     idf.fit(logs[0], model=args.model)
     times["identify cold"] = time.perf_counter() - t0

@@ -1,22 +1,27 @@
 """Synthetic logs from the simulator, with realistic sensor noise (tests, benchmarks, demos).
 
-A :class:`~mecanum_jax.logs._log.Log` built here looks like what ``read_log`` returns for a
+A :class:`~mecanum_jax.logs.Log` built here looks like what ``read_log`` returns for a
 simulated MCAP file: uniform time, wheel angles and rates sampled at the log rate, the effort
 samples that drove the motion held between samples (``hold="zoh"``), the geometry, and the
-true parameters in ``truth``. :class:`SensorNoise` adds what real sensors do:
+true parameters in ``truth``. The sensor is :class:`mecanum_jax.logs.Sensor`, the one the
+written logs use (:meth:`~mecanum_jax.logs.Sensor.measure`):
 
 * encoder quantisation: ``phi`` rounded to ``2 pi / ticks_per_rev``;
-* white noise on the wheel rates (``rate_std`` [rad/s]);
-* effort noise: white, ``effort_rel_std`` times the RMS of the effort (the motion is driven by
-  the clean effort; the log records the noisy one, as a current sensor would);
-* timestamp jitter: each sample is taken at ``t_j + e_j`` with ``e_j ~ N(0, jitter_std)`` but
-  stamped ``t_j`` (values interpolated linearly from the fine simulation grid).
+* white noise on the wheel rates (``velocity_std`` [rad/s]);
+* effort noise: white, ``effort_std`` plus ``effort_rel`` times each wheel's RMS effort (the
+  motion is driven by the clean effort; the log records the noisy one, as a current sensor
+  would);
+* timestamp jitter: each sample is taken at ``t_j + e_j`` with ``e_j ~ N(0, stamp_jitter)``
+  but stamped ``t_j`` (values interpolated linearly from the fine simulation grid).
+
+``SensorNoise`` is the deprecated earlier model (``rate_std``, ``effort_rel_std``,
+``jitter_std``, ``log_rate``), now a :class:`~mecanum_jax.logs.Sensor` under its old names.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
+import warnings
 from typing import Any
 
 import jax
@@ -26,46 +31,93 @@ import numpy as np
 import mecanum_jax as mj
 from mecanum_jax import OptionError
 from mecanum_jax.internal import E, check_int
-from mecanum_jax.logs import Log
+from mecanum_jax.logs import Log, Sensor
+
+_DEPRECATED = ("identification.SensorNoise is deprecated; use mecanum_jax.logs.Sensor (rate_std -> "
+               "velocity_std, effort_rel_std -> effort_rel, jitter_std -> stamp_jitter; the log rate: "
+               "design_excitation(log_rate=))")
+_OLD_NAMES = {"rate_std": "velocity_std", "effort_rel_std": "effort_rel", "jitter_std": "stamp_jitter"}
 
 
-@dataclasses.dataclass(frozen=True)
-class SensorNoise:
-    """Sensor-noise model of a synthetic log (all zero: a noise-free log).
+@dataclasses.dataclass(frozen=True, init=False)
+class SensorNoise(Sensor):
+    """Deprecated: use :class:`mecanum_jax.logs.Sensor` (and ``design_excitation(log_rate=)``).
 
-    Attributes:
+    A :class:`~mecanum_jax.logs.Sensor` built from the old names, which stay readable:
+
+    * ``rate_std`` is ``velocity_std``;
+    * ``effort_rel_std`` is ``effort_rel``;
+    * ``jitter_std`` is ``stamp_jitter``;
+    * ``log_rate`` [Hz] is what ``design_excitation`` counts samples at when it is given no
+      ``log_rate``.
+
+    ``SensorNoise.realistic()`` keeps the old preset (see there).
+
+    Args:
         ticks_per_rev: encoder counts per wheel revolution, or None for exact angles.
-        rate_std: standard deviation of white wheel-rate noise [rad/s].
-        effort_rel_std: effort noise standard deviation as a fraction of the effort's RMS.
-        jitter_std: timestamp jitter standard deviation [s].
-        log_rate: the rate the wheel rates and efforts are logged at [Hz]; what experiment
-            design (:func:`identification.design_excitation`) counts samples at, the noise
-            above being per sample (:func:`synthetic_log` takes its own ``rate``).
+        rate_std: ``velocity_std``, white wheel-rate noise [rad/s].
+        effort_rel_std: ``effort_rel``, effort noise as a fraction of the RMS effort.
+        jitter_std: ``stamp_jitter``, timestamp jitter [s].
+        log_rate: the rate the log is sampled at [Hz].
+        sensor: other :class:`~mecanum_jax.logs.Sensor` fields, under their own names.
     """
 
-    ticks_per_rev: int | None = None
-    rate_std: float = 0.0
-    effort_rel_std: float = 0.0
-    jitter_std: float = 0.0
     log_rate: float = 200.0
+
+    def __init__(self, ticks_per_rev: int | None = None, rate_std: float | None = None,
+                 effort_rel_std: float | None = None, jitter_std: float | None = None,
+                 log_rate: float = 200.0, **sensor):
+        warnings.warn(_DEPRECATED, DeprecationWarning, stacklevel=2)
+        for old, value in (("rate_std", rate_std), ("effort_rel_std", effort_rel_std),
+                           ("jitter_std", jitter_std)):
+            if value is not None:
+                sensor[_OLD_NAMES[old]] = value
+        Sensor.__init__(self, ticks_per_rev=ticks_per_rev, **sensor)
+        object.__setattr__(self, "log_rate", log_rate)
+
+    @property
+    def rate_std(self) -> float:
+        return self.velocity_std
+
+    @property
+    def effort_rel_std(self) -> float:
+        return self.effort_rel
+
+    @property
+    def jitter_std(self) -> float:
+        return self.stamp_jitter
 
     @classmethod
     def realistic(cls) -> SensorNoise:
-        """A typical hobby-robot sensor set: 4096-count encoders, 0.05 rad/s rate noise, 2%
-        effort noise, 0.2 ms timestamp jitter, logged at 200 Hz."""
-        return cls(ticks_per_rev=4096, rate_std=0.05, effort_rel_std=0.02, jitter_std=2e-4,
-                   log_rate=200.0)
+        """The deprecated model's own preset, kept so that code written for it gives the logs
+        and predictions it gave: 4096-count encoders, 0.05 rad/s rate noise, 2% effort noise,
+        0.2 ms timestamp jitter, logged at 200 Hz. The current API's one preset is
+        ``Sensor.realistic()`` (0.01 rad/s, 0.1 ms, and the recorder's latency and drops)."""
+        warnings.warn(_DEPRECATED, DeprecationWarning, stacklevel=2)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)
+            return cls(ticks_per_rev=4096, rate_std=0.05, effort_rel_std=0.02, jitter_std=2e-4,
+                       log_rate=200.0)
 
     def checked(self) -> SensorNoise:
         """This noise model, its values checked (``OptionError`` naming the first bad one)."""
         from mecanum_jax.internal import check_positive
 
-        if self.ticks_per_rev is not None:
-            check_int("ticks_per_rev", self.ticks_per_rev, minimum=1)
-        for name in ("rate_std", "effort_rel_std", "jitter_std"):
-            check_positive(name, getattr(self, name), allow_zero=True)
+        for old, new in _OLD_NAMES.items():
+            check_positive(old, getattr(self, new), allow_zero=True)
         check_positive("log_rate", self.log_rate)
+        Sensor.checked(self)
         return self
+
+
+def _renamed(fn: str, old: str, value, new: str, current, default):
+    """``current``, or the deprecated keyword's ``value`` (with a DeprecationWarning) when given."""
+    if value is None:
+        return current
+    warnings.warn(f"{fn}({old}=...) is deprecated; use {new}=...", DeprecationWarning, stacklevel=3)
+    if current is not default and current != default:
+        raise OptionError(old, value, f"and {new} are the same setting: give one of them")
+    return value
 
 
 def _interp_rows(t_fine: np.ndarray, y: np.ndarray, t_query: np.ndarray) -> np.ndarray:
@@ -76,63 +128,67 @@ def log_from_trajectory(
     traj: mj.Trajectory,
     p: mj.ModelParams,
     *,
-    decimate: int = 1,
+    substeps: int = 1,
     tau_samples: Any = None,
-    noise: SensorNoise | None = None,
+    sensor: Sensor | None = None,
     seed: int = 0,
     model: str = "paper",
     smoothing: Any = "paper",
     hold: str = "zoh",
     source: str = "synthetic",
+    decimate: int | None = None,
+    noise: Sensor | None = None,
 ) -> Log:
-    """Turn a simulated trajectory into a :class:`Log`, optionally with sensor noise.
+    """Turn a simulated trajectory into a :class:`Log`, optionally with sensor effects.
 
     Args:
         traj: trajectory saved on a fine uniform grid (``simulate`` with ``save_every=1``).
         p: the true parameters (stored in ``truth``; geometry and mass from them).
-        decimate: keep every ``decimate``-th instant (log period = ``decimate`` x grid step).
+        substeps: grid steps per log sample: every ``substeps``-th instant is kept (log period
+            = ``substeps`` x grid step).
         tau_samples: the effort samples that drove the simulation, one per log sample (shape
             (T, 4)); default: the trajectory's torque at the kept instants.
-        noise: sensor noise, default none.
-        seed: seed of the noise.
+        sensor: a :class:`mecanum_jax.logs.Sensor` (quantisation, noise, jitter), default none.
+        seed: seed of the sensor effects.
         model: the model that produced the trajectory, recorded in ``truth``.
         smoothing: the friction sgn approximation it used, recorded in ``truth``.
         hold: how the effort acted between samples ('zoh' or 'linear').
         source: text for ``Log.source``.
+        decimate: deprecated name of ``substeps``.
+        noise: deprecated name of ``sensor``.
 
     Returns:
         A Log with ``truth = {'A', 'B', 'C', 'f', 'model', 'smoothing'}``.
 
     Raises:
-        OptionError: if ``decimate`` < 1 or leaves under two instants.
+        OptionError: if ``substeps`` < 1 or leaves under two instants.
+
+    Note:
+        The recorder's effects of a :class:`~mecanum_jax.logs.Sensor` (``latency``,
+        ``latency_jitter``, ``drop``) concern log times and lost messages, which an in-memory
+        log does not have: they are not applied here.
     """
-    decimate = check_int("decimate", decimate, minimum=1)
-    noise = noise or SensorNoise()
+    substeps = _renamed("log_from_trajectory", "decimate", decimate, "substeps", substeps, 1)
+    sensor = _renamed("log_from_trajectory", "noise", noise, "sensor", sensor, None)
+    substeps = check_int("substeps", substeps, minimum=1)
+    sensor = sensor or Sensor()
     rng = np.random.default_rng(seed)
     t_fine = np.asarray(traj.t, float)
     phi_f = np.asarray(traj.phi, float)
     dphi_f = np.asarray(traj.dphi, float)
-    idx = np.arange(0, len(t_fine), decimate)
+    idx = np.arange(0, len(t_fine), substeps)
     if len(idx) < 2:
-        raise OptionError("decimate", decimate, f"leaves under 2 of the trajectory's {len(t_fine)} instants")
+        raise OptionError("substeps", substeps, f"leaves under 2 of the trajectory's {len(t_fine)} instants")
     t = t_fine[idx] - t_fine[0]
     dt = float(t[1] - t[0])
-    if noise.jitter_std > 0:
-        tq = np.clip(t_fine[idx] + rng.normal(0.0, noise.jitter_std, len(idx)), t_fine[0], t_fine[-1])
+    if sensor.stamp_jitter > 0:
+        tq = np.clip(t_fine[idx] + rng.normal(0.0, sensor.stamp_jitter, len(idx)), t_fine[0], t_fine[-1])
         phi = _interp_rows(t_fine, phi_f, tq)
         dphi = _interp_rows(t_fine, dphi_f, tq)
     else:
-        phi, dphi = phi_f[idx].copy(), dphi_f[idx].copy()
-    if noise.ticks_per_rev:
-        q = 2.0 * math.pi / noise.ticks_per_rev
-        phi = np.round(phi / q) * q
-    if noise.rate_std > 0:
-        dphi = dphi + rng.normal(0.0, noise.rate_std, dphi.shape)
+        phi, dphi = phi_f[idx], dphi_f[idx]
     tau = np.asarray(traj.tau, float)[idx] if tau_samples is None else np.asarray(tau_samples, float)
-    tau = tau[: len(idx)].copy()
-    if noise.effort_rel_std > 0:
-        rms = float(np.sqrt(np.mean(tau**2)))
-        tau = tau + rng.normal(0.0, noise.effort_rel_std * rms, tau.shape)
+    phi, dphi, tau = sensor.measure(phi, dphi, tau[: len(idx)], rng)
     geometry = {k: float(getattr(p, k)) for k in ("R", "r", "sx", "sy")}
     truth = {k: float(np.mean(np.asarray(getattr(p, k)))) for k in ("A", "B", "C", "f")}
     truth.update(model=model, smoothing=smoothing if isinstance(smoothing, str) else float(smoothing))
@@ -160,11 +216,13 @@ def synthetic_log(
     f_min: float = 0.1,
     f_max: float = 2.0,
     seed: int = 0,
-    noise: SensorNoise | None = None,
-    sim_steps_per_sample: int = 5,
+    noise: Sensor | None = None,
+    sim_steps_per_sample: int | None = None,
     smoothing: Any = "paper",
     effort_scale: float = 1.0,
     effort_delay: float = 0.0,
+    substeps: int = 5,
+    sensor: Sensor | None = None,
 ) -> Log:
     """Simulate a multisine experiment and return its log.
 
@@ -183,18 +241,24 @@ def synthetic_log(
         offset: constant torque per wheel [N m] (scalar or (4,)).
         f_min: lowest multisine frequency [Hz].
         f_max: highest multisine frequency [Hz].
-        seed: seeds the excitation (``jax.random.key(seed)``) and the noise.
-        noise: sensor noise (default none).
-        sim_steps_per_sample: RK4 steps per log sample (5 at 200 Hz: dt = 1 ms).
+        seed: seeds the excitation (``jax.random.key(seed)``) and the sensor effects.
+        noise: deprecated name of ``sensor``.
+        sim_steps_per_sample: deprecated name of ``substeps``.
         smoothing: friction sgn approximation of the simulation.
         effort_scale: the log's effort is the torque divided by this (e.g. a torque constant
             [N m/A], giving a current log with ``effort_kind='current'``).
         effort_delay: the motion is driven by the logged effort this much later [s] (rounded
             to the simulation step), as a motor controller's latency would.
+        substeps: RK4 steps per log sample (5 at 200 Hz: dt = 1 ms), as ``simulate_log``'s.
+        sensor: a :class:`mecanum_jax.logs.Sensor` (default none), applied as
+            :func:`log_from_trajectory` does.
 
     Returns:
         The :class:`Log` (with ``truth``; ``truth['kt'] = effort_scale`` when not 1).
     """
+    substeps = _renamed("synthetic_log", "sim_steps_per_sample", sim_steps_per_sample, "substeps",
+                        substeps, 5)
+    sensor = _renamed("synthetic_log", "noise", noise, "sensor", sensor, None)
     p = mj.ModelParams.paper() if p is None else p
     n = int(round(duration * rate))
     sample_dt = 1.0 / rate
@@ -204,18 +268,18 @@ def synthetic_log(
     tau = np.asarray(jax.vmap(sig)(jnp.asarray(t)))  # (n, 4)
     proj = sum(np.outer(_E[m - 1], _E[m - 1]) / 4.0 for m in modes)
     tau = tau @ proj.T
-    dt = sample_dt / sim_steps_per_sample
+    dt = sample_dt / substeps
     drive, drive_dt = tau, sample_dt
     if effort_delay:
         m = int(round(effort_delay / dt))
-        fine = np.repeat(tau, sim_steps_per_sample, axis=0)
+        fine = np.repeat(tau, substeps, axis=0)
         drive = np.concatenate([np.repeat(fine[:1], m, axis=0), fine])[: len(fine)]
         drive_dt = dt
     traj = mj.simulate(p, mj.State.zeros(jnp.float64), jnp.asarray(drive), dt,
-                       n_steps=(n - 1) * sim_steps_per_sample, model=model, smoothing=smoothing,
+                       n_steps=(n - 1) * substeps, model=model, smoothing=smoothing,
                        hold="zoh", sample_dt=drive_dt)
-    log = log_from_trajectory(traj, p, decimate=sim_steps_per_sample, tau_samples=tau,
-                              noise=noise, seed=seed + 1_000_003, model=model,
+    log = log_from_trajectory(traj, p, substeps=substeps, tau_samples=tau,
+                              sensor=sensor, seed=seed + 1_000_003, model=model,
                               smoothing=smoothing, source=f"synthetic:{model}:seed{seed}")
     if effort_delay:
         log.truth["delay"] = float(int(round(effort_delay / dt)) * dt)

@@ -1,9 +1,9 @@
 """Experiment design: the reference motion that tells ``identify`` most about the robot.
 
 ``design_excitation(nominal, DesignOptions(...), Limits(...), model=..., mass=...,
-noise=SensorNoise.realistic()) -> ExcitationPlan``. The CLI is ``mecanum-jax excite``
-(``mecanum_jax.cli._excite``); the plan MCAP is written by ``mecanum_jax.logs.write_plan``
-(this package imports no mcap).
+noise=Sensor.realistic(), log_rate=200.0) -> ExcitationPlan`` (``mecanum_jax.logs.Sensor``).
+The CLI is ``mecanum-jax excite`` (``mecanum_jax.cli._excite``); the plan MCAP is written by
+``mecanum_jax.logs.write_plan`` (this package imports no mcap).
 
 Modules, one concept each: ``_options`` (settings), ``_path`` (the Fourier pose path),
 ``_signals`` (inverse kinematics and dynamics along it), ``_limits`` (usage per sample),

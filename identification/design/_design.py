@@ -18,10 +18,10 @@ import numpy as np
 import mecanum_jax as mj
 from mecanum_jax import OptionError
 from mecanum_jax.internal import check_model
+from mecanum_jax.logs import Sensor
 
 from .._fit import n_substeps
 from .._model import Spec
-from .._synthetic import SensorNoise
 from .._uncertainty import MIN_CLUSTERS_PER_PARAM, Z95, t_quantile
 from .._verdict import IDENTIFIED_REL_STD
 from ._baseline import baseline
@@ -55,7 +55,8 @@ def design_excitation(
     *,
     model: str = "rolling",
     mass: float | None = None,
-    noise: SensorNoise | None = None,
+    noise: Sensor | None = None,
+    log_rate: float | None = None,
 ) -> ExcitationPlan:
     """Design a reference path that makes the fit's targets as precise as the limits allow.
 
@@ -73,8 +74,10 @@ def design_excitation(
             wheel speed, body speed, yaw rate, acceleration, room, footprint, start pose.
         model: the model that will be fitted, 'paper' or 'rolling'.
         mass: known total mass m_pc [kg] (the fit's ``mass=``; fixes A, (3.9)), or None.
-        noise: the sensor-noise model of the log the plan will give (default
-            ``SensorNoise.realistic()``; its ``log_rate`` is the rate samples are counted at).
+        noise: the :class:`mecanum_jax.logs.Sensor` of the log the plan will give (default
+            ``Sensor.realistic()``), its per-sample noise.
+        log_rate: the rate that log is sampled at [Hz], the rate samples are counted at
+            (default: the deprecated ``SensorNoise``'s ``log_rate``, else 200).
 
     Returns:
         The :class:`ExcitationPlan`.
@@ -88,19 +91,23 @@ def design_excitation(
     t_start = time.perf_counter()
     opts = (options or DesignOptions()).checked()
     lim = (limits or Limits()).checked()
-    noise = (noise or SensorNoise.realistic()).checked()
+    noise = (noise or Sensor.realistic()).checked()
+    if log_rate is None:
+        log_rate = getattr(noise, "log_rate", 200.0)  # a deprecated SensorNoise carries one
     check_model(model)
     mj.ModelParams.checked(**{k: getattr(nominal, k) for k in ("A", "B", "C", "f", "R", "r", "sx",
                                                                "sy", "g")})
-    if mass is not None:
-        from mecanum_jax.internal import check_positive
+    from mecanum_jax.internal import check_positive
 
+    log_rate = float(check_positive("log_rate", log_rate))
+    if mass is not None:
         check_positive("mass", mass)
-    if not noise.rate_std > 0 and not noise.jitter_std > 0:
-        raise OptionError("noise.rate_std", noise.rate_std, "must be > 0: without wheel-rate "
-                          "noise every plan determines the parameters exactly")
+    if not noise.velocity_std > 0 and not noise.stamp_jitter > 0:
+        raise OptionError("noise.velocity_std", noise.velocity_std, "must be > 0 (SensorNoise: "
+                          "rate_std): without wheel-rate noise every plan determines the "
+                          "parameters exactly")
     with jax.enable_x64(True):
-        return _design(nominal, opts, lim, model, mass, noise, t_start)
+        return _design(nominal, opts, lim, model, mass, noise, log_rate, t_start)
 
 
 def _check_feasible(p, lim: Limits, footprint, nominal_v) -> None:
@@ -117,7 +124,7 @@ def _check_feasible(p, lim: Limits, footprint, nominal_v) -> None:
                               f"{L:g} x {W:g} m")
 
 
-def _build(nominal, opts: DesignOptions, lim: Limits, model, mass, noise, n_sub=None):
+def _build(nominal, opts: DesignOptions, lim: Limits, model, mass, noise, rate, n_sub=None):
     """The design problem of a robot: ``(p, d, st, nominal values, targets, footprint)``."""
     p = jax.tree.map(lambda v: None if v is None else jnp.asarray(v, jnp.float64), nominal)
     p = p.replace(f=jnp.mean(p.f)) if np.ndim(p.f) else p
@@ -125,7 +132,6 @@ def _build(nominal, opts: DesignOptions, lim: Limits, model, mass, noise, n_sub=
     nominal_v = _nominal_values(p)
     _check_feasible(p, lim, footprint, nominal_v)
     targets = choose_targets(model, mass is not None)
-    rate = float(noise.log_rate)
     dt = 1.0 / rate
     L = int(round(opts.window * rate))
     if L < 4:
@@ -157,8 +163,8 @@ def _build(nominal, opts: DesignOptions, lim: Limits, model, mass, noise, n_sub=
     return p, d, st, nominal_v, targets, footprint
 
 
-def _design(nominal, opts: DesignOptions, lim: Limits, model, mass, noise, t_start):
-    p, d, st, nominal_v, targets, footprint = _build(nominal, opts, lim, model, mass, noise)
+def _design(nominal, opts: DesignOptions, lim: Limits, model, mass, noise, rate, t_start):
+    p, d, st, nominal_v, targets, footprint = _build(nominal, opts, lim, model, mass, noise, rate)
     setting = st.setting
     K = opts.n_harmonics()
     still = np.asarray(scaled_max_usage(np.zeros((3, 2, K)), np.zeros(GRID), d, st))[0]
@@ -198,7 +204,7 @@ def _design(nominal, opts: DesignOptions, lim: Limits, model, mass, noise, t_sta
         mass=mass, targets=targets, predicted=pred, baseline=base, usage=usage,
         limits=lim, footprint=footprint, noise=noise, options=opts,
         criterion_value=float(crits[best]), start_criteria=[float(x) for x in crits_start],
-        notes=notes, elapsed=time.perf_counter() - t_start,
+        notes=notes, elapsed=time.perf_counter() - t_start, log_rate=rate,
     )
 
 
@@ -230,9 +236,9 @@ def predict_for(plan: ExcitationPlan, robot: mj.ModelParams) -> dict[str, Predic
 
     with jax.enable_x64(True):
         n_sub = _build(plan.nominal, plan.options, plan.limits, plan.model, plan.mass,
-                       plan.noise)[2].setting.spec.n_sub
+                       plan.noise, plan.log_rate)[2].setting.spec.n_sub
         p, d, st, values, targets, _ = _build(robot, plan.options, plan.limits, plan.model,
-                                              plan.mass, plan.noise, n_sub=n_sub)
+                                              plan.mass, plan.noise, plan.log_rate, n_sub=n_sub)
         path = jax.tree.map(jnp.asarray, plan.path)
         sig = jax.jit(signals, static_argnames=("model",))(path, p, d.t, model=plan.model,
                                                           smoothing=d.sharp)

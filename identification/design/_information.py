@@ -9,14 +9,14 @@ torques and wheel rates sampled at the log rate:
 * ``J_w = d sim_w / d(z, x0_w)`` by forward-mode AD (z: log parameters; x0: the window's start
   state); the start state is profiled out, ``J~_w = J_g - J_l (J_l^T J_l)^-1 J_l^T J_g``, and
   ``S = sum_w J~_w^T J~_w`` (as ``identification._uncertainty``);
-* white wheel-rate noise of variance ``sigma^2 = rate_std^2 + jitter_std^2 mean(ddphi^2)``
+* white wheel-rate noise of variance ``sigma^2 = velocity_std^2 + stamp_jitter^2 mean(ddphi^2)``
   (a sample taken ``e`` late reads ``dphi + ddphi e``) gives ``cov_z = sigma^2 S^-1``: the
   information the optimiser works on (:func:`criterion`);
 * the reported prediction (:func:`predicted_covariance`) is the sandwich of the same
   least-squares estimator under the full noise model, ``S^-1 (sum_w J~_w^T Sigma_w J~_w) S^-1``
   with ``Sigma_w = sigma_r^2 I + jitter^2 diag(ddphi^2) + sigma_e^2 G_w G_w^T``, where
-  ``G_w = d sim_w / d tau_w`` carries white effort noise (``sigma_e`` = ``effort_rel_std`` x the
-  RMS torque) through the dynamics (a vector-Jacobian product per column of ``J~_w``). Effort
+  ``G_w = d sim_w / d tau_w`` carries white effort noise (``sigma_e`` = ``effort_std`` +
+  ``effort_rel`` x the RMS torque) through the dynamics (a vector-Jacobian product per column of ``J~_w``). Effort
   noise is integrated by the dynamics and so correlated in time; the fit's cluster-robust
   covariance accounts for it in the same way.
 
@@ -170,7 +170,7 @@ def information(sig, consts, setting: Setting, noise, weight=1.0) -> tuple[Any, 
 
 def white_variance(sig, noise):
     """Variance of the white part of the wheel-rate error [(rad/s)^2] (module docstring)."""
-    return noise.rate_std**2 + noise.jitter_std**2 * jnp.mean(sig.ddphi**2)
+    return noise.velocity_std**2 + noise.stamp_jitter**2 * jnp.mean(sig.ddphi**2)
 
 
 def target_transform(nominal: dict[str, float], targets: Targets, dtype=jnp.float64):
@@ -209,8 +209,8 @@ def _predicted_covariance(sig, consts, setting: Setting, noise):
     Phi, Gam, D = _step_maps(sig, consts, setting)
     X0 = _start_map(setting.spec.model, Phi.dtype)
     P = Gam.shape[-1]
-    sigma_e = noise.effort_rel_std * jnp.sqrt(jnp.mean(sig.tau**2))
-    jit2 = noise.jitter_std**2 * _cut(sig.ddphi, L, W).reshape(W, -1) ** 2  # (W, 4 L)
+    sigma_e = noise.effort_std + noise.effort_rel * jnp.sqrt(jnp.mean(sig.tau**2))
+    jit2 = noise.stamp_jitter**2 * _cut(sig.ddphi, L, W).reshape(W, -1) ** 2  # (W, 4 L)
 
     def one(Ph, G, Dm, jit2_w):
         Jt = _profile(_window_sensitivity(Ph, G, X0), P)
@@ -225,7 +225,7 @@ def _predicted_covariance(sig, consts, setting: Setting, noise):
 
         _, vjp = jax.vjp(response, jnp.zeros((L, 4), Ph.dtype))
         V = jax.vmap(lambda c: vjp(c)[0].reshape(-1))(Jt.T)  # (P, 4 L): G^T J~
-        meat = (noise.rate_std**2 * Jt.T @ Jt + (Jt * jit2_w[:, None]).T @ Jt
+        meat = (noise.velocity_std**2 * Jt.T @ Jt + (Jt * jit2_w[:, None]).T @ Jt
                 + sigma_e**2 * V @ V.T)
         return Jt.T @ Jt, meat
 

@@ -1,6 +1,6 @@
 """``ExcitationPlan``: a designed reference motion, what it costs the robot, what it buys the fit.
 
-The plan's arrays are on the log-rate grid of the design (``SensorNoise.log_rate``); the world
+The plan's arrays are on the log-rate grid of the design (``design_excitation(log_rate=)``); the world
 pose is in room coordinates (the room spans [0, length] x [0, width], the start pose as given).
 Writers: :meth:`ExcitationPlan.to_json`, :meth:`ExcitationPlan.write_csv`; the MCAP that a ROS 2
 robot plays is written by ``mecanum_jax.logs.write_plan`` (``mecanum-jax excite --out``), with
@@ -65,6 +65,7 @@ class ExcitationPlan:
         start_criteria: each start's criterion.
         notes: targets the plan cannot identify within the limits, said.
         elapsed: design time [s].
+        log_rate: the rate the plan's log is sampled at [Hz] (its grid).
     """
 
     t: np.ndarray
@@ -89,6 +90,7 @@ class ExcitationPlan:
     start_criteria: list[float]
     notes: list[str]
     elapsed: float
+    log_rate: float = 200.0
 
     @property
     def duration(self) -> float:
@@ -121,7 +123,7 @@ class ExcitationPlan:
             "torque_margin": self.limits.torque_margin,
             "nominal": {k: float(np.mean(np.asarray(getattr(n, k))))
                         for k in ("A", "B", "C", "f", "R", "r", "sx", "sy", "g")},
-            "noise": dataclasses.asdict(self.noise),
+            "noise": {**dataclasses.asdict(self.noise), "log_rate": self.log_rate},
             "harmonics": int(np.asarray(self.path.a).shape[-1]),
             "fourier": {"a": np.asarray(self.path.a).tolist(), "b": np.asarray(self.path.b).tolist(),
                         "pose0": np.asarray(self.path.pose0).tolist(), "T": float(self.path.T)},
@@ -179,9 +181,9 @@ class ExcitationPlan:
         for k, v in self.targets.not_targets.items():
             lines.append(f"  not a target: {k}: {v}")
         q = Z95
-        lines.append(f"predicted 95% intervals (noise: rate {self.noise.rate_std:g} rad/s, effort "
-                     f"{100 * self.noise.effort_rel_std:g}%, jitter {self.noise.jitter_std:g} s, "
-                     f"{self.noise.log_rate:g} Hz):")
+        lines.append(f"predicted 95% intervals (noise: rate {self.noise.velocity_std:g} rad/s, effort "
+                     f"{100 * self.noise.effort_rel:g}%, jitter {self.noise.stamp_jitter:g} s, "
+                     f"{self.log_rate:g} Hz):")
         head = f"  {'target':<6} {'nominal':>11} {'plan':>9}"
         if self.baseline:
             head += f" {'baseline':>9}   (median of {self.options.baseline} random plans at a limit)"

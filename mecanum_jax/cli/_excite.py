@@ -12,6 +12,7 @@ the JSON and the figure, each atomically.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import pathlib
 
@@ -117,15 +118,15 @@ def add_parser(sub) -> None:
                      help="robot outline [m] (default: from the geometry, 2(sx+R+r) x 2sy+R+r)")
     lim.add_argument("--start", type=_start, metavar="X,Y,YAW",
                      help="start pose in the room [m, m, rad] (default: the room's centre, yaw 0)")
-    n = g[SENSOR]  # the log to be recorded; the defaults are SensorNoise.realistic()'s
+    n = g[SENSOR]  # the log to be recorded; the defaults are mecanum_jax.logs.Sensor.realistic()'s
     n.add_argument("--log-rate", type=_positive("--log-rate"), default=200.0, metavar="HZ",
                    help="rate the robot logs joint states at [Hz]")
     n.add_argument("--velocity-noise", type=lambda s: number(s, positive=True, allow_zero=True),
-                   default=0.05, metavar="RAD/S", help="wheel-rate noise std [rad/s]")
+                   default=0.01, metavar="RAD/S", help="wheel-rate noise std [rad/s]")
     n.add_argument("--effort-noise", type=lambda s: number(s, positive=True, allow_zero=True),
                    default=0.02, metavar="FRACTION", help="effort noise std, fraction of the RMS effort")
     n.add_argument("--stamp-jitter", type=lambda s: number(s, positive=True, allow_zero=True),
-                   default=2e-4, metavar="SECONDS", help="timestamp jitter std [s]")
+                   default=1e-4, metavar="SECONDS", help="timestamp jitter std [s]")
     w = g[OUTPUTS]
     w.add_argument("--out", type=pathlib.Path, metavar="PLAN.mcap", help="the plan MCAP to play")
     w.add_argument("--rate", type=_positive("--rate"), default=50.0, metavar="HZ",
@@ -188,6 +189,7 @@ def run_excite(args) -> int:
 
     import identification as idf
     from identification.design import DesignOptions, Limits
+    from mecanum_jax.logs import Sensor
 
     lim = Limits(torque=args.torque, torque_margin=args.torque_margin,
                  wheel_speed=args.wheel_speed, speed=args.speed, yaw_rate=args.yaw_rate,
@@ -196,12 +198,12 @@ def run_excite(args) -> int:
     opts = DesignOptions(duration=args.duration, criterion=args.criterion, seed=args.seed,
                          starts=args.starts, steps=args.steps, harmonics=args.harmonics,
                          baseline=args.baseline).checked()
-    noise = idf.SensorNoise(ticks_per_rev=4096, rate_std=args.velocity_noise,
-                            effort_rel_std=args.effort_noise, jitter_std=args.stamp_jitter,
-                            log_rate=args.log_rate).checked()
+    noise = dataclasses.replace(Sensor.realistic(), velocity_std=args.velocity_noise,
+                                effort_rel=args.effort_noise, stamp_jitter=args.stamp_jitter).checked()
     p = _nominal(args)
     jax.config.update("jax_enable_x64", True)  # a command, not the library: design, plot in float64
-    plan = idf.design_excitation(p, opts, lim, model=args.model, mass=args.mass, noise=noise)
+    plan = idf.design_excitation(p, opts, lim, model=args.model, mass=args.mass, noise=noise,
+                                 log_rate=args.log_rate)
     print(plan.summary())
     if args.out:
         from mecanum_jax.logs import write_plan

@@ -1,6 +1,10 @@
 """Sensor realism for simulated logs: what a real robot's drivers would have published.
 
-All effects are seeded (``numpy.random.default_rng(seed)``) and off by default.
+The one sensor-noise model of the project: :func:`~mecanum_jax.logs.simulate_log` and
+:func:`~mecanum_jax.logs.write_log` apply it to a written log, ``identification.synthetic_log``
+to an in-memory one, and the experiment design (``identification.design_excitation``) predicts
+the fit's precision under it. All effects are seeded (``numpy.random.default_rng(seed)``) and
+off by default.
 """
 
 from __future__ import annotations
@@ -49,7 +53,20 @@ class Sensor:
                    latency=2e-3, latency_jitter=5e-4, drop=0.002)
 
     def is_ideal(self) -> bool:
-        return self == Sensor()
+        """Whether every effect is off."""
+        return all(getattr(self, f.name) == f.default for f in dataclasses.fields(Sensor))
+
+    def checked(self) -> Sensor:
+        """This sensor, its values checked (``OptionError`` naming the first bad field)."""
+        from mecanum_jax.internal import check_int, check_positive, check_range
+
+        if self.ticks_per_rev is not None:
+            check_int("ticks_per_rev", self.ticks_per_rev, minimum=1)
+        for name in ("velocity_std", "effort_std", "effort_rel", "stamp_jitter", "latency",
+                     "latency_jitter"):
+            check_positive(name, getattr(self, name), allow_zero=True)
+        check_range("drop", self.drop, 0.0, 1.0, high_open=True)
+        return self
 
     def to_metadata(self) -> dict[str, str]:
         return {f"sensor_{k}": repr(v) for k, v in dataclasses.asdict(self).items()}
@@ -70,9 +87,31 @@ class Sensor:
         """
         rng = np.random.default_rng(seed)
         t = np.asarray(t, float)
-        phi, dphi, tau = (np.array(a, float) for a in (phi, dphi, tau))
+        phi, dphi, tau = self.measure(phi, dphi, tau, rng)
         n = len(t)
         period = float(np.median(np.diff(t))) if n > 1 else 1.0
+        jitter = np.clip(self.stamp_jitter * rng.standard_normal(n), -period / 4, period / 4)
+        stamp = t + jitter
+        delay = self.latency + self.latency_jitter * rng.standard_normal(n)
+        log = np.maximum.accumulate(t + np.maximum(delay, 0.0))
+        keep = rng.random(n) >= self.drop
+        keep[0] = keep[-1] = True  # keep the log's span
+        return dict(stamp=stamp, log=log, phi=phi, dphi=dphi, tau=tau, keep=keep)
+
+    def measure(self, phi: ArrayLike, dphi: ArrayLike, tau: ArrayLike, rng: np.random.Generator):
+        """The measured values of true samples: what every log, written or in memory, records.
+
+        Args:
+            phi: (T, 4) true wheel angles [rad]; rounded to whole ticks.
+            dphi: (T, 4) true wheel rates [rad/s]; ``velocity_std`` white noise added.
+            tau: (T, 4) true torques [N m]; white noise of ``effort_std`` plus ``effort_rel``
+                times each wheel's RMS torque added.
+            rng: the generator the noise is drawn from (rates first, then efforts).
+
+        Returns:
+            ``(phi, dphi, tau)``, new arrays.
+        """
+        phi, dphi, tau = (np.array(a, float) for a in (phi, dphi, tau))
         if self.ticks_per_rev:
             q = 2.0 * math.pi / self.ticks_per_rev
             phi = np.round(phi / q) * q
@@ -81,10 +120,4 @@ class Sensor:
         scale = self.effort_std + self.effort_rel * np.sqrt(np.mean(tau**2, axis=0))
         if np.any(scale):
             tau = tau + scale * rng.standard_normal(tau.shape)
-        jitter = np.clip(self.stamp_jitter * rng.standard_normal(n), -period / 4, period / 4)
-        stamp = t + jitter
-        delay = self.latency + self.latency_jitter * rng.standard_normal(n)
-        log = np.maximum.accumulate(t + np.maximum(delay, 0.0))
-        keep = rng.random(n) >= self.drop
-        keep[0] = keep[-1] = True  # keep the log's span
-        return dict(stamp=stamp, log=log, phi=phi, dphi=dphi, tau=tau, keep=keep)
+        return phi, dphi, tau
