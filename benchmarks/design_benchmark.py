@@ -1,6 +1,6 @@
 """Experiment design: what a designed plan buys over random plans, and what it costs to design.
 
-1. Precision, both forms of issue 16's target, from the same prediction
+1. Precision, both forms of the design's precision target, from the same prediction
    (``identification.design``'s sandwich covariance of the fit under ``Sensor.realistic()``):
    a. equal duration: the designed ``--duration`` s plan's worst predicted relative std over its
       targets against the baseline's (the median of ``--baseline`` seeded random plans of the
