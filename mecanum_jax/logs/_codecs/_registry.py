@@ -1,8 +1,10 @@
 """The message types the reader knows: one entry per type, naming what it is read as and its decoder.
 
 Adding a message type is one codec module (its ``TYPES`` and decoder) and its lines here. The
-reader asks this table which types to look for (``types_of``) and which decoder reads a topic
-(``CODECS[type]``); it holds no list of type names of its own.
+reader asks this table which types to look for (``types_of``) and which ground-truth decoder
+reads a topic (``CODECS[type].poses``); it holds no list of type names of its own. The wheel
+topic is decoded by ``_joint_state`` whatever its type (a topic named with ``topic=`` may be
+schemaless JSON), so its entries carry no decoder.
 
 Kinds:
 
