@@ -14,6 +14,8 @@ Packages: the core (modules directly under ``mecanum_jax/``), ``mecanum_jax.logs
   engine), never each other's; ``identification`` itself uses only their public names.
 * ``identification`` (subpackages included) imports no ``mcap``: writing and reading MCAP
   stays in ``mecanum_jax.logs``.
+* No import cycles between modules (function-local imports count; ``if TYPE_CHECKING:`` ones
+  do not), and no module uses another module's underscore name.
 """
 
 from __future__ import annotations
