@@ -194,12 +194,45 @@ def test_noise_free_model_is_refused():
 
 
 def test_criteria():
-    from identification.design._information import criterion
+    from identification.design._criteria import criterion
 
     cov = jnp.diag(jnp.asarray([1e-4, 4e-4, 9e-6]))
     np.testing.assert_allclose(criterion(cov, "d-optimal"), np.log(1e-4 * 4e-4 * 9e-6), rtol=1e-12)
     worst = float(np.exp(criterion(cov, "worst-std")))
     assert 0.02 <= worst <= 0.02 * 3 ** (1 / 16) + 1e-12  # a smooth max of the stds, near 0.02
+
+
+def test_every_criterion_is_its_own_table_entry():
+    """The criteria are a table, one entry each: ``criterion(cov, name)`` is that entry's own
+    function (no two entries give the same value on one covariance), 'd-optimal' is the log-det,
+    'worst-std' the largest relative std to within its smoothing, and a name not in the table
+    is refused with the choices named, by ``criterion`` and by ``DesignOptions.checked``."""
+    from identification.design import CRITERIA
+    from identification.design._criteria import SMOOTH_MAX_ORDER, TABLE, criterion
+
+    sd = np.array([0.01, 0.02, 0.003])
+    corr = np.array([[1.0, 0.3, -0.2], [0.3, 1.0, 0.1], [-0.2, 0.1, 1.0]])
+    cov = jnp.asarray(sd[:, None] * corr * sd[None, :])
+    assert CRITERIA == tuple(TABLE)
+    values = {}
+    for name, entry in TABLE.items():
+        assert entry.name == name and entry.description
+        values[name] = float(criterion(cov, name))
+        assert values[name] == float(entry.value(cov))
+        assert DesignOptions(criterion=name).checked().criterion == name
+    assert len({e.value for e in TABLE.values()}) == len(TABLE)
+    assert len(set(values.values())) == len(TABLE), values
+    np.testing.assert_allclose(values["d-optimal"], np.log(np.linalg.det(np.asarray(cov))), rtol=1e-12)
+    worst = np.log(sd.max())
+    assert worst <= values["worst-std"] <= worst + np.log(len(sd)) / SMOOTH_MAX_ORDER
+    np.testing.assert_allclose(values["worst-std"], worst, atol=1e-5)  # one std dominates
+    choices = ", ".join(repr(c) for c in CRITERIA)
+    with pytest.raises(mj.OptionError) as e:
+        criterion(cov, "a-optimal")
+    assert choices in str(e.value)
+    with pytest.raises(mj.OptionError) as e:
+        DesignOptions(criterion="a-optimal").checked()
+    assert choices in str(e.value) and "criterion" in str(e.value)
 
 
 def test_worst_std_criterion():

@@ -5,19 +5,31 @@ noise=SensorNoise.realistic()) -> ExcitationPlan``. The CLI is ``mecanum-jax exc
 (``mecanum_jax.cli._excite``); the plan MCAP is written by ``mecanum_jax.logs.write_plan``
 (this package imports no mcap).
 
-Modules, one concept each: ``_options`` (settings), ``_path`` (the Fourier pose path),
-``_signals`` (inverse kinematics and dynamics along it), ``_limits`` (usage per sample),
-``_targets`` (what to identify, and why), ``_information`` (Fisher information and the
-predicted covariance, from the fit's own simulation kernel), ``_problem`` (the jitted functions
-of a plan), ``_optimize`` (random starts, Adam), ``_baseline``, ``_plan`` (the result),
-``_design`` (the entry point), ``_plot`` (the figure).
+Modules, one concept each:
+
+* ``_options``: the settings;
+* ``_criteria``: the design criteria, a table;
+* ``_path``: the Fourier pose path;
+* ``_signals``: inverse kinematics and dynamics along it;
+* ``_limits``: usage per sample;
+* ``_targets``: what to identify, and why;
+* ``_information``: Fisher information and the predicted covariance, from the fit's own
+  simulation kernel;
+* ``_problem``: the jitted functions of a plan;
+* ``_build``: the design problem of a robot;
+* ``_optimize``: random starts, Adam;
+* ``_prediction``: each target's predicted precision;
+* ``_baseline``: random plans of the same family;
+* ``_plan``: the result;
+* ``_design``: the entry point;
+* ``_plot``: the figure.
 """
 
-from ._design import default_footprint as default_footprint
+from ._build import default_footprint as default_footprint
+from ._criteria import CRITERIA as CRITERIA
 from ._design import design_excitation as design_excitation
-from ._options import CRITERIA as CRITERIA
 from ._options import DesignOptions as DesignOptions
 from ._options import Limits as Limits
 from ._path import FourierPath as FourierPath
 from ._plan import ExcitationPlan as ExcitationPlan
-from ._plan import Prediction as Prediction
+from ._prediction import Prediction as Prediction

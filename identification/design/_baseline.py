@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._optimize import scale_to_limits
-from ._plan import Prediction
+from ._prediction import Prediction
 from ._problem import jitted_signals
 
 
@@ -18,8 +18,12 @@ def baseline(rng_seed: int, n: int, K: int, d, st, predict) -> dict[str, Predict
     """Median prediction of ``n`` seeded random plans scaled to their first active limit.
 
     Args:
-        rng_seed: seeds ``numpy.random.default_rng``. n: number of plans. K: harmonics.
-        d, st: the design problem (``_problem``). predict: signals -> {target: Prediction}.
+        rng_seed: seeds ``numpy.random.default_rng``.
+        n: number of plans.
+        K: harmonics.
+        d: the design problem's traced part (``_problem.Data``).
+        st: its static part (``_problem.Static``).
+        predict: signals -> {target: Prediction}.
     """
     rng = np.random.default_rng(rng_seed)
     us = rng.standard_normal((n, 3, 2, K))

@@ -1,10 +1,13 @@
 """``design_excitation``: the plan that tells the fit most about the targets, within the limits.
 
-Pipeline (check -> targets -> problem -> optimise -> predict -> baseline), each stage in its
-module: ``_options`` (settings, checked), ``_targets`` (what to make identifiable, and why),
-``_problem`` (the jitted functions of a plan's coordinates), ``_optimize`` (random starts,
-Adam, limits made exact), ``_information`` (the prediction), ``_baseline``, ``_plan`` (the
-result).
+Pipeline (check -> problem -> optimise -> predict -> baseline -> plan), each stage in its module:
+
+* ``_options``: the settings, checked;
+* ``_build``: the design problem of the robot (the targets of ``_targets``, the feasibility);
+* ``_optimize``: random starts, Adam on a criterion of ``_criteria``, limits made exact;
+* ``_prediction``: each target's predicted precision (from ``_information``);
+* ``_baseline``: random plans of the same family;
+* ``_plan``: the result.
 """
 
 from __future__ import annotations
@@ -17,35 +20,20 @@ import numpy as np
 
 import mecanum_jax as mj
 from mecanum_jax import OptionError
-from mecanum_jax.internal import check_model
+from mecanum_jax.internal import check_model, check_positive
 
-from .._fit import n_substeps
-from .._model import Spec
 from .._synthetic import SensorNoise
-from .._uncertainty import MIN_CLUSTERS_PER_PARAM, Z95, t_quantile
 from .._verdict import IDENTIFIED_REL_STD
 from ._baseline import baseline
-from ._information import Setting, criterion, predicted_covariance, target_covariance, target_transform
+from ._build import build
+from ._criteria import criterion
 from ._limits import NAMES, UNITS, allowed
 from ._limits import usage as limit_usage
 from ._optimize import GRID, START_FRACTION, optimize, scale_to_limits
 from ._options import DesignOptions, Limits
-from ._path import basis, coefficient_scale
-from ._plan import ExcitationPlan, Prediction
-from ._problem import Data, Static, decimation, jitted_signals, scaled_max_usage
-from ._targets import choose_targets
-
-
-def default_footprint(p: mj.ModelParams) -> tuple[float, float]:
-    """The footprint from the geometry: ``(2 (s_x + R + r), 2 s_y + R + r)`` [m]."""
-    k = float(p.R) + float(p.r)
-    return (2.0 * (float(p.sx) + k), 2.0 * float(p.sy) + k)
-
-
-def _nominal_values(p: mj.ModelParams) -> dict[str, float]:
-    f = float(np.mean(np.asarray(p.f)))
-    return {"A": float(p.A), "B": float(p.B), "C": float(p.C),
-            "Nf": float(mj.normal_force(p)) * f, "f": f}
+from ._plan import ExcitationPlan
+from ._prediction import predict
+from ._problem import jitted_signals, scaled_max_usage
 
 
 def design_excitation(
@@ -93,8 +81,6 @@ def design_excitation(
     mj.ModelParams.checked(**{k: getattr(nominal, k) for k in ("A", "B", "C", "f", "R", "r", "sx",
                                                                "sy", "g")})
     if mass is not None:
-        from mecanum_jax.internal import check_positive
-
         check_positive("mass", mass)
     if not noise.rate_std > 0 and not noise.jitter_std > 0:
         raise OptionError("noise.rate_std", noise.rate_std, "must be > 0: without wheel-rate "
@@ -103,63 +89,9 @@ def design_excitation(
         return _design(nominal, opts, lim, model, mass, noise, t_start)
 
 
-def _check_feasible(p, lim: Limits, footprint, nominal_v) -> None:
-    tau_ok = (1.0 - lim.torque_margin) * lim.torque
-    if tau_ok <= nominal_v["Nf"]:
-        raise OptionError("torque limit", lim.torque, f"leaves {tau_ok:.3g} N m for the plan "
-                          f"after the {lim.torque_margin:.0%} feedback margin, not above the "
-                          f"nominal friction torque N f = {nominal_v['Nf']:.3g} N m: no plan "
-                          "can move the robot")
-    L, W = footprint
-    if L >= lim.room[0] or W >= lim.room[1]:
-        if not (W < lim.room[0] and L < lim.room[1]):
-            raise OptionError("room", tuple(lim.room), f"is smaller than the footprint "
-                              f"{L:g} x {W:g} m")
-
-
-def _build(nominal, opts: DesignOptions, lim: Limits, model, mass, noise, n_sub=None):
-    """The design problem of a robot: ``(p, d, st, nominal values, targets, footprint)``."""
-    p = jax.tree.map(lambda v: None if v is None else jnp.asarray(v, jnp.float64), nominal)
-    p = p.replace(f=jnp.mean(p.f)) if np.ndim(p.f) else p
-    footprint = tuple(float(v) for v in (lim.footprint or default_footprint(p)))
-    nominal_v = _nominal_values(p)
-    _check_feasible(p, lim, footprint, nominal_v)
-    targets = choose_targets(model, mass is not None)
-    rate = float(noise.log_rate)
-    dt = 1.0 / rate
-    L = int(round(opts.window * rate))
-    if L < 4:
-        raise OptionError("window", opts.window, f"is under 4 samples at {rate:g} Hz")
-    N = int(round(opts.duration * rate)) + 1
-    W = N // L
-    fixed_names = ("A",) if mass is not None else ()
-    A_known = mass * (float(p.R) + float(p.r)) ** 2 / 8.0 if mass is not None else None  # (3.9)
-    if A_known is not None:
-        p = p.replace(A=jnp.asarray(A_known))
-        nominal_v = _nominal_values(p)
-    if n_sub is None:
-        n_sub = n_substeps(nominal_v, dt, opts.smoothing, model)
-    spec = Spec(model, targets.free, fixed_names, "zoh", n_sub, L)
-    setting = Setting(spec, targets, rate, W)
-    refs = jnp.asarray([nominal_v[n] for n in targets.free])
-    fixed = jnp.asarray([nominal_v[n] for n in fixed_names])
-    geo = jnp.asarray([float(p.R), float(p.r), float(p.sx), float(p.sy), float(p.g)])
-    sharp = jnp.asarray(opts.smoothing)
-    K = opts.n_harmonics()
-    T = float(opts.duration)
-    scale = coefficient_scale(K, T, (lim.speed, lim.speed, lim.yaw_rate))
-    Tmat = target_transform(nominal_v, targets)
-    pose0 = jnp.asarray(lim.start_pose())
-    t = jnp.arange(N) * dt
-    d = Data(p, t, scale, pose0, jnp.asarray(T), (refs, fixed, geo, sharp), Tmat, sharp,
-             basis(t, K, T))
-    st = Static(setting, lim, footprint, noise, opts.criterion, model, decimation(rate, L))
-    return p, d, st, nominal_v, targets, footprint
-
-
 def _design(nominal, opts: DesignOptions, lim: Limits, model, mass, noise, t_start):
-    p, d, st, nominal_v, targets, footprint = _build(nominal, opts, lim, model, mass, noise)
-    setting = st.setting
+    prob = build(nominal, opts, lim, model, mass, noise)
+    p, d, st, targets, footprint = prob.p, prob.d, prob.st, prob.targets, prob.footprint
     K = opts.n_harmonics()
     still = np.asarray(scaled_max_usage(np.zeros((3, 2, K)), np.zeros(GRID), d, st))[0]
     if still[NAMES.index("room")] > 1.0:
@@ -174,7 +106,7 @@ def _design(nominal, opts: DesignOptions, lim: Limits, model, mass, noise, t_sta
     scored = []
     for u in cand:
         path, sig = jitted_signals(jnp.asarray(u), d, st)
-        pred, cov_t = _prediction(sig, d, setting, noise, nominal_v, targets, with_cov=True)
+        pred, cov_t = predict(sig, prob)
         scored.append((float(criterion(jnp.asarray(cov_t), opts.criterion)), path, sig, pred))
     crits = [x[0] for x in scored]
     crits_start = [min(a, b) for a, b in zip(crits[: opts.starts], crits[opts.starts :], strict=True)]
@@ -183,7 +115,7 @@ def _design(nominal, opts: DesignOptions, lim: Limits, model, mass, noise, t_sta
     base = None
     if opts.baseline:
         base = baseline(rng_seed=opts.seed + 1, n=opts.baseline, K=K, d=d, st=st,
-                        predict=lambda s: _prediction(s, d, setting, noise, nominal_v, targets))
+                        predict=lambda s: predict(s, prob)[0])
     use = {n: float(np.max(np.asarray(v))) for n, v in limit_usage(sig, lim, footprint).items()}
     allow = allowed(lim)
     usage = {n: {"used": use[n] * allow[n], "allowed": allow[n], "fraction": use[n],
@@ -200,40 +132,3 @@ def _design(nominal, opts: DesignOptions, lim: Limits, model, mass, noise, t_sta
         criterion_value=float(crits[best]), start_criteria=[float(x) for x in crits_start],
         notes=notes, elapsed=time.perf_counter() - t_start,
     )
-
-
-def _prediction(sig, d: Data, setting: Setting, noise, nominal_v, targets, with_cov=False):
-    cov_z = predicted_covariance(sig, d.consts, setting, noise)
-    cov_t = np.asarray(target_covariance(jnp.asarray(cov_z), d.Tmat, len(targets.names)))
-    P = len(targets.free)
-    q = t_quantile(0.975, setting.W - 1) if setting.W >= MIN_CLUSTERS_PER_PARAM * P else Z95
-    out = {}
-    for i, n in enumerate(targets.names):
-        sd = float(np.sqrt(max(cov_t[i, i], 0.0)))
-        v = nominal_v[n] if n in nominal_v else {"2A+C": 2 * nominal_v["A"] + nominal_v["C"],
-                                                 "4B+C": 4 * nominal_v["B"] + nominal_v["C"]}[n]
-        out[n] = Prediction(v, sd, [v * float(np.exp(-q * sd)), v * float(np.exp(q * sd))])
-    return (out, cov_t) if with_cov else out
-
-
-def predict_for(plan: ExcitationPlan, robot: mj.ModelParams) -> dict[str, Prediction]:
-    """The predicted precision of the plan's targets for another robot following the same path.
-
-    Args:
-        plan: a designed plan. robot: the robot that drives it (e.g. a true robot that differs
-            from the nominal); its geometry should be the plan's.
-
-    Returns:
-        target -> :class:`Prediction` about that robot's values.
-    """
-    from ._signals import signals
-
-    with jax.enable_x64(True):
-        n_sub = _build(plan.nominal, plan.options, plan.limits, plan.model, plan.mass,
-                       plan.noise)[2].setting.spec.n_sub
-        p, d, st, values, targets, _ = _build(robot, plan.options, plan.limits, plan.model,
-                                              plan.mass, plan.noise, n_sub=n_sub)
-        path = jax.tree.map(jnp.asarray, plan.path)
-        sig = jax.jit(signals, static_argnames=("model",))(path, p, d.t, model=plan.model,
-                                                          smoothing=d.sharp)
-        return _prediction(sig, d, st.setting, plan.noise, values, targets)

@@ -11,7 +11,7 @@ torques and wheel rates sampled at the log rate:
   ``S = sum_w J~_w^T J~_w`` (as ``identification._uncertainty``);
 * white wheel-rate noise of variance ``sigma^2 = rate_std^2 + jitter_std^2 mean(ddphi^2)``
   (a sample taken ``e`` late reads ``dphi + ddphi e``) gives ``cov_z = sigma^2 S^-1``: the
-  information the optimiser works on (:func:`criterion`);
+  information the optimiser works on (a criterion of ``_criteria``);
 * the reported prediction (:func:`predicted_covariance`) is the sandwich of the same
   least-squares estimator under the full noise model, ``S^-1 (sum_w J~_w^T Sigma_w J~_w) S^-1``
   with ``Sigma_w = sigma_r^2 I + jitter^2 diag(ddphi^2) + sigma_e^2 G_w G_w^T``, where
@@ -51,7 +51,8 @@ class Setting:
     Attributes:
         spec: the fit's static structure (``identification._model.Spec``).
         targets: the :class:`~identification.design._targets.Targets`.
-        rate: log rate [Hz]. W: windows.
+        rate: log rate [Hz].
+        W: windows.
     """
 
     spec: Spec
@@ -148,8 +149,10 @@ def information(sig, consts, setting: Setting, noise, weight=1.0) -> tuple[Any, 
     """White-noise information of the free parameters and the per-window profiled sensitivities.
 
     Args:
-        sig: the plan's signals on the grid of ``setting`` (its rate). consts: the fit
-            kernel's constants. setting: the structure. noise: the sensor-noise model.
+        sig: the plan's signals on the grid of ``setting`` (its rate).
+        consts: the fit kernel's constants.
+        setting: the structure.
+        noise: the sensor-noise model.
         weight: samples of the log each grid sample stands for (``q`` on a grid of every
             ``q``-th sample: the information's quadrature, ``_problem``).
 
@@ -183,19 +186,6 @@ def target_covariance(cov_z, T, n_targets: int):
     """The targets' covariance block of ``T cov_z T^T`` (the nuisance profiled out)."""
     c = T @ cov_z @ T.T
     return c[:n_targets, :n_targets]
-
-
-def criterion(cov_t, kind: str):
-    """The quantity the optimiser minimises, from the targets' log covariance.
-
-    'd-optimal': ``log det cov_t`` (= minus the log-det of the profiled information);
-    'worst-std': a smooth maximum of the relative standard deviations (a 16-norm).
-    """
-    if kind == "d-optimal":
-        sign, logdet = jnp.linalg.slogdet(cov_t)
-        return logdet
-    sd = jnp.sqrt(jnp.diag(cov_t))
-    return jnp.log(jnp.sum(sd**16) ** (1.0 / 16))
 
 
 def predicted_covariance(sig, consts, setting: Setting, noise) -> np.ndarray:

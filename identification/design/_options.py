@@ -13,9 +13,9 @@ import math
 from typing import Any
 
 from mecanum_jax import OptionError
-from mecanum_jax.internal import check_choice, check_finite, check_int, check_positive, check_range
+from mecanum_jax.internal import check_finite, check_int, check_positive, check_range
 
-CRITERIA = ("d-optimal", "worst-std")
+from ._criteria import lookup
 
 
 @dataclasses.dataclass(frozen=True)
@@ -97,9 +97,10 @@ class DesignOptions:
 
     Attributes:
         duration: length of the plan [s].
-        criterion: 'd-optimal' (maximise the log-determinant of the targets' Fisher information
-            in log-parameter coordinates, the nuisance parameters profiled out) or 'worst-std'
-            (minimise the largest relative standard deviation of a target).
+        criterion: the name of a design criterion, one of ``identification.design.CRITERIA``
+            (each described in the table of ``identification.design._criteria``); the
+            default, 'd-optimal', maximises the log-determinant of the targets' Fisher
+            information.
         harmonics: Fourier harmonics of the path per coordinate; None: one per
             ``1 / max_frequency`` s (at least 3).
         max_frequency: highest harmonic's frequency when ``harmonics`` is None [Hz]. 0.2 Hz
@@ -135,7 +136,7 @@ class DesignOptions:
     def checked(self) -> DesignOptions:
         """These options, their values checked (``OptionError`` naming the first bad one)."""
         check_positive("duration", self.duration)
-        check_choice("criterion", self.criterion, CRITERIA)
+        lookup(self.criterion)
         if self.harmonics is not None:
             check_int("harmonics", self.harmonics, minimum=2)
         check_positive("max_frequency", self.max_frequency)

@@ -17,24 +17,16 @@ from typing import Any
 
 import numpy as np
 
+import mecanum_jax as mj
+from mecanum_jax.internal import write_text
+
+from .._synthetic import SensorNoise
 from .._uncertainty import Z95
-
-
-@dataclasses.dataclass(frozen=True)
-class Prediction:
-    """Predicted precision of one target.
-
-    Attributes:
-        value: the nominal value. rel_std: standard deviation of its log (relative std).
-        interval: predicted 95% interval about the nominal value.
-    """
-
-    value: float
-    rel_std: float
-    interval: list[float]
-
-    def as_dict(self) -> dict[str, Any]:
-        return {"value": self.value, "rel_std": self.rel_std, "interval95": list(self.interval)}
+from ._options import DesignOptions, Limits
+from ._path import FourierPath
+from ._plot import plot_plan
+from ._prediction import Prediction, predict_for
+from ._targets import Targets
 
 
 @dataclasses.dataclass(frozen=True)
@@ -73,18 +65,18 @@ class ExcitationPlan:
     dphi: np.ndarray
     tau: np.ndarray
     acc: np.ndarray
-    path: Any
-    nominal: Any
+    path: FourierPath
+    nominal: mj.ModelParams
     model: str
     mass: float | None
-    targets: Any
+    targets: Targets
     predicted: dict[str, Prediction]
     baseline: dict[str, Prediction] | None
     usage: dict[str, dict[str, Any]]
-    limits: Any
+    limits: Limits
     footprint: tuple[float, float]
-    noise: Any
-    options: Any
+    noise: SensorNoise
+    options: DesignOptions
     criterion_value: float
     start_criteria: list[float]
     notes: list[str]
@@ -152,22 +144,17 @@ class ExcitationPlan:
 
     def write_csv(self, path) -> None:
         """Write :meth:`csv_text` atomically."""
-        from mecanum_jax.internal import write_text
-
         write_text(path, self.csv_text())
 
-    def predict_for(self, robot) -> dict[str, Prediction]:
+    def predict_for(self, robot: mj.ModelParams) -> dict[str, Prediction]:
         """The predicted precision of the targets for another robot (a ``ModelParams`` of the
         same geometry) following this plan's path, e.g. a robot that differs from the nominal."""
-        from ._design import predict_for
-
-        return predict_for(self, robot)
+        return predict_for(self.path, self.nominal, robot, self.options, self.limits, self.model,
+                           self.mass, self.noise)
 
     def plot(self, path) -> None:
         """Write the figure (path and footprint in the room, velocities and torques against their
         limits, predicted intervals beside the baseline's) to ``path`` (needs matplotlib)."""
-        from ._plot import plot_plan
-
         plot_plan(self, path)
 
     def summary(self) -> str:

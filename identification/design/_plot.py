@@ -8,6 +8,10 @@ import pathlib
 
 import numpy as np
 
+from mecanum_jax.internal import atomic_write
+
+from ._limits import corners
+
 
 def plot_plan(plan, path) -> None:
     """Write the figure of an :class:`~identification.design.ExcitationPlan` to ``path``."""
@@ -15,10 +19,6 @@ def plot_plan(plan, path) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from mecanum_jax.internal import atomic_write
-
-    from ._limits import corners
 
     fig, ax = plt.subplots(2, 2, figsize=(13, 9))
     a = ax[0, 0]

@@ -27,7 +27,8 @@ import jax.numpy as jnp
 
 import mecanum_jax as mj
 
-from ._information import Setting, criterion, information, target_covariance
+from ._criteria import criterion
+from ._information import Setting, information, target_covariance
 from ._limits import NAMES, usage
 from ._path import path_of
 from ._signals import signals_of_samples
@@ -52,9 +53,13 @@ class Static:
     """The static part of a design problem (hashable: part of the jit cache key).
 
     Attributes:
-        setting: the information computation's structure. limits: the checked limits.
-        footprint: (length, width) [m]. noise: the sensor-noise model. criterion: its name.
-        model: 'paper' or 'rolling'. q: the optimisation grid's decimation (module docstring).
+        setting: the information computation's structure.
+        limits: the checked limits.
+        footprint: (length, width) [m].
+        noise: the sensor-noise model.
+        criterion: the design criterion's name (``_criteria``).
+        model: 'paper' or 'rolling'.
+        q: the optimisation grid's decimation (module docstring).
     """
 
     setting: Setting
@@ -78,9 +83,14 @@ class Data:
     """The traced part of a design problem.
 
     Attributes:
-        p: nominal ModelParams. t: (N,) grid [s]. scale: (3, K) coefficient scale.
-        pose0: (3,) start pose. T: duration [s]. consts: the fit kernel's (refs, fixed, geo,
-        sharp). Tmat: the targets' coordinate Jacobian. sharp: friction sharpness.
+        p: nominal ModelParams.
+        t: (N,) grid [s].
+        scale: (3, K) coefficient scale.
+        pose0: (3,) start pose.
+        T: duration [s].
+        consts: the fit kernel's (refs, fixed, geo, sharp).
+        Tmat: the targets' coordinate Jacobian.
+        sharp: friction sharpness.
         basis: the grid's Fourier basis ``(cos, sin)``, each (N, K) (``_path.basis``).
     """
 
@@ -150,7 +160,10 @@ def adam(u0, d: Data, st: Static, steps, learning_rate):
     vmapped step and every step in one compiled loop.
 
     Args:
-        u0: the starts. d, st: the problem. steps: Adam steps (traced).
+        u0: the starts.
+        d: the problem's traced part.
+        st: its static part.
+        steps: Adam steps (traced).
         learning_rate: Adam's step size (traced).
 
     Returns:

@@ -1,0 +1,125 @@
+"""The design problem of one robot: from its nominal parameters, the options, the limits and the
+noise to the :class:`Problem` that the optimiser, the baseline and the prediction work on.
+
+The nominal values are those the fit reports (A, B, C, N f, f; A from the mass (3.9) when it is
+known); the problem is refused (``OptionError``) when no plan can meet the limits: a torque
+limit at or below the friction torque N f, a footprint larger than the room.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+import mecanum_jax as mj
+from mecanum_jax import OptionError
+
+from .._fit import n_substeps
+from .._model import Spec
+from ._information import Setting, target_transform
+from ._options import DesignOptions, Limits
+from ._path import basis, coefficient_scale
+from ._problem import Data, Static, decimation
+from ._targets import Targets, choose_targets
+
+
+class Problem(NamedTuple):
+    """One design problem (what :func:`build` returns).
+
+    Attributes:
+        p: the nominal ModelParams in float64 (f averaged over the wheels; A from a known mass).
+        d: the traced part (``_problem.Data``).
+        st: the static part (``_problem.Static``).
+        nominal: the nominal values, name -> value (A, B, C, Nf, f).
+        targets: what the plan makes identifiable (``_targets.Targets``).
+        footprint: the robot's outline (length, width) [m].
+    """
+
+    p: mj.ModelParams
+    d: Data
+    st: Static
+    nominal: dict[str, float]
+    targets: Targets
+    footprint: tuple[float, float]
+
+
+def default_footprint(p: mj.ModelParams) -> tuple[float, float]:
+    """The footprint from the geometry: ``(2 (s_x + R + r), 2 s_y + R + r)`` [m]."""
+    k = float(p.R) + float(p.r)
+    return (2.0 * (float(p.sx) + k), 2.0 * float(p.sy) + k)
+
+
+def _nominal_values(p: mj.ModelParams) -> dict[str, float]:
+    f = float(np.mean(np.asarray(p.f)))
+    return {"A": float(p.A), "B": float(p.B), "C": float(p.C),
+            "Nf": float(mj.normal_force(p)) * f, "f": f}
+
+
+def _check_feasible(p, lim: Limits, footprint, nominal_v) -> None:
+    tau_ok = (1.0 - lim.torque_margin) * lim.torque
+    if tau_ok <= nominal_v["Nf"]:
+        raise OptionError("torque limit", lim.torque, f"leaves {tau_ok:.3g} N m for the plan "
+                          f"after the {lim.torque_margin:.0%} feedback margin, not above the "
+                          f"nominal friction torque N f = {nominal_v['Nf']:.3g} N m: no plan "
+                          "can move the robot")
+    L, W = footprint
+    if L >= lim.room[0] or W >= lim.room[1]:
+        if not (W < lim.room[0] and L < lim.room[1]):
+            raise OptionError("room", tuple(lim.room), f"is smaller than the footprint "
+                              f"{L:g} x {W:g} m")
+
+
+def build(nominal, opts: DesignOptions, lim: Limits, model, mass, noise, n_sub=None) -> Problem:
+    """The design problem of a robot (call inside ``jax.enable_x64(True)``).
+
+    Args:
+        nominal: the robot's ModelParams.
+        opts: the checked design options.
+        lim: the checked limits.
+        model: the model to be fitted, 'paper' or 'rolling'.
+        mass: known total mass [kg], or None.
+        noise: the checked sensor-noise model (its ``log_rate`` is the grid's).
+        n_sub: the fit's RK4 substeps; None: the fit's rule for this robot (``n_substeps``).
+
+    Raises:
+        OptionError: limits no plan can meet (module docstring), a window under 4 samples.
+    """
+    p = jax.tree.map(lambda v: None if v is None else jnp.asarray(v, jnp.float64), nominal)
+    p = p.replace(f=jnp.mean(p.f)) if np.ndim(p.f) else p
+    footprint = tuple(float(v) for v in (lim.footprint or default_footprint(p)))
+    nominal_v = _nominal_values(p)
+    _check_feasible(p, lim, footprint, nominal_v)
+    targets = choose_targets(model, mass is not None)
+    rate = float(noise.log_rate)
+    dt = 1.0 / rate
+    L = int(round(opts.window * rate))
+    if L < 4:
+        raise OptionError("window", opts.window, f"is under 4 samples at {rate:g} Hz")
+    N = int(round(opts.duration * rate)) + 1
+    W = N // L
+    fixed_names = ("A",) if mass is not None else ()
+    A_known = mass * (float(p.R) + float(p.r)) ** 2 / 8.0 if mass is not None else None  # (3.9)
+    if A_known is not None:
+        p = p.replace(A=jnp.asarray(A_known))
+        nominal_v = _nominal_values(p)
+    if n_sub is None:
+        n_sub = n_substeps(nominal_v, dt, opts.smoothing, model)
+    spec = Spec(model, targets.free, fixed_names, "zoh", n_sub, L)
+    setting = Setting(spec, targets, rate, W)
+    refs = jnp.asarray([nominal_v[n] for n in targets.free])
+    fixed = jnp.asarray([nominal_v[n] for n in fixed_names])
+    geo = jnp.asarray([float(p.R), float(p.r), float(p.sx), float(p.sy), float(p.g)])
+    sharp = jnp.asarray(opts.smoothing)
+    K = opts.n_harmonics()
+    T = float(opts.duration)
+    scale = coefficient_scale(K, T, (lim.speed, lim.speed, lim.yaw_rate))
+    Tmat = target_transform(nominal_v, targets)
+    pose0 = jnp.asarray(lim.start_pose())
+    t = jnp.arange(N) * dt
+    d = Data(p, t, scale, pose0, jnp.asarray(T), (refs, fixed, geo, sharp), Tmat, sharp,
+             basis(t, K, T))
+    st = Static(setting, lim, footprint, noise, opts.criterion, model, decimation(rate, L))
+    return Problem(p, d, st, nominal_v, targets, footprint)
