@@ -23,7 +23,9 @@ def usage(sig: Signals, limits, footprint) -> dict:
     """Per limit, the (N,) ratio used / allowed at every sample.
 
     Args:
-        sig: the plan's signals. limits: a checked :class:`Limits`. footprint: (length, width) [m].
+        sig: the plan's signals.
+        limits: a checked :class:`Limits`.
+        footprint: (length, width) [m].
     """
     tau_ok = (1.0 - limits.torque_margin) * limits.torque
     v = sig.v_body

@@ -113,7 +113,9 @@ def scale_to_limits(us: np.ndarray, d: Data, st: Static, *, grow: bool = True) -
     """The largest factors ``c`` (B,) with every limit kept by ``c u`` at every sample.
 
     Args:
-        us: (B, 3, 2, K) coordinates. d, st: the problem.
+        us: (B, 3, 2, K) coordinates.
+        d: the problem's traced part.
+        st: its static part.
         grow: look for factors above 1 too (else only shrink: ``c <= 1``).
 
     Returns:

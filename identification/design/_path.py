@@ -99,7 +99,9 @@ def coefficient_scale(K: int, T: float, speeds, dtype=jnp.float64):
     """(3, K) scale from the optimiser's O(1) coordinates to the coefficients (module docstring).
 
     Args:
-        K: harmonics. T: duration [s]. speeds: (3,) speed scale of x, y [m/s] and yaw [rad/s].
+        K: harmonics.
+        T: duration [s].
+        speeds: (3,) speed scale of x, y [m/s] and yaw [rad/s].
     """
     k = jnp.arange(1, K + 1, dtype=dtype)
     return jnp.asarray(speeds, dtype)[:, None] * T / (2.0 * math.pi * k[None, :] * math.sqrt(K))

@@ -24,9 +24,14 @@ class Signals(NamedTuple):
     """A plan's signals on its time grid (N samples).
 
     Attributes:
-        t: (N,) time [s]. pose: (N, 3) world x, y [m], yaw [rad]. vel, acc: (N, 3) their
-        derivatives. v_body: (N, 3) body-frame v_x, v_y [m/s], w_z [rad/s]. a_body: (N, 3)
-        its derivative. dphi, ddphi: (N, 4) wheel rates [rad/s] and accelerations [rad/s^2].
+        t: (N,) time [s].
+        pose: (N, 3) world x, y [m], yaw [rad].
+        vel: (N, 3) its derivative.
+        acc: (N, 3) its second derivative.
+        v_body: (N, 3) body-frame v_x, v_y [m/s], w_z [rad/s].
+        a_body: (N, 3) its derivative.
+        dphi: (N, 4) wheel rates [rad/s].
+        ddphi: (N, 4) wheel accelerations [rad/s^2].
         tau: (N, 4) wheel torques [N m] of the nominal robot.
     """
 
@@ -47,8 +52,10 @@ def signals(path, p: mj.ModelParams, t, model: str, smoothing) -> Signals:
 
     Args:
         path: a :class:`~identification.design._path.FourierPath`.
-        p: the nominal parameters. t: (N,) instants [s].
-        model: 'paper' or 'rolling'. smoothing: the friction sgn approximation.
+        p: the nominal parameters.
+        t: (N,) instants [s].
+        model: 'paper' or 'rolling'.
+        smoothing: the friction sgn approximation.
     """
     return signals_of_samples(t, *path.sample(t), p, model, smoothing)
 
