@@ -12,6 +12,7 @@ the JSON and the figure, each atomically.
 from __future__ import annotations
 
 import argparse
+import importlib
 import math
 import pathlib
 
@@ -45,6 +46,24 @@ def _start(text: str) -> tuple[float, float, float]:
     if len(parts) != 3:
         raise argparse.ArgumentTypeError(f"expected X,Y,YAW [m, m, rad], got {text!r}")
     return tuple(number(p.strip()) for p in parts)
+
+
+def _one_of(module: str, name: str):
+    """A parser of a name that must be one of the library's tuple ``module.name``.
+
+    The library is imported when the option is parsed (given, or its default), not when the
+    parser is built, so that ``mecanum-jax --help`` and ``excite --help`` import neither JAX
+    nor NumPy; the message of a bad name is argparse's own for ``choices``.
+    """
+
+    def parse(text: str) -> str:
+        choices = getattr(importlib.import_module(module), name)
+        if text not in choices:
+            raise argparse.ArgumentTypeError(f"invalid choice: {text!r} (choose from "
+                                             f"{', '.join(map(repr, choices))})")
+        return text
+
+    return parse
 
 
 def _int_at_least(what: str, low: int):
@@ -88,8 +107,10 @@ def add_parser(sub) -> None:
                    help="plan length [s]")
     d.add_argument("--seed", type=_int_at_least("--seed", 0), default=0, metavar="N",
                    help="seeds the optimiser's random starts and the baseline")
-    d.add_argument("--criterion", choices=("d-optimal", "worst-std"), default="d-optimal",
-                   help="log-det of the targets' information, or their worst relative std")
+    d.add_argument("--criterion", type=_one_of("identification.design", "CRITERIA"),
+                   default="d-optimal", metavar="NAME",
+                   help="design criterion, one of identification.design.CRITERIA (d-optimal: the "
+                        "log-det of the targets' information)")
     d.add_argument("--starts", type=_int_at_least("--starts", 1), default=4, metavar="N",
                    help="random starts of the optimiser")
     d.add_argument("--steps", type=_int_at_least("--steps", 0), default=60, metavar="N",
@@ -130,8 +151,9 @@ def add_parser(sub) -> None:
     w.add_argument("--out", type=pathlib.Path, metavar="PLAN.mcap", help="the plan MCAP to play")
     w.add_argument("--rate", type=_positive("--rate"), default=50.0, metavar="HZ",
                    help="/cmd_vel rate [Hz]")
-    w.add_argument("--cmd-type", choices=("twist_stamped", "twist"), default="twist_stamped",
-                   help="/cmd_vel message type (TwistStamped: stamp zero, frame base_link)")
+    w.add_argument("--cmd-type", type=_one_of("mecanum_jax.logs", "CMD_TYPES"), default="twist_stamped",
+                   metavar="TYPE", help="/cmd_vel message type, one of mecanum_jax.logs.CMD_TYPES "
+                                        "(twist_stamped: TwistStamped, stamp zero, frame base_link)")
     w.add_argument("--csv", type=pathlib.Path, metavar="PLAN.csv",
                    help="t, world x, y, yaw, body-frame vx, vy, wz")
     w.add_argument("--plot", type=pathlib.Path, metavar="PLAN.png",
