@@ -235,6 +235,24 @@ def test_every_criterion_is_its_own_table_entry():
     assert choices in str(e.value) and "criterion" in str(e.value)
 
 
+def test_each_lazy_name_of_the_design_is_its_module_object():
+    """``identification.design``'s names load lazily: each is the object its module defines, and
+    the ``TYPE_CHECKING`` imports (what type checkers read) name the same modules."""
+    import ast
+    import importlib
+    import pathlib
+
+    import identification.design as design
+
+    for name, module in design._LAZY.items():
+        assert getattr(design, name) is getattr(importlib.import_module(f"identification.design.{module}"), name)
+    assert sorted(design.__all__) == sorted(design._LAZY) and set(design.__all__) <= set(dir(design))
+    tree = ast.parse(pathlib.Path(design.__file__).read_text())
+    static = {a.asname: node.module for block in tree.body if isinstance(block, ast.If)
+              for node in block.body for a in node.names}
+    assert static == design._LAZY
+
+
 def test_worst_std_criterion():
     """``criterion='worst-std'``: the plan's criterion is the smooth maximum (16-norm) of its
     targets' predicted relative stds, and every limit holds at every sample."""

@@ -3,7 +3,8 @@
 ``design_excitation(nominal, DesignOptions(...), Limits(...), model=..., mass=...,
 noise=SensorNoise.realistic()) -> ExcitationPlan``. The CLI is ``mecanum-jax excite``
 (``mecanum_jax.cli._excite``); the plan MCAP is written by ``mecanum_jax.logs.write_plan``
-(this package imports no mcap).
+(this package imports no mcap). Its names load their modules on first use
+(``mecanum_jax.internal.lazy_attach``): ``CRITERIA`` loads without JAX, for the CLI.
 
 Modules, one concept each:
 
@@ -25,11 +26,33 @@ Modules, one concept each:
 * ``_plot``: the figure.
 """
 
-from ._build import default_footprint as default_footprint
-from ._criteria import CRITERIA as CRITERIA
-from ._design import design_excitation as design_excitation
-from ._options import DesignOptions as DesignOptions
-from ._options import Limits as Limits
-from ._path import FourierPath as FourierPath
-from ._plan import ExcitationPlan as ExcitationPlan
-from ._prediction import Prediction as Prediction
+from mecanum_jax.internal import lazy_attach as _attach
+
+TYPE_CHECKING = False  # typing.TYPE_CHECKING without importing typing (mypy, pyright read it so)
+if TYPE_CHECKING:  # what type checkers and editors see; at run time, _LAZY
+    from ._build import default_footprint as default_footprint
+    from ._criteria import CRITERIA as CRITERIA
+    from ._design import design_excitation as design_excitation
+    from ._options import DesignOptions as DesignOptions
+    from ._options import Limits as Limits
+    from ._path import FourierPath as FourierPath
+    from ._plan import ExcitationPlan as ExcitationPlan
+    from ._prediction import Prediction as Prediction
+
+del TYPE_CHECKING
+
+_LAZY = {  # public name -> its module (the same names as the imports above)
+    "default_footprint": "_build",
+    "CRITERIA": "_criteria",
+    "design_excitation": "_design",
+    "DesignOptions": "_options",
+    "Limits": "_options",
+    "FourierPath": "_path",
+    "ExcitationPlan": "_plan",
+    "Prediction": "_prediction",
+}
+
+__getattr__, __dir__, _ = _attach(__name__, _LAZY)
+
+__all__ = ["CRITERIA", "DesignOptions", "ExcitationPlan", "FourierPath", "Limits", "Prediction",
+           "default_footprint", "design_excitation"]

@@ -1,36 +1,31 @@
 """The design criteria: what the optimiser minimises, from the targets' covariance.
 
-A table, one :class:`Criterion` per name: the name ``DesignOptions.criterion`` and
+A table, one ``Criterion`` per name: the name ``DesignOptions.criterion`` and
 ``mecanum-jax excite --criterion`` take, a one-line description, and the function of
 ``cov_t``, the targets' covariance in log coordinates (relative variances on its diagonal,
 ``_information.target_covariance``), that the optimiser minimises. Adding a criterion is one
-entry of :data:`TABLE` and its test; :data:`CRITERIA` (its names) follows.
+entry of ``TABLE`` and its test; ``CRITERIA`` (its names) follows.
 
-The functions import JAX when first called, so that the names load without it.
+The functions import JAX when first called, so that the names load without it (the CLI
+lists them).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any, NamedTuple
+import collections
 
 from mecanum_jax import OptionError
 
 SMOOTH_MAX_ORDER = 16  # 'worst-std': the p of the p-norm standing in for the largest std
 
+Criterion = collections.namedtuple("Criterion", ("name", "description", "value"))
+Criterion.__doc__ = """One design criterion (a ``collections.namedtuple``: it loads without ``typing``).
 
-class Criterion(NamedTuple):
-    """One design criterion.
-
-    Attributes:
-        name: what ``DesignOptions.criterion`` calls it.
-        description: what it minimises, in one line.
-        value: ``cov_t`` (n, n) -> the scalar minimised.
-    """
-
-    name: str
-    description: str
-    value: Callable[[Any], Any]
+Attributes:
+    name: what ``DesignOptions.criterion`` calls it.
+    description: what it minimises, in one line.
+    value: ``cov_t`` (n, n) -> the scalar minimised.
+"""
 
 
 def d_optimal(cov_t):
