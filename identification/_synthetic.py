@@ -33,12 +33,12 @@ from mecanum_jax import OptionError
 from mecanum_jax.internal import E, check_int
 from mecanum_jax.logs import Log, Sensor
 
+from ._params import FRICTION, PHYSICAL
+
 _DEPRECATED = ("identification.SensorNoise is deprecated; use mecanum_jax.logs.Sensor (rate_std -> "
                "velocity_std, effort_rel_std -> effort_rel, jitter_std -> stamp_jitter; the log rate: "
                "design_excitation(log_rate=))")
 _OLD_NAMES = {"rate_std": "velocity_std", "effort_rel_std": "effort_rel", "jitter_std": "stamp_jitter"}
-
-from ._params import FRICTION, PHYSICAL
 
 
 @dataclasses.dataclass(frozen=True, init=False)
