@@ -37,7 +37,6 @@ import jax.numpy as jnp
 import numpy as np
 
 import mecanum_jax as mj
-from mecanum_jax.internal import E, modal
 
 from .._lm import PRIOR_LOG_STD
 from .._model import Spec, model_of, values_of
@@ -75,8 +74,7 @@ def windows(sig_tau, sig_dphi, L: int, W: int, model: str):
     idx = jnp.minimum(idx, N - 1)
     tau = jnp.concatenate([sig_tau[prev][:, None], sig_tau[idx]], axis=1)
     x0 = sig_dphi[starts]
-    if model == "rolling":  # the fit's rolling state: 3 modal rates (its state lies in range(J))
-        x0 = jnp.stack(modal(x0.T)[:3], axis=1)
+    x0 = mj.model_of(model).state_coordinates(x0)  # the fit's window start states (W, nx)
     return tau, x0, idx
 
 
@@ -111,10 +109,10 @@ def _step_maps(sig, consts, setting: Setting, effort: bool = True):
 
 
 def _start_map(model: str, dtype):
-    """d dphi_0 / d x0: the identity, or the rolling model's 3 modal rates (``start_rates``)."""
-    if model == "rolling":
-        return jnp.asarray(E, dtype)[:3].T / 4.0  # dphi = from_modal(x0, 0) / 4
-    return jnp.eye(4, dtype=dtype)
+    """d dphi_0 / d x0 (4, nx) of the model's state coordinates (``Model.rates_of_state``, linear):
+    the identity, or the rolling model's ``from_modal(x0, 0) / 4``."""
+    m = mj.model_of(model)
+    return jax.jacfwd(m.rates_of_state)(jnp.zeros(m.n_dof, dtype))
 
 
 def _window_sensitivity(Phi, Gam, X0):

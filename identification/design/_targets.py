@@ -23,6 +23,8 @@ import dataclasses
 
 import jax.numpy as jnp
 
+from mecanum_jax.internal import model_of
+
 from .._params import FRICTION, FRICTION_FIELDS, FRICTION_KEYS
 
 
@@ -48,7 +50,7 @@ class Targets:
 
 def choose_targets(model: str, mass_known: bool) -> Targets:
     """The targets for ``model`` ('paper' or 'rolling') with or without a known mass."""
-    if model == "paper":
+    if not model_of(model).coriolis:  # A and C apart only through the Coriolis terms
         e4 = ("a reference path moves the wheels kinematically consistently (dphi = J v), so "
               "the 4th wheel mode [1,1,-1,-1], whose inertia is C, is not excited")
         if mass_known:

@@ -82,6 +82,8 @@ def _int_at_least(what: str, low: int):
 
 def add_parser(sub) -> None:
     """Register the ``excite`` subcommand."""
+    from identification.design import CRITERIA  # the names alone: no JAX, no NumPy
+    from mecanum_jax import MODELS
     p = sub.add_parser(
         "excite",
         help="design the motion to drive for identify (a plan MCAP to play with ros2 bag play)",
@@ -92,7 +94,7 @@ def add_parser(sub) -> None:
                     "plans, and the limits used. Play it with `ros2 bag play PLAN.mcap --topics "
                     "/cmd_vel`.")
     g = groups(p, MODEL, DESIGN, LIMITS, SENSOR, OUTPUTS)
-    g[MODEL].add_argument("--model", choices=("paper", "rolling"), default="rolling",
+    g[MODEL].add_argument("--model", choices=tuple(MODELS), default="rolling",
                           help="the model `identify` will fit")
     g[MODEL].add_argument("--params", type=pathlib.Path, metavar="FILE",
                           help="nominal parameters: TOML as `simulate --params` takes (default: "
@@ -108,10 +110,8 @@ def add_parser(sub) -> None:
                    help="plan length [s]")
     d.add_argument("--seed", type=_int_at_least("--seed", 0), default=0, metavar="N",
                    help="seeds the optimiser's random starts and the baseline")
-    d.add_argument("--criterion", type=_one_of("identification.design", "CRITERIA"),
-                   default="d-optimal", metavar="NAME",
-                   help="design criterion, one of identification.design.CRITERIA (d-optimal: the "
-                        "log-det of the targets' information)")
+    d.add_argument("--criterion", choices=CRITERIA, default=CRITERIA[0],
+                   help="log-det of the targets' information, or their worst relative std")
     d.add_argument("--starts", type=_int_at_least("--starts", 1), default=4, metavar="N",
                    help="random starts of the optimiser")
     d.add_argument("--steps", type=_int_at_least("--steps", 0), default=60, metavar="N",
