@@ -33,13 +33,16 @@ import numpy as np  # noqa: E402
 
 import identification as idf  # noqa: E402
 from identification import _data, _fit, _lm, _model, _setup, _solver  # noqa: E402
+from mecanum_jax.logs import Sensor  # noqa: E402
 
 DURATION, RATE = 20.0, 200.0
+# the noise of the earlier figures in RESULTS.md (5x Sensor.realistic()'s rate noise), kept so
+# that the figures stay comparable
+SENSOR = Sensor(ticks_per_rev=4096, velocity_std=0.05, effort_rel=0.02, stamp_jitter=2e-4)
 
 
 def make_log(model: str, seed: int):
-    return idf.synthetic_log(duration=DURATION, rate=RATE, model=model,
-                             noise=idf.SensorNoise.realistic(), seed=seed)
+    return idf.synthetic_log(duration=DURATION, rate=RATE, model=model, sensor=SENSOR, seed=seed)
 
 
 def cold_once(model: str) -> dict:

@@ -90,6 +90,8 @@ class FrictionTerm:
 FRICTION: tuple[FrictionTerm, ...] = (
     FrictionTerm("Nf", "f", "N m", "m", "rolling friction: arm f (3.39), torque N f"),
 )
+"""The friction terms the fit reports, one [`FrictionTerm`][identification.FrictionTerm] each
+(the same terms, in the same order, as the core's friction torque and regressor columns)."""
 ROLLING = FRICTION[0]  # the rolling friction of the sigmoid (4.2): stiffness and viscous scales
 FRICTION_KEYS = tuple(t.key for t in FRICTION)  # the fitted friction torques
 FRICTION_FIELDS = tuple(t.field for t in FRICTION)  # their ModelParams fields
@@ -116,7 +118,9 @@ def _table() -> dict[str, Quantity]:
 
 
 QUANTITIES: dict[str, Quantity] = _table()
-FIXABLE = (*INERTIAS, *FRICTION_KEYS, *FRICTION_FIELDS, "kt")  # what ``fix=`` / ``--fix`` may hold
+FIXABLE = (*INERTIAS, *FRICTION_KEYS, *FRICTION_FIELDS, "kt")
+"""The quantities a fit may be told (``fit(fix=...)``, ``identify --fix NAME=VALUE``): A, B, C
+[kg m^2], the friction torque Nf [N m], its arm f [m], the torque constant kt."""
 UNITS = {**{n: QUANTITIES[n].unit for n in (*PHYSICAL, *COMBINATIONS, "kt")}, "bias": "N m",
          "b": "N m s/rad", "delay": "s", "geometry": "m"}
 

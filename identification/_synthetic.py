@@ -53,7 +53,7 @@ class SensorNoise(Sensor):
     * ``log_rate`` [Hz] is what ``design_excitation`` counts samples at when it is given no
       ``log_rate``.
 
-    ``SensorNoise.realistic()`` keeps the old preset (see there).
+    ``SensorNoise.realistic()`` is ``Sensor.realistic()`` under these names.
 
     Args:
         ticks_per_rev: encoder counts per wheel revolution, or None for exact angles.
@@ -91,15 +91,16 @@ class SensorNoise(Sensor):
 
     @classmethod
     def realistic(cls) -> SensorNoise:
-        """The deprecated model's own preset, kept so that code written for it gives the logs
-        and predictions it gave: 4096-count encoders, 0.05 rad/s rate noise, 2% effort noise,
-        0.2 ms timestamp jitter, logged at 200 Hz. The current API's one preset is
-        ``Sensor.realistic()`` (0.01 rad/s, 0.1 ms, and the recorder's latency and drops)."""
+        """``Sensor.realistic()``, the one preset (4096-count encoders, 0.01 rad/s rate noise,
+        2% effort noise, 0.1 ms stamp jitter, the recorder's latency and drops), logged at 200 Hz.
+
+        Returns:
+            The preset as a (deprecated) ``SensorNoise``.
+        """
         warnings.warn(_DEPRECATED, DeprecationWarning, stacklevel=2)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", DeprecationWarning)
-            return cls(ticks_per_rev=4096, rate_std=0.05, effort_rel_std=0.02, jitter_std=2e-4,
-                       log_rate=200.0)
+            return cls(**dataclasses.asdict(Sensor.realistic()), log_rate=200.0)
 
     def checked(self) -> SensorNoise:
         """This noise model, its values checked (``OptionError`` naming the first bad one)."""

@@ -1,6 +1,6 @@
 """Closed loop for the experiment-design tests and benchmark: a robot whose parameters differ from
 the nominal tracks a plan with ``mecanum_jax.montecarlo``'s computed-torque controller (built on
-the nominal model), its log (``SensorNoise.realistic()``) goes through ``identification.fit``.
+the nominal model), its log (with the plan's sensor noise) goes through ``identification.fit``.
 
 The controller runs at the log rate and its torque is held over each sample (what the log
 records, ``hold="zoh"``), integrated by RK4 at ``N_SUB`` substeps per sample; a plant may add what
@@ -71,10 +71,11 @@ def closed_loop_log(plan, p_true, *, model: str, seed: int, delay_substeps: int 
     """Track ``plan`` with the true robot ``p_true``; returns ``(log, fine states)``.
 
     The log holds the controller's torques (the logged effort) and the measured wheel rates
-    with ``noise`` (default ``SensorNoise.realistic()``).
+    with ``noise`` (a ``mecanum_jax.logs.Sensor``; default the plan's, the noise its prediction
+    assumed), sampled at the plan's rate.
     """
-    noise = noise or idf.SensorNoise.realistic()
-    rate = noise.log_rate
+    noise = noise or plan.noise
+    rate = plan.log_rate
     dt = jnp.asarray(1.0 / rate)
     nominal = jax.tree.map(jnp.asarray, plan.nominal)
     path = jax.tree.map(jnp.asarray, plan.path)
@@ -88,7 +89,7 @@ def closed_loop_log(plan, p_true, *, model: str, seed: int, delay_substeps: int 
     t = np.arange(n * N_SUB + 1) * (1.0 / rate / N_SUB)
     taus = np.concatenate([np.asarray(taus), np.asarray(taus[-1:])])
     traj = types.SimpleNamespace(t=t, phi=np.asarray(states.phi), dphi=np.asarray(states.dphi))
-    log = idf.log_from_trajectory(traj, p_true, decimate=N_SUB, tau_samples=taus, noise=noise,
+    log = idf.log_from_trajectory(traj, p_true, substeps=N_SUB, tau_samples=taus, sensor=noise,
                                   seed=seed, model=model)
     return log, states
 

@@ -7,6 +7,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import mecanum_jax as mj
+from mecanum_jax.logs import Sensor
 
 
 def tree_allclose(a, b, rtol=1e-10, atol=1e-12) -> bool:
@@ -78,3 +79,9 @@ def user_xla_env(env: dict) -> dict:
     else:
         env.pop("XLA_FLAGS", None)
     return env
+
+
+# A noisier sensor than ``Sensor.realistic()`` (5x its rate noise, twice its stamp jitter): the
+# level the identification tests were tuned at, so that their margins are tested under
+# noise a cheap robot may well have.
+NOISY = Sensor(ticks_per_rev=4096, velocity_std=0.05, effort_rel=0.02, stamp_jitter=2e-4)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import jax
 import numpy as np
 import pytest
+from helpers import NOISY
 
 import identification as idf
 from identification import _fit, _regression, _solver
@@ -18,7 +19,7 @@ RATE = 100.0  # Hz: small logs, the same programs
 
 
 def _log(duration: float, seed: int):
-    return idf.synthetic_log(duration=duration, rate=RATE, seed=seed, noise=idf.SensorNoise.realistic())
+    return idf.synthetic_log(duration=duration, rate=RATE, seed=seed, sensor=NOISY)
 
 
 class _Compiles:

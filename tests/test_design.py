@@ -5,6 +5,8 @@ One small plan (4 s, printed model, few optimiser steps) is designed once per mo
 its program is compiled once (the CLI test in ``test_design_cli.py`` reuses the same structure).
 """
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -17,6 +19,7 @@ import mecanum_jax as mj
 from identification.design import DesignOptions, FourierPath, Limits
 from identification.design._path import coefficient_scale, path_of
 from identification.design._targets import choose_targets
+from mecanum_jax.logs import Sensor
 
 LIMIT_TOL = 1e-9  # used / allowed may reach 1 up to rounding (the bisection stops inside)
 
@@ -189,8 +192,8 @@ def test_bad_limits_give_one_line_naming_them(limits, options, word):
 
 
 def test_noise_free_model_is_refused():
-    with pytest.raises(mj.OptionError, match="rate_std"):
-        idf.design_excitation(mj.ModelParams.paper(), SMALL, noise=idf.SensorNoise())
+    with pytest.raises(mj.OptionError, match="velocity_std"):
+        idf.design_excitation(mj.ModelParams.paper(), SMALL, noise=Sensor())
 
 
 def test_criteria():
@@ -266,9 +269,20 @@ def test_worst_std_criterion():
         assert frac <= 1.0 + LIMIT_TOL, name
 
 
-def test_sensor_noise_log_rate_is_checked():
-    assert idf.SensorNoise.realistic().log_rate == 200.0
+def test_the_deprecated_sensor_noise_is_the_one_sensor_model():
+    """``identification.SensorNoise`` warns, is a ``Sensor`` under its old names, and its
+    realistic preset is ``Sensor.realistic()``: one preset for simulating and designing."""
+    with pytest.warns(DeprecationWarning, match="mecanum_jax.logs.Sensor"):
+        old = idf.SensorNoise.realistic()
+    assert isinstance(old, Sensor) and old.log_rate == 200.0
+    assert {f.name: getattr(old, f.name) for f in dataclasses.fields(Sensor)} == dataclasses.asdict(
+        Sensor.realistic())
+    assert (old.rate_std, old.effort_rel_std, old.jitter_std) == (old.velocity_std, old.effort_rel,
+                                                                  old.stamp_jitter)
+    with pytest.warns(DeprecationWarning):
+        with pytest.raises(mj.OptionError, match="log_rate"):
+            idf.SensorNoise(rate_std=0.1, log_rate=0.0).checked()
+        with pytest.raises(mj.OptionError, match="rate_std"):
+            idf.SensorNoise(rate_std=-0.1).checked()
     with pytest.raises(mj.OptionError, match="log_rate"):
-        idf.SensorNoise(rate_std=0.1, log_rate=0.0).checked()
-    with pytest.raises(mj.OptionError, match="rate_std"):
-        idf.SensorNoise(rate_std=-0.1).checked()
+        idf.design_excitation(mj.ModelParams.paper(), SMALL, log_rate=0.0)

@@ -1,6 +1,6 @@
 """Closed-loop check of a design's prediction: robots 10-30% off the nominal track the plan with
 ``mecanum_jax.montecarlo``'s computed-torque controller (the nominal model), their logs
-(``SensorNoise.realistic()``) go through ``identification.fit``, and the fitted 95% intervals
+(with the plan's sensor noise) go through ``identification.fit``, and the fitted 95% intervals
 and the estimates' spread are compared with the truth and with the plan's predicted std (for
 each robot: ``ExcitationPlan.predict_for``; the nominal's is printed beside).
 

@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 import pytest
+from helpers import NOISY
 
 import identification as idf
 import mecanum_jax as mj
@@ -43,14 +44,14 @@ def other_robot():
 
 @pytest.fixture(scope="module")
 def noisy_paper_fit():
-    log = idf.synthetic_log(duration=DURATION, model="paper", noise=idf.SensorNoise.realistic(), seed=11)
+    log = idf.synthetic_log(duration=DURATION, model="paper", sensor=NOISY, seed=11)
     return log, idf.fit(log)
 
 
 @pytest.fixture(scope="module")
 def rolling_log(other_robot):
     return idf.synthetic_log(other_robot, duration=DURATION, model="rolling",
-                             noise=idf.SensorNoise.realistic(), seed=12)
+                             sensor=NOISY, seed=12)
 
 
 def test_noise_free_paper_from_3x_off(capsys):
@@ -77,7 +78,7 @@ def test_noisy_paper_within_2_percent(noisy_paper_fit):
         assert _rel(r.combinations[k].value, t[k]) < NOISY_RTOL
     # the residuals are what the sensors put there: no misfit, noise level recovered
     assert not r.misfit
-    assert r.fit["noise_std"] == pytest.approx(idf.SensorNoise.realistic().rate_std, rel=0.2)
+    assert r.fit["noise_std"] == pytest.approx(NOISY.velocity_std, rel=0.2)
 
 
 def test_a_second_log_compiles_nothing(noisy_paper_fit):
@@ -86,7 +87,7 @@ def test_a_second_log_compiles_nothing(noisy_paper_fit):
     from identification import _solver
 
     n, traces = _solver._ne_batched._cache_size(), _solver.TRACES["ne"]
-    r = idf.fit(idf.synthetic_log(duration=DURATION, model="paper", noise=idf.SensorNoise.realistic(), seed=5))
+    r = idf.fit(idf.synthetic_log(duration=DURATION, model="paper", sensor=NOISY, seed=5))
     assert _solver._ne_batched._cache_size() == n and _solver.TRACES["ne"] == traces
     assert r.fit["windows"] == noisy_paper_fit[1].fit["windows"]
 
@@ -118,7 +119,7 @@ def test_paper_fit_of_rolling_log_is_misfit(rolling_log):
 
 def test_no_rotation_log(other_robot):
     log = idf.synthetic_log(other_robot, duration=DURATION, model="rolling", modes=(1, 2, 4),
-                            noise=idf.SensorNoise.realistic(), seed=13)
+                            sensor=NOISY, seed=13)
     r = idf.fit(log)
     t = _truth(log)
     assert not r.params["B"].identified and r.params["B"].ci95 is None
@@ -134,7 +135,7 @@ def test_no_rotation_log(other_robot):
 def test_current_with_mass_known():
     kt = 0.0625
     log = idf.synthetic_log(duration=DURATION, model="rolling", effort_scale=kt,
-                            noise=idf.SensorNoise.realistic(), seed=14)
+                            sensor=NOISY, seed=14)
     assert log.effort_kind == "current"
     r = idf.fit(log, mass="metadata")
     assert r.params["A"].fixed

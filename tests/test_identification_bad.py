@@ -17,6 +17,7 @@ import warnings
 
 import numpy as np
 import pytest
+from helpers import NOISY
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -264,7 +265,7 @@ def test_the_same_log_twice_is_refused():
 
 @pytest.fixture(scope="module")
 def noisy_log():
-    return idf.synthetic_log(duration=10.0, model="paper", noise=idf.SensorNoise.realistic(), seed=31)
+    return idf.synthetic_log(duration=10.0, model="paper", sensor=NOISY, seed=31)
 
 
 def _channel(log, change):
@@ -302,7 +303,7 @@ def test_diagnosis_of_a_good_log_and_of_a_model_misfit(noisy_log):
     d = _data.validate_log(noisy_log)
     assert _diagnosis.effort_channels([d], "paper", 10.0, dict(noisy_log.truth)).findings == []
     # 20 s: the simulation of test_identification.py's rolling log (compiled once per process)
-    rolling = idf.synthetic_log(duration=20.0, model="rolling", noise=idf.SensorNoise.realistic(), seed=32)
+    rolling = idf.synthetic_log(duration=20.0, model="rolling", sensor=NOISY, seed=32)
     d = _data.validate_log(rolling)
     assert _diagnosis.effort_channels([d], "paper", 10.0, dict(rolling.truth)).findings == []
 

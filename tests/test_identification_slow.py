@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from helpers import NOISY
 
 import identification as idf
 
@@ -17,7 +18,7 @@ def test_interval_coverage_over_seeds(model):
     names = ("A", "B", "C", "f", "2A+C", "4B+C", "Nf")
     covered = dict.fromkeys(names, 0)
     for s in range(SEEDS):
-        log = idf.synthetic_log(duration=12.0, model=model, noise=idf.SensorNoise.realistic(),
+        log = idf.synthetic_log(duration=12.0, model=model, sensor=NOISY,
                                 seed=200 + s)
         r = idf.fit(log)
         est = {**r.params, **r.combinations}
@@ -29,7 +30,7 @@ def test_interval_coverage_over_seeds(model):
 
 
 def test_fleet_per_log_matches_separate_fits():
-    logs = [idf.synthetic_log(duration=6.0, model="paper", noise=idf.SensorNoise.realistic(),
+    logs = [idf.synthetic_log(duration=6.0, model="paper", sensor=NOISY,
                               seed=300 + s) for s in range(3)]
     fleet = idf.fit(logs, per_log=True, window=0.5)
     assert len(fleet) == 3
@@ -45,7 +46,7 @@ def test_fleet_per_log_matches_separate_fits():
 
 @pytest.mark.parametrize("method", ["lbfgs"])
 def test_optax_method_reaches_the_lm_solution(method):
-    log = idf.synthetic_log(duration=6.0, model="paper", noise=idf.SensorNoise.realistic(), seed=7)
+    log = idf.synthetic_log(duration=6.0, model="paper", sensor=NOISY, seed=7)
     lm = idf.fit(log, window=0.5)
     other = idf.fit(log, window=0.5, method=method, max_iter=500)
     for k in ("A", "B", "C", "f"):
@@ -53,7 +54,7 @@ def test_optax_method_reaches_the_lm_solution(method):
 
 
 def test_effort_delay_recovered():
-    log = idf.synthetic_log(duration=20.0, model="rolling", noise=idf.SensorNoise.realistic(),
+    log = idf.synthetic_log(duration=20.0, model="rolling", sensor=NOISY,
                             seed=21, effort_delay=0.002)
     r = idf.fit(log, delay=True)
     e = r.params["delay"]
@@ -65,7 +66,7 @@ def test_effort_delay_recovered():
 def test_nuisance_options_run_and_keep_the_estimates():
     """Effort bias, viscous friction and per-wheel friction on a log that has none: the fit
     finds them near zero / equal and keeps A, B, C, f."""
-    log = idf.synthetic_log(duration=20.0, model="paper", noise=idf.SensorNoise.realistic(), seed=22)
+    log = idf.synthetic_log(duration=20.0, model="paper", sensor=NOISY, seed=22)
     r = idf.fit(log, bias=True, viscous="scalar", per_wheel_f=True)
     for k in ("A", "B", "C", "f"):
         assert abs(r.params[k].value / log.truth[k] - 1) < NOISY_RTOL, k

@@ -13,6 +13,7 @@ import identification as idf
 import mecanum_jax as mj
 from identification import _data, _lm, _model
 from identification._fit import choose_model
+from mecanum_jax.logs import Sensor
 
 SG_DERIV_RTOL = 1e-4  # cubic Savitzky-Golay on a 1 Hz sine sampled at 200 Hz, 0.1 s window
 NOISE_EST_RTOL = 0.1  # noise std from 4000 samples: sampling error ~1-2%, signal leakage small
@@ -181,8 +182,8 @@ def test_fit_option_errors(kwargs, match):
 
 def test_synthetic_noise_model():
     clean = idf.synthetic_log(duration=2.0, seed=4)
-    noise = idf.SensorNoise(ticks_per_rev=1024, rate_std=0.05, effort_rel_std=0.02)
-    noisy = idf.synthetic_log(duration=2.0, seed=4, noise=noise)
+    noise = Sensor(ticks_per_rev=1024, velocity_std=0.05, effort_rel=0.02)
+    noisy = idf.synthetic_log(duration=2.0, seed=4, sensor=noise)
     q = 2 * np.pi / 1024
     assert np.allclose(noisy.phi / q, np.round(noisy.phi / q))
     assert np.std(noisy.dphi - clean.dphi) == pytest.approx(0.05, rel=0.1)

@@ -7,6 +7,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import NOISY
 
 import identification as idf
 import mecanum_jax as mj
@@ -20,7 +21,7 @@ CHAIN_ATOL = 1e-9  # rad/s: chained segments vs one simulation (float64 rounding
 
 
 def _log(p, seed):
-    return idf.synthetic_log(p, duration=DURATION, rate=RATE, noise=idf.SensorNoise.realistic(),
+    return idf.synthetic_log(p, duration=DURATION, rate=RATE, sensor=NOISY,
                              seed=seed)
 
 
