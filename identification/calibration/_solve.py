@@ -55,7 +55,7 @@ def _linearize(z, X, win: Window, nominal, sigma):
     return jax.vmap(one)(zx, win)
 
 
-# Shape buckets (issue 17): every program below sees one chunk of windows, and the windows are
+# Shape buckets: every program below sees one chunk of windows, and the windows are
 # padded to a whole number of chunks (a padding window has zero weights: zero residuals and
 # Jacobian, an identity H_ll, exact zeros in every sum). The iteration's global blocks are sums
 # over windows, accumulated chunk by chunk (``identification._lm``'s chunk functions), so a log

@@ -26,13 +26,23 @@ Example::
 From the shell: ``mecanum-jax simulate --excitation multisine --out run.mcap`` and
 ``mecanum-jax log-info run.mcap``.
 
-Writing: :func:`write_log` (a :class:`~mecanum_jax.Trajectory`, or a batch to one file per
-robot; settings :class:`WriteOptions`), :func:`simulate_log` (excite, integrate, write),
-:class:`Sensor` (realism). Reading: :func:`read_log`, :func:`read_log_segments` (split at
-gaps), settings :class:`ReadOptions`, ground truth :class:`Poses`, the velocity check
-:class:`RateCheck`, :func:`inspect_log` (what ``log-info`` prints), :func:`wheel_of`
-(joint-name recognition). Plans: :func:`write_plan` (an excitation plan's ``/cmd_vel`` for
-``ros2 bag play``, with the expected motion on ``/plan/joint_states``).
+Writing:
+
+* [`write_log`][mecanum_jax.logs.write_log]: a [`Trajectory`][mecanum_jax.Trajectory], or a
+  batch to one file per robot (settings [`WriteOptions`][mecanum_jax.logs.WriteOptions]);
+* [`simulate_log`][mecanum_jax.logs.simulate_log]: excite, integrate, write;
+* [`Sensor`][mecanum_jax.logs.Sensor]: what the sensors add (the one sensor-noise model);
+* [`write_plan`][mecanum_jax.logs.write_plan]: an excitation plan's ``/cmd_vel`` for
+  ``ros2 bag play``, with the expected motion on ``/plan/joint_states``.
+
+Reading:
+
+* [`read_log`][mecanum_jax.logs.read_log], [`read_log_segments`][mecanum_jax.logs.read_log_segments]
+  (split at gaps), settings [`ReadOptions`][mecanum_jax.logs.ReadOptions];
+* [`Poses`][mecanum_jax.logs.Poses]: ground truth;
+* [`RateCheck`][mecanum_jax.logs.RateCheck]: the velocity-vs-positions check;
+* [`inspect_log`][mecanum_jax.logs.inspect_log]: what ``log-info`` prints;
+* [`wheel_of`][mecanum_jax.logs.wheel_of]: joint-name recognition.
 """
 
 from mecanum_jax.internal import lazy_attach as _attach
