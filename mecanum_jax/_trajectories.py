@@ -53,19 +53,8 @@ def speed_profile(
 
 
 def distance(t, v_ust, c, t_r, t_h):
-    """Distance travelled by S, the integral of (4.1) from 0 to t (softplus is the integral of
-    the logistic sigmoid).
-
-    Args:
-        t: time [s], any shape.
-        v_ust: steady speed [m/s].
-        c: steepness of the ramps [1/s].
-        t_r: time of the speed-up ramp [s].
-        t_h: time of the braking ramp [s].
-
-    Returns:
-        The distance [m], the shape of ``t``.
-    """
+    """Distance travelled by S [m], the integral of (4.1) from 0 to t (softplus is the integral
+    of the logistic sigmoid); the arguments are those of ``speed_profile``."""
 
     def prim(t):
         return v_ust / c * (jax.nn.softplus(c * (t - t_r)) - jax.nn.softplus(c * (t - t_h)))
