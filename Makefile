@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test,plot,dev,ros1,docs]'
+	$(BIN)/python -m pip install --quiet -e '.[test,plot,dev,ros1,docs,sim]'
 	touch $(STAMP)
 
 # The main job: identify A, B, C and f from a shipped log (noisy sensors, as a robot records them).

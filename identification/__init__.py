@@ -8,6 +8,10 @@ and an identifiability verdict from the Fisher information in the modal basis of
 (``mecanum_jax.cli._identify``). ``FitResult.validate(held_out)`` simulates the fit on logs it
 has not seen (``ValidationResult``; ``identify --validate``).
 
+Export (``identification.export``): ``robot_from(fit=..., calibration=..., mass=...) ->
+RobotDescription`` and ``export_mjcf(robot, path)``, the identified robot as MJCF; the MuJoCo
+test plant ``simulate_mujoco`` / ``mujoco_log`` (CLI ``mecanum-jax export``).
+
 Experiment design (``identification.design``): ``design_excitation(nominal, DesignOptions(...),
 Limits(...)) -> ExcitationPlan``, the reference motion that makes the fit's targets most precise
 within the robot's limits (CLI ``mecanum-jax excite``).
@@ -53,6 +57,11 @@ if TYPE_CHECKING:  # what type checkers and editors see; at run time, _LAZY
     from .design import ExcitationPlan as ExcitationPlan
     from .design import Limits as Limits
     from .design import design_excitation as design_excitation
+    from .export import RobotDescription as RobotDescription
+    from .export import export_mjcf as export_mjcf
+    from .export import mujoco_log as mujoco_log
+    from .export import robot_from as robot_from
+    from .export import simulate_mujoco as simulate_mujoco
 
 del TYPE_CHECKING
 
@@ -86,10 +95,15 @@ _LAZY = {  # public name -> its module (the same names as the imports above)
     "ExcitationPlan": "design",
     "Limits": "design",
     "design_excitation": "design",
+    "RobotDescription": "export",
+    "export_mjcf": "export",
+    "mujoco_log": "export",
+    "robot_from": "export",
+    "simulate_mujoco": "export",
 }
 
 _public, __dir__, _ = _attach(__name__, _LAZY)
-_SUBPACKAGES = ("calibration", "design")  # attributes of the package, as when it imported them
+_SUBPACKAGES = ("calibration", "design", "export")  # attributes of the package, as when it imported them
 
 
 def __getattr__(name: str) -> object:

@@ -26,8 +26,8 @@ import sys
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 PACKAGES = ("mecanum_jax.logs", "mecanum_jax.montecarlo", "mecanum_jax.cli", "identification.calibration",
-            "identification.design", "identification", "mecanum_jax")
-IDENTIFICATION = {"identification", "identification.calibration", "identification.design"}
+            "identification.design", "identification.export", "identification", "mecanum_jax")
+IDENTIFICATION = {"identification", "identification.calibration", "identification.design", "identification.export"}
 FORBIDDEN = {  # package -> packages it may not import at all
     "mecanum_jax": {"mecanum_jax.logs", "mecanum_jax.montecarlo", "mecanum_jax.cli", *IDENTIFICATION},
     "mecanum_jax.logs": {"mecanum_jax.montecarlo", "mecanum_jax.cli", *IDENTIFICATION},
@@ -35,11 +35,14 @@ FORBIDDEN = {  # package -> packages it may not import at all
     "identification": {"mecanum_jax.montecarlo", "mecanum_jax.cli"},
     "identification.calibration": {"mecanum_jax.montecarlo", "mecanum_jax.cli", "identification.design"},
     "identification.design": {"mecanum_jax.montecarlo", "mecanum_jax.cli", "identification.calibration"},
+    "identification.export": {"mecanum_jax.montecarlo", "mecanum_jax.cli", "identification.calibration",
+                              "identification.design"},
     "mecanum_jax.cli": set(),
 }
 PRIVATE_OK = {  # package -> packages whose underscore modules it may import (its parent's engine)
     "identification.calibration": {"identification"},
     "identification.design": {"identification"},
+    "identification.export": {"identification"},
 }
 
 

@@ -49,6 +49,7 @@ SUBCOMMANDS = {
     "montecarlo": "mecanum_jax.cli._montecarlo",
     "calibrate": "mecanum_jax.cli._calibrate",
     "excite": "mecanum_jax.cli._excite",
+    "export": "mecanum_jax.cli._export",
 }
 
 EXIT_USER_ERROR, EXIT_BUG, EXIT_SIGINT, EXIT_SIGTERM = 2, 1, 128 + signal.SIGINT, 128 + signal.SIGTERM

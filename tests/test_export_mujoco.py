@@ -1,0 +1,173 @@
+"""identification.export: the robot description, the MJCF export and the MuJoCo test plant.
+
+Fast: the description's split (totals exactly the fit's), the refusals, the MJCF's header and
+sums (loaded by ``mujoco`` where it is installed), the plant's kinematics against J (2.11) on a
+short run. Slow: the round trip (a MuJoCo run of the paper's robot and of one 25% off it,
+written with realistic sensor noise, identified by the rolling model).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import mecanum_jax as mj
+from mecanum_jax import DataError, OptionError
+
+export = pytest.importorskip("identification.export")
+
+
+def _mujoco():
+    return pytest.importorskip("mujoco", reason="mujoco is not installed (the 'sim' extra)")
+
+
+def _fit_dict(model="rolling", A_identified=True, p=None):
+    p = mj.ModelParams.paper() if p is None else p
+    A, B, C, f = (float(getattr(p, n)) for n in "ABCf")
+    Nf = 8 * A / (float(p.R) + float(p.r)) ** 2 * float(p.g) / 4 * f
+
+    def est(v, ok=True):
+        return {"value": v, "std": 0.01 * v, "ci95": [0.98 * v, 1.02 * v], "identified": ok}
+
+    return {"kind": "fit", "model": model, "geometry": {g: float(getattr(p, g)) for g in ("R", "r", "sx", "sy")},
+            "params": {"A": est(A, A_identified), "B": est(B, A_identified), "C": est(C, A_identified),
+                       "f": est(f, A_identified)},
+            "combinations": {"2A+C": est(2 * A + C), "4B+C": est(4 * B + C), "Nf": est(Nf)}}
+
+
+def test_split_keeps_the_fits_totals(tmp_path):
+    path = tmp_path / "fit.json"
+    path.write_text(json.dumps(_fit_dict()))
+    robot = export.robot_from(fit=path, torque=0.4)
+    p = robot.params()
+    ref = mj.ModelParams.paper()
+    for n in "ABC":
+        assert float(getattr(p, n)) == pytest.approx(float(getattr(ref, n)), rel=1e-12)
+    assert float(p.f) == pytest.approx(0.002, rel=1e-12)
+    assert robot.mass.source == "fit" and robot.wheel_mass.source == "assumption"
+    assert robot.platform_mass > 0 and robot.platform_yaw_inertia > 0
+    assert robot.provenance["fit"]["file"] == "fit.json" and len(robot.provenance["fit"]["sha256"]) == 64
+    assert robot.mass.ci95[0] < robot.mass.value < robot.mass.ci95[1]
+
+
+def test_paper_fit_needs_the_mass():
+    with pytest.raises(DataError, match="--mass"):
+        export.robot_from(fit=_fit_dict("paper", A_identified=False))
+    robot = export.robot_from(fit=_fit_dict("paper", A_identified=False), mass=3.6)
+    assert robot.wheel_inertia.value == pytest.approx(5e-4, rel=1e-9)
+    assert robot.mass.source == "nominal"
+
+
+def test_refusals():
+    d = _fit_dict()
+    d["combinations"]["Nf"]["identified"] = False
+    with pytest.raises(DataError, match="did not identify Nf"):
+        export.robot_from(fit=d)
+    cal = {"kind": "calibration", "geometry": {"R": 0.1, "r": 0.015, "sx": 0.095, "sy": 0.158},
+           "geometry_identified": {"R": True, "r": True, "sx": True, "sy": True}, "params": {}}
+    with pytest.raises(DataError, match="another robot"):
+        export.robot_from(fit=_fit_dict(), calibration=cal)
+    with pytest.raises(OptionError, match="not a fit result"):
+        export.robot_from(fit=cal)
+    with pytest.raises(DataError, match="check --mass"):
+        export.robot_from(fit=_fit_dict("paper", A_identified=False), mass=20.0)
+    with pytest.raises(OptionError):
+        export.robot_from(nominal=mj.ModelParams.paper(), rollers=3)
+
+
+def test_calibration_geometry_is_used():
+    cal = {"kind": "calibration", "geometry": {"R": 0.036, "r": 0.015, "sx": 0.097, "sy": 0.158},
+           "geometry_identified": {"R": True, "r": True, "sx": True, "sy": True},
+           "params": {"k": {"value": 0.051, "ci95": [0.0505, 0.0515]}, "s": {"value": 0.255}}}
+    robot = export.robot_from(fit=_fit_dict(), calibration=cal)
+    assert robot.R.source == "calibration" and robot.k == pytest.approx(0.051)
+    assert robot.R.ci95 == pytest.approx((0.0355, 0.0365))
+    assert "calibration" in robot.provenance
+
+
+def test_mjcf_text_header_and_frictionloss():
+    robot = export.robot_from(fit=_fit_dict(), torque=0.5)
+    text = export.mjcf_text(robot)
+    assert text.startswith('<mujoco model="mecanum">\n<!--')
+    assert "fit: <fit result> (sha256" in text and "(assumption" in text
+    nf = robot.friction_torque.value
+    assert text.count(f'frictionloss="{nf:.9g}"') == 4
+    assert text.count('ctrlrange="-0.5 0.5"') == 4
+    lay = export.roller_layout(robot)
+    assert lay["envelope_variation"] < 0.01 * robot.k
+
+
+def test_mjcf_loads_and_sums(tmp_path):
+    mujoco = _mujoco()
+    robot = export.robot_from(fit=_fit_dict(), torque=0.5)
+    out = export.export_mjcf(robot, tmp_path / "robot.xml")
+    m = mujoco.MjModel.from_xml_path(str(out))
+    assert m.body_subtreemass[m.body("base_link").id] == pytest.approx(robot.mass.value, rel=1e-9)
+    assert m.nu == 4 and m.nbody == 2 + 4 * (1 + robot.rollers)
+    # yaw inertia about S and each wheel's spin inertia, from the bodies' inertias
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    izz, ik = 0.0, []
+    for b in range(1, m.nbody):
+        rot = d.ximat[b].reshape(3, 3)
+        inertia = rot @ np.diag(m.body_inertia[b]) @ rot.T
+        rel = d.xipos[b] - d.xpos[m.body("base_link").id]
+        izz += inertia[2, 2] + m.body_mass[b] * (rel[0] ** 2 + rel[1] ** 2)
+    for w in export._mjcf.WHEELS if False else ("fl",):
+        centre = d.xpos[m.body(f"wheel_{w}").id]
+        tot = 0.0
+        for b in range(1, m.nbody):
+            if m.body(b).name == f"wheel_{w}" or m.body(b).name.startswith(f"roller_{w}_"):
+                rot = d.ximat[b].reshape(3, 3)
+                inertia = rot @ np.diag(m.body_inertia[b]) @ rot.T
+                rel = d.xipos[b] - centre
+                tot += inertia[1, 1] + m.body_mass[b] * (rel[0] ** 2 + rel[2] ** 2)
+        ik.append(tot)
+    assert izz == pytest.approx(robot.yaw_inertia.value, rel=1e-9)
+    assert ik[0] == pytest.approx(robot.wheel_inertia.value, rel=1e-9)
+    assert m.dof_frictionloss[m.joint("wheel_fl_joint").dofadr[0]] == pytest.approx(robot.friction_torque.value)
+
+
+def test_plant_kinematics_match_J():
+    """Pure forward, sideways and turning torques: the base moves as J (2.11) says, with no slip."""
+    _mujoco()
+    p = mj.ModelParams.paper()
+    J = np.array([[1, -1, -1], [1, 1, 1], [1, 1, -1], [1, -1, 1]]) / 0.05
+    J[:, 2] *= 0.253
+    for tau in ([1, 1, 1, 1], [-1, 1, 1, -1], [-1, 1, -1, 1]):
+        traj = export.simulate_mujoco(p, np.tile(0.04 * np.asarray(tau, float), (201, 1)), duration=1.0)
+        vb = traj.v_body[-1]
+        # sideways the tilted rollers (up to pi/12 off the floor plane) and contact creep add ~3%
+        assert np.abs(traj.dphi[-1] - J @ vb).max() < 0.04 * np.abs(traj.dphi[-1]).max()
+        mode = np.asarray(tau, float) @ traj.dphi[-1] / 4
+        assert mode > 0  # the robot moves the way the torques push it
+        assert np.sign(vb[int(np.argmax(np.abs(vb)))]) == 1  # forward, left, counter-clockwise
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scale", [1.0, 1.25])
+def test_round_trip(tmp_path, scale):
+    """A MuJoCo run written with realistic noise: the rolling fit recovers what was exported."""
+    _mujoco()
+    import identification
+    from mecanum_jax.logs import Sensor, read_log
+
+    p = mj.ModelParams.paper()
+    if scale != 1.0:
+        import dataclasses
+
+        p = dataclasses.replace(p, A=p.A * scale, B=p.B / scale, C=p.C * scale, f=p.f * scale)
+    robot = export.robot_from(nominal=p)
+    path, _ = export.mujoco_log(tmp_path / "mujoco.mcap", robot, sensor=Sensor.realistic(), seed=0)
+    res = identification.fit([read_log(path)], model="rolling")
+    truth = robot.combinations
+    assert res.combinations["2A+C"].value == pytest.approx(truth["2A+C"].value, rel=0.03)
+    assert res.combinations["4B+C"].value == pytest.approx(truth["4B+C"].value, rel=0.03)
+    assert res.combinations["Nf"].value == pytest.approx(truth["Nf"].value, rel=0.06)
+    known = identification.fit([read_log(path)], model="rolling", mass=robot.mass.value)
+    for n in "ABC":
+        assert float(getattr(known.model_params, n)) == pytest.approx(float(getattr(p, n)), rel=0.05)
+    assert any("fit" in v.lower() for v in res.verdict)
