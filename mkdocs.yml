@@ -96,6 +96,7 @@ nav:
       - Validate a fit: validate.md
       - Calibrate a real robot: calibrate.md
       - Calibration on messy motion capture: calibrate-faults.md
+      - Use the identified robot: export.md
       - Monte Carlo studies: montecarlo.md
       - In your own JAX code: jax.md
       - Performance: performance.md
@@ -107,5 +108,6 @@ nav:
       - mecanum_jax.montecarlo: api/montecarlo.md
       - mecanum_jax.testing: api/testing.md
       - identification: api/identification.md
+      - identification.export: api/export.md
   - Contributing: contributing.md
   - Changelog: changelog.md

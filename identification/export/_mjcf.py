@@ -207,7 +207,7 @@ def mjcf_text(robot: RobotDescription, *, timestep: float = DEFAULT_TIMESTEP, fr
            '    <geom contype="0" conaffinity="0" density="0"/>',
            '    <default class="roller">',
            f'      <geom type="ellipsoid" contype="1" conaffinity="0" condim="3" friction="{_fmt(friction)} 0 0"'
-           ' solref="0.01 1" solimp="0.95 0.99 0.001" priority="1"/>',
+           ' solref="0.005 1" solimp="0.95 0.99 0.001" priority="1"/>',
            '      <joint type="hinge" axis="0 0 1" damping="0" frictionloss="0" armature="0"/>',
            "    </default>",
            "  </default>",
@@ -252,7 +252,7 @@ def mjcf_text(robot: RobotDescription, *, timestep: float = DEFAULT_TIMESTEP, fr
 def settle_sink(robot: RobotDescription, *, timestep: float = DEFAULT_TIMESTEP, friction: float = 1.0) -> float:
     """The rollers' static penetration into the floor under the robot's weight, measured in MuJoCo.
 
-    The soft contacts (``solref`` 0.01 s: soft enough that the wheels stay on the floor over the rollers' hand-overs, stiff enough that tangential creep costs little torque)
+    The soft contacts (``solref`` 0.005 s: soft enough that the wheels stay on the floor over the rollers' hand-overs, stiff enough that tangential creep costs little torque)
     sink by a fraction of a millimetre, which would make
     the loaded rolling radius smaller than ``k`` by as much; the exported rollers are moved out
     by it (two settles, the second to check).
