@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import sys
 
-PACKAGES = ("mecanum_jax", "mecanum_jax.logs", "mecanum_jax.montecarlo", "mecanum_jax.testing", "identification")
+PACKAGES = ("mecanum_jax", "mecanum_jax.logs", "mecanum_jax.montecarlo", "mecanum_jax.testing", "identification",
+            "identification.export")
 NOT_API = ("mecanum_jax.internal", "mecanum_jax.cli")
 
 

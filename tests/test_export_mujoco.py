@@ -116,7 +116,7 @@ def test_mjcf_loads_and_sums(tmp_path):
         inertia = rot @ np.diag(m.body_inertia[b]) @ rot.T
         rel = d.xipos[b] - d.xpos[m.body("base_link").id]
         izz += inertia[2, 2] + m.body_mass[b] * (rel[0] ** 2 + rel[1] ** 2)
-    for w in export._mjcf.WHEELS if False else ("fl",):
+    for w in ("fl", "rr"):
         centre = d.xpos[m.body(f"wheel_{w}").id]
         tot = 0.0
         for b in range(1, m.nbody):
@@ -127,7 +127,7 @@ def test_mjcf_loads_and_sums(tmp_path):
                 tot += inertia[1, 1] + m.body_mass[b] * (rel[0] ** 2 + rel[2] ** 2)
         ik.append(tot)
     assert izz == pytest.approx(robot.yaw_inertia.value, rel=1e-9)
-    assert ik[0] == pytest.approx(robot.wheel_inertia.value, rel=1e-9)
+    assert ik == pytest.approx([robot.wheel_inertia.value] * 2, rel=1e-9)
     assert m.dof_frictionloss[m.joint("wheel_fl_joint").dofadr[0]] == pytest.approx(robot.friction_torque.value)
 
 
@@ -170,4 +170,20 @@ def test_round_trip(tmp_path, scale):
     known = identification.fit([read_log(path)], model="rolling", mass=robot.mass.value)
     for n in "ABC":
         assert float(getattr(known.model_params, n)) == pytest.approx(float(getattr(p, n)), rel=0.05)
-    assert any("fit" in v.lower() for v in res.verdict)
+    assert not res.misfit and any("model fits" in v for v in res.verdict)
+
+
+def test_cli_export(tmp_path, capsys):
+    from mecanum_jax.cli import main
+
+    fit = tmp_path / "fit.json"
+    fit.write_text(json.dumps(_fit_dict("paper", A_identified=False)))
+    out = tmp_path / "robot.xml"
+    assert main(["export", str(fit), "--mjcf", str(out)]) == 2  # a paper fit: the mass is needed
+    assert "--mass" in capsys.readouterr().err and not out.exists()
+    out.write_text("earlier")
+    assert main(["export", str(fit), "--mjcf", str(out), "--mass", "3.6", "--torque", "0.5"]) == 0
+    text = out.read_text()
+    assert "fit: fit.json (sha256" in text and 'ctrlrange="-0.5 0.5"' in text
+    assert "mass = 3.6 kg (nominal; given (--mass))" in capsys.readouterr().out
+    assert not [p for p in tmp_path.iterdir() if p.name not in ("fit.json", "robot.xml")]  # no temporaries

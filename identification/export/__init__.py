@@ -60,4 +60,19 @@ _LAZY = {
     "robot_from": "_robot",
 }
 
-__getattr__, __dir__, __all__ = _attach(__name__, _LAZY)
+__getattr__, __dir__, _ = _attach(__name__, _LAZY)
+__all__ = [
+    "Quantity",
+    "RobotDescription",
+    "SOURCES",
+    "export_mjcf",
+    "joint_names",
+    "load_mjcf",
+    "mjcf_text",
+    "mujoco_log",
+    "robot_from",
+    "roller_layout",
+    "settle_sink",
+    "simulate_mujoco",
+    "wheel_bodies",
+]
