@@ -9,7 +9,6 @@ written with realistic sensor noise, identified by the rolling model).
 from __future__ import annotations
 
 import json
-import math
 
 import numpy as np
 import pytest

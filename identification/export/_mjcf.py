@@ -69,14 +69,15 @@ def roller_layout(robot: RobotDescription, sink: float = 0.0) -> dict[str, float
             ``rho`` so the loaded wheel rolls at ``k`` (``settle_sink``).
 
     Returns:
-        ``{"rho": axis distance from the axle, "half_length": L, "radius": r,
-        "envelope_variation": the envelope radius's peak-to-peak variation}`` [m].
+        ``{"rho": axis distance from the axle, "half_length": the ellipsoid's semi-axis c along
+        the roller's axis, "radius": r, "envelope_variation": the envelope radius's peak-to-peak
+        variation}`` [m].
 
     Example:
         >>> import mecanum_jax as mj
         >>> from identification.export import robot_from
         >>> round(roller_layout(robot_from(nominal=mj.ModelParams.paper()))["half_length"], 4)
-        0.0065
+        0.0357
     """
     r, n = robot.r.value, robot.rollers
     deltas = [math.pi / n * i / 64 for i in range(65)]
@@ -182,7 +183,6 @@ def mjcf_text(robot: RobotDescription, *, timestep: float = DEFAULT_TIMESTEP, fr
     lay = roller_layout(robot, sink)
     wb = wheel_bodies(robot, sink)
     k, sx, sy = robot.k, robot.sx.value, robot.sy.value
-    d2 = sx**2 + sy**2
     # the platform: the totals less the wheels (about S; its centre of mass at S)
     m_p = robot.platform_mass
     izz = robot.platform_yaw_inertia
@@ -190,11 +190,13 @@ def mjcf_text(robot: RobotDescription, *, timestep: float = DEFAULT_TIMESTEP, fr
     header = "\n".join(["  " + line.replace("--", "- -") for line in robot.header_lines()])
     notes = [f"  rollers: {robot.rollers} per wheel, ellipsoids of radius {_fmt(lay['radius'])} m, half-length "
              f"{_fmt(lay['half_length'])} m, axes {_fmt(lay['rho'])} m from the axle; envelope radius",
-             f"  varies by {lay['envelope_variation'] * 1e3:.3g} mm peak to peak about k = {_fmt(k)} m; the axes moved out",
+             f"  varies by {lay['envelope_variation'] * 1e3:.3g} mm peak to peak about k = {_fmt(k)} m;"
+             " the axes moved out",
              f"  by {sink * 1e3:.4g} mm, the contacts' static penetration under the robot's weight, so it rolls at k",
              f"  platform: {_fmt(m_p)} kg, yaw inertia {_fmt(izz)} kg m^2 about S (totals less four wheels);"
              f" roll/pitch inertia 0.6 of it (assumption)",
-             "  wheel spin inertia C is body inertia (hub plus rollers), armature 0 (the fit lumps rotor inertia into C)"]
+             "  wheel spin inertia C is body inertia (hub plus rollers), armature 0"
+             " (the fit lumps rotor inertia into C)"]
     friction_loss = robot.friction_torque.value
     damping = robot.damping.value if robot.damping is not None else 0.0
     ia, it = wb["roller_inertia"]
@@ -226,7 +228,8 @@ def mjcf_text(robot: RobotDescription, *, timestep: float = DEFAULT_TIMESTEP, fr
         out += [f'      <body name="wheel_{w}" pos="{_vec((wx, wy, 0.0))}">',
                 f'        <joint name="wheel_{w}_joint" type="hinge" axis="0 1 0" frictionloss="{_fmt(friction_loss)}"'
                 f' damping="{_fmt(damping)}" armature="0"/>',
-                f'        <inertial pos="0 0 0" mass="{_fmt(wb["hub_mass"])}" diaginertia="{_vec(wb["hub_inertia"])}"/>',
+                f'        <inertial pos="0 0 0" mass="{_fmt(wb["hub_mass"])}"'
+                f' diaginertia="{_vec(wb["hub_inertia"])}"/>',
                 f'        <geom name="hub_{w}" type="cylinder" size="{_fmt(0.8 * robot.R.value)} {_fmt(0.3 * k)}"'
                 ' zaxis="0 1 0" rgba="0.2 0.2 0.2 1"/>']
         for j, (pos, _) in enumerate(wb["rollers"]):
@@ -234,7 +237,8 @@ def mjcf_text(robot: RobotDescription, *, timestep: float = DEFAULT_TIMESTEP, fr
             u = _rot_y(th, (rx * math.sqrt(0.5), ry * math.sqrt(0.5), 0.0))
             out += [f'        <body name="roller_{w}_{j}" pos="{_vec(pos)}" zaxis="{_vec(u)}">',
                     f'          <joint name="roller_{w}_{j}_joint" class="roller"/>',
-                    f'          <inertial pos="0 0 0" mass="{_fmt(wb["roller_mass"])}" diaginertia="{_vec((it, it, ia))}"/>',
+                    f'          <inertial pos="0 0 0" mass="{_fmt(wb["roller_mass"])}"'
+                    f' diaginertia="{_vec((it, it, ia))}"/>',
                     f'          <geom name="roller_{w}_{j}" class="roller" size="{_fmt(lay["radius"])}'
                     f' {_fmt(lay["radius"])} {_fmt(lay["half_length"])}" rgba="0.8 0.5 0.2 1"/>',
                     "        </body>"]
@@ -245,17 +249,17 @@ def mjcf_text(robot: RobotDescription, *, timestep: float = DEFAULT_TIMESTEP, fr
     for w in WHEELS:
         out.append(f'    <motor name="motor_{w}" joint="wheel_{w}_joint" gear="1"{limit}/>')
     out += ["  </actuator>", "</mujoco>", ""]
-    del d2
     return "\n".join(out)
 
 
 def settle_sink(robot: RobotDescription, *, timestep: float = DEFAULT_TIMESTEP, friction: float = 1.0) -> float:
     """The rollers' static penetration into the floor under the robot's weight, measured in MuJoCo.
 
-    The soft contacts (``solref`` 0.005 s: soft enough that the wheels stay on the floor over the rollers' hand-overs, stiff enough that tangential creep costs little torque)
-    sink by a fraction of a millimetre, which would make
-    the loaded rolling radius smaller than ``k`` by as much; the exported rollers are moved out
-    by it (two settles, the second to check).
+    The soft contacts (``solref`` 0.005 s: soft enough that the wheels stay on the floor over
+        the rollers' hand-overs, stiff enough that tangential creep costs little torque) sink by
+    a fraction of a millimetre, which would make the loaded rolling radius smaller than ``k``
+    by as much; the exported rollers are moved out by it (two settles of 1 s, the second to
+    correct the first).
 
     Args:
         robot: the description.

@@ -91,7 +91,8 @@ class RobotDescription:
         damping: viscous wheel friction ``b`` [N m s/rad] where fitted, else None.
         wheel_mass: each wheel's mass, hub and rollers [kg] (assumption).
         wheel_yaw_inertia: each wheel's inertia about its own vertical diameter [kg m^2]
-            (assumption: ``0.6 C``, a disk of some width; a thin disk's ``C / 2`` is the least a body of spin inertia C can have).
+            (assumption: ``0.6 C``, a disk of some width; a thin disk's ``C / 2`` is the least a
+            body of spin inertia C can have).
         roller_mass: each roller's mass [kg] (assumption).
         rollers: rollers per wheel.
         torque_limit: the motors' torque limit [N m], or None (unlimited).
@@ -419,7 +420,8 @@ def robot_from(
     return RobotDescription(
         R=geo["R"], r=geo["r"], sx=geo["sx"], sy=geo["sy"], g=Quantity(g_val, "nominal"), mass=m_pc,
         yaw_inertia=I_pc, wheel_inertia=I_k, friction_torque=Nf, damping=damping, wheel_mass=wm,
-        wheel_yaw_inertia=Quantity(wyaw, "assumption", note=f"{_WHEEL_YAW} C, a disk of some width"), roller_mass=roller_mass,
+        wheel_yaw_inertia=Quantity(wyaw, "assumption", note=f"{_WHEEL_YAW} C, a disk of some width"),
+        roller_mass=roller_mass,
         rollers=rollers, torque_limit=tq, combinations=combos, model=model, provenance=prov)
 
 
