@@ -40,7 +40,7 @@ lint: $(STAMP)
 # The documentation site, built into site/ (open site/index.html). --strict: a broken link, an
 # unresolved reference or a docstring that does not render is an error.
 FIGURES := docs/figures/translate_and_turn.png docs/figures/paper_check.png docs/figures/fit.png \
-	docs/figures/study_histograms.png docs/figures/study_paths.png
+	docs/figures/study_histograms.png docs/figures/study_paths.png docs/figures/mujoco_round_trip.png
 docs: $(STAMP) | $(FIGURES)
 	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
 
@@ -58,6 +58,9 @@ docs/figures/paper_check.png:
 
 docs/figures/fit.png:
 	$(BIN)/mecanum-jax identify data/multisine_paper_noisy.mcap --no-progress --plot $@
+
+docs/figures/mujoco_round_trip.png:
+	$(BIN)/python benchmarks/mujoco_round_trip.py $@
 
 docs/figures/study_histograms.png docs/figures/study_paths.png &:
 	rm -rf out/docs-study && mkdir -p out

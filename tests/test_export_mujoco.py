@@ -131,19 +131,25 @@ def test_mjcf_loads_and_sums(tmp_path):
 
 
 def test_plant_kinematics_match_J():
-    """Pure forward, sideways and turning torques: the base moves as J (2.11) says, with no slip."""
+    """Pure forward, sideways and turning torques: the base moves as J (2.11) says.
+
+    Forward and turning within 0.5%; sideways the wheels run 1.2% ahead of J v: a roller tilts
+    out of the floor's plane by up to pi/12 as it passes, which turns its axis's projection
+    off 45 degrees (the fit uses no pose; a calibration reads it as its lateral scale).
+    """
     _mujoco()
     p = mj.ModelParams.paper()
-    J = np.array([[1, -1, -1], [1, 1, 1], [1, 1, -1], [1, -1, 1]]) / 0.05
-    J[:, 2] *= 0.253
-    for tau in ([1, 1, 1, 1], [-1, 1, 1, -1], [-1, 1, -1, 1]):
-        traj = export.simulate_mujoco(p, np.tile(0.04 * np.asarray(tau, float), (201, 1)), duration=1.0)
-        vb = traj.v_body[-1]
-        # sideways the tilted rollers (up to pi/12 off the floor plane) and contact creep add ~3%
-        assert np.abs(traj.dphi[-1] - J @ vb).max() < 0.04 * np.abs(traj.dphi[-1]).max()
-        mode = np.asarray(tau, float) @ traj.dphi[-1] / 4
-        assert mode > 0  # the robot moves the way the torques push it
-        assert np.sign(vb[int(np.argmax(np.abs(vb)))]) == 1  # forward, left, counter-clockwise
+    k, s = 0.05, 0.253
+    for tau, col, scale, tol in (([1, 1, 1, 1], 0, 1 / k, 0.005), ([-1, 1, 1, -1], 1, 1 / k, 0.02),
+                                 ([-1, 1, -1, 1], 2, s / k, 0.01)):
+        tau = np.asarray(tau, float)
+        traj = export.simulate_mujoco(p, np.tile(0.04 * tau, (201, 1)), duration=1.0)
+        mode = traj.dphi[100:] @ tau / 4  # the wheel-rate mode the torques drive [rad/s]
+        v = traj.v_body[100:]
+        assert np.mean(v[:, col]) > 0  # forward, left, counter-clockwise, as (2.5)-(2.8) say
+        assert np.mean(mode) / (scale * np.mean(v[:, col])) == pytest.approx(1.0, abs=tol)
+        others = [c for c in range(3) if c != col]
+        assert np.abs(v[:, others]).max() < 0.02 * np.abs(v[:, col]).max()  # no drift into the others
 
 
 @pytest.mark.slow
@@ -184,5 +190,5 @@ def test_cli_export(tmp_path, capsys):
     assert main(["export", str(fit), "--mjcf", str(out), "--mass", "3.6", "--torque", "0.5"]) == 0
     text = out.read_text()
     assert "fit: fit.json (sha256" in text and 'ctrlrange="-0.5 0.5"' in text
-    assert "mass = 3.6 kg (nominal; given (--mass))" in capsys.readouterr().out
+    assert "mass = 3.6 kg (nominal; given)" in capsys.readouterr().out
     assert not [p for p in tmp_path.iterdir() if p.name not in ("fit.json", "robot.xml")]  # no temporaries

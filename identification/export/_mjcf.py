@@ -39,7 +39,6 @@ from mecanum_jax import OptionError
 from ._robot import RobotDescription
 
 WHEELS = ("fl", "fr", "rl", "rr")  # wheel order 1 FL, 2 FR, 3 RL, 4 RR
-_SIGNS = ((1, 1), (1, -1), (-1, 1), (-1, -1))  # (x, y) signs of the wheel centres
 _ROLLER_DIR = ((1, -1), (1, 1), (1, 1), (1, -1))  # the roller's axis at the contact, in body (x, y)
 DEFAULT_TIMESTEP = 0.0005  # [s]
 
@@ -203,8 +202,7 @@ def mjcf_text(robot: RobotDescription, *, timestep: float = DEFAULT_TIMESTEP, fr
     out = [f'<mujoco model="{name}">', "<!--", header, *notes, "-->",
            '  <compiler angle="radian" autolimits="true"/>',
            f'  <option timestep="{_fmt(timestep)}" integrator="implicitfast" cone="elliptic" impratio="10"'
-           f' gravity="0 0 {_fmt(-robot.g.value)}">',
-           '    <flag energy="enable"/>', "  </option>",
+           f' gravity="0 0 {_fmt(-robot.g.value)}"/>',
            "  <default>",
            '    <geom contype="0" conaffinity="0" density="0"/>',
            '    <default class="roller">',
@@ -223,8 +221,7 @@ def mjcf_text(robot: RobotDescription, *, timestep: float = DEFAULT_TIMESTEP, fr
             f'      <inertial pos="0 0 0" mass="{_fmt(m_p)}" diaginertia="{_vec((ixx, iyy, izz))}"/>',
             f'      <geom name="platform" type="box" size="{_vec((sx, max(sy - 0.6 * k, 0.3 * sy), 0.3 * k))}"'
             ' rgba="0.3 0.4 0.6 1"/>']
-    for w, (ax, ay), (rx, ry) in zip(WHEELS, _SIGNS, _ROLLER_DIR, strict=True):
-        wx, wy = ax * sx, ay * sy
+    for w, (wx, wy), (rx, ry) in zip(WHEELS, robot.wheel_positions(), _ROLLER_DIR, strict=True):
         out += [f'      <body name="wheel_{w}" pos="{_vec((wx, wy, 0.0))}">',
                 f'        <joint name="wheel_{w}_joint" type="hinge" axis="0 1 0" frictionloss="{_fmt(friction_loss)}"'
                 f' damping="{_fmt(damping)}" armature="0"/>',

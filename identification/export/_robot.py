@@ -30,6 +30,7 @@ from mecanum_jax import DataError, ModelParams, OptionError
 SOURCES = ("fit", "calibration", "nominal", "assumption")
 """Where a number of a [`RobotDescription`][identification.export.RobotDescription] comes from."""
 
+WHEEL_SIGNS = ((1, 1), (1, -1), (-1, 1), (-1, -1))  # (x, y) signs of the wheel centres, 1 FL, 2 FR, 3 RL, 4 RR
 ROLLERS = 12  # default rollers per wheel (see identification/export/_mjcf.py for why)
 _WHEEL_YAW = 0.6  # a wheel's inertia about its vertical diameter per C (>= 1/2 for any body)
 _ROLLER_SHARE = 0.1  # the rollers' share of a wheel's mass
@@ -148,6 +149,16 @@ class RobotDescription:
         d2 = self.sx.value**2 + self.sy.value**2
         return self.yaw_inertia.value - 4.0 * (self.wheel_yaw_inertia.value + self.wheel_mass.value * d2)
 
+    def wheel_positions(self) -> tuple[tuple[float, float], ...]:
+        """The wheel centres ``(x, y)`` in the body frame [m], wheel order 1 FL, 2 FR, 3 RL, 4 RR.
+
+        Returns:
+            ``((sx, sy), (sx, -sy), (-sx, sy), (-sx, -sy))``: x forward, y to the left, the
+            axles at the height ``k`` of S above the floor.
+        """
+        x, y = self.sx.value, self.sy.value
+        return tuple((a * x, b * y) for a, b in WHEEL_SIGNS)
+
     def params(self) -> ModelParams:
         """The robot as ``mecanum_jax.ModelParams`` (A, B, C, f by (3.9)-(3.11), (3.47)).
 
@@ -220,7 +231,7 @@ def _load(result: Any, what: str) -> tuple[dict[str, Any], dict[str, Any] | None
             raise OptionError(what, type(result).__name__, "must be a path, a JSON dict or a result object")
         digest = hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()
         name = f"<{what} result>"
-    want = "fit" if what == "fit" else "calibration"
+    want = what
     kind = d.get("kind") or ("calibration" if "calibration" in d else "fit")
     if kind != want:
         raise OptionError(what, name, f"is a {kind} result, not a {want} result")
@@ -308,7 +319,7 @@ def robot_from(
     for g in ("R", "r", "sx", "sy"):
         geo[g] = Quantity(float(getattr(nom, g)), "nominal")
         if g in (fd.get("geometry") or {}):
-            geo[g] = Quantity(float(fd["geometry"][g]), "fit", note=f"the geometry {fit_name} was fitted with")
+            geo[g] = Quantity(float(fd["geometry"][g]), "nominal", note=f"the geometry {fit_name} was fitted with")
     if cd:
         gid = cd.get("geometry_identified") or {}
         cgeo = cd.get("geometry") or {}
@@ -343,7 +354,7 @@ def robot_from(
             combos[n] = Quantity(e[0], "fit", e[1])
         a_ok = est["A"] is not None and est["A"][2] and est["C"] is not None and est["C"][2]
         if mass is not None:
-            m_pc = Quantity(float(mass), "nominal", note="given (--mass)")
+            m_pc = Quantity(float(mass), "nominal", note="given")
             A = mass * k**2 / 8.0  # (3.9)
             C = combos["2A+C"].value - 2.0 * A
             ci_c = combos["2A+C"].ci95 and tuple(x - 2.0 * A for x in combos["2A+C"].ci95)
@@ -364,6 +375,8 @@ def robot_from(
             raise DataError(f"the split leaves no yaw inertia: C = {C:.4g} >= 4B+C = {combos['4B+C'].value:.4g} "
                             "kg m^2 (check --mass)")
         ci_b = combos["4B+C"].ci95 and tuple((x - C) / 4.0 for x in combos["4B+C"].ci95)
+        if mass is None and est["B"] is not None and est["B"][2]:
+            B, ci_b = est["B"][0], est["B"][1]
         I_pc = Quantity(16.0 * s**2 * B / k**2, "fit", _scaled(ci_b, 16.0 * s**2 / k**2),
                         "16 s^2 B / k^2 (3.10), B = ((4B+C) - C)/4")
         I_k = Quantity(C, "fit", ci_c, C_note)
@@ -377,7 +390,7 @@ def robot_from(
         m_nom = 8.0 * float(p.A) / k**2
         if mass is not None:
             m_nom = float(mass)
-        m_pc = Quantity(m_nom, "nominal", note="given (--mass)" if mass is not None else "8 A / k^2 (3.9)")
+        m_pc = Quantity(m_nom, "nominal", note="given" if mass is not None else "8 A / k^2 (3.9)")
         I_pc = Quantity(16.0 * s**2 * float(p.B) / k**2, "nominal", note="16 s^2 B / k^2 (3.10)")
         I_k = Quantity(float(p.C), "nominal", note="C (3.11)")
         f = float(_mean(p.f))
@@ -402,7 +415,7 @@ def robot_from(
         wm = Quantity(min(2.0 * C / k**2, cap), "assumption", note="a disk of radius k (2 C / k^2), capped so the "
                       f"platform keeps {_PLATFORM_SHARE:.0%} of the mass and yaw inertia")
     else:
-        wm = Quantity(float(wheel_mass), "nominal", note="given (wheel_mass)")
+        wm = Quantity(float(wheel_mass), "nominal", note="given")
     out_mass = m_pc.value - 4 * wm.value
     out_yaw = I_pc.value - 4 * (wyaw + wm.value * d2)
     if out_mass <= 0 or out_yaw <= 0:
@@ -410,7 +423,7 @@ def robot_from(
                         f"{out_yaw:.4g} kg m^2: both must be positive")
     roller_mass = Quantity(_ROLLER_SHARE * wm.value / rollers, "assumption",
                            note=f"the rollers together {_ROLLER_SHARE:.0%} of the wheel's mass")
-    tq = None if torque is None else Quantity(float(torque), "nominal", note="given (--torque)")
+    tq = None if torque is None else Quantity(float(torque), "nominal", note="given")
     prov: dict[str, Any] = {"tool": mecanum_jax.__version__,
                             "created": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M:%S UTC")}
     if fit_entry:
