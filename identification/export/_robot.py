@@ -328,18 +328,15 @@ def robot_from(
         ck = cgeo.get("R", 0.0) + cgeo.get("r", 0.0)
         cs = cgeo.get("sx", 0.0) + cgeo.get("sy", 0.0)
         for label, a, b in (("k = R + r", ck, fk), ("s = sx + sy", cs, fs)):
-            if gid and not (abs(a - b) <= _GEOMETRY_TOLERANCE * b):
+            if a > 0 and not abs(a - b) <= _GEOMETRY_TOLERANCE * b:
                 raise DataError(f"the calibration {cal_entry['file']} is of another robot: its {label} = "
                                 f"{a:.4g} m, the fit's {b:.4g} m (more than {_GEOMETRY_TOLERANCE:.0%} apart)")
-        for g, p in (("R", "k"), ("r", "k"), ("sx", "s"), ("sy", "s")):
-            if gid.get(g) and g in cgeo:
+        for g, other, p in (("R", "r", "k"), ("sx", "sy", "s")):
+            if gid.get(g) and g in cgeo and other in cgeo:  # the calibration's k (s); its split is nominal
                 est = _estimate(cd, p)
-                ci = None
-                if est and est[1]:  # the interval of k or s, on the part the calibration moved
-                    other = {"R": "r", "r": "R", "sx": "sy", "sy": "sx"}[g]
-                    ci = (est[1][0] - cgeo[other], est[1][1] - cgeo[other]) if g in ("R", "sx") else None
-                geo[g] = Quantity(float(cgeo[g]), "calibration", ci,
-                                  f"{p} from {cal_entry['file']}" if g in ("R", "sx") else "")
+                ci = (est[1][0] - cgeo[other], est[1][1] - cgeo[other]) if est and est[1] else None
+                geo[g] = Quantity(float(cgeo[g]), "calibration", ci, f"{p} - {other} from {cal_entry['file']}")
+                geo[other] = Quantity(float(cgeo[other]), "nominal", note=f"the split of {p} in {cal_entry['file']}")
     k = geo["R"].value + geo["r"].value
     s = geo["sx"].value + geo["sy"].value
     g_val = float(nom.g)
