@@ -23,11 +23,10 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
-import mecanum_jax as mj  # noqa: E402
-from mecanum_jax.logs import Sensor, read_log  # noqa: E402
-
 import identification  # noqa: E402
+import mecanum_jax as mj  # noqa: E402
 from identification.export import mujoco_log, robot_from  # noqa: E402
+from mecanum_jax.logs import Sensor, read_log  # noqa: E402
 
 
 def robots():

@@ -192,3 +192,48 @@ def test_cli_export(tmp_path, capsys):
     assert "fit: fit.json (sha256" in text and 'ctrlrange="-0.5 0.5"' in text
     assert "mass = 3.6 kg (nominal; given)" in capsys.readouterr().out
     assert not [p for p in tmp_path.iterdir() if p.name not in ("fit.json", "robot.xml")]  # no temporaries
+
+
+def test_refused_export_keeps_the_earlier_file(tmp_path):
+    out = tmp_path / "robot.xml"
+    out.write_text("earlier")
+    with pytest.raises(DataError):
+        export.export_mjcf(export.robot_from(fit=_fit_dict("paper", A_identified=False), mass=1e-3), out)
+    assert out.read_text() == "earlier"
+
+
+def test_export_without_mujoco_writes_unchecked(tmp_path, monkeypatch):
+    from identification.export import _mjcf
+
+    def missing():
+        raise OptionError("mujoco", "not installed", "is needed: pip install 'mecanum-jax[sim]'")
+
+    monkeypatch.setattr(_mjcf, "import_mujoco", missing)
+    out = export.export_mjcf(export.robot_from(nominal=mj.ModelParams.paper()), tmp_path / "robot.xml")
+    assert "moved out\n  by 0 mm" in out.read_text()
+    with pytest.raises(OptionError, match="mecanum-jax\\[sim\\]"):
+        export.simulate_mujoco(mj.ModelParams.paper(), np.zeros((3, 4)), duration=0.01)
+
+
+def test_top_level_names():
+    import identification
+
+    assert identification.robot_from is export.robot_from
+    assert identification.RobotDescription is export.RobotDescription
+    robot = identification.robot_from(nominal=mj.ModelParams.paper())
+    assert robot.wheel_positions()[1] == (0.095, -0.158)
+    assert export.joint_names("r1_")[3] == "r1_wheel_rr_joint"
+
+
+def test_mujoco_log_is_a_log(tmp_path):
+    """The fast twin of the round trip: a short MuJoCo run read back with its metadata."""
+    _mujoco()
+    from mecanum_jax.logs import Sensor, read_log
+
+    path, traj = export.mujoco_log(tmp_path / "m.mcap", mj.ModelParams.paper(), duration=1.0,
+                                   sensor=Sensor.realistic(), seed=1)
+    log = read_log(path)
+    assert log.dphi.shape[1] == 4 and abs(len(log.dphi) - 201) <= 1
+    assert log.geometry["R"] == pytest.approx(0.035) and log.truth["A"] == pytest.approx(1.125e-3)
+    assert np.sqrt(np.mean((np.interp(traj.t, log.t, log.dphi[:, 0]) - traj.dphi[:, 0]) ** 2)) < 0.2
+    assert np.abs(traj.tau).max() > 0.01 and log.pose is not None
