@@ -237,3 +237,16 @@ def test_mujoco_log_is_a_log(tmp_path):
     assert log.geometry["R"] == pytest.approx(0.035) and log.truth["A"] == pytest.approx(1.125e-3)
     assert np.sqrt(np.mean((np.interp(traj.t, log.t, log.dphi[:, 0]) - traj.dphi[:, 0]) ** 2)) < 0.2
     assert np.abs(traj.tau).max() > 0.01 and log.pose is not None
+
+
+def test_per_wheel_friction():
+    d = _fit_dict()
+    nf = d["combinations"].pop("Nf")["value"]
+    for i, scale in enumerate((0.9, 1.0, 1.1, 1.2), 1):
+        d["combinations"][f"Nf{i}"] = {"value": nf * scale, "ci95": None, "identified": True}
+    robot = export.robot_from(fit=d)
+    assert robot.wheel_friction() == pytest.approx(tuple(nf * s for s in (0.9, 1.0, 1.1, 1.2)))
+    assert robot.friction_torque.value == pytest.approx(nf * 1.05)
+    text = export.mjcf_text(robot)
+    assert f'frictionloss="{nf * 1.2:.9g}"' in text and "friction_torque of wheel 4" in text
+    assert np.asarray(robot.params().f).shape == (4,)

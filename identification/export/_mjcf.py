@@ -196,7 +196,6 @@ def mjcf_text(robot: RobotDescription, *, timestep: float = DEFAULT_TIMESTEP, fr
              f" roll/pitch inertia 0.6 of it (assumption)",
              "  wheel spin inertia C is body inertia (hub plus rollers), armature 0"
              " (the fit lumps rotor inertia into C)"]
-    friction_loss = robot.friction_torque.value
     damping = robot.damping.value if robot.damping is not None else 0.0
     ia, it = wb["roller_inertia"]
     out = [f'<mujoco model="{name}">', "<!--", header, *notes, "-->",
@@ -221,7 +220,8 @@ def mjcf_text(robot: RobotDescription, *, timestep: float = DEFAULT_TIMESTEP, fr
             f'      <inertial pos="0 0 0" mass="{_fmt(m_p)}" diaginertia="{_vec((ixx, iyy, izz))}"/>',
             f'      <geom name="platform" type="box" size="{_vec((sx, max(sy - 0.6 * k, 0.3 * sy), 0.3 * k))}"'
             ' rgba="0.3 0.4 0.6 1"/>']
-    for w, (wx, wy), (rx, ry) in zip(WHEELS, robot.wheel_positions(), _ROLLER_DIR, strict=True):
+    for w, (wx, wy), (rx, ry), friction_loss in zip(WHEELS, robot.wheel_positions(), _ROLLER_DIR,
+                                                    robot.wheel_friction(), strict=True):
         out += [f'      <body name="wheel_{w}" pos="{_vec((wx, wy, 0.0))}">',
                 f'        <joint name="wheel_{w}_joint" type="hinge" axis="0 1 0" frictionloss="{_fmt(friction_loss)}"'
                 f' damping="{_fmt(damping)}" armature="0"/>',

@@ -24,6 +24,8 @@ import math
 import os
 from typing import Any
 
+import numpy as np
+
 import mecanum_jax
 from mecanum_jax import DataError, ModelParams, OptionError
 
@@ -88,7 +90,10 @@ class RobotDescription:
         yaw_inertia: ``I_pc``, the whole robot's yaw inertia about S [kg m^2] (3.8), (3.10).
         wheel_inertia: ``I_k = C``, each wheel's spin inertia about its axle, rollers included
             [kg m^2] (3.11).
-        friction_torque: ``N f``, each wheel's Coulomb friction torque [N m] (3.47).
+        friction_torque: ``N f``, each wheel's Coulomb friction torque [N m] (3.47) (the mean of
+            the four where they differ).
+        friction_per_wheel: the four wheels' ``N f`` [N m] where the fit has one per wheel
+            (``Nf1`` .. ``Nf4``), else None.
         damping: viscous wheel friction ``b`` [N m s/rad] where fitted, else None.
         wheel_mass: each wheel's mass, hub and rollers [kg] (assumption).
         wheel_yaw_inertia: each wheel's inertia about its own vertical diameter [kg m^2]
@@ -118,6 +123,7 @@ class RobotDescription:
     yaw_inertia: Quantity
     wheel_inertia: Quantity
     friction_torque: Quantity
+    friction_per_wheel: tuple[Quantity, Quantity, Quantity, Quantity] | None
     damping: Quantity | None
     wheel_mass: Quantity
     wheel_yaw_inertia: Quantity
@@ -159,6 +165,16 @@ class RobotDescription:
         x, y = self.sx.value, self.sy.value
         return tuple((a * x, b * y) for a, b in WHEEL_SIGNS)
 
+    def wheel_friction(self) -> tuple[float, float, float, float]:
+        """Each wheel's friction torque ``N f`` [N m], wheel order 1 FL, 2 FR, 3 RL, 4 RR.
+
+        Returns:
+            ``friction_per_wheel``'s values where there are four, else ``friction_torque`` four times.
+        """
+        if self.friction_per_wheel is not None:
+            return tuple(q.value for q in self.friction_per_wheel)
+        return (self.friction_torque.value,) * 4
+
     def params(self) -> ModelParams:
         """The robot as ``mecanum_jax.ModelParams`` (A, B, C, f by (3.9)-(3.11), (3.47)).
 
@@ -166,7 +182,8 @@ class RobotDescription:
             The lumped parameters and geometry, ``b`` where fitted.
         """
         k, s = self.k, self.s
-        f = 4.0 * self.friction_torque.value / (self.mass.value * self.g.value)
+        f = [4.0 * nf / (self.mass.value * self.g.value) for nf in self.wheel_friction()]
+        f = f[0] if self.friction_per_wheel is None else f
         return ModelParams.checked(
             A=self.mass.value * k**2 / 8.0, B=self.yaw_inertia.value * k**2 / (16.0 * s**2),
             C=self.wheel_inertia.value, f=f, R=self.R.value, r=self.r.value, sx=self.sx.value,
@@ -204,6 +221,8 @@ class RobotDescription:
                  "wheel_yaw_inertia": "kg m^2", "roller_mass": "kg", "torque_limit": "N m"}
         for name, q in self.quantities().items():
             lines.append(f"  {name} = {q.text(units[name])}")
+        for i, q in enumerate(self.friction_per_wheel or (), 1):
+            lines.append(f"  friction_torque of wheel {i} = {q.text('N m')}")
         for name, q in self.combinations.items():
             lines.append(f"  {name} = {q.text('N m' if name == 'Nf' else 'kg m^2')}")
         lines.append(f"  rollers per wheel = {self.rollers} (assumption)")
@@ -344,6 +363,12 @@ def robot_from(
     combos: dict[str, Quantity] = {}
     if fd:
         est = {n: _estimate(fd, n) for n in ("A", "B", "C", "f", "b")}
+        wheels = [_estimate(fd, f"Nf{i}", "combinations") for i in range(1, 5)]
+        per_wheel = None
+        if _estimate(fd, "Nf", "combinations") is None and all(w is not None and w[2] for w in wheels):
+            per_wheel = tuple(Quantity(w[0], "fit", w[1], f"N f of wheel {i}") for i, w in enumerate(wheels, 1))
+            fd = {**fd, "combinations": {**fd["combinations"], "Nf": {  # the mean, for N and f
+                "value": sum(w[0] for w in wheels) / 4.0, "ci95": None, "identified": True}}}
         comb = {n: _estimate(fd, n, "combinations") for n in ("2A+C", "4B+C", "Nf")}
         for n, e in comb.items():
             if e is None or not e[2]:
@@ -378,7 +403,8 @@ def robot_from(
                         "16 s^2 B / k^2 (3.10), B = ((4B+C) - C)/4")
         I_k = Quantity(C, "fit", ci_c, C_note)
         Nf = combos["Nf"]
-        Nf = Quantity(Nf.value, "fit", Nf.ci95, "N f per wheel, N = m_pc g/4 (3.47)")
+        Nf = Quantity(Nf.value, "fit", Nf.ci95, "N f per wheel, N = m_pc g/4 (3.47)" if per_wheel is None
+                      else "the mean of the four wheels' N f")
         b = est["b"]
         damping = Quantity(b[0], "fit", b[1]) if b is not None and b[2] else None
         model = fd.get("model")
@@ -394,6 +420,10 @@ def robot_from(
         Nf = Quantity(m_nom * g_val / 4.0 * f, "nominal", note="N f, N = m_pc g/4 (3.47)")
         damping = None if p.b is None else Quantity(float(_mean(p.b)), "nominal")
         model = None
+        per_wheel = None
+        if np.ndim(p.f) == 1:
+            per_wheel = tuple(Quantity(m_nom * g_val / 4.0 * float(fi), "nominal", note=f"N f of wheel {i}")
+                              for i, fi in enumerate(np.asarray(p.f, dtype=float), 1))
         A = m_nom * k**2 / 8.0
         combos = {"2A+C": Quantity(2 * A + I_k.value, "nominal"),
                   "4B+C": Quantity(I_pc.value * k**2 / (4 * s**2) + I_k.value, "nominal"),
@@ -429,7 +459,8 @@ def robot_from(
         prov["calibration"] = cal_entry
     return RobotDescription(
         R=geo["R"], r=geo["r"], sx=geo["sx"], sy=geo["sy"], g=Quantity(g_val, "nominal"), mass=m_pc,
-        yaw_inertia=I_pc, wheel_inertia=I_k, friction_torque=Nf, damping=damping, wheel_mass=wm,
+        yaw_inertia=I_pc, wheel_inertia=I_k, friction_torque=Nf, friction_per_wheel=per_wheel, damping=damping,
+        wheel_mass=wm,
         wheel_yaw_inertia=Quantity(wyaw, "assumption", note=f"{_WHEEL_YAW} C, a disk of some width"),
         roller_mass=roller_mass,
         rollers=rollers, torque_limit=tq, combinations=combos, model=model, provenance=prov)
@@ -437,6 +468,4 @@ def robot_from(
 
 def _mean(x) -> float:
     """The mean of a scalar or per-wheel parameter, as a Python float."""
-    import numpy as np
-
     return float(np.mean(np.asarray(x, dtype=float)))
