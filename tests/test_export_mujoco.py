@@ -250,3 +250,25 @@ def test_per_wheel_friction():
     text = export.mjcf_text(robot)
     assert f'frictionloss="{nf * 1.2:.9g}"' in text and "friction_torque of wheel 4" in text
     assert np.asarray(robot.params().f).shape == (4,)
+
+
+def test_each_lazy_name_is_its_module_object():
+    """``identification.export``'s names load lazily: each is the object its module defines; the
+    ``TYPE_CHECKING`` imports name the same modules, ``__all__`` the same names; no mujoco at import."""
+    import ast
+    import importlib
+    import pathlib
+    import subprocess
+    import sys
+
+    for name, module in export._LAZY.items():
+        assert getattr(export, name) is getattr(importlib.import_module(f"identification.export.{module}"), name)
+    assert sorted(export.__all__) == sorted(export._LAZY) and set(export.__all__) <= set(dir(export))
+    tree = ast.parse(pathlib.Path(export.__file__).read_text())
+    static = {a.asname: node.module for block in tree.body if isinstance(block, ast.If)
+              for node in block.body for a in node.names}
+    assert static == export._LAZY
+    code = ("import sys, identification.export as e; e.robot_from, e.mjcf_text, e.mujoco_log; "
+            "print('mujoco' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "False"

@@ -2,7 +2,7 @@
 
 Packages: the core (modules directly under ``mecanum_jax/``), ``mecanum_jax.logs``,
 ``mecanum_jax.montecarlo``, ``mecanum_jax.cli``, ``identification`` and its subpackages
-``identification.calibration`` and ``identification.design``.
+``identification.calibration``, ``identification.design`` and ``identification.export``.
 
 * No package imports another package's underscore modules: a sister uses public names or
   ``mecanum_jax.internal`` (documented as unstable).
