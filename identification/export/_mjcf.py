@@ -18,8 +18,18 @@ roller's does. (A capsule's lowest point jumps from one end to the other as the 
 under the axle, so the axle's height zigzags and every roller knocks the robot: in MuJoCo that
 costs as much torque as the fitted friction. Spheres dip between rollers.) ``rho`` is set so the
 envelope's mean radius is ``k = R + r`` (plus the contacts' static sink, measured in MuJoCo),
-and with 12 rollers the envelope's radius varies by about 0.01 mm on the paper's wheel
-(``roller_layout``); 12 also keeps the roller-passing frequency high, with 48 roller bodies.
+and with 12 rollers the envelope's radius varies by 0.06 mm on the paper's wheel (0.13% of k,
+``roller_layout``); 12 also keeps the roller-passing frequency high, with 48 roller bodies.
+Sideways a roller's axis, tilted out of the floor's plane by up to ``pi / N`` as it passes,
+projects a little off 45 degrees: the wheels run 1.2% ahead of ``J v`` (0.6% with 16 rollers);
+forward and turning match ``J`` to 0.1% and 0.4%.
+
+Contacts (chosen on the round trip of ``benchmarks/mujoco_round_trip.py``): ``condim 3``,
+sliding friction 1 and none torsional or rolling (a rolling resistance would read as ``f``);
+an elliptic cone with ``impratio 10`` (less tangential creep); ``solref 0.005 1`` (stiffer,
+0.004 with capsules, lets the wheels leave the floor a third of the time; softer, 0.01, creeps
+enough to raise the fitted ``N f`` by 11%; 0.005 by 4.5%); ``implicitfast`` at 0.5 ms (RK4 gives
+the same accelerations to 0.1%); no ``noslip`` iterations (they did not change the friction).
 
 Inertia. The spin inertia ``C`` goes into the wheel bodies (hub plus rollers, about the axle),
 not into ``armature``: ``C`` is what the ground-bound robot's mass matrix (3.27) sees of a
