@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test,plot,dev,ros1,docs]'
+	$(BIN)/python -m pip install --quiet -e '.[test,plot,dev,ros1,docs,sim]'
 	touch $(STAMP)
 
 # The main job: identify A, B, C and f from a shipped log (noisy sensors, as a robot records them).
@@ -40,7 +40,7 @@ lint: $(STAMP)
 # The documentation site, built into site/ (open site/index.html). --strict: a broken link, an
 # unresolved reference or a docstring that does not render is an error.
 FIGURES := docs/figures/translate_and_turn.png docs/figures/paper_check.png docs/figures/fit.png \
-	docs/figures/study_histograms.png docs/figures/study_paths.png
+	docs/figures/study_histograms.png docs/figures/study_paths.png docs/figures/mujoco_round_trip.png
 docs: $(STAMP) | $(FIGURES)
 	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
 
@@ -58,6 +58,9 @@ docs/figures/paper_check.png:
 
 docs/figures/fit.png:
 	$(BIN)/mecanum-jax identify data/multisine_paper_noisy.mcap --no-progress --plot $@
+
+docs/figures/mujoco_round_trip.png:
+	$(BIN)/python benchmarks/mujoco_round_trip.py $@
 
 docs/figures/study_histograms.png docs/figures/study_paths.png &:
 	rm -rf out/docs-study && mkdir -p out
