@@ -22,6 +22,7 @@ import mecanum_jax as mj
 from . import _lm
 from ._data import LogData, Windows
 from ._diagnosis import effort_channels
+from ._extremes import extreme_quantities, extreme_warning, not_determined
 from ._model import model_of, values_of
 from ._options import FitOptions
 from ._params import COMBINATIONS, FRICTION, FRICTION_KEYS, INERTIAS, PHYSICAL, kind, normal_force, positive
@@ -123,6 +124,7 @@ def _build(run: Run) -> list[FitResult]:
         qnames = list(BASE) + extra + list(COMBINATIONS)
         qv, Jq = (np.asarray(a) for a in _derived_and_jacobian(z, refs, fixed, geo, spec=spec,
                                                                names_out=tuple(qnames)))
+        ext = extreme_quantities(qnames, qv, Jq, z, list(spec.names), spec.is_log, positive)
         Jq = np.nan_to_num(Jq)
         covq = (Jq @ cv.cov @ Jq.T if np.all(np.isfinite(cv.cov))
                 else np.full((len(qnames), len(qnames)), np.inf))
@@ -136,6 +138,9 @@ def _build(run: Run) -> list[FitResult]:
             lg = positive(n)
             val = float(np.exp(qv[i])) if lg else float(qv[i])
             rel = float(sd[i]) if lg else float(sd[i] / max(abs(val), 1e-300))
+            if n in ext and n not in fixed_q:  # a symptom of the misfit, not an estimate
+                est[n] = Estimate(val, None, None, False, truth.get(n), reason=ext[n], extreme=True)
+                continue
             if n in fixed_q:
                 est[n] = Estimate(val, 0.0, [val, val], True, truth.get(n), fixed=True, rel_std=0.0)
                 continue
@@ -144,7 +149,8 @@ def _build(run: Run) -> list[FitResult]:
                 est[n] = Estimate(val, std, interval(val, float(sd[i]) if lg else None, std, lg, q95),
                                   True, truth.get(n), rel_std=rel)
             else:
-                est[n] = Estimate(val, None, None, False, truth.get(n), rel_std=rel)
+                est[n] = Estimate(val, None, None, False, truth.get(n), rel_std=rel,
+                                  reason=not_determined(max(rel, float(rel_ids[i])), IDENTIFIED_REL_STD))
 
         def phys_cov(names, qnames=qnames, est=est, covq=covq):
             idx = [qnames.index(n) for n in names]
@@ -155,6 +161,8 @@ def _build(run: Run) -> list[FitResult]:
         # samples); the nuisance parameters' joint covariance goes to fit["covariance_all"]
         cnames = [n for n in BASE if est[n].identified and not est[n].fixed]
         allnames = [n for n in list(BASE) + extra + list(FRICTION_KEYS) if est[n].identified and not est[n].fixed]
+        gwarn = warnings + [w for w in [extreme_warning(z, list(spec.names), spec.is_log, run.model,
+                                                        [m for m in mj.MODELS if m != run.model])] if w]
         y = win.y
         res = r.reshape(W, -1, 4) / win.weight[:, :, None]
         rms = float(np.sqrt(np.mean(res**2)))
@@ -194,7 +202,7 @@ def _build(run: Run) -> list[FitResult]:
             params={n: est[n] for n in list(BASE) + extra},
             combinations={n: est[n] for n in COMBINATIONS}, covariance_names=cnames,
             covariance=phys_cov(cnames), fit=metrics, verdict=lines,
-            warnings=list(dict.fromkeys([w for d in gr for w in d.warnings] + warnings)),
+            warnings=list(dict.fromkeys([w for d in gr for w in d.warnings] + gwarn)),
             model_params=_model_params(v, gr[0].geometry, run.options.g),
             regression=metrics.initial,
             plot_data={"t": (win.start[:, None] + np.arange(win.L)[None, :]) * gr[0].dt,

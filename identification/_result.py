@@ -13,7 +13,8 @@ JSON layout (values and intervals in physical units; read back by
      "validation": {...}}                 # after validate(): ``_validation``'s layout
 
 Parameters not identified by the log carry ``"identified": false`` with ``std`` and ``ci95``
-null: their value is the starting guess (or the prior's proportion), not an estimate.
+null and a ``"reason"``: their value is the starting guess (or the prior's proportion), not an
+estimate; one the fit ran to an extreme value of (``_extremes``) has ``"value": null``.
 """
 
 from __future__ import annotations
@@ -49,6 +50,9 @@ class Estimate:
         truth: true value when the log says (simulated logs).
         fixed: held at a given value (``fix=``, ``mass=``).
         rel_std: std / |value| in the fit's coordinates (inf where undetermined).
+        reason: why it is not identified (None when it is).
+        extreme: the fit ran to an extreme value of it (a symptom of a model that does not
+            describe the log): ``value`` is no estimate, and the JSON and table show none.
     """
 
     value: float
@@ -58,11 +62,16 @@ class Estimate:
     truth: float | None = None
     fixed: bool = False
     rel_std: float = math.inf
+    reason: str | None = None
+    extreme: bool = False
 
     def to_dict(self) -> dict[str, Any]:
-        d = {"value": self.value, "std": self.std, "ci95": self.ci95, "identified": self.identified}
+        d = {"value": None if self.extreme else self.value, "std": self.std, "ci95": self.ci95,
+             "identified": self.identified}
         if self.fixed:
             d["fixed"] = True
+        if self.reason is not None and not self.identified:
+            d["reason"] = self.reason
         return d
 
     def covers_truth(self) -> bool | None:
@@ -252,6 +261,7 @@ class FitResult:
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON layout of the module docstring, as Python objects."""
+        extreme = {k for k, e in {**self.params, **self.combinations}.items() if e.extreme}
         return {
             "kind": "fit",
             "model": self.model,
@@ -261,7 +271,8 @@ class FitResult:
             "combinations": {k: v.to_dict() for k, v in self.combinations.items()},
             "covariance": {"names": self.covariance_names,
                            "matrix": np.asarray(self.covariance).tolist()},
-            "fit": jsonable(self.fit.to_dict()),
+            "fit": jsonable(self.fit.to_dict() | {"fitted_values": {  # no extreme value as a number
+                k: None if k in extreme else v for k, v in self.fit.fitted_values.items()}}),
             "warnings": list(self.warnings),
             **({"validation": jsonable(self.validation.to_dict())} if self.validation else {}),
         }
@@ -281,10 +292,12 @@ class FitResult:
         def row(name, e: Estimate):
             std = f"{e.std:10.3e}" if e.std is not None else f"{'-':>10s}"
             ci = (f"[{e.ci95[0]:11.4e}, {e.ci95[1]:11.4e}]" if e.ci95 is not None else f"{'-':>27s}")
-            s = f"{name:6s} {e.value:12.5e} {std} {ci:>27s}"
+            value = f"{e.value:12.5e}" if not e.extreme else f"{'-':>12s}"  # no absurd number
+            s = f"{name:6s} {value} {std} {ci:>27s}"
             if has_truth:
                 s += f" {e.truth:12.5e}" if e.truth is not None else f" {'':12s}"
-            s += "  " + ("fixed" if e.fixed else "yes" if e.identified else "NO")
+            s += "  " + ("fixed" if e.fixed else "yes" if e.identified else
+                         "NO (ran to an extreme)" if e.extreme else "NO")
             return s
 
         for k, e in self.params.items():

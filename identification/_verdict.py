@@ -30,6 +30,7 @@ IDENTIFIED_REL_STD = 0.25  # 95% interval within a factor ~1.6 of the value
 MISFIT_RATIO = 3.0  # residual RMS / sensor noise above this: the model structure does not fit
 MISFIT_MIN_REL = 1e-3  # ... and residual RMS above this fraction of the RMS wheel rate
 EXCITATION_REL = 0.02  # a mode with RMS rate under 2% of the largest counts as not excited
+MODAL_COND_MAX = 1e12  # above: the modal basis is degenerate at the solution (fit run to an extreme)
 
 
 def excitation_notes(exc: dict[str, float], model: str) -> dict[str, str]:
@@ -125,6 +126,8 @@ def fisher_directions(info, z, refs, spec) -> list[dict]:
         T = np.eye(len(core))
         T[0, :3] = [2 * A / (2 * A + C), 0, C / (2 * A + C)]
         T[1, :3] = [0, 4 * B / (4 * B + C), C / (4 * B + C)]
-        Ti = np.linalg.inv(T)
-        return principal_directions(Ti.T @ F @ Ti, [*MODAL, "C", *FRICTION_KEYS])
+        if np.all(np.isfinite(T)) and np.linalg.cond(T) < MODAL_COND_MAX:
+            Ti = np.linalg.inv(T)
+            return principal_directions(Ti.T @ F @ Ti, [*MODAL, "C", *FRICTION_KEYS])
+        # a degenerate transform (an inertia run to 0 or inf): the directions in the parameters
     return principal_directions(F, sub)

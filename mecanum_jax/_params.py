@@ -13,6 +13,7 @@ from typing import Any
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from ._checks import check_positive, check_shape
 
@@ -62,7 +63,7 @@ class PhysicalParams:
             OptionError: a field that is not finite, not > 0 (``f`` and ``r`` may be 0), or of
                 the wrong shape (``f`` is a scalar or one per wheel, every other field a scalar).
         """
-        return check_params(cls(**fields), prefix="")
+        return check_params(cls(**_arrays(fields)), prefix="")
 
     @classmethod
     def paper(cls) -> PhysicalParams:
@@ -133,7 +134,7 @@ class ModelParams:
                 or of the wrong shape (``f`` and ``b`` are scalars or one per wheel, every other
                 field a scalar).
         """
-        return check_params(cls(**fields), prefix="")
+        return check_params(cls(**_arrays(fields)), prefix="")
 
     def astype(self, dtype: Any) -> ModelParams:
         """All leaves cast to ``dtype``."""
@@ -142,6 +143,12 @@ class ModelParams:
     def replace(self, **changes: Any) -> ModelParams:
         """A copy with some fields replaced."""
         return dataclasses.replace(self, **changes)
+
+
+def _arrays(fields: dict[str, Any]) -> dict[str, Any]:
+    """Lists and tuples of numbers (a per-wheel ``f = [..]`` from a file) made NumPy arrays, so
+    that a traced kernel can multiply them."""
+    return {k: np.asarray(v, dtype=float) if isinstance(v, (list, tuple)) else v for k, v in fields.items()}
 
 
 def check_params(p: Any, prefix: str = "p.") -> Any:
