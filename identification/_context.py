@@ -28,6 +28,10 @@ class LogIdentity:
         geometry: as recorded.
         mass: as recorded [kg].
         effort_kind: 'torque' or 'current'.
+        start_ns: its clock at its first sample [ns] (0 for a log built in memory).
+        dt: its sample period [s].
+        t: its times [s from its first sample] (for ``_overlap``), or None.
+        dphi: its wheel rates [rad/s] (for ``_overlap``), or None.
     """
 
     name: str
@@ -36,12 +40,17 @@ class LogIdentity:
     geometry: dict[str, float]
     mass: float | None
     effort_kind: str
+    start_ns: int = 0
+    dt: float = 0.0
+    t: np.ndarray | None = dataclasses.field(default=None, compare=False, repr=False)
+    dphi: np.ndarray | None = dataclasses.field(default=None, compare=False, repr=False)
 
     @classmethod
     def of(cls, log: Log) -> LogIdentity:
         return cls(log.source or "log", log.digest or "", content_digest(log),
                    {k: float(v) for k, v in (log.geometry or {}).items() if k in GEOMETRY_KEYS},
-                   None if log.mass is None else float(log.mass), log.effort_kind)
+                   None if log.mass is None else float(log.mass), log.effort_kind,
+                   int(log.start_ns or 0), float(log.dt), np.asarray(log.t), np.asarray(log.dphi))
 
 
 @dataclasses.dataclass(frozen=True)

@@ -1,8 +1,10 @@
 """Which held-out logs can validate a fit: not a training log, the same robot, the same effort.
 
 A held-out log is compared with the training logs' summaries (``_context.LogIdentity``): equal
-content is refused, and so is a recorded geometry, a recorded mass or an effort kind that differs
-from the training logs' (or, where they record none, from what the fit was given).
+content is refused, and so is a part of a training log (shared samples, the same stretch of
+time: ``_overlap``), a held-out log given twice, and a recorded geometry, a recorded mass or an
+effort kind that differs from the training logs' (or, where they record none, from what the
+fit was given).
 """
 
 from __future__ import annotations
@@ -12,8 +14,9 @@ from collections.abc import Sequence
 from mecanum_jax import DataError
 from mecanum_jax.logs import Log
 
-from ._context import LogIdentity, resolve_mass
+from ._context import LogIdentity, content_digest, resolve_mass
 from ._inputs import as_logs
+from ._overlap import check_distinct, overlap_message
 from ._params import GEOMETRY_KEYS
 
 GEOMETRY_TOL = 1e-9  # m: as the fit's check of logs pooled in one fit
@@ -32,13 +35,15 @@ def check_held_out(held_out: Log | Sequence[Log], training: Log | Sequence[Log],
 
     Raises:
         TypeError: ``held_out`` or ``training`` is neither logs nor paths.
-        DataError: a held-out log with the same content as a training log (equal digests), or
-            whose recorded geometry, recorded mass or effort kind differs from the training
-            logs' (the message names both logs and the value).
+        DataError: a held-out log with the same content as a training log (equal digests), one
+            that shares samples or a stretch of time with a training log (``_overlap``), one
+            given twice, or one whose recorded geometry, recorded mass or effort kind differs
+            from the training logs' (the message names both logs and the value).
     """
     held_out = as_logs(held_out, "held_out")
     training = as_logs(training, "training")
     ids = tuple(LogIdentity.of(lg) for lg in training)
+    check_distinct([lg.source or "log" for lg in held_out], [content_digest(lg) for lg in held_out])
     for lg in held_out:
         check_against(lg, ids, geometry, resolve_mass(mass, training))
 
@@ -56,6 +61,9 @@ def check_against(log: Log, training: Sequence[LogIdentity], fitted_geometry: di
         if same:
             raise DataError(f"{me.name}: holds the same data as the training log {t.name} (equal "
                             "digests): validate on a log the fit has not seen")
+        part = overlap_message(me.name, me.t, me.dphi, me.start_ns, t)
+        if part is not None:
+            raise DataError(part)
     ref = next((t for t in training if set(t.geometry) >= set(GEOMETRY_KEYS)), None)
     if set(me.geometry) >= set(GEOMETRY_KEYS):
         against = ref.geometry if ref is not None else fitted_geometry

@@ -49,10 +49,11 @@ from mecanum_jax.internal import cached_jit, model_of
 from mecanum_jax.logs import Log
 
 from ._baseline import baseline_values
-from ._context import FitContext
+from ._context import FitContext, content_digest
 from ._data import smoothed_at, validate_log
 from ._held_out import check_against
 from ._model import Spec, simulate_rates
+from ._overlap import check_distinct, checked_horizons
 from ._params import GEOMETRY_KEYS
 from ._solver import SIZES
 from ._substeps import n_substeps
@@ -225,13 +226,12 @@ def validate_fit(ctx: FitContext, logs: Log | Sequence[Log], baseline: Any = Non
     logs = [logs] if isinstance(logs, Log) else list(logs)
     if not logs:
         raise OptionError("logs", [], "must hold at least one held-out log")
-    hs = sorted({float(h) for h in horizons})
-    if not hs or not all(math.isfinite(h) and h > 0 for h in hs):
-        raise OptionError("horizons", list(horizons), "must be positive numbers of seconds")
+    hs = checked_horizons(horizons)
     for lg in logs:
         if not isinstance(lg, Log):
             raise OptionError("logs", type(lg).__name__, "must be mecanum_jax.logs.Log objects")
         check_against(lg, ctx.training, ctx.geometry, ctx.mass)
+    check_distinct([lg.source or "log" for lg in logs], [content_digest(lg) for lg in logs])
     base, label = baseline_values(ctx, baseline)
     label = baseline_label or label
     raws = []

@@ -131,11 +131,11 @@ def add_parser(sub) -> None:
                         help="iterations of the final stage")
     g[FIT].add_argument("--initial", choices=INITIALS, default=INITIALS[0],
                         help="start from the closed-form estimate or from the paper's robot")
-    g[VALIDATION].add_argument("--validate", nargs="+", type=pathlib.Path, default=[], metavar="LOG",
+    g[VALIDATION].add_argument("--validate", nargs="+", action="extend", type=pathlib.Path, default=[], metavar="LOG",
                                help="held-out logs (not fitted) to validate on: simulation error of the "
                                     "wheel rates and body velocities in 1 s and 5 s windows restarted from "
                                     "the measured state and in a free run, nominal beside identified; the "
-                                    "list ends at the next option or --")
+                                    "list ends at the next option or --; repeated, the lists add up")
     g[VALIDATION].add_argument("--from-fit", type=pathlib.Path, metavar="FIT.json",
                                help="with --validate: an earlier identify result to compare against "
                                     "instead of the nominal robot")

@@ -83,8 +83,10 @@ def read_log(path: str | os.PathLike, options: ReadOptions | None = None, **kwar
     segs = read_segments(path, resolve(options, kwargs))
     if len(segs) > 1:
         spans = ", ".join(f"{s.duration:.3g} s" for s in segs)
+        nan = next((w.replace(" treated as dropped", "") for w in segs[0].warnings if "NaN/inf" in w), None)
+        cause = f", where {nan} count as missing" if nan else ""
         raise LogError(path, f"the log has {len(segs)} segments separated by gaps longer than "
-                             f"max_gap ({spans}); raise max_gap (CLI: --max-gap), or read them "
+                             f"max_gap ({spans}){cause}; raise max_gap (CLI: --max-gap), or read them "
                              "with read_log_segments (identify: --split)")
     return segs[0]
 

@@ -66,6 +66,9 @@ def _period(t: np.ndarray, path) -> float:
     return dt
 
 
+_FIELD_WORDS = {"phi": "wheel angles", "dphi": "wheel rates", "tau": "effort"}  # messages' words
+
+
 def to_grid(t, values, holds, *, resample, max_gap, path, warnings) -> list[Segment]:
     """Put samples (times ``t`` [s], arrays in ``values``, NaN rows = missing) on a grid.
 
@@ -86,7 +89,9 @@ def to_grid(t, values, holds, *, resample, max_gap, path, warnings) -> list[Segm
     if n_bad == len(t):
         raise LogError(path, "no sample has finite wheel angles, rates and effort")
     if n_bad:
-        warnings.append(f"{n_bad} sample(s) with NaN/inf values treated as dropped")
+        which = [_FIELD_WORDS.get(k, k) for k, v in values.items()
+                 if not np.all(np.isfinite(v.reshape(len(t), -1)))]
+        warnings.append(f"{n_bad} sample(s) with NaN/inf values ({', '.join(which)}) treated as dropped")
     t_all = t
     if n_bad:
         t, values = t[good], {k: v[good] for k, v in values.items()}
