@@ -5,10 +5,13 @@ NumPy only; everything here runs once, before any JAX tracing, and raises ``Data
 
 Smoothing is a Savitzky-Golay filter (cubic, centred window): a symmetric FIR filter, hence
 zero-phase, whose first-derivative coefficients give the accelerations for the closed-form
-regression. The sensor-noise level of the wheel rates is estimated from what the same filter
-removes: a Savitzky-Golay filter is a projection ``S``, so for white noise of variance
-``sigma^2`` the residual ``x - S x`` has variance ``sigma^2 (1 - h_0)``, ``h_0`` the filter's
-centre coefficient.
+regression. The sensor-noise level of the wheel rates is estimated from their differences of
+order k = ``NOISE_DIFF_ORDER`` (a model-free, difference-based variance estimator): for white
+noise of variance ``sigma^2`` the k-th difference has variance ``C(2k, k) sigma^2``, while a
+motion band-limited well below the sample rate contributes ``(2 pi f dt)^(2k)`` of its own
+power, nothing at 200 Hz. (The Savitzky-Golay residual used before read the motion's own
+curvature and the kinks of the friction sigmoid at zero crossings as noise: 0.012 rad/s on a
+noise-free log, 0.016 on one with 0.01 rad/s noise; the 4th differences read 0.0006 and 0.0108.)
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ from ._params import GEOMETRY_KEYS
 
 SG_WINDOW_S = 0.1  # Savitzky-Golay window [s]: passes the < 5 Hz content of a robot's motion
 SG_ORDER = 3  # cubic: a second-order-accurate derivative with zero phase
+NOISE_DIFF_ORDER = 4  # differences of this order estimate the noise (module docstring)
 MIN_DURATION_S = 1.0  # shorter logs cannot separate inertia from friction
 NOISE_FLOOR_REL = 1e-4  # noise-free logs: weigh (and judge identifiability) as if the rates
 # had noise of 1e-4 x their RMS, so sensitivities at rounding level never count as information
@@ -91,19 +95,19 @@ def smoothed_at(x: np.ndarray, dt: float, rows: np.ndarray) -> np.ndarray:
 
 
 def noise_std(dphi: np.ndarray, dt: float) -> float:
-    """Sensor-noise standard deviation of the wheel rates, from the Savitzky-Golay residual.
+    """Sensor-noise standard deviation of the wheel rates, from their 4th differences.
 
     Args:
-        dphi: (T, 4) wheel rates [rad/s] at period ``dt``.
-        dt: sample period [s].
+        dphi: (T, 4) wheel rates [rad/s] at period ``dt`` (or any (T, C) signal, e.g. the effort).
+        dt: sample period [s] (the estimate does not need it: the samples are uniform).
 
     Returns:
         The noise standard deviation [rad/s], pooled over the wheels.
     """
-    xs, _, m = savgol(dphi, dt)
-    h0, _ = savgol_coefficients(m)
-    res = dphi[m:-m] - xs
-    return float(np.sqrt(np.mean(res**2) / (1.0 - h0[m])))
+    d = np.diff(np.asarray(dphi, float), n=NOISE_DIFF_ORDER, axis=0)
+    if d.shape[0] == 0:
+        return 0.0
+    return float(np.sqrt(np.mean(d**2) / math.comb(2 * NOISE_DIFF_ORDER, NOISE_DIFF_ORDER)))
 
 
 @dataclasses.dataclass

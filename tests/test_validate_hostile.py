@@ -130,3 +130,15 @@ def test_shared_samples_units():
     assert same_time(t[:100], sig[:100] + 0.01, t, sig, 0.0, 0.01) is not None
     assert same_time(t[:100], sig[:100], t, sig, 5.0, 0.01) is None  # after the training log ends
     assert same_time(t[:100], np.cos(np.outer(t[:100], [5, 6, 7, 8])), t, sig, 0.0, 0.01) is None
+
+
+@pytest.mark.parametrize("sensor,lo,hi", [(None, 0.0, 2e-3), (Sensor.realistic(), 0.0095, 0.0120),
+                                          (Sensor(velocity_std=0.05), 0.047, 0.053)])
+def test_noise_estimate_is_honest(sensor, lo, hi):
+    """A noise-free log's estimate is near zero (it was 0.012 rad/s: the motion's curvature and
+    the friction's kinks read as noise); 0.01 and 0.05 rad/s noise read as such."""
+    from identification._data import noise_std
+
+    for model in ("paper", "rolling"):
+        lg = idf.synthetic_log(duration=DURATION, rate=200.0, model=model, sensor=sensor, seed=3)
+        assert lo <= noise_std(lg.dphi, lg.dt) <= hi, (model, noise_std(lg.dphi, lg.dt))
