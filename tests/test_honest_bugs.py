@@ -133,3 +133,28 @@ def test_checked_takes_lists():
     assert isinstance(p.f, np.ndarray) and p.f.shape == (4,)
     traj = mj.simulate(p, mj.State.zeros(), np.full((50, 4), 0.05), 0.01)
     assert np.all(np.isfinite(np.asarray(traj.dphi)))
+
+
+def _fit_json(path, **params):
+    d = {"kind": "fit", "model": "paper", "geometry": {"R": 0.035, "r": 0.015, "sx": 0.095, "sy": 0.158},
+         "params": params, "covariance": {"names": ["B", "C"], "matrix": [[1e-14, 0.0], [0.0, 1e-14]]}}
+    path.write_text(json.dumps(d))
+    return path
+
+
+def test_consumers_read_null_values(tmp_path, capsys):
+    """A fit JSON whose A ran to an extreme (value null): Monte Carlo samples the identified
+    ones around the nominal A; simulate --params names the reason of the missing value."""
+    from mecanum_jax.montecarlo._sampling import FitSampler
+
+    null = {"value": None, "std": None, "ci95": None, "identified": False,
+            "reason": "the fit ran to an extreme: A at 1e-250 x its starting value"}
+    ok = {"B": {"value": 1.8e-4, "std": 1e-7, "ci95": [1.7e-4, 1.9e-4], "identified": True},
+          "C": {"value": 5e-4, "std": 1e-7, "ci95": [4.9e-4, 5.1e-4], "identified": True},
+          "f": {"value": 2e-3, "std": None, "ci95": None, "identified": False, "reason": "not determined"}}
+    path = _fit_json(tmp_path / "fit.json", A=null, **ok)
+    s = FitSampler.from_json(str(path))
+    assert s.names == ("B", "C") and float(s.nominal.A) == pytest.approx(float(mj.ModelParams.paper().A))
+    rc = cli.main(["simulate", "--params", str(path), "--duration", "0.5", "--out", str(tmp_path / "x.mcap")])
+    err = capsys.readouterr().err
+    assert rc == 2 and "missing parameter(s) A (not identified by that fit: the fit ran to an extreme" in err

@@ -107,15 +107,24 @@ def _fields(cls) -> tuple[str, ...]:
     return tuple(f.name for f in dataclasses.fields(cls))
 
 
+def _why_missing(raw: dict, name: str) -> str:
+    """Why an ``identify`` result holds no value of ``name`` (its ``reason``), as a suffix."""
+    entry = (raw.get("params") or {}).get(name)
+    reason = entry.get("reason") if isinstance(entry, dict) else None
+    return f" (not identified by that fit: {reason})" if isinstance(reason, str) else ""
+
+
 def load_params(path: pathlib.Path):
     """ModelParams from a TOML file or an ``identify`` JSON result (missing geometry and g
     take the paper's values and are reported)."""
     from mecanum_jax import ModelParams, PhysicalParams
     from mecanum_jax.internal import read_result_file
 
+    src_raw: dict = {}
     if path.suffix.lower() == ".json":
         res = read_result_file(path, "--params")
         src = {**res.values, **res.geometry}
+        src_raw = res.raw
     else:
         try:
             d = tomllib.loads(path.read_bytes().decode())
@@ -144,7 +153,8 @@ def load_params(path: pathlib.Path):
     needed = ("A", "B", "C", "f") if not physical else ("m_p", "m_k", "I_k", "I_pzp", "I_kzp", "f")
     missing = [k for k in needed if k in defaulted]
     if missing:
-        raise ParamsFileError(f"{path}: missing parameter(s) {', '.join(missing)}")
+        why = _why_missing(src_raw, missing[0])
+        raise ParamsFileError(f"{path}: missing parameter(s) {', '.join(missing)}{why}")
     if physical:
         p = PhysicalParams(**fields).to_model()
         fields = {k: getattr(p, k) for k in _fields(ModelParams)}
