@@ -88,6 +88,8 @@ def verdict(est: dict, notes: dict[str, str], model: str, bad: bool, ratio: floa
         for n in ident) or "nothing"))
     if nope:
         why = [notes[k] for k in ("4B+C", "2A+C", "C") if k in notes]
+        ran = [n for n in nope if getattr(est[n], "extreme", False)]
+        why += [f"the fit ran {', '.join(ran)} to an extreme (the model does not describe the log)"] if ran else []
         out.append("NOT identified: " + ", ".join(nope) + (" -- " + "; ".join(why) if why else
                    f" (relative std above {IDENTIFIED_REL_STD:g})"))
     if "kt" in est and not est["kt"].identified:
