@@ -11,9 +11,10 @@ covers the same stretch of the robot's time with the same wheel rates. Both are 
 * the same time: where both logs carry a clock (``Log.start_ns``, the epoch time of their first
   sample; in-memory logs count from 0) and their spans overlap by more than two samples, the
   held-out wheel rates are interpolated onto the training log's samples of the overlap, and
-  an RMS difference under ``AGREE_REL`` of the training rates' RMS there says it is the same
-  recording (two different runs at the same clock, such as two simulations from t = 0, differ
-  by about the signal itself).
+  an RMS difference under ``AGREE_REL`` of the training rates' RMS there (``AGREE_REL_OTHER``
+  for a log of another file: another robot of a fleet may drive the same plan at the same time)
+  says it is the same recording (two different runs at the same clock, such as two simulations
+  from t = 0, differ by about the signal itself).
 
 The horizons of :meth:`FitResult.validate` are checked here too.
 """
@@ -29,6 +30,7 @@ from mecanum_jax import DataError, OptionError
 
 MIN_SHARED = 10  # equal wheel-rate rows at one offset: a shared stretch of samples
 AGREE_REL = 0.2  # RMS rate difference over the time overlap / RMS rate: the same recording
+AGREE_REL_OTHER = 0.02  # ... for a log of another file (another robot may drive the same plan)
 _ANCHORS = 64  # held-out rows looked up in the training log
 _MIX = np.array([0x9E3779B97F4A7C15, 0xC2B2AE3D27D4EB4F, 0x165667B19E3779F9, 0x27D4EB2F165667C5],
                 dtype=np.uint64)
@@ -69,7 +71,8 @@ def shared_samples(held: np.ndarray, train: np.ndarray) -> tuple[int, int, int] 
 
 
 def same_time(held_t: np.ndarray, held_dphi: np.ndarray, train_t: np.ndarray,
-              train_dphi: np.ndarray, offset_s: float, dt: float) -> tuple[float, float] | None:
+              train_dphi: np.ndarray, offset_s: float, dt: float,
+              agree: float = AGREE_REL) -> tuple[float, float] | None:
     """The stretch of the training log's time that the held-out log covers with the same rates.
 
     Args:
@@ -77,6 +80,8 @@ def same_time(held_t: np.ndarray, held_dphi: np.ndarray, train_t: np.ndarray,
         train_t, train_dphi: the training log's.
         offset_s: the held-out log's start on the training log's clock [s].
         dt: the training log's sample period [s].
+        agree: the RMS rate difference, relative to the training rates' RMS, under which the
+            rates agree [1].
 
     Returns:
         ``(start, end)`` [s of the training log] when they overlap by more than two samples with
@@ -93,7 +98,7 @@ def same_time(held_t: np.ndarray, held_dphi: np.ndarray, train_t: np.ndarray,
         return None
     scale = float(np.sqrt(np.mean(ref[ok] ** 2)))
     diff = float(np.sqrt(np.mean((ref[ok] - other[ok]) ** 2)))
-    if scale > 0 and diff < AGREE_REL * scale:
+    if scale > 0 and diff < agree * scale:
         return float(a), float(b)
     return None
 
@@ -115,8 +120,9 @@ def overlap_message(name: str, t, dphi, start_ns: int, train) -> str | None:
         return (f"{name}: shares {n} samples with the training log {train.name} (its samples from "
                 f"{i0} are that log's from {j0}, {n * train.dt:.3g} s): validate on a log the fit has not seen")
     off = (int(start_ns) - int(train.start_ns)) * 1e-9
+    agree = AGREE_REL if name == train.name else AGREE_REL_OTHER
     span = same_time(np.asarray(t, float), np.asarray(dphi, float), np.asarray(train.t, float),
-                     np.asarray(train.dphi, float), off, train.dt)
+                     np.asarray(train.dphi, float), off, train.dt, agree)
     if span is not None:
         return (f"{name}: covers {span[0]:.3g}-{span[1]:.3g} s of the training log {train.name} with the same "
                 "wheel rates (the same recording): validate on a log the fit has not seen")

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import identification as idf
-from identification._overlap import MIN_SHARED, row_hashes, same_time, shared_samples
+from identification._overlap import AGREE_REL_OTHER, MIN_SHARED, row_hashes, same_time, shared_samples
 from mecanum_jax import DataError, OptionError, cli
 from mecanum_jax.logs import Sensor, read_log
 
@@ -130,6 +130,10 @@ def test_shared_samples_units():
     assert same_time(t[:100], sig[:100] + 0.01, t, sig, 0.0, 0.01) is not None
     assert same_time(t[:100], sig[:100], t, sig, 5.0, 0.01) is None  # after the training log ends
     assert same_time(t[:100], np.cos(np.outer(t[:100], [5, 6, 7, 8])), t, sig, 0.0, 0.01) is None
+    # another robot driving the same plan at the same time (rates 5% apart): only the same
+    # file's logs are held to the loose bar
+    assert same_time(t[:100], 1.05 * sig[:100], t, sig, 0.0, 0.01) is not None
+    assert same_time(t[:100], 1.05 * sig[:100], t, sig, 0.0, 0.01, agree=AGREE_REL_OTHER) is None
 
 
 @pytest.mark.parametrize("sensor,lo,hi", [(None, 0.0, 2e-3), (Sensor.realistic(), 0.0095, 0.0120),
