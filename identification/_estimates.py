@@ -139,7 +139,7 @@ def _build(run: Run) -> list[FitResult]:
             val = float(np.exp(qv[i])) if lg else float(qv[i])
             rel = float(sd[i]) if lg else float(sd[i] / max(abs(val), 1e-300))
             if n in ext and n not in fixed_q:  # a symptom of the misfit, not an estimate
-                est[n] = Estimate(val, None, None, False, truth.get(n), reason=ext[n], extreme=True)
+                est[n] = Estimate(math.nan, None, None, False, truth.get(n), reason=ext[n], extreme=True)
                 continue
             if n in fixed_q:
                 est[n] = Estimate(val, 0.0, [val, val], True, truth.get(n), fixed=True, rel_std=0.0)

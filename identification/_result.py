@@ -52,7 +52,8 @@ class Estimate:
         rel_std: std / |value| in the fit's coordinates (inf where undetermined).
         reason: why it is not identified (None when it is).
         extreme: the fit ran to an extreme value of it (a symptom of a model that does not
-            describe the log): ``value`` is no estimate, and the JSON and table show none.
+            describe the log): ``value`` is NaN, null in the JSON, ``-`` in the table (the
+            value the fit reached is in ``fit.fitted_values`` and ``model_params``).
     """
 
     value: float

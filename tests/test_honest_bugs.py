@@ -48,11 +48,11 @@ def test_the_other_model_ends_in_a_verdict(tmp_path, capsys, truth, fitted):
             if e["value"] is None:  # ran to an extreme: said so, and no interval
                 assert "extreme" in e["reason"] and e["ci95"] is None and not e["identified"]
     extreme = [n for n, e in {**d["params"], **d["combinations"]}.items() if e["value"] is None]
-    if extreme:
-        assert any("ran to an extreme" in w for w in d["warnings"])
-        assert "ran to an extreme" in text
-        for n in extreme:
-            assert d["fit"]["fitted_values"].get(n) is None
+    assert extreme  # this log drives B to 0 (1e-9 to 1e-19 of its start)
+    assert any("ran to an extreme" in w for w in d["warnings"])
+    assert "ran to an extreme" in text and f"--model {truth}" in text
+    for n in extreme:
+        assert d["fit"]["fitted_values"].get(n) is None
     # consumers of the file still read it
     from mecanum_jax.internal import read_result_file
 
@@ -60,13 +60,16 @@ def test_the_other_model_ends_in_a_verdict(tmp_path, capsys, truth, fitted):
     assert all(math.isfinite(v) for v in res.values.values())
 
 
-def test_api_paper_model_on_a_rolling_log():
-    lg = idf.synthetic_log(duration=DURATION, rate=RATE, model="rolling", sensor=Sensor.realistic(), seed=32)
-    r = idf.fit(lg, model="paper")
-    assert r.misfit
+@pytest.mark.parametrize("truth,fitted", [("rolling", "paper"), ("paper", "rolling")])
+def test_api_the_other_model(truth, fitted):
+    lg = idf.synthetic_log(duration=DURATION, rate=RATE, model=truth, sensor=Sensor.realistic(), seed=32)
+    r = idf.fit(lg, model=fitted)
+    assert r.misfit and r.params["B"].extreme
     for e in {**r.params, **r.combinations}.values():
         if e.identified and not e.fixed:  # what is called identified is a finite, non-degenerate number
             assert math.isfinite(e.value) and e.value != 0 and e.std > 0
+        if e.extreme:  # no number that looks like an estimate
+            assert math.isnan(e.value) and not e.identified and "extreme" in e.reason
     _no_absurd_number(r.summary())
     _no_absurd_number(r.to_json())
 
