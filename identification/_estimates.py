@@ -26,6 +26,7 @@ from ._model import model_of, values_of
 from ._options import FitOptions
 from ._params import COMBINATIONS, FRICTION, FRICTION_KEYS, INERTIAS, PHYSICAL, kind, normal_force, positive
 from ._result import Estimate, FitMetrics, FitResult
+from ._residuals import amend_verdict, residual_tests
 from ._setup import Setup
 from ._solver import Solver
 from ._uncertainty import covariance, interval, t_quantile
@@ -161,12 +162,14 @@ def _build(run: Run) -> list[FitResult]:
         noise = float(np.sqrt(np.mean([d.sigma_raw**2 for d in gr])))
         proc = _noise_response(noise_r, r_all, gi, W, win)
         expected = math.sqrt(noise**2 + proc**2)
+        tests = residual_tests(res, y, win.tau, gr[0].dt, noise, None if noise_r is None else (
+            noise_r[gi, :W] - r_all[gi, :W]).reshape(W, -1, 4) / win.weight[:, :, None], run.sharpness)
         ratio_exp = rms / expected if expected > 0 else math.inf
         bad = misfit(ratio_exp, rms, float(np.sqrt(np.mean(y**2))))
         v = values_all[gi]
         channels = effort_channels(gr, run.model, run.sharpness, v) if bad else None
-        lines = verdict(est, excitation_notes(run.excitation[gi], run.model), run.model, bad,
-                        ratio_exp, channels.findings if channels else [], run.unreliable[gi])
+        lines = amend_verdict(verdict(est, excitation_notes(run.excitation[gi], run.model), run.model, bad,
+                                      ratio_exp, channels.findings if channels else [], run.unreliable[gi]), tests)
         metrics = FitMetrics(
             rms_rate_error=rms,
             r2=1.0 - float(np.sum(res**2)) / float(np.sum((y - y.reshape(-1, 4).mean(0)) ** 2)),
@@ -188,6 +191,7 @@ def _build(run: Run) -> list[FitResult]:
             wheel_rms_error=np.sqrt(np.mean(res**2, axis=(0, 1))).tolist(),
             effort_channels=channels.to_dict() if channels else None,
             unreliable=list(run.unreliable[gi]),
+            residual_tests=tests,
         )
         out.append(FitResult(
             model=run.model, model_reason=run.reason, geometry=dict(gr[0].geometry),

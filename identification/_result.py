@@ -112,6 +112,9 @@ class FitMetrics:
         wheel_rms_error: (4,) RMS residual per wheel [rad/s].
         effort_channels: per-wheel effort scales of a misfit (``_diagnosis``), or None.
         unreliable: why the data cannot be trusted (``_checks``).
+        residual_tests: the residual analysis (``_residuals.ResidualTests``: per wheel the
+            residuals' autocorrelation and cross-correlations with the effort, its rate and the
+            friction's sign, each test's statistic, threshold and pass/fail, and ``passed``).
     """
 
     rms_rate_error: float
@@ -147,6 +150,7 @@ class FitMetrics:
     wheel_rms_error: list[float]
     effort_channels: dict[str, Any] | None
     unreliable: list[str]
+    residual_tests: Any = None
 
     def __getitem__(self, key: str) -> Any:
         if key not in self.keys():
@@ -306,6 +310,8 @@ class FitResult:
             f"{f['windows']} windows of {f['window_s']:g} s, {f['substeps']} RK4 substeps/sample, "
             f"smoothing {f['smoothing']:g}, effort hold {f['hold']}, "
             f"intervals {f['covariance_method']}")
+        if f.get("residual_tests") is not None:
+            lines.append(f"     {f['residual_tests'].summary()}")
         lines += [f"warning: {w}" for w in self.warnings]
         if self.validation is not None:
             lines.append(self.validation.summary())
@@ -358,6 +364,8 @@ def jsonable(x: Any) -> Any:
     made strings, and NaN or infinity made None (what ``json.dumps(allow_nan=False)`` takes)."""
     if isinstance(x, dict):
         return {str(k): jsonable(v) for k, v in x.items()}
+    if dataclasses.is_dataclass(x) and hasattr(x, "to_dict"):  # e.g. the residual tests
+        return jsonable(x.to_dict())
     if isinstance(x, (list, tuple)):
         return [jsonable(v) for v in x]
     if isinstance(x, (np.floating, float)):
