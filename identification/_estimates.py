@@ -25,8 +25,8 @@ from ._diagnosis import effort_channels
 from ._model import model_of, values_of
 from ._options import FitOptions
 from ._params import COMBINATIONS, FRICTION, FRICTION_KEYS, INERTIAS, PHYSICAL, kind, normal_force, positive
-from ._result import Estimate, FitMetrics, FitResult
 from ._residuals import amend_verdict, residual_tests
+from ._result import Estimate, FitMetrics, FitResult
 from ._setup import Setup
 from ._solver import Solver
 from ._uncertainty import covariance, interval, t_quantile
