@@ -22,7 +22,8 @@ noise model predicts for it, with a band from Bartlett's formula for the log's l
 * ``wheel rate``: with the simulated wheel rates; viscous friction ``b dphi`` missing.
 * ``friction sign``: with ``sgn(dphi) - tanh(k dphi / 2)`` of the simulated rates, the
   difference between an exact sgn and the fitted sigmoid (4.2), large only near zero
-  crossings; exact Coulomb friction fitted with the sigmoid, or a sharpness off.
+  crossings; exact Coulomb friction fitted with the sigmoid, or a sharpness off. Its band is
+  the larger of Bartlett's and White's (the residual's variance near the crossings counts).
 * ``drift``: the mean increment of each wheel (a slope in every window), by a cluster t-test
   over the windows (5 or more); a constant effort bias per wheel.
 
@@ -44,12 +45,13 @@ from ._uncertainty import t_quantile
 
 LAG_S = 0.05  # lags covered by the cross-correlations [s]
 RATE_HALF_S = 0.05  # half-width of the effort-rate derivative filter [s]
-ALPHA = 0.01  # family-wise false-alarm rate of each test
+ALPHA = 0.002  # family-wise false-alarm rate of each test (six tests: about 1% in all)
 MIN_WINDOWS_DRIFT = 5  # the drift test's cluster t needs this many windows
 
 _CAUSES = {
     "autocorrelation": "residuals smoother than the noise explains: a missing term driven by the "
-                       "motion (viscous friction? try --viscous; or a wrong mass or model)",
+                       "motion (viscous friction? try --viscous; the friction's shape near "
+                       "standstill, a wrong mass or model)",
     "effort": "residuals follow the effort itself: a torque proportional to it is missing (an "
               "effort scale off? a weak wheel?)",
     "effort rate": "residuals correlate with the effort's rate: the effort acts earlier or later "
@@ -173,6 +175,18 @@ def _xcorr(a: np.ndarray, b: np.ndarray, lags: np.ndarray) -> np.ndarray:
     return out / scale
 
 
+def _white(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """White's heteroscedasticity-consistent variance of the lag-0 correlation of ``a`` and
+    ``b`` per wheel: Bartlett's formula is too narrow where the residual's variance changes with
+    a sparse regressor (large near the wheels' zero crossings)."""
+    a = a - a.mean(axis=(0, 1))
+    b = b - b.mean(axis=(0, 1))
+    sa = np.sqrt(np.mean(a**2, axis=(0, 1)))
+    sb = np.sqrt(np.mean(b**2, axis=(0, 1)))
+    p = a * b / np.where(sa * sb > 0, sa * sb, np.inf)
+    return np.mean(p**2, axis=(0, 1)) / (p.shape[0] * p.shape[1])
+
+
 def _sg_rate(x: np.ndarray, m: int) -> np.ndarray:
     """Savitzky-Golay first derivative (per sample) over +-m samples along axis 1, ends held."""
     n = x.shape[1]
@@ -244,6 +258,8 @@ def residual_tests(res, y, tau, dt: float, noise_std: float, noise_res, sharpnes
     for name, x in (("effort", u), ("effort rate", du), ("wheel rate", ys), ("friction sign", s)):
         rxx = _xcorr(x, x, np.arange(J + 1))
         var = np.maximum(1 + 2 * np.sum(rzz[1:] * rxx[1:], axis=0), 0.05) / N  # Bartlett
+        if name == "friction sign":  # a sparse regressor: the residual's variance where it is
+            var = np.maximum(var, _white(z, x))  # non-zero counts (White's variance)
         tests[name] = _test(name, lags, dt, _xcorr(z, x, lags), np.zeros((len(lags), nw)),
                             np.broadcast_to(np.sqrt(var), (len(lags), nw)), _limit(len(lags) * nw))
     skipped = {}

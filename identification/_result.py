@@ -33,6 +33,7 @@ from mecanum_jax.internal import atomic_write
 from ._context import FitContext
 from ._inputs import as_logs
 from ._params import UNITS
+from ._residual_plot import plot_residual_tests
 from ._validate import validate_fit
 from ._validation import ValidationResult, plot_validation
 
@@ -326,14 +327,19 @@ class FitResult:
         import matplotlib.pyplot as plt
 
         d = self.plot_data
-        if self.validation is None:
+        rt = self.fit.get("residual_tests")
+        if self.validation is None and rt is None:
             fig, axes = plt.subplots(4, 2, figsize=(12, 9), sharex=True)
             top = fig
-        else:  # the fit on top, the held-out validation below
-            fig = plt.figure(figsize=(12, 15), layout="constrained")
-            top, bottom = fig.subfigures(2, 1, height_ratios=[9, 6])
+        else:  # the fit on top, the residual tests and the held-out validation below
+            ratios = [9] + [3] * (rt is not None) + [6] * (self.validation is not None)
+            fig = plt.figure(figsize=(12, sum(ratios)), layout="constrained")
+            top, *below = fig.subfigures(len(ratios), 1, height_ratios=ratios)
             axes = top.subplots(4, 2, sharex=True)
-            plot_validation(bottom, self.validation)
+            if rt is not None:
+                plot_residual_tests(below.pop(0), rt)
+            if self.validation is not None:
+                plot_validation(below[0], self.validation)
         for i in range(4):
             for w in range(d["t"].shape[0]):
                 t = d["t"][w]
@@ -349,7 +355,7 @@ class FitResult:
         axes[-1, 1].set_xlabel("t [s]")
         top.suptitle(f"{self.model} model fit: RMS error {self.fit['rms_rate_error']:.3g} rad/s, "
                      f"R^2 {self.fit['r2']:.5f}")
-        if self.validation is None:
+        if self.validation is None and rt is None:
             fig.tight_layout()
         fmt = pathlib.Path(path).suffix.lstrip(".").lower() or "png"
         try:
