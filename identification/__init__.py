@@ -38,6 +38,8 @@ if TYPE_CHECKING:  # what type checkers and editors see; at run time, _LAZY
     from ._params import FrictionTerm as FrictionTerm
     from ._regression import RegressionResult as RegressionResult
     from ._regression import regression as regression
+    from ._residuals import ResidualTest as ResidualTest
+    from ._residuals import ResidualTests as ResidualTests
     from ._result import Estimate as Estimate
     from ._result import FitMetrics as FitMetrics
     from ._result import FitResult as FitResult
@@ -74,6 +76,8 @@ _LAZY = {  # public name -> its module (the same names as the imports above)
     "Estimate": "_result",
     "FitMetrics": "_result",
     "FitResult": "_result",
+    "ResidualTest": "_residuals",
+    "ResidualTests": "_residuals",
     "SensorNoise": "_synthetic",
     "log_from_trajectory": "_synthetic",
     "synthetic_log": "_synthetic",
@@ -112,6 +116,8 @@ __all__ = [
     "Limits",
     "METHODS",
     "RegressionResult",
+    "ResidualTest",
+    "ResidualTests",
     "SensorNoise",
     "VISCOUS",
     "ValidationResult",
