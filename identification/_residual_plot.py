@@ -16,6 +16,9 @@ def plot_residual_tests(fig: Any, tests: Any) -> None:
         tests: the ``ResidualTests`` of the fit (``FitResult.fit["residual_tests"]``).
     """
     items = list(tests.tests.values())
+    if not items:
+        fig.suptitle(tests.summary(), fontsize=10)
+        return
     axes = np.atleast_1d(fig.subplots(1, len(items)))
     for ax, t in zip(axes, items, strict=True):
         lag = 1e3 * np.asarray(t.lags_s)

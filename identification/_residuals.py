@@ -27,7 +27,8 @@ noise model predicts for it, with a band from Bartlett's formula for the log's l
 * ``drift``: the mean increment of each wheel (a slope in every window), by a cluster t-test
   over the windows (5 or more); a constant effort bias per wheel.
 
-Each test's statistic is its largest ``|value - null| / sd`` over wheels and lags; its
+Residuals at the solver's precision (a noise-free log fitted with the right model) are not
+tested. Each test's statistic is its largest ``|value - null| / sd`` over wheels and lags; its
 threshold is the normal quantile that holds the family-wise false-alarm rate of that test to
 ``ALPHA`` (Bonferroni over the wheels and lags). ``K`` covers ``LAG_S`` = 50 ms.
 """
@@ -47,6 +48,7 @@ LAG_S = 0.05  # lags covered by the cross-correlations [s]
 RATE_HALF_S = 0.05  # half-width of the effort-rate derivative filter [s]
 ALPHA = 0.002  # family-wise false-alarm rate of each test (six tests: about 1% in all)
 MIN_WINDOWS_DRIFT = 5  # the drift test's cluster t needs this many windows
+PRECISION_REL = 1e-5  # residuals under this fraction of the RMS wheel rate: the solver's own
 
 _CAUSES = {
     "autocorrelation": "residuals smoother than the noise explains: a missing term driven by the "
@@ -138,6 +140,8 @@ class ResidualTests:
         parts = [f"{n} {t.statistic:.2g}/{t.threshold:.2g}{'' if t.passed else ' FAIL'}"
                  for n, t in self.tests.items()]
         head = "passed" if self.passed else "FAILED"
+        if not self.tests:
+            return f"residual tests not run: {'; '.join(self.skipped.values())}"
         return (f"residual tests {head} (statistic / threshold, in standard deviations): "
                 + ", ".join(parts))
 
@@ -152,9 +156,7 @@ def _lag_text(t: ResidualTest) -> str:
     if t.name == "drift":
         return ""
     ms = 1e3 * t.lag_s
-    if t.name == "autocorrelation":
-        return f", lag {ms:.3g} ms"
-    return f", the regressor {abs(ms):.3g} ms {'earlier' if ms > 0 else 'later'}" if ms else ", lag 0"
+    return f", peak at lag {ms:+.3g} ms"
 
 
 def _xcorr(a: np.ndarray, b: np.ndarray, lags: np.ndarray) -> np.ndarray:
@@ -229,6 +231,10 @@ def residual_tests(res, y, tau, dt: float, noise_std: float, noise_res, sharpnes
         The :class:`ResidualTests`.
     """
     res, y, tau = (np.asarray(a, float) for a in (res, y, tau))
+    if np.sqrt(np.mean(res**2)) <= PRECISION_REL * np.sqrt(np.mean(y**2)):  # a noise-free log
+        return ResidualTests(tests={}, passed=True, samples=0, windows=int(res.shape[0]), skipped={
+            "all": f"the residuals are at the solver's precision (under {PRECISION_REL:g} of the RMS "
+                   "wheel rate): nothing to test"})
     z = np.diff(res, axis=1)  # increments within windows: (W, n, 4)
     W, n, nw = z.shape
     N = W * n

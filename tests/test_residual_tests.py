@@ -81,6 +81,12 @@ def test_record_layout_and_short_logs():
     assert rt.summary().startswith("residual tests")
 
 
+def test_residuals_at_the_solvers_precision_are_not_tested():
+    res, y, tau, _ = _arrays(0)
+    rt = residual_tests(res * 1e-6, y, tau, DT, 0.0, None, 10.0)  # a noise-free log's fit
+    assert rt.passed and not rt.tests and "precision" in rt.summary()
+
+
 def test_verdict_says_model_fits_only_where_tests_pass():
     res, y, tau, noise_res = _arrays(0)
     lines = ["identified: A", "model fits: residuals 0.7 x what the sensor noise explains"]
@@ -110,7 +116,7 @@ def _plant(case, model="paper", seed=0):
     return idf.fit(lg, model=model, **({"smoothing": "paper"} if case == "coulomb" else {}))
 
 
-def test_right_model_passes_and_delay_fails():
+def test_right_model_passes_and_delay_fails(tmp_path):
     r = _plant("right")
     rt = r.fit["residual_tests"]
     assert rt.passed and r.fit["residual_tests"]["passed"]
@@ -123,6 +129,8 @@ def test_right_model_passes_and_delay_fails():
     assert not any(v.startswith("model fits") for v in r.verdict)
     assert any("delay" in v for v in r.verdict)
     assert json.loads(r.to_json())["fit"]["residual_tests"]["passed"] is False
+    r.plot(tmp_path / "fit.png")  # with the residual tests' panels
+    assert (tmp_path / "fit.png").stat().st_size > 10_000
 
 
 @pytest.mark.slow
