@@ -84,7 +84,8 @@ class ResidualTest:
         statistic: largest ``|values - null|`` in standard deviations [1].
         threshold: the statistic's limit (family-wise ``ALPHA`` over wheels and lags) [1].
         passed: ``statistic <= threshold``.
-        wheel: the wheel (1-4) of the largest deviation. lag_s: its lag [s].
+        wheel: the wheel (1-4) of the largest deviation.
+        lag_s: its lag [s].
     """
 
     name: str
@@ -112,7 +113,8 @@ class ResidualTests:
     Attributes:
         tests: the tests by name (:class:`ResidualTest`).
         passed: whether every test passed.
-        samples: residual increments tested, per wheel. windows: shooting windows.
+        samples: residual increments tested, per wheel.
+        windows: shooting windows.
         skipped: tests not run and why (by name).
     """
 
