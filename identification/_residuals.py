@@ -12,8 +12,9 @@ missing torque ``dtau`` adds ``dt M^-1 dtau`` to them, sample by sample. Followi
 noise model predicts for it, with a band from Bartlett's formula for the log's length:
 
 * ``autocorrelation``: the increments' autocorrelation at lags 1..K against the one the noise
-  model predicts (the fit's simulated effort-noise response plus white rate noise); a missing
-  term driven by the motion (viscous friction, a wrong mass) makes them smoother.
+  model predicts (the fit's simulated effort-noise response plus white rate noise; the band
+  widened by that simulation's own sampling error); a missing term driven by the motion
+  (viscous friction, a wrong mass, exact Coulomb friction) makes them smoother.
 * ``effort``: their cross-correlation with the logged effort at lags -K..K (effort leading at
   positive lags); a missing torque proportional to the effort (a wrong scale).
 * ``effort rate``: with the effort's rate (a Savitzky-Golay derivative over +-50 ms, which
@@ -252,14 +253,18 @@ def residual_tests(res, y, tau, dt: float, noise_std: float, noise_res, sharpnes
     # autocorrelation against the noise model's: effort-noise response + white rate noise
     pos = np.arange(1, K + 1)
     cov = np.zeros((J + 1, nw))
+    share = np.zeros(nw)  # of the predicted variance, the part from one simulated realisation
     if noise_res is not None:
         zd = np.diff(np.asarray(noise_res, float), axis=1)
         cov += _xcorr(zd, zd, np.arange(J + 1)) * np.mean(zd**2, axis=(0, 1))
+        share = cov[0].copy()
     cov[0] += 2 * noise_std**2
     cov[1] -= noise_std**2
+    share = share / np.where(cov[0] > 0, cov[0], np.inf)
     rho0 = cov / np.where(cov[0] > 0, cov[0], np.inf)
-    # Bartlett's large-lag variance; doubled where the null comes from one simulated realisation
-    var = (1 + 2 * np.sum(rho0[1:] ** 2, axis=0)) / N * (2.0 if noise_res is not None else 1.0)
+    # Bartlett's large-lag variance, widened by the sampling error of the simulated part of the
+    # prediction (a realisation as long as the log: its share squared)
+    var = (1 + 2 * np.sum(rho0[1:] ** 2, axis=0)) / N * (1.0 + share**2)
     tests["autocorrelation"] = _test("autocorrelation", pos, dt, rzz[pos], rho0[pos],
                                      np.broadcast_to(np.sqrt(var), (K, nw)), _limit(K * nw))
     lags = np.arange(-K, K + 1)
