@@ -34,6 +34,7 @@ from mecanum_jax.internal import atomic_write
 from ._context import FitContext
 from ._inputs import as_logs
 from ._params import UNITS
+from ._residual_plot import plot_residual_tests
 from ._validate import validate_fit
 from ._validation import ValidationResult, plot_validation
 
@@ -122,6 +123,9 @@ class FitMetrics:
         wheel_rms_error: (4,) RMS residual per wheel [rad/s].
         effort_channels: per-wheel effort scales of a misfit (``_diagnosis``), or None.
         unreliable: why the data cannot be trusted (``_checks``).
+        residual_tests: the residual analysis (``_residuals.ResidualTests``: per wheel the
+            residuals' autocorrelation and cross-correlations with the effort, its rate and the
+            friction's sign, each test's statistic, threshold and pass/fail, and ``passed``).
     """
 
     rms_rate_error: float
@@ -157,6 +161,7 @@ class FitMetrics:
     wheel_rms_error: list[float]
     effort_channels: dict[str, Any] | None
     unreliable: list[str]
+    residual_tests: Any = None
 
     def __getitem__(self, key: str) -> Any:
         if key not in self.keys():
@@ -320,6 +325,8 @@ class FitResult:
             f"{f['windows']} windows of {f['window_s']:g} s, {f['substeps']} RK4 substeps/sample, "
             f"smoothing {f['smoothing']:g}, effort hold {f['hold']}, "
             f"intervals {f['covariance_method']}")
+        if f.get("residual_tests") is not None:
+            lines.append(f"     {f['residual_tests'].summary()}")
         lines += [f"warning: {w}" for w in self.warnings]
         if self.validation is not None:
             lines.append(self.validation.summary())
@@ -334,14 +341,19 @@ class FitResult:
         import matplotlib.pyplot as plt
 
         d = self.plot_data
-        if self.validation is None:
+        rt = self.fit.get("residual_tests")
+        if self.validation is None and rt is None:
             fig, axes = plt.subplots(4, 2, figsize=(12, 9), sharex=True)
             top = fig
-        else:  # the fit on top, the held-out validation below
-            fig = plt.figure(figsize=(12, 15), layout="constrained")
-            top, bottom = fig.subfigures(2, 1, height_ratios=[9, 6])
+        else:  # the fit on top, the residual tests and the held-out validation below
+            ratios = [9] + [3] * (rt is not None) + [6] * (self.validation is not None)
+            fig = plt.figure(figsize=(12, sum(ratios)), layout="constrained")
+            top, *below = fig.subfigures(len(ratios), 1, height_ratios=ratios)
             axes = top.subplots(4, 2, sharex=True)
-            plot_validation(bottom, self.validation)
+            if rt is not None:
+                plot_residual_tests(below.pop(0), rt)
+            if self.validation is not None:
+                plot_validation(below[0], self.validation)
         for i in range(4):
             for w in range(d["t"].shape[0]):
                 t = d["t"][w]
@@ -357,7 +369,7 @@ class FitResult:
         axes[-1, 1].set_xlabel("t [s]")
         top.suptitle(f"{self.model} model fit: RMS error {self.fit['rms_rate_error']:.3g} rad/s, "
                      f"R^2 {self.fit['r2']:.5f}")
-        if self.validation is None:
+        if self.validation is None and rt is None:
             fig.tight_layout()
         fmt = pathlib.Path(path).suffix.lstrip(".").lower() or "png"
         try:
@@ -372,6 +384,8 @@ def jsonable(x: Any) -> Any:
     made strings, and NaN or infinity made None (what ``json.dumps(allow_nan=False)`` takes)."""
     if isinstance(x, dict):
         return {str(k): jsonable(v) for k, v in x.items()}
+    if dataclasses.is_dataclass(x) and hasattr(x, "to_dict"):  # e.g. the residual tests
+        return jsonable(x.to_dict())
     if isinstance(x, (list, tuple)):
         return [jsonable(v) for v in x]
     if isinstance(x, (np.floating, float)):
