@@ -41,6 +41,10 @@ if TYPE_CHECKING:  # what type checkers and editors see; at run time, _LAZY
     from ._result import Estimate as Estimate
     from ._result import FitMetrics as FitMetrics
     from ._result import FitResult as FitResult
+    from ._structure import EXTENSIONS as EXTENSIONS
+    from ._structure import Extension as Extension
+    from ._structure import StructureSearch as StructureSearch
+    from ._structure import structure_search as structure_search
     from ._synthetic import SensorNoise as SensorNoise
     from ._synthetic import log_from_trajectory as log_from_trajectory
     from ._synthetic import synthetic_log as synthetic_log
@@ -74,6 +78,10 @@ _LAZY = {  # public name -> its module (the same names as the imports above)
     "Estimate": "_result",
     "FitMetrics": "_result",
     "FitResult": "_result",
+    "EXTENSIONS": "_structure",
+    "Extension": "_structure",
+    "StructureSearch": "_structure",
+    "structure_search": "_structure",
     "SensorNoise": "_synthetic",
     "log_from_trajectory": "_synthetic",
     "synthetic_log": "_synthetic",
@@ -100,7 +108,9 @@ __all__ = [
     "CalibrationResult",
     "DesignOptions",
     "Estimate",
+    "EXTENSIONS",
     "ExcitationPlan",
+    "Extension",
     "FIXABLE",
     "FRICTION",
     "FitMetrics",
@@ -113,6 +123,7 @@ __all__ = [
     "METHODS",
     "RegressionResult",
     "SensorNoise",
+    "StructureSearch",
     "VISCOUS",
     "ValidationResult",
     "calibrate",
@@ -125,5 +136,6 @@ __all__ = [
     "noise_std",
     "regression",
     "savgol",
+    "structure_search",
     "synthetic_log",
 ]

@@ -10,7 +10,8 @@ JSON layout (values and intervals in physical units; read back by
      "covariance": {"names", "matrix"},   # identified fitted quantities only
      "fit": {metrics, verdict, truth, ...},
      "warnings": [...],
-     "validation": {...}}                 # after validate(): ``_validation``'s layout
+     "validation": {...},                 # after validate(): ``_validation``'s layout
+     "structure": {...}}                  # after a structure search: ``_structure``'s table
 
 Parameters not identified by the log carry ``"identified": false`` with ``std`` and ``ci95``
 null: their value is the starting guess (or the prior's proportion), not an estimate.
@@ -186,6 +187,8 @@ class FitResult:
         regression: the closed-form initial estimate (names -> value), if computed.
         plot_data: times, measured and simulated wheel rates of every window (for ``plot``).
         validation: the last :meth:`validate`'s result (a ``ValidationResult``), or None.
+        structure: the structure search of this fit (``identification.StructureSearch``:
+            the extensions tried where the model misfits), or None.
         context: what :meth:`validate` needs of the fit (model, sharpness, substeps, values,
             the nominal robot, the training logs' digests; internal, not in the JSON).
     """
@@ -204,6 +207,7 @@ class FitResult:
     regression: dict[str, float] | None
     plot_data: dict[str, np.ndarray]
     validation: ValidationResult | None = None
+    structure: Any = None
     context: FitContext | None = dataclasses.field(default=None, repr=False, compare=False)
 
     def validate(self, logs, *, baseline: Any = None, horizons=(1.0, 5.0),
@@ -264,6 +268,7 @@ class FitResult:
             "fit": jsonable(self.fit.to_dict()),
             "warnings": list(self.warnings),
             **({"validation": jsonable(self.validation.to_dict())} if self.validation else {}),
+            **({"structure": self.structure.to_dict()} if self.structure is not None else {}),
         }
 
     def to_json(self, indent: int = 2) -> str:
@@ -307,6 +312,8 @@ class FitResult:
             f"smoothing {f['smoothing']:g}, effort hold {f['hold']}, "
             f"intervals {f['covariance_method']}")
         lines += [f"warning: {w}" for w in self.warnings]
+        if self.structure is not None and self.structure.summary():
+            lines.append(self.structure.summary())
         if self.validation is not None:
             lines.append(self.validation.summary())
         return "\n".join(lines)

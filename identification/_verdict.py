@@ -30,6 +30,8 @@ IDENTIFIED_REL_STD = 0.25  # 95% interval within a factor ~1.6 of the value
 MISFIT_RATIO = 3.0  # residual RMS / sensor noise above this: the model structure does not fit
 MISFIT_MIN_REL = 1e-3  # ... and residual RMS above this fraction of the RMS wheel rate
 EXCITATION_REL = 0.02  # a mode with RMS rate under 2% of the largest counts as not excited
+# the end of the misfit line, which ``_structure.structure_search`` replaces with what it finds
+MISFIT_HINT = " (identify --structure report, or identification.structure_search, fits the extensions it may lack)"
 
 
 def excitation_notes(exc: dict[str, float], model: str) -> dict[str, str]:
@@ -97,9 +99,7 @@ def verdict(est: dict, notes: dict[str, str], model: str, bad: bool, ratio: floa
                    "by the effort data, not the model: " + "; ".join(channels))
     elif bad:
         out.append(f"MISFIT: residuals are {ratio:.3g} x what the sensor noise explains: the {model!r} model "
-                   "does not describe this log" + (
-                       f" (a robot on the ground follows the {model_of(model).corrected_by!r} model)"
-                       if model_of(model).corrected_by else ""))
+                   "does not describe this log" + MISFIT_HINT)
     else:
         out.append(f"model fits: residuals {ratio:.3g} x what the sensor noise explains (rate and "
                    f"effort noise; misfit above {MISFIT_RATIO:g})")

@@ -118,6 +118,11 @@ def add_parser(sub) -> None:
     g[MODEL].add_argument("--sharpness", type=_number_or("paper", "--sharpness"), dest="smoothing",
                           action=_Deprecated, metavar="paper|K", new="--smoothing",
                           help="deprecated alias of --smoothing")
+    g[FIT].add_argument("--structure", choices=("off", "report", "auto"), default="report",
+                        help="where the model misfits or fails its residual tests, fit the extensions it "
+                             "may lack (--viscous, --delay, --bias, --per-wheel-f, the other --model, a "
+                             "sharper --smoothing) and print the table and the flag that explains it; "
+                             "auto also adopts that fit; off: no search")
     g[FIT].add_argument("--per-log", action="store_true",
                         help="fleet mode: one parameter set per log (default: one shared set)")
     g[FIT].add_argument("--split", action="store_true",
@@ -268,6 +273,13 @@ def run(args) -> int:
     result = fit(logs, opts, model=args.model, geometry=args.geometry, mass=args.mass,
                  fix=fix or None, init=init)
     results = result if isinstance(result, list) else [result]
+    if args.structure != "off":  # the extensions the model may lack, where it misfits
+        from identification import structure_search
+
+        groups_ = [[lg] for lg in logs] if args.per_log else [logs]
+        results = [structure_search(lgs, r, opts, mode=args.structure, geometry=args.geometry,
+                                    mass=args.mass, fix=fix or None).result
+                   for lgs, r in zip(groups_, results, strict=True)]
     if held_out:
         for lg in held_out:
             for w in lg.warnings:
