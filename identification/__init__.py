@@ -43,6 +43,7 @@ if TYPE_CHECKING:  # what type checkers and editors see; at run time, _LAZY
     from ._result import FitResult as FitResult
     from ._structure import EXTENSIONS as EXTENSIONS
     from ._structure import Extension as Extension
+    from ._structure import StructureCandidate as StructureCandidate
     from ._structure import StructureSearch as StructureSearch
     from ._structure import structure_search as structure_search
     from ._synthetic import SensorNoise as SensorNoise
@@ -80,6 +81,7 @@ _LAZY = {  # public name -> its module (the same names as the imports above)
     "FitResult": "_result",
     "EXTENSIONS": "_structure",
     "Extension": "_structure",
+    "StructureCandidate": "_structure",
     "StructureSearch": "_structure",
     "structure_search": "_structure",
     "SensorNoise": "_synthetic",
@@ -123,6 +125,7 @@ __all__ = [
     "METHODS",
     "RegressionResult",
     "SensorNoise",
+    "StructureCandidate",
     "StructureSearch",
     "VISCOUS",
     "ValidationResult",

@@ -96,10 +96,13 @@ EXTENSIONS = (
     Extension("other model", "model", None, 0),
     Extension("sharper friction", "smoothing", None, 0),
 )
+"""The candidate extensions :func:`structure_search` fits, in the order of its table: viscous
+friction (one ``b`` [N m s/rad], then one per wheel), an effort delay [s], an effort bias per
+wheel [N m], a friction torque per wheel [N m], the other model, a sharper friction sigmoid."""
 
 
 @dataclasses.dataclass
-class Candidate:
+class StructureCandidate:
     """One row of the structure table: the base fit with one extension.
 
     Attributes:
@@ -172,9 +175,9 @@ class StructureSearch:
     mode: str
     ran: bool
     reason: str
-    base: Candidate
-    candidates: list[Candidate]
-    chosen: Candidate | None
+    base: StructureCandidate
+    candidates: list[StructureCandidate]
+    chosen: StructureCandidate | None
     adopted: bool
     n_eff: float
     time_s: float
@@ -284,9 +287,9 @@ def _applies(ext: Extension, opts: FitOptions) -> bool:
     return not have
 
 
-def _row(name: str, flag: str, r: FitResult, base: FitResult | None, t: float) -> Candidate:
+def _row(name: str, flag: str, r: FitResult, base: FitResult | None, t: float) -> StructureCandidate:
     k = len(r.fit["interval_inflation"])
-    c = Candidate(name, flag, k, float(r.fit["residual_vs_expected"]), r.misfit, tests_passed(r),
+    c = StructureCandidate(name, flag, k, float(r.fit["residual_vs_expected"]), r.misfit, tests_passed(r),
                   time_s=t, result=r)
     if base is not None:
         now = {**r.params, **r.combinations}
@@ -299,7 +302,7 @@ def _row(name: str, flag: str, r: FitResult, base: FitResult | None, t: float) -
     return c
 
 
-def _worth_extending(name: str, rows: list[Candidate], base: Candidate) -> bool:
+def _worth_extending(name: str, rows: list[StructureCandidate], base: StructureCandidate) -> bool:
     """Whether the extension ``name`` was fitted, did not explain the misfit, but took at least
     ``PARTIAL`` off the residual / noise: only then is one containing it worth a fit."""
     c = next((c for c in rows if c.name == name), None)
@@ -379,7 +382,7 @@ def structure_search(
               f"{base_row.residual_vs_noise:.3g}" if misfit else
               "the base fit fails its residual tests" if failed else "asked for")
     start = _start(base, fix)
-    rows: list[Candidate] = []
+    rows: list[StructureCandidate] = []
     for ext in EXTENSIONS:
         if extensions is not None and ext.name not in extensions:
             continue
@@ -406,7 +409,7 @@ def structure_search(
             r = fit(logs, opts.replace(**changes), model=model, geometry=geometry, mass=mass,
                     fix=fix or None, init=init)
         except (MecanumError, ArithmeticError, ValueError, np.linalg.LinAlgError) as e:
-            rows.append(Candidate(ext.name, flag, len(base.fit["interval_inflation"]) + ext.added,
+            rows.append(StructureCandidate(ext.name, flag, len(base.fit["interval_inflation"]) + ext.added,
                                   time_s=time.perf_counter() - t,
                                   error=f"{type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}"))
             continue
@@ -417,7 +420,7 @@ def structure_search(
     rho = _rho(best.result)
     n_eff = max(n * (1.0 - rho) / (1.0 + rho), 2.0)
 
-    def bic(c: Candidate) -> float:
+    def bic(c: StructureCandidate) -> float:
         s2 = max(c.residual_vs_noise, 1e-300) ** 2
         return n_eff * math.log(s2) + c.parameters * math.log(n_eff)
 

@@ -63,7 +63,8 @@ JAX_CACHE_ENV = {
 # would have to need the same new program at the same moment).
 # xdist groups: files (by name prefix) that share compiled programs; any other file is a group
 GROUPS = {
-    "identification": ("test_identification", "test_validate", "test_design", "test_logs_consistency"),
+    "identification": ("test_identification", "test_validate", "test_design", "test_logs_consistency",
+                       "test_structure"),
     "calibration": ("test_calibrate",),
     "montecarlo": ("test_montecarlo",),
 }
@@ -80,7 +81,7 @@ FILE_SECONDS = {
     "test_validate.py": 11, "test_montecarlo_reliability.py": 9, "test_calibrate_faults_real.py": 8,
     "test_design_closed_loop.py": 8, "test_identification_cli.py": 7, "test_identification_units.py": 7,
     "test_cli_paper.py": 7, "test_calibrate_cli.py": 5, "test_bad_inputs.py": 4, "test_startup.py": 3,
-    "test_logs_cli.py": 3, "test_properties.py": 3,
+    "test_logs_cli.py": 3, "test_properties.py": 3, "test_structure.py": 25,
 }
 _made_here = None  # the folder this process made (and removes at the end)
 
