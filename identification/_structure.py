@@ -33,8 +33,10 @@ of those, the one of lowest BIC is named (``StructureSearch.chosen``), with its 
 Cheap candidates: every candidate is a fit of the same logs (the same windows, so the same
 shape buckets and, for the structures an earlier fit compiled, the same compiled programs),
 started from the base fit's values without the regression or the sharpness continuation (the
-other model from its own closed-form estimate, as a plain fit of it: the base's values are
-another model's, and a start there can end in another minimum); the
+other model from its own closed-form estimate, without the continuation: the base's values are
+another model's, and a start there can end in another minimum), each stopped at a relative cost
+decrease of ``SEARCH_RTOL`` (the ranking needs the cost to about 1e-3), and the chosen one fitted
+again to the base fit's tolerance (its numbers are those of the plain fit with its flag); the
 per-wheel viscous candidate (which contains the scalar one) is fitted only when the scalar one
 took at least 10% off the misfit without explaining it.
 """
@@ -61,6 +63,7 @@ from ._verdict import MISFIT_HINT
 
 MODES = ("off", "report", "auto")  # --structure: no search, report only, adopt the best
 SHARPER = 4.0  # the sharper-friction candidate's sigmoid: this many times the base's
+SEARCH_RTOL = 1e-6  # the candidates' stopping rule (ranking needs the cost to ~1e-3); the chosen one is refined
 PARTIAL = 0.1  # an extension containing another is fitted only when that one took 10% off the misfit
 RHO_MAX = 0.99  # lag-1 autocorrelation clip of the effective number of observations
 TARGETS = (*PHYSICAL, *COMBINATIONS)
@@ -383,6 +386,7 @@ def structure_search(
               "the base fit fails its residual tests" if failed else "asked for")
     start = _start(base, fix)
     rows: list[StructureCandidate] = []
+    jobs: dict[str, tuple] = {}  # flag -> the candidate's options, model and start (to refine it)
     for ext in EXTENSIONS:
         if extensions is not None and ext.name not in extensions:
             continue
@@ -390,13 +394,14 @@ def structure_search(
             continue
         if ext.after is not None and not _worth_extending(ext.after, rows, base_row):
             continue
-        model, changes, init = base.model, {"initial": "given", "continuation": False}, start
+        model, init = base.model, start
+        changes = {"initial": "given", "continuation": False, "rtol": max(opts.rtol, SEARCH_RTOL)}
         if ext.option == "model":  # its own closed-form start: the base's values are another model's
             others = [m for m in MODELS if m != base.model]
             if not others:
                 continue
             value = model = others[0]
-            changes, init = {}, None
+            changes, init = {"initial": "regression", "rtol": changes["rtol"]}, None
         elif ext.option == "smoothing":
             value = float(SHARPER * base.fit["smoothing"])
             changes["smoothing"] = value
@@ -405,15 +410,16 @@ def structure_search(
             changes[ext.option] = value
         flag = flag_of(ext, value)
         t = time.perf_counter()
+        job = (opts.replace(**changes), model, init)
         try:
-            r = fit(logs, opts.replace(**changes), model=model, geometry=geometry, mass=mass,
-                    fix=fix or None, init=init)
+            r = fit(logs, job[0], model=model, geometry=geometry, mass=mass, fix=fix or None, init=init)
         except (MecanumError, ArithmeticError, ValueError, np.linalg.LinAlgError) as e:
             rows.append(StructureCandidate(ext.name, flag, len(base.fit["interval_inflation"]) + ext.added,
-                                  time_s=time.perf_counter() - t,
-                                  error=f"{type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}"))
+                                           time_s=time.perf_counter() - t,
+                                           error=f"{type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}"))
             continue
         rows.append(_row(ext.name, flag, r, base, time.perf_counter() - t))
+        jobs[flag] = job
     fitted = [c for c in [base_row, *rows] if c.error is None]
     n = 4 * float(base.fit["samples"])
     best = min(fitted, key=lambda c: c.residual_vs_noise)
@@ -429,6 +435,14 @@ def structure_search(
         c.bic = bic(c) - b0
     explaining = [c for c in rows if c.explains]
     chosen = min(explaining, key=lambda c: c.bic) if explaining else None
+    if chosen is not None and max(opts.rtol, SEARCH_RTOL) > opts.rtol:  # converge it as the base was
+        o, model, init = jobs[chosen.flag]
+        t = time.perf_counter()
+        r = fit(logs, o.replace(rtol=opts.rtol), model=model, geometry=geometry, mass=mass,
+                fix=fix or None, init=init)
+        refined = _row(chosen.name, chosen.flag, r, base, chosen.time_s + time.perf_counter() - t)
+        refined.bic = bic(refined) - b0
+        rows[rows.index(chosen)] = chosen = refined
     if chosen is not None:
         text = (f"the misfit is explained by {chosen.flag} (residual / noise "
                 f"{base_row.residual_vs_noise:.3g} -> {chosen.residual_vs_noise:.3g})")

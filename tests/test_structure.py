@@ -192,3 +192,23 @@ def test_catalogue(kind, model, fitted, flags):
                if e.covers_truth() is False}
     if outside:  # the flag is right; the intervals of its fit are the fit's own (their coverage: the intervals' tests)
         pytest.xfail(f"with {s.chosen.flag}, truth outside the interval ({r.fit['covariance_method']}): {outside}")
+
+
+@pytest.mark.slow
+def test_cli_report_and_auto(tmp_path, capsys):
+    """``identify LOG`` of a viscous plant prints the table and names --viscous scalar in the misfit
+    line; ``--structure auto`` prints the adopted fit (its b), saying so; the JSON holds the table."""
+    from mecanum_jax import cli
+    from mecanum_jax.logs import simulate_log
+
+    path = tmp_path / "v.mcap"
+    simulate_log(path, duration=20.0, params=_viscous(mj.ModelParams.paper()), sensor=Sensor.realistic(), seed=1)
+    out = tmp_path / "fit.json"
+    assert cli.main(["identify", str(path), "--no-progress", "--json", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "structure search (the base fit misfits" in text
+    assert "MISFIT" in text and "the misfit is explained by --viscous scalar" in text
+    assert json.loads(out.read_text())["structure"]["chosen"] == "--viscous scalar"
+    assert cli.main(["identify", str(path), "--no-progress", "--structure", "auto"]) == 0
+    text = capsys.readouterr().out
+    assert "adopted --viscous scalar (--structure auto)" in text and "\nb " in text

@@ -273,6 +273,7 @@ def run(args) -> int:
     result = fit(logs, opts, model=args.model, geometry=args.geometry, mass=args.mass,
                  fix=fix or None, init=init)
     results = result if isinstance(result, list) else [result]
+    fitted = list(results)
     if args.structure != "off":  # the extensions the model may lack, where it misfits
         from identification import structure_search
 
@@ -289,7 +290,8 @@ def run(args) -> int:
     for i, r in enumerate(results):
         if len(results) > 1:
             print(f"\n== {r.fit['logs'][0]} ==")
-        print(r.summary().split("\n", 1)[1] if i == 0 or len(results) > 1 else r.summary())
+        adopted = r is not fitted[i]  # --structure auto: say which model the adopted fit is of
+        print(r.summary().split("\n", 1)[1] if (i == 0 or len(results) > 1) and not adopted else r.summary())
     if args.json:
         if len(results) == 1:
             text = results[0].to_json()
