@@ -109,8 +109,8 @@ def __getattr__(name: str) -> object:
 __all__ = [
     "CalibrationResult",
     "DesignOptions",
-    "Estimate",
     "EXTENSIONS",
+    "Estimate",
     "ExcitationPlan",
     "Extension",
     "FIXABLE",
