@@ -47,6 +47,11 @@ if TYPE_CHECKING:  # what type checkers and editors see; at run time, _LAZY
     from ._result import Estimate as Estimate
     from ._result import FitMetrics as FitMetrics
     from ._result import FitResult as FitResult
+    from ._structure import EXTENSIONS as EXTENSIONS
+    from ._structure import Extension as Extension
+    from ._structure import StructureCandidate as StructureCandidate
+    from ._structure import StructureSearch as StructureSearch
+    from ._structure import structure_search as structure_search
     from ._synthetic import SensorNoise as SensorNoise
     from ._synthetic import log_from_trajectory as log_from_trajectory
     from ._synthetic import synthetic_log as synthetic_log
@@ -87,6 +92,11 @@ _LAZY = {  # public name -> its module (the same names as the imports above)
     "FitResult": "_result",
     "ResidualTest": "_residuals",
     "ResidualTests": "_residuals",
+    "EXTENSIONS": "_structure",
+    "Extension": "_structure",
+    "StructureCandidate": "_structure",
+    "StructureSearch": "_structure",
+    "structure_search": "_structure",
     "SensorNoise": "_synthetic",
     "log_from_trajectory": "_synthetic",
     "synthetic_log": "_synthetic",
@@ -117,8 +127,10 @@ def __getattr__(name: str) -> object:
 __all__ = [
     "CalibrationResult",
     "DesignOptions",
+    "EXTENSIONS",
     "Estimate",
     "ExcitationPlan",
+    "Extension",
     "FIXABLE",
     "FRICTION",
     "FitMetrics",
@@ -134,6 +146,8 @@ __all__ = [
     "ResidualTests",
     "RobotDescription",
     "SensorNoise",
+    "StructureCandidate",
+    "StructureSearch",
     "VISCOUS",
     "ValidationResult",
     "calibrate",
@@ -150,5 +164,6 @@ __all__ = [
     "robot_from",
     "savgol",
     "simulate_mujoco",
+    "structure_search",
     "synthetic_log",
 ]
