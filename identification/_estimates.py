@@ -20,9 +20,11 @@ import numpy as np
 import mecanum_jax as mj
 
 from . import _lm
+from ._assumptions import assumptions_at
 from ._data import LogData, Windows
 from ._diagnosis import effort_channels
 from ._model import model_of, values_of
+from ._noise_scores import excess, meat_for
 from ._options import FitOptions
 from ._params import COMBINATIONS, FRICTION, FRICTION_KEYS, INERTIAS, PHYSICAL, kind, normal_force, positive
 from ._result import Estimate, FitMetrics, FitResult
@@ -84,6 +86,10 @@ def _derived_and_jacobian(z, refs, fixed, geo, spec, names_out):
     return f(z), jax.jacfwd(f)(z)
 
 
+def _derived_at(z, refs, fixed, geo, spec, names_out):
+    return np.asarray(_derived_and_jacobian(z, refs, fixed, geo, spec=spec, names_out=names_out)[0])
+
+
 def _model_params(v: dict, geo: dict, g: float) -> mj.ModelParams:
     """The estimate as ModelParams (NumPy leaves), effort scale and bias left out."""
     p, _, _ = model_of(v, (geo["R"], geo["r"], geo["sx"], geo["sy"], g))
@@ -114,7 +120,10 @@ def _build(run: Run) -> list[FitResult]:
     for gi, (gr, st, win) in enumerate(zip(run.groups, run.setups, run.windows, strict=True)):
         W = win.y.shape[0]
         r, J = r_all[gi, :W], J_all[gi, :W]
-        cv = covariance(r, J, np.zeros(W), P)
+        cv = covariance(r, J, np.zeros(W), P, effort_meat=meat_for(
+            pr, solver.X0, solver.z, gi, W, np.array([gr[i].tau_sigma for i in win.log_index], float), spec),
+            excess=excess(r, None if noise_r is None else noise_r[gi, :W], win.weight,
+                          float(np.sqrt(np.mean([d.sigma_raw**2 for d in gr])))))
         refs, fixed, geo, z = (np.asarray(a)[gi] for a in (pr.refs, pr.fixed, pr.geo, solver.z))
         extra = [k for t in FRICTION if spec.has(t.wheel_keys[0]) for k in t.wheel_fields]
         extra += [n for n in spec.names if kind(n) == "nuisance"]
@@ -126,6 +135,9 @@ def _build(run: Run) -> list[FitResult]:
         Jq = np.nan_to_num(Jq)
         covq = (Jq @ cv.cov @ Jq.T if np.all(np.isfinite(cv.cov))
                 else np.full((len(qnames), len(qnames)), np.inf))
+        asm = assumptions_at(solver, pr, gi, W, cv, Jq, qv, qnames, run, functools.partial(
+            _derived_at, z, refs, spec=spec, names_out=tuple(qnames)))
+        covq = covq + asm.added
         sd = np.sqrt(np.maximum(np.diag(covq), 0.0))
         truth = _truth(gr, run.options.g)
         fixed_q = _fixed_quantities(spec.fixed)
@@ -188,6 +200,7 @@ def _build(run: Run) -> list[FitResult]:
             wheel_rms_error=np.sqrt(np.mean(res**2, axis=(0, 1))).tolist(),
             effort_channels=channels.to_dict() if channels else None,
             unreliable=list(run.unreliable[gi]),
+            assumptions=asm.to_dict(),
         )
         out.append(FitResult(
             model=run.model, model_reason=run.reason, geometry=dict(gr[0].geometry),

@@ -15,6 +15,7 @@ from typing import Any
 from mecanum_jax import OptionError
 from mecanum_jax.internal import check_choice, check_int, check_positive
 
+from ._assumptions import check_assumption_std
 from ._choices import INITIALS, METHODS, VISCOUS
 from ._params import FIXABLE, GEOMETRY_KEYS
 
@@ -44,6 +45,9 @@ class FitOptions:
         rtol: stop when an accepted step lowers the cost by less than this fraction.
         g: gravity [m/s^2].
         progress: draw a progress bar with the loss on stderr.
+        assumption_std: relative standard deviations of values the fit holds exact, propagated
+            into the intervals (``{"R": 0.03}``: the hub radius known to 3%; keys R, r, sx, sy,
+            k = R + r, s = sx + sy, mass, kt, smoothing; see ``docs/identify.md``); None: exact.
     """
 
     initial: str = "regression"
@@ -61,6 +65,7 @@ class FitOptions:
     rtol: float = 1e-10
     g: float = 9.81
     progress: bool = False
+    assumption_std: dict[str, float] | None = None
 
     def replace(self, **changes: Any) -> FitOptions:
         """A copy with some settings changed."""
@@ -75,6 +80,7 @@ class FitOptions:
         check_positive("rtol", self.rtol)
         check_positive("g", self.g)
         check_int("max_iter", self.max_iter, minimum=1)
+        check_assumption_std(self.assumption_std)
         s = self.smoothing
         if s is not None and s != "paper":
             if isinstance(s, str) or isinstance(s, bool):

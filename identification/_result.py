@@ -30,6 +30,7 @@ import numpy as np
 import mecanum_jax as mj
 from mecanum_jax.internal import atomic_write
 
+from ._assumptions import assumption_lines
 from ._context import FitContext
 from ._inputs import as_logs
 from ._params import UNITS
@@ -112,6 +113,8 @@ class FitMetrics:
         wheel_rms_error: (4,) RMS residual per wheel [rad/s].
         effort_channels: per-wheel effort scales of a misfit (``_diagnosis``), or None.
         unreliable: why the data cannot be trusted (``_checks``).
+        assumptions: what the fit held exact and each target's sensitivity to it
+            (``_assumptions``), or None.
     """
 
     rms_rate_error: float
@@ -147,6 +150,7 @@ class FitMetrics:
     wheel_rms_error: list[float]
     effort_channels: dict[str, Any] | None
     unreliable: list[str]
+    assumptions: dict[str, Any] | None = None
 
     def __getitem__(self, key: str) -> Any:
         if key not in self.keys():
@@ -306,6 +310,7 @@ class FitResult:
             f"{f['windows']} windows of {f['window_s']:g} s, {f['substeps']} RK4 substeps/sample, "
             f"smoothing {f['smoothing']:g}, effort hold {f['hold']}, "
             f"intervals {f['covariance_method']}")
+        lines += assumption_lines(f.get("assumptions"))
         lines += [f"warning: {w}" for w in self.warnings]
         if self.validation is not None:
             lines.append(self.validation.summary())

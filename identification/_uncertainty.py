@@ -28,6 +28,8 @@ with W - 1 degrees of freedom for the cluster-robust covariance (W windows), els
 from __future__ import annotations
 
 import dataclasses
+import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -46,8 +48,13 @@ class Covariance:
         information: profiled Gauss-Newton information S / s^2 (no prior).
         s2: residual variance in units of the estimated sensor-noise variance.
         dof: residual degrees of freedom. rho1: lag-1 autocorrelation of the residuals.
-        method: 'cluster-robust' or 'autocorrelation-inflated'.
+        method: what the covariance is made of (the noise model, cluster-robust, or
+            autocorrelation-inflated; a floor from another where it binds), comma-separated.
         inflation: diag(cov) / diag(cov_naive).
+        t_dof: degrees of freedom of the interval's t quantile.
+        excess: the factor the residuals beyond the noise model widened the stds by (>= 1).
+        profiled: (W, n, P) the Jacobian with the window states projected out.
+        gauss_newton: (P, P) the profiled Gauss-Newton matrix with the prior (unit noise).
     """
 
     cov: np.ndarray
@@ -59,14 +66,24 @@ class Covariance:
     method: str
     inflation: np.ndarray
     t_dof: int = 10**9
+    excess: float = 1.0
+    profiled: np.ndarray | None = None
+    gauss_newton: np.ndarray | None = None
 
 
-def covariance(r: np.ndarray, J: np.ndarray, pad: np.ndarray, P: int) -> Covariance:
+def covariance(r: np.ndarray, J: np.ndarray, pad: np.ndarray, P: int,
+               effort_meat: Callable[[np.ndarray], np.ndarray] | None = None,
+               excess: float = 1.0) -> Covariance:
     """Covariance of the global parameters from the residuals and Jacobian at the solution.
 
     Args:
         r: (W, n) whitened residuals. J: (W, n, P + nx) Jacobian. pad: (W,) 1 for padding.
         P: number of global parameters.
+        effort_meat: given the (W, n, P) profiled Jacobian, the logged effort's noise part of
+            the scores' covariance (``_noise_scores.effort_noise_meat``); None: no effort noise
+            model (the covariance is then the empirical one of the module docstring alone).
+        excess: RMS residual over the RMS the noise model expects (sensor noise and the
+            effort noise's response); above 1 the model-based covariance widens by its square.
     """
     Jg, Jl = J[..., :P], J[..., P:]
     nx = Jl.shape[-1]
@@ -86,6 +103,17 @@ def covariance(r: np.ndarray, J: np.ndarray, pad: np.ndarray, P: int) -> Covaria
     r3 = r.reshape(r.shape[0], -1, 4)
     den = np.sum(r3**2)
     rho1 = float(np.sum(r3[:, 1:] * r3[:, :-1]) / den) if den > 0 else 0.0
+    floors = [cov_naive]  # every candidate's variances bound the reported ones from below
+    methods = []
+    t_dof = max(dof, 1)
+    kappa2 = max(1.0, float(excess) ** 2) if np.isfinite(excess) else 1.0
+    base = None
+    if effort_meat is not None:
+        M = np.asarray(effort_meat(Jt))
+        if np.all(np.isfinite(M)) and np.any(M != 0):
+            Sp = np.linalg.pinv(S + prior, hermitian=True)  # unit sensor noise: the noise model's
+            base = Sp @ (S + M) @ Sp * kappa2
+            methods.append("noise model" + (f" x{math.sqrt(kappa2):.2g}" if kappa2 > 1 else ""))
     if W >= MIN_CLUSTERS_PER_PARAM * P and W > 1:
         # CR3 (jackknife) scores: each window's score with its own leverage removed,
         # J~_w^T (I - J~_w S^-1 J~_w^T)^-1 r_w = S (S - A_w)^-1 g_w by Woodbury (A_w = J~_w^T J~_w)
@@ -103,19 +131,31 @@ def covariance(r: np.ndarray, J: np.ndarray, pad: np.ndarray, P: int) -> Covaria
         else:  # a window carrying all the information about a direction: plain clusters
             meat = g.T @ g * W / (W - 1)
             method = "cluster-robust"
-        cov = Sinv @ meat @ Sinv
-    else:
+        cr = Sinv @ meat @ Sinv
+        if base is None:
+            base, t_dof = cr, W - 1
+            methods.append(method)
+        else:  # the t quantile of W - 1 windows folded into the variances: one quantile for all
+            floors.append(cr * (t_quantile(0.975, W - 1) / Z95) ** 2)
+            methods.append(method + f" floor (t, {W - 1} dof)")
+    if W < MIN_CLUSTERS_PER_PARAM * P or W <= 1:
         L = r3.shape[1]
         rhos = [np.sum(r3[:, k:] * r3[:, :-k]) / den if den > 0 else 0.0 for k in range(1, L)]
         factor = 1.0 + 2.0 * sum((1 - k / L) * rho for k, rho in enumerate(rhos, 1))
-        cov = cov_naive * max(1.0, factor)
-        method = "autocorrelation-inflated"
-    d_n, d_c = np.diag(cov_naive), np.diag(cov)
-    D = np.sqrt(np.maximum(1.0, d_n / np.maximum(d_c, 1e-300)))
+        infl = cov_naive * max(1.0, factor)
+        if base is None:
+            base = infl
+            methods.append("autocorrelation-inflated")
+        else:
+            floors.append(infl)
+    cov = base
+    d_c = np.diag(cov)
+    d_f = np.max([np.diag(f) for f in floors], axis=0)
+    D = np.sqrt(np.maximum(1.0, d_f / np.maximum(d_c, 1e-300)))
     cov = cov * np.outer(D, D)
-    return Covariance(cov, cov_naive, S / s2 if s2 > 0 else S, s2, dof, rho1, method,
-                      np.diag(cov) / np.maximum(d_n, 1e-300),
-                      W - 1 if method.startswith("cluster") else max(dof, 1))
+    return Covariance(cov, cov_naive, S / s2 if s2 > 0 else S, s2, dof, rho1, ", ".join(methods),
+                      np.diag(cov) / np.maximum(np.diag(cov_naive), 1e-300), t_dof, math.sqrt(kappa2),
+                      Jt, S + prior)
 
 
 def t_quantile(p: float, dof: float) -> float:
