@@ -30,7 +30,7 @@ from ._params import COMBINATIONS, FRICTION, FRICTION_KEYS, INERTIAS, PHYSICAL, 
 from ._result import Estimate, FitMetrics, FitResult
 from ._setup import Setup
 from ._solver import Solver
-from ._uncertainty import covariance, interval, t_quantile
+from ._uncertainty import covariance, interval, model_error_note, t_quantile
 from ._verdict import IDENTIFIED_REL_STD, excitation_notes, fisher_directions, misfit, verdict
 
 BASE = PHYSICAL  # A, B, C and the friction fields
@@ -179,6 +179,7 @@ def _build(run: Run) -> list[FitResult]:
         channels = effort_channels(gr, run.model, run.sharpness, v) if bad else None
         lines = verdict(est, excitation_notes(run.excitation[gi], run.model), run.model, bad,
                         ratio_exp, channels.findings if channels else [], run.unreliable[gi])
+        lines += model_error_note(cv)
         metrics = FitMetrics(
             rms_rate_error=rms,
             r2=1.0 - float(np.sum(res**2)) / float(np.sum((y - y.reshape(-1, 4).mean(0)) ** 2)),

@@ -178,3 +178,15 @@ def interval(value: float, std_log: float | None, std: float | None, log: bool,
     if not log and std is not None and np.isfinite(std):
         return [value - q * std, value + q * std]
     return None
+
+
+EXCESS_NOTE = 1.1  # residuals this far above the noise model's expectation earn the verdict's note
+
+
+def model_error_note(cv: Covariance) -> list[str]:
+    """The verdict's line where the residuals exceed what the noise explains: the intervals were
+    widened by that factor, and the numbers carry model error (empty otherwise)."""
+    if not cv.excess > EXCESS_NOTE:
+        return []
+    return [f"intervals widened x{cv.excess:.2g}: the residuals exceed what the sensor and effort noise "
+            "explain, so the estimates carry model error that no interval bounds (see the residual tests)"]

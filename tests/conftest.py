@@ -63,7 +63,8 @@ JAX_CACHE_ENV = {
 # would have to need the same new program at the same moment).
 # xdist groups: files (by name prefix) that share compiled programs; any other file is a group
 GROUPS = {
-    "identification": ("test_identification", "test_validate", "test_design", "test_logs_consistency"),
+    "identification": ("test_identification", "test_validate", "test_design", "test_logs_consistency",
+                       "test_intervals", "test_assumptions"),
     "calibration": ("test_calibrate",),
     "montecarlo": ("test_montecarlo",),
 }

@@ -20,8 +20,10 @@ import pathlib
 import sys
 
 from mecanum_jax import MODELS
+from mecanum_jax.cli._assumed import add_arguments as add_assumed
+from mecanum_jax.cli._assumed import assumption_std, geometry_arg
 from mecanum_jax.cli._help import FIT, MODEL, OUTPUTS, VALIDATION, groups
-from mecanum_jax.cli._options import assignments, geometry, number
+from mecanum_jax.cli._options import assignments, number
 
 _FIGURES = ("png", "pdf", "svg", "jpg", "jpeg", "eps", "tif", "tiff", "webp")  # matplotlib writes these
 
@@ -97,7 +99,7 @@ def add_parser(sub) -> None:
     g = groups(p, MODEL, FIT, VALIDATION, OUTPUTS)
     g[MODEL].add_argument("--model", choices=tuple(MODELS),
                           help="model to fit (default: the one the log's metadata names, else rolling)")
-    g[MODEL].add_argument("--geometry", type=geometry, metavar="R=..,r=..,sx=..,sy=..|RESULT.json",
+    g[MODEL].add_argument("--geometry", type=geometry_arg, metavar="R=..,r=..,sx=..,sy=..|RESULT.json",
                           help="wheel geometry [m], or an identify/calibrate result file (default: "
                                "the log's robot metadata)")
     g[MODEL].add_argument("--mass", type=_number_or("metadata", "--mass", " [kg]"), metavar="KG|metadata",
@@ -108,6 +110,7 @@ def add_parser(sub) -> None:
     g[MODEL].add_argument("--kt-start", type=_positive("--kt-start"), metavar="K",
                           help="starting value of the fitted torque constant [N m/A] (current logs; "
                                "--kt instead converts the current with a known K)")
+    add_assumed(g[MODEL])
     g[MODEL].add_argument("--bias", action="store_true", help="fit a constant effort bias per wheel")
     g[MODEL].add_argument("--viscous", choices=VISCOUS, help="fit viscous friction b dphi")
     g[MODEL].add_argument("--per-wheel-f", action="store_true", help="fit N f per wheel")
@@ -244,7 +247,7 @@ def run(args) -> int:
     opts = FitOptions(initial=args.initial, window=args.window, smoothing=args.smoothing,
                       bias=args.bias, viscous=args.viscous,
                       per_wheel_f=args.per_wheel_f, delay=args.delay, per_log=args.per_log,
-                      method=args.method, max_iter=args.max_iter,
+                      method=args.method, max_iter=args.max_iter, assumption_std=assumption_std(args),
                       progress=not args.no_progress and sys.stderr.isatty()).checked()
     ropts = {**read_options(args), "kt": None}  # a known --kt is applied as fix["kt"]
     def read(paths):

@@ -1,0 +1,68 @@
+"""The fit's intervals with the model right: they cover on short logs (the noise model's
+covariance, ``identification._noise_scores``), widen where the residuals exceed the noise, and the
+verdict says so. The coverage sweep over 20 seeds is a benchmark (``benchmarks/coverage.py``)."""
+
+import numpy as np
+import pytest
+
+import identification as idf
+from identification import _uncertainty
+from mecanum_jax.logs import Sensor
+
+TARGETS = ("A", "B", "C", "f", "2A+C", "4B+C", "Nf")
+
+
+def _covers(r):
+    est = {**r.params, **r.combinations}
+    return {n: est[n].covers_truth() for n in TARGETS}
+
+
+@pytest.mark.parametrize("seed", [4, 17])
+def test_short_log_intervals_cover(seed):
+    """3 s rolling logs (3 windows) at the realistic noise: every target's truth inside its 95%
+    interval. With the earlier autocorrelation-inflated intervals A, B, C and f were all outside
+    on both seeds (2.5-4x too narrow)."""
+    log = idf.synthetic_log(duration=3.0, model="rolling", sensor=Sensor.realistic(), seed=seed)
+    r = idf.fit(log)
+    assert r.fit["covariance_method"].startswith("noise model")
+    assert all(_covers(r).values()), _covers(r)
+    # the effort noise's response dominates the naive white-noise intervals
+    assert max(r.fit["interval_inflation"].values()) > 4
+
+
+def _toy(W=3, n=40, P=2, nx=1, seed=0):
+    rng = np.random.default_rng(seed)
+    J = rng.normal(size=(W, n, P + nx))
+    r = rng.normal(size=(W, n))
+    return r, J
+
+
+def test_noise_model_covariance_is_the_sandwich():
+    """With an effort-noise meat M, the covariance is S^-1 (S + M) S^-1 (the weak prior aside)."""
+    r, J = _toy()
+    P = 2
+    M = np.array([[30.0, 5.0], [5.0, 20.0]])
+    cv = _uncertainty.covariance(r, J, np.zeros(3), P, effort_meat=lambda Jt: M)
+    S = np.einsum("wnp,wnq->pq", cv.profiled, cv.profiled)
+    Sinv = np.linalg.inv(S)
+    want = Sinv @ (S + M) @ Sinv
+    np.testing.assert_allclose(np.diag(cv.cov), np.maximum(np.diag(want), np.diag(cv.cov_naive)), rtol=1e-3)
+    assert cv.method.startswith("noise model")
+
+
+def test_excess_widens_and_the_verdict_says_so():
+    """Residuals twice what the noise explains: variances x4 and the verdict's note."""
+    r, J = _toy()
+    M = np.eye(2) * 50.0
+    one = _uncertainty.covariance(r, J, np.zeros(3), 2, effort_meat=lambda Jt: M)
+    two = _uncertainty.covariance(r, J, np.zeros(3), 2, effort_meat=lambda Jt: M, excess=2.0)
+    np.testing.assert_allclose(np.diag(two.cov), 4 * np.diag(one.cov), rtol=1e-9)
+    assert _uncertainty.model_error_note(one) == []
+    assert "carry model error" in _uncertainty.model_error_note(two)[0]
+
+
+def test_many_windows_keep_the_cluster_robust_floor():
+    """With enough windows the cluster-robust (CR3) covariance bounds the noise model's from below."""
+    r, J = _toy(W=20)
+    cv = _uncertainty.covariance(r, J, np.zeros(20), 2, effort_meat=lambda Jt: np.zeros((2, 2)) + 1e-9)
+    assert "cluster-robust" in cv.method
