@@ -88,7 +88,7 @@ def geometry_std(text: str) -> dict[str, float]:
 
 def add_arguments(group) -> None:
     """The options, in ``identify``'s group of what is known of the robot."""
-    group.add_argument("--geometry-std", type=geometry_std, metavar="R=3%,..|REL|CALIB.json",
+    group.add_argument("--geometry-std", type=geometry_std, metavar="R=..,k=..|REL|CALIB.json",
                        help="relative std of the geometry (R, r, sx, sy, k = R + r, s = sx + sy), "
                             "propagated into the intervals (default: a --geometry calibrate file's, else exact)")
     group.add_argument("--mass-std", type=_relative("--mass-std"), metavar="REL",
