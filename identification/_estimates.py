@@ -24,7 +24,7 @@ from ._assumptions import assumptions_at
 from ._data import LogData, Windows
 from ._diagnosis import effort_channels
 from ._model import model_of, values_of
-from ._noise_scores import excess, meat_for
+from ._noise_scores import excess, meat_for, wheel_effort_noise
 from ._options import FitOptions
 from ._params import COMBINATIONS, FRICTION, FRICTION_KEYS, INERTIAS, PHYSICAL, kind, normal_force, positive
 from ._result import Estimate, FitMetrics, FitResult
@@ -121,7 +121,7 @@ def _build(run: Run) -> list[FitResult]:
         W = win.y.shape[0]
         r, J = r_all[gi, :W], J_all[gi, :W]
         cv = covariance(r, J, np.zeros(W), P, effort_meat=meat_for(
-            pr, solver.X0, solver.z, gi, W, np.array([gr[i].tau_sigma for i in win.log_index], float), spec),
+            pr, solver.X0, solver.z, gi, W, np.array([wheel_effort_noise(gr[i]) for i in win.log_index]), spec),
             excess=excess(r, None if noise_r is None else noise_r[gi, :W], win.weight,
                           float(np.sqrt(np.mean([d.sigma_raw**2 for d in gr])))))
         refs, fixed, geo, z = (np.asarray(a)[gi] for a in (pr.refs, pr.fixed, pr.geo, solver.z))

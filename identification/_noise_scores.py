@@ -24,21 +24,28 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._data import LogData, noise_std
 from ._model import Spec, window_residual
 
 
-@functools.partial(jax.jit, static_argnames=("spec",))
-def _window_meat(z, X0, y, tau, weight, Jt, refs, fixed, geo, dt, sharp, spec: Spec):
-    """(W, P, P): per window ``(G^T J~)^T (G^T J~)`` for unit effort noise."""
+def wheel_effort_noise(d: LogData) -> np.ndarray:
+    """(4,) each wheel's effort noise std [effort units] (``noise_std`` on its column: a sensor
+    whose noise scales with each wheel's effort, as ``Sensor.effort_rel`` does)."""
+    return np.array([noise_std(d.tau[:, [k]], d.dt) for k in range(d.tau.shape[1])])
 
-    def one(x0, yw, tw, ww, jt):
+
+@functools.partial(jax.jit, static_argnames=("spec",))
+def _window_meat(z, X0, y, tau, weight, Jt, refs, fixed, geo, dt, sharp, sigma, spec: Spec):
+    """(W, P, P): per window ``(G^T J~)^T diag(sigma^2) (G^T J~)``, sigma (W, 4) per wheel."""
+
+    def one(x0, yw, tw, ww, jt, sw):
         f = lambda t: window_residual(z, x0, yw, t, ww, refs, fixed, geo, dt, sharp, spec)  # noqa: E731
         _, vjp = jax.vjp(f, tw)
-        H = jax.vmap(lambda c: vjp(c)[0])(jt.T)  # (P, L, 4)
+        H = jax.vmap(lambda c: vjp(c)[0])(jt.T) * sw  # (P, L, 4), each wheel's noise std
         H = H.reshape(H.shape[0], -1)
         return H @ H.T
 
-    return jax.vmap(one)(X0, y, tau, weight, Jt)
+    return jax.vmap(one)(X0, y, tau, weight, Jt, sigma)
 
 
 def effort_noise_meat(z, X0, y, tau, weight, Jt, refs, fixed, geo, dt, sharp, sigma, spec: Spec) -> np.ndarray:
@@ -49,19 +56,19 @@ def effort_noise_meat(z, X0, y, tau, weight, Jt, refs, fixed, geo, dt, sharp, si
         y, tau: (W, L, 4) measured wheel rates [rad/s] and logged effort. weight: (W, L)
             residual weights [s/rad]. Jt: (W, 4 L, P) profiled Jacobian (window states
             projected out). refs, fixed, geo: the group's constants (``_lm.Problem``).
-        dt: sample period [s]. sharp: friction sharpness. sigma: (W,) effort noise std of each
-            window's log [effort units]. spec: the fit's structure.
+        dt: sample period [s]. sharp: friction sharpness. sigma: (W,) or (W, 4) effort noise
+            std of each window's log (per wheel) [effort units]. spec: the fit's structure.
 
     Returns:
         (P, P) ``sum_w sigma_w^2 (G_w^T J~_w)^T (G_w^T J~_w)``.
     """
     if not np.any(np.asarray(sigma) > 0):
         return np.zeros((Jt.shape[-1], Jt.shape[-1]))
+    sigma = np.broadcast_to(np.asarray(sigma, float).reshape(len(sigma), -1), (len(sigma), 4))
     m = _window_meat(jnp.asarray(z), jnp.asarray(X0), jnp.asarray(y), jnp.asarray(tau), jnp.asarray(weight),
                      jnp.asarray(Jt), jnp.asarray(refs), jnp.asarray(fixed), jnp.asarray(geo), jnp.asarray(dt),
-                     jnp.asarray(sharp), spec=spec)
-    m = np.nan_to_num(np.asarray(m))
-    return np.einsum("w,wpq->pq", np.asarray(sigma, float) ** 2, m)
+                     jnp.asarray(sharp), jnp.asarray(sigma), spec=spec)
+    return np.nan_to_num(np.asarray(m)).sum(axis=0)
 
 
 def meat_for(pr, X0, z, gi: int, W: int, sigma: np.ndarray, spec: Spec):
@@ -71,7 +78,7 @@ def meat_for(pr, X0, z, gi: int, W: int, sigma: np.ndarray, spec: Spec):
     Args:
         pr: the stacked ``_lm.Problem`` (leading group axis). X0: (G, W', nx) start states.
         z: (G, P) fit coordinates. gi: the group. W: its windows (padding left out).
-        sigma: (W,) effort noise std of each window's log. spec: the fit's structure.
+        sigma: (W,) or (W, 4) effort noise std of each window's log. spec: the fit's structure.
     """
     a = {k: np.asarray(getattr(pr, k))[gi] for k in ("y", "tau", "weight", "refs", "fixed", "geo", "dt", "sharp")}
 
