@@ -10,9 +10,10 @@ and for each target (A, B, C, f, 2A+C, 4B+C, N f) whether the truth lies inside 
 (appended as it goes: a sweep stopped half way keeps what it did); ``--summary FILE`` prints
 the table of an earlier run's lines without fitting.
 
-``--radius 1.03 --geometry-std R=0.03``: the log simulated with a wheel radius 3% larger than
-the geometry the fit is given (the assumption's case of ``docs/identify.md``), fitted with that
-uncertainty on R (``fit(..., assumption_std=)``); the truth is the log's own parameters.
+``--radius 1.03 --geometry-std R=0.03``: the log simulated with a hub radius 3% larger than
+the geometry the fit is given (``--radius-of k``: R and r, the rolling radius k = R + r; the
+assumption's case of ``docs/identify.md``), fitted with that uncertainty on R
+(``fit(..., assumption_std=)``); the truth is the log's own parameters.
 """
 
 from __future__ import annotations
@@ -35,13 +36,15 @@ from mecanum_jax.logs import Sensor  # noqa: E402
 TARGETS = ("A", "B", "C", "f", "2A+C", "4B+C", "Nf")
 
 
-def one(duration: float, model: str, seed: int, radius: float = 1.0, std: dict | None = None) -> dict:
+def one(duration: float, model: str, seed: int, radius: float = 1.0, std: dict | None = None,
+        keys: tuple[str, ...] = ("R",)) -> dict:
     """One fit: per target the truth, the estimate, the interval and whether it covers."""
     log = idf.synthetic_log(duration=duration, model=model, sensor=Sensor.realistic(), seed=seed)
     kw = {}
     if radius != 1.0:  # the log's robot has wheels `radius` times the geometry the fit is given
         given = dict(log.geometry)
-        true = dataclasses.replace(mj.ModelParams.paper(), R=mj.ModelParams.paper().R * radius)
+        p = mj.ModelParams.paper()
+        true = dataclasses.replace(p, **{k: getattr(p, k) * radius for k in keys})
         log = idf.synthetic_log(true, duration=duration, model=model, sensor=Sensor.realistic(), seed=seed)
         kw["geometry"] = given
     if std:
@@ -91,6 +94,8 @@ def main() -> None:
     ap.add_argument("--out", default=None, help="append one JSON line per fit here")
     ap.add_argument("--summary", default=None, help="print the table of this file's lines and stop")
     ap.add_argument("--radius", type=float, default=1.0, help="true wheel radius / the one given")
+    ap.add_argument("--radius-of", default="R", choices=("R", "k"),
+                    help="what --radius scales: the hub radius R, or the rolling radius k = R + r (R and r)")
     ap.add_argument("--geometry-std", default=None, help="e.g. R=0.03 (relative std of R)")
     a = ap.parse_args()
     if a.summary:
@@ -104,7 +109,7 @@ def main() -> None:
     for d in a.durations:
         for m in a.models:
             for s in range(a.first_seed, a.first_seed + a.seeds):
-                row = one(d, m, s, a.radius, std)
+                row = one(d, m, s, a.radius, std, ("R",) if a.radius_of == "R" else ("R", "r"))
                 rows.append(row)
                 bad = [n for n, t in row["targets"].items() if not t["covers"]]
                 print(f"{d:g} s {m} seed {s}: {row['time_s']:.1f} s, {row['method']}, outside: "

@@ -13,16 +13,26 @@ exact Jacobian ``J = [J_g, J_l]`` (global parameters, window start states):
   smooth), which makes the naive intervals too narrow. The reported covariance is the
   cluster-robust sandwich ``S^-1 (sum_w g_w g_w^T) S^-1 W/(W-1)`` with ``g_w = J~_g^T r_w``
   (the windows are the clusters: correlation within a window is allowed, of any shape), never
-  below the naive variance on the diagonal. With fewer than ``MIN_CLUSTERS_PER_PARAM`` windows
-  per parameter the sandwich is too noisy and the naive covariance is inflated by the
-  residuals' integrated autocorrelation (Bartlett-weighted, within windows) instead.
+  below the naive variance on the diagonal.
+* With fewer than ``MIN_CLUSTERS_PER_PARAM`` windows per parameter (a log of a few seconds) the
+  sandwich is too noisy, and the residuals' own autocorrelation (the earlier fallback) gave
+  intervals 2.5-4x too narrow. The covariance is then the sandwich under the noise model,
+  ``(S + prior)^-1 (S + M) (S + prior)^-1`` (unit sensor noise, whitened), where ``M`` is what
+  the logged effort's white noise does to the scores through the dynamics
+  (``_noise_scores.effort_noise_meat``: exact vector-Jacobian products of each window's
+  simulation with respect to its effort); the autocorrelation-inflated covariance is a floor.
+  Where the residuals exceed what that noise model expects (``excess``: RMS residual over
+  ``hypot(sensor noise, effort-noise response)``), the covariance is multiplied by
+  ``excess^2``, and :func:`model_error_note` gives the verdict's line. With many windows the
+  cluster-robust sandwich already widens with whatever structure the residuals keep.
 
 The cluster scores are the CR3 (jackknife) ones, each window's score with its own leverage
 removed, which undoes most of the sandwich's known downward bias with few clusters.
 
 Intervals: positive parameters are fitted in log coordinates, so their 95% intervals are
 ``value * exp(+-q std_log)``; signed ones ``value +- q std``; ``q`` is Student's t quantile
-with W - 1 degrees of freedom for the cluster-robust covariance (W windows), else 1.96.
+with W - 1 degrees of freedom for the cluster-robust covariance (W windows), else 1.96 (the
+noise model's covariance is not estimated from the residuals).
 """
 
 from __future__ import annotations
@@ -52,7 +62,8 @@ class Covariance:
             autocorrelation-inflated; a floor from another where it binds), comma-separated.
         inflation: diag(cov) / diag(cov_naive).
         t_dof: degrees of freedom of the interval's t quantile.
-        excess: the factor the residuals beyond the noise model widened the stds by (>= 1).
+        excess: RMS residual over what the noise model expects, at least 1.
+        widened: whether the stds were multiplied by ``excess`` (the noise model's covariance).
         profiled: (W, n, P) the Jacobian with the window states projected out.
         gauss_newton: (P, P) the profiled Gauss-Newton matrix with the prior (unit noise).
     """
@@ -69,6 +80,7 @@ class Covariance:
     excess: float = 1.0
     profiled: np.ndarray | None = None
     gauss_newton: np.ndarray | None = None
+    widened: bool = False
 
 
 def covariance(r: np.ndarray, J: np.ndarray, pad: np.ndarray, P: int,
@@ -108,13 +120,14 @@ def covariance(r: np.ndarray, J: np.ndarray, pad: np.ndarray, P: int,
     t_dof = max(dof, 1)
     kappa2 = max(1.0, float(excess) ** 2) if np.isfinite(excess) else 1.0
     base = None
-    if effort_meat is not None:
+    few = W < MIN_CLUSTERS_PER_PARAM * P or W <= 1
+    if effort_meat is not None and few:  # with enough windows the empirical sandwich holds it all
         M = np.asarray(effort_meat(Jt))
         if np.all(np.isfinite(M)) and np.any(M != 0):
             Sp = np.linalg.pinv(S + prior, hermitian=True)  # unit sensor noise: the noise model's
             base = Sp @ (S + M) @ Sp * kappa2
             methods.append("noise model" + (f" x{math.sqrt(kappa2):.2g}" if kappa2 > 1 else ""))
-    if W >= MIN_CLUSTERS_PER_PARAM * P and W > 1:
+    if not few:
         # CR3 (jackknife) scores: each window's score with its own leverage removed,
         # J~_w^T (I - J~_w S^-1 J~_w^T)^-1 r_w = S (S - A_w)^-1 g_w by Woodbury (A_w = J~_w^T J~_w)
         g = np.einsum("wnp,wn->wp", Jt, r)
@@ -138,7 +151,7 @@ def covariance(r: np.ndarray, J: np.ndarray, pad: np.ndarray, P: int,
         else:  # the t quantile of W - 1 windows folded into the variances: one quantile for all
             floors.append(cr * (t_quantile(0.975, W - 1) / Z95) ** 2)
             methods.append(method + f" floor (t, {W - 1} dof)")
-    if W < MIN_CLUSTERS_PER_PARAM * P or W <= 1:
+    if few:
         L = r3.shape[1]
         rhos = [np.sum(r3[:, k:] * r3[:, :-k]) / den if den > 0 else 0.0 for k in range(1, L)]
         factor = 1.0 + 2.0 * sum((1 - k / L) * rho for k, rho in enumerate(rhos, 1))
@@ -155,7 +168,7 @@ def covariance(r: np.ndarray, J: np.ndarray, pad: np.ndarray, P: int,
     cov = cov * np.outer(D, D)
     return Covariance(cov, cov_naive, S / s2 if s2 > 0 else S, s2, dof, rho1, ", ".join(methods),
                       np.diag(cov) / np.maximum(np.diag(cov_naive), 1e-300), t_dof, math.sqrt(kappa2),
-                      Jt, S + prior)
+                      Jt, S + prior, bool(methods and methods[0].startswith("noise model") and kappa2 > 1))
 
 
 def t_quantile(p: float, dof: float) -> float:
@@ -184,9 +197,11 @@ EXCESS_NOTE = 1.1  # residuals this far above the noise model's expectation earn
 
 
 def model_error_note(cv: Covariance) -> list[str]:
-    """The verdict's line where the residuals exceed what the noise explains: the intervals were
-    widened by that factor, and the numbers carry model error (empty otherwise)."""
+    """The verdict's line where the residuals exceed what the noise explains: the numbers carry
+    model error (and a short log's intervals were widened by that factor); empty otherwise."""
     if not cv.excess > EXCESS_NOTE:
         return []
-    return [f"intervals widened x{cv.excess:.2g}: the residuals exceed what the sensor and effort noise "
-            "explain, so the estimates carry model error that no interval bounds (see the residual tests)"]
+    what = (f"intervals widened x{cv.excess:.2g}: the residuals exceed" if cv.widened
+            else f"the residuals are {cv.excess:.2g} x")
+    return [f"{what} what the sensor and effort noise explain, so the estimates carry model error "
+            "that no interval bounds (see the residual tests)"]

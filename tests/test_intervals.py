@@ -58,11 +58,18 @@ def test_excess_widens_and_the_verdict_says_so():
     two = _uncertainty.covariance(r, J, np.zeros(3), 2, effort_meat=lambda Jt: M, excess=2.0)
     np.testing.assert_allclose(np.diag(two.cov), 4 * np.diag(one.cov), rtol=1e-9)
     assert _uncertainty.model_error_note(one) == []
+    assert two.widened and "intervals widened x2" in _uncertainty.model_error_note(two)[0]
     assert "carry model error" in _uncertainty.model_error_note(two)[0]
 
 
-def test_many_windows_keep_the_cluster_robust_floor():
-    """With enough windows the cluster-robust (CR3) covariance bounds the noise model's from below."""
+def test_many_windows_keep_the_cluster_robust_covariance():
+    """With enough windows the cluster-robust (CR3) covariance is reported (the noise model is
+    not asked for: no program to compile), and the verdict's note says the residuals' excess."""
     r, J = _toy(W=20)
-    cv = _uncertainty.covariance(r, J, np.zeros(20), 2, effort_meat=lambda Jt: np.zeros((2, 2)) + 1e-9)
-    assert "cluster-robust" in cv.method
+
+    def never(Jt):
+        raise AssertionError("the noise model was computed")
+
+    cv = _uncertainty.covariance(r, J, np.zeros(20), 2, effort_meat=never, excess=1.5)
+    assert cv.method.startswith("cluster-robust") and cv.t_dof == 19 and not cv.widened
+    assert "are 1.5 x what" in _uncertainty.model_error_note(cv)[0]
