@@ -123,7 +123,7 @@ def _build(run: Run) -> list[FitResult]:
         cv = covariance(r, J, np.zeros(W), P, effort_meat=meat_for(
             pr, solver.X0, solver.z, gi, W, np.array([wheel_effort_noise(gr[i]) for i in win.log_index]), spec),
             excess=excess(r, None if noise_r is None else noise_r[gi, :W], win.weight,
-                          float(np.sqrt(np.mean([d.sigma_raw**2 for d in gr])))))
+                          float(np.sqrt(np.mean([d.sigma**2 for d in gr])))))
         refs, fixed, geo, z = (np.asarray(a)[gi] for a in (pr.refs, pr.fixed, pr.geo, solver.z))
         extra = [k for t in FRICTION if spec.has(t.wheel_keys[0]) for k in t.wheel_fields]
         extra += [n for n in spec.names if kind(n) == "nuisance"]

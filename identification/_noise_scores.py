@@ -90,19 +90,20 @@ def meat_for(pr, X0, z, gi: int, W: int, sigma: np.ndarray, spec: Spec):
     return meat
 
 
-def excess(r: np.ndarray, noisy: np.ndarray | None, weight: np.ndarray, sigma_raw: float) -> float:
-    """RMS residual over the RMS the noise model expects: ``hypot(sigma_raw, response)``, the
+def excess(r: np.ndarray, noisy: np.ndarray | None, weight: np.ndarray, sigma: float) -> float:
+    """RMS residual over the RMS the noise model expects: ``hypot(sigma, response)``, the
     response being that of the effort noise through the fitted model (``noisy``: the residuals
     with a draw of it, None for none).
 
     Args:
         r: (W, 4 L) whitened residuals. noisy: the same with the effort noise added.
-        weight: (W, L) residual weights [s/rad]. sigma_raw: the sensor noise std [rad/s].
+        weight: (W, L) residual weights [s/rad]. sigma: the sensor noise std [rad/s] (floored:
+            a noise-free log's rounding-level residuals are not an excess).
     """
     W = r.shape[0]
     rms = float(np.sqrt(np.mean((r.reshape(W, -1, 4) / weight[:, :, None]) ** 2)))
     proc = 0.0
     if noisy is not None:
         proc = float(np.sqrt(np.mean(((noisy - r).reshape(W, -1, 4) / weight[:, :, None]) ** 2)))
-    expected = float(np.hypot(sigma_raw, proc))
+    expected = float(np.hypot(sigma, proc))
     return rms / expected if expected > 0 else 1.0
