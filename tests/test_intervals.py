@@ -73,3 +73,17 @@ def test_many_windows_keep_the_cluster_robust_covariance():
     cv = _uncertainty.covariance(r, J, np.zeros(20), 2, effort_meat=never, excess=1.5)
     assert cv.method.startswith("cluster-robust") and cv.t_dof == 19 and not cv.widened
     assert "are 1.5 x what" in _uncertainty.model_error_note(cv)[0]
+
+
+def test_short_log_with_model_error_widens_and_says_so():
+    """A 3 s log with a 5 ms effort delay the fit lacks: residuals about 3x what the noise
+    explains; the intervals widen by that factor and the verdict says the numbers carry model
+    error. A noise-free log of the model gets no such line."""
+    log = idf.synthetic_log(duration=3.0, model="rolling", sensor=Sensor.realistic(), seed=0, effort_delay=0.005)
+    r = idf.fit(log)
+    ratio = r.fit["residual_vs_expected"]
+    assert ratio > 2
+    assert f"x{ratio:.2g}" in r.fit["covariance_method"]
+    assert any(v.startswith(f"intervals widened x{ratio:.2g}") and "model error" in v for v in r.verdict)
+    clean = idf.fit(idf.synthetic_log(duration=3.0, model="rolling", sensor=Sensor(), seed=0))
+    assert not any("model error" in v for v in clean.verdict)
