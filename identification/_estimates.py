@@ -121,7 +121,7 @@ def _build(run: Run) -> list[FitResult]:
         W = win.y.shape[0]
         r, J = r_all[gi, :W], J_all[gi, :W]
         cv = covariance(r, J, np.zeros(W), P, effort_meat=meat_for(
-            pr, solver.X0, solver.z, gi, W, np.array([wheel_effort_noise(gr[i]) for i in win.log_index]), spec),
+            solver, pr, gi, W, np.array([wheel_effort_noise(gr[i]) for i in win.log_index])),
             excess=excess(r, None if noise_r is None else noise_r[gi, :W], win.weight,
                           float(np.sqrt(np.mean([d.sigma**2 for d in gr])))))
         refs, fixed, geo, z = (np.asarray(a)[gi] for a in (pr.refs, pr.fixed, pr.geo, solver.z))

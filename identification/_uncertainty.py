@@ -19,8 +19,8 @@ exact Jacobian ``J = [J_g, J_l]`` (global parameters, window start states):
   intervals 2.5-4x too narrow. The covariance is then the sandwich under the noise model,
   ``(S + prior)^-1 (S + M) (S + prior)^-1`` (unit sensor noise, whitened), where ``M`` is what
   the logged effort's white noise does to the scores through the dynamics
-  (``_noise_scores.effort_noise_meat``: exact vector-Jacobian products of each window's
-  simulation with respect to its effort); the autocorrelation-inflated covariance is a floor.
+  (``_noise_scores.meat_for``: seeded draws of that noise through the fit's own compiled
+  residual program); the autocorrelation-inflated covariance is a floor.
   Where the residuals exceed what that noise model expects (``excess``: RMS residual over
   ``hypot(sensor noise, effort-noise response)``), the covariance is multiplied by
   ``excess^2``, and :func:`model_error_note` gives the verdict's line. With many windows the
@@ -92,7 +92,7 @@ def covariance(r: np.ndarray, J: np.ndarray, pad: np.ndarray, P: int,
         r: (W, n) whitened residuals. J: (W, n, P + nx) Jacobian. pad: (W,) 1 for padding.
         P: number of global parameters.
         effort_meat: given the (W, n, P) profiled Jacobian, the logged effort's noise part of
-            the scores' covariance (``_noise_scores.effort_noise_meat``); None: no effort noise
+            the scores' covariance (``_noise_scores.meat_for``); None: no effort noise
             model (the covariance is then the empirical one of the module docstring alone).
         excess: RMS residual over the RMS the noise model expects (sensor noise and the
             effort noise's response); above 1 the model-based covariance widens by its square.
