@@ -20,17 +20,19 @@ import numpy as np
 import mecanum_jax as mj
 
 from . import _lm
+from ._assumptions import assumptions_at
 from ._data import LogData, Windows
 from ._diagnosis import effort_channels
 from ._extremes import extreme_quantities, extreme_warning, not_determined
 from ._model import model_of, values_of
+from ._noise_scores import excess, meat_for, wheel_effort_noise
 from ._options import FitOptions
 from ._params import COMBINATIONS, FRICTION, FRICTION_KEYS, INERTIAS, PHYSICAL, kind, normal_force, positive
 from ._residuals import amend_verdict, residual_tests
 from ._result import Estimate, FitMetrics, FitResult
 from ._setup import Setup
 from ._solver import Solver
-from ._uncertainty import covariance, interval, t_quantile
+from ._uncertainty import covariance, interval, model_error_note, t_quantile
 from ._verdict import IDENTIFIED_REL_STD, excitation_notes, fisher_directions, misfit, verdict
 
 BASE = PHYSICAL  # A, B, C and the friction fields
@@ -86,6 +88,10 @@ def _derived_and_jacobian(z, refs, fixed, geo, spec, names_out):
     return f(z), jax.jacfwd(f)(z)
 
 
+def _derived_at(z, refs, fixed, geo, spec, names_out):
+    return np.asarray(_derived_and_jacobian(z, refs, fixed, geo, spec=spec, names_out=names_out)[0])
+
+
 def _model_params(v: dict, geo: dict, g: float) -> mj.ModelParams:
     """The estimate as ModelParams (NumPy leaves), effort scale and bias left out."""
     p, _, _ = model_of(v, (geo["R"], geo["r"], geo["sx"], geo["sy"], g))
@@ -116,7 +122,10 @@ def _build(run: Run) -> list[FitResult]:
     for gi, (gr, st, win) in enumerate(zip(run.groups, run.setups, run.windows, strict=True)):
         W = win.y.shape[0]
         r, J = r_all[gi, :W], J_all[gi, :W]
-        cv = covariance(r, J, np.zeros(W), P)
+        cv = covariance(r, J, np.zeros(W), P, effort_meat=meat_for(
+            solver, pr, gi, W, np.array([wheel_effort_noise(gr[i]) for i in win.log_index])),
+            excess=excess(r, None if noise_r is None else noise_r[gi, :W], win.weight,
+                          float(np.sqrt(np.mean([d.sigma**2 for d in gr])))))
         refs, fixed, geo, z = (np.asarray(a)[gi] for a in (pr.refs, pr.fixed, pr.geo, solver.z))
         extra = [k for t in FRICTION if spec.has(t.wheel_keys[0]) for k in t.wheel_fields]
         extra += [n for n in spec.names if kind(n) == "nuisance"]
@@ -129,6 +138,9 @@ def _build(run: Run) -> list[FitResult]:
         Jq = np.nan_to_num(Jq)
         covq = (Jq @ cv.cov @ Jq.T if np.all(np.isfinite(cv.cov))
                 else np.full((len(qnames), len(qnames)), np.inf))
+        asm = assumptions_at(solver, pr, gi, W, cv, Jq, qv, qnames, run, functools.partial(
+            _derived_at, z, refs, spec=spec, names_out=tuple(qnames)))
+        covq = covq + asm.added
         sd = np.sqrt(np.maximum(np.diag(covq), 0.0))
         truth = _truth(gr, run.options.g)
         fixed_q = _fixed_quantities(spec.fixed)
@@ -178,6 +190,7 @@ def _build(run: Run) -> list[FitResult]:
         channels = effort_channels(gr, run.model, run.sharpness, v) if bad else None
         lines = amend_verdict(verdict(est, excitation_notes(run.excitation[gi], run.model), run.model, bad,
                                       ratio_exp, channels.findings if channels else [], run.unreliable[gi]), tests)
+        lines += model_error_note(cv)
         metrics = FitMetrics(
             rms_rate_error=rms,
             r2=1.0 - float(np.sum(res**2)) / float(np.sum((y - y.reshape(-1, 4).mean(0)) ** 2)),
@@ -200,6 +213,7 @@ def _build(run: Run) -> list[FitResult]:
             effort_channels=channels.to_dict() if channels else None,
             unreliable=list(run.unreliable[gi]),
             residual_tests=tests,
+            assumptions=asm.to_dict(),
         )
         out.append(FitResult(
             model=run.model, model_reason=run.reason, geometry=dict(gr[0].geometry),

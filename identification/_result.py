@@ -32,6 +32,7 @@ import numpy as np
 import mecanum_jax as mj
 from mecanum_jax.internal import atomic_write
 
+from ._assumptions import assumption_lines
 from ._context import FitContext
 from ._inputs import as_logs
 from ._params import UNITS
@@ -127,6 +128,8 @@ class FitMetrics:
         residual_tests: the residual analysis (``_residuals.ResidualTests``: per wheel the
             residuals' autocorrelation and cross-correlations with the effort, its rate and the
             friction's sign, each test's statistic, threshold and pass/fail, and ``passed``).
+        assumptions: what the fit held exact and each target's sensitivity to it
+            (``_assumptions``), or None.
     """
 
     rms_rate_error: float
@@ -163,6 +166,7 @@ class FitMetrics:
     effort_channels: dict[str, Any] | None
     unreliable: list[str]
     residual_tests: Any = None
+    assumptions: dict[str, Any] | None = None
 
     def __getitem__(self, key: str) -> Any:
         if key not in self.keys():
@@ -332,6 +336,7 @@ class FitResult:
             f"intervals {f['covariance_method']}")
         if f.get("residual_tests") is not None:
             lines.append(f"     {f['residual_tests'].summary()}")
+        lines += assumption_lines(f.get("assumptions"))
         lines += [f"warning: {w}" for w in self.warnings]
         if self.structure is not None and self.structure.summary():
             lines.append(self.structure.summary())
