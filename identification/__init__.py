@@ -9,8 +9,10 @@ and an identifiability verdict from the Fisher information in the modal basis of
 has not seen (``ValidationResult``; ``identify --validate``).
 
 Export (``identification.export``): ``robot_from(fit=..., calibration=..., mass=...) ->
-RobotDescription`` and ``export_mjcf(robot, path)``, the identified robot as MJCF; the MuJoCo
-test plant ``simulate_mujoco`` / ``mujoco_log`` (CLI ``mecanum-jax export``).
+RobotDescription`` and ``export_mjcf(robot, path)``, the identified robot as MJCF
+(``export_urdf``, ``export_controller_yaml``, ``export_sdf``: URDF with ros2_control,
+mecanum_drive_controller parameters, gz-sim SDF); the MuJoCo test plant ``simulate_mujoco`` /
+``mujoco_log`` (CLI ``mecanum-jax export``).
 
 Experiment design (``identification.design``): ``design_excitation(nominal, DesignOptions(...),
 Limits(...)) -> ExcitationPlan``, the reference motion that makes the fit's targets most precise
@@ -65,7 +67,10 @@ if TYPE_CHECKING:  # what type checkers and editors see; at run time, _LAZY
     from .design import Limits as Limits
     from .design import design_excitation as design_excitation
     from .export import RobotDescription as RobotDescription
+    from .export import export_controller_yaml as export_controller_yaml
     from .export import export_mjcf as export_mjcf
+    from .export import export_sdf as export_sdf
+    from .export import export_urdf as export_urdf
     from .export import mujoco_log as mujoco_log
     from .export import robot_from as robot_from
     from .export import simulate_mujoco as simulate_mujoco
@@ -110,7 +115,10 @@ _LAZY = {  # public name -> its module (the same names as the imports above)
     "Limits": "design",
     "design_excitation": "design",
     "RobotDescription": "export",
+    "export_controller_yaml": "export",
     "export_mjcf": "export",
+    "export_sdf": "export",
+    "export_urdf": "export",
     "mujoco_log": "export",
     "robot_from": "export",
     "simulate_mujoco": "export",
@@ -155,7 +163,10 @@ __all__ = [
     "check_held_out",
     "choose_model",
     "design_excitation",
+    "export_controller_yaml",
     "export_mjcf",
+    "export_sdf",
+    "export_urdf",
     "fit",
     "log_from_trajectory",
     "mujoco_log",

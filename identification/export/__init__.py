@@ -8,6 +8,14 @@
   platform, wheels on hinges with ``frictionloss = N f``, passive rollers at 45 degrees,
   motors; [`mjcf_text`][identification.export.mjcf_text] gives the text,
   [`load_mjcf`][identification.export.load_mjcf] loads it.
+* [`export_urdf`][identification.export.export_urdf] writes it as URDF (inertial blocks,
+  continuous wheel joints with ``friction = N f``, ``damping = b``, the torque limit; rollers
+  lumped into the wheels), with a ``<ros2_control>`` block on request
+  ([`ros2_control_block`][identification.export.ros2_control_block]);
+  [`export_controller_yaml`][identification.export.export_controller_yaml] the ros2_controllers
+  ``mecanum_drive_controller`` parameters; [`export_sdf`][identification.export.export_sdf] an
+  SDF model with gz-sim's ``MecanumDrive`` system
+  ([`mecanum_drive_block`][identification.export.mecanum_drive_block]).
 * [`simulate_mujoco`][identification.export.simulate_mujoco] and
   [`mujoco_log`][identification.export.mujoco_log]: the independent test plant, a robot
   simulated in MuJoCo and written as an MCAP log that ``identify`` reads.
@@ -41,6 +49,16 @@ if TYPE_CHECKING:
     from ._robot import Quantity as Quantity
     from ._robot import RobotDescription as RobotDescription
     from ._robot import robot_from as robot_from
+    from ._ros2 import controller_yaml_text as controller_yaml_text
+    from ._ros2 import covariance_diagonals as covariance_diagonals
+    from ._ros2 import export_controller_yaml as export_controller_yaml
+    from ._ros2 import motion_limits as motion_limits
+    from ._sdf import export_sdf as export_sdf
+    from ._sdf import mecanum_drive_block as mecanum_drive_block
+    from ._sdf import sdf_text as sdf_text
+    from ._urdf import export_urdf as export_urdf
+    from ._urdf import ros2_control_block as ros2_control_block
+    from ._urdf import urdf_text as urdf_text
 
 del TYPE_CHECKING
 
@@ -58,6 +76,16 @@ _LAZY = {
     "Quantity": "_robot",
     "RobotDescription": "_robot",
     "robot_from": "_robot",
+    "controller_yaml_text": "_ros2",
+    "covariance_diagonals": "_ros2",
+    "export_controller_yaml": "_ros2",
+    "motion_limits": "_ros2",
+    "export_sdf": "_sdf",
+    "mecanum_drive_block": "_sdf",
+    "sdf_text": "_sdf",
+    "export_urdf": "_urdf",
+    "ros2_control_block": "_urdf",
+    "urdf_text": "_urdf",
 }
 
 __getattr__, __dir__, _ = _attach(__name__, _LAZY)
@@ -65,14 +93,24 @@ __all__ = [
     "Quantity",
     "RobotDescription",
     "SOURCES",
+    "controller_yaml_text",
+    "covariance_diagonals",
+    "export_controller_yaml",
     "export_mjcf",
+    "export_sdf",
+    "export_urdf",
     "joint_names",
     "load_mjcf",
+    "mecanum_drive_block",
     "mjcf_text",
+    "motion_limits",
     "mujoco_log",
     "robot_from",
     "roller_layout",
+    "ros2_control_block",
+    "sdf_text",
     "settle_sink",
     "simulate_mujoco",
+    "urdf_text",
     "wheel_bodies",
 ]

@@ -105,7 +105,9 @@ class RobotDescription:
         combinations: ``2A+C``, ``4B+C`` [kg m^2] and ``Nf`` [N m] as the fit gives them.
         model: the model the fit used ('paper', 'rolling'), or None.
         provenance: where it came from: ``fit`` and ``calibration`` (file name, sha256 digest,
-            the logs' names where the file has them), ``tool`` (version), ``created`` (UTC).
+            the logs' names where the file has them; a calibration's ``noise``: its pose residuals'
+            stds, window and rms speeds, the relative stds of k and s), ``tool`` (version),
+            ``created`` (UTC).
 
     Example:
         >>> import mecanum_jax as mj
@@ -258,6 +260,16 @@ def _load(result: Any, what: str) -> tuple[dict[str, Any], dict[str, Any] | None
     entry = {"file": name, "sha256": digest}
     if logs:
         entry["logs"] = [os.path.basename(str(x.get("log", x)) if isinstance(x, dict) else str(x)) for x in logs]
+    if want == "calibration":  # the odometry's noise, for the controller's covariances
+        metrics = (d.get("calibration") or {}).get("metrics") or {}
+        noise = {n: float(metrics[n]) for n in ("sigma_position_m", "sigma_heading_rad", "window_s", "vx_rms",
+                                                "vy_rms") if isinstance(metrics.get(n), int | float)}
+        for p in ("k", "s"):
+            e = (d.get("params") or {}).get(p) or {}
+            if isinstance(e.get("std"), int | float) and isinstance(e.get("value"), int | float) and e["value"] > 0:
+                noise[f"{p}_relative_std"] = float(e["std"]) / float(e["value"])
+        if noise:
+            entry["noise"] = noise
     return d, entry
 
 
