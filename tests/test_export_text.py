@@ -159,6 +159,14 @@ def test_controller_yaml_minimal_and_odometry_convention():
     assert np.linalg.lstsq(J, [fl, fr, rl, rr], rcond=None)[0] == pytest.approx(ros)
 
 
+def test_controller_yaml_refusals():
+    robot = _robot()
+    with pytest.raises(OptionError, match="controller"):
+        export.controller_yaml_text(robot, controller="my controller")
+    with pytest.raises(OptionError, match="four joint names"):
+        export.controller_yaml_text(robot, state_joints=["a", "b", "c"])
+
+
 def test_yaml_doubles_are_doubles():
     """ROS 2 refuses an integer for a double parameter: every number has a decimal point."""
     from identification.export._ros2 import yaml_double
@@ -224,6 +232,10 @@ def test_urdf_without_limits_or_block():
     assert [j.name for j in urdf.robot.joints][0] == "r1_wheel_fl_joint" and urdf.robot.joints[0].limit is None
     block = export.ros2_control_block(_robot(), command="velocity")
     assert '<command_interface name="velocity"/>' in block and "<param" not in block  # no b: no top speed
+    robot = _robot(torque=0.5, b=2e-4)
+    top = (0.5 - max(robot.wheel_friction())) / 2e-4  # [rad/s], the top rate under the torque limit
+    joint = ET.fromstring(export.ros2_control_block(robot)).find("joint/command_interface")
+    assert {p.get("name"): float(p.text) for p in joint.findall("param")} == pytest.approx({"min": -top, "max": top})
     with pytest.raises(OptionError):
         export.ros2_control_block(_robot(), command="position")
     with pytest.raises(OptionError):
