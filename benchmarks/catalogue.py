@@ -21,7 +21,6 @@ import sys
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "tests"))
 
 import jax  # noqa: E402
-
 from _catalogue import MODELS, PLANTS, run_case  # noqa: E402 (tests/_catalogue.py)
 
 

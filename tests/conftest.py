@@ -64,7 +64,8 @@ JAX_CACHE_ENV = {
 # xdist groups: files (by name prefix) that share compiled programs; any other file is a group
 GROUPS = {
     "identification": ("test_identification", "test_validate", "test_design", "test_logs_consistency",
-                       "test_honest_bugs", "test_structure", "test_intervals", "test_assumptions"),
+                       "test_honest_bugs", "test_structure", "test_intervals", "test_assumptions",
+                       "test_catalogue"),
     "calibration": ("test_calibrate",),
     "montecarlo": ("test_montecarlo",),
 }

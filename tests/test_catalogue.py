@@ -1,0 +1,55 @@
+"""The catalogue of mismatched plants: no confident wrong answer.
+
+Each plant of ``tests/_catalogue.py`` (a realistic 20 s multisine log of a robot with one thing
+the default fit lacks, or one value given to it wrong), on the paper and the rolling model:
+either every target's truth is inside its 95% interval, or the fit says its model lacks something
+and the structure search names the flag that explains it (or, for a value given wrong, the fit
+lists it among its assumptions), and with that cure every target's truth is inside its interval.
+The table: ``benchmarks/catalogue.py`` (``benchmarks/RESULTS.md``).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+import jax
+import pytest
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from _catalogue import MODELS, PLANTS, run_case  # noqa: E402
+
+jax.config.update("jax_enable_x64", True)
+
+SHORT, RATE = 10.0, 125.0  # the fast twin's log: test_structure.py's shapes (their compiled programs)
+
+
+def _check(row: dict) -> None:
+    """No confident wrong answer; a named cure covers every target."""
+    assert row["outcome"] != "CONFIDENT WRONG", row
+    assert row["outcome"] != "flagged, no cure", row
+    if row["cure"] is not None:
+        assert row["covered_with_cure"], row
+
+
+CASES = [(p, m) for p in PLANTS for m in MODELS]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("plant", "model"), CASES, ids=[f"{p}-{m}" for p, m in CASES])
+def test_catalogue(plant, model):
+    """The 20 s realistic log of each plant, each model: covered, or flagged with a cure that covers."""
+    _check(run_case(plant, model))
+
+
+@pytest.mark.parametrize(("plant", "model"), [("right", "paper"), ("R+3", "rolling")])
+def test_catalogue_short(plant, model):
+    """The fast twin: a 10 s log at 125 Hz of the right model (covered) and of a wheel radius 3%
+    off the geometry given (its assumption listed; with ``assumption_std={"R": 0.03}`` covered)."""
+    row = run_case(plant, model, duration=SHORT, rate=RATE)
+    _check(row)
+    if plant == "right":
+        assert row["outcome"] == "covered" and row["cure"] is None
+    else:
+        assert row["cure"] == "assumption_std=R:0.03"
