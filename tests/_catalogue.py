@@ -8,8 +8,11 @@ Shared by ``tests/test_catalogue.py`` and ``benchmarks/catalogue.py`` (which put
 - ``covered``: every target's truth is inside its 95% interval;
 - ``flagged``: the fit says its model lacks something (a misfit or failed residual tests) and the
   structure search names the flag that explains it;
-- ``assumption listed``: a value given wrong, the fit fits, and lists the value among those it
-  assumed exact with the targets' sensitivities to it (the cure: its ``assumption_std``);
+- ``wrong, 'model fits'; assumption listed`` (``flagged; assumption listed`` where the fit
+  misfits and no flag explains it): a value given wrong, a target outside its interval, and the
+  value listed among those the fit assumed exact with the targets' sensitivities to it (the
+  cure: its ``assumption_std``; a wrong radius or kt is a change of units of the parameters that
+  no residual can show);
 - ``flagged, no cure``: the fit says its model lacks something but no candidate explains it;
 - ``confident wrong``: a target's truth outside its interval, and the fit says nothing is missing.
 
@@ -148,7 +151,7 @@ def run_case(kind: str, model: str, duration: float = 20.0, seed: int = 0, rate:
     elif row["named"]:
         row["outcome"] = "flagged"
     elif kind in ASSUMED and "assumed exact" in base.summary():
-        row["outcome"] = "assumption listed"
+        row["outcome"] = "flagged; assumption listed" if lacks else "wrong, 'model fits'; assumption listed"
     elif lacks:
         row["outcome"] = "flagged, no cure"
     else:
