@@ -27,10 +27,11 @@ SHORT, RATE = 10.0, 125.0  # the fast twin's log: test_structure.py's shapes (th
 
 def _check(row: dict) -> None:
     """No confident wrong answer; a named cure covers every target."""
-    assert row["outcome"] != "CONFIDENT WRONG", row
-    assert row["outcome"] != "flagged, no cure", row
+    why = f"{row['outcome']}: outside {row['outside']!r}; {row.get('structure_verdict') or row['verdict']}"
+    assert row["outcome"] != "CONFIDENT WRONG", why
+    assert row["outcome"] != "flagged, no cure", why
     if row["cure"] is not None:
-        assert row["covered_with_cure"], row
+        assert row["covered_with_cure"], f"with {row['cure']}: outside {row['outside_with_cure']!r}"
 
 
 CASES = [(p, m) for p in PLANTS for m in MODELS]
