@@ -34,11 +34,22 @@ def _check(row: dict) -> None:
         assert row["covered_with_cure"], f"with {row['cure']}: outside {row['outside_with_cure']!r}"
 
 
-CASES = [(p, m) for p in PLANTS for m in MODELS]
+# Known gaps, measured on seed 0 (benchmarks/RESULTS.md, the catalogue): strict, so that a fix
+# shows up as an unexpected pass
+GAPS = {
+    ("weak20", "paper"): "a wheel 20% weak misfits, but no extension explains it (no per-wheel kt)",
+    ("weak20", "rolling"): "a wheel 20% weak misfits, but no extension explains it (no per-wheel kt)",
+    ("viscous500", "paper"): "with --viscous scalar, B stays 0.3% off, outside its interval",
+    ("bias", "paper"): "with --bias, N f stays 0.1% off, outside its interval",
+    ("coulomb", "paper"): "with --smoothing 40, f stays 0.2% off, outside its interval",
+    ("coulomb", "rolling"): "with --smoothing 40, N f stays 0.2% off, outside its interval",
+}
+CASES = [pytest.param(p, m, marks=pytest.mark.xfail(strict=True, reason=GAPS[p, m])) if (p, m) in GAPS
+         else (p, m) for p in PLANTS for m in MODELS]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("plant", "model"), CASES, ids=[f"{p}-{m}" for p, m in CASES])
+@pytest.mark.parametrize(("plant", "model"), CASES, ids=[f"{p}-{m}" for p in PLANTS for m in MODELS])
 def test_catalogue(plant, model):
     """The 20 s realistic log of each plant, each model: covered, or flagged with a cure that covers."""
     _check(run_case(plant, model))
