@@ -10,33 +10,21 @@ Each plant is a multisine log made with the project's simulator and the realisti
 
 from __future__ import annotations
 
+import os
 import sys
 
 import jax
-import numpy as np
 
 import identification as idf
-import mecanum_jax as mj
-from mecanum_jax.logs import Sensor
 
-BIAS = np.array([0.002, -0.002, 0.002, -0.002])  # per-wheel effort bias [N m]
-RATE_RMS = 38.0  # RMS wheel rate of these multisines [rad/s]: viscous b at 10% of N f there
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "tests"))
+from _catalogue import plant as catalogue_plant  # noqa: E402 (tests/_catalogue.py)
 
 
 def plant(case: str, model: str = "paper", duration: float = 20.0, seed: int = 0):
-    """A log of one plant: 'right', 'delay2' (2 ms), 'viscous10', 'bias', 'coulomb' (exact sgn)."""
-    p = mj.ModelParams.paper()
-    kw = dict(duration=duration, model=model, seed=seed, sensor=Sensor.realistic())
-    if case == "delay2":
-        kw["effort_delay"] = 0.002
-    if case == "viscous10":
-        p = p.replace(b=0.1 * float(mj.normal_force(p) * p.f) / RATE_RMS)
-    if case == "coulomb":
-        kw["smoothing"] = "sign"
-    lg = idf.synthetic_log(p, **kw)
-    if case == "bias":
-        lg.tau = lg.tau - BIAS
-    return lg
+    """A log of one plant of the catalogue (``tests/_catalogue.py``): 'right', 'delay2' (2 ms),
+    'viscous10', 'bias', 'coulomb' (exact sgn), ..."""
+    return catalogue_plant(case, model, duration, seed)[0]
 
 
 def row(case, model, duration, seed):

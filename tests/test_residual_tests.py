@@ -12,17 +12,14 @@ import json
 
 import numpy as np
 import pytest
+from _catalogue import plant
 
 import identification as idf
-import mecanum_jax as mj
 from identification._residuals import ALPHA, amend_verdict, residual_tests
-from mecanum_jax.logs import Sensor
 
 pytestmark = pytest.mark.xdist_group("identification")  # the 20 s fits of test_identification*
 
 W, L, DT = 20, 200, 0.005  # a 20 s log at 200 Hz in 1 s windows
-BIAS = np.array([0.002, -0.002, 0.002, -0.002])  # per-wheel effort bias [N m]
-RATE_RMS = 38.0  # RMS wheel rate of these multisines [rad/s]: viscous b at 10% of N f there
 SEEDS = range(12)  # synthetic null draws for the false-alarm bound
 MAX_FALSE = 2  # of 12 draws at a family-wise 6 x ALPHA: a loose bound (expected ~0.1)
 
@@ -102,18 +99,8 @@ def test_verdict_says_model_fits_only_where_tests_pass():
 
 
 def _plant(case, model="paper", seed=0):
-    p = mj.ModelParams.paper()
-    kw = dict(duration=20.0, model=model, seed=seed, sensor=Sensor.realistic())
-    if case == "delay2":
-        kw["effort_delay"] = 0.002
-    if case == "viscous10":
-        p = p.replace(b=0.1 * float(mj.normal_force(p) * p.f) / RATE_RMS)
-    if case == "coulomb":
-        kw["smoothing"] = "sign"
-    lg = idf.synthetic_log(p, **kw)
-    if case == "bias":
-        lg.tau = lg.tau - BIAS
-    return idf.fit(lg, model=model, **({"smoothing": "paper"} if case == "coulomb" else {}))
+    lg, kw = plant(case, model, seed=seed)  # the catalogue's plant and what a user would fit with
+    return idf.fit(lg, **kw)
 
 
 def test_right_model_passes_and_delay_fails(tmp_path):
