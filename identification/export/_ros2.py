@@ -27,6 +27,7 @@ import os
 from collections.abc import Sequence
 from typing import Any
 
+from ._files import write_export
 from ._mjcf import joint_names
 from ._robot import RobotDescription
 from ._urdf import wheel_speed_limit
@@ -196,11 +197,4 @@ def export_controller_yaml(robot: RobotDescription, path: str | os.PathLike, **o
         OptionError: a bad option.
         OutputError: the file cannot be written.
     """
-    import pathlib
-
-    from mecanum_jax.internal import check_output, write_text
-
-    check_output(path)
-    text = controller_yaml_text(robot, **options)
-    write_text(path, text)
-    return pathlib.Path(path)
+    return write_export(path, lambda: controller_yaml_text(robot, **options))

@@ -19,6 +19,7 @@ from __future__ import annotations
 import os
 from typing import Any
 
+from ._files import write_export
 from ._mjcf import joint_names
 from ._robot import RobotDescription
 from ._ros2 import motion_limits
@@ -146,11 +147,4 @@ def export_sdf(robot: RobotDescription, path: str | os.PathLike, **options: Any)
     Raises:
         OutputError: the file cannot be written.
     """
-    import pathlib
-
-    from mecanum_jax.internal import check_output, write_text
-
-    check_output(path)
-    text = sdf_text(robot, **options)
-    write_text(path, text)
-    return pathlib.Path(path)
+    return write_export(path, lambda: sdf_text(robot, **options))

@@ -15,6 +15,7 @@ from __future__ import annotations
 import os
 from typing import Any
 
+from ._files import write_export
 from ._mjcf import WHEELS, joint_names
 from ._robot import RobotDescription
 
@@ -212,12 +213,5 @@ def export_urdf(robot: RobotDescription, path: str | os.PathLike, **options: Any
         OptionError: a bad option.
         OutputError: the file cannot be written.
     """
-    import pathlib
-
-    from mecanum_jax.internal import check_output, write_text
-
-    check_output(path)
-    text = urdf_text(robot, **options)
-    write_text(path, text)
-    return pathlib.Path(path)
+    return write_export(path, lambda: urdf_text(robot, **options))
 
