@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-all paper data lint clean docs docs-figures docs-recorded
+.PHONY: demo test test-all paper data lint clean docs docs-serve docs-figures docs-outputs docs-recorded
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -37,18 +37,57 @@ test-all: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check .
 
-# The documentation site, built into site/ (open site/index.html). --strict: a broken link, an
-# unresolved reference or a docstring that does not render is an error.
+# The documentation site, built into site/. --strict: a broken link, an unresolved reference or
+# a docstring that does not render is an error. Open site/index.html to read it from disk (all but
+# search, which needs a web server: Material's search runs in a web worker, which browsers do not
+# start from file://), or run `make docs-serve` and open http://127.0.0.1:8000/.
 FIGURES := docs/figures/translate_and_turn.png docs/figures/paper_check.png docs/figures/fit.png \
-	docs/figures/study_histograms.png docs/figures/study_paths.png docs/figures/mujoco_round_trip.png
-docs: $(STAMP) | $(FIGURES)
+	docs/figures/study_histograms.png docs/figures/study_paths.png docs/figures/mujoco_round_trip.png \
+	docs/figures/robot.svg docs/figures/pipeline.svg
+# Printed output shown on the pages, recorded from real runs on the shipped data.
+OUTPUTS := docs/recorded/demo.txt docs/recorded/validate.txt docs/recorded/validate_python.txt
+docs: $(STAMP) | $(FIGURES) $(OUTPUTS)
 	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
+
+# The built site over http (search works), at http://127.0.0.1:8000/ until Ctrl-C.
+docs-serve: docs
+	$(BIN)/python -m http.server 8000 --bind 127.0.0.1 --directory site
 
 # The figures of the docs, made from the shipped data (seeded); `make docs` makes missing ones,
 # `make docs-figures` remakes them all.
 docs-figures: $(STAMP)
 	rm -f $(FIGURES)
 	$(MAKE) $(FIGURES)
+
+# `make docs` makes missing ones, `make docs-outputs` records them all again.
+docs-outputs: $(STAMP)
+	rm -f $(OUTPUTS)
+	$(MAKE) $(OUTPUTS)
+
+# A header line, then what the command printed (stdout and stderr, as a terminal shows them).
+docs/recorded/demo.txt:
+	mkdir -p out
+	$(BIN)/mecanum-jax identify data/multisine_paper_noisy.mcap --no-progress --json out/fit.json --plot out/fit.png \
+	    > out/demo.txt 2>&1
+	{ echo "# recorded $$(date -u '+%Y-%m-%d') by make docs-outputs"; cat out/demo.txt; } > $@
+
+# The commands of docs/validate.md's first block, run as they stand there, in a scratch folder.
+docs/recorded/validate.txt:
+	rm -rf out/docs-validate && mkdir -p out/docs-validate
+	sed -n '/^cat > robot.toml/,/^mecanum-jax identify/p' docs/validate.md > out/docs-validate/run.sh
+	cd out/docs-validate && PATH="$(abspath $(BIN)):$$PATH" bash -eu run.sh > out.txt 2>&1
+	{ echo "# recorded $$(date -u '+%Y-%m-%d') by make docs-outputs: the validation part of what the commands above printed"; \
+	  sed -n '/^validation on/,$$p' out/docs-validate/out.txt; } > $@
+
+# The Python block of docs/validate.md's "From Python", run as it stands there.
+docs/recorded/validate_python.txt:
+	mkdir -p out
+	sed -n '/^## From Python/,/^```$$/p' docs/validate.md | sed '1,/^```python/d;$$d' > out/validate_python.py
+	$(BIN)/python out/validate_python.py > out/validate_python.txt 2>&1
+	{ echo "# recorded $$(date -u '+%Y-%m-%d') by make docs-outputs"; cat out/validate_python.txt; } > $@
+
+docs/figures/robot.svg docs/figures/pipeline.svg &:
+	$(BIN)/python docs/tools/drawings.py docs/figures
 
 docs/figures/translate_and_turn.png:
 	$(BIN)/python examples/compare_models.py $@

@@ -5,6 +5,7 @@ site_dir: site
 strict: true
 exclude_docs: |
   hooks/
+  tools/
 use_directory_urls: false  # site/ opens from the file system too (file:///.../site/index.html)
 
 theme:
@@ -23,6 +24,9 @@ theme:
     - scheme: slate
       primary: indigo
       toggle: {icon: material/brightness-4, name: Light mode}
+
+extra_css:
+  - stylesheets/extra.css
 
 hooks:
   - docs/hooks/cli_reference.py   # docs/cli.md: the reference generated from the argparse parsers
@@ -109,5 +113,6 @@ nav:
       - mecanum_jax.testing: api/testing.md
       - identification: api/identification.md
       - identification.export: api/export.md
+  - Glossary: glossary.md
   - Contributing: contributing.md
   - Changelog: changelog.md
