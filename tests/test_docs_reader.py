@@ -64,11 +64,50 @@ def test_changelog_is_keep_a_changelog():
     assert (DOCS / "changelog.md").read_text().strip() == '--8<-- "CHANGELOG.md"'
 
 
+def test_the_drawings_are_what_their_script_draws():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("drawings", DOCS / "tools" / "drawings.py")
+    drawings = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(drawings)
+    for name, make in (("robot.svg", drawings.robot), ("pipeline.svg", drawings.pipeline)):
+        text = make()
+        assert (DOCS / "figures" / name).read_text() == text, f"docs/figures/{name}: run make docs-figures"
+        assert len(text) < 20_000 and text.startswith("<svg") and "<title>" in text
+    robot = drawings.robot()
+    for label in ("front-left", "front-right", "rear-left", "rear-right", "s<tspan", "k = R + r", "x′", "y′", "β"):
+        assert label in robot, label
+
+
+def test_guides_show_recorded_outputs():
+    """The outputs on the pages come from real runs (make docs-outputs), included, not pasted."""
+    makefile = (ROOT / "Makefile").read_text()
+    for name, page in (("demo.txt", "identify.md"), ("validate.txt", "validate.md"),
+                       ("validate_python.txt", "validate.md")):
+        assert f'--8<-- "docs/recorded/{name}"' in (DOCS / page).read_text(), (name, page)
+        assert f"docs/recorded/{name}:" in makefile, name
+        assert (DOCS / "recorded" / name).read_text().startswith("# recorded ")
+    demo = (DOCS / "recorded" / "demo.txt").read_text()
+    assert "verdict: model fits" in demo  # the shipped demo's fit
+    assert "validation on 1 held-out log(s): held.mcap" in (DOCS / "recorded" / "validate.txt").read_text()
+    assert re.search(r"^docs-serve:", makefile, re.M)
+
+
+def test_no_escaped_bar_in_a_rendered_table(site):  # noqa: F811
+    """A `\\|` inside a code span of a Markdown table stays a literal backslash."""
+    found = [f"{page.relative_to(site)}: {m.group(0)}" for page in site.rglob("*.html")
+             for m in re.finditer(r"<td[^>]*>(?:(?!</td>).)*?<code>[^<]*\\\|", page.read_text(), re.S)]
+    assert not found, "\n".join(found)
+
+
 # ---------------------------------------------------------------------------------------------
 # in Chromium
 
 READER_PAGES = ("index.html", "identify.html", "validate.html", "montecarlo.html", "model.html",
                 "glossary.html", "performance.html")
+# pages whose every code block and table fits the column at 1400 px (elsewhere a command's
+# printed lines are longer than any column: they scroll in their box)
+FIT_AT_1400 = ("index.html", "validate.html", "model.html", "glossary.html", "performance.html")
 _ROLE = re.compile(r":(func|class|meth|mod|attr|data|exc|obj|ref):`|Example::")
 
 
@@ -130,10 +169,11 @@ def test_no_sphinx_role_in_the_rendered_text(seen):
 
 @pytest.mark.skipif(CHROMIUM is None, reason="Chromium is not installed (apt-get install chromium)")
 def test_nothing_is_cut_at_the_columns_edge(seen):
-    """Wider content scrolls in its own box at 390 px; at 1400 px the guides' outputs fit."""
+    """Wider content scrolls in its own box; at 1400 px the quick start's and validate's blocks fit."""
     cut = [(r["page"], r["width"], c) for r in seen["pages"] for c in r["cut"]]
     assert not cut, "\n".join(map(str, cut))
-    wide = [(r["page"], s) for r in seen["pages"] if r["width"] == 1400 for s in r["scrolling"]]
+    wide = [(r["page"], s) for r in seen["pages"] if r["width"] == 1400 and r["page"] in FIT_AT_1400
+            for s in r["scrolling"]]
     assert not wide, "\n".join(map(str, wide))
 
 

@@ -24,16 +24,10 @@ INK, BLUE, RED, GREY = "#222", "#1f4eb4", "#b42318", "#888"
 
 
 def _svg(width: int, height: int, body: list[str], title: str) -> str:
-    defs = (
-        "<defs>"
-        f'<marker id="a" viewBox="0 0 10 10" refX="9" refY="5" markerWidth="7" markerHeight="7" orient="auto-start-reverse">'
-        f'<path d="M0,0 L10,5 L0,10 z" fill="{INK}"/></marker>'
-        f'<marker id="b" viewBox="0 0 10 10" refX="9" refY="5" markerWidth="7" markerHeight="7" orient="auto-start-reverse">'
-        f'<path d="M0,0 L10,5 L0,10 z" fill="{BLUE}"/></marker>'
-        f'<marker id="r" viewBox="0 0 10 10" refX="9" refY="5" markerWidth="7" markerHeight="7" orient="auto-start-reverse">'
-        f'<path d="M0,0 L10,5 L0,10 z" fill="{RED}"/></marker>'
-        "</defs>"
-    )
+    marker = ('<marker id="{}" viewBox="0 0 10 10" refX="9" refY="5" markerWidth="7" markerHeight="7" '
+              'orient="auto-start-reverse"><path d="M0,0 L10,5 L0,10 z" fill="{}"/></marker>')
+    defs = "".join(marker.format(name, color) for name, color in (("a", INK), ("b", BLUE), ("r", RED)))
+    defs = f"<defs>{defs}</defs>"
     return (f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" '
             f'viewBox="0 0 {width} {height}" role="img" aria-label="{title}">\n'
             f"<title>{title}</title>\n{defs}\n" + "\n".join(body) + "\n</svg>\n")
@@ -47,7 +41,8 @@ def _text(x, y, s, size=15, anchor="middle", color=INK, style=FONT, weight="norm
 def _line(x1, y1, x2, y2, color=INK, width=1.5, marker="", dash="") -> str:
     m = f' marker-end="url(#{marker})"' if marker else ""
     d = f' stroke-dasharray="{dash}"' if dash else ""
-    return f'<line x1="{x1:.1f}" y1="{y1:.1f}" x2="{x2:.1f}" y2="{y2:.1f}" stroke="{color}" stroke-width="{width}"{d}{m}/>'
+    return (f'<line x1="{x1:.1f}" y1="{y1:.1f}" x2="{x2:.1f}" y2="{y2:.1f}" stroke="{color}" '
+            f'stroke-width="{width}"{d}{m}/>')
 
 
 def robot() -> str:
@@ -148,15 +143,17 @@ def pipeline() -> str:
     xs = [20 + i * 200 for i in range(len(row1))]
     y1 = 40
     for (name, cmd), x in zip(row1, xs, strict=True):
-        out.append(f'<rect x="{x}" y="{y1}" width="{w}" height="{h}" rx="10" fill="#eef1f8" stroke="{BLUE}" stroke-width="2"/>')
+        out.append(f'<rect x="{x}" y="{y1}" width="{w}" height="{h}" rx="10" fill="#eef1f8" stroke="{BLUE}" '
+                   'stroke-width="2"/>')
         out.append(_text(x + w / 2, y1 + 27, name, 17, weight="bold"))
         out.append(_text(x + w / 2, y1 + 49, cmd, 13, style=MONO))
-    for a, b in zip(xs, xs[1:]):
+    for a, b in zip(xs[:-1], xs[1:], strict=True):
         out.append(_line(a + w + 2, y1 + h / 2, b - 4, y1 + h / 2, INK, 2, "a"))
     row2 = [("design a run", "excite", 20), ("export", "export --mjcf", 410), ("Monte Carlo", "montecarlo", 610)]
     y2 = 190
     for name, cmd, x in row2:
-        out.append(f'<rect x="{x}" y="{y2}" width="{w}" height="{h}" rx="10" fill="#fdf3e7" stroke="#b8650b" stroke-width="2"/>')
+        out.append(f'<rect x="{x}" y="{y2}" width="{w}" height="{h}" rx="10" fill="#fdf3e7" stroke="#b8650b" '
+                   'stroke-width="2"/>')
         out.append(_text(x + w / 2, y2 + 27, name, 17, weight="bold"))
         out.append(_text(x + w / 2, y2 + 49, cmd, 13, style=MONO))
     vx = xs[3] + w / 2  # validate -> export, validate -> Monte Carlo
@@ -167,8 +164,8 @@ def pipeline() -> str:
     out.append(_line(20 + w / 2, y2 - 2, xs[0] + w / 2, y1 + h + 4, RED, 2, "r", dash="6 4"))
     out.append(_text(20 + w / 2 + 8, y1 + h + 52, "record", 14, "start", RED))
     out.append(_text(20 + w / 2 + 8, y1 + h + 70, "the next run", 14, "start", RED))
-    out.append(_text(400, y2 + h + 34, "identify: the parameters and what the log determines; validate: a run the fit has not "
-                     "seen;", 13))
+    out.append(_text(400, y2 + h + 34, "identify: the parameters and what the log determines; "
+                     "validate: a run the fit has not seen;", 13))
     out.append(_text(400, y2 + h + 53, "export: MuJoCo, URDF, SDF, ros2_control; Monte Carlo: thousands of identified "
                      "robots in closed loop", 13))
     return _svg(800, 310, out, "The pipeline: log, read, identify, validate, then export, design and Monte Carlo")
