@@ -39,7 +39,7 @@ if __name__ == "__main__":
 
     out = sys.argv[1] if len(sys.argv) > 1 else "translate_and_turn.png"
     trs = run()
-    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
+    fig, (a, b) = plt.subplots(1, 2, figsize=(8.25, 3.6), constrained_layout=True)
     for m, tr in trs.items():
         a.plot(tr.x_S, tr.y_S, label=f"model={m!r}")
         b.plot(tr.t, tr.dphi[:, 0], label=f"dphi_1, {m}")
@@ -47,6 +47,6 @@ if __name__ == "__main__":
     a.set(xlabel="x_S [m]", ylabel="y_S [m]", title="same torques, translate and turn", aspect="equal")
     b.set(xlabel="t [s]", ylabel="wheel rate [rad/s]", title="wheel rates")
     a.legend(), b.legend(fontsize=8)
-    fig.savefig(out, dpi=100)
+    fig.savefig(out, dpi=133)  # 1100 px wide; text legible at 700 px
     d = np.hypot(trs["paper"].x_S - trs["rolling"].x_S, trs["paper"].y_S - trs["rolling"].y_S)
     print(f"wrote {out}; paths differ by up to {float(d.max()):.3f} m after {float(trs['paper'].t[-1]):.0f} s")

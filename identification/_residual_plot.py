@@ -37,7 +37,7 @@ def plot_residual_tests(fig: Any, tests: Any) -> None:
             ax.plot(lag, null[:, 0] + lim[:, 0], "k--", lw=0.8)
             ax.plot(lag, null[:, 0] - lim[:, 0], "k--", lw=0.8)
             ax.set_xlabel("lag [ms]")
-        ax.set_title(f"{t.name}: {t.statistic:.2g}/{t.threshold:.2g} "
+        ax.set_title(f"{t.name}\n{t.statistic:.2g}/{t.threshold:.2g} "
                      f"{'pass' if t.passed else 'FAIL'}", fontsize=9, color="k" if t.passed else "C3")
     axes[0].set_ylabel("correlation of the\nresidual increments")
     axes[1].legend(fontsize=7, loc="upper right")

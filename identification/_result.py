@@ -355,11 +355,11 @@ class FitResult:
         d = self.plot_data
         rt = self.fit.get("residual_tests")
         if self.validation is None and rt is None:
-            fig, axes = plt.subplots(4, 2, figsize=(12, 9), sharex=True)
+            fig, axes = plt.subplots(4, 2, figsize=(9, 6.75), sharex=True)
             top = fig
         else:  # the fit on top, the residual tests and the held-out validation below
             ratios = [9] + [3] * (rt is not None) + [6] * (self.validation is not None)
-            fig = plt.figure(figsize=(12, sum(ratios)), layout="constrained")
+            fig = plt.figure(figsize=(9, 0.75 * sum(ratios)), layout="constrained")
             top, *below = fig.subfigures(len(ratios), 1, height_ratios=ratios)
             axes = top.subplots(4, 2, sharex=True)
             if rt is not None:
@@ -386,7 +386,7 @@ class FitResult:
         fmt = pathlib.Path(path).suffix.lstrip(".").lower() or "png"
         try:
             with atomic_write(path, "wb") as fh:
-                fig.savefig(fh, format=fmt, dpi=110)
+                fig.savefig(fh, format=fmt, dpi=147)  # 1320 px wide; text legible at 700 px
         finally:
             plt.close(fig)
 

@@ -15,6 +15,7 @@ import functools
 import html
 import http.server
 import json
+import pathlib
 import re
 import subprocess
 import threading
@@ -204,3 +205,55 @@ def test_the_check_page_sees_what_is_wrong(reader_server, tmp_path):
     assert any("div" in c for c in r["cut"]) and not any(c.startswith("pre") for c in r["cut"])
     assert any(s.startswith("pre") for s in r["scrolling"])
     assert r["broken"] == ["missing.png"]
+
+
+# ---------------------------------------------------------------------------------------------
+# the figures' text, scaled to the column
+
+COLUMN_PX = 700  # the column at 1220-1400 px wide screens (688-868 px)
+
+
+def _smallest_text_px(fig) -> float:
+    """The smallest text of a matplotlib figure, in px, once the figure is scaled to the column."""
+    fig.canvas.draw()
+    sizes = [t.get_fontsize() for t in fig.findobj(lambda a: hasattr(a, "get_text") and hasattr(a, "get_fontsize"))
+             if t.get_visible() and t.get_text().strip()]
+    scale = min(1.0, COLUMN_PX / (fig.get_figwidth() * fig.dpi))
+    return min(sizes) * fig.dpi / 72 * scale
+
+
+def test_study_figures_are_legible_and_show_every_path(tmp_path, monkeypatch):
+    pytest.importorskip("matplotlib")
+    import types
+
+    import matplotlib.figure
+    import numpy as np
+
+    from mecanum_jax.cli._montecarlo import plot_study
+
+    rng = np.random.default_rng(0)
+    n, steps = 50, 40
+    t = np.linspace(0, 10, steps)
+    ref = np.stack([np.sin(t / 3), np.sin(t / 1.5) / 2, 0 * t], -1)
+    paths = ref[:, None, :] + 1e-4 * rng.standard_normal((steps, n, 3))
+    outcomes = ["path_deviation", "peak_torque"]
+    res = types.SimpleNamespace(summary={k: {} for k in [*outcomes, "status_counts", "excluded"]},
+                                robots={"status": np.zeros(200, int)} | {k: rng.random(200) for k in outcomes},
+                                paths=paths, t_paths=t)
+    figures = []
+    real_savefig = matplotlib.figure.Figure.savefig
+
+    def savefig(fig, *args, **kwargs):
+        figures.append((fig, kwargs.get("dpi")))
+        return real_savefig(fig, *args, **kwargs)
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", savefig)
+    files = plot_study(res, str(tmp_path))
+    assert [pathlib.Path(f).name for f in files] == ["histograms.png", "paths.png"]
+    for fig, dpi in figures:
+        fig.set_dpi(dpi)  # as written
+        assert _smallest_text_px(fig) >= 9, fig
+    _, deviation = figures[1][0].axes
+    assert len(deviation.lines) == n  # one line per robot, apart at the scale of their spread
+    spread = np.ptp([line.get_ydata().max() for line in deviation.lines])
+    assert spread > 0.01  # [mm]: the lines do not lie on one another

@@ -272,30 +272,40 @@ def plot_study(res, out: str) -> list[str]:
     names = [n for n in res.summary if n not in ("status_counts", "excluded")]
     used = ~np.isin(res.robots["status"], (DIVERGED, INVALID))
     cols = 3
-    fig, axes = plt.subplots(math.ceil(len(names) / cols), cols, figsize=(4 * cols, 3 * math.ceil(len(names) / cols)),
+    fig, axes = plt.subplots(math.ceil(len(names) / cols), cols, figsize=(3 * cols, 2.4 * math.ceil(len(names) / cols)),
                              squeeze=False)
     for ax, name in zip(axes.ravel(), names, strict=False):
         x = res.robots[name][used]
         ax.hist(x[np.isfinite(x)], bins=60)
-        ax.set_title(f"{name} [{_UNITS.get(name, '-')}]", fontsize=9)
-        ax.xaxis.set_major_locator(plt.MaxNLocator(5))  # narrow spreads: keep tick labels apart
+        ax.set_title(f"{name} [{_UNITS.get(name, '-')}]", fontsize=10)
+        ax.xaxis.set_major_locator(plt.MaxNLocator(4))  # narrow spreads: keep tick labels apart
+        ax.ticklabel_format(axis="x", style="sci", scilimits=(-2, 3), useMathText=True)  # 1e-5: a x10^-5
     for ax in axes.ravel()[len(names):]:
         ax.axis("off")
     fig.tight_layout()
     files = [os.path.join(out, "histograms.png")]
     with atomic_write(files[0]) as fh:
-        fig.savefig(fh, format="png", dpi=110)
+        fig.savefig(fh, format="png", dpi=147)  # 1320 px wide; text legible at 700 px
     plt.close(fig)
     if res.paths.size:
-        fig, ax = plt.subplots(figsize=(6, 5))
+        # the paths, and each robot's distance from the robots' mean path: in closed loop the
+        # paths lie within a millimetre of each other, one line at the scale of the path
+        fig, (ax, dev) = plt.subplots(1, 2, figsize=(9, 4), layout="constrained")
+        xy = res.paths[..., :2]
+        gap = 1e3 * np.linalg.norm(xy - xy.mean(axis=1, keepdims=True), axis=-1)  # [mm]
+        t = res.t_paths if len(res.t_paths) == len(xy) else np.arange(len(xy))
         for j in range(res.paths.shape[1]):
-            ax.plot(res.paths[:, j, 0], res.paths[:, j, 1], lw=0.6, alpha=0.6)
+            ax.plot(xy[:, j, 0], xy[:, j, 1], lw=0.6, alpha=0.6)
+            dev.plot(t, gap[:, j], lw=0.6, alpha=0.7)
         ax.set_xlabel("x_S [m]")
         ax.set_ylabel("y_S [m]")
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_title(f"paths of {res.paths.shape[1]} robots")
+        dev.set_xlabel("t [s]" if len(res.t_paths) == len(xy) else "saved instant")
+        dev.set_ylabel("distance [mm]")
+        dev.set_title("each robot's distance from their mean path")
         files.append(os.path.join(out, "paths.png"))
         with atomic_write(files[1]) as fh:
-            fig.savefig(fh, format="png", dpi=110)
+            fig.savefig(fh, format="png", dpi=110)  # 990 px wide
         plt.close(fig)
     return files

@@ -52,7 +52,7 @@ def paper_figure(res, p, path) -> None:
     w = res.wheel
     sim_pose = np.stack([np.asarray(w.x_S), np.asarray(w.y_S), np.asarray(w.beta)], -1)
     sim_vel = np.asarray(w.v_world)
-    fig, axs = plt.subplots(5, 2, figsize=(11, 16), constrained_layout=True)
+    fig, axs = plt.subplots(5, 2, figsize=(8.25, 12), constrained_layout=True)
     try:
         ax = axs[0, 0]
         ax.plot(pose[:, 0], pose[:, 1], "k-", lw=1.2)
@@ -79,9 +79,9 @@ def paper_figure(res, p, path) -> None:
             for j, lab in enumerate(labels):
                 ax.plot(t, data[:, j], lw=1.0, ls="-" if j < 2 else "--", label=lab)
             ax.set(title=title, xlabel="t [s]")
-            ax.legend(fontsize=7)
+            ax.legend(fontsize=8)
             ax.grid(alpha=0.3)
         with atomic_write(path, "wb") as fh:
-            fig.savefig(fh, format=fmt, dpi=110)
+            fig.savefig(fh, format=fmt, dpi=147)  # 1210 px wide; text legible at 700 px
     finally:
         plt.close(fig)
