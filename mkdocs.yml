@@ -3,6 +3,8 @@ site_description: Differentiable, batched JAX dynamics of a four-wheeled mecanum
 docs_dir: docs
 site_dir: site
 strict: true
+validation:
+  anchors: warn   # a link to a missing #anchor fails the strict build
 exclude_docs: |
   hooks/
   tools/

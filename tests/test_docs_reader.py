@@ -257,3 +257,11 @@ def test_study_figures_are_legible_and_show_every_path(tmp_path, monkeypatch):
     assert len(deviation.lines) == n  # one line per robot, apart at the scale of their spread
     spread = np.ptp([line.get_ydata().max() for line in deviation.lines])
     assert spread > 0.01  # [mm]: the lines do not lie on one another
+
+
+def test_ci_installs_chromium_where_it_can():
+    text = (ROOT / ".ci" / "run").read_text()
+    assert "set -euo pipefail" in text
+    install = text.index("apt-get install -y")
+    assert 'id -u)" = 0' in text[:install] and "command -v chromium" in text[:install]  # root, and absent
+    assert text.index("make test") > install
