@@ -4,7 +4,7 @@ text, no table or code block cut off at the column's edge, every image loaded an
 returning results over http.
 
 The browser checks run one Chromium process for all pages: ``tests/data/site_check.html``, served
-beside the built site, loads each page in an iframe of each width and reports what it found as
+beside the built site, loads each page in an iframe narrowed in turn to each width and reports what it found as
 JSON (``chromium --dump-dom``). They are skipped where Chromium is absent (``.ci/run`` installs it
 where it runs as root).
 """
