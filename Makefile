@@ -15,10 +15,10 @@ $(STAMP): pyproject.toml
 # The main job: identify A, B, C and f from a shipped log (noisy sensors, as a robot records them).
 demo: $(STAMP)
 	mkdir -p out
-	$(BIN)/mecanum-jax identify data/multisine_paper_noisy.mcap --no-progress --json out/fit.json --plot out/fit.png
+	$(BIN)/mecanum-jax identify data/multisine_paper_noisy.mcap --no-progress --json out/fit.json --plot out/fit.png --overwrite
 
 paper: $(STAMP)
-	$(BIN)/mecanum-jax paper --out out/paper_check.png
+	$(BIN)/mecanum-jax paper --out out/paper_check.png --overwrite
 
 data: $(STAMP)
 	$(BIN)/python data/generate.py
@@ -77,7 +77,7 @@ docs-recorded: $(STAMP)
 	mkdir -p out
 	$(BIN)/mecanum-jax calibrate $(REAL_LOGS)/polimi-2022/bag2.mcap --validate $(REAL_LOGS)/polimi-2022/bag1.mcap \
 	    --position-unit ticks --counts-per-rev 42 --gear-ratio 5 --velocity-unit rad/min \
-	    --nominal k=0.07,s=0.369 --plot docs/recorded/calibrate.png > out/calibrate.txt
+	    --nominal k=0.07,s=0.369 --plot docs/recorded/calibrate.png --overwrite > out/calibrate.txt
 	{ echo "# recorded $$(date -u '+%Y-%m-%d %H:%M UTC') by make docs-recorded"; \
 	  sed 's|$(REAL_LOGS)|../shared/real-logs|g' out/calibrate.txt; } > docs/recorded/calibrate.txt
 

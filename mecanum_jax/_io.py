@@ -3,9 +3,12 @@
 Every writer of the project (MCAP logs, JSON, npz, figures) goes through :func:`atomic_write`:
 the data goes to a temporary file in the target's folder, which is renamed over the target only
 once complete, so a full disk, an error or Ctrl-C (``KeyboardInterrupt``) leaves the earlier
-file as it was and no temporary behind. :func:`check_output` is called before any computation:
-it refuses an empty path, a missing or unwritable folder, and an output that is one of the
-inputs.
+file as it was and no temporary behind; a write that fails (``No space left on device``, a
+file-size limit) raises an ``OutputError`` naming the output. :func:`check_output` is called
+before any computation: it refuses an empty path, a missing or unwritable folder, an output that
+is one of the inputs, and one that is not a regular file (a device such as ``/dev/full`` or
+``/dev/null``, a FIFO, a socket, a folder): the rename would replace it by a file, which as
+root destroys a device node. :func:`atomic_write` refuses such a target too.
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ from __future__ import annotations
 import contextlib
 import os
 import pathlib
+import stat
 import tempfile
 from collections.abc import Iterable, Iterator
 
@@ -28,6 +32,29 @@ def _same(a: pathlib.Path, b: pathlib.Path) -> bool:
         return False
 
 
+_KINDS = ((stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+          (stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISSOCK, "a socket"))
+
+
+def _special(p: pathlib.Path) -> str | None:
+    """What ``p`` is when it exists and is neither a regular file nor a folder
+    (``"a character device"``); None otherwise."""
+    try:
+        mode = os.stat(p).st_mode
+    except OSError:  # missing (or unreadable: the write itself will say so)
+        return None
+    if stat.S_ISREG(mode) or stat.S_ISDIR(mode):
+        return None
+    return next((kind for test, kind in _KINDS if test(mode)), "not a regular file")
+
+
+def _refuse_special(p: pathlib.Path, what: str) -> None:
+    kind = _special(p)
+    if kind is not None:
+        raise OutputError(p, f"{what} is {kind}, not a regular file: refused (it would be replaced "
+                          "by a file); give a file path")
+
+
 def check_output(path: PathLike, inputs: Iterable[PathLike] = (), *, what: str = "output",
                  directory: bool = False) -> pathlib.Path:
     """Check that ``path`` can be written without destroying an input; return it as a Path.
@@ -40,7 +67,8 @@ def check_output(path: PathLike, inputs: Iterable[PathLike] = (), *, what: str =
 
     Raises:
         OutputError: the path is empty, its folder does not exist or is not writable, it is a
-            folder where a file is wanted (or the reverse), or it is one of ``inputs``.
+            folder where a file is wanted (or the reverse), it exists and is not a regular
+            file or folder (a device, a FIFO, a socket), or it is one of ``inputs``.
     """
     if path is None or str(path).strip() == "":
         raise OutputError("" if path is None else str(path), f"{what}: an empty path names no file")
@@ -49,6 +77,7 @@ def check_output(path: PathLike, inputs: Iterable[PathLike] = (), *, what: str =
         q = pathlib.Path(i).expanduser()
         if _same(p, q) or p.resolve() == q.resolve():
             raise OutputError(p, f"{what} is also an input: writing it would destroy the input")
+    _refuse_special(p, what)
     if directory:
         if p.exists() and not p.is_dir():
             raise OutputError(p, f"{what} exists and is not a folder")
@@ -72,7 +101,9 @@ def atomic_write(path: PathLike, mode: str = "wb") -> Iterator:
     """Open a temporary file beside ``path``; on success rename it over ``path``.
 
     On any exception (``KeyboardInterrupt`` included) the temporary file is removed and
-    ``path`` is left as it was. The data are flushed and fsynced before the rename.
+    ``path`` is left as it was. The data are flushed and fsynced before the rename. A target
+    that exists and is not a regular file (a device, a FIFO, a socket, a folder) is refused
+    before anything is written.
 
     Args:
         path: the target file.
@@ -80,9 +111,20 @@ def atomic_write(path: PathLike, mode: str = "wb") -> Iterator:
 
     Yields:
         The open temporary file.
+
+    Raises:
+        OutputError: the target is not a regular file, or the write failed (a full disk, a
+            file-size limit, a folder that cannot be written: the message names ``path`` and
+            the reason); nothing is left half-written.
     """
     p = pathlib.Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".part", dir=p.parent if str(p.parent) else ".")
+    _refuse_special(p, "the output")
+    if p.is_dir():
+        raise OutputError(p, "the output is a folder, not a file")
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".part", dir=p.parent if str(p.parent) else ".")
+    except OSError as e:
+        raise _failed(p, e) from e
     try:
         with os.fdopen(fd, mode, **({} if "b" in mode else {"encoding": "utf-8"})) as fh:
             yield fh
@@ -91,11 +133,20 @@ def atomic_write(path: PathLike, mode: str = "wb") -> Iterator:
         mask = os.umask(0)
         os.umask(mask)
         os.chmod(tmp, 0o666 & ~mask)  # mkstemp makes 0600; give the file the usual mode
+        _refuse_special(p, "the output")  # made one while this was written
         os.replace(tmp, p)
-    except BaseException:
+    except BaseException as e:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
+        if isinstance(e, OSError) and not isinstance(e, OutputError):
+            raise _failed(p, e) from e
         raise
+
+
+def _failed(p: pathlib.Path, e: OSError) -> OutputError:
+    """The error of a write to ``p`` that failed with ``e`` (``No space left on device``)."""
+    return OutputError(p, f"cannot be written ({e.strerror or e}); nothing was written there (an "
+                       "earlier file is left as it was)")
 
 
 def write_bytes(path: PathLike, data: bytes) -> None:

@@ -3,7 +3,8 @@ noise to the :class:`Problem` that the optimiser, the baseline and the predictio
 
 The nominal values are those the fit reports (A, B, C, N f, f; A from the mass (3.9) when it is
 known); the problem is refused (``OptionError``) when no plan can meet the limits: a torque
-limit at or below the friction torque N f, a footprint larger than the room.
+limit at or below the friction torque N f, a footprint larger than the room, or one that fits
+only at another start yaw than the one given (the message says which).
 """
 
 from __future__ import annotations
@@ -74,6 +75,15 @@ def _check_feasible(p, lim: Limits, footprint, nominal_v) -> None:
         if not (W < lim.room[0] and L < lim.room[1]):
             raise OptionError("room", tuple(lim.room), f"is smaller than the footprint "
                               f"{L:g} x {W:g} m")
+    x, y, yaw = lim.start_pose()  # the outline's extent along the room's axes at the start yaw
+    c, s = abs(np.cos(yaw)), abs(np.sin(yaw))
+    if L * c + W * s >= lim.room[0] or L * s + W * c >= lim.room[1]:
+        turn = L >= lim.room[0] or W >= lim.room[1]  # it fits only turned 90 degrees
+        to = np.pi / 2 if turn else 0.0
+        raise OptionError("start", (x, y, yaw), f"puts the footprint {L:g} x {W:g} m across the room "
+                          f"{lim.room[0]:g} x {lim.room[1]:g} m at yaw {yaw:g} rad; it fits "
+                          f"{'only turned 90 degrees' if turn else 'unturned'}: start at yaw "
+                          f"{to:.4f} rad (x, y, yaw = {x:g}, {y:g}, {to:.4f})")
 
 
 def build(nominal, opts: DesignOptions, lim: Limits, model, mass, noise, rate, n_sub=None) -> Problem:

@@ -1,6 +1,7 @@
 """``mecanum-jax calibrate LOG... [--validate LOG...] [--json F] [--plot F]``: kinematic calibration.
 
-Parse (output paths checked before anything is read), load (``read_log`` with the read flags,
+Parse (output paths checked before anything is read: ``mecanum_jax.cli._outputs``, an existing
+file only with ``--overwrite``), load (``read_log`` with the read flags,
 ground truth required), compute (``identification.calibrate``, then the validation), write
 (table on stdout, ``--json``, ``--plot``, both atomically).
 """
@@ -23,6 +24,7 @@ def _nominal(text: str) -> dict[str, float]:
 def add_parser(sub) -> None:
     """Register the ``calibrate`` subcommand."""
     from mecanum_jax.cli._options import geometry
+    from mecanum_jax.cli._outputs import add_overwrite
     from mecanum_jax.cli._read_flags import add_read_arguments
 
     p = sub.add_parser(
@@ -57,6 +59,7 @@ def add_parser(sub) -> None:
     g[OUTPUTS].add_argument("--plot", type=pathlib.Path, metavar="OUT.png",
                             help="figure: paths dead-reckoned with nominal and calibrated values, "
                                  "residuals")
+    add_overwrite(g[OUTPUTS], "existing --json and --plot files")
     add_read_arguments(p)
     p.set_defaults(func=run)
 
@@ -65,14 +68,12 @@ def run(args) -> int:
     """Read, calibrate, validate, print, write. Returns 0."""
     import jax
 
+    from mecanum_jax.cli._outputs import check_outputs
     from mecanum_jax.cli._read_flags import read_options
-    from mecanum_jax.internal import check_output
     from mecanum_jax.logs import read_log
 
     inputs = list(args.logs) + list(args.validate)
-    for path, what in ((args.json, "--json"), (args.plot, "--plot")):
-        if path is not None:
-            check_output(path, inputs, what=what)
+    check_outputs([(args.json, "--json"), (args.plot, "--plot")], inputs, overwrite=args.overwrite)
     jax.config.update("jax_enable_x64", True)  # a command, not the library: fit in float64
     from identification import calibrate
 

@@ -19,6 +19,7 @@ import pathlib
 
 from mecanum_jax.cli._help import DESIGN, LIMITS, MODEL, OUTPUTS, SENSOR, groups
 from mecanum_jax.cli._options import geometry, number
+from mecanum_jax.cli._outputs import add_overwrite, check_outputs, check_samples, seed
 
 _FIGURES = ("png", "pdf", "svg", "jpg", "jpeg")
 
@@ -108,7 +109,7 @@ def add_parser(sub) -> None:
     d = g[DESIGN]
     d.add_argument("--duration", type=_positive("--duration"), default=30.0, metavar="SECONDS",
                    help="plan length [s]")
-    d.add_argument("--seed", type=_int_at_least("--seed", 0), default=0, metavar="N",
+    d.add_argument("--seed", type=seed, default=0, metavar="N",
                    help="seeds the optimiser's random starts and the baseline")
     d.add_argument("--criterion", choices=CRITERIA, default=CRITERIA[0],
                    help="log-det of the targets' information, or their worst relative std")
@@ -160,12 +161,12 @@ def add_parser(sub) -> None:
     w.add_argument("--plot", type=pathlib.Path, metavar="PLAN.png",
                    help="path in the room, signals against their limits, intervals vs baseline")
     w.add_argument("--json", type=pathlib.Path, metavar="OUT.json", help="the plan's summary")
+    add_overwrite(w, "existing --out, --csv, --plot, --json files")
     p.set_defaults(func=run_excite)
 
 
 def _check_args(args) -> None:
     from mecanum_jax import OptionError
-    from mecanum_jax.internal import check_output
 
     if args.params and args.from_fit:
         raise OptionError("--from-fit", str(args.from_fit), "and --params both give the nominal "
@@ -176,32 +177,59 @@ def _check_args(args) -> None:
     for src in inputs:
         if not src.is_file():
             raise OptionError("--params" if src == args.params else "--from-fit", str(src), "no such file")
+    _check_sizes(args)
     outs = [(args.out, "--out"), (args.csv, "--csv"), (args.plot, "--plot"), (args.json, "--json")]
-    seen = {}
-    for path, what in outs:
-        if path is None:
-            continue
-        check_output(path, inputs, what=what)
-        key = path.expanduser().resolve()
-        if key in seen:
-            raise OptionError(what, str(path), f"is also {seen[key]}: give each output its own file")
-        seen[key] = what
+    check_outputs(outs, inputs, overwrite=args.overwrite)
     if args.plot is not None and args.plot.suffix.lower().lstrip(".") not in _FIGURES:
         raise OptionError("--plot", str(args.plot), f"must end in one of .{', .'.join(_FIGURES)}")
+
+
+MAX_SAMPLES = 1e6  # samples of the log a plan is designed for (5000 s at 200 Hz)
+BYTES_PER_SAMPLE = 2.2e3  # the design's peak memory per log sample (30 s at 2 kHz: 0.86 GB; 200 Hz: 0.75)
+
+
+def _check_sizes(args) -> None:
+    """The rates and the duration size the design's arrays: bounded before anything is computed."""
+    from mecanum_jax import OptionError
+
+    per = f"over --duration {args.duration:g} s"
+    check_samples("--log-rate", args.log_rate, args.duration * args.log_rate, MAX_SAMPLES, per=per,
+                  bytes_per_sample=BYTES_PER_SAMPLE)
+    check_samples("--rate", args.rate, args.duration * args.rate, MAX_SAMPLES, per=per)
+    if args.harmonics is not None and args.harmonics / args.duration >= args.log_rate / 2:
+        raise OptionError("--harmonics", args.harmonics, f"over --duration {args.duration:g} s reach "
+                          f"{args.harmonics / args.duration:g} Hz, not below half the --log-rate "
+                          f"{args.log_rate:g} Hz: the log could not resolve them")
 
 
 def _nominal(args):
     import mecanum_jax as mj
 
     if args.params or args.from_fit:
-        from mecanum_jax.cli._simulate import load_params
-
-        p, _ = load_params(args.params or args.from_fit)
+        p = _load(args.params or args.from_fit, "--params" if args.params else "--from-fit")
     else:
         p = mj.ModelParams.paper()
     if args.geometry:
         p = p.replace(**{k: float(v) for k, v in args.geometry.items()})
     return p
+
+
+def _load(path, what: str):
+    """The nominal robot of ``--params`` or ``--from-fit`` (an ``identify --json`` fit), its
+    errors naming the option."""
+    from mecanum_jax import OptionError
+    from mecanum_jax.cli._simulate import ParamsFileError, load_params
+
+    if what == "--from-fit":
+        from mecanum_jax.internal import read_result_file
+
+        res = read_result_file(path, what)
+        if res.kind != "fit":
+            raise OptionError(what, str(path), f"is a {res.kind} result, not an identify fit")
+    try:
+        return load_params(path, what)[0]
+    except ParamsFileError as e:
+        raise OptionError(what, str(path), str(e).removeprefix(f"{path}: ")) from None
 
 
 def run_excite(args) -> int:

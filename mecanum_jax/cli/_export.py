@@ -1,14 +1,17 @@
 """``mecanum-jax export FIT.json [--mjcf OUT.xml] [--urdf OUT.urdf [--ros2-control]] [--controller-yaml Y] [--sdf S]``.
 
 Parse (at least one output; every output path checked first, none an input or another
-output), load (the fit and calibration JSON, ``identification``'s ``robot_from``: every number
-with its source, the refusals), write (the texts made first, then each file atomically; the
-MJCF loaded by ``mujoco`` first where it is installed), print the numbers and their sources.
+output, an existing file only with ``--overwrite``: ``mecanum_jax.cli._outputs``), load (the
+fit and calibration JSON, ``identification``'s ``robot_from``: every number with its source,
+the refusals), write (the texts made first, then each file atomically; the MJCF loaded by
+``mujoco`` first where it is installed), print the numbers and their sources.
 """
 
 from __future__ import annotations
 
 import pathlib
+
+from mecanum_jax.cli._outputs import add_overwrite
 
 _OUTPUTS = (("mjcf", "--mjcf"), ("urdf", "--urdf"), ("controller_yaml", "--controller-yaml"), ("sdf", "--sdf"))
 
@@ -25,8 +28,8 @@ def add_parser(sub) -> None:
                     "with gz-sim's MecanumDrive system. Every number's source (fit, calibration, "
                     "nominal, assumption) is in each file's header.")
     p.add_argument("fit", type=pathlib.Path, metavar="FIT.json", help="an identify --json result")
-    p.add_argument("--mjcf", type=pathlib.Path, metavar="OUT.xml", help="the MJCF to write (replaced atomically)")
-    p.add_argument("--urdf", type=pathlib.Path, metavar="OUT.urdf", help="the URDF to write (replaced atomically)")
+    p.add_argument("--mjcf", type=pathlib.Path, metavar="OUT.xml", help="the MJCF to write")
+    p.add_argument("--urdf", type=pathlib.Path, metavar="OUT.urdf", help="the URDF to write")
     p.add_argument("--ros2-control", action="store_true",
                    help="put a <ros2_control> block for the wheel joints into the URDF")
     p.add_argument("--hardware-plugin", default="mock_components/GenericSystem", metavar="NAME",
@@ -35,11 +38,11 @@ def add_parser(sub) -> None:
     p.add_argument("--command-interface", choices=("velocity", "effort"), default="velocity",
                    help="the ros2_control command interface of the wheel joints (default: %(default)s)")
     p.add_argument("--controller-yaml", type=pathlib.Path, metavar="OUT.yaml",
-                   help="the mecanum_drive_controller parameter file to write (replaced atomically)")
+                   help="the mecanum_drive_controller parameter file to write")
     p.add_argument("--controller-name", default="mecanum_drive_controller", metavar="NAME",
                    help="the controller's name, the parameter file's top key (default: %(default)s)")
     p.add_argument("--sdf", type=pathlib.Path, metavar="OUT.sdf",
-                   help="the SDF model with gz-sim's MecanumDrive system to write (replaced atomically)")
+                   help="the SDF model with gz-sim's MecanumDrive system to write")
     p.add_argument("--prefix", default="", metavar="TEXT",
                    help="put before the link and joint names of the URDF, the SDF and the controller YAML")
     p.add_argument("--calibration", type=pathlib.Path, metavar="CAL.json",
@@ -49,13 +52,15 @@ def add_parser(sub) -> None:
                         "(a paper-model fit)")
     p.add_argument("--torque", type=float, metavar="N_M", help="the motors' torque limit [N m] (default: none)")
     p.add_argument("--rollers", type=int, default=12, metavar="N", help="rollers per wheel in the MJCF, 8 to 16")
+    add_overwrite(p, "existing output files")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
     """Build the description, write the files asked for, print its header. Returns 0."""
     from mecanum_jax import OptionError
-    from mecanum_jax.internal import check_output, write_text
+    from mecanum_jax.cli._outputs import check_outputs
+    from mecanum_jax.internal import write_text
 
     outputs = {name: getattr(args, name) for name, _ in _OUTPUTS if getattr(args, name) is not None}
     if not outputs:
@@ -64,9 +69,7 @@ def run(args) -> int:
         raise OptionError("--ros2-control", "without --urdf", "puts its block into the URDF: give --urdf too")
     inputs = [args.fit] + ([args.calibration] if args.calibration else [])
     flags = dict(_OUTPUTS)
-    for name, path in outputs.items():
-        others = [p for n, p in outputs.items() if n != name]
-        check_output(path, inputs + others, what=flags[name])
+    check_outputs([(path, flags[name]) for name, path in outputs.items()], inputs, overwrite=args.overwrite)
     from identification.export import controller_yaml_text, export_mjcf, robot_from, sdf_text, urdf_text
 
     robot = robot_from(fit=args.fit, calibration=args.calibration, mass=args.mass, torque=args.torque,

@@ -5,6 +5,9 @@
   taking several logs (``calibrate --validate A B``) ends at the next option or ``--``
   (``calibrate --validate held_out.mcap -- fit.mcap``). (A log whose name starts with ``-``
   is not read after ``--`` in this mode on Python 3.11: pass it as ``./-name.mcap``.)
+* A value that starts with a minus sign and a digit (``--start -1,0,0``, ``--alpha -1e-3``)
+  is the value of the option before it when that option takes one value (argparse alone
+  reads ``-1,0,0`` as an unknown option and asks for ``--start=-1,0,0``).
 * :class:`HelpFormatter` shows an option's default once: not where it is None, a switch's
   True/False, or where the help text already says its default.
 * :func:`groups` makes the argument groups a command's options go into (model, fit, reading
@@ -15,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import sys
 
 # the groups a command's --help shows, in this order (a command uses the ones it needs)
@@ -75,6 +79,7 @@ class Parser(argparse.ArgumentParser):
     def parse_known_args(self, args=None, namespace=None):
         """Options first (positionals deactivated), then the positionals from what is left
         (``argparse``'s intermixed parsing; the dispatcher calls this for the subcommand)."""
+        args = _negative_values(self, sys.argv[1:] if args is None else list(args))
         if self._intermixing or any(a.nargs in (argparse.PARSER, argparse.REMAINDER)
                                     for a in self._get_positional_actions()):
             return super().parse_known_args(args, namespace)
@@ -83,6 +88,35 @@ class Parser(argparse.ArgumentParser):
             return self.parse_known_intermixed_args(args, namespace)
         finally:
             self._intermixing = False
+
+
+_NEGATIVE = re.compile(r"-\.?\d")  # a negative number, or a list starting with one
+
+
+def _negative_values(parser: argparse.ArgumentParser, args: list[str]) -> list[str]:
+    """``args`` with each ``--opt -1,0,0`` written ``--opt=-1,0,0`` where ``--opt`` (or its
+    unique abbreviation) takes exactly one value; everything after ``--`` is left as it is."""
+    actions = parser._option_string_actions  # argparse has no public table of its options
+    out = []
+    i = 0
+    while i < len(args):
+        a = args[i]
+        if a == "--":
+            out.extend(args[i:])
+            break
+        nxt = args[i + 1] if i + 1 < len(args) else None
+        if (nxt is not None and a.startswith("-") and "=" not in a and _NEGATIVE.match(nxt)
+                and nxt not in actions):
+            names = [a] if a in actions else [n for n in actions if parser.allow_abbrev and
+                                               a.startswith("--") and n.startswith(a)]
+            takes = {actions[n] for n in names}
+            if len(takes) == 1 and next(iter(takes)).nargs in (None, "?"):
+                out.append(f"{a}={nxt}")
+                i += 2
+                continue
+        out.append(a)
+        i += 1
+    return out
 
 
 def groups(parser: argparse.ArgumentParser, *titles: str) -> dict[str, argparse._ArgumentGroup]:

@@ -1,7 +1,8 @@
 """``mecanum-jax identify LOG.mcap [LOG2.mcap ...]``: fit A, B, C and f to logs.
 
 Parse (every number checked: one line naming the value and the allowed range), check the
-outputs (``--json``, ``--plot``: not an input, folder writable) before anything is read, then
+outputs (``--json``, ``--plot``: not an input, a regular file, an existing one only with
+``--overwrite``, folder writable; ``mecanum_jax.cli._outputs``) before anything is read, then
 load (``read_log``), compute (``identification.fit``), and write (table on stdout, the JSON and
 the figure atomically: a full disk or Ctrl-C leaves an earlier file as it was). A user error is
 a ``MecanumError`` (or ``OSError``) with a one-line message; the dispatcher in
@@ -24,6 +25,7 @@ from mecanum_jax.cli._assumed import add_arguments as add_assumed
 from mecanum_jax.cli._assumed import assumption_std, geometry_arg
 from mecanum_jax.cli._help import FIT, MODEL, OUTPUTS, VALIDATION, groups
 from mecanum_jax.cli._options import assignments, number
+from mecanum_jax.cli._outputs import add_overwrite, check_outputs
 
 _FIGURES = ("png", "pdf", "svg", "jpg", "jpeg", "eps", "tif", "tiff", "webp")  # matplotlib writes these
 
@@ -151,6 +153,7 @@ def add_parser(sub) -> None:
     g[OUTPUTS].add_argument("--plot", type=pathlib.Path, metavar="OUT.png",
                             help="figure of measured vs simulated wheel rates and residuals (and the "
                                  "validation, with --validate)")
+    add_overwrite(g[OUTPUTS], "existing --json and --plot files")
     g[OUTPUTS].add_argument("--no-progress", action="store_true", help="no progress line on stderr")
     add_read_arguments(p)
     p.set_defaults(func=run)
@@ -203,15 +206,11 @@ def _current(logs, args, fix: dict[str, float]) -> None:
 def _outputs(args) -> list[pathlib.Path]:
     """Check --json and --plot (and the per-log figures) before anything is read."""
     from mecanum_jax import OptionError
-    from mecanum_jax.internal import check_output
 
     inputs = list(args.logs) + list(args.validate) + ([args.from_fit] if args.from_fit else [])
-    if args.json is not None:
-        check_output(args.json, inputs, what="--json")
-        inputs.append(args.json)
+    check_outputs([(args.json, "--json"), (args.plot, "--plot")], inputs, overwrite=args.overwrite)
     plots = []
     if args.plot is not None:
-        check_output(args.plot, inputs, what="--plot")
         suffix = args.plot.suffix.lstrip(".").lower()
         if suffix and suffix not in _FIGURES:
             raise OptionError("--plot", str(args.plot), "must end in one of " +
@@ -220,8 +219,8 @@ def _outputs(args) -> list[pathlib.Path]:
         if args.per_log and len(args.logs) > 1:
             plots = [args.plot.with_name(f"{args.plot.stem}_{i}{args.plot.suffix}")
                      for i in range(len(args.logs))]
-            for q in plots:
-                check_output(q, inputs, what="--plot")
+            check_outputs([(args.json, "--json")] + [(q, "--plot") for q in plots], inputs,
+                          overwrite=args.overwrite)
     return plots
 
 

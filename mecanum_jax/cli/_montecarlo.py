@@ -8,19 +8,23 @@ Example::
 writes ``mc/robots.npz`` (per-robot parameters, outcomes, status), ``mc/paths.npz``,
 ``mc/summary.json`` (quantiles with bootstrap errors), ``mc/chunks/`` (resumable) and, with
 matplotlib installed, ``mc/histograms.png`` and ``mc/paths.png``; prints a summary table.
-Every file is written atomically; the output folder is checked before anything is computed.
+Every file is written atomically; the output folder is checked before anything is computed: a
+folder of the same study is resumed, one of another study refused, and result files in a
+folder that holds no study are replaced only with ``--overwrite`` (``mecanum_jax.cli._outputs``).
 """
 
 from __future__ import annotations
 
 import math
 import os
+import pathlib
 import sys
 import warnings
 
 from mecanum_jax import MODELS, OptionError
 from mecanum_jax.cli._help import MODEL, OUTPUTS, STUDY, groups
 from mecanum_jax.cli._options import geometry
+from mecanum_jax.cli._outputs import MAX_SEED, add_overwrite
 
 _CONTROLLERS = ("computed-torque", "feedforward")
 _PATHS = ("line", "circle", "eight")
@@ -78,6 +82,7 @@ def add_parser(sub) -> None:
     g[OUTPUTS].add_argument("--n-paths", type=int, default=50, metavar="N",
                             help="robots whose paths are kept")
     g[OUTPUTS].add_argument("--no-plots", action="store_true", help="skip the figures")
+    add_overwrite(g[OUTPUTS], "result files in an --out folder that holds no study")
     g[OUTPUTS].add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
@@ -97,7 +102,7 @@ def _check(args) -> None:
     check_int("--robots", args.robots, 1)
     check_int("--chunk-size", args.chunk_size, 1)
     check_int("--n-paths", args.n_paths, 0)
-    check_int("--seed", args.seed, 0, 2**32 - 1)
+    check_int("--seed", args.seed, 0, MAX_SEED)
     if args.cpu_devices is not None:
         check_int("--cpu-devices", args.cpu_devices, 1)
     if args.duration < args.dt:
@@ -109,6 +114,24 @@ def _check(args) -> None:
         if not os.path.isfile(args.from_fit):
             raise OptionError("--from-fit", args.from_fit, "no such file")
     check_output(args.out, inputs=[args.from_fit] if args.from_fit else [], what="--out", directory=True)
+    _check_results(args.out, RESULTS[:3] if args.no_plots else RESULTS, args.overwrite)
+
+
+RESULTS = ("robots.npz", "paths.npz", "summary.json", "histograms.png", "paths.png")  # what a study writes
+
+
+def _check_results(out: str, names: tuple[str, ...], overwrite: bool) -> None:
+    """A folder without a study (no ``study.json``) whose result files would be replaced is
+    refused without ``--overwrite``; a study's own folder is resumed (same settings) or refused
+    (other settings, by the study itself)."""
+    from mecanum_jax.cli._outputs import check_outputs
+
+    folder = pathlib.Path(out)
+    if not folder.is_dir() or (folder / "study.json").exists():
+        check_outputs([(folder / name, "--out") for name in names if (folder / name).exists()],
+                      overwrite=True)  # not devices or folders, whatever the study
+        return
+    check_outputs([(folder / name, f"--out {name}") for name in names], overwrite=overwrite)
 
 
 def _cpu_devices(n: int | None) -> None:

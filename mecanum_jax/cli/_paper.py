@@ -1,7 +1,8 @@
 """``mecanum-jax paper``: the paper's own check (Section 5 of [HR2017]) with a figure of the
 panels of its Figs 8-17.
 
-Parse, check every option and the output path, compute, then write the figure atomically
+Parse, check every option and the output path (an existing file only with ``--overwrite``:
+``mecanum_jax.cli._outputs``), compute, then write the figure atomically
 (``mecanum_jax.internal.atomic_write``: an error or Ctrl-C leaves no partial file).
 """
 
@@ -11,6 +12,7 @@ import math
 
 import mecanum_jax as mj
 from mecanum_jax.cli._help import INTEGRATION, OUTPUTS, PATH, groups
+from mecanum_jax.cli._outputs import add_overwrite
 from mecanum_jax.internal import (  # the Section 5 constants: plain numbers, no JAX for --help
     ALPHA_SECTION5,
     BETA_SECTION5,
@@ -56,6 +58,7 @@ def add_parser(sub) -> None:
                                 help="torque as a function of time, or sampled at dt and held")
     g[OUTPUTS].add_argument("--out", default="paper_check.png", metavar="FILE",
                             help="figure file (png, pdf, svg, ...: the extension gives the format)")
+    add_overwrite(g[OUTPUTS], "an existing --out file")
     p.set_defaults(func=run)
 
 
@@ -69,10 +72,10 @@ def check_args(args) -> mj.PathSpec:
 
 
 def run(args) -> int:
-    from mecanum_jax.internal import check_output
+    from mecanum_jax.cli._outputs import check_outputs
 
     spec = check_args(args)
-    out = check_output(args.out, what="--out")
+    (out,) = check_outputs([(args.out, "--out")], overwrite=args.overwrite)
     try:
         from ._paper_figure import check_format, paper_figure
     except ImportError:

@@ -15,13 +15,14 @@ import pathlib
 import tomllib
 
 import mecanum_jax as mj
-from mecanum_jax import OutputError
 from mecanum_jax.cli._help import MODEL, OUTPUTS, SENSOR, SIMULATION, groups
 from mecanum_jax.cli._options import geometry
+from mecanum_jax.cli._outputs import MAX_SEED, check_outputs, check_samples
 from mecanum_jax.cli._read_flags import joint_names as _names
 
+MAX_SAMPLES = 1e6  # samples of one log: 5000 s at 200 Hz
+BYTES_PER_SAMPLE = 2.4e3  # peak memory per sample (20 s at 20 kHz: 1.24 GB, at 200 Hz: 0.30 GB)
 _OPTIONAL = ("b",)  # viscous friction: zero unless the file gives it
-MAX_SEED = 2**32 - 1  # jax.random.key and numpy's generators take it in float32 and float64
 
 
 class ParamsFileError(mj.MecanumError, ValueError):
@@ -114,15 +115,15 @@ def _why_missing(raw: dict, name: str) -> str:
     return f" (not identified by that fit: {reason})" if isinstance(reason, str) else ""
 
 
-def load_params(path: pathlib.Path):
+def load_params(path: pathlib.Path, what: str = "--params"):
     """ModelParams from a TOML file or an ``identify`` JSON result (missing geometry and g
-    take the paper's values and are reported)."""
+    take the paper's values and are reported); ``what`` is the option messages name."""
     from mecanum_jax import ModelParams, PhysicalParams
     from mecanum_jax.internal import read_result_file
 
     src_raw: dict = {}
     if path.suffix.lower() == ".json":
-        res = read_result_file(path, "--params")
+        res = read_result_file(path, what)
         src = {**res.values, **res.geometry}
         src_raw = res.raw
     else:
@@ -195,7 +196,7 @@ def check_args(args) -> list[pathlib.Path]:
         OutputError: an output that exists (without ``--overwrite``), is an input, or whose
             folder is missing or not writable.
     """
-    from mecanum_jax.internal import check_int, check_output, check_positive, check_range
+    from mecanum_jax.internal import check_int, check_positive, check_range
 
     check_positive("--duration", args.duration)
     check_positive("--rate", args.rate)
@@ -206,6 +207,8 @@ def check_args(args) -> list[pathlib.Path]:
         check_positive("--amplitude", args.amplitude)
     if args.kt is not None:
         check_positive("--kt", args.kt)
+    check_samples("--rate", args.rate, args.duration * args.rate, MAX_SAMPLES, per=f"over --duration "
+                  f"{args.duration:g} s", bytes_per_sample=BYTES_PER_SAMPLE)
     n = args.duration * args.rate * args.substeps
     if not n <= 1e9:
         check_range("--duration * --rate * --substeps", n, 1, 1e9)
@@ -218,11 +221,7 @@ def check_args(args) -> list[pathlib.Path]:
     inputs = [args.params] if args.params is not None else []
     if args.geometry is not None and "=" not in args.geometry[0]:
         inputs.append(args.geometry[0])  # a result file
-    for out in outs:
-        check_output(out, inputs, what="--out")
-        if out.exists() and not args.overwrite:
-            raise OutputError(out, "--out exists; pass --overwrite to replace it")
-    return outs
+    return check_outputs([(out, "--out") for out in outs], inputs, overwrite=args.overwrite)
 
 
 def run_simulate(args) -> int:
