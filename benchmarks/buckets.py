@@ -87,6 +87,7 @@ def _run(src: pathlib.Path, cache: pathlib.Path, log: pathlib.Path, out: pathlib
     env = {k: v for k, v in os.environ.items() if k not in ("XLA_FLAGS", "JAX_LOG_COMPILES")}
     env |= {"PYTHONPATH": str(src), "MECANUM_JAX_CACHE": str(cache), "JAX_PLATFORMS": "cpu"}
     argv = [sys.executable, "-c", CLI, "identify", str(log), "--no-progress", "--json", str(out)]
+    out.unlink(missing_ok=True)  # a repeat writes it again (identify refuses an existing --json)
     t0 = time.perf_counter()
     r = subprocess.run(argv, capture_output=True, text=True, env=env, cwd=src)
     dt = time.perf_counter() - t0

@@ -237,7 +237,7 @@ def test_paper_figure_is_written_atomically(exc, status, tmp_path, monkeypatch):
     out = tmp_path / "fig.png"
     out.write_bytes(b"an earlier figure")
     monkeypatch.setattr(matplotlib.figure.Figure, "savefig", _partial_savefig(exc))
-    assert cli.main([*CHEAP, "--out", str(out)]) == status
+    assert cli.main([*CHEAP, "--out", str(out), "--overwrite"]) == status
     assert out.read_bytes() == b"an earlier figure"
     assert sorted(q.name for q in tmp_path.iterdir()) == ["fig.png"]  # no temporary left
 

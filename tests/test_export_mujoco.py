@@ -194,7 +194,7 @@ def test_cli_export(tmp_path, capsys):
     assert main(["export", str(fit), "--mjcf", str(out)]) == 2  # a paper fit: the mass is needed
     assert "--mass" in capsys.readouterr().err and not out.exists()
     out.write_text("earlier")
-    assert main(["export", str(fit), "--mjcf", str(out), "--mass", "3.6", "--torque", "0.5"]) == 0
+    assert main(["export", str(fit), "--mjcf", str(out), "--mass", "3.6", "--torque", "0.5", "--overwrite"]) == 0
     text = out.read_text()
     assert "fit: fit.json (sha256" in text and 'ctrlrange="-0.5 0.5"' in text
     assert "mass = 3.6 kg (nominal; given)" in capsys.readouterr().out

@@ -295,7 +295,7 @@ def test_cli_writes_any_combination(tmp_path, capsys):
     cfg.write_text("earlier")
     assert main(["export", str(fit), "--urdf", str(urdf), "--ros2-control", "--controller-yaml", str(cfg),
                  "--sdf", str(sdf), "--calibration", str(cal), "--torque", "0.5",
-                 "--hardware-plugin", "my/Plugin", "--controller-name", "wheels"]) == 0
+                 "--hardware-plugin", "my/Plugin", "--controller-name", "wheels", "--overwrite"]) == 0
     out = capsys.readouterr().out
     assert f"wrote {urdf}" in out and f"wrote {sdf}" in out
     assert "<plugin>my/Plugin</plugin>" in urdf.read_text() and "fit: fit.json (sha256" in urdf.read_text()
@@ -317,7 +317,7 @@ def test_cli_refusal_keeps_the_earlier_file(tmp_path, capsys):
     fit.write_text(json.dumps(d))
     out = tmp_path / "robot.urdf"
     out.write_text("earlier")
-    assert main(["export", str(fit), "--urdf", str(out)]) == 2
+    assert main(["export", str(fit), "--urdf", str(out), "--overwrite"]) == 2
     err = capsys.readouterr().err
     assert "did not identify Nf" in err and len(err.strip().splitlines()) == 1
     assert out.read_text() == "earlier"

@@ -57,7 +57,7 @@ def test_json_that_is_the_input_is_refused(tmp_path, capsys):
     assert rc == 2 and "also an input" in _one_error_line(err)
     assert log.read_bytes() == before
     rc, _, err = _cli([log, "--json", tmp_path / "a.json", "--plot", tmp_path / "a.json"], capsys)
-    assert rc == 2 and "also an input" in err
+    assert rc == 2 and "--plot is also --json" in err
     rc, _, err = _cli([log, "--json", tmp_path / "missing" / "fit.json"], capsys)
     assert rc == 2 and "does not exist" in err
     rc, _, err = _cli([log, "--plot", tmp_path / "fit.xyz"], capsys)
