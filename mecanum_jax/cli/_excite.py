@@ -1,8 +1,10 @@
 """``mecanum-jax excite``: design the motion to drive so that ``identify`` learns most.
 
-Parse (every number checked: one line naming the value or limit), check the outputs (``--out``,
-``--csv``, ``--plot``, ``--json``: not an input, folder writable) before anything is computed,
-then load the nominal robot (the paper's, ``--params``, ``--from-fit``, ``--geometry``), compute
+Parse (every number checked: one line naming the value or limit; the rates bounded by the samples
+they ask for), check the outputs (``--out``, ``--csv``, ``--plot``, ``--json``: not an input, a
+regular file, an existing one only with ``--overwrite``: ``mecanum_jax.cli._outputs``) before
+anything is computed, then load the nominal robot (the paper's, ``--params``, ``--from-fit``,
+``--geometry``), compute
 (``identification.design_excitation``) and write: the summary on stdout (which targets and why,
 the predicted intervals beside the baseline's, limits used / allowed), the plan MCAP
 (``mecanum_jax.logs.write_plan``: ``/cmd_vel`` to play, ``/plan/joint_states`` expected), the CSV,

@@ -96,7 +96,7 @@ def check_samples(option: str, value: float, samples: float, maximum: float, *, 
         value: its value.
         samples: the number of samples the options ask for.
         maximum: the most allowed.
-        per: how ``value`` becomes ``samples``, for the message (``"over --duration 30 s"``).
+        per: the other option that makes ``samples``, for the message (``"over --duration 30 s"``).
         bytes_per_sample: the memory one sample takes [bytes], measured; the message then says
             how much memory the run would need.
 
@@ -109,4 +109,4 @@ def check_samples(option: str, value: float, samples: float, maximum: float, *, 
         return
     need = f" (about {samples * bytes_per_sample / 2**30:.2g} GiB of memory)" if bytes_per_sample else ""
     raise OptionError(option, value, f"{per} asks for {samples:.3g} samples{need}, more than the "
-                      f"{maximum:.3g} allowed: lower it")
+                      f"{maximum:.3g} allowed: lower one of them")
