@@ -188,13 +188,20 @@ def test_system_devices_are_refused_by_the_check_and_the_writer(path, capsys):
         pytest.skip(f"no {path}")
     before = _identity(pathlib.Path(path))
     with pytest.raises(OutputError, match="a character device, not a regular file"):
-        check_output(path, what="--json")
-    with pytest.raises(OutputError, match="not a regular file"):
-        with atomic_write(path, "w") as fh:  # refused before any temporary is made in /dev
-            fh.write("x")
+        check_output(path, what="--json")  # (a command checks first: nothing reaches the writer)
     line = _error(capsys, ["simulate", *SIM, "--out", path, "--overwrite"])
     assert f"{path}: --out is a character device" in line, line
     assert _identity(pathlib.Path(path)) == before
+
+
+@pytest.mark.parametrize("kind", ["fifo", "device", "folder"])
+def test_the_writer_itself_refuses_what_is_not_a_regular_file(kind, tmp_path):
+    target = SPECIAL[kind][0](tmp_path)
+    before = _identity(target)
+    with pytest.raises(OutputError, match="not a regular file|is a folder"):
+        with atomic_write(target, "w") as fh:  # refused before any temporary is made
+            fh.write("x")
+    assert _identity(target) == before and [p.name for p in tmp_path.iterdir()] == [target.name]
 
 
 def test_the_writer_refuses_a_fifo_made_while_writing(tmp_path):
