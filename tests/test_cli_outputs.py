@@ -358,3 +358,23 @@ def test_negative_numbers_in_exponent_form_parse(monkeypatch):
     monkeypatch.setattr(_paper, "run", run)
     assert cli.main(["paper", "--alpha", "-1e-3", "--beta", "-2.5e-1"]) == 0
     assert seen == {"alpha": -1e-3, "beta": -0.25}
+
+
+def test_the_library_writers_refuse_a_fifo(tmp_path):
+    import numpy as np
+
+    from identification import export
+    from mecanum_jax.logs import write_plan
+
+    fit = json.loads(_fit(tmp_path).read_text())
+    robot = export.robot_from(fit=fit)
+    fifo = _fifo(tmp_path)
+    before = _identity(fifo)
+    t = np.linspace(0.0, 1.0, 11)
+    for write in (lambda p: export.export_urdf(robot, p), lambda p: export.export_sdf(robot, p),
+                  lambda p: export.export_controller_yaml(robot, p), lambda p: export.export_mjcf(robot, p),
+                  lambda p: write_plan(p, t, np.zeros((11, 3)))):
+        with pytest.raises(OutputError, match="a FIFO"):
+            write(fifo)
+        assert _identity(fifo) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fit.json", "pipe"]
