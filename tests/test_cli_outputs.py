@@ -378,3 +378,14 @@ def test_the_library_writers_refuse_a_fifo(tmp_path):
             write(fifo)
         assert _identity(fifo) == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fit.json", "pipe"]
+
+
+def test_identify_per_log_checks_the_figures_it_writes(tmp_path, capsys):
+    fig = tmp_path / "fig.png"
+    logs = [str(tmp_path / "a.mcap"), str(tmp_path / "b.mcap")]
+    fig.write_text("not written in --per-log mode")
+    line = _error(capsys, ["identify", *logs, "--per-log", "--no-progress", "--plot", fig])
+    assert "fig.png" not in line, line  # past the output check (the logs are missing)
+    (tmp_path / "fig_1.png").write_text("earlier")
+    line = _error(capsys, ["identify", *logs, "--per-log", "--no-progress", "--plot", fig])
+    assert f"{tmp_path / 'fig_1.png'}: --plot exists; pass --overwrite" in line, line

@@ -208,7 +208,9 @@ def _outputs(args) -> list[pathlib.Path]:
     from mecanum_jax import OptionError
 
     inputs = list(args.logs) + list(args.validate) + ([args.from_fit] if args.from_fit else [])
-    check_outputs([(args.json, "--json"), (args.plot, "--plot")], inputs, overwrite=args.overwrite)
+    per_log = args.per_log and len(args.logs) > 1  # then --plot names FILE_<i>.png, not itself
+    check_outputs([(args.json, "--json"), (None if per_log else args.plot, "--plot")], inputs,
+                  overwrite=args.overwrite)
     plots = []
     if args.plot is not None:
         suffix = args.plot.suffix.lstrip(".").lower()
@@ -216,7 +218,7 @@ def _outputs(args) -> list[pathlib.Path]:
             raise OptionError("--plot", str(args.plot), "must end in one of " +
                               ", ".join("." + f for f in _FIGURES) + " (or have no suffix: PNG)")
         plots = [args.plot]
-        if args.per_log and len(args.logs) > 1:
+        if per_log:
             plots = [args.plot.with_name(f"{args.plot.stem}_{i}{args.plot.suffix}")
                      for i in range(len(args.logs))]
             check_outputs([(args.json, "--json")] + [(q, "--plot") for q in plots], inputs,
