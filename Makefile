@@ -67,7 +67,7 @@ docs-outputs: $(STAMP)
 # A header line, then what the command printed (stdout and stderr, as a terminal shows them).
 docs/recorded/demo.txt:
 	mkdir -p out
-	$(BIN)/mecanum-jax identify data/multisine_paper_noisy.mcap --no-progress --json out/fit.json --plot out/fit.png \
+	$(BIN)/mecanum-jax identify data/multisine_paper_noisy.mcap --no-progress --json out/fit.json --plot out/fit.png --overwrite \
 	    > out/demo.txt 2>&1
 	{ echo "# recorded $$(date -u '+%Y-%m-%d') by make docs-outputs"; cat out/demo.txt; } > $@
 
