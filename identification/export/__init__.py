@@ -56,6 +56,7 @@ if TYPE_CHECKING:
     from ._sdf import export_sdf as export_sdf
     from ._sdf import mecanum_drive_block as mecanum_drive_block
     from ._sdf import sdf_text as sdf_text
+    from ._tracking import WheelPD as WheelPD
     from ._urdf import export_urdf as export_urdf
     from ._urdf import ros2_control_block as ros2_control_block
     from ._urdf import urdf_text as urdf_text
@@ -81,6 +82,7 @@ _LAZY = {
     "export_controller_yaml": "_ros2",
     "motion_limits": "_ros2",
     "export_sdf": "_sdf",
+    "WheelPD": "_tracking",
     "mecanum_drive_block": "_sdf",
     "sdf_text": "_sdf",
     "export_urdf": "_urdf",
@@ -93,6 +95,7 @@ __all__ = [
     "Quantity",
     "RobotDescription",
     "SOURCES",
+    "WheelPD",
     "controller_yaml_text",
     "covariance_diagonals",
     "export_controller_yaml",

@@ -10,6 +10,12 @@ written by [`mecanum_jax.logs.write_log`][mecanum_jax.logs.write_log], with a
 [`Sensor`][mecanum_jax.logs.Sensor]'s noise where given, so ``mecanum-jax identify`` reads it
 like any other; its ``simulation`` record says ``engine: mujoco``.
 
+Given an experiment-design plan instead of a torque, the robot tracks it in closed loop, as an
+owner's robot would: a wheel PD on the planned wheel motion plus the plan's feed-forward torque
+(computed from the nominal robot), saturated at the torque limit
+([`WheelPD`][identification.export.WheelPD], ``_tracking``); the efforts logged are the
+applied torques.
+
 ``mujoco`` is an optional dependency (``pip install 'mecanum-jax[sim]'``), imported when a
 function here runs.
 """
@@ -27,6 +33,7 @@ from mecanum_jax import ModelParams, OptionError, Trajectory
 
 from ._mjcf import DEFAULT_TIMESTEP, WHEELS, import_mujoco, mjcf_text, settle_sink
 from ._robot import RobotDescription, robot_from
+from ._tracking import WheelPD, plan_reference
 
 SETTLE = 0.5  # [s] the robot settles on its rollers, torque-free, before the log starts
 
@@ -41,14 +48,16 @@ def _robot(robot: RobotDescription | ModelParams) -> RobotDescription:
 
 def simulate_mujoco(
     robot: RobotDescription | ModelParams,
-    torque: Callable[[float], Any] | np.ndarray,
+    torque: Callable[[float], Any] | np.ndarray | None = None,
     *,
-    duration: float = 20.0,
-    rate: float = 200.0,
+    duration: float | None = None,
+    rate: float | None = None,
     timestep: float = DEFAULT_TIMESTEP,
     settle: float = SETTLE,
+    plan: Any = None,
+    controller: WheelPD | None = None,
 ) -> Trajectory:
-    """Simulate a robot in MuJoCo under a wheel-torque input.
+    """Simulate a robot in MuJoCo under a wheel-torque input, or tracking a plan in closed loop.
 
     Args:
         robot: a [`RobotDescription`][identification.export.RobotDescription], or a
@@ -56,27 +65,47 @@ def simulate_mujoco(
         torque: the wheel torques [N m], wheel order 1 FL, 2 FR, 3 RL, 4 RR: a callable of the
             time [s] returning four values (e.g. a ``mecanum_jax.multisine``), evaluated at each
             log instant, or an array of shape ``(n + 1, 4)`` of samples at the log instants;
-            held between them (zero-order hold).
-        duration: length of the log [s].
-        rate: the log rate [Hz]; a whole number of MuJoCo steps per sample.
+            held between them (zero-order hold). None with ``plan``.
+        duration: length of the log [s] (default: the plan's, else 20).
+        rate: the log rate [Hz]; a whole number of MuJoCo steps per sample (default: the
+            plan's ``log_rate``, else 200).
         timestep: MuJoCo's step [s].
         settle: time [s] the robot rests, torque-free, on its rollers before ``t = 0`` (the
             contacts settle); the log's time and pose start after it.
+        plan: instead of ``torque``: an [`ExcitationPlan`][identification.ExcitationPlan]
+            that the robot's wheel controller tracks (closed loop,
+            ``identification.export._tracking``): its wheel motion, with its torques (the
+            nominal's) as feed-forward.
+        controller: the [`WheelPD`][identification.export.WheelPD] that tracks ``plan``
+            (default ``WheelPD()``), saturated at the plan's torque limit.
 
     Returns:
         A [`mecanum_jax.Trajectory`][mecanum_jax.Trajectory] at the log rate: wheel angles
-        and rates from the hinge joints, ``ddphi`` by finite differences, the applied ``tau``,
-        the pose of S (``x_S``, ``y_S`` from the start, ``beta``) and ``v_body``, ``v_world``.
+        and rates from the hinge joints, ``ddphi`` by finite differences, the applied ``tau``
+        (the controller's, clipped, with ``plan``), the pose of S (``x_S``, ``y_S`` from the
+        start, ``beta``, in the robot's start frame) and ``v_body``, ``v_world``.
 
     Raises:
-        OptionError: bad options, a torque of the wrong shape, no ``mujoco``.
+        OptionError: bad options, a torque of the wrong shape, both or neither of ``torque``
+            and ``plan``, a bad controller, no ``mujoco``.
 
     Example:
         >>> import numpy as np, mecanum_jax as mj
         >>> traj = simulate_mujoco(mj.ModelParams.paper(), lambda t: np.full(4, 0.05), duration=1.0)  # doctest: +SKIP
+        >>> import identification
+        >>> plan = identification.design_excitation(mj.ModelParams.paper())  # doctest: +SKIP
+        >>> traj = simulate_mujoco(true_robot, plan=plan, controller=WheelPD(kp=2.0, kd=0.1))  # doctest: +SKIP
     """
     from mecanum_jax.internal import check_positive
 
+    if (torque is None) == (plan is None):
+        raise OptionError("torque", type(torque).__name__, "give the torque or a plan to track, not both or neither")
+    if controller is not None and plan is None:
+        raise OptionError("controller", type(controller).__name__, "tracks a plan: give plan=")
+    if duration is None:
+        duration = float(plan.duration) if plan is not None else 20.0
+    if rate is None:
+        rate = float(plan.log_rate) if plan is not None else 200.0
     mujoco = import_mujoco()
     rb = _robot(robot)
     check_positive("duration", duration)
@@ -91,7 +120,10 @@ def simulate_mujoco(
     if n < 2:
         raise OptionError("duration * rate", duration * rate, "must give at least 2 samples")
     t = np.arange(n + 1) / rate
-    if callable(torque):
+    ref = plan_reference(plan, controller, t) if plan is not None else None
+    if ref is not None:
+        tau = np.zeros((n + 1, 4))
+    elif callable(torque):
         tau = np.stack([np.asarray(torque(float(ti)), dtype=float).reshape(4) for ti in t])
     else:
         tau = np.asarray(torque, dtype=float)
@@ -118,10 +150,14 @@ def simulate_mujoco(
 
     record(0)
     for i in range(n):
+        if ref is not None:
+            tau[i] = ref.torque(i, out["phi"][i], out["dphi"][i])
         d.ctrl[:] = tau[i]
         for _ in range(sub):
             mujoco.mj_step(m, d)
         record(i + 1)
+    if ref is not None:
+        tau[n] = ref.torque(n, out["phi"][n], out["dphi"][n])
     beta = np.unwrap(out["pose"][:, 2])
     c, s = np.cos(beta), np.sin(beta)
     vw = out["vw"]
@@ -135,13 +171,15 @@ def mujoco_log(
     path: str | os.PathLike,
     robot: RobotDescription | ModelParams,
     *,
-    duration: float = 20.0,
-    rate: float = 200.0,
+    duration: float | None = None,
+    rate: float | None = None,
     seed: int = 0,
     amplitude: float = 0.05,
     torque: Callable[[float], Any] | np.ndarray | None = None,
     sensor: Any = None,
     timestep: float = DEFAULT_TIMESTEP,
+    plan: Any = None,
+    controller: WheelPD | None = None,
     **write_options: Any,
 ) -> tuple[Any, Trajectory]:
     """Simulate a robot in MuJoCo and write the run as an MCAP log.
@@ -149,14 +187,18 @@ def mujoco_log(
     Args:
         path: the ``.mcap`` to write (replaced atomically).
         robot: a [`RobotDescription`][identification.export.RobotDescription] or ``ModelParams``.
-        duration: length [s].
-        rate: log rate [Hz].
+        duration: length [s] (default: the plan's, else 20).
+        rate: log rate [Hz] (default: the plan's ``log_rate``, else 200).
         seed: seeds the multisine and the sensor effects.
         amplitude: the multisine's amplitude per wheel [N m] (``mecanum_jax.multisine``'s).
         torque: instead of the multisine: a callable of t [s] or ``(n + 1, 4)`` samples [N m].
         sensor: a [`mecanum_jax.logs.Sensor`][mecanum_jax.logs.Sensor] (noise, quantisation, ...)
             or None for the exact samples.
         timestep: MuJoCo's step [s].
+        plan: instead of a torque: an [`ExcitationPlan`][identification.ExcitationPlan] the
+            robot tracks in closed loop ([`simulate_mujoco`][identification.export.simulate_mujoco]);
+            the log's efforts are the applied torques.
+        controller: the [`WheelPD`][identification.export.WheelPD] tracking ``plan``.
         **write_options: [`write_log`][mecanum_jax.logs.write_log]'s options (``joint_names``,
             ``encoding``, ...).
 
@@ -171,6 +213,7 @@ def mujoco_log(
         >>> import mecanum_jax as mj
         >>> from mecanum_jax.logs import Sensor
         >>> path, traj = mujoco_log("mujoco.mcap", mj.ModelParams.paper(), sensor=Sensor.realistic())  # doctest: +SKIP
+        >>> path, traj = mujoco_log("plan.mcap", true_robot, plan=plan, sensor=Sensor.realistic())  # doctest: +SKIP
     """
     import jax
     import jax.numpy as jnp
@@ -181,13 +224,19 @@ def mujoco_log(
 
     check_output(path)
     rb = _robot(robot)
-    if torque is None:
+    if duration is None:
+        duration = float(plan.duration) if plan is not None else 20.0
+    if rate is None:
+        rate = float(plan.log_rate) if plan is not None else 200.0
+    if torque is None and plan is None:
         with jax.enable_x64(True):
             sig = mj.multisine(jax.random.key(seed), amplitude=amplitude, dtype=jnp.float64)
             n = int(round(duration * rate))
             torque = np.asarray(jax.vmap(sig)(jnp.arange(n + 1, dtype=jnp.float64) / rate))
-    traj = simulate_mujoco(rb, torque, duration=duration, rate=rate, timestep=timestep)
-    info = {"engine": f"mujoco {import_mujoco().__version__}", "excitation": "multisine",
+    traj = simulate_mujoco(rb, torque, duration=duration, rate=rate, timestep=timestep, plan=plan,
+                           controller=controller)
+    excitation = "multisine" if plan is None else "plan, closed loop (wheel PD + feed-forward)"
+    info = {"engine": f"mujoco {import_mujoco().__version__}", "excitation": excitation,
             "duration": repr(float(duration)), "rate": repr(float(rate)), "dt": repr(float(timestep)),
             "integrator": "implicitfast", "seed": str(seed), "smoothing": "sign"}
     info.update(write_options.pop("simulation_info", None) or {})
