@@ -19,8 +19,10 @@ Modules, one concept each:
 * ``_problem``: the jitted functions of a plan;
 * ``_build``: the design problem of a robot;
 * ``_optimize``: random starts, Adam;
+* ``_model_error``: the model-error term of a prediction (from an earlier fit, or the default);
 * ``_prediction``: each target's predicted precision;
-* ``_baseline``: random plans of the same family;
+* ``_baseline``: what a user would drive instead (random plans of a rich family, a torque
+  multisine, the paper's trajectory);
 * ``_plan``: the result;
 * ``_design``: the entry point;
 * ``_plot``: the figure.
@@ -33,6 +35,7 @@ if TYPE_CHECKING:  # what type checkers and editors see; at run time, _LAZY
     from ._build import default_footprint as default_footprint
     from ._criteria import CRITERIA as CRITERIA
     from ._design import design_excitation as design_excitation
+    from ._model_error import ModelError as ModelError
     from ._options import DesignOptions as DesignOptions
     from ._options import Limits as Limits
     from ._path import FourierPath as FourierPath
@@ -45,6 +48,7 @@ _LAZY = {  # public name -> its module (the same names as the imports above)
     "default_footprint": "_build",
     "CRITERIA": "_criteria",
     "design_excitation": "_design",
+    "ModelError": "_model_error",
     "DesignOptions": "_options",
     "Limits": "_options",
     "FourierPath": "_path",
@@ -54,5 +58,5 @@ _LAZY = {  # public name -> its module (the same names as the imports above)
 
 __getattr__, __dir__, _ = _attach(__name__, _LAZY)
 
-__all__ = ["CRITERIA", "DesignOptions", "ExcitationPlan", "FourierPath", "Limits", "Prediction",
+__all__ = ["CRITERIA", "DesignOptions", "ExcitationPlan", "FourierPath", "Limits", "ModelError", "Prediction",
            "default_footprint", "design_excitation"]

@@ -24,11 +24,12 @@ from mecanum_jax.internal import check_model, check_positive
 from mecanum_jax.logs import Sensor
 
 from .._verdict import IDENTIFIED_REL_STD
-from ._baseline import baseline
+from ._baseline import baselines, best_baseline
 from ._build import build
 from ._criteria import criterion
 from ._limits import NAMES, UNITS, allowed
 from ._limits import usage as limit_usage
+from ._model_error import ModelError
 from ._optimize import GRID, START_FRACTION, optimize, scale_to_limits
 from ._options import DesignOptions, Limits
 from ._plan import ExcitationPlan
@@ -45,6 +46,7 @@ def design_excitation(
     mass: float | None = None,
     noise: Sensor | None = None,
     log_rate: float | None = None,
+    model_error: ModelError | None = None,
 ) -> ExcitationPlan:
     """Design a reference path that makes the fit's targets as precise as the limits allow.
 
@@ -66,6 +68,9 @@ def design_excitation(
             ``Sensor.realistic()``), its per-sample noise.
         log_rate: the rate that log is sampled at [Hz], the rate samples are counted at
             (default: the deprecated ``SensorNoise``'s ``log_rate``, else 200).
+        model_error: the model error the prediction adds to the noise (``ModelError``, e.g.
+            ``ModelError.from_fit("fit.json")``); None: the default measured on the MuJoCo
+            plant; ``ModelError.none()``: sensor noise only.
 
     Returns:
         The :class:`ExcitationPlan`.
@@ -92,11 +97,12 @@ def design_excitation(
         raise OptionError("noise.velocity_std", noise.velocity_std, "must be > 0 (SensorNoise: "
                           "rate_std): without wheel-rate noise every plan determines the "
                           "parameters exactly")
+    me = (model_error if model_error is not None else ModelError()).checked()
     with jax.enable_x64(True):
-        return _design(nominal, opts, lim, model, mass, noise, log_rate, t_start)
+        return _design(nominal, opts, lim, model, mass, noise, log_rate, t_start, me)
 
 
-def _design(nominal, opts: DesignOptions, lim: Limits, model, mass, noise, rate, t_start):
+def _design(nominal, opts: DesignOptions, lim: Limits, model, mass, noise, rate, t_start, me=None):
     prob = build(nominal, opts, lim, model, mass, noise, rate)
     p, d, st, targets, footprint = prob.p, prob.d, prob.st, prob.targets, prob.footprint
     K = opts.n_harmonics()
@@ -113,16 +119,16 @@ def _design(nominal, opts: DesignOptions, lim: Limits, model, mass, noise, rate,
     scored = []
     for u in cand:
         path, sig = jitted_signals(jnp.asarray(u), d, st)
-        pred, cov_t = predict(sig, prob)
+        pred, cov_t = predict(sig, prob, me)
         scored.append((float(criterion(jnp.asarray(cov_t), opts.criterion)), path, sig, pred))
     crits = [x[0] for x in scored]
     crits_start = [min(a, b) for a, b in zip(crits[: opts.starts], crits[opts.starts :], strict=True)]
     best = int(np.argmin(crits))
     _, path, sig, pred = scored[best]
-    base = None
+    base = bases = None
     if opts.baseline:
-        base = baseline(rng_seed=opts.seed + 1, n=opts.baseline, K=K, d=d, st=st,
-                        predict=lambda s: predict(s, prob)[0])
+        bases = baselines(prob, opts, model, lambda s: predict(s, prob, me)[0], seed=opts.seed + 1)
+        base = bases[best_baseline(bases)].predicted
     use = {n: float(np.max(np.asarray(v))) for n, v in limit_usage(sig, lim, footprint).items()}
     allow = allowed(lim)
     usage = {n: {"used": use[n] * allow[n], "allowed": allow[n], "fraction": use[n],
@@ -138,4 +144,5 @@ def _design(nominal, opts: DesignOptions, lim: Limits, model, mass, noise, rate,
         limits=lim, footprint=footprint, noise=noise, options=opts,
         criterion_value=float(crits[best]), start_criteria=[float(x) for x in crits_start],
         notes=notes, elapsed=time.perf_counter() - t_start, log_rate=rate,
+        baselines=bases, model_error=me,
     )

@@ -22,6 +22,8 @@ from mecanum_jax.internal import write_text
 from mecanum_jax.logs import Sensor
 
 from .._uncertainty import Z95
+from ._baseline import Baseline, best_baseline
+from ._model_error import ModelError
 from ._options import DesignOptions, Limits
 from ._path import FourierPath
 from ._plot import plot_plan
@@ -47,7 +49,7 @@ class ExcitationPlan:
         mass: known mass [kg] or None.
         targets: what the plan makes identifiable, and why (``Targets``).
         predicted: target -> :class:`Prediction` of the fit of this plan's log.
-        baseline: target -> median :class:`Prediction` of random plans, or None.
+        baseline: target -> :class:`Prediction` of the best baseline (``baselines``), or None.
         usage: limit -> {'used', 'allowed', 'fraction', 'unit'} (largest over the samples).
         limits: the limits it was designed with.
         footprint: the robot's outline L x W [m].
@@ -58,6 +60,11 @@ class ExcitationPlan:
         notes: targets the plan cannot identify within the limits, said.
         elapsed: design time [s].
         log_rate: the rate the plan's log is sampled at [Hz] (its grid).
+        baselines: name -> ``Baseline``: what a user would drive instead ('random': random
+            plans of a rich family at a limit, 'multisine': a torque multisine at the torque
+            limit's peak in open loop, 'paper': the paper's test trajectory), or None.
+        model_error: the model-error term the prediction includes (``ModelError``), or None
+            (sensor noise only).
     """
 
     t: np.ndarray
@@ -83,6 +90,8 @@ class ExcitationPlan:
     notes: list[str]
     elapsed: float
     log_rate: float = 200.0
+    baselines: dict[str, Baseline] | None = None
+    model_error: ModelError | None = None
 
     @property
     def duration(self) -> float:
@@ -90,7 +99,10 @@ class ExcitationPlan:
         return float(self.t[-1] - self.t[0])
 
     def worst_rel_std(self, which: str = "plan") -> float:
-        """The largest predicted relative std over the targets ('plan' or 'baseline')."""
+        """The largest predicted relative std over the targets ('plan', 'baseline': the best
+        baseline, or a baseline's name: 'random', 'multisine', 'paper')."""
+        if which in (self.baselines or {}):
+            return self.baselines[which].worst_rel_std()
         pred = self.predicted if which == "plan" else self.baseline
         if not pred:
             return math.nan
@@ -109,6 +121,12 @@ class ExcitationPlan:
             "baseline": ({k: v.as_dict() for k, v in self.baseline.items()}
                          if self.baseline else None),
             "baseline_plans": self.options.baseline,
+            "baselines": ({k: b.as_dict() for k, b in self.baselines.items()} if self.baselines else None),
+            "baseline_best": best_baseline(self.baselines) if self.baselines else None,
+            "ratio_to_best_baseline": (self.worst_rel_std("baseline") / self.worst_rel_std()
+                                       if self.baseline else None),
+            "model_error": self.model_error.as_dict() if self.model_error else None,
+            "prediction_assumes": self.assumes(),
             "limits": self.usage,
             "room": list(self.limits.room), "footprint": list(self.footprint),
             "start": list(self.limits.start_pose()),
@@ -130,7 +148,8 @@ class ExcitationPlan:
         """The MCAP metadata record ``plan`` (string values: limits, nominal, targets, intervals)."""
         d = self.to_dict()
         out = {k: json.dumps(d[k]) for k in ("limits", "nominal", "targets", "predicted", "baseline",
-                                             "not_targets", "noise", "room", "footprint", "start")}
+                                             "not_targets", "noise", "room", "footprint", "start",
+                                             "baselines", "model_error")}
         out.update(model=self.model, mass=json.dumps(self.mass), duration=repr(self.duration),
                    criterion=self.options.criterion, seed=str(self.options.seed),
                    targets_reason=self.targets.reason, generator="mecanum-jax excite")
@@ -152,7 +171,15 @@ class ExcitationPlan:
         """The predicted precision of the targets for another robot (a ``ModelParams`` of the
         same geometry) following this plan's path, e.g. a robot that differs from the nominal."""
         return predict_for(self.path, self.nominal, robot, self.options, self.limits, self.model,
-                           self.mass, self.noise, self.log_rate)
+                           self.mass, self.noise, self.log_rate, self.model_error)
+
+    def assumes(self) -> str:
+        """What the predicted intervals assume, in one line."""
+        n = self.noise
+        me = self.model_error.describe() if self.model_error else "model error: none (sensor noise only)"
+        return (f"the fitted model is the one designed for ({self.model!r}) at the nominal; sensor noise: "
+                f"rate {n.velocity_std:g} rad/s, effort {100 * n.effort_rel:g}%, jitter {n.stamp_jitter:g} s, "
+                f"{self.log_rate:g} Hz; {me}; the robot follows the plan (a tracking controller)")
 
     def plot(self, path) -> None:
         """Write the figure (path and footprint in the room, velocities and torques against their
@@ -168,23 +195,32 @@ class ExcitationPlan:
         for k, v in self.targets.not_targets.items():
             lines.append(f"  not a target: {k}: {v}")
         q = Z95
-        lines.append(f"predicted 95% intervals (noise: rate {self.noise.velocity_std:g} rad/s, effort "
-                     f"{100 * self.noise.effort_rel:g}%, jitter {self.noise.stamp_jitter:g} s, "
-                     f"{self.log_rate:g} Hz):")
-        head = f"  {'target':<6} {'nominal':>11} {'plan':>9}"
-        if self.baseline:
-            head += f" {'baseline':>9}   (median of {self.options.baseline} random plans at a limit)"
+        lines.append(f"predicted 95% intervals, assuming {self.assumes()}:")
+        bases = self.baselines or {}
+        head = f"  {'target':<6} {'nominal':>11} {'plan':>9}" + "".join(f" {k:>10}" for k in bases)
+        if self.baseline and not bases:
+            head += f" {'baseline':>10}"
         lines.append(head)
+        pm = lambda sd: "+-" + format(100 * q * sd, ".3g") + "%"  # noqa: E731
         for n, p in self.predicted.items():
-            row = f"  {n:<6} {p.value:11.4g} {'+-' + format(100 * q * p.rel_std, '.3g') + '%':>9}"
-            if self.baseline:
-                b = self.baseline[n]
-                row += f" {'+-' + format(100 * q * b.rel_std, '.3g') + '%':>9}"
+            row = f"  {n:<6} {p.value:11.4g} {pm(p.rel_std):>9}"
+            row += "".join(f" {pm(b.predicted[n].rel_std):>10}" for b in bases.values())
+            if self.baseline and not bases:
+                row += f" {pm(self.baseline[n].rel_std):>10}"
             lines.append(row)
+        if bases:
+            lines.append("baselines (what a user would drive instead, same duration, start and noise):")
+            for k, b in bases.items():
+                room = ("inside the room" if b.room_excursion <= 0 else
+                        f"LEAVES THE ROOM by {b.room_excursion:.3g} m")
+                over = [f"{m} {100 * v:.0f}%" for m, v in b.usage.items() if m != "room" and v > 1.0 + 1e-9]
+                lines.append(f"  {k:<10} {b.what}; worst relative std {b.worst_rel_std():.3g}; {room}"
+                             + (f"; over the limits: {', '.join(over)}" if over else ""))
         if self.baseline:
             ratio = self.worst_rel_std("baseline") / self.worst_rel_std()
-            lines.append(f"  worst relative std: plan {self.worst_rel_std():.3g}, baseline "
-                         f"{self.worst_rel_std('baseline'):.3g} ({ratio:.3g}x smaller)")
+            name = best_baseline(bases) if bases else "baseline"
+            lines.append(f"  worst relative std: plan {self.worst_rel_std():.3g}, best baseline ({name}) "
+                         f"{self.worst_rel_std('baseline'):.3g}: the plan's is {ratio:.3g}x smaller")
         lines.append("limits (used / allowed, largest over the plan):")
         for n, u in self.usage.items():
             if n == "room":

@@ -1,6 +1,6 @@
 """Figure of an excitation plan (matplotlib, Agg backend): the path and the footprint in the
 room, the body velocities and the torques against their limits, and the predicted 95%
-intervals beside the baseline's."""
+intervals beside the baselines' (the paths of the baselines in the room panel, dashed)."""
 
 from __future__ import annotations
 
@@ -30,9 +30,18 @@ def plot_plan(plan, path) -> None:
     for c in xy:
         a.fill(c[[0, 1, 3, 2], 0], c[[0, 1, 3, 2], 1], color="C1", alpha=0.08)
     a.plot(*plan.pose[0, :2], "ko", label="start / end")
+    bases = plan.baselines or {}
+    lo, hi = np.array([0.0, 0.0]), np.array([Lr, Wr])
+    for k, (name, b) in enumerate(bases.items()):
+        out = "" if b.room_excursion <= 0 else f", {b.room_excursion:.2g} m outside"
+        a.plot(b.pose[:, 0], b.pose[:, 1], color=f"C{k + 2}", lw=0.8, ls="--", label=f"{name}{out}")
+        lo = np.minimum(lo, b.pose[:, :2].min(0))
+        hi = np.maximum(hi, b.pose[:, :2].max(0))
+    lo = np.maximum(lo, [-Lr, -Wr])  # a baseline far outside: the room stays readable
+    hi = np.minimum(hi, [2 * Lr, 2 * Wr])
     a.set_aspect("equal")
-    a.set_xlim(-0.05 * Lr, 1.05 * Lr)
-    a.set_ylim(-0.05 * Wr, 1.05 * Wr)
+    a.set_xlim(lo[0] - 0.05 * Lr, hi[0] + 0.05 * Lr)
+    a.set_ylim(lo[1] - 0.05 * Wr, hi[1] + 0.05 * Wr)
     a.set_xlabel("x [m]")
     a.set_ylabel("y [m]")
     a.set_title(f"path and footprint {plan.footprint[0]:g} x {plan.footprint[1]:g} m in the room")
@@ -63,18 +72,22 @@ def plot_plan(plan, path) -> None:
     a = ax[1, 1]
     names = list(plan.predicted)
     x = np.arange(len(names))
-    for k, (pred, lab, c) in enumerate(((plan.predicted, "plan", "C0"),
-                                        (plan.baseline, "baseline (median)", "C7"))):
-        if not pred:
-            continue
+    sets = [(plan.predicted, "plan", "C0")]
+    if bases:
+        sets += [(b.predicted, name, f"C{k + 2}") for k, (name, b) in enumerate(bases.items())]
+    elif plan.baseline:
+        sets.append((plan.baseline, "baseline (median)", "C7"))
+    width = 0.8 / len(sets)
+    for k, (pred, lab, c) in enumerate(sets):
         lo = np.array([pred[n].interval[0] / pred[n].value - 1 for n in names]) * 100
         hi = np.array([pred[n].interval[1] / pred[n].value - 1 for n in names]) * 100
-        a.bar(x + (k - 0.5) * 0.35, hi - lo, 0.35, bottom=lo, color=c, label=lab)
+        a.bar(x + (k - (len(sets) - 1) / 2) * width, hi - lo, width, bottom=lo, color=c, label=lab)
     a.axhline(0, color="k", lw=0.8)
     a.set_xticks(x)
     a.set_xticklabels(names)
     a.set_ylabel("predicted 95% interval [% of nominal]")
-    a.set_title("predicted intervals of the targets")
+    a.set_title("predicted intervals of the targets" + (" (with the model-error term)" if
+                 plan.model_error is not None and plan.model_error.rel > 0 else ""))
     a.legend(loc="best", fontsize=8)
     fig.tight_layout()
     with atomic_write(path, "wb") as fh:

@@ -5,12 +5,15 @@ sandwich covariance of the fit under the full noise model, the nuisance profiled
 target's :class:`Prediction`. The interval is ``value * exp(+-q sd)`` in log coordinates, with
 ``q`` the t quantile of the fit's cluster-robust covariance over W - 1 windows when there are
 enough windows per parameter, else the normal one (as ``identification._uncertainty`` reports).
-:func:`predict_for` predicts the same path for another robot.
+A model error (``_model_error.ModelError``: an AR(1) wheel-rate error scaled by the plan's RMS
+wheel rate) adds its sandwich covariance to the noise's. :func:`predict_for` predicts the same
+path for another robot.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Any
 
 import jax
@@ -21,7 +24,8 @@ import mecanum_jax as mj
 
 from .._uncertainty import MIN_CLUSTERS_PER_PARAM, Z95, t_quantile
 from ._build import Problem, build
-from ._information import predicted_covariance, target_covariance
+from ._information import information, predicted_covariance, target_covariance, white_variance
+from ._model_error import ModelError
 from ._options import DesignOptions, Limits
 from ._path import FourierPath
 from ._signals import signals
@@ -45,11 +49,35 @@ class Prediction:
         return {"value": self.value, "rel_std": self.rel_std, "interval95": list(self.interval)}
 
 
-def predict(sig, prob: Problem) -> tuple[dict[str, Prediction], np.ndarray]:
+@functools.partial(jax.jit, static_argnames=("setting", "noise"))
+def _model_error_covariance(sig, consts, setting, noise, sigma2, rho):
+    """``S^-1 (sum_w J~_w^T (sigma2 R(rho) x I_4) J~_w) S^-1`` (``_model_error``), (P, P)."""
+    F, Jt = information(sig, consts, setting, noise)
+    Si = jnp.linalg.inv(white_variance(sig, noise) * F)  # (S + the prior)^-1, as the noise's sandwich
+    W, L, P = Jt.shape[0], setting.L, Jt.shape[-1]
+    i = jnp.arange(L)
+    R = rho ** jnp.abs(i[:, None] - i[None, :]).astype(Jt.dtype)
+    J4 = Jt.reshape(W, L, 4, P)  # rows of a window: time-major, wheel inner
+    meat = sigma2 * jnp.einsum("wikp,ij,wjkq->pq", J4, R, J4)
+    return Si @ meat @ Si
+
+
+def model_error_covariance(sig, prob: Problem, model_error: ModelError) -> np.ndarray:
+    """The model error's covariance of the log parameters z for a plan's signals, (P, P)."""
+    sigma2 = (model_error.rel * jnp.sqrt(jnp.mean(sig.dphi**2))) ** 2
+    rho = model_error.rho(prob.st.setting.rate)
+    return np.asarray(_model_error_covariance(sig, prob.d.consts, prob.st.setting, prob.st.noise,
+                                              sigma2, jnp.asarray(rho)))
+
+
+def predict(sig, prob: Problem, model_error: ModelError | None = None) -> tuple[dict[str, Prediction], np.ndarray]:
     """Each target's prediction from a plan's signals on the log-rate grid, and the targets'
-    covariance ``cov_t`` (log coordinates) it comes from."""
+    covariance ``cov_t`` (log coordinates) it comes from; with ``model_error`` (a
+    ``ModelError``, None: sensor noise only) its term added."""
     setting, nominal_v, targets = prob.st.setting, prob.nominal, prob.targets
     cov_z = predicted_covariance(sig, prob.d.consts, setting, prob.st.noise)
+    if model_error is not None and model_error.rel > 0:
+        cov_z = cov_z + model_error_covariance(sig, prob, model_error)
     cov_t = np.asarray(target_covariance(jnp.asarray(cov_z), prob.d.Tmat, len(targets.names)))
     P = len(targets.free)
     q = t_quantile(0.975, setting.W - 1) if setting.W >= MIN_CLUSTERS_PER_PARAM * P else Z95
@@ -64,7 +92,7 @@ def predict(sig, prob: Problem) -> tuple[dict[str, Prediction], np.ndarray]:
 
 def predict_for(path: FourierPath, nominal: mj.ModelParams, robot: mj.ModelParams,
                 options: DesignOptions, limits: Limits, model: str, mass: float | None,
-                noise, log_rate: float) -> dict[str, Prediction]:
+                noise, log_rate: float, model_error: ModelError | None = None) -> dict[str, Prediction]:
     """The predicted precision of a plan's targets for another robot following its path.
 
     The fit's substeps are the nominal robot's (those the plan's prediction used).
@@ -80,6 +108,7 @@ def predict_for(path: FourierPath, nominal: mj.ModelParams, robot: mj.ModelParam
         mass: the known mass [kg] the plan was designed with, or None.
         noise: the plan's sensor-noise model.
         log_rate: the rate the plan's log is sampled at [Hz].
+        model_error: the plan's model-error term (``ModelError``), or None.
 
     Returns:
         target -> :class:`Prediction` about that robot's values.
@@ -90,4 +119,4 @@ def predict_for(path: FourierPath, nominal: mj.ModelParams, robot: mj.ModelParam
         path = jax.tree.map(jnp.asarray, path)
         sig = jax.jit(signals, static_argnames=("model",))(path, prob.p, prob.d.t, model=model,
                                                           smoothing=prob.d.sharp)
-        return predict(sig, prob)[0]
+        return predict(sig, prob, model_error)[0]

@@ -100,7 +100,8 @@ def add_parser(sub) -> None:
                           help="nominal parameters: TOML as `simulate --params` takes (default: "
                                "the paper's robot)")
     g[MODEL].add_argument("--from-fit", type=pathlib.Path, metavar="FIT.json",
-                          help="nominal parameters from an `identify --json` result")
+                          help="nominal parameters from an `identify --json` result, and the model error "
+                               "its residuals show (added to the predicted intervals)")
     g[MODEL].add_argument("--geometry", type=geometry, metavar="R=..,r=..,sx=..,sy=..|RESULT.json",
                           help="wheel geometry [m] (overrides the nominal's)")
     g[MODEL].add_argument("--mass", type=_positive("--mass"), metavar="KG",
@@ -210,7 +211,7 @@ def run_excite(args) -> int:
     import jax
 
     import identification as idf
-    from identification.design import DesignOptions, Limits
+    from identification.design import DesignOptions, Limits, ModelError
     from mecanum_jax.logs import Sensor
 
     lim = Limits(torque=args.torque, torque_margin=args.torque_margin,
@@ -224,8 +225,9 @@ def run_excite(args) -> int:
                                 effort_rel=args.effort_noise, stamp_jitter=args.stamp_jitter).checked()
     p = _nominal(args)
     jax.config.update("jax_enable_x64", True)  # a command, not the library: design, plot in float64
+    model_error = ModelError.from_fit(args.from_fit) if args.from_fit else None  # its residuals' model error
     plan = idf.design_excitation(p, opts, lim, model=args.model, mass=args.mass, noise=noise,
-                                 log_rate=args.log_rate)
+                                 log_rate=args.log_rate, model_error=model_error)
     print(plan.summary())
     if args.out:
         from mecanum_jax.logs import write_plan
