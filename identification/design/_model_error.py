@@ -17,8 +17,9 @@ added to the noise's covariance (``_prediction``).
 :meth:`ModelError.from_fit` takes it from an earlier fit of the robot (the ``fit`` block of
 ``identify --json``): model-error variance = RMS residual^2 - what both noises explain,
 ``rel`` = its root over the RMS of the measured wheel rates (``RMS residual / sqrt(1 - R^2)``),
-its lag-1 autocorrelation = the residuals' (the noise part is taken as white) over the share of
-the model error in the residual variance. Without a fit the default is the one measured on the
+its lag-1 autocorrelation = the residuals' less the effort noise's response (taken as smooth,
+lag-1 correlation 1; the rate noise as white) over the model error's share of the residual
+variance. Without a fit the default is the one measured on the
 project's MuJoCo plant with rollers (``benchmarks/design_plant.py``): ``DEFAULT_REL``,
 ``DEFAULT_CORR_TIME``.
 """
@@ -118,8 +119,10 @@ class ModelError:
         rate = float(f["samples"]) / max(float(f["windows"]) * float(f["window_s"]), 1e-12)
         expected = rms / ratio if ratio > 0 else rms
         m2 = max(rms**2 - expected**2, 0.0)
+        eff = f.get("effort_noise_response")  # the effort noise's response: smooth (lag-1 ~ 1)
+        eff2 = float(eff) ** 2 if isinstance(eff, int | float) and math.isfinite(eff) else 0.0
         signal = rms / math.sqrt(max(1.0 - r2, 1e-300))
         if m2 <= 0 or not math.isfinite(signal):
             return cls(0.0, DEFAULT_CORR_TIME, f"{source}: residuals at the noise level, no model error")
-        rho = min(max(ac * rms**2 / m2, 1e-6), 0.9999)
+        rho = min(max((ac * rms**2 - min(eff2, expected**2)) / m2, 1e-6), 0.9999)
         return cls(math.sqrt(m2) / signal, -1.0 / (rate * math.log(rho)), source)
