@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import pathlib
 import sys
 import tempfile
@@ -44,6 +45,7 @@ from mecanum_jax.logs import Sensor, read_log  # noqa: E402
 
 TARGETS = ("B", "C", "f")
 ROOM = (3.0, 3.0)
+CORR_SWEEP = (0.005, 0.02, 0.1, 0.5)  # [s] --calibrate: the model error's correlation times tried
 OFF = {"B": 1.35, "C": 0.7, "f": 1.45}  # the nominal: 20-50% off the truth
 
 
@@ -105,6 +107,10 @@ def main(argv=None) -> None:
     ap.add_argument("--quick", action="store_true", help="8 s plan, small design, 2 robots")
     ap.add_argument("--robots", type=int, default=None, help="robots 10-30%% off (default 20; quick 2)")
     ap.add_argument("--figures", type=pathlib.Path, default=None, help="write the figures into DIR")
+    ap.add_argument("--data", type=pathlib.Path, default=None,
+                    help="write each robot's numbers (and the model-error sweep) as JSON")
+    ap.add_argument("--calibrate", action="store_true",
+                    help="also predict each robot with model errors of 1%% at several correlation times")
     args = ap.parse_args(argv)
     T = 8.0 if args.quick else 20.0
     n_rob = args.robots if args.robots is not None else (2 if args.quick else 20)
@@ -151,7 +157,7 @@ def main(argv=None) -> None:
     for name, res in (("multisine", res_ms), ("plan", res_plan)):
         me = ModelError.from_fit(res)
         print(f"model error the {name} fit sees: {me.describe()}")
-    rows = []
+    rows, raw = [], []
     for i in range(n_rob):
         p = perturbed(plan.nominal, i)
         rbi = robot_from(nominal=p)
@@ -166,6 +172,15 @@ def main(argv=None) -> None:
             row[n] = (float(e.rel_std), pred[n].rel_std, pred0[n].rel_std,
                       bool(e.ci95[0] <= tv <= e.ci95[1]), float(np.log(e.value / tv)))
         rows.append(row)
+        me_fit = ModelError.from_fit(res)
+        raw.append({"robot": {k: float(getattr(p, k)) for k in TARGETS}, "achieved": {n: row[n][0] for n in TARGETS},
+                    "predicted": {n: row[n][1] for n in TARGETS}, "noise_only": {n: row[n][2] for n in TARGETS},
+                    "inside": {n: row[n][3] for n in TARGETS}, "log_error": {n: row[n][4] for n in TARGETS},
+                    "fit_model_error": me_fit.as_dict(), "excess": float(res.fit["residual_vs_expected"]),
+                    "sweep": {str(c): {n: dataclasses.replace(plan, model_error=ModelError(0.01, c)).predict_for(p)[n]
+                                       .rel_std for n in TARGETS} for c in CORR_SWEEP} if args.calibrate else None})
+        if args.data:
+            args.data.write_text(json.dumps({"plan_model_error": plan.model_error.as_dict(), "robots": raw}, indent=1))
         print(f"robot {i}: " + ", ".join(f"{n} std {100 * r[0]:.3g}% (predicted {100 * r[1]:.3g}%, noise only "
                                          f"{100 * r[2]:.3g}%) error {100 * r[4]:+.2f}% {'in' if r[3] else 'OUT'}"
                                          for n, r in row.items()), flush=True)

@@ -237,6 +237,32 @@ def test_plan_on_the_mujoco_plant_fast_twin(tmp_path):
         # the model-error term brings the prediction closer to what the fit on the plant reports
         assert abs(math.log(e.rel_std / pred[n].rel_std)) < abs(math.log(e.rel_std / noise_only[n].rel_std)), n
         assert 1 / 4 < e.rel_std / pred[n].rel_std < 4, (n, e.rel_std, pred[n].rel_std)
+    # the fit's residuals carry a model error; `excite --from-fit` passes it to the design
+    fit_json = tmp_path / "fit.json"
+    fit_json.write_text(res.to_json())
+    me = ModelError.from_fit(fit_json)
+    assert 0.002 < me.rel < 0.2 and 0 < me.corr_time < 5.0 and "fit.json" in me.source
+    _excite_from_fit(fit_json, me)
+
+
+def _excite_from_fit(fit_json, me):
+    """``excite --from-fit`` gives the design the fit's model error (the design itself
+    replaced by the small plan: the wiring is what is tested)."""
+    from mecanum_jax.cli import main
+
+    seen = {}
+
+    def design(*args, **kw):
+        seen.update(kw)
+        return small_plan()
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(idf, "design_excitation", design)
+    try:
+        assert main(["excite", "--from-fit", str(fit_json), "--duration", "4"]) == 0
+    finally:
+        mp.undo()
+    assert seen["model_error"] == me
 
 
 @pytest.mark.slow

@@ -219,8 +219,10 @@ class ExcitationPlan:
         if self.baseline:
             ratio = self.worst_rel_std("baseline") / self.worst_rel_std()
             name = best_baseline(bases) if bases else "baseline"
+            how = (f"the plan's is {ratio:.3g}x smaller" if ratio >= 1 else
+                   f"the plan's is {1 / ratio:.3g}x LARGER: the baseline identifies better")
             lines.append(f"  worst relative std: plan {self.worst_rel_std():.3g}, best baseline ({name}) "
-                         f"{self.worst_rel_std('baseline'):.3g}: the plan's is {ratio:.3g}x smaller")
+                         f"{self.worst_rel_std('baseline'):.3g}: {how}")
         lines.append("limits (used / allowed, largest over the plan):")
         for n, u in self.usage.items():
             if n == "room":

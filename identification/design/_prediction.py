@@ -6,7 +6,9 @@ target's :class:`Prediction`. The interval is ``value * exp(+-q sd)`` in log coo
 ``q`` the t quantile of the fit's cluster-robust covariance over W - 1 windows when there are
 enough windows per parameter, else the normal one (as ``identification._uncertainty`` reports).
 A model error (``_model_error.ModelError``: an AR(1) wheel-rate error scaled by the plan's RMS
-wheel rate) adds its sandwich covariance to the noise's. :func:`predict_for` predicts the same
+wheel rate) adds its sandwich covariance to the noise's. No target's variance is below the
+white-noise posterior's (``F^-1``, with the fit's weak prior): a direction the motion does not
+excite keeps the prior's std (the sandwich alone would give it none). :func:`predict_for` predicts the same
 path for another robot.
 """
 
@@ -51,23 +53,28 @@ class Prediction:
 
 @functools.partial(jax.jit, static_argnames=("setting", "noise"))
 def _model_error_covariance(sig, consts, setting, noise, sigma2, rho):
-    """``S^-1 (sum_w J~_w^T (sigma2 R(rho) x I_4) J~_w) S^-1`` (``_model_error``), (P, P)."""
+    """``S^-1 (sum_w J~_w^T (sigma2 R(rho) x I_4) J~_w) S^-1`` (``_model_error``), (P, P), and
+    the white-noise posterior covariance ``F^-1`` (with the fit's weak prior), (P, P)."""
     F, Jt = information(sig, consts, setting, noise)
-    Si = jnp.linalg.inv(white_variance(sig, noise) * F)  # (S + the prior)^-1, as the noise's sandwich
+    Fi = jnp.linalg.inv(F)
+    Si = Fi / white_variance(sig, noise)  # (S + the prior)^-1, as the noise's sandwich
     W, L, P = Jt.shape[0], setting.L, Jt.shape[-1]
     i = jnp.arange(L)
     R = rho ** jnp.abs(i[:, None] - i[None, :]).astype(Jt.dtype)
     J4 = Jt.reshape(W, L, 4, P)  # rows of a window: time-major, wheel inner
     meat = sigma2 * jnp.einsum("wikp,ij,wjkq->pq", J4, R, J4)
-    return Si @ meat @ Si
+    return Si @ meat @ Si, Fi
 
 
-def model_error_covariance(sig, prob: Problem, model_error: ModelError) -> np.ndarray:
-    """The model error's covariance of the log parameters z for a plan's signals, (P, P)."""
-    sigma2 = (model_error.rel * jnp.sqrt(jnp.mean(sig.dphi**2))) ** 2
-    rho = model_error.rho(prob.st.setting.rate)
-    return np.asarray(_model_error_covariance(sig, prob.d.consts, prob.st.setting, prob.st.noise,
-                                              sigma2, jnp.asarray(rho)))
+def model_error_covariance(sig, prob: Problem, model_error: ModelError | None) -> tuple[np.ndarray, np.ndarray]:
+    """The model error's covariance of the log parameters z for a plan's signals, (P, P) (zero
+    without one), and the white-noise posterior covariance (P, P)."""
+    rel = model_error.rel if model_error is not None else 0.0
+    sigma2 = (rel * jnp.sqrt(jnp.mean(sig.dphi**2))) ** 2
+    rho = model_error.rho(prob.st.setting.rate) if model_error is not None else 0.0
+    cov, Fi = _model_error_covariance(sig, prob.d.consts, prob.st.setting, prob.st.noise, sigma2,
+                                      jnp.asarray(rho))
+    return np.asarray(cov), np.asarray(Fi)
 
 
 def predict(sig, prob: Problem, model_error: ModelError | None = None) -> tuple[dict[str, Prediction], np.ndarray]:
@@ -76,9 +83,12 @@ def predict(sig, prob: Problem, model_error: ModelError | None = None) -> tuple[
     ``ModelError``, None: sensor noise only) its term added."""
     setting, nominal_v, targets = prob.st.setting, prob.nominal, prob.targets
     cov_z = predicted_covariance(sig, prob.d.consts, setting, prob.st.noise)
-    if model_error is not None and model_error.rel > 0:
-        cov_z = cov_z + model_error_covariance(sig, prob, model_error)
-    cov_t = np.asarray(target_covariance(jnp.asarray(cov_z), prob.d.Tmat, len(targets.names)))
+    cov_m, post = model_error_covariance(sig, prob, model_error)
+    cov_t = np.asarray(target_covariance(jnp.asarray(cov_z + cov_m), prob.d.Tmat, len(targets.names)))
+    # a direction the motion does not excite: the sandwich of the fit's weakly regularised
+    # estimator gives it no variance, the estimate is the prior's; its std is the posterior's
+    post_t = np.asarray(target_covariance(jnp.asarray(post), prob.d.Tmat, len(targets.names)))
+    cov_t = cov_t + np.diag(np.maximum(np.diag(post_t) - np.diag(cov_t), 0.0))
     P = len(targets.free)
     q = t_quantile(0.975, setting.W - 1) if setting.W >= MIN_CLUSTERS_PER_PARAM * P else Z95
     out = {}
