@@ -102,6 +102,41 @@ def _noise_only(plan, robot):
     return dataclasses.replace(plan, model_error=ModelError.none()).predict_for(robot)
 
 
+def calibrate(raw: list[dict]) -> tuple[float, float, dict]:
+    """The model error (rel, corr_time) whose prediction best matches the fits' std on the plant
+    (least squares in log(achieved / predicted) over robots and targets), from the sweep at 1%:
+    the term's variance scales with rel^2, so ``v(rel) = v0 + (rel / 0.01)^2 (v_1% - v0)``."""
+    best = (np.inf, None, None)
+    for c in CORR_SWEEP:
+        a = np.array([[r["achieved"][n] for n in TARGETS] for r in raw])
+        v0 = np.array([[r["noise_only"][n] ** 2 for n in TARGETS] for r in raw])
+        v1 = np.array([[r["sweep"][str(c)][n] ** 2 for n in TARGETS] for r in raw])
+        for rel in np.geomspace(1e-3, 0.2, 400):
+            pred = np.sqrt(v0 + (rel / 0.01) ** 2 * (v1 - v0))
+            cost = float(np.sum(np.log(a / pred) ** 2))
+            if cost < best[0]:
+                best = (cost, float(rel), c)
+    _, rel, c = best
+    ratio = {}
+    for k, n in enumerate(TARGETS):
+        a = np.array([r["achieved"][n] for r in raw])
+        v0 = np.array([r["noise_only"][n] ** 2 for r in raw])
+        v1 = np.array([r["sweep"][str(c)][n] ** 2 for r in raw])
+        ratio[n] = a / np.sqrt(v0 + (rel / 0.01) ** 2 * (v1 - v0))
+        del k
+    return rel, c, ratio
+
+
+def _print_calibration(raw) -> None:
+    rel, c, ratio = calibrate(raw)
+    print(f"\nbest model error on this plant (--calibrate): {100 * rel:.3g}% of the RMS wheel rate, "
+          f"correlation time {1000 * c:g} ms (the default: {100 * ModelError().rel:.3g}%, "
+          f"{1000 * ModelError().corr_time:g} ms); achieved / predicted std with it:")
+    for n, r in ratio.items():
+        print(f"  {n}: median {np.median(r):.3g}, range {r.min():.3g}-{r.max():.3g}, within 0.67-1.5x "
+              f"{int(np.sum((r >= 0.67) & (r <= 1.5)))}/{len(r)}")
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="8 s plan, small design, 2 robots")
@@ -111,7 +146,12 @@ def main(argv=None) -> None:
                     help="write each robot's numbers (and the model-error sweep) as JSON")
     ap.add_argument("--calibrate", action="store_true",
                     help="also predict each robot with model errors of 1%% at several correlation times")
+    ap.add_argument("--from-data", type=pathlib.Path, default=None,
+                    help="only the calibration, from an earlier run's --data JSON (no simulation)")
     args = ap.parse_args(argv)
+    if args.from_data:
+        _print_calibration(json.loads(args.from_data.read_text())["robots"])
+        return
     T = 8.0 if args.quick else 20.0
     n_rob = args.robots if args.robots is not None else (2 if args.quick else 20)
     opts = (DesignOptions(duration=T, starts=2, steps=20, baseline=3) if args.quick
@@ -198,6 +238,8 @@ def main(argv=None) -> None:
             print(f"| {n} | {np.median(ratio):.3g} ({ratio.min():.3g}-{ratio.max():.3g}) | {inside}/{len(rows)} | "
                   f"{np.median(a / p0):.3g} | {np.sqrt(np.mean(err**2)) / np.median(p_):.3g} | "
                   f"{sum(r[n][3] for r in rows)}/{len(rows)} |")
+    if args.calibrate and raw:
+        _print_calibration(raw)
     if args.figures:
         args.figures.mkdir(parents=True, exist_ok=True)
         plan.plot(args.figures / "design_plant_plan.png")

@@ -65,6 +65,7 @@ if TYPE_CHECKING:  # what type checkers and editors see; at run time, _LAZY
     from .design import DesignOptions as DesignOptions
     from .design import ExcitationPlan as ExcitationPlan
     from .design import Limits as Limits
+    from .design import ModelError as ModelError
     from .design import design_excitation as design_excitation
     from .export import RobotDescription as RobotDescription
     from .export import export_controller_yaml as export_controller_yaml
@@ -113,6 +114,7 @@ _LAZY = {  # public name -> its module (the same names as the imports above)
     "DesignOptions": "design",
     "ExcitationPlan": "design",
     "Limits": "design",
+    "ModelError": "design",
     "design_excitation": "design",
     "RobotDescription": "export",
     "export_controller_yaml": "export",
@@ -149,6 +151,7 @@ __all__ = [
     "INITIALS",
     "Limits",
     "METHODS",
+    "ModelError",
     "RegressionResult",
     "ResidualTest",
     "ResidualTests",
