@@ -122,6 +122,7 @@ def test_model_error_from_fit_file(tmp_path):
     other.write_text('{"kind": "fit"}')
     with pytest.raises(DataError, match="no fit block"):
         ModelError.from_fit(other)
+    assert "holds no residuals" in ModelError.from_fit(other, fallback=ModelError()).source
 
 
 # --- closed-loop tracking in MuJoCo ---------------------------------------------------------

@@ -91,14 +91,17 @@ class ModelError:
         return {"rel": self.rel, "corr_time_s": self.corr_time, "source": self.source}
 
     @classmethod
-    def from_fit(cls, fit: Any) -> ModelError:
+    def from_fit(cls, fit: Any, fallback: ModelError | None = None) -> ModelError:
         """The model error an earlier fit of the robot saw (module docstring).
 
         Args:
             fit: a ``FitResult``, the ``identify --json`` dict, or the path of that JSON.
+            fallback: what to return when the fit holds no residual level (a JSON with the
+                parameters only), its source saying so; None: refuse.
 
         Raises:
-            DataError: the fit holds no residual level (one line naming what is missing).
+            DataError: the fit holds no residual level and there is no fallback (one line naming
+                what is missing), or the file is not JSON.
         """
         source = "fit"
         if isinstance(fit, str | os.PathLike):
@@ -114,6 +117,8 @@ class ModelError:
         need = ("rms_rate_error", "residual_vs_expected", "residual_autocorrelation", "r2", "samples",
                 "windows", "window_s")
         if not isinstance(f, dict) or any(not isinstance(f.get(k), int | float) for k in need):
+            if fallback is not None:
+                return dataclasses.replace(fallback, source=f"{fallback.source}; {source} holds no residuals")
             raise DataError(f"{source}: no fit block with {', '.join(need)} (an `identify --json` result)")
         rms, ratio, ac, r2 = (float(f[k]) for k in need[:4])
         rate = float(f["samples"]) / max(float(f["windows"]) * float(f["window_s"]), 1e-12)

@@ -225,7 +225,7 @@ def run_excite(args) -> int:
                                 effort_rel=args.effort_noise, stamp_jitter=args.stamp_jitter).checked()
     p = _nominal(args)
     jax.config.update("jax_enable_x64", True)  # a command, not the library: design, plot in float64
-    model_error = ModelError.from_fit(args.from_fit) if args.from_fit else None  # its residuals' model error
+    model_error = ModelError.from_fit(args.from_fit, fallback=ModelError()) if args.from_fit else None
     plan = idf.design_excitation(p, opts, lim, model=args.model, mass=args.mass, noise=noise,
                                  log_rate=args.log_rate, model_error=model_error)
     print(plan.summary())
