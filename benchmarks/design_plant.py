@@ -103,17 +103,19 @@ def _noise_only(plan, robot):
 
 
 def calibrate(raw: list[dict]) -> tuple[float, float, dict]:
-    """The model error (rel, corr_time) whose prediction best matches the fits' std on the plant
-    (least squares in log(achieved / predicted) over robots and targets), from the sweep at 1%:
-    the term's variance scales with rel^2, so ``v(rel) = v0 + (rel / 0.01)^2 (v_1% - v0)``."""
-    best = (np.inf, None, None)
+    """The model error (rel, corr_time) whose prediction best matches the fits' std on the plant:
+    the most (robot, target) ratios achieved / predicted within 0.67-1.5, then the least squares
+    in their logs, from the sweep at 1%: the term's variance scales with rel^2, so
+    ``v(rel) = v0 + (rel / 0.01)^2 (v_1% - v0)``."""
+    best = ((np.inf, np.inf), None, None)
     for c in CORR_SWEEP:
         a = np.array([[r["achieved"][n] for n in TARGETS] for r in raw])
         v0 = np.array([[r["noise_only"][n] ** 2 for n in TARGETS] for r in raw])
         v1 = np.array([[r["sweep"][str(c)][n] ** 2 for n in TARGETS] for r in raw])
         for rel in np.geomspace(1e-3, 0.2, 400):
             pred = np.sqrt(v0 + (rel / 0.01) ** 2 * (v1 - v0))
-            cost = float(np.sum(np.log(a / pred) ** 2))
+            r = a / pred
+            cost = (-int(np.sum((r >= 0.67) & (r <= 1.5))), float(np.sum(np.log(r) ** 2)))
             if cost < best[0]:
                 best = (cost, float(rel), c)
     _, rel, c = best

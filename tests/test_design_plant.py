@@ -93,7 +93,8 @@ def test_model_error_term_widens_the_prediction_as_documented():
         assert v3[n] > v1[n], n  # correlated over longer: fewer independent errors per window
     d = plan.to_dict()
     assert d["model_error"] == ModelError().as_dict()
-    assert "model error: 1% of the RMS wheel rate" in d["prediction_assumes"]
+    assert ModelError().describe() in d["prediction_assumes"]
+    assert "1% of the RMS wheel rate" in d["prediction_assumes"]
     assert "model error" in plan.summary()
 
 
@@ -237,6 +238,7 @@ def test_plan_on_the_mujoco_plant_fast_twin(tmp_path):
         assert e.identified, (n, res.verdict)
         # the model-error term brings the prediction closer to what the fit on the plant reports
         assert abs(math.log(e.rel_std / pred[n].rel_std)) < abs(math.log(e.rel_std / noise_only[n].rel_std)), n
+        print(n, e.rel_std, pred[n].rel_std, noise_only[n].rel_std)
         assert 1 / 4 < e.rel_std / pred[n].rel_std < 4, (n, e.rel_std, pred[n].rel_std)
     # the fit's residuals carry a model error; `excite --from-fit` passes it to the design
     fit_json = tmp_path / "fit.json"

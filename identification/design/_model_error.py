@@ -20,8 +20,11 @@ added to the noise's covariance (``_prediction``).
 its lag-1 autocorrelation = the residuals' less the effort noise's response (taken as smooth,
 lag-1 correlation 1; the rate noise as white) over the model error's share of the residual
 variance. Without a fit the default is the one measured on the
-project's MuJoCo plant with rollers (``benchmarks/design_plant.py``): ``DEFAULT_REL``,
-``DEFAULT_CORR_TIME``.
+project's MuJoCo plant with rollers (``benchmarks/design_plant.py``: 20 robots tracking a 20 s
+plan in closed loop): ``DEFAULT_REL`` 1%, ``DEFAULT_CORR_TIME`` 50 ms. With it the fits' std of
+B and C there is 0.83-1.8x the predicted one (median 1.15 and 1.09); that of f is 4-6.6x: the
+friction's error at the wheels' reversals acts in the torque, which a wheel-rate term spreads
+over every target (``--calibrate`` fits the term: 0.97%, 100 ms).
 """
 
 from __future__ import annotations
