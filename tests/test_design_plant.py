@@ -10,6 +10,7 @@ nominal's inverse dynamics), so they need no design.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 import types
@@ -268,19 +269,20 @@ def _excite_from_fit(fit_json, me):
     assert seen["model_error"] == me
 
 
-@pytest.mark.slow
-def test_plan_on_the_mujoco_plant_acceptance(tmp_path):
-    """A 20 s plan for a nominal 20-50% off (mass known, 3 m x 3 m room, torque limit = the peak
-    of a 20 s open-loop torque multisine, the multisine's motion envelope as the other limits),
-    tracked in MuJoCo and identified: the base inside the room, every limit held, B, C, f
-    identified with the worst std at most half the multisine's (same noise)."""
-    _mujoco()
+@functools.cache
+def _acceptance_setup():
+    """The acceptance's plan: a 20 s plan for a nominal 20-50% off (mass known, 3 m x 3 m
+    room, torque limit = the peak of a 20 s open-loop torque multisine on the plant, the
+    multisine's motion envelope as the other limits), and the multisine's fit."""
+    import tempfile
+
     from mecanum_jax.logs import Sensor, read_log
 
     truth = mj.ModelParams.paper()
     rb = export.robot_from(nominal=truth)
     mass = float(rb.mass.value)
-    path, ms = export.mujoco_log(tmp_path / "ms.mcap", rb, duration=20.0, seed=0, sensor=Sensor.realistic())
+    tmp = tempfile.mkdtemp(prefix="design_plant_")
+    path, ms = export.mujoco_log(f"{tmp}/ms.mcap", rb, duration=20.0, seed=0, sensor=Sensor.realistic())
     res_ms = idf.fit(read_log(path), model="rolling", mass=mass)
     v = np.asarray(ms.v_body)
     acc = np.gradient(np.asarray(ms.v_world)[:, :2], 1 / 200.0, axis=0)
@@ -290,11 +292,48 @@ def test_plan_on_the_mujoco_plant_acceptance(tmp_path):
                      acceleration=float(np.hypot(acc[:, 0], acc[:, 1]).max()), room=(3.0, 3.0))
     nominal = truth.replace(B=truth.B * 1.35, C=truth.C * 0.7, f=truth.f * 1.45)
     plan = idf.design_excitation(nominal, idf.DesignOptions(duration=20.0), lim, model="rolling", mass=mass)
+    return plan, rb, mass, res_ms
+
+
+@pytest.mark.slow
+def test_plan_on_the_mujoco_plant_acceptance(tmp_path):
+    """The acceptance's plan tracked in MuJoCo and identified: the base inside the room, every
+    limit held, B, C, f identified with the worst std at most half the multisine's (same noise)."""
+    _mujoco()
+    plan, rb, mass, res_ms = _acceptance_setup()
+    lim = plan.limits
     res, tr = _drive_and_fit(plan, rb, tmp_path, seed=1, mass=mass)
     assert _inside_room(plan, tr)
     assert np.abs(tr.tau).max() <= lim.torque + 1e-12
     assert np.abs(tr.dphi).max() <= 1.05 * lim.wheel_speed
+    v = np.asarray(tr.v_body)
+    assert np.hypot(v[:, 0], v[:, 1]).max() <= 1.05 * lim.speed and np.abs(v[:, 2]).max() <= 1.05 * lim.yaw_rate
     worst = max(res.params[n].rel_std for n in "BCf")
     worst_ms = max(res_ms.params[n].rel_std for n in "BCf")
     assert all(res.params[n].identified for n in "BCf"), res.verdict
     assert worst <= 0.5 * worst_ms, (worst, worst_ms)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="on the MuJoCo plant the fits' std of f is 4-6.6x the predicted one and "
+                   "the closed-loop fits are biased beyond their intervals (B -3%, C +6%, f +5%): "
+                   "benchmarks/RESULTS.md, 'Experiment design on the MuJoCo plant'")
+def test_prediction_holds_on_the_mujoco_plant(tmp_path):
+    """Robots 10-30% off the nominal drive the acceptance's plan: the fit's std within
+    0.67-1.5x of each robot's predicted std, the truth inside the fit's 95% interval in 85% of
+    the runs (5 robots here; 20 in benchmarks/design_plant.py)."""
+    _mujoco()
+    plan, _, mass, _ = _acceptance_setup()
+    rng = np.random.default_rng(20_000)
+    ratios, inside = [], 0
+    for i in range(5):
+        off = {k: 1 + rng.uniform(0.1, 0.3) * rng.choice([-1, 1]) for k in "BCf"}
+        p = plan.nominal.replace(**{k: float(getattr(plan.nominal, k)) * v for k, v in off.items()})
+        res, _ = _drive_and_fit(plan, export.robot_from(nominal=p), tmp_path, seed=100 + i, mass=mass)
+        pred = plan.predict_for(p)
+        for n in "BCf":
+            e = res.params[n]
+            ratios.append(e.rel_std / pred[n].rel_std)
+            inside += e.ci95[0] <= float(getattr(p, n)) <= e.ci95[1]
+    assert all(0.67 <= r <= 1.5 for r in ratios), ratios
+    assert inside >= 0.85 * len(ratios), inside

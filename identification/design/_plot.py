@@ -78,10 +78,17 @@ def plot_plan(plan, path) -> None:
     elif plan.baseline:
         sets.append((plan.baseline, "baseline (median)", "C7"))
     width = 0.8 / len(sets)
+    # a baseline that leaves a target to the prior would flatten the others: off the scale
+    cap = 4.0 * max(100 * (p.interval[1] / p.value - 1) for p in plan.predicted.values())
     for k, (pred, lab, c) in enumerate(sets):
         lo = np.array([pred[n].interval[0] / pred[n].value - 1 for n in names]) * 100
         hi = np.array([pred[n].interval[1] / pred[n].value - 1 for n in names]) * 100
-        a.bar(x + (k - (len(sets) - 1) / 2) * width, hi - lo, width, bottom=lo, color=c, label=lab)
+        xs = x + (k - (len(sets) - 1) / 2) * width
+        off = hi > cap
+        lo, hi = np.maximum(lo, -cap), np.minimum(hi, cap)
+        a.bar(xs, hi - lo, width, bottom=lo, color=c, label=lab)
+        for xi in xs[off]:
+            a.text(xi, cap, "off\nscale", ha="center", va="bottom", fontsize=7)
     a.axhline(0, color="k", lw=0.8)
     a.set_xticks(x)
     a.set_xticklabels(names)
