@@ -239,7 +239,6 @@ def test_plan_on_the_mujoco_plant_fast_twin(tmp_path):
         assert e.identified, (n, res.verdict)
         # the model-error term brings the prediction closer to what the fit on the plant reports
         assert abs(math.log(e.rel_std / pred[n].rel_std)) < abs(math.log(e.rel_std / noise_only[n].rel_std)), n
-        print(n, e.rel_std, pred[n].rel_std, noise_only[n].rel_std)
         assert 1 / 4 < e.rel_std / pred[n].rel_std < 4, (n, e.rel_std, pred[n].rel_std)
     # the fit's residuals carry a model error; `excite --from-fit` passes it to the design
     fit_json = tmp_path / "fit.json"

@@ -18,7 +18,6 @@ in the same way (``_prediction``, the same noise and model-error terms):
   direction, no rotation), and its room use is reported too.
 
 The plan's ratio is to the best of them (the smallest worst relative std): :func:`best_baseline`.
-:func:`baseline` (random plans of the plan's own family) is kept for callers of the old baseline.
 """
 
 from __future__ import annotations
@@ -35,10 +34,8 @@ import mecanum_jax as mj
 from mecanum_jax.internal import BETA_SECTION5
 
 from ._limits import corners, usage
-from ._optimize import scale_to_limits
 from ._path import coefficient_scale, path_of
 from ._prediction import Prediction
-from ._problem import jitted_signals
 from ._signals import Signals, signals, signals_of_samples
 
 RICH_HARMONICS_PER_20S = 12  # the random baseline's family: at least 12 harmonics per 20 s
@@ -222,22 +219,4 @@ def baselines(prob, opts, model: str, predict, seed: int) -> dict[str, Baseline]
     sig = paper_signals(prob, model)
     out["paper"] = _make("paper", DESCRIPTIONS["paper"], predict(sig), sig, lim, footprint)
     return out
-
-
-def baseline(rng_seed: int, n: int, K: int, d, st, predict) -> dict[str, Prediction]:
-    """Median prediction of ``n`` seeded random plans of the plan's own family, each scaled to
-    its first active limit.
-
-    Args:
-        rng_seed: seeds ``numpy.random.default_rng``.
-        n: number of plans.
-        K: harmonics.
-        d: the design problem's traced part (``_problem.Data``).
-        st: its static part (``_problem.Static``).
-        predict: signals -> {target: Prediction}.
-    """
-    rng = np.random.default_rng(rng_seed)
-    us = rng.standard_normal((n, 3, 2, K))
-    c = scale_to_limits(us, d, st)
-    return _median([predict(jitted_signals(us[i] * c[i], d, st)[1]) for i in range(n)])
 
