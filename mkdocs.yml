@@ -5,6 +5,7 @@ site_dir: site
 strict: true
 exclude_docs: |
   hooks/
+  tools/
 use_directory_urls: false  # site/ opens from the file system too (file:///.../site/index.html)
 
 theme:
@@ -77,6 +78,7 @@ plugins:
             extensions:
               - griffe_public_redundant_aliases
               - docs/hooks/griffe_pytree.py:PytreeDataclasses  # __init__ of @pytree dataclasses, NamedTuples
+              - docs/hooks/griffe_signatures.py:PublicSignatures  # values, not private helpers, in signatures
             show_submodules: false
             summary:  # tables of members; not of submodules (internal, cli are not API)
               attributes: true

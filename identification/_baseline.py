@@ -1,7 +1,7 @@
 """The baseline a validation sets beside the identified parameters: the nominal robot, or given values.
 
 The nominal robot is the fit's prior centre (``_context.FitContext.nominal``); a dict of values
-or a :class:`mecanum_jax.ModelParams` overrides the values it names.
+or a [`mecanum_jax.ModelParams`][mecanum_jax.ModelParams] overrides the values it names.
 """
 
 from __future__ import annotations
@@ -22,7 +22,8 @@ def baseline_values(ctx: FitContext, baseline: Any) -> tuple[dict[str, float], s
     """The baseline's value of every parameter the fit has, and its label.
 
     ``None``: the nominal robot. A dict (``A, B, C`` [kg m^2], a friction field ``f`` [m] or
-    its torque ``Nf`` [N m], ``kt``, nuisance names) or a :class:`mecanum_jax.ModelParams` overrides the nominal values
+    its torque ``Nf`` [N m], ``kt``, nuisance names) or a [`mecanum_jax.ModelParams`][mecanum_jax.ModelParams] overrides
+    the nominal values
     it names; parameters it lacks keep the nominal ones (nuisance parameters 0).
     """
     nominal = dict(ctx.nominal)

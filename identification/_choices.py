@@ -1,4 +1,4 @@
-"""The choices of the fit's options, one tuple each, for :class:`FitOptions` and the CLI.
+"""The choices of the fit's options, one tuple each, for [`FitOptions`][identification.FitOptions] and the CLI.
 
 Plain tuples in a module that imports nothing, so that ``mecanum-jax identify --help`` lists
 them without loading NumPy or JAX.

@@ -1,4 +1,5 @@
-"""What a fit keeps of itself for :meth:`FitResult.validate`: the fit's settings and its logs.
+"""What a fit keeps of itself for [`FitResult.validate`][identification.FitResult.validate]: the fit's settings and its
+logs.
 
 The fit (``_fit``) builds these records, the result (``_result``) holds them, and the held-out
 checks (``_held_out``) and the validation (``_validate``) read them.
@@ -55,7 +56,8 @@ class LogIdentity:
 
 @dataclasses.dataclass(frozen=True)
 class FitContext:
-    """What :meth:`FitResult.validate` needs of the fit (kept on the result, not in the JSON).
+    """What [`FitResult.validate`][identification.FitResult.validate] needs of the fit (kept on the result, not in the
+    JSON).
 
     Attributes:
         model: as fitted.
@@ -69,7 +71,7 @@ class FitContext:
         nominal: the nominal robot's (the fit's prior centre, the paper's robot unless ``init``
             says otherwise, with the known values ``mass`` and ``fix``).
         mass: the known mass [kg], if given.
-        training: the fitted logs (:class:`LogIdentity`).
+        training: the fitted logs (`LogIdentity`).
     """
 
     model: str

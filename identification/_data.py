@@ -75,7 +75,7 @@ def savgol(x: np.ndarray, dt: float, window_s: float = SG_WINDOW_S) -> tuple[np.
 
 
 def smoothed_at(x: np.ndarray, dt: float, rows: np.ndarray) -> np.ndarray:
-    """:func:`savgol`'s smoothed signal at the samples ``rows`` alone (the raw samples where
+    """[`savgol`][identification.savgol]'s smoothed signal at the samples ``rows`` alone (the raw samples where
     its window does not fit, as window starts take them: ``make_windows``).
 
     Args:
@@ -153,7 +153,7 @@ def _finite(name: str, what: str, a: np.ndarray) -> None:
 
 
 def validate_log(log: Log, geometry: dict[str, float] | None = None) -> LogData:
-    """Check a Log and turn it into :class:`LogData`.
+    """Check a Log and turn it into `LogData`.
 
     Args:
         log: what ``read_log`` returned (or a synthetic log).

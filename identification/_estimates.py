@@ -1,4 +1,4 @@
-"""From the solver's solution to :class:`~identification.FitResult`: estimates, intervals, metrics.
+"""From the solver's solution to [`FitResult`][identification.FitResult]: estimates, intervals, metrics.
 
 At the solution the residuals and exact Jacobian (``Solver.linearize``) give the covariance of
 the fit coordinates (``_uncertainty``); every reported quantity (A, B, C, f, the combinations
@@ -40,7 +40,7 @@ BASE = PHYSICAL  # A, B, C and the friction fields
 
 @dataclasses.dataclass(frozen=True)
 class Run:
-    """Everything the fit's stages produced, handed to :func:`build_results`.
+    """Everything the fit's stages produced, handed to `build_results`.
 
     Attributes:
         solver: the solver at the solution. groups: validated logs per group.
@@ -99,7 +99,7 @@ def _model_params(v: dict, geo: dict, g: float) -> mj.ModelParams:
 
 
 def build_results(run: Run) -> list[FitResult]:
-    """Estimates, intervals, verdict and metrics of every group (see :class:`FitResult`)."""
+    """Estimates, intervals, verdict and metrics of every group (see [`FitResult`][identification.FitResult])."""
     with np.errstate(all="ignore"):  # degenerate fits (a misfit model) give inf stds: fine
         return _build(run)
 

@@ -45,7 +45,7 @@ def extreme_quantities(qnames, qv, Jq, z, names, is_log, positive) -> dict[str, 
         qnames: the reported quantities.
         qv: their values in the fit's coordinates (log for the positive ones).
         Jq: (Q, P) their derivatives with respect to ``z``, before non-finite entries are zeroed.
-        z: the fit coordinates. names, is_log: as :func:`extreme_coordinates`.
+        z: the fit coordinates. names, is_log: as `extreme_coordinates`.
         positive: name -> whether the quantity is positive (reported in log coordinates).
 
     Returns:
@@ -74,7 +74,7 @@ def extreme_warning(z, names, is_log, model: str, others=()) -> str | None:
     """The warning of a fit that ran to an extreme (None when none did).
 
     Args:
-        z, names, is_log: as :func:`extreme_coordinates`.
+        z, names, is_log: as `extreme_coordinates`.
         model: the model fitted.
         others: the other models the user could fit.
     """

@@ -3,7 +3,7 @@
 Pipeline (parse -> validate -> initial estimate -> refine -> uncertainty -> verdict), each stage
 handing the next a dataclass:
 
-1. ``_options``: the settings (:class:`FitOptions`), checked.
+1. ``_options``: the settings ([`FitOptions`][identification.FitOptions]), checked.
 2. ``_data`` and ``_checks``: validate each log (units of the velocity field, duplicates,
    overrides of the metadata), estimate the sensor noise, cut shooting windows.
 3. ``_setup``: free and fixed parameters; the closed-form weighted least squares of
@@ -61,7 +61,7 @@ def choose_model(logs: Log | str | os.PathLike | Sequence[Log | str | os.PathLik
     """The model to fit and why: ``--model`` if given, else the log's own, else 'rolling'.
 
     Args:
-        logs: as for :func:`fit` (logs, or paths read with the default options).
+        logs: as for [`fit`][identification.fit] (logs, or paths read with the default options).
         model: 'paper', 'rolling', or None to choose.
 
     Raises:
@@ -132,9 +132,9 @@ def fit(
     """Fit the dynamics parameters to one or more logs.
 
     Args:
-        logs: a :class:`mecanum_jax.logs.Log` or several (``read_log`` output), or paths to
+        logs: a [`mecanum_jax.logs.Log`][mecanum_jax.logs.Log] or several (``read_log`` output), or paths to
             logs (str or os.PathLike), read with ``read_log``'s default options.
-        options: how to fit (:class:`FitOptions`); default ``FitOptions()``.
+        options: how to fit ([`FitOptions`][identification.FitOptions]); default ``FitOptions()``.
         model: 'paper' or 'rolling'; default: the model the log's metadata names, else 'rolling'.
         geometry: R, r, sx, sy [m], overriding the logs' metadata.
         mass: known total mass m_pc [kg] (fixes ``A = m_pc (R+r)^2 / 8``, (3.9)), or 'metadata'
@@ -143,11 +143,11 @@ def fit(
             (f needs A known, from ``fix`` or ``mass``), kt.
         init: starting guess (ModelParams or dict of A, B, C, Nf/f, kt); also the centre of the
             weak prior on directions the log does not determine.
-        **settings: any field of :class:`FitOptions` (``window=0.5``, ``method="lbfgs"``, ...),
+        **settings: any field of [`FitOptions`][identification.FitOptions] (``window=0.5``, ``method="lbfgs"``, ...),
             applied over ``options``; ``sharpness=`` is the deprecated name of ``smoothing=``.
 
     Returns:
-        A :class:`~identification.FitResult` (a list of them with ``per_log=True``).
+        A [`FitResult`][identification.FitResult] (a list of them with ``per_log=True``).
 
     Raises:
         TypeError: ``logs`` is neither logs nor paths (the message says what it takes).

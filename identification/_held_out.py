@@ -28,7 +28,7 @@ def check_held_out(held_out: Log | Sequence[Log], training: Log | Sequence[Log],
     """Refuse held-out logs that cannot validate a fit of ``training``.
 
     Args:
-        held_out: the logs to validate on (logs or paths, as :func:`fit` takes them).
+        held_out: the logs to validate on (logs or paths, as [`fit`][identification.fit] takes them).
         training: the logs fitted (or to be fitted).
         geometry: the geometry given to the fit [m] (``fit(geometry=...)``), if any.
         mass: the known mass given to the fit [kg] or 'metadata', if any.
@@ -50,10 +50,11 @@ def check_held_out(held_out: Log | Sequence[Log], training: Log | Sequence[Log],
 
 def check_against(log: Log, training: Sequence[LogIdentity], fitted_geometry: dict | None,
                   known_mass: float | None) -> None:
-    """Refuse one held-out ``log`` against the training logs' summaries (:func:`check_held_out`).
+    """Refuse one held-out ``log`` against the training logs' summaries
+    ([`check_held_out`][identification.check_held_out]).
 
     Raises:
-        DataError: as :func:`check_held_out`.
+        DataError: as [`check_held_out`][identification.check_held_out].
     """
     me = LogIdentity.of(log)
     for t in training:

@@ -1,6 +1,6 @@
 """The ``logs`` argument of the public functions (``fit``, ``choose_model``, ``calibrate``).
 
-Each takes a :class:`mecanum_jax.logs.Log`, a path to a log (a ``str`` or ``os.PathLike``:
+Each takes a [`mecanum_jax.logs.Log`][mecanum_jax.logs.Log], a path to a log (a ``str`` or ``os.PathLike``:
 an MCAP file, a rosbag2 bag directory or a ROS 1 bag, read with ``read_log``'s default
 options, or those the function names: ``calibrate`` reads no effort and requires ground
 truth), or a list of them; anything else is a ``TypeError`` saying what it takes, raised
@@ -21,7 +21,7 @@ WHAT = ("a mecanum_jax.logs.Log (what read_log returns), a path to a log (str or
 
 
 def as_logs(logs: Any, name: str = "logs", **read: Any) -> list[Log]:
-    """``logs`` as a list of :class:`~mecanum_jax.logs.Log`, paths read with ``read_log``.
+    """``logs`` as a list of [`Log`][mecanum_jax.logs.Log], paths read with ``read_log``.
 
     Args:
         logs: a Log, a path, or an iterable of them.

@@ -9,7 +9,7 @@ the P + nx unit directions (forward mode: few parameters, long simulations), ``v
 windows. A weak Gaussian prior on ``z`` (std ``PRIOR_LOG_STD`` in log coordinates, centred on
 the start) keeps directions the log does not determine where they started.
 
-Kernels here are pure; :mod:`identification._solver` jits them once per fit structure.
+Kernels here are pure; `identification._solver` jits them once per fit structure.
 """
 
 from __future__ import annotations
@@ -200,7 +200,7 @@ def chunk_schur(local, lam):
 
 def global_step(z, glob, red, lam, prior_prec, z_prior):
     """The damped global step ``dz`` from the summed blocks, and its part of the predicted
-    decrease (``-(bg.dz + dz.Hgg.dz / 2)``; the window parts follow in :func:`chunk_back`)."""
+    decrease (``-(bg.dz + dz.Hgg.dz / 2)``; the window parts follow in `chunk_back`)."""
     Hgg, bg, _ = glob
     Hgg = Hgg + prior_prec
     bg = bg + prior_prec @ (z - z_prior)

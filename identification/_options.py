@@ -1,8 +1,9 @@
-"""``FitOptions``: every setting of :func:`identification.fit` besides what is known of the robot.
+"""``FitOptions``: every setting of [`identification.fit`][identification.fit] besides what is known of the robot.
 
 What is known (model, geometry, mass, fixed values, starting values) stays an argument of
 ``fit``; how to fit goes in one frozen dataclass, as diffrax groups its step-size controller
-settings, and is handed on as a whole. :meth:`FitOptions.checked` checks concrete values at the
+settings, and is handed on as a whole. [`FitOptions.checked`][identification.FitOptions.checked] checks concrete values
+at the
 Python boundary (``OptionError``, one line naming the value and the allowed range).
 """
 

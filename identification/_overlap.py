@@ -16,7 +16,7 @@ covers the same stretch of the robot's time with the same wheel rates. Both are 
   says it is the same recording (two different runs at the same clock, such as two simulations
   from t = 0, differ by about the signal itself).
 
-The horizons of :meth:`FitResult.validate` are checked here too.
+The horizons of [`FitResult.validate`][identification.FitResult.validate] are checked here too.
 """
 
 from __future__ import annotations

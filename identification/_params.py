@@ -1,6 +1,6 @@
 """The quantities a fit knows about: their kind, coordinates and units, in one table.
 
-A quantity's kind is a field of :class:`Quantity`, never read from its name:
+A quantity's kind is a field of `Quantity`, never read from its name:
 
 * ``"physical"``: the lumped parameters A, B, C of eqs. (3.9)-(3.11) and the friction arm f
   (3.39);
@@ -13,7 +13,8 @@ A quantity's kind is a field of :class:`Quantity`, never read from its name:
 ``positive`` quantities are fitted in log coordinates (``value = ref * exp(z)``) and get
 log-normal intervals; signed ones are fitted as ``value = ref * z``.
 
-The friction terms are a table too (:data:`FRICTION`, one :class:`FrictionTerm` each): the fit's
+The friction terms are a table too ([`FRICTION`][identification.FRICTION], one
+[`FrictionTerm`][identification.FrictionTerm] each): the fit's
 modules read a term's keys, units and scaling from it and never spell them out, so a new term is
 its entry here (and, in the core, its ``ModelParams`` field, its torque and its regressor column).
 """

@@ -147,7 +147,7 @@ def regression(
         scales: scale of the signed parameters (biases, viscous friction); their prior is 0.
 
     Returns:
-        The :class:`RegressionResult`.
+        The [`RegressionResult`][identification.RegressionResult].
     """
     every = tuple(names) + tuple(fixed)
     Xs, Ts = [], []

@@ -112,7 +112,7 @@ class ResidualTests:
     Readable as a mapping too (``fit["residual_tests"]["passed"]``).
 
     Attributes:
-        tests: the tests by name (:class:`ResidualTest`).
+        tests: the tests by name ([`ResidualTest`][identification.ResidualTest]).
         passed: whether every test passed.
         samples: residual increments tested, per wheel.
         windows: shooting windows.
@@ -231,7 +231,7 @@ def residual_tests(res, y, tau, dt: float, noise_std: float, noise_res, sharpnes
         sharpness: the friction sigmoid's sharpness k fitted [s/rad].
 
     Returns:
-        The :class:`ResidualTests`.
+        The [`ResidualTests`][identification.ResidualTests].
     """
     res, y, tau = (np.asarray(a, float) for a in (res, y, tau))
     if np.sqrt(np.mean(res**2)) <= PRECISION_REL * np.sqrt(np.mean(y**2)):  # a noise-free log

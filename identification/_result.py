@@ -188,7 +188,7 @@ class FitMetrics:
 
 @dataclasses.dataclass
 class FitResult:
-    """Result of :func:`identification.fit`.
+    """Result of [`identification.fit`][identification.fit].
 
     Attributes:
         model: the model fitted ('paper' or 'rolling').
@@ -198,17 +198,18 @@ class FitResult:
         combinations: 2A+C, 4B+C, Nf (``Estimate``).
         covariance_names: the identified fitted quantities, in the order of ``covariance``.
         covariance: their covariance (physical units).
-        fit: the :class:`FitMetrics`.
+        fit: the [`FitMetrics`][identification.FitMetrics].
         verdict: human-readable identifiability and misfit statements.
         warnings: messages gathered on the way.
         model_params: the estimate as ``mecanum_jax.ModelParams`` (effort scale and bias
             excluded), ready for ``simulate``.
         regression: the closed-form initial estimate (names -> value), if computed.
         plot_data: times, measured and simulated wheel rates of every window (for ``plot``).
-        validation: the last :meth:`validate`'s result (a ``ValidationResult``), or None.
+        validation: the last [`validate`][identification.FitResult.validate]'s result (a ``ValidationResult``), or None.
         structure: the structure search of this fit (``identification.StructureSearch``:
             the extensions tried where the model misfits), or None.
-        context: what :meth:`validate` needs of the fit (model, sharpness, substeps, values,
+        context: what [`validate`][identification.FitResult.validate] needs of the fit (model, sharpness, substeps,
+            values,
             the nominal robot, the training logs' digests; internal, not in the JSON).
     """
 
@@ -241,7 +242,7 @@ class FitResult:
         with the part the sensor noise explains (``identification._validate``).
 
         Args:
-            logs: held-out :class:`mecanum_jax.logs.Log` (one or several), read as the
+            logs: held-out [`mecanum_jax.logs.Log`][mecanum_jax.logs.Log] (one or several), read as the
                 training logs were, or paths to them (read with ``read_log``'s defaults).
             baseline: the parameters beside the identified ones: None for the nominal robot
                 (the fit's starting robot: the paper's unless ``init`` said otherwise, with the
@@ -253,8 +254,10 @@ class FitResult:
                 'baseline' for a given one).
 
         Returns:
-            The :class:`~identification.ValidationResult` (also kept in :attr:`validation`,
-            and written by :meth:`to_json`, :meth:`summary` and :meth:`plot`).
+            The [`ValidationResult`][identification.ValidationResult] (also kept in
+            [`validation`][identification.FitResult.validation],
+            and written by [`to_json`][identification.FitResult.to_json], [`summary`][identification.FitResult.summary]
+            and [`plot`][identification.FitResult.plot]).
 
         Raises:
             TypeError: ``logs`` is neither logs nor paths.
@@ -293,7 +296,7 @@ class FitResult:
         }
 
     def to_json(self, indent: int = 2) -> str:
-        """JSON text (``json.dumps`` of :meth:`to_dict`); no NaN or infinity in it."""
+        """JSON text (``json.dumps`` of [`to_dict`][identification.FitResult.to_dict]); no NaN or infinity in it."""
         return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
 
     def summary(self) -> str:

@@ -1,19 +1,19 @@
 """The refinement stage: the groups' windows stacked into one problem, and the optimiser on it.
 
 ``stack`` pads every group to the same number of windows and builds the ``_lm.Problem`` arrays;
-:class:`Solver` holds the iterate (fit coordinates ``z`` and window start states ``X0`` of every
+`Solver` holds the iterate (fit coordinates ``z`` and window start states ``X0`` of every
 group) and runs Levenberg-Marquardt (``_lm``) or an optax method on it. The jitted updates live
-at module level keyed on the static :class:`~identification._model.Spec` (and the method), so
+at module level keyed on the static `Spec` (and the method), so
 they compile once per fit structure: a second fit with the same structure, or the next
 continuation stage (the sharpness is a traced leaf), reuses the compiled code.
 
 Shape buckets: the Levenberg-Marquardt programs see one chunk of windows at a time (the global
 blocks are sums over windows, accumulated chunk by chunk), and the windows are padded to a whole
-number of chunks. The chunk sizes form a geometric series (:data:`SIZES`, ratio ``2**(1/4)``:
-at most 19% padding). :func:`choose_chunk` takes the smallest size that holds all windows in one
+number of chunks. The chunk sizes form a geometric series (`SIZES`, ratio ``2**(1/4)``:
+at most 19% padding). `choose_chunk` takes the smallest size that holds all windows in one
 chunk if its programs were compiled before (in this process, or traced in the command-line
 program's cache), else an earlier fit's size that cuts the windows into at most
-:data:`MAX_CHUNKS` chunks with at most :data:`MAX_PADDING` times the windows, else the one-chunk
+`MAX_CHUNKS` chunks with at most `MAX_PADDING` times the windows, else the one-chunk
 size (compiled now): a log of another duration runs the programs an earlier log compiled. A
 padding window has no data (zero weight, zero residuals and Jacobian, identity ``H_ll``) and
 adds exact zeros to every sum, so the result is the unpadded fit's up to the order of additions.
@@ -76,9 +76,9 @@ def choose_chunk(W: int, spec: Spec, G: int, F: int) -> int:
 
 
 def pick_chunk(W: int, known) -> int:
-    """The chunk size for ``W`` windows: the smallest of :data:`SIZES` that holds them all if
+    """The chunk size for ``W`` windows: the smallest of `SIZES` that holds them all if
     ``known(size)`` (its programs compiled or traced before), else a known size that cuts them
-    into at most :data:`MAX_CHUNKS` chunks of at most :data:`MAX_PADDING` times the windows
+    into at most `MAX_CHUNKS` chunks of at most `MAX_PADDING` times the windows
     (fewest padded windows first), else the one-chunk size. Shared with the calibration."""
     own = next(C for C in SIZES if C >= W)
     if known(own):

@@ -4,8 +4,10 @@ When a fit misfits (``FitResult.misfit``) or fails its residual tests
 (``FitResult.fit["residual_tests"]["passed"]``, where the fit has them), the model lacks
 something. The fit already has the usual cures as options: viscous friction (one for the robot
 or one per wheel), an effort delay, an effort bias per wheel, a friction torque per wheel, the
-other model of ``mecanum_jax.MODELS``, and a sharper friction sigmoid. :func:`structure_search`
-fits each of them once (the table :data:`EXTENSIONS`, one :class:`Extension` each), the same
+other model of ``mecanum_jax.MODELS``, and a sharper friction sigmoid.
+[`structure_search`][identification.structure_search]
+fits each of them once (the table [`EXTENSIONS`][identification.EXTENSIONS], one [`Extension`][identification.Extension]
+each), the same
 logs, windows and settings as the base fit, started from the base fit's values, and ranks them.
 
 The criterion is BIC on the effective number of observations,
@@ -75,7 +77,7 @@ class Extension:
 
     Attributes:
         name: how the table names it.
-        option: the :class:`FitOptions` field it sets, or 'model' (the other model) or
+        option: the [`FitOptions`][identification.FitOptions] field it sets, or 'model' (the other model) or
             'smoothing' (a sharper friction sigmoid).
         value: the value it sets (None: chosen from the base fit).
         added: global parameters it adds to the fit [1].
@@ -99,7 +101,8 @@ EXTENSIONS = (
     Extension("other model", "model", None, 0),
     Extension("sharper friction", "smoothing", None, 0),
 )
-"""The candidate extensions :func:`structure_search` fits, in the order of its table: viscous
+"""The candidate extensions [`structure_search`][identification.structure_search] fits, in the order of its table:
+viscous
 friction (one ``b`` [N m s/rad], then one per wheel), an effort delay [s], an effort bias per
 wheel [N m], a friction torque per wheel [N m], the other model, a sharper friction sigmoid."""
 
@@ -109,7 +112,7 @@ class StructureCandidate:
     """One row of the structure table: the base fit with one extension.
 
     Attributes:
-        name: the extension (:attr:`Extension.name`; 'base' for the base fit).
+        name: the extension ([`Extension.name`][identification.Extension.name]; 'base' for the base fit).
         flag: the ``mecanum-jax identify`` option that fits it ('' for the base fit).
         parameters: global parameters fitted [1].
         residual_vs_noise: RMS residual over what the sensor noise explains [1].
@@ -120,7 +123,7 @@ class StructureCandidate:
         sigmas: per target, ``(value - base) / base std`` [1] (None where the base has none).
         time_s: wall time of its fit [s].
         error: why the fit failed, or None.
-        result: its :class:`FitResult` (not in the JSON).
+        result: its [`FitResult`][identification.FitResult] (not in the JSON).
     """
 
     name: str
@@ -159,7 +162,7 @@ class StructureCandidate:
 
 @dataclasses.dataclass
 class StructureSearch:
-    """What :func:`structure_search` found.
+    """What [`structure_search`][identification.structure_search] found.
 
     Attributes:
         mode: 'report' or 'auto'.
@@ -167,7 +170,7 @@ class StructureSearch:
             tests, unless forced).
         reason: why it ran or did not.
         base: the base fit's row.
-        candidates: one row per extension fitted, in the order of :data:`EXTENSIONS`.
+        candidates: one row per extension fitted, in the order of [`EXTENSIONS`][identification.EXTENSIONS].
         chosen: the explaining candidate of lowest BIC, or None.
         adopted: whether its fit was adopted (``mode="auto"``).
         n_eff: effective number of observations of the BIC [1].
@@ -332,32 +335,33 @@ def structure_search(
 ) -> StructureSearch:
     """Fit the model's candidate extensions where the base fit says the model lacks something.
 
-    Each extension of :data:`EXTENSIONS` that the base fit lacks is fitted to the same logs
+    Each extension of [`EXTENSIONS`][identification.EXTENSIONS] that the base fit lacks is fitted to the same logs
     (module docstring: the table, the criterion and the verdict). The base fit's verdict line
     of the misfit is completed with the finding, and ``base.structure`` (and, where adopted,
     the chosen fit's) is set to the search.
 
     Args:
-        logs: the logs the base fit was made of (the same :class:`mecanum_jax.logs.Log` objects,
+        logs: the logs the base fit was made of (the same [`mecanum_jax.logs.Log`][mecanum_jax.logs.Log] objects,
             or equal ones).
-        base: the fit to extend (a :func:`identification.fit` result of one parameter set).
+        base: the fit to extend (a [`identification.fit`][identification.fit] result of one parameter set).
         options: the base fit's settings (default: read back from ``base``: its window,
             method, smoothing and extensions).
         mode: 'report' (fit and rank the candidates, change nothing) or 'auto' (also adopt the
-            chosen candidate's fit: :attr:`StructureSearch.result`).
+            chosen candidate's fit: [`StructureSearch.result`][identification.StructureSearch.result]).
         geometry: the base fit's geometry override (R, r, sx, sy [m]; default: the one it used).
         mass: the base fit's known mass [kg] (default: read back from ``base``).
         fix: the base fit's known values (default: read back from ``base``).
         force: search even where the base fit fits and passes its residual tests.
-        extensions: the names of the extensions to try (:attr:`Extension.name`; default all of
-            :data:`EXTENSIONS`).
+        extensions: the names of the extensions to try ([`Extension.name`][identification.Extension.name]; default all
+            of
+            [`EXTENSIONS`][identification.EXTENSIONS]).
 
     Returns:
-        The :class:`StructureSearch` (``ran`` False, with no candidates, where the base fit
+        The [`StructureSearch`][identification.StructureSearch] (``ran`` False, with no candidates, where the base fit
         needs no search).
 
     Raises:
-        TypeError: ``base`` is not a :class:`FitResult` of ``identification.fit``.
+        TypeError: ``base`` is not a [`FitResult`][identification.FitResult] of ``identification.fit``.
         OptionError: an unknown ``mode`` or extension name.
     """
     if mode not in ("report", "auto"):

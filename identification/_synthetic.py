@@ -1,10 +1,10 @@
 """Synthetic logs from the simulator, with realistic sensor noise (tests, benchmarks, demos).
 
-A :class:`~mecanum_jax.logs.Log` built here looks like what ``read_log`` returns for a
+A [`Log`][mecanum_jax.logs.Log] built here looks like what ``read_log`` returns for a
 simulated MCAP file: uniform time, wheel angles and rates sampled at the log rate, the effort
 samples that drove the motion held between samples (``hold="zoh"``), the geometry, and the
-true parameters in ``truth``. The sensor is :class:`mecanum_jax.logs.Sensor`, the one the
-written logs use (:meth:`~mecanum_jax.logs.Sensor.measure`):
+true parameters in ``truth``. The sensor is [`mecanum_jax.logs.Sensor`][mecanum_jax.logs.Sensor], the one the
+written logs use ([`measure`][mecanum_jax.logs.Sensor.measure]):
 
 * encoder quantisation: ``phi`` rounded to ``2 pi / ticks_per_rev``;
 * white noise on the wheel rates (``velocity_std`` [rad/s]);
@@ -15,7 +15,7 @@ written logs use (:meth:`~mecanum_jax.logs.Sensor.measure`):
   but stamped ``t_j`` (values interpolated linearly from the fine simulation grid).
 
 ``SensorNoise`` is the deprecated earlier model (``rate_std``, ``effort_rel_std``,
-``jitter_std``, ``log_rate``), now a :class:`~mecanum_jax.logs.Sensor` under its old names.
+``jitter_std``, ``log_rate``), now a [`Sensor`][mecanum_jax.logs.Sensor] under its old names.
 """
 
 from __future__ import annotations
@@ -43,9 +43,9 @@ _OLD_NAMES = {"rate_std": "velocity_std", "effort_rel_std": "effort_rel", "jitte
 
 @dataclasses.dataclass(frozen=True, init=False)
 class SensorNoise(Sensor):
-    """Deprecated: use :class:`mecanum_jax.logs.Sensor` (and ``design_excitation(log_rate=)``).
+    """Deprecated: use [`mecanum_jax.logs.Sensor`][mecanum_jax.logs.Sensor] (and ``design_excitation(log_rate=)``).
 
-    A :class:`~mecanum_jax.logs.Sensor` built from the old names, which stay readable:
+    A [`Sensor`][mecanum_jax.logs.Sensor] built from the old names, which stay readable:
 
     * ``rate_std`` is ``velocity_std``;
     * ``effort_rel_std`` is ``effort_rel``;
@@ -61,7 +61,7 @@ class SensorNoise(Sensor):
         effort_rel_std: ``effort_rel``, effort noise as a fraction of the RMS effort.
         jitter_std: ``stamp_jitter``, timestamp jitter [s].
         log_rate: the rate the log is sampled at [Hz].
-        sensor: other :class:`~mecanum_jax.logs.Sensor` fields, under their own names.
+        sensor: other [`Sensor`][mecanum_jax.logs.Sensor] fields, under their own names.
     """
 
     log_rate: float = 200.0
@@ -142,7 +142,7 @@ def log_from_trajectory(
     decimate: int | None = None,
     noise: Sensor | None = None,
 ) -> Log:
-    """Turn a simulated trajectory into a :class:`Log`, optionally with sensor effects.
+    """Turn a simulated trajectory into a [`Log`][mecanum_jax.logs.Log], optionally with sensor effects.
 
     Args:
         traj: trajectory saved on a fine uniform grid (``simulate`` with ``save_every=1``).
@@ -151,7 +151,7 @@ def log_from_trajectory(
             = ``substeps`` x grid step).
         tau_samples: the effort samples that drove the simulation, one per log sample (shape
             (T, 4)); default: the trajectory's torque at the kept instants.
-        sensor: a :class:`mecanum_jax.logs.Sensor` (quantisation, noise, jitter), default none.
+        sensor: a [`mecanum_jax.logs.Sensor`][mecanum_jax.logs.Sensor] (quantisation, noise, jitter), default none.
         seed: seed of the sensor effects.
         model: the model that produced the trajectory, recorded in ``truth``.
         smoothing: the friction sgn approximation it used, recorded in ``truth``.
@@ -167,7 +167,7 @@ def log_from_trajectory(
         OptionError: if ``substeps`` < 1 or leaves under two instants.
 
     Note:
-        The recorder's effects of a :class:`~mecanum_jax.logs.Sensor` (``latency``,
+        The recorder's effects of a [`Sensor`][mecanum_jax.logs.Sensor] (``latency``,
         ``latency_jitter``, ``drop``) concern log times and lost messages, which an in-memory
         log does not have: they are not applied here.
     """
@@ -229,7 +229,7 @@ def synthetic_log(
 ) -> Log:
     """Simulate a multisine experiment and return its log.
 
-    The effort is a random-phase multisine per wheel (:func:`mecanum_jax.multisine`), sampled at
+    The effort is a random-phase multisine per wheel ([`mecanum_jax.multisine`][mecanum_jax.multisine]), sampled at
     the log rate and held between samples (a motor controller's zero-order hold), projected on
     the wheel modes listed in ``modes`` (1 forward, 2 sideways, 3 rotation, 4 the null mode).
     E.g. ``modes=(1, 2)`` gives a log without rotation.
@@ -253,11 +253,11 @@ def synthetic_log(
         effort_delay: the motion is driven by the logged effort this much later [s] (rounded
             to the simulation step), as a motor controller's latency would.
         substeps: RK4 steps per log sample (5 at 200 Hz: dt = 1 ms), as ``simulate_log``'s.
-        sensor: a :class:`mecanum_jax.logs.Sensor` (default none), applied as
-            :func:`log_from_trajectory` does.
+        sensor: a [`mecanum_jax.logs.Sensor`][mecanum_jax.logs.Sensor] (default none), applied as
+            [`log_from_trajectory`][identification.log_from_trajectory] does.
 
     Returns:
-        The :class:`Log` (with ``truth``; ``truth['kt'] = effort_scale`` when not 1).
+        The [`Log`][mecanum_jax.logs.Log] (with ``truth``; ``truth['kt'] = effort_scale`` when not 1).
     """
     substeps = _renamed("synthetic_log", "sim_steps_per_sample", sim_steps_per_sample, "substeps",
                         substeps, 5)

@@ -23,7 +23,7 @@ exact Jacobian ``J = [J_g, J_l]`` (global parameters, window start states):
   residual program); the autocorrelation-inflated covariance is a floor.
   Where the residuals exceed what that noise model expects (``excess``: RMS residual over
   ``hypot(sensor noise, effort-noise response)``), the covariance is multiplied by
-  ``excess^2``, and :func:`model_error_note` gives the verdict's line. With many windows the
+  ``excess^2``, and `model_error_note` gives the verdict's line. With many windows the
   cluster-robust sandwich already widens with whatever structure the residuals keep.
 
 The cluster scores are the CR3 (jackknife) ones, each window's score with its own leverage

@@ -15,7 +15,7 @@ is the next one's start); a scan over the segments advances every lane (vmapped)
 at a time, and a lane restarts from the measured state at the start of each of its windows
 (every segment for the shortest horizon, every fifth for 5 s, only the first for the free run)
 and otherwise carries its own simulated state on. The lanes are padded to a multiple of
-:data:`LANE_MULTIPLE` and the segments to a size of the fit's geometric series
+`LANE_MULTIPLE` and the segments to a size of the fit's geometric series
 (``_solver.SIZES``, at most 19% more): the program depends on the segment length, the
 substeps, the model and that size, so logs of similar durations share it. The free run's
 thousands of sequential RK4 steps set the time; the other lanes ride along in the same steps.
@@ -222,7 +222,7 @@ def _horizon(label_s: float | None, raws: list[_Raw], h: int, Jod: np.ndarray) -
 def validate_fit(ctx: FitContext, logs: Log | Sequence[Log], baseline: Any = None,
                  horizons: Sequence[float] = HORIZONS, baseline_label: str | None = None,
                  seed: int = 0) -> ValidationResult:
-    """The body of :meth:`FitResult.validate` (see there)."""
+    """The body of [`FitResult.validate`][identification.FitResult.validate] (see there)."""
     logs = [logs] if isinstance(logs, Log) else list(logs)
     if not logs:
         raise OptionError("logs", [], "must hold at least one held-out log")

@@ -57,7 +57,7 @@ class HorizonValidation:
         windows: complete windows simulated.
         samples: samples they hold.
         errors: ``"baseline"`` / ``"identified"`` -> quantity (``"dphi"``, ``"vx"``, ``"vy"``,
-            ``"wz"``) -> :class:`Errors`.
+            ``"wz"``) -> `Errors`.
         noise_rms: quantity -> RMS error the sensor noise alone explains (the rates' white
             noise and the response of the model to the effort noise).
     """
@@ -96,7 +96,7 @@ class LogValidation:
     Attributes:
         log: its source. duration_s: its length [s]. rate_noise_std: its estimated wheel-rate
             noise [rad/s] (``noise_std``). effort_noise_std: its estimated effort noise [effort
-            units]. horizons: :class:`HorizonValidation` per horizon, the free run last.
+            units]. horizons: [`HorizonValidation`][identification.HorizonValidation] per horizon, the free run last.
     """
 
     log: str
@@ -114,15 +114,15 @@ class LogValidation:
 
 @dataclasses.dataclass(frozen=True)
 class ValidationResult:
-    """How well a fit predicts logs it has not seen (:meth:`FitResult.validate`).
+    """How well a fit predicts logs it has not seen ([`FitResult.validate`][identification.FitResult.validate]).
 
     Attributes:
         baseline: what the first column is: ``"nominal"`` (the nominal robot), or the label
             given (``"--from-fit FILE"``).
         baseline_values: the baseline's parameter values simulated (physical units).
         identified_values: the identified parameter values simulated (physical units).
-        logs: per held-out log (:class:`LogValidation`).
-        horizons: the errors pooled over all held-out logs (:class:`HorizonValidation` per
+        logs: per held-out log (`LogValidation`).
+        horizons: the errors pooled over all held-out logs ([`HorizonValidation`][identification.HorizonValidation] per
             horizon, the free run last).
         warnings: e.g. a log shorter than a horizon.
         plot_data: the first log's times, measured and simulated rates (for the figure).

@@ -1,6 +1,6 @@
 """Checks of concrete argument values where Python values enter (tier 1 of STYLE.md's errors).
 
-Each check raises :class:`~mecanum_jax._errors.OptionError`, one line naming the argument, the
+Each check raises [`OptionError`][mecanum_jax.OptionError], one line naming the argument, the
 value and the allowed range. A traced value (inside ``jit``, ``vmap`` or ``grad``) passes
 unchecked: there is no exception inside a traced program, and the caller who traces owns it.
 

@@ -3,7 +3,7 @@ platform form (3.48)-(3.50) of [HR2017].
 
 The models are objects (``_models``): the printed model ``"paper"`` ((3.28), (3.29)) and the
 corrected rolling-without-slip model ``"rolling"`` (derived in ``_models/_rolling.py``). Each
-function here takes a model by name or as a :class:`~mecanum_jax.Model` and calls its method
+function here takes a model by name or as a [`Model`][mecanum_jax.Model] and calls its method
 while tracing, so a compiled program holds only that model's equations.
 """
 
@@ -30,10 +30,10 @@ def body_acceleration(p: ModelParams, v_body: Body, Q: Wheels, model: str | Mode
     ``model="rolling"``: adds the terms ``+m_pc w v_y`` and ``-m_pc w v_x`` (``_models/_rolling.py``).
 
     Args:
-        p: lumped parameters and geometry (:class:`ModelParams`).
+        p: lumped parameters and geometry ([`ModelParams`][mecanum_jax.ModelParams]).
         v_body: body velocity ``[v_x, v_y, w]`` [m/s, m/s, rad/s].
         Q: generalised wheel forces, torque minus friction ``tau - N f sgn(dphi)`` [N m], (4,).
-        model: 'paper' or 'rolling' (a name in :data:`MODELS`, or a :class:`Model`).
+        model: 'paper' or 'rolling' (a name in [`MODELS`][mecanum_jax.MODELS], or a [`Model`][mecanum_jax.Model]).
 
     Returns:
         ``[dv_x, dv_y, dw]`` [m/s^2, m/s^2, rad/s^2].
@@ -55,7 +55,7 @@ def forward_dynamics(
         p: parameters.
         dphi: wheel rates [rad/s], leading axis 4 (1 FL, 2 FR, 3 RL, 4 RR).
         tau: wheel torques [N m], leading axis 4.
-        model: 'paper' or 'rolling' (a name in :data:`MODELS`, or a :class:`Model`).
+        model: 'paper' or 'rolling' (a name in [`MODELS`][mecanum_jax.MODELS], or a [`Model`][mecanum_jax.Model]).
         smoothing: approximation of sgn, see ``friction_torque``.
 
     Returns:
@@ -76,11 +76,11 @@ def inverse_dynamics(
     ignored).
 
     Args:
-        p: lumped parameters and geometry (:class:`ModelParams`).
+        p: lumped parameters and geometry ([`ModelParams`][mecanum_jax.ModelParams]).
         dphi: wheel rates [rad/s], (4,) in wheel order 1 FL, 2 FR, 3 RL, 4 RR.
         ddphi: wheel accelerations [rad/s^2], (4,).
-        model: 'paper' or 'rolling' (a name in :data:`MODELS`, or a :class:`Model`).
-        smoothing: approximation of sgn in the friction (:func:`friction_torque`): 'paper',
+        model: 'paper' or 'rolling' (a name in [`MODELS`][mecanum_jax.MODELS], or a [`Model`][mecanum_jax.Model]).
+        smoothing: approximation of sgn in the friction ([`friction_torque`][mecanum_jax.friction_torque]): 'paper',
             'sign' or a sharpness [s/rad].
 
     Returns:
@@ -98,12 +98,12 @@ def platform_dynamics(
     Wheel rates for the friction follow from (3.31)-(3.32) and (2.9).
 
     Args:
-        p: lumped parameters and geometry (:class:`ModelParams`).
+        p: lumped parameters and geometry ([`ModelParams`][mecanum_jax.ModelParams]).
         beta: heading of the platform [rad].
         vel_world: world velocity ``[dx_S, dy_S, dbeta]`` [m/s, m/s, rad/s].
         tau: wheel torques [N m], (4,).
-        model: 'paper' or 'rolling' (a name in :data:`MODELS`, or a :class:`Model`).
-        smoothing: approximation of sgn in the friction (:func:`friction_torque`).
+        model: 'paper' or 'rolling' (a name in [`MODELS`][mecanum_jax.MODELS], or a [`Model`][mecanum_jax.Model]).
+        smoothing: approximation of sgn in the friction ([`friction_torque`][mecanum_jax.friction_torque]).
 
     Returns:
         ``[ddx_S, ddy_S, ddbeta]`` [m/s^2, m/s^2, rad/s^2].
@@ -131,9 +131,9 @@ def kinetic_energy(p: ModelParams, dphi: Wheels, model: str | Model = "paper") -
     """Kinetic energy: (3.13) ``dphi^T M dphi / 2``; the rolling model drops the e4 mode.
 
     Args:
-        p: lumped parameters and geometry (:class:`ModelParams`).
+        p: lumped parameters and geometry ([`ModelParams`][mecanum_jax.ModelParams]).
         dphi: wheel rates [rad/s], (4,).
-        model: 'paper' or 'rolling' (a name in :data:`MODELS`, or a :class:`Model`).
+        model: 'paper' or 'rolling' (a name in [`MODELS`][mecanum_jax.MODELS], or a [`Model`][mecanum_jax.Model]).
 
     Returns:
         The kinetic energy [J].
@@ -145,10 +145,10 @@ def power(p: ModelParams, dphi: Wheels, tau: Wheels, smoothing: Smoothing = "pap
     """Power of the torques minus friction, ``dphi . Q`` (rate of change of kinetic energy).
 
     Args:
-        p: lumped parameters and geometry (:class:`ModelParams`).
+        p: lumped parameters and geometry ([`ModelParams`][mecanum_jax.ModelParams]).
         dphi: wheel rates [rad/s], (4,).
         tau: wheel torques [N m], (4,).
-        smoothing: approximation of sgn in the friction (:func:`friction_torque`).
+        smoothing: approximation of sgn in the friction ([`friction_torque`][mecanum_jax.friction_torque]).
 
     Returns:
         The power [W].

@@ -1,7 +1,7 @@
 """The exceptions of mecanum-jax: one base, a subclass per kind of problem.
 
 Every error a user can cause (a bad option, an unreadable log, data that cannot support what
-was asked, an output that cannot be written) is a :class:`MecanumError` whose message is one
+was asked, an output that cannot be written) is a [`MecanumError`][mecanum_jax.MecanumError] whose message is one
 line naming the value or file and the problem. Each kind also subclasses the built-in
 exception it refines (``ValueError`` or ``OSError``), so ``except ValueError`` keeps working.
 The ``mecanum-jax`` command prints these as one line and exits with status 2; any other

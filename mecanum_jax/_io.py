@@ -1,9 +1,9 @@
 """Writing outputs without destroying anything: check the path first, write beside it, rename.
 
-Every writer of the project (MCAP logs, JSON, npz, figures) goes through :func:`atomic_write`:
+Every writer of the project (MCAP logs, JSON, npz, figures) goes through `atomic_write`:
 the data goes to a temporary file in the target's folder, which is renamed over the target only
 once complete, so a full disk, an error or Ctrl-C (``KeyboardInterrupt``) leaves the earlier
-file as it was and no temporary behind. :func:`check_output` is called before any computation:
+file as it was and no temporary behind. `check_output` is called before any computation:
 it refuses an empty path, a missing or unwritable folder, and an output that is one of the
 inputs.
 """
@@ -99,12 +99,12 @@ def atomic_write(path: PathLike, mode: str = "wb") -> Iterator:
 
 
 def write_bytes(path: PathLike, data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically (see :func:`atomic_write`)."""
+    """Write ``data`` to ``path`` atomically (see `atomic_write`)."""
     with atomic_write(path, "wb") as fh:
         fh.write(data)
 
 
 def write_text(path: PathLike, text: str) -> None:
-    """Write ``text`` (UTF-8) to ``path`` atomically (see :func:`atomic_write`)."""
+    """Write ``text`` (UTF-8) to ``path`` atomically (see `atomic_write`)."""
     with atomic_write(path, "w") as fh:
         fh.write(text)

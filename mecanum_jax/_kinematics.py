@@ -40,7 +40,7 @@ def jacobian(p: ModelParams) -> Float[Array, "4 3 *batch"]:
     """The (4, 3) matrix J of eq. (2.11): dphi = J v_body.
 
     Args:
-        p: lumped parameters and geometry (:class:`ModelParams`).
+        p: lumped parameters and geometry ([`ModelParams`][mecanum_jax.ModelParams]).
 
     Returns:
         J [1/m for the velocity columns, m/m for the yaw column], trailing batch axes if the
@@ -63,7 +63,7 @@ def jacobian_pinv(p: ModelParams) -> Float[Array, "3 4 *batch"]:
     """The (3, 4) Moore-Penrose inverse J_od of eq. (2.14); J_od J = I3.
 
     Args:
-        p: lumped parameters and geometry (:class:`ModelParams`).
+        p: lumped parameters and geometry ([`ModelParams`][mecanum_jax.ModelParams]).
 
     Returns:
         J_od, mapping wheel rates [rad/s] to body velocity ``[v_x, v_y, w]``.
@@ -107,7 +107,7 @@ def forward_kinematics(p: ModelParams, dphi: Wheels) -> Body:
     """Body velocity from wheel rates, eqs. (2.15)-(2.18) (the least-squares fit, J_od dphi).
 
     Args:
-        p: lumped parameters and geometry (:class:`ModelParams`).
+        p: lumped parameters and geometry ([`ModelParams`][mecanum_jax.ModelParams]).
         dphi: wheel rates [rad/s], (4,) (or (4, batch...)).
 
     Returns:
@@ -139,7 +139,7 @@ def world_to_body(beta: Scalar, vel_world: Body) -> Body:
 
 
 def body_to_world(beta: Scalar, v_body: Body) -> Body:
-    """Inverse rotation of :func:`world_to_body`: body ``[v_Sxp, v_Syp, dbeta]`` to world.
+    """Inverse rotation of [`world_to_body`][mecanum_jax.world_to_body]: body ``[v_Sxp, v_Syp, dbeta]`` to world.
 
     Any planar vector in body coordinates (a point of the platform, relative to S) is turned
     into world coordinates the same way; the third component passes unchanged.

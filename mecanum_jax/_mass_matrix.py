@@ -20,7 +20,7 @@ def eigenvalues(p: ModelParams):
     """Eigenvalues of M for e1, e2, e3, e4: (2A+C, 2A+C, 4B+C, C).
 
     Args:
-        p: lumped parameters and geometry (:class:`ModelParams`).
+        p: lumped parameters and geometry ([`ModelParams`][mecanum_jax.ModelParams]).
 
     Returns:
         A tuple of the four eigenvalues [kg m^2], in the order of the modal vectors e1..e4.
@@ -55,7 +55,7 @@ def mass_matrix_inv(p: ModelParams) -> Matrix4:
     """Closed-form inverse of M, eq. (3.30) of [HR2017].
 
     Args:
-        p: lumped parameters and geometry (:class:`ModelParams`).
+        p: lumped parameters and geometry ([`ModelParams`][mecanum_jax.ModelParams]).
 
     Returns:
         The (4, 4) matrix M^-1 [1/(kg m^2)].

@@ -121,8 +121,8 @@ class CheckResult:
 class _Section5Torque:
     """The torque of the Section 5 check, ``tau(t, state)``: inverse dynamics (3.28) along the set
     path. A pytree with the parameters and the smoothing (a name or a number, which
-    :func:`simulate` keeps static, or an array) as leaves and the (hashable) path as static data:
-    :func:`simulate` compiles it once for every parameter set and start on one path (a closure
+    [`simulate`][mecanum_jax.simulate] keeps static, or an array) as leaves and the (hashable) path as static data:
+    [`simulate`][mecanum_jax.simulate] compiles it once for every parameter set and start on one path (a closure
     would be a new static argument, so a new compilation, at every call)."""
 
     p: ModelParams
@@ -160,8 +160,8 @@ def section5_check(
         smoothing: sgn approximation in both inverse and forward dynamics.
 
     Raises:
-        OptionError: a constant of ``spec`` or ``dt`` out of range (:func:`check_section5`), or a
-            bad option or parameter (as :func:`simulate`).
+        OptionError: a constant of ``spec`` or ``dt`` out of range (`check_section5`), or a
+            bad option or parameter (as [`simulate`][mecanum_jax.simulate]).
     """
     n = check_section5(spec, dt)
     dtype = dtype or jnp.zeros(()).dtype

@@ -2,7 +2,8 @@
 
 Both classes are JAX pytrees: every number is a data leaf, so ``jax.grad``, ``jax.vmap`` and
 optax act on any field. No validation happens in ``__init__`` (JAX rebuilds these objects from
-tracers); :meth:`ModelParams.checked`, :meth:`PhysicalParams.checked` and :func:`check_params`
+tracers); [`ModelParams.checked`][mecanum_jax.ModelParams.checked],
+[`PhysicalParams.checked`][mecanum_jax.PhysicalParams.checked] and `check_params`
 check concrete values where Python values enter, and let traced values pass.
 """
 
@@ -106,7 +107,7 @@ class ModelParams:
             default) means none and costs nothing. An extension beyond the paper.
 
     The normal force per wheel is derived, ``N = m_pc g / 4`` (3.47) with
-    ``m_pc = 8 A / (R+r)^2``; see :func:`normal_force`.
+    ``m_pc = 8 A / (R+r)^2``; see [`normal_force`][mecanum_jax.normal_force].
     """
 
     A: ArrayLike
@@ -152,7 +153,8 @@ def _arrays(fields: dict[str, Any]) -> dict[str, Any]:
 
 
 def check_params(p: Any, prefix: str = "p.") -> Any:
-    """Check every field of a :class:`ModelParams` or :class:`PhysicalParams`; return ``p``.
+    """Check every field of a [`ModelParams`][mecanum_jax.ModelParams] or
+    [`PhysicalParams`][mecanum_jax.PhysicalParams]; return ``p``.
 
     Shapes are checked always (a traced leaf has its shape at trace time; under ``vmap`` each
     robot sees its own, unbatched shape); values only where they are concrete.
@@ -188,7 +190,7 @@ def platform_mass(p: ModelParams) -> ArrayLike:
     """Platform mass with the wheels, m_pc = 8 A / (R+r)^2, inverting (3.9).
 
     Args:
-        p: lumped parameters and geometry (:class:`ModelParams`).
+        p: lumped parameters and geometry ([`ModelParams`][mecanum_jax.ModelParams]).
 
     Returns:
         m_pc [kg].
@@ -200,7 +202,7 @@ def normal_force(p: ModelParams) -> ArrayLike:
     """Normal force per wheel N = G_r / 4 = m_pc g / 4, eq. (3.47).
 
     Args:
-        p: lumped parameters and geometry (:class:`ModelParams`).
+        p: lumped parameters and geometry ([`ModelParams`][mecanum_jax.ModelParams]).
 
     Returns:
         N [N].
@@ -212,7 +214,7 @@ def effective_mass(p: ModelParams) -> ArrayLike:
     """Effective mass m_e = m_pc + 4 I_k / (R+r)^2 = 4 (2A + C) / (R+r)^2, left side of (3.48)-(3.49).
 
     Args:
-        p: lumped parameters and geometry (:class:`ModelParams`).
+        p: lumped parameters and geometry ([`ModelParams`][mecanum_jax.ModelParams]).
 
     Returns:
         m_e [kg].
@@ -224,7 +226,7 @@ def effective_inertia(p: ModelParams) -> ArrayLike:
     """Effective inertia I_e = I_pc + 4 I_k s^2 / (R+r)^2 = 4 s^2 (4B + C) / (R+r)^2, left side of (3.50).
 
     Args:
-        p: lumped parameters and geometry (:class:`ModelParams`).
+        p: lumped parameters and geometry ([`ModelParams`][mecanum_jax.ModelParams]).
 
     Returns:
         I_e [kg m^2].

@@ -33,7 +33,7 @@ def node_types(treedef):
 
 def partition(tree):
     """``(dyn, static)``: the array leaves of ``tree`` (``None`` elsewhere) and a hashable key
-    of the rest (treedef, the non-array leaves, the node types); :func:`combine` inverts it."""
+    of the rest (treedef, the non-array leaves, the node types); `combine` inverts it."""
     leaves, treedef = jax.tree.flatten(tree)
     dyn = [x if _is_array(x) else None for x in leaves]
     static = tuple(None if _is_array(x) else x for x in leaves)
@@ -41,6 +41,6 @@ def partition(tree):
 
 
 def combine(dyn, static):
-    """The tree that :func:`partition` split into ``dyn`` and ``static``."""
+    """The tree that `partition` split into ``dyn`` and ``static``."""
     treedef, st = static[:2]
     return jax.tree.unflatten(treedef, [d if s is None else s for d, s in zip(dyn, st, strict=True)])

@@ -10,7 +10,7 @@ Rolling model, body space (``_models/_rolling.py``), each equation multiplied by
   ``B (16 s/k) dw + C (4 s/k) dw + Nf (e3.sgn) = e3.tau``
 so ``Y`` is 3 x 4 and ``S = [e1; e2; e3]`` (the e4 component of tau does not enter).
 Viscous friction ``b`` is not part of theta. Each model computes its own Y and S
-(``Model.regressor``); :func:`regressor` picks the model.
+(``Model.regressor``); [`regressor`][mecanum_jax.regressor] picks the model.
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ def regressor(
         dphi: wheel rates [rad/s], shape (4,).
         ddphi: wheel accelerations [rad/s^2], shape (4,).
         model: 'paper' (wheel space, 4 equations) or 'rolling' (body space, 3 equations), a name
-            in :data:`MODELS` or a :class:`Model`.
+            in [`MODELS`][mecanum_jax.MODELS] or a [`Model`][mecanum_jax.Model].
         smoothing: approximation of sgn used in the friction column.
 
     Returns:
@@ -50,10 +50,10 @@ def theta_of(p: ModelParams):
     """theta = (A, B, C, N f) of a parameter set (f must be scalar).
 
     Args:
-        p: lumped parameters and geometry (:class:`ModelParams`).
+        p: lumped parameters and geometry ([`ModelParams`][mecanum_jax.ModelParams]).
 
     Returns:
-        A (4,) array [kg m^2, kg m^2, kg m^2, N m], in the order of :data:`THETA_NAMES`.
+        A (4,) array [kg m^2, kg m^2, kg m^2, N m], in the order of [`THETA_NAMES`][mecanum_jax.THETA_NAMES].
     """
     N = normal_force(p)
     return jnp.stack([p.A, p.B, p.C, *(N * getattr(p, t.field) for t in FRICTION_TERMS)])

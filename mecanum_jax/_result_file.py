@@ -9,7 +9,7 @@ Both share one layout (``identification.FitResult.to_json`` and the calibration 
      "params": {name: {"value", "std", "ci95", "identified"[, "fixed"]}},
      "covariance": {"names": [...], "matrix": [[...]]}, ...}
 
-:func:`read_result_file` is the one reader: ``simulate --params``, ``montecarlo --from-fit``
+`read_result_file` is the one reader: ``simulate --params``, ``montecarlo --from-fit``
 and every ``--geometry FILE`` go through it.
 """
 

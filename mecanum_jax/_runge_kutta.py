@@ -40,7 +40,7 @@ def explicit_step(rates, y, n, dt, integrator: str, static_c: bool = False):
         y: the state, a pytree.
         n: the step's index (passed to ``rates`` as it is).
         dt: step [s].
-        integrator: 'rk4', 'heun' or 'euler' (a key of :data:`TABLEAU`).
+        integrator: 'rk4', 'heun' or 'euler' (a key of `TABLEAU`).
         static_c: pass ``c`` to ``rates`` as a Python float (a static argument of its jit).
 
     Returns:

@@ -111,14 +111,14 @@ def vector_field(
 
     Args:
         t: time [s].
-        y: a :class:`State`.
-        args: ``(p, tau)`` with ``p`` a :class:`ModelParams` and ``tau`` a (4,) torque array [N m]
+        y: a [`State`][mecanum_jax.State].
+        args: ``(p, tau)`` with ``p`` a [`ModelParams`][mecanum_jax.ModelParams] and ``tau`` a (4,) torque array [N m]
             or a callable ``tau(t, y)``.
-        model: 'paper' or 'rolling', or a :class:`Model` (keyword; bind it with ``functools.partial``).
-        smoothing: sgn approximation of the friction (:func:`friction_torque`; keyword).
+        model: 'paper' or 'rolling', or a [`Model`][mecanum_jax.Model] (keyword; bind it with ``functools.partial``).
+        smoothing: sgn approximation of the friction ([`friction_torque`][mecanum_jax.friction_torque]; keyword).
 
     Returns:
-        A :class:`State` of rates (``phi`` slot holds dphi, ``dphi`` slot holds ddphi, ...).
+        A [`State`][mecanum_jax.State] of rates (``phi`` slot holds dphi, ``dphi`` slot holds ddphi, ...).
 
     Example:
         ``diffrax.ODETerm(functools.partial(vector_field, model="rolling"))``.
@@ -141,19 +141,19 @@ def step(
     ``jax.jacfwd`` of this function with respect to ``state`` linearises the dynamics (LQR, MPC).
 
     Args:
-        p: lumped parameters and geometry (:class:`ModelParams`).
-        state: the :class:`State` at time ``t``.
+        p: lumped parameters and geometry ([`ModelParams`][mecanum_jax.ModelParams]).
+        state: the [`State`][mecanum_jax.State] at time ``t``.
         t: time at the start of the step [s].
         dt: step [s].
         tau: a (4,) torque array [N m] held over the step, or a callable
             ``tau(t, state[, tau_args])`` evaluated at every stage.
-        model: 'paper' or 'rolling' (a name in :data:`MODELS`), or a :class:`Model`.
+        model: 'paper' or 'rolling' (a name in [`MODELS`][mecanum_jax.MODELS]), or a [`Model`][mecanum_jax.Model].
         integrator: 'rk4', 'heun' or 'euler'.
-        smoothing: sgn approximation of the friction (:func:`friction_torque`).
+        smoothing: sgn approximation of the friction ([`friction_torque`][mecanum_jax.friction_torque]).
         tau_args: pytree passed as the third argument of a callable ``tau``.
 
     Returns:
-        The :class:`State` at ``t + dt``.
+        The [`State`][mecanum_jax.State] at ``t + dt``.
 
     Raises:
         OptionError: a bad option, shape or concrete value (``dt`` <= 0 or NaN, a parameter out
@@ -218,7 +218,7 @@ def simulate(
 
     Args:
         p: parameters (pytree; vmap over it for many robots).
-        state0: initial :class:`State`. Its dphi is projected onto the model's rates
+        state0: initial [`State`][mecanum_jax.State]. Its dphi is projected onto the model's rates
             (``Model.project_rates``): for ``model="rolling"`` onto the range of J (the rolling
             model has three degrees of freedom).
         tau: torque input [N m]: a callable ``tau(t, state)`` (or ``tau(t, state, tau_args)``)
@@ -228,7 +228,7 @@ def simulate(
             callable is static for ``jax.jit``: define it once and reuse it.
         dt: integrator step [s].
         n_steps: number of steps (default for samples: their span divided by dt).
-        model: 'paper' or 'rolling' (a name in :data:`MODELS`), or a :class:`Model`.
+        model: 'paper' or 'rolling' (a name in [`MODELS`][mecanum_jax.MODELS]), or a [`Model`][mecanum_jax.Model].
         integrator: 'rk4', 'heun' or 'euler'.
         smoothing: sgn approximation (``friction_torque``); a number is traced, so changing it
             does not recompile.
@@ -241,7 +241,7 @@ def simulate(
         t0: start time [s].
 
     Returns:
-        A :class:`Trajectory` with ``n_steps // save_every + 1`` instants, the first at t0.
+        A [`Trajectory`][mecanum_jax.Trajectory] with ``n_steps // save_every + 1`` instants, the first at t0.
 
     Raises:
         OptionError: a bad option or shape, or a concrete value out of range: ``dt`` or
@@ -314,17 +314,17 @@ def simulate_platform(
 
     The wheel rates follow from inverse kinematics (3.31)-(3.32), (2.9) and the wheel angles
     are integrated from them; this form has three degrees of freedom (no e4 mode). Torque
-    callables receive the equivalent wheel-space :class:`State`.
+    callables receive the equivalent wheel-space [`State`][mecanum_jax.State].
 
     Args:
-        p: lumped parameters and geometry (:class:`ModelParams`).
-        state0: initial :class:`State`; its ``dphi`` gives the initial velocity through (2.15).
-        tau: torque input [N m], as for :func:`simulate`.
+        p: lumped parameters and geometry ([`ModelParams`][mecanum_jax.ModelParams]).
+        state0: initial [`State`][mecanum_jax.State]; its ``dphi`` gives the initial velocity through (2.15).
+        tau: torque input [N m], as for [`simulate`][mecanum_jax.simulate].
         dt: integrator step [s].
         n_steps: number of steps (default for samples: their span divided by dt).
-        model: 'paper' or 'rolling' (a name in :data:`MODELS`), or a :class:`Model`.
+        model: 'paper' or 'rolling' (a name in [`MODELS`][mecanum_jax.MODELS]), or a [`Model`][mecanum_jax.Model].
         integrator: 'rk4', 'heun' or 'euler'.
-        smoothing: sgn approximation of the friction (:func:`friction_torque`).
+        smoothing: sgn approximation of the friction ([`friction_torque`][mecanum_jax.friction_torque]).
         hold: 'zoh' or 'linear' for sampled torques.
         sample_dt: sample period of ``tau`` samples [s] (default dt).
         save_every: save every k-th step (k must divide n_steps).
@@ -333,10 +333,10 @@ def simulate_platform(
         t0: start time [s].
 
     Returns:
-        A :class:`Trajectory` with ``n_steps // save_every + 1`` instants, the first at t0.
+        A [`Trajectory`][mecanum_jax.Trajectory] with ``n_steps // save_every + 1`` instants, the first at t0.
 
     Raises:
-        OptionError: as :func:`simulate`.
+        OptionError: as [`simulate`][mecanum_jax.simulate].
     """
     return _run(_platform_jit, p, state0, tau, dt, n_steps, model, integrator, smoothing, hold, sample_dt,
                 save_every, remat, tau_args, t0)

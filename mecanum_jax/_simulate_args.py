@@ -2,7 +2,7 @@
 
 Where Python values enter, before tracing: the static options by name, every shape (also of
 traced values, whose shapes are known at trace time) and every concrete number, each failure an
-:class:`~mecanum_jax.OptionError` naming the argument, its value and its allowed range. Traced
+[`OptionError`][mecanum_jax.OptionError] naming the argument, its value and its allowed range. Traced
 values pass: there is no exception inside a traced program.
 """
 

@@ -54,7 +54,7 @@ class State:
         """A state moving with body velocity ``[v_Sxp, v_Syp, dbeta]`` (wheel rates by (2.9)).
 
         Args:
-            p: lumped parameters and geometry (:class:`ModelParams`); the geometry sets the rates.
+            p: lumped parameters and geometry ([`ModelParams`][mecanum_jax.ModelParams]); the geometry sets the rates.
             v_body: body velocity ``[v_Sxp, v_Syp, dbeta]`` [m/s, m/s, rad/s].
             x_S: initial x of S [m].
             y_S: initial y of S [m].
@@ -62,7 +62,7 @@ class State:
             phi: initial wheel angles [rad], (4,); default zeros.
 
         Returns:
-            The :class:`State`, in the dtype of ``v_body``.
+            The [`State`][mecanum_jax.State], in the dtype of ``v_body``.
 
         Raises:
             OptionError: ``v_body`` is not a 3-vector, ``phi`` not a 4-vector, the pose not
@@ -122,7 +122,8 @@ class Trajectory:
 
 
 def check_state(state: Any, name: str = "state0") -> Any:
-    """Check a :class:`State` at the Python boundary (see :meth:`State.check`); returns it."""
+    """Check a [`State`][mecanum_jax.State] at the Python boundary (see [`State.check`][mecanum_jax.State.check]);
+    returns it."""
     if not isinstance(state, State):
         raise OptionError(name or "state", f"<{type(state).__name__}>", "must be a mecanum_jax.State")
     for field in dataclasses.fields(state):

@@ -4,22 +4,22 @@ JAX's persistent compilation cache (``cli/_cache.py``) keeps compiled XLA progra
 new process still traces and lowers each jitted function before it can look the program up. For
 the identification's Jacobian (``vmap`` over windows of ``vmap`` over directions of ``jvp``
 through the integrator's ``scan``) tracing alone takes about 3 s, more than the fit itself.
-:func:`cached_jit` is ``jax.jit`` that also serialises the traced program with ``jax.export``
-(StableHLO, JAX's stable format for traced programs) into the folder :func:`set_directory`
+`cached_jit` is ``jax.jit`` that also serialises the traced program with ``jax.export``
+(StableHLO, JAX's stable format for traced programs) into the folder `set_directory`
 names; the next process with the same code, versions, options and argument shapes loads it
 (milliseconds) and calls it, and the compilation cache then supplies the compiled program.
 
-The cache is off unless :func:`set_directory` names a folder (the command-line program does,
+The cache is off unless `set_directory` names a folder (the command-line program does,
 beside the compilation cache); the library itself never writes anywhere. A key covers everything
 a trace depends on: the function, the hash of every source file of ``mecanum_jax`` and of the
 function's own package, the JAX and jaxlib versions, ``jax_enable_x64``, the default matmul
 precision and dtype promotion, the backend, the static arguments' ``repr`` and the arguments'
 tree, shapes, dtypes and weak types. Called under a transformation (tracers among the
-arguments), or when the cache is off, a :func:`cached_jit` function is plain ``jax.jit``. An
+arguments), or when the cache is off, a `cached_jit` function is plain ``jax.jit``. An
 entry that cannot be read is traced again and rewritten; a trace that cannot be exported or
 written leaves the function to plain ``jax.jit`` for the rest of the process. Several processes
 may share the folder: entries are written atomically (``_io.write_bytes``).
-``f.stored(*shapes)`` of a :func:`cached_jit` function says whether a call with arguments of
+``f.stored(*shapes)`` of a `cached_jit` function says whether a call with arguments of
 those shapes would find its trace (``identification``'s shape buckets use it to prefer chunk
 sizes an earlier process compiled).
 """
@@ -97,7 +97,7 @@ def _evict(folder: pathlib.Path, keep: pathlib.Path) -> None:
 
 
 def cached_jit(fun: Callable, *, static_argnames: Sequence[str] = ()) -> Callable:
-    """``jax.jit(fun, static_argnames=...)`` whose traces persist in the :func:`set_directory` folder.
+    """``jax.jit(fun, static_argnames=...)`` whose traces persist in the `set_directory` folder.
 
     Args:
         fun: a pure function of arrays (pytrees of arrays) and keyword-only static arguments.

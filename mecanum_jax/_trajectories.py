@@ -1,8 +1,9 @@
 """Reference trajectories and excitation signals.
 
-* :func:`speed_profile`: the speed profile (4.1) of [HR2017].
-* :func:`section5_path`: the Section 5 check, a straight line at angle alpha with constant beta.
-* :class:`Multisine`, :class:`Chirp`: exciting wheel torques for identification experiments,
+* [`speed_profile`][mecanum_jax.speed_profile]: the speed profile (4.1) of [HR2017].
+* [`section5_path`][mecanum_jax.section5_path]: the Section 5 check, a straight line at angle alpha with constant beta.
+* [`Multisine`][mecanum_jax.Multisine], [`Chirp`][mecanum_jax.Chirp]: exciting wheel torques for identification
+  experiments,
   seeded by a ``jax.random`` key; each is a pytree and a pure function of time.
 
 The paper does not give the constants of (4.1); the defaults here are
@@ -116,8 +117,8 @@ def path_wheel_kinematics(p: ModelParams, point: PathPoint):
     the rotated world acceleration.
 
     Args:
-        p: lumped parameters and geometry (:class:`ModelParams`).
-        point: a point of the path (:func:`section5_path`): pose and its derivatives.
+        p: lumped parameters and geometry ([`ModelParams`][mecanum_jax.ModelParams]).
+        point: a point of the path ([`section5_path`][mecanum_jax.section5_path]): pose and its derivatives.
 
     Returns:
         ``(dphi, ddphi)``: wheel rates [rad/s] and accelerations [rad/s^2], (4,) each.
@@ -133,7 +134,7 @@ def path_wheel_kinematics(p: ModelParams, point: PathPoint):
 class Multisine:
     """Sum of sinusoids per wheel: ``tau_i(t) = offset_i + sum_j a_ij sin(2 pi f_j t + phi_ij)``.
 
-    A pytree, called as ``tau(t, state)``: a torque input of :func:`simulate`.
+    A pytree, called as ``tau(t, state)``: a torque input of [`simulate`][mecanum_jax.simulate].
 
     Attributes:
         amplitude: (4, K) amplitudes [N m].
@@ -171,7 +172,7 @@ def multisine(
         dtype: float dtype of the leaves (default: JAX's default float).
 
     Returns:
-        A :class:`Multisine`, a torque input ``tau(t, state)``.
+        A [`Multisine`][mecanum_jax.Multisine], a torque input ``tau(t, state)``.
 
     Raises:
         OptionError: ``n_freqs`` not an integer >= 1, a band that is not ``0 < f_min <= f_max``,
@@ -234,7 +235,7 @@ def chirp(
         dtype: float dtype of the leaves (default: JAX's default float).
 
     Returns:
-        A :class:`Chirp`, a torque input ``tau(t, state)``.
+        A [`Chirp`][mecanum_jax.Chirp], a torque input ``tau(t, state)``.
 
     Raises:
         OptionError: ``amplitude``, ``f0`` or ``f1`` not finite and >= 0, or ``duration`` not

@@ -4,7 +4,7 @@
 the half-track sum ``s = s_x + s_y``, encoder scales, the capture body's lever arm and heading
 offset and the time offsets by dead reckoning with the forward kinematics (2.16)-(2.18) of
 [HR2017] over short windows. ``calibration_log`` makes a synthetic log set up like a real one.
-The names are re-exported by :mod:`identification`.
+The names are re-exported by [`identification`][identification].
 """
 
 from ._fit import calibrate as calibrate

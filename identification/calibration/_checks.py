@@ -52,7 +52,7 @@ def _truth_velocity(pr: Prepared, tq: np.ndarray, heading: float = 0.0):
 def heading_estimate(pr: Prepared, k: float, lag: float) -> float | None:
     """The capture body's heading minus the robot's [rad], from the direction of travel: the
     angle between the body velocity the wheels give (nominal (2.16)-(2.17)) and the captured
-    one (a reversed wheel misleads it: :func:`wheel_check` keeps it only where it lets the
+    one (a reversed wheel misleads it: `wheel_check` keeps it only where it lets the
     wheels match better)."""
     tm, meas = _smooth_rate(pr)
     tq = tm + lag

@@ -148,7 +148,7 @@ def calibrate(
     """Calibrate the kinematics of a robot from logs with ground-truth poses.
 
     Args:
-        logs: a :class:`~mecanum_jax.logs.Log` or a list of them (pooled into one calibration),
+        logs: a [`Log`][mecanum_jax.logs.Log] or a list of them (pooled into one calibration),
             each with ``pose`` (ground truth) and wheel angles ``phi`` in wheel radians as read;
             or paths to logs (str or os.PathLike), read with ``read_log``'s default options but
             no effort and ground truth required (as ``mecanum-jax calibrate`` reads them).
@@ -165,7 +165,7 @@ def calibrate(
         max_iter: Levenberg-Marquardt iterations per pass.
 
     Returns:
-        A :class:`~identification.CalibrationResult`.
+        A [`CalibrationResult`][identification.CalibrationResult].
 
     Raises:
         TypeError: ``logs`` is neither logs nor paths.

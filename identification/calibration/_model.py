@@ -1,7 +1,7 @@
 """The kinematic-calibration model: wheel increments -> dead-reckoned pose of the capture body.
 
 Unknowns (the global vector ``z``, in scaled coordinates: each entry is the parameter's change
-from its nominal value in units of :data:`SCALE`, the uncertainty a robot's owner starts with):
+from its nominal value in units of `SCALE`, the uncertainty a robot's owner starts with):
 
 * ``k``: effective rolling radius R + r [m] of the longitudinal motion, ``k = k_nom e^(0.1 z)``;
 * ``s``: half-sum s_x + s_y [m], ``s = s_nom e^(0.1 z)``;
@@ -107,7 +107,7 @@ def body_pose(p: Params, x, y, beta):
 
 
 def centre_pose(p: Params, bx, by, byaw):
-    """Inverse of :func:`body_pose`: the centre's [x, y, beta] from the capture body's pose."""
+    """Inverse of `body_pose`: the centre's [x, y, beta] from the capture body's pose."""
     beta = byaw - p.heading_offset
     c, sn = jnp.cos(beta), jnp.sin(beta)
     return jnp.stack([bx - c * p.lever_x + sn * p.lever_y, by - sn * p.lever_x - c * p.lever_y, beta])

@@ -9,9 +9,9 @@ import numpy as np
 
 
 def plot(result, path) -> None:
-    """Write the figure of a :class:`~identification.CalibrationResult` to ``path``.
+    """Write the figure of a [`CalibrationResult`][identification.CalibrationResult] to ``path``.
 
-    Uses the validation runs when :meth:`~identification.CalibrationResult.validate` was
+    Uses the validation runs when [`validate`][identification.CalibrationResult.validate] was
     called, else the fitted logs' own.
     """
     import matplotlib

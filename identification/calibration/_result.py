@@ -47,7 +47,7 @@ class CalibrationResult:
     """A kinematic calibration (``identification.calibrate``).
 
     Attributes:
-        params: name -> :class:`~identification.Estimate` (physical units, ``UNITS``).
+        params: name -> [`Estimate`][identification.Estimate] (physical units, ``UNITS``).
         nominal: name -> the nominal value each parameter started from.
         geometry: R, r, sx, sy [m] with R + r = k and sx + sy = s (for ``--geometry``); where
             k or s is not identified, its nominal value (the fitted one is in ``params``).
@@ -62,7 +62,7 @@ class CalibrationResult:
         metrics: fit statistics (noise levels, windows, blocks, iterations).
         validation: per validation log, the nominal and calibrated dead-reckoning errors.
         logs: the logs fitted.
-        plot_data: what :meth:`plot` draws (residuals, validation runs).
+        plot_data: what [`plot`][identification.CalibrationResult.plot] draws (residuals, validation runs).
     """
 
     params: dict[str, Estimate]
@@ -83,7 +83,8 @@ class CalibrationResult:
     # -- validation --------------------------------------------------------------------------
     def validate(self, logs, *, horizon: float = 10.0, every: float = 1.0) -> list[dict]:
         """Dead-reckon ``logs`` with the nominal and the calibrated parameters
-        (``_validate``); the results are kept in :attr:`validation` and returned."""
+        (``_validate``); the results are kept in [`validation`][identification.CalibrationResult.validation] and
+        returned."""
         logs = list(logs) if isinstance(logs, list | tuple) else [logs]
         f = self._fit
         out = []
@@ -153,7 +154,7 @@ class CalibrationResult:
         return json.dumps(jsonable(d), indent=2)
 
     def write_json(self, path) -> None:
-        """Write :meth:`to_json` atomically."""
+        """Write [`to_json`][identification.CalibrationResult.to_json] atomically."""
         write_text(path, self.to_json() + "\n")
 
     def plot(self, path) -> None:

@@ -137,10 +137,10 @@ def _ne_shapes(C: int, L: int, G: int, P: int) -> tuple:
 
 def choose_chunk(W: int, L: int, G: int, P: int) -> int:
     """Windows per chunk for ``W`` windows of ``L`` samples and ``G`` capture samples with ``P``
-    parameters: the smallest size of :data:`SIZES` that holds them all in one chunk if its
+    parameters: the smallest size of `SIZES` that holds them all in one chunk if its
     programs were compiled before (in this process, or traced in the command-line program's
-    cache), else an earlier calibration's size that cuts them into at most :data:`MAX_CHUNKS`
-    chunks with at most :data:`MAX_PADDING` times the windows, else the one-chunk size."""
+    cache), else an earlier calibration's size that cuts them into at most `MAX_CHUNKS`
+    chunks with at most `MAX_PADDING` times the windows, else the one-chunk size."""
     x64 = bool(jax.config.jax_enable_x64)
 
     def known(C: int) -> bool:
@@ -150,7 +150,7 @@ def choose_chunk(W: int, L: int, G: int, P: int) -> int:
 
 
 class Chunked(NamedTuple):
-    """Windows on the device, one :class:`Window` (and padding flags) per chunk."""
+    """Windows on the device, one `Window` (and padding flags) per chunk."""
 
     wins: tuple
     pads: tuple

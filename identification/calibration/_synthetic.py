@@ -81,13 +81,13 @@ def calibration_log(
         yaw_noise: capture heading noise, standard deviation [rad].
         held: fraction of capture samples that repeat the previous pose.
         outliers: number of capture samples moved 5 cm (a marker swap).
-        truth: true values overriding :data:`TRUTH` (k, s, lateral, heading_offset, lever_x,
+        truth: true values overriding `TRUTH` (k, s, lateral, heading_offset, lever_x,
             lever_y, time_offset, velocity_lag; ``wheel``: four radii relative to k).
         speed: amplitude of the forward speed [m/s].
         sideways: amplitude of the sideways speed, as a fraction of ``speed``.
 
     Returns:
-        A :class:`~mecanum_jax.logs.Log` whose ``geometry`` is the nominal one (k 0.070 m,
+        A [`Log`][mecanum_jax.logs.Log] whose ``geometry`` is the nominal one (k 0.070 m,
         s 0.369 m) and whose ``truth`` holds the true calibration values.
     """
     tr = dict(TRUTH, **(truth or {}))

@@ -2,18 +2,18 @@
 
 NumPy only, once per log (``_data.prepare`` calls these in this order):
 
-1. :func:`despike`: capture glitches (a marker swap, a reflection: single samples or short bursts
+1. `despike`: capture glitches (a marker swap, a reflection: single samples or short bursts
    far from their neighbours) are found against a running median (``SPIKE_HALF`` samples each
    side, so bursts of up to that many are caught) and dropped, so they can neither mislead the
    checks nor the first, unweighted pass of the fit;
-2. :func:`check_speeds`: the captured speed must be possible for the wheels' motion. Its 75th
+2. `check_speeds`: the captured speed must be possible for the wheels' motion. Its 75th
    percentile over the log (robust to glitches and idle spans) against the one the nominal
    kinematics (2.16)-(2.17) of [HR2017] give says, in
    one line, what is wrong: a length unit (a robot faster than ``MAX_SPEED`` and ~1000 or ~100
    times the wheels: millimetres or centimetres, ``--gt-unit``), a body that stands still while
    the wheels turn (a robot on a stand), or a wheel unit or nominal geometry off;
-3. :func:`check_turn_rate`: the same for the turn rate (2.18), after the wheel check;
-4. :func:`coarse_lag`: the time offset between wheel data and ground truth by the
+3. `check_turn_rate`: the same for the turn rate (2.18), after the wheel check;
+4. `coarse_lag`: the time offset between wheel data and ground truth by the
    cross-correlation of the wheel-derived and the captured speed and turn rate over the whole
    log (lags while a fifth of the shorter of the two spans still overlaps: as wide as the data
    allow), refined by the matching cost of both on a grid of half wheel periods. A best lag at

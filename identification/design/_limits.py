@@ -1,6 +1,6 @@
 """How much of each limit a plan uses, sample by sample (used / allowed, 1 at the limit).
 
-Limits (:class:`~identification.design.Limits`): wheel torque with the feedback margin
+Limits ([`Limits`][identification.Limits]): wheel torque with the feedback margin
 (``|tau_i| <= (1 - margin) tau_max``), wheel speed ``|dphi_i|``, body speed
 ``sqrt(v_x^2 + v_y^2)``, yaw rate ``|w_z|``, planar acceleration ``|d^2 [x, y] / dt^2|`` and
 the room: the four corners of the footprint (length along body x, width along body y, centred
@@ -24,7 +24,7 @@ def usage(sig: Signals, limits, footprint) -> dict:
 
     Args:
         sig: the plan's signals.
-        limits: a checked :class:`Limits`.
+        limits: a checked [`Limits`][identification.Limits].
         footprint: (length, width) [m].
     """
     tau_ok = (1.0 - limits.torque_margin) * limits.torque

@@ -1,7 +1,7 @@
 """The optimiser: several random starts, Adam (optax) on exact gradients, limits made exact.
 
 1. Starts: ``u ~ N(0, 1)`` (the path family's O(1) coordinates) from ``numpy``'s generator
-   seeded with ``seed``, each scaled (:func:`scale_to_limits`) to 90% of its first active limit.
+   seeded with ``seed``, each scaled (`scale_to_limits`) to 90% of its first active limit.
 2. All starts run together for ``steps`` Adam steps on criterion + limit penalty
    (``_problem.loss``, on the optimisation grid), gradients by reverse-mode AD through the
    sensitivities of the fit's simulation, in one compiled loop (``_problem.adam``). The best
@@ -9,7 +9,7 @@
 3. Each of those is shrunk until no limit is exceeded at any sample of the log-rate grid (the
    penalty keeps it near, not inside), and the caller picks the best by the full prediction.
 
-:func:`scale_to_limits` is also the baseline's "scaled until one limit is active": the path is
+`scale_to_limits` is also the baseline's "scaled until one limit is active": the path is
 linear in ``u``, so scaling ``u`` scales the pose excursion; the largest scale keeping every
 limit is found on a grid of ``GRID`` factors at a time (one compiled call per plan and round):
 a geometric grid about 1, or else about the linear estimate ``c / usage(c u)``, brackets it

@@ -6,12 +6,12 @@ With ``s = t / T`` over a plan of duration T, each pose coordinate ``q`` (x, y [
 
 which starts and ends at ``q_0``. Velocity and acceleration vanish at both ends when
 ``sum_k k b_k = 0`` and ``sum_k k^2 a_k = 0`` (the series is periodic, so one end's conditions
-are the other's); :func:`project` puts any coefficients on those two planes by the orthogonal
+are the other's); `project` puts any coefficients on those two planes by the orthogonal
 projection. The free coordinates ``u`` of the optimiser are O(1): ``a_k = u_k v T / (2 pi k
 sqrt K)`` with ``v`` the coordinate's speed limit, so ``u ~ N(0, 1)`` gives a path of about that
 speed whatever the duration and the number of harmonics.
 
-:class:`FourierPath` is a pytree with ``kinematics(t) -> (pose, vel, acc)``, the protocol of the
+`FourierPath` is a pytree with ``kinematics(t) -> (pose, vel, acc)``, the protocol of the
 references of ``mecanum_jax.montecarlo`` (a computed-torque controller can track it).
 """
 
@@ -71,7 +71,7 @@ class FourierPath:
         return self.sample_basis(basis(t, self.a.shape[-1], self.T))
 
     def sample_basis(self, cs):
-        """:meth:`sample` from a grid's Fourier basis (the same three (N, 3) arrays).
+        """`sample` from a grid's Fourier basis (the same three (N, 3) arrays).
 
         Args:
             cs: ``(cos, sin)`` of ``2 pi k t / T`` on the grid, each (N, K) (``_path.basis``).
@@ -88,7 +88,7 @@ def basis(t, K: int, T):
     """``(cos, sin)`` of ``2 pi k t / T``, k = 1..K, on a grid ``t`` (N,): each (N, K).
 
     It does not depend on the coefficients: a design computes it once per grid, and every
-    path of the family is then sampled by matrix products (:meth:`FourierPath.sample_basis`).
+    path of the family is then sampled by matrix products (`FourierPath.sample_basis`).
     """
     t = jnp.asarray(t)
     wt = t[:, None] * (2.0 * math.pi * jnp.arange(1, K + 1, dtype=t.dtype) / T)[None, :]
@@ -119,6 +119,6 @@ def project(a, b):
 
 def path_of(u, scale, pose0, T) -> FourierPath:
     """The path of optimiser coordinates ``u`` (3, 2, K): ``a = scale u[:, 0]``, ``b = scale
-    u[:, 1]``, projected (:func:`project`)."""
+    u[:, 1]``, projected (`project`)."""
     a, b = project(scale * u[:, 0], scale * u[:, 1])
     return FourierPath(a, b, jnp.asarray(pose0, a.dtype), jnp.asarray(T, a.dtype))

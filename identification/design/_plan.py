@@ -2,9 +2,10 @@
 
 The plan's arrays are on the log-rate grid of the design (``design_excitation(log_rate=)``); the world
 pose is in room coordinates (the room spans [0, length] x [0, width], the start pose as given).
-Writers: :meth:`ExcitationPlan.to_json`, :meth:`ExcitationPlan.write_csv`; the MCAP that a ROS 2
+Writers: [`ExcitationPlan.to_json`][identification.ExcitationPlan.to_json],
+    [`ExcitationPlan.write_csv`][identification.ExcitationPlan.write_csv]; the MCAP that a ROS 2
 robot plays is written by ``mecanum_jax.logs.write_plan`` (``mecanum-jax excite --out``), with
-:meth:`ExcitationPlan.metadata` as its metadata record.
+[`ExcitationPlan.metadata`][identification.ExcitationPlan.metadata] as its metadata record.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ from ._targets import Targets
 
 @dataclasses.dataclass(frozen=True)
 class ExcitationPlan:
-    """A designed excitation (returned by :func:`identification.design_excitation`).
+    """A designed excitation (returned by [`identification.design_excitation`][identification.design_excitation]).
 
     Attributes:
         t: (N,) time [s].
@@ -41,13 +42,13 @@ class ExcitationPlan:
         tau: (N, 4) torques [N m] the nominal robot needs (inverse dynamics (3.28) with
             friction).
         acc: (N, 3) world acceleration of the pose [m/s^2, rad/s^2].
-        path: the :class:`FourierPath` (a reference with ``kinematics(t)``).
+        path: the `FourierPath` (a reference with ``kinematics(t)``).
         nominal: the nominal ModelParams.
         model: the model designed for.
         mass: known mass [kg] or None.
         targets: what the plan makes identifiable, and why (``Targets``).
-        predicted: target -> :class:`Prediction` of the fit of this plan's log.
-        baseline: target -> median :class:`Prediction` of random plans, or None.
+        predicted: target -> `Prediction` of the fit of this plan's log.
+        baseline: target -> median `Prediction` of random plans, or None.
         usage: limit -> {'used', 'allowed', 'fraction', 'unit'} (largest over the samples).
         limits: the limits it was designed with.
         footprint: the robot's outline L x W [m].
@@ -123,7 +124,7 @@ class ExcitationPlan:
         }
 
     def to_json(self) -> str:
-        """The JSON text of :meth:`to_dict`."""
+        """The JSON text of [`to_dict`][identification.ExcitationPlan.to_dict]."""
         return json.dumps(self.to_dict(), indent=2)
 
     def metadata(self) -> dict[str, str]:
@@ -145,7 +146,7 @@ class ExcitationPlan:
         return buf.getvalue()
 
     def write_csv(self, path) -> None:
-        """Write :meth:`csv_text` atomically."""
+        """Write [`csv_text`][identification.ExcitationPlan.csv_text] atomically."""
         write_text(path, self.csv_text())
 
     def predict_for(self, robot: mj.ModelParams) -> dict[str, Prediction]:

@@ -14,7 +14,7 @@ from ._limits import corners
 
 
 def plot_plan(plan, path) -> None:
-    """Write the figure of an :class:`~identification.design.ExcitationPlan` to ``path``."""
+    """Write the figure of an [`ExcitationPlan`][identification.ExcitationPlan] to ``path``."""
     import matplotlib
 
     matplotlib.use("Agg")

@@ -1,11 +1,11 @@
 """What a plan predicts of the fit: each target's value, relative std and 95% interval.
 
-:func:`predict` turns the plan's signals into the targets' covariance (``_information``: the
+`predict` turns the plan's signals into the targets' covariance (``_information``: the
 sandwich covariance of the fit under the full noise model, the nuisance profiled out) and each
-target's :class:`Prediction`. The interval is ``value * exp(+-q sd)`` in log coordinates, with
+target's `Prediction`. The interval is ``value * exp(+-q sd)`` in log coordinates, with
 ``q`` the t quantile of the fit's cluster-robust covariance over W - 1 windows when there are
 enough windows per parameter, else the normal one (as ``identification._uncertainty`` reports).
-:func:`predict_for` predicts the same path for another robot.
+`predict_for` predicts the same path for another robot.
 """
 
 from __future__ import annotations
@@ -82,7 +82,7 @@ def predict_for(path: FourierPath, nominal: mj.ModelParams, robot: mj.ModelParam
         log_rate: the rate the plan's log is sampled at [Hz].
 
     Returns:
-        target -> :class:`Prediction` about that robot's values.
+        target -> `Prediction` about that robot's values.
     """
     with jax.enable_x64(True):
         n_sub = build(nominal, options, limits, model, mass, noise, log_rate).st.setting.spec.n_sub

@@ -3,7 +3,7 @@ a plan's optimiser coordinates ``u`` (3, 2, K) that the optimiser and the baseli
 
 Everything that fixes a program's structure (the fit's ``Spec``, the targets, the limits, the
 noise model, the criterion, the optimisation grid's decimation) is a static, hashable
-:class:`Static`; the numbers (the nominal parameters, the grid and its Fourier basis, the
+`Static`; the numbers (the nominal parameters, the grid and its Fourier basis, the
 coefficient scale) are traced arguments, so a second design of the same structure reuses the
 compiled programs.
 
@@ -156,7 +156,7 @@ def scaled_max_usage(u, cs, d: Data, st: Static, q: int = 1):
 
 @functools.partial(jax.jit, static_argnames=("st",))
 def adam(u0, d: Data, st: Static, steps, learning_rate):
-    """Adam (optax) from every start of ``u0`` (B, 3, 2, K) on :func:`loss`, all starts in one
+    """Adam (optax) from every start of ``u0`` (B, 3, 2, K) on `loss`, all starts in one
     vmapped step and every step in one compiled loop.
 
     Args:

@@ -51,7 +51,7 @@ def signals(path, p: mj.ModelParams, t, model: str, smoothing) -> Signals:
     docstring).
 
     Args:
-        path: a :class:`~identification.design._path.FourierPath`.
+        path: a `FourierPath`.
         p: the nominal parameters.
         t: (N,) instants [s].
         model: 'paper' or 'rolling'.
@@ -61,7 +61,7 @@ def signals(path, p: mj.ModelParams, t, model: str, smoothing) -> Signals:
 
 
 def signals_of_samples(t, pose, vel, acc, p: mj.ModelParams, model: str, smoothing) -> Signals:
-    """:func:`signals` from the path's samples: pose, velocity and acceleration, each (N, 3)."""
+    """`signals` from the path's samples: pose, velocity and acceleration, each (N, 3)."""
 
     def one(pose, vel, acc):
         yaw = pose[2]

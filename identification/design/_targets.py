@@ -77,7 +77,7 @@ def coordinates(z, nominal: dict[str, float], targets: Targets):
     Args:
         z: (P,) log of the free parameters over their nominal values.
         nominal: nominal values of A, B, C, Nf.
-        targets: the :class:`Targets`.
+        targets: the `Targets`.
     """
     v = dict(nominal)
     for i, n in enumerate(targets.free):

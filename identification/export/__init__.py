@@ -23,13 +23,14 @@
 ``mujoco`` is an optional dependency (the ``sim`` extra), imported only by the functions that
 run MuJoCo. The CLI is ``mecanum-jax export``.
 
-Example::
-
+Examples:
+    ```python
     import mecanum_jax as mj
     from identification.export import export_mjcf, robot_from
 
     robot = robot_from(fit="fit.json", mass=3.6, torque=0.5)
     export_mjcf(robot, "robot.xml")
+    ```
 """
 
 from mecanum_jax.internal import lazy_attach as _attach

@@ -2,11 +2,11 @@
 
 Modules:
 
-* ``_base``: the interface every model implements (:class:`Model`);
-* ``_registry``: the table ``MODELS`` (name -> model) and :func:`model_of`;
+* ``_base``: the interface every model implements ([`Model`][mecanum_jax.Model]);
+* ``_registry``: the table ``MODELS`` (name -> model) and [`model_of`][mecanum_jax.model_of];
 * ``_body``: the body-frame equations (3.48)-(3.50) both models share;
-* ``_paper``: the printed model of [HR2017] (:class:`PaperModel`, ``"paper"``);
-* ``_rolling``: the corrected rolling-without-slip model (:class:`RollingModel`, ``"rolling"``).
+* ``_paper``: the printed model of [HR2017] ([`PaperModel`][mecanum_jax.PaperModel], ``"paper"``);
+* ``_rolling``: the corrected rolling-without-slip model ([`RollingModel`][mecanum_jax.RollingModel], ``"rolling"``).
 
 Importing this package imports neither JAX nor NumPy: the command line lists the models' names
 for ``--help`` from ``MODELS``, whose entries load their module on first use.

@@ -1,4 +1,4 @@
-"""The table of models by name, ``MODELS``, and :func:`model_of` (a name or a model -> the model).
+"""The table of models by name, ``MODELS``, and [`model_of`][mecanum_jax.model_of] (a name or a model -> the model).
 
 A new model is one line of ``_WHERE`` and its module. Each entry loads its module on first
 use, so the names are known without JAX (the command line's ``--help`` lists them).
@@ -20,7 +20,7 @@ _NAMES = tuple(_WHERE)
 
 
 class _Models(Mapping):
-    """A read-only mapping name -> :class:`Model`, each model made on first use."""
+    """A read-only mapping name -> [`Model`][mecanum_jax.Model], each model made on first use."""
 
     def __init__(self) -> None:
         self._made: dict[str, Model] = {}
@@ -60,7 +60,7 @@ Example:
 
 
 def model_of(model: str | Model) -> Model:
-    """The model named ``model`` (or ``model`` itself if it is a :class:`Model`).
+    """The model named ``model`` (or ``model`` itself if it is a [`Model`][mecanum_jax.Model]).
 
     Args:
         model: a name in ``MODELS`` ('paper' or 'rolling') or a ``Model``.
@@ -86,5 +86,5 @@ def model_of(model: str | Model) -> Model:
 
 
 def check_model(model: str | Model) -> str:
-    """The name of ``model`` (a name or a :class:`Model`); ``OptionError`` for an unknown name."""
+    """The name of ``model`` (a name or a [`Model`][mecanum_jax.Model]); ``OptionError`` for an unknown name."""
     return model_of(model).name

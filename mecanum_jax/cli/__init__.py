@@ -3,7 +3,7 @@
 Each subcommand lives in its own module exposing ``add_parser(subparsers)`` (which registers
 the subcommand and sets ``func`` to a ``run(args) -> int``).
 
-Errors: a :class:`mecanum_jax.MecanumError` (an error the user can cause: a bad option, an
+Errors: a [`mecanum_jax.MecanumError`][mecanum_jax.MecanumError] (an error the user can cause: a bad option, an
 unreadable log, data that cannot support the computation, an output that cannot be written) or
 an ``OSError`` prints as one line, exit status 2. Any other exception is a bug: one line saying
 so, exit status 1. ``mecanum-jax --debug ...`` shows the traceback instead. Ctrl-C (SIGINT) and
@@ -14,12 +14,12 @@ Start-up: ``mecanum-jax --help``, ``mecanum-jax COMMAND --help`` and ``log-info`
 (``import mecanum_jax`` is lazy, each subcommand module imports what it computes with inside
 its ``run``, and the compilation cache, which imports JAX, is turned on after parsing and only
 for a command that computes: a subcommand that does not sets ``uses_jax=False`` as a parser
-default). Every subcommand parses with :class:`~mecanum_jax.cli._help.Parser`: its logs may
+default). Every subcommand parses with `Parser`: its logs may
 stand anywhere on the line, and its ``--help`` groups the options by topic.
 
-The program is :func:`console` (the console script and ``python -m mecanum_jax.cli``): it
+The program is `console` (the console script and ``python -m mecanum_jax.cli``): it
 also manages the garbage collector and, for a command that sets ``exits_fast=True`` as a parser
-default (``log-info``), the exit. :func:`main`, called in a process of one's own, does neither
+default (``log-info``), the exit. `main`, called in a process of one's own, does neither
 and always returns.
 """
 
@@ -65,7 +65,7 @@ def _raise_terminated(signum, frame):
 
 @contextlib.contextmanager
 def _sigterm_unwinds() -> Iterator[None]:
-    """While inside, SIGTERM raises :class:`Terminated` (main thread only; restored after)."""
+    """While inside, SIGTERM raises `Terminated` (main thread only; restored after)."""
     try:
         previous = signal.signal(signal.SIGTERM, _raise_terminated)
     except ValueError:  # not the main thread (of the main interpreter): signals stay as they are
@@ -119,7 +119,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def console() -> None:
-    """The ``mecanum-jax`` program: :func:`main` on ``sys.argv[1:]``, then exit with its status.
+    """The ``mecanum-jax`` program: `main` on ``sys.argv[1:]``, then exit with its status.
 
     The cyclic garbage collector is off while the program starts (imports and parsing make no
     garbage cycles; its passes were ~6 ms of a ``log-info``) and back on for a command that

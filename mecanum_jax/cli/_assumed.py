@@ -44,7 +44,7 @@ def _calibration_std(text: str, what: str) -> dict[str, float] | None:
 
 
 def geometry_arg(text: str) -> Geometry:
-    """``--geometry``: as :func:`mecanum_jax.cli._options.geometry`, keeping a calibration
+    """``--geometry``: as `mecanum_jax.cli._options.geometry`, keeping a calibration
     file's k and s stds."""
     g = Geometry(geometry(text))
     if "=" not in text:

@@ -8,9 +8,9 @@ clears it. The subfolder ``traces`` keeps traced programs (``jax.export``), so t
 run skips tracing too (``mecanum_jax/_trace_cache.py``). Only the command-line program turns
 them on: the library never changes JAX's configuration. Turning the cache on imports JAX, so the
 dispatcher does it after parsing and only for a command that computes (not for ``--help`` or
-``log-info``): :func:`no_cache_flag` then :func:`turn_on`; :func:`use_cache` does both.
+``log-info``): `no_cache_flag` then `turn_on`; `use_cache` does both.
 
-Two processes may share the folder: the cache is bounded (:data:`MAX_BYTES`, least recently
+Two processes may share the folder: the cache is bounded (`MAX_BYTES`, least recently
 used entries evicted), which makes JAX take a file lock (the ``filelock`` package) around every
 read and write, and an entry that cannot be read is compiled again.
 """
@@ -61,7 +61,7 @@ def no_cache_flag(parser: argparse.ArgumentParser, argv: Sequence[str]) -> tuple
 
 
 def turn_on(off: bool = False) -> None:
-    """Turn JAX's persistent cache (and the trace cache) on in :func:`cache_dir`, unless ``off``
+    """Turn JAX's persistent cache (and the trace cache) on in `cache_dir`, unless ``off``
     or the environment turns it off. Imports JAX.
 
     A folder that cannot be created leaves the cache off with a one-line note on stderr.
@@ -92,7 +92,7 @@ def turn_on(off: bool = False) -> None:
 
 def use_cache(parser: argparse.ArgumentParser, argv: Sequence[str]) -> list[str]:
     """Register ``--no-cache`` on ``parser`` and turn the cache on unless it is off
-    (:func:`no_cache_flag`, then :func:`turn_on`); returns argv without ``--no-cache``."""
+    (`no_cache_flag`, then `turn_on`); returns argv without ``--no-cache``."""
     argv, off = no_cache_flag(parser, argv)
     turn_on(off)
     return argv

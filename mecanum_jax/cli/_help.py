@@ -1,13 +1,13 @@
 """How every ``mecanum-jax`` command parses and shows its options: one parser class, one layout.
 
-* :class:`Parser` (the subcommands' parser class) parses with ``parse_known_intermixed_args``:
+* `Parser` (the subcommands' parser class) parses with ``parse_known_intermixed_args``:
   the logs may stand anywhere on the line (``identify a.mcap --per-log b.mcap``), and an option
   taking several logs (``calibrate --validate A B``) ends at the next option or ``--``
   (``calibrate --validate held_out.mcap -- fit.mcap``). (A log whose name starts with ``-``
   is not read after ``--`` in this mode on Python 3.11: pass it as ``./-name.mcap``.)
-* :class:`HelpFormatter` shows an option's default once: not where it is None, a switch's
+* `HelpFormatter` shows an option's default once: not where it is None, a switch's
   True/False, or where the help text already says its default.
-* :func:`groups` makes the argument groups a command's options go into (model, fit, reading
+* `groups` makes the argument groups a command's options go into (model, fit, reading
   the log, outputs, ...), so that ``--help`` reads by topic.
 """
 
@@ -65,7 +65,7 @@ def _columns() -> int:
 
 class Parser(argparse.ArgumentParser):
     """An ``ArgumentParser`` whose positionals may be intermixed with options, with
-    :class:`HelpFormatter` (a ``formatter_class`` passed to it is replaced: one layout for all)."""
+    `HelpFormatter` (a ``formatter_class`` passed to it is replaced: one layout for all)."""
 
     def __init__(self, *args, **kwargs):
         kwargs["formatter_class"] = HelpFormatter

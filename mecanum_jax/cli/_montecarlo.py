@@ -1,9 +1,10 @@
 """``mecanum-jax montecarlo``: a Monte Carlo study of many robots tracking a reference path.
 
-Example::
-
+Examples:
+    ```sh
     mecanum-jax montecarlo --robots 100000 --duration 10 --dt 1e-3 \\
         --spread A=5%,B=10%,C=10%,f=30% --plant-model rolling --controller-model paper --out mc/
+    ```
 
 writes ``mc/robots.npz`` (per-robot parameters, outcomes, status), ``mc/paths.npz``,
 ``mc/summary.json`` (quantiles with bootstrap errors), ``mc/chunks/`` (resumable) and, with

@@ -40,7 +40,8 @@ def _outline(ax, p, x, y, beta):
 
 
 def paper_figure(res, p, path) -> None:
-    """Draw the panels of a :func:`mecanum_jax.section5_check` result and write them to ``path``.
+    """Draw the panels of a [`mecanum_jax.section5_check`][mecanum_jax.section5_check] result and write them to
+    ``path``.
 
     Raises:
         OptionError: ``path``'s extension names no format matplotlib writes.

@@ -1,11 +1,11 @@
 """The read flags of ``log-info`` and ``identify``, generated from the fields of ``ReadOptions``.
 
-Each field of :class:`mecanum_jax.logs.ReadOptions` gives one flag ``--field-name`` (or the
+Each field of [`mecanum_jax.logs.ReadOptions`][mecanum_jax.logs.ReadOptions] gives one flag ``--field-name`` (or the
 ``flag`` its metadata names) with the field's default and help text; its metadata ``kind``
 picks the parser (``names``, ``signs``, ``scales``, ``frames``, ``count``, ``positive``,
 ``nonnegative``, ``topic`` where 'none' means None, ``on`` / ``off`` switches) and ``choices``
 the allowed values. A field whose metadata says ``cli=False`` has no flag.
-:func:`read_options` turns the parsed flags back into ``read_log`` keyword arguments, so a new
+`read_options` turns the parsed flags back into ``read_log`` keyword arguments, so a new
 read option needs no new CLI code.
 """
 
@@ -75,7 +75,7 @@ def _flag(f: dataclasses.Field) -> str:
 
 
 def add_read_arguments(p) -> None:
-    """Add one flag per :class:`~mecanum_jax.logs.ReadOptions` field to a parser, in its
+    """Add one flag per [`ReadOptions`][mecanum_jax.logs.ReadOptions] field to a parser, in its
     argument group "reading the log"."""
     from mecanum_jax.logs import ReadOptions
 

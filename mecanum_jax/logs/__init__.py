@@ -3,11 +3,12 @@
 This is the only public module that uses ``mcap`` (``import mecanum_jax`` does not import it,
 and even this module imports it lazily). Its names load their modules on first use
 (``mecanum_jax/_lazy.py``), so ``mecanum-jax --help`` reads ``ReadOptions`` without NumPy and
-``log-info`` reads a log with NumPy alone, no JAX. Bad input raises :class:`LogError`, a ``ValueError``
+``log-info`` reads a log with NumPy alone, no JAX. Bad input raises [`LogError`][mecanum_jax.logs.LogError], a
+``ValueError``
 whose one-line message names the file and the problem.
 
-Example::
-
+Examples:
+    ```python
     import jax
     jax.config.update("jax_enable_x64", True)
     from mecanum_jax.logs import ReadOptions, Sensor, read_log, simulate_log
@@ -22,6 +23,7 @@ Example::
     # a real robot's units: ticks of a motor encoder (N = 42, gear 5:1), motor rad/min
     opts = ReadOptions(effort="absent", position_unit="ticks", counts_per_rev=42,
                        gear_ratio=5, velocity_unit="rad/min", pose_topic="/robot/pose")
+    ```
 
 From the shell: ``mecanum-jax simulate --excitation multisine --out run.mcap`` and
 ``mecanum-jax log-info run.mcap``.

@@ -16,7 +16,7 @@ class Odometry(dict):
     """``Log.odom``: (T,) arrays by name, ``x``, ``y`` [m], ``yaw`` [rad] and the body twist
     ``vx``, ``vy`` [m/s], ``w`` [rad/s].
 
-    The heading is ``yaw``, as in :class:`~mecanum_jax.logs.Poses` and ROS poses (the core's
+    The heading is ``yaw``, as in [`Poses`][mecanum_jax.logs.Poses] and ROS poses (the core's
     ``State`` and ``Trajectory`` keep the paper's ``beta``). ``odom["beta"]``, its name before
     0.2, still reads it, with a ``DeprecationWarning``; a dict given with ``beta`` is renamed.
     """
@@ -54,10 +54,10 @@ class Log:
         geometry: {'R', 'r', 'sx', 'sy'} [m] from metadata, or None.
         mass: total mass m_pc [kg] from metadata, or None.
         truth: true parameters of a simulated log ({'A','B','C','f','model', ...}), or None.
-        odom: an :class:`Odometry` dict of (T,) arrays 'x', 'y', 'yaw', 'vx', 'vy', 'w' (body
+        odom: an `Odometry` dict of (T,) arrays 'x', 'y', 'yaw', 'vx', 'vy', 'w' (body
             twist) from an Odometry topic, interpolated onto ``t`` (for simulated logs), or
             None. ('beta' is the deprecated name of 'yaw'.)
-        pose: ground-truth :class:`~mecanum_jax.logs.Poses` at their own times (not
+        pose: ground-truth [`Poses`][mecanum_jax.logs.Poses] at their own times (not
             resampled, held samples dropped), or None.
         joint_names: the four joint names found, in wheel order.
         effort_kind: 'torque', 'current' (already multiplied by kt if given) or 'absent'.
@@ -68,7 +68,7 @@ class Log:
         clock: the timestamps used: 'header' (header.stamp), 'log' (log time) or ''.
         topic: the joint-state topic read ('' when not from a file).
         rate_check: the velocity field checked against the rate of the positions
-            (:class:`~mecanum_jax.logs.RateCheck`), or None when one of them was missing (or
+            ([`RateCheck`][mecanum_jax.logs.RateCheck]), or None when one of them was missing (or
             ``velocity_unit='derive'``); an inconsistent one is also in ``warnings``.
         digest: SHA-256 of the wheel data on the grid (equal logs give equal digests).
         meta_effort: what the log's metadata says the effort field holds, or None.

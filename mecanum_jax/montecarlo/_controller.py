@@ -1,6 +1,6 @@
 """A computed-torque tracking controller from the inverse dynamics (3.28) of [HR2017].
 
-:class:`ComputedTorque` is the use the paper's inverse dynamics was written for:
+[`ComputedTorque`][mecanum_jax.montecarlo.ComputedTorque] is the use the paper's inverse dynamics was written for:
 
 1. outer loop on the pose error ``e = pose_ref - pose`` (world frame): commanded world velocity
    ``v_cmd = vel_ref + kp e``, wheel-rate reference ``dphi_ref = J R(beta)^T v_cmd`` by
@@ -14,9 +14,11 @@
 With ``feedback=False`` it is the open-loop feed-forward ``inverse_dynamics(p_hat, dphi_r,
 ddphi_r)`` along the reference (what Section 5 integrates).
 
-The controller splits into the part that depends on time only (:meth:`ComputedTorque.time_table`:
+The controller splits into the part that depends on time only
+([`ComputedTorque.time_table`][mecanum_jax.montecarlo.ComputedTorque.time_table]:
 the reference and its body-frame derivatives, the same for every robot) and the part that
-depends on the robot's state (:meth:`ComputedTorque.from_table`). ``rollout`` tabulates the first
+depends on the robot's state ([`ComputedTorque.from_table`][mecanum_jax.montecarlo.ComputedTorque.from_table]).
+``rollout`` tabulates the first
 once for every stage time before the time loop, so the reference is not evaluated per robot.
 """
 
@@ -61,11 +63,12 @@ def _body_reference(beta_r, vel_r, acc_r):
 
 @functools.partial(pytree, meta=("model", "feedback"))
 class ComputedTorque:
-    """Computed-torque tracking controller, ``tau(t, state)`` for :func:`simulate` / rollout.
+    """Computed-torque tracking controller, ``tau(t, state)`` for [`simulate`][mecanum_jax.simulate] / rollout.
 
     Attributes:
         p: the controller's model parameters (may differ from the robot's).
-        reference: a reference path (:class:`Line`, :class:`Circle`, :class:`FigureEight` or
+        reference: a reference path ([`Line`][mecanum_jax.montecarlo.Line], [`Circle`][mecanum_jax.montecarlo.Circle],
+            [`FigureEight`][mecanum_jax.montecarlo.FigureEight] or
             any pytree with ``kinematics(t) -> (pose, vel, acc)``).
         kp: pose-error gain [1/s] (outer loop).
         kd: wheel-rate error gain [1/s] (inner loop).
@@ -95,8 +98,9 @@ class ComputedTorque:
         return pose_r, vel_r, v_r, a_r
 
     def from_table(self, row, state):
-        """Wheel torques [N m], (4,), from a :meth:`time_table` row and one robot's state (or
-        (4, n) for a batch in the layout of :class:`TimeSplit`)."""
+        """Wheel torques [N m], (4,), from a [`time_table`][mecanum_jax.montecarlo.ComputedTorque.time_table] row and
+        one robot's state (or
+        (4, n) for a batch in the layout of [`TimeSplit`][mecanum_jax.montecarlo.TimeSplit])."""
         p = self.p
         pose_r, vel_r, v_r, a_r = row
         ddphi_ff = inverse_kinematics(p, a_r)  # (2.9) differentiated
@@ -114,16 +118,17 @@ class ComputedTorque:
 
 
 def reference_state(p: ModelParams, reference, t0=0.0, dtype=None):
-    """The :class:`State` on the reference at ``t0`` (the set state of Section 5), phi = 0.
+    """The [`State`][mecanum_jax.State] on the reference at ``t0`` (the set state of Section 5), phi = 0.
 
     Args:
-        p: lumped parameters and geometry (:class:`~mecanum_jax.ModelParams`).
-        reference: the path (:class:`Line`, :class:`Circle`, :class:`FigureEight`, ...).
+        p: lumped parameters and geometry ([`ModelParams`][mecanum_jax.ModelParams]).
+        reference: the path ([`Line`][mecanum_jax.montecarlo.Line], [`Circle`][mecanum_jax.montecarlo.Circle],
+            [`FigureEight`][mecanum_jax.montecarlo.FigureEight], ...).
         t0: time on the reference [s].
         dtype: float dtype of the state (default: JAX's default float).
 
     Returns:
-        A :class:`~mecanum_jax.State` with the reference's pose and velocity at ``t0``.
+        A [`State`][mecanum_jax.State] with the reference's pose and velocity at ``t0``.
     """
     from mecanum_jax import State
 

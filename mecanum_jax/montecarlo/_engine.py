@@ -1,17 +1,17 @@
-"""The batched time loop's engine, shared by its two drivers: :func:`~mecanum_jax.montecarlo.rollout`
+"""The batched time loop's engine, shared by its two drivers: [`rollout`][mecanum_jax.montecarlo.rollout]
 (``_rollout``: one call over all the steps) and ``rollout_segments`` (``_segments``: calls of a
 fixed number of steps).
 
-* :func:`prepare`: the batch cast, padded to whole tiles and sharded, before the jitted loop;
-* :func:`freeze` / :func:`thaw`: pytrees of axes as static arguments of jit;
-* :func:`params_layout`, :func:`start_layout`: the parameters and the first state in the
+* `prepare`: the batch cast, padded to whole tiles and sharded, before the jitted loop;
+* `freeze` / `thaw`: pytrees of axes as static arguments of jit;
+* `params_layout`, `start_layout`: the parameters and the first state in the
   internal (structure-of-arrays) layout, the state's rates the model's own
   (``Model.project_rates``);
-* :func:`torque_fn`, :func:`summary_fns`, :func:`step_fns`: the torque, the summaries and the
+* `torque_fn`, `summary_fns`, `step_fns`: the torque, the summaries and the
   right-hand side of a step in that layout (``forward_dynamics`` (3.29) or the rolling model,
   ``forward_kinematics`` (2.15)-(2.18), the rotation (3.31)-(3.32));
-* :func:`tabulates`, :func:`rows_at`: whether the time-only parts are tabulated, and a step's rows;
-* :func:`outcome`: the final state, robot index leading, and each robot's status.
+* `tabulates`, `rows_at`: whether the time-only parts are tabulated, and a step's rows;
+* `outcome`: the final state, robot index leading, and each robot's status.
 """
 
 from __future__ import annotations
@@ -38,12 +38,12 @@ MAX_TABLE_ROWS = 1 << 19  # stage times tabulated at most (longer rollouts evalu
 
 def tabulates(n_steps: int) -> bool:
     """Whether the time-only parts of ``n_steps`` steps are tabulated (their ``2 n_steps + 3``
-    half-step rows fit :data:`MAX_TABLE_ROWS`) rather than evaluated per stage."""
+    half-step rows fit `MAX_TABLE_ROWS`) rather than evaluated per stage."""
     return 2 * n_steps + 3 <= MAX_TABLE_ROWS
 
 
 class Prepared(NamedTuple):
-    """The batch laid out for the jitted loop (:func:`prepare`)."""
+    """The batch laid out for the jitted loop (`prepare`)."""
 
     p: Any
     state0: Any
@@ -99,13 +99,13 @@ class Frozen(tuple):
 
 
 def freeze(axes):
-    """A hashable :class:`Frozen` of a pytree of axes; :func:`thaw` gives the pytree back."""
+    """A hashable `Frozen` of a pytree of axes; `thaw` gives the pytree back."""
     leaves, treedef = jax.tree.flatten(axes)
     return Frozen((treedef, tuple(leaves)))
 
 
 def thaw(frozen):
-    """The pytree of axes that :func:`freeze` froze."""
+    """The pytree of axes that `freeze` froze."""
     treedef, leaves = frozen
     return jax.tree.unflatten(treedef, list(leaves))
 
@@ -190,7 +190,7 @@ def step_fns(ps, torque, s_fns, summaries, model, smoothing, fast_trig, dtype, t
 
 
 def params_layout(p, p_axes):
-    """The prepared parameters (:func:`prepare`) in the internal layout: a leaf per robot
+    """The prepared parameters (`prepare`) in the internal layout: a leaf per robot
     (axis 0 in ``p_axes``, the pytree of robot axes; -1: shared) becomes ``(n,)`` or ``(4, n)``."""
     return jax.tree.map(lambda x, a: tl.to_soa(x, a == 0), p, p_axes)
 
@@ -198,15 +198,15 @@ def params_layout(p, p_axes):
 def start_layout(ps, state0, model: Model):
     """The prepared first state in the internal layout (leaves ``(n,)``, ``(4, n)``), its rates
     the model's own (``Model.project_rates``: the rolling model's in the range of J), as
-    :func:`~mecanum_jax.simulate` starts.
+    [`simulate`][mecanum_jax.simulate] starts.
 
     Args:
-        ps: the parameters in the internal layout (:func:`params_layout`).
+        ps: the parameters in the internal layout (`params_layout`).
         state0: the prepared first state, every leaf per robot (robot index leading).
         model: the robots' model.
 
     Returns:
-        The first :class:`~mecanum_jax.State` in the internal layout.
+        The first [`State`][mecanum_jax.State] in the internal layout.
     """
     y0 = jax.tree.map(lambda x: tl.to_soa(x, True), state0)
     return dataclasses.replace(y0, dphi=model.project_rates(ps, y0.dphi))

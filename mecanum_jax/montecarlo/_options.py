@@ -51,8 +51,8 @@ class Plant:
 
     Attributes:
         model: 'paper' (3.29) or 'rolling' (a name in ``mecanum_jax.MODELS``: the study records it).
-        smoothing: the friction sgn approximation, as in :func:`mecanum_jax.simulate`.
-        integrator: 'rk4', 'heun' or 'euler', as in :func:`mecanum_jax.simulate`.
+        smoothing: the friction sgn approximation, as in [`mecanum_jax.simulate`][mecanum_jax.simulate].
+        integrator: 'rk4', 'heun' or 'euler', as in [`mecanum_jax.simulate`][mecanum_jax.simulate].
         max_wheel_rate: a robot whose ``|dphi|`` exceeds this [rad/s] is ``DIVERGED``.
     """
 

@@ -1,17 +1,18 @@
 """Reference paths for tracking: smooth world poses of time and their exact derivatives.
 
 References are pytrees (numbers are traced leaves), each a smooth function of time giving the
-world pose ``[x_S, y_S, beta]``; :meth:`kinematics` adds its velocity and acceleration by
+world pose ``[x_S, y_S, beta]``; `kinematics` adds its velocity and acceleration by
 forward-mode AD. The distance along the path follows the speed profile (4.1) of [HR2017], so
 the robot starts and stops smoothly:
 
-* :class:`Line`: the Section 5 path (5.1), a straight line at angle ``alpha``, constant ``beta``;
-* :class:`Circle`: a circle through the origin; ``turn`` turns the platform with the path
+* [`Line`][mecanum_jax.montecarlo.Line]: the Section 5 path (5.1), a straight line at angle ``alpha``, constant
+``beta``;
+* [`Circle`][mecanum_jax.montecarlo.Circle]: a circle through the origin; ``turn`` turns the platform with the path
   (``beta = beta0 + turn * angle travelled``), which is where the rolling model and the printed
   model differ (they agree while the platform does not rotate);
-* :class:`FigureEight`: a lemniscate of Gerono ``x = a sin u``, ``y = (a/2) sin 2u``.
+* [`FigureEight`][mecanum_jax.montecarlo.FigureEight]: a lemniscate of Gerono ``x = a sin u``, ``y = (a/2) sin 2u``.
 
-:func:`wrap_angle` is the one angle wrap of the package.
+[`wrap_angle`][mecanum_jax.montecarlo.wrap_angle] is the one angle wrap of the package.
 """
 
 from __future__ import annotations

@@ -1,6 +1,7 @@
 """Batched rollouts of many robots in the structure-of-arrays layout, optionally sharded.
 
-:func:`rollout` integrates n robots at once with the same kernels as :func:`simulate`
+[`rollout`][mecanum_jax.montecarlo.rollout] integrates n robots at once with the same kernels as
+[`simulate`][mecanum_jax.simulate]
 (``forward_dynamics`` (3.29) or the rolling model, ``forward_kinematics`` (2.15)-(2.18), the
 rotation (3.31)-(3.32)), but lays the batch out as the *minor* axis: each state component is one
 ``(n,)`` array (``(4, n)`` for wheel quantities), which the kernels accept by broadcasting, so
@@ -13,12 +14,13 @@ the initial state or the torque arguments whose leading dimension is n is per ro
 leaf is shared.
 
 A torque function or summary split into a time-only part and a state part
-(:class:`~mecanum_jax.montecarlo.TimeSplit`, e.g. :class:`ComputedTorque`) has its time-only
+([`TimeSplit`][mecanum_jax.montecarlo.TimeSplit], e.g. [`ComputedTorque`][mecanum_jax.montecarlo.ComputedTorque]) has
+its time-only
 part (the reference path and its two derivatives) tabulated once for every stage time before
 the loop: it is the same for every robot.
 
 Nothing of size ``n x n_steps`` is kept: per-robot summaries are reduced on the fly in the scan
-carry, and the poses of a few robots are saved (:class:`SavePaths`). With more than one JAX
+carry, and the poses of a few robots are saved ([`SavePaths`][mecanum_jax.montecarlo.SavePaths]). With more than one JAX
 device the batch is split over a 1-D mesh of all devices (``NamedSharding``).
 """
 
@@ -58,11 +60,11 @@ from ._summaries import Summary, reduce_init
 __all__ = ["DIVERGED", "LIMIT", "OK", "RolloutResult", "rollout", "stack_params"]
 
 class RolloutResult(NamedTuple):
-    """Result of :func:`rollout`, robot index leading.
+    """Result of [`rollout`][mecanum_jax.montecarlo.rollout], robot index leading.
 
     Attributes:
-        final: the :class:`State` at ``t0 + n_steps dt`` (leaves (n, 4) and (n,)).
-        summaries: ``{name: (n,) array}`` for each :class:`Summary`.
+        final: the [`State`][mecanum_jax.State] at ``t0 + n_steps dt`` (leaves (n, 4) and (n,)).
+        summaries: ``{name: (n,) array}`` for each [`Summary`][mecanum_jax.montecarlo.Summary].
         status: (n,) int32: ``OK`` (0), ``DIVERGED`` (1: a non-finite state, or a wheel rate
             above ``max_wheel_rate``).
         peak_wheel_rate: (n,) max over time and wheels of ``|dphi|``.
@@ -116,7 +118,7 @@ def rollout(
     Args:
         p: parameters; each leaf shared or per robot (leading dimension n); cast to the
             dtype of ``state0``, which sets the precision of the run.
-        state0: initial :class:`State`, shared (leaves (4,), ()) or per robot ((n, 4), (n,)).
+        state0: initial [`State`][mecanum_jax.State], shared (leaves (4,), ()) or per robot ((n, 4), (n,)).
             Its dphi is projected onto the model's rates (for ``model="rolling"`` onto the range
             of J), as in simulate.
         tau: torque: a callable ``tau(t, state)`` or ``tau(t, state, tau_args)`` for ONE robot
@@ -126,26 +128,27 @@ def rollout(
         dt: step [s].
         n_steps: number of steps.
         n_robots: n; inferred from ``state0.x_S`` or ``p.A`` when they are batched.
-        model: 'paper' or 'rolling' (or a :class:`~mecanum_jax.Model`), as in
-            :func:`~mecanum_jax.simulate`.
+        model: 'paper' or 'rolling' (or a [`Model`][mecanum_jax.Model]), as in
+            [`simulate`][mecanum_jax.simulate].
         integrator: 'rk4', 'heun' or 'euler'.
-        smoothing: the friction sgn approximation (:func:`~mecanum_jax.friction_torque`).
+        smoothing: the friction sgn approximation ([`friction_torque`][mecanum_jax.friction_torque]).
         tau_args: pytree passed to a callable tau (leaves with leading dimension n per robot).
         batched_tau: the callable already works on the internal layout (``state`` leaves
             (4, n) and (n,), returns (4, n)); it receives ``tau_args`` as given, whose leaves
             with *last* dimension n are per robot. Faster when it can use cross-robot structure
             (see ``benchmarks/throughput.py``).
-        summaries: per-robot outcomes reduced in the scan carry (:class:`Summary`).
-        save: which poses to save (:class:`SavePaths`; ``every`` must divide n_steps, default
+        summaries: per-robot outcomes reduced in the scan carry ([`Summary`][mecanum_jax.montecarlo.Summary]).
+        save: which poses to save ([`SavePaths`][mecanum_jax.montecarlo.SavePaths]; ``every`` must divide n_steps,
+            default
             ``max(1, n_steps // 100)``).
         max_wheel_rate: a robot whose ``|dphi|`` exceeds this is marked ``DIVERGED``.
-        execution: sharding, cache tiles and trigonometry (:class:`Execution`).
+        execution: sharding, cache tiles and trigonometry ([`Execution`][mecanum_jax.montecarlo.Execution]).
         t0: start time [s].
         **old: the keywords of the previous release (``n_paths``, ``path_every``, ``shard``,
             ``fast_trig``, ``tile``), deprecated.
 
     Returns:
-        A :class:`RolloutResult` (robot index leading).
+        A [`RolloutResult`][mecanum_jax.montecarlo.RolloutResult] (robot index leading).
 
     Raises:
         OptionError: bad options or shapes (checked before tracing).
@@ -281,12 +284,12 @@ _rollout_jit = jax.jit(
 
 
 def stack_params(params: Sequence[ModelParams]) -> ModelParams:
-    """Stack per-robot :class:`ModelParams` into one with a leading robot axis.
+    """Stack per-robot [`ModelParams`][mecanum_jax.ModelParams] into one with a leading robot axis.
 
     Args:
-        params: one :class:`~mecanum_jax.ModelParams` per robot.
+        params: one [`ModelParams`][mecanum_jax.ModelParams] per robot.
 
     Returns:
-        One :class:`~mecanum_jax.ModelParams` whose every leaf has the robot index leading.
+        One [`ModelParams`][mecanum_jax.ModelParams] whose every leaf has the robot index leading.
     """
     return jax.tree.map(lambda *xs: jnp.stack([jnp.asarray(x) for x in xs]), *params)

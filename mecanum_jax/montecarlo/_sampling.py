@@ -1,11 +1,15 @@
 """Per-robot parameter draws for Monte Carlo studies.
 
-* Distributions: :class:`Normal`, :class:`Uniform`, :class:`LogNormal`
+* Distributions: [`Normal`][mecanum_jax.montecarlo.Normal], [`Uniform`][mecanum_jax.montecarlo.Uniform],
+  [`LogNormal`][mecanum_jax.montecarlo.LogNormal]
   (``LogNormal.spread(nominal, 0.1)``: mean ``nominal``, relative standard deviation 10%, always
-  positive), per field of :class:`ModelParams` (:class:`ParamSampler`, :func:`parse_spread`), or
-  jointly from an identification fit and its covariance (:class:`FitSampler`, read from the
+  positive), per field of [`ModelParams`][mecanum_jax.ModelParams]
+  ([`ParamSampler`][mecanum_jax.montecarlo.ParamSampler], [`parse_spread`][mecanum_jax.montecarlo.parse_spread]), or
+  jointly from an identification fit and its covariance ([`FitSampler`][mecanum_jax.montecarlo.FitSampler], read from
+  the
   ``identify`` JSON by ``mecanum_jax.internal.read_result_file``).
-* Robot i's draws use ``fold_in(key, i)`` (:func:`sample_params`, :func:`robot_keys`): they do
+* Robot i's draws use ``fold_in(key, i)`` ([`sample_params`][mecanum_jax.montecarlo.sample_params],
+  [`robot_keys`][mecanum_jax.montecarlo.robot_keys]): they do
   not depend on the chunk size or the number of devices.
 """
 
@@ -64,7 +68,7 @@ class Uniform:
 class LogNormal:
     """Log-normal distribution ``exp(N(mu, sigma^2))`` of one parameter (always positive).
 
-    :meth:`spread` parametrises it by mean and relative standard deviation.
+    [`spread`][mecanum_jax.montecarlo.LogNormal.spread] parametrises it by mean and relative standard deviation.
 
     Attributes:
         mu: mean of the logarithm (log of the parameter's unit).
@@ -88,7 +92,7 @@ class LogNormal:
 
 @dataclasses.dataclass(frozen=True)
 class ParamSampler:
-    """Independent per-field draws around a nominal :class:`ModelParams`.
+    """Independent per-field draws around a nominal [`ModelParams`][mecanum_jax.ModelParams].
 
     Attributes:
         nominal: the nominal parameters (fields not in ``dists`` stay at their value).
@@ -130,7 +134,8 @@ def parse_spread(text: str, nominal: ModelParams) -> ParamSampler:
         nominal: the nominal parameters, the means of the draws.
 
     Returns:
-        A :class:`ParamSampler` drawing every named field log-normally, the others fixed.
+        A [`ParamSampler`][mecanum_jax.montecarlo.ParamSampler] drawing every named field log-normally, the others
+        fixed.
 
     Raises:
         OptionError: a malformed item, an unknown parameter or a negative spread.
@@ -171,7 +176,7 @@ class FitSampler:
     identified stay at their fitted value; the fit's nuisance quantities (torque constant,
     effort biases, ...) are dropped, leaving the marginal distribution of the rest; the fit's
     ``geometry`` (R, r, sx, sy), when present, replaces the nominal one. Draws with a
-    non-positive value are flagged ``INVALID`` by :func:`run_study`.
+    non-positive value are flagged ``INVALID`` by [`run_study`][mecanum_jax.montecarlo.run_study].
 
     Attributes:
         nominal: the parameters not drawn (and the geometry, unless the fit has one).
@@ -249,7 +254,8 @@ def sample_params(sampler, key, robots, dtype=jnp.float32) -> dict:
     Robot i always gets ``sampler.draw(fold_in(key, i))``, whatever else is drawn with it.
 
     Args:
-        sampler: a :class:`ParamSampler`, :class:`FitSampler` or any object with a pure
+        sampler: a [`ParamSampler`][mecanum_jax.montecarlo.ParamSampler],
+            [`FitSampler`][mecanum_jax.montecarlo.FitSampler] or any object with a pure
             ``draw(key, dtype) -> {field: scalar}``.
         key: the study's ``jax.random`` key.
         robots: the robot indices, (n,) integers.

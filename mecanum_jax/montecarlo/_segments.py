@@ -1,8 +1,8 @@
-"""A study's rollouts in segments of :data:`SEGMENT` steps (shape buckets).
+"""A study's rollouts in segments of `SEGMENT` steps (shape buckets).
 
-:func:`~mecanum_jax.montecarlo.rollout` compiles one program per number of steps, so a study of
-another duration compiled again. :func:`rollout_segments` runs the same time loop in calls of
-:data:`SEGMENT` steps each, carrying the state and the running reductions from call to call in
+[`rollout`][mecanum_jax.montecarlo.rollout] compiles one program per number of steps, so a study of
+another duration compiled again. `rollout_segments` runs the same time loop in calls of
+`SEGMENT` steps each, carrying the state and the running reductions from call to call in
 the internal layout: every call has the same shapes, and a study of any duration runs the
 programs an earlier one compiled. Each call sees the global step index, so every stage time,
 table row and reduction is computed with the same operations, in the same order, as one
@@ -13,9 +13,9 @@ so nothing is masked, and the kept robots' poses are written to the segment's bu
 saved instants (earlier: a pose output and a ``where`` on the whole state at every step cost
 1.3x the run time of one ``rollout``; benchmarks/RESULTS.md).
 
-Used by :func:`~mecanum_jax.montecarlo.run_study` (not by ``rollout``, whose programs stay
+Used by [`run_study`][mecanum_jax.montecarlo.run_study] (not by ``rollout``, whose programs stay
 keyed by its ``n_steps``); a batch in several cache tiles, or a ``mean`` summary, runs as one
-``rollout`` (:func:`segmentable`).
+``rollout`` (`segmentable`).
 """
 
 from __future__ import annotations
@@ -55,7 +55,7 @@ _STATIC = ("static", "p_axes", "d_axes", "model", "integrator", "kind", "summari
 
 
 def segmentable(summaries, n_tiles: int) -> bool:
-    """Whether :func:`rollout_segments` runs this batch (one cache tile, no ``mean`` summary)."""
+    """Whether `rollout_segments` runs this batch (one cache tile, no ``mean`` summary)."""
     return n_tiles == 1 and all(s.reduce != "mean" for s in summaries)
 
 
@@ -139,7 +139,7 @@ def _committed(tree, like):
     With several devices, the segments' inputs then keep one sharding from call to call, and a
     call does not move the shared leaves and scalars to the devices again (about 5 ms a call).
     The neutral reductions are constants, which XLA leaves replicated: they are split as the
-    state (:func:`rollout_segments`), or the first call would compile a program of its own.
+    state (`rollout_segments`), or the first call would compile a program of its own.
     """
     if len(like.device_set) == 1:
         return tree
@@ -155,10 +155,10 @@ def _committed(tree, like):
 def rollout_segments(p, state0, tau, dt, n_steps: int, *, n_robots: int, model: str | Model, integrator: str,
                      smoothing, summaries, n_paths: int, path_every: int, max_wheel_rate: float,
                      t0=0.0) -> RolloutResult:
-    """:func:`~mecanum_jax.montecarlo.rollout` of a study's chunk (the options it uses), in
-    segments of :data:`SEGMENT` steps; the same result (module docstring).
+    """[`rollout`][mecanum_jax.montecarlo.rollout] of a study's chunk (the options it uses), in
+    segments of `SEGMENT` steps; the same result (module docstring).
 
-    Falls back to one ``rollout`` where the batch is not :func:`segmentable` or one process
+    Falls back to one ``rollout`` where the batch is not `segmentable` or one process
     drives several hosts.
 
     Raises:

@@ -2,13 +2,14 @@
 
 XLA:CPU lowers ``jnp.sin`` / ``jnp.cos`` to scalar libm calls that do not vectorise
 (benchmarks/RESULTS.md); in the batched rollout the rotation (3.31)-(3.32) of every robot's body
-velocity by its angle beta then costs more than the dynamics. :func:`sincos` (Cody-Waite range
+velocity by its angle beta then costs more than the dynamics. [`sincos`][mecanum_jax.montecarlo.sincos] (Cody-Waite
+range
 reduction and the Cephes minimax polynomials) uses only multiply-adds, rounding and selects, so
 XLA vectorises it over the batch. Accuracy: within 1 ulp of libm for |x| up to about 1e5
 (tested to 2.3e-16 absolute in float64, 1e-7 in float32); the reduction loses accuracy for much
 larger arguments, which a platform angle never reaches.
 
-:func:`to_body` and :func:`to_world` are the core's ``world_to_body`` / ``body_to_world`` with
+`to_body` and `to_world` are the core's ``world_to_body`` / ``body_to_world`` with
 the sine and cosine given (computed once per stage and shared by the controller and the plant).
 """
 
@@ -61,7 +62,8 @@ def sincos(x):
 
 
 def sincos_of(beta, fast: bool = True):
-    """``(sin, cos)`` of ``beta``: :func:`sincos` with ``fast``, else ``jnp.sin``/``jnp.cos``."""
+    """``(sin, cos)`` of ``beta``: [`sincos`][mecanum_jax.montecarlo.sincos] with ``fast``, else
+    ``jnp.sin``/``jnp.cos``."""
     return sincos(beta) if fast else (jnp.sin(beta), jnp.cos(beta))
 
 
@@ -72,6 +74,6 @@ def to_body(sc, w):
 
 
 def to_world(sc, v):
-    """Body ``[v_x, v_y]`` to world axes, the inverse of :func:`to_body`."""
+    """Body ``[v_x, v_y]`` to world axes, the inverse of `to_body`."""
     sn, cs = sc
     return v[0] * cs - v[1] * sn, v[0] * sn + v[1] * cs

@@ -59,7 +59,8 @@ def summarise(robots: dict, names: Sequence[str], n_boot: int = 200) -> dict:
     """Quantiles of each outcome over every robot that neither diverged nor had invalid draws.
 
     Args:
-        robots: ``{name: (N,) array}`` per robot, with ``status`` (see :data:`STATUS_NAMES`).
+        robots: ``{name: (N,) array}`` per robot, with ``status`` (see
+            [`STATUS_NAMES`][mecanum_jax.montecarlo.STATUS_NAMES]).
         names: the outcomes to summarise (keys of ``robots``).
         n_boot: bootstrap resamples for the standard errors.
 
@@ -88,7 +89,7 @@ def no_valid_robot(summary: dict) -> str:
     """One line when no robot could enter the statistics, else ``""``.
 
     Args:
-        summary: a :func:`summarise` result.
+        summary: a [`summarise`][mecanum_jax.montecarlo.summarise] result.
 
     Returns:
         The line (naming how many robots diverged or drew invalid parameters), or ``""``.

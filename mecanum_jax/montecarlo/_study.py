@@ -1,6 +1,7 @@
 """Monte Carlo studies: sample robots, run them in memory-bounded chunks, summarise.
 
-:func:`run_study` runs the robots in chunks of ``chunk_size`` through :func:`rollout` (the
+[`run_study`][mecanum_jax.montecarlo.run_study] runs the robots in chunks of ``chunk_size`` through
+[`rollout`][mecanum_jax.montecarlo.rollout] (the
 structure-of-arrays batched integrator, sharded over all devices), writes each chunk to
 ``DIR/chunks/chunk_NNNNN.npz`` when it finishes (an interrupted study resumes where it stopped;
 ``_store.py`` keeps studies from mixing) and finally ``DIR/robots.npz`` (per-robot parameters,
@@ -40,7 +41,7 @@ __all__ = ["FitSampler", "StudyResult", "default_outcomes", "run_study"]
 
 @dataclasses.dataclass
 class StudyResult:
-    """What :func:`run_study` returns (and writes to ``out``).
+    """What [`run_study`][mecanum_jax.montecarlo.run_study] returns (and writes to ``out``).
 
     Attributes:
         robots: ``{name: (N,) array}``: ``robot``, the sampled parameter fields, every outcome,
@@ -63,10 +64,10 @@ def default_outcomes(reference) -> tuple[Summary, ...]:
     """Path deviation (max over time), final position and heading errors, peak torque.
 
     Args:
-        reference: the path the robots track (:class:`Line`, ...).
+        reference: the path the robots track ([`Line`][mecanum_jax.montecarlo.Line], ...).
 
     Returns:
-        The :class:`Summary` outcomes a study computes by default.
+        The [`Summary`][mecanum_jax.montecarlo.Summary] outcomes a study computes by default.
     """
     return (
         position_error(reference, "path_deviation", "max"),
@@ -149,13 +150,16 @@ def run_study(
 
     Args:
         n_robots: number of robots N.
-        sampler: :class:`ParamSampler`, :class:`FitSampler` or any object with ``nominal``,
+        sampler: [`ParamSampler`][mecanum_jax.montecarlo.ParamSampler],
+            [`FitSampler`][mecanum_jax.montecarlo.FitSampler] or any object with ``nominal``,
             ``names`` and a pure ``draw(key, dtype) -> {field: scalar}``.
         duration: simulated time [s].
         dt: RK4 step [s].
         seed: robot i's draws come from ``fold_in(key(seed), i)``; 0 .. 2**32 - 1.
-        reference: the path to track (default: the controller's, else the Section 5 :class:`Line`).
-        controller: a :class:`ComputedTorque` shared by every robot (a ``None`` ``p`` or
+        reference: the path to track (default: the controller's, else the Section 5
+            [`Line`][mecanum_jax.montecarlo.Line]).
+        controller: a [`ComputedTorque`][mecanum_jax.montecarlo.ComputedTorque] shared by every robot (a ``None`` ``p``
+            or
             ``reference`` is filled with the sampler's nominal parameters and the study's
             reference; default ``ComputedTorque(None, None)``: gains 5 and 50 1/s, no torque
             limit, the printed model), or a function ``controller(key, p_robot) -> tau`` giving
@@ -164,12 +168,13 @@ def run_study(
             ``tau_max`` gets status ``LIMIT``.
         initial_state: ``initial_state(key, p_robot) -> State``; default the reference's set
             state at t = 0 for the nominal model.
-        outcomes: per-robot :class:`Summary` list (default :func:`default_outcomes`).
+        outcomes: per-robot [`Summary`][mecanum_jax.montecarlo.Summary] list (default
+            [`default_outcomes`][mecanum_jax.montecarlo.default_outcomes]).
         plant: the simulated robots' model, friction smoothing, integrator and divergence
-            limit (:class:`Plant`).
+            limit ([`Plant`][mecanum_jax.montecarlo.Plant]).
         dtype: float32 (fast; enough for spreads) or float64 (needs ``jax_enable_x64``).
         chunk_size: robots per chunk (bounds memory; no robot's result depends on it).
-        save: keep decimated paths of robots 0 .. ``save.n - 1`` (:class:`SavePaths`).
+        save: keep decimated paths of robots 0 .. ``save.n - 1`` ([`SavePaths`][mecanum_jax.montecarlo.SavePaths]).
         out: output directory; chunks are written as they finish. None keeps all in memory.
         resume: reuse finished chunks of the same study found in ``out``.
         progress: print a progress bar (default: when stderr is a terminal).
@@ -181,7 +186,7 @@ def run_study(
             ``max_wheel_rate``, ``n_paths``, ``path_every``), deprecated.
 
     Returns:
-        A :class:`StudyResult`.
+        A [`StudyResult`][mecanum_jax.montecarlo.StudyResult].
 
     Raises:
         OptionError: bad options, or ``out`` holds a different study.

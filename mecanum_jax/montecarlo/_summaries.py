@@ -1,5 +1,5 @@
 """Per-robot outcomes of a rollout, reduced over time in the scan carry (nothing of size
-robots x steps is kept): :class:`Summary`, the reference errors and the peak torque."""
+robots x steps is kept): [`Summary`][mecanum_jax.montecarlo.Summary], the reference errors and the peak torque."""
 
 from __future__ import annotations
 
@@ -23,12 +23,12 @@ class Summary:
     """A per-robot outcome reduced over the instants ``t0, t0 + dt, ..., t0 + n_steps dt``.
 
     Attributes:
-        name: key in :attr:`RolloutResult.summaries`.
-        fn: ``fn(t, state, tau) -> scalar`` for one robot (``state`` a :class:`State` with
+        name: key in [`RolloutResult.summaries`][mecanum_jax.montecarlo.RolloutResult.summaries].
+        fn: ``fn(t, state, tau) -> scalar`` for one robot (``state`` a [`State`][mecanum_jax.State] with
             (4,) wheel leaves, ``tau`` the (4,) torque of the step's first stage). It is vmapped
             over the batch; it must be a pure JAX function (it is static for ``jax.jit``: define
             it once). A ``fn`` that also has ``time_table(t)`` and ``from_table(row, state,
-            tau)`` (:class:`~mecanum_jax.montecarlo.TimeSplit`) gets its time-only part
+            tau)`` ([`TimeSplit`][mecanum_jax.montecarlo.TimeSplit]) gets its time-only part
             tabulated once before the time loop.
         reduce: 'max', 'min', 'mean' or 'final'.
     """
@@ -118,7 +118,7 @@ def position_error(ref: Callable, name: str = "path_deviation", reduce: str = "m
         reduce: 'max', 'min', 'mean' or 'final' over time.
 
     Returns:
-        A :class:`Summary` of the distance [m].
+        A [`Summary`][mecanum_jax.montecarlo.Summary] of the distance [m].
     """
     return Summary(name, _PositionError(ref), reduce)
 
@@ -132,7 +132,7 @@ def heading_error(ref: Callable, name: str = "heading_deviation", reduce: str = 
         reduce: 'max', 'min', 'mean' or 'final' over time.
 
     Returns:
-        A :class:`Summary` of the heading error [rad].
+        A [`Summary`][mecanum_jax.montecarlo.Summary] of the heading error [rad].
     """
     return Summary(name, _HeadingError(ref), reduce)
 

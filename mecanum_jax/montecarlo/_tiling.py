@@ -1,9 +1,9 @@
-"""The batch layout of :func:`rollout`: robot axes, padding, sharding and cache tiles.
+"""The batch layout of [`rollout`][mecanum_jax.montecarlo.rollout]: robot axes, padding, sharding and cache tiles.
 
 Per-robot leaves have the robot index leading in the caller's convention and trailing (the
 *minor* axis) inside the rollout; shared leaves broadcast. The batch is padded (the last robot
 repeated) to a whole number of tiles, each a multiple of the device count and, when tiled, of
-:data:`TILE_ALIGN` robots per device; the time loop runs tile by tile (``lax.map``) so a tile's
+`TILE_ALIGN` robots per device; the time loop runs tile by tile (``lax.map``) so a tile's
 state and stage temporaries stay in cache.
 """
 
@@ -68,7 +68,7 @@ def put(x, sharding):
 
 
 def plan(n: int, n_devices: int, tile, dtype, platform: str) -> tuple[int, int]:
-    """``(n_tiles, robots per tile)`` for n robots (``tile`` as in :class:`Execution`)."""
+    """``(n_tiles, robots per tile)`` for n robots (``tile`` as in [`Execution`][mecanum_jax.montecarlo.Execution])."""
     if tile == "auto":  # the same bytes per cache block in either precision
         tile = DEFAULT_CPU_TILE * 4 // jnp.dtype(dtype).itemsize if platform == "cpu" else None
     n_tiles = 1 if not tile or n <= tile * n_devices else cdiv(n, int(tile) * n_devices)
@@ -86,7 +86,7 @@ def split(x, code: int, n_tiles: int):
 
 
 def merge(x):
-    """Inverse of :func:`split` for outputs with the robot axis last: (n_tiles, ..., per) -> (..., n)."""
+    """Inverse of `split` for outputs with the robot axis last: (n_tiles, ..., per) -> (..., n)."""
     x = jnp.moveaxis(x, 0, -1)
     return x.reshape(x.shape[:-2] + (-1,))
 

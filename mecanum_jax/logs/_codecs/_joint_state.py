@@ -108,7 +108,7 @@ def decode_joint_states(msgs: Messages, generic=None, fast: bool = True) -> list
             standard JointState).
 
     Returns:
-        One :class:`JointGroup` per distinct list of joint names and array lengths, each in
+        One `JointGroup` per distinct list of joint names and array lengths, each in
         channel order.
     """
     parts: dict[tuple, list] = {}  # (names, counts) -> [(index, sec, nsec, pos, vel, eff)]

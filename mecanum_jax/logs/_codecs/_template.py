@@ -8,7 +8,7 @@ that differ from their template become templates of their own; layouts a parser 
 (big-endian CDR, anything malformed) are left to mcap-ros2-support's generic decoder, which is
 the reference the tests compare against.
 
-Each codec brings its parser (``bytes -> Layout | None``); :func:`fixed_parser` is the one of
+Each codec brings its parser (``bytes -> Layout | None``); `fixed_parser` is the one of
 the fixed-layout messages (a stamp, frame ids, then float64 numbers).
 """
 
@@ -113,7 +113,7 @@ def fixed_parser(n_strings: int, n_floats: int):
 
 
 def decode_fixed(msgs: Messages, generic, n_strings: int, n_floats: int, values_of):
-    """All messages of a fixed-layout channel (see :func:`fixed_parser`).
+    """All messages of a fixed-layout channel (see `fixed_parser`).
 
     Args:
         msgs: the channel's messages.

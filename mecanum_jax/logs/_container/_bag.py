@@ -1,5 +1,5 @@
 """Opening what a user points at: one MCAP file, a rosbag2 bag directory of split files, or a
-ROS 1 ``.bag`` file (converted in memory by :mod:`mecanum_jax.logs._container._ros1`, the ``ros1`` extra).
+ROS 1 ``.bag`` file (converted in memory by `mecanum_jax.logs._container._ros1`, the ``ros1`` extra).
 
 A rosbag2 bag is a directory with ``metadata.yaml`` and one or several storage files
 (``name_0.mcap``, ``name_1.mcap``, ... when ``ros2 bag record`` splits by size or duration).
@@ -98,7 +98,7 @@ def _head(p: str) -> bytes:
 
 def open_source(path, *, validate_crcs: bool = True,
                 allow_truncated: bool = False) -> list[McapFile]:
-    """Scan every MCAP file of a file or bag directory (see :func:`bag_files`); a ROS 1 bag
+    """Scan every MCAP file of a file or bag directory (see `bag_files`); a ROS 1 bag
     is converted to MCAP in memory first."""
     out = []
     for f in bag_files(path):

@@ -5,8 +5,8 @@ ROS 2 serialises messages as little-endian CDR (XCDR1): a 4-byte encapsulation h
 header, strings as a uint32 length (including the terminating NUL) and the bytes, sequences as
 a uint32 count and the elements. When every string (frame ids, joint names) and every sequence
 length is the same from one message to the next, all messages of a topic share one byte
-layout: only the numbers change. :class:`Template` builds that layout once and
-:meth:`Template.fill` writes the numbers of all messages at once with NumPy. mcap-ros2-support's
+layout: only the numbers change. `Template` builds that layout once and
+`Template.fill` writes the numbers of all messages at once with NumPy. mcap-ros2-support's
 decoder is the reference the tests check these bytes against.
 """
 
@@ -146,7 +146,7 @@ def yaw_quaternion(beta) -> np.ndarray:
 
 def yaw_of(q) -> np.ndarray:
     """Heading [rad] (the rotation about z) of (n, 4) quaternions x, y, z, w; the inverse of
-    :func:`yaw_quaternion` for rotations about z."""
+    `yaw_quaternion` for rotations about z."""
     qx, qy, qz, qw = np.asarray(q, float).T
     return np.arctan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
 

@@ -15,7 +15,7 @@ speed and for clear errors; the ``mcap`` package is the reference the tests comp
   payloads of a whole channel with NumPy (``logs/_codecs/_template.py``) or one at a time.
 
 Every problem (bad magic, truncation, a record running past its container, a CRC mismatch,
-an unknown compression, a message on an undefined channel) raises :class:`LogError` naming the
+an unknown compression, a message on an undefined channel) raises [`LogError`][mecanum_jax.logs.LogError] naming the
 file and the byte offset.
 """
 
@@ -378,7 +378,7 @@ def scan(path: str | os.PathLike, *, validate_crcs: bool = True, allow_truncated
         data: the file's bytes, if already in memory.
 
     Returns:
-        An :class:`McapFile`.
+        An `McapFile`.
 
     Raises:
         LogError: the file is not MCAP, is truncated, corrupted, or inconsistent.

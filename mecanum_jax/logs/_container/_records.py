@@ -145,7 +145,7 @@ class Messages:
 
 @dataclasses.dataclass
 class McapFile:
-    """What :func:`scan` found in one file.
+    """What `scan` found in one file.
 
     Attributes:
         path: the file.

@@ -2,7 +2,7 @@
 
 Each message is converted to ROS 2 CDR the way ``rosbags-convert`` does it (the ROS 1 header's
 ``seq`` is dropped, so the types are the ROS 2 ones), and the whole bag becomes an in-memory
-MCAP that :func:`mecanum_jax.logs._container._mcap.scan` reads like any other: every later stage (joint
+MCAP that `mecanum_jax.logs._container._mcap.scan` reads like any other: every later stage (joint
 states, ground truth, clocks) is the same for ROS 1 and ROS 2 logs.
 """
 

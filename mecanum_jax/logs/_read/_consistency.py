@@ -1,7 +1,7 @@
 """Checks of a log against itself, on every read: velocity vs positions, content digest,
 options vs metadata.
 
-* :func:`rate_check`: the velocity field against the rate of the wheel angles. Over windows of
+* `rate_check`: the velocity field against the rate of the wheel angles. Over windows of
   ``RATE_WINDOW`` the integral of the velocity is compared with the change of the angle (which
   the quantisation of ticks barely affects); the per-wheel ratio is the median over the windows
   in which the wheel turns (by either field: positions read with a wrong ``counts_per_rev``
@@ -9,8 +9,8 @@ options vs metadata.
   the angles' rate (least mean square difference, refined between samples by a parabola). A
   ratio off 1 by more than ``RATIO_TOL`` is a warning naming the factor and what probably
   explains it (rpm, rad/min, degrees, a gear ratio).
-* :func:`digest`: a hash of the wheel data, equal for equal logs (duplicate detection).
-* :func:`metadata_conflicts`: read options that contradict the log's own metadata.
+* `digest`: a hash of the wheel data, equal for equal logs (duplicate detection).
+* `metadata_conflicts`: read options that contradict the log's own metadata.
 """
 
 from __future__ import annotations

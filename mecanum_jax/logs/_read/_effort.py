@@ -3,7 +3,7 @@
 ``effort`` 'auto' takes what the ``robot`` metadata says ('torque' or 'current'; torque when it
 says nothing), 'absent' reads no effort. The effort comes from the joint states, or from
 ``effort_topic`` (a JointState or a Float64MultiArray, held onto the joint-state times). A log
-without usable effort raises :data:`EFFORT_MISSING`.
+without usable effort raises [`EFFORT_MISSING`][mecanum_jax.logs.EFFORT_MISSING].
 """
 
 from __future__ import annotations
@@ -17,7 +17,8 @@ from ._options import ReadOptions, per_wheel
 from ._wheels import RawJoints, read_joints
 
 EFFORT_MISSING = "effort missing: this log cannot identify dynamics"
-"""The problem :class:`LogError` names when a log has no usable effort (it cannot identify dynamics)."""
+"""The problem [`LogError`][mecanum_jax.logs.LogError] names when a log has no usable effort (it cannot identify
+dynamics)."""
 
 
 def effort_kind(o: ReadOptions, metadata: dict) -> str:
@@ -33,7 +34,7 @@ def read_effort(files, raw: RawJoints, kind: str, o: ReadOptions, path, t_ns, cl
     """tau (n, 4) on the joint-state times, signed and (``kt``) converted; None for 'absent'.
 
     Raises:
-        LogError: :data:`EFFORT_MISSING`, with why (no values, all zero, an empty topic).
+        LogError: [`EFFORT_MISSING`][mecanum_jax.logs.EFFORT_MISSING], with why (no values, all zero, an empty topic).
     """
     if kind == "absent":
         return None

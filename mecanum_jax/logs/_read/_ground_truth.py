@@ -7,7 +7,7 @@ transform of a ``tf2_msgs/msg/TFMessage`` topic, plus the yaw rate of an optiona
 their own (irregular) times. Samples a capture system held (the same pose again with a new
 stamp) are dropped and counted, NaN poses are dropped with a warning, gaps longer than
 ``max_gap`` are counted in a warning; quaternion order, length unit, up axis, quaternion length
-and lost tracking are handled and checked by :mod:`._pose_checks`. Header stamps are used when
+and lost tracking are handled and checked by `_pose_checks`. Header stamps are used when
 the joint states use them and they pass the same checks (else the log time, with a warning).
 """
 
@@ -34,7 +34,7 @@ class Poses:
     """Ground-truth poses of the robot's tracked body, at their own times (not resampled).
 
     Attributes:
-        t: (n,) seconds, same origin as the :class:`~mecanum_jax.logs.Log`'s ``t``.
+        t: (n,) seconds, same origin as the [`Log`][mecanum_jax.logs.Log]'s ``t``.
         x: (n,) x position [m] in ``frame``.
         y: (n,) y position [m] in ``frame``.
         yaw: (n,) heading [rad], unwrapped.
@@ -211,7 +211,7 @@ def _read_imu(files, o, path, clock, warnings):
 
 
 def poses_for(raw: _Raw | None, start_ns: int, duration: float, margin: float = 1.0):
-    """The :class:`Poses` of one segment: those within ``margin`` [s] of its span."""
+    """The [`Poses`][mecanum_jax.logs.Poses] of one segment: those within ``margin`` [s] of its span."""
     if raw is None:
         return None
     t = (raw.t_ns - start_ns) * 1e-9

@@ -37,7 +37,7 @@ class TopicInfo:
 
 @dataclasses.dataclass
 class LogInfo:
-    """Summary of a log (see :func:`inspect_log`).
+    """Summary of a log (see [`inspect_log`][mecanum_jax.logs.inspect_log]).
 
     Attributes:
         source: the file or bag directory.
@@ -60,7 +60,7 @@ class LogInfo:
         commands: per command ('identify', 'calibrate', 'simulate'), ``(can, why)``.
         readable: whether ``read_log`` with the options given reads the log (it may still
             lack what a command needs: see ``commands``).
-        pose: the ground truth found (:class:`~mecanum_jax.logs.Poses`), or None.
+        pose: the ground truth found ([`Poses`][mecanum_jax.logs.Poses]), or None.
         rate_check: the velocity-vs-positions check of the first segment, or None.
         units: the units the fields were read in, one line.
     """
@@ -133,11 +133,12 @@ def inspect_log(path: str | os.PathLike, options: ReadOptions | None = None, **k
 
     Args:
         path: an MCAP file or rosbag2 bag directory.
-        options: a :class:`ReadOptions` (default: all defaults), as for :func:`read_log`.
-        **kwargs: fields of :class:`ReadOptions`; they override ``options``.
+        options: a [`ReadOptions`][mecanum_jax.logs.ReadOptions] (default: all defaults), as for
+            [`read_log`][mecanum_jax.logs.read_log].
+        **kwargs: fields of [`ReadOptions`][mecanum_jax.logs.ReadOptions]; they override ``options``.
 
     Returns:
-        A :class:`LogInfo`; ``usable`` is False (with ``reason``) when the log cannot feed
+        A [`LogInfo`][mecanum_jax.logs.LogInfo]; ``usable`` is False (with ``reason``) when the log cannot feed
         identification.
 
     Raises:

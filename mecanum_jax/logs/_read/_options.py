@@ -1,11 +1,11 @@
-"""``ReadOptions``: every setting of :func:`~mecanum_jax.logs.read_log`, in one frozen dataclass.
+"""``ReadOptions``: every setting of [`read_log`][mecanum_jax.logs.read_log], in one frozen dataclass.
 
 The CLI's read flags (``mecanum_jax/cli/_read_flags.py``) are generated from these fields: each
 field's ``metadata`` holds its help text (and, where the flag is not ``--field-name``, the flag).
-:func:`resolve` turns ``read_log``'s keyword arguments into a checked ``ReadOptions``; it is
+`resolve` turns ``read_log``'s keyword arguments into a checked ``ReadOptions``; it is
 where the deprecated ``odom_topic`` keyword becomes ``pose_topic``.
 
-Units (:mod:`mecanum_jax.logs._read._units` converts): the position field holds wheel angles in
+Units (`mecanum_jax.logs._read._units` converts): the position field holds wheel angles in
 ``position_unit`` ('rad', 'deg' or encoder 'ticks', ``counts_per_rev`` of them per revolution of
 the encoder's shaft), the velocity field rates in ``velocity_unit`` ('rad/s', 'rpm', 'rad/min',
 'ticks/s', or 'derive': ignore the field and differentiate the positions). ``encoder_side``
@@ -50,7 +50,7 @@ def _f(default, help: str, **cli):
 
 @dataclasses.dataclass(frozen=True)
 class ReadOptions:
-    """How :func:`~mecanum_jax.logs.read_log` reads a log (every field has a default).
+    """How [`read_log`][mecanum_jax.logs.read_log] reads a log (every field has a default).
 
     Attributes:
         topic: the JointState topic (default: ``/joint_states``, else the only one).
@@ -148,7 +148,7 @@ class ReadOptions:
 
 
 def resolve(options: ReadOptions | None, kwargs: dict) -> ReadOptions:
-    """The :class:`ReadOptions` of a ``read_log(path, options, **kwargs)`` call, checked.
+    """The [`ReadOptions`][mecanum_jax.logs.ReadOptions] of a ``read_log(path, options, **kwargs)`` call, checked.
 
     Keywords override fields of ``options``; ``odom_topic`` is a deprecated alias of
     ``pose_topic``.
@@ -191,7 +191,7 @@ def per_wheel(name: str, v, *, signs: bool = False) -> np.ndarray:
 
 
 def check(o: ReadOptions) -> None:
-    """Check every field of ``o`` (concrete Python values); raises :class:`OptionError`."""
+    """Check every field of ``o`` (concrete Python values); raises [`OptionError`][mecanum_jax.OptionError]."""
     from mecanum_jax.internal import check_choice, check_int, check_positive
 
     for name, choices in _CHOICES.items():

@@ -1,4 +1,4 @@
-"""``read_log``: an MCAP file, rosbag2 bag or ROS 1 bag -> :class:`~mecanum_jax.logs.Log`.
+"""``read_log``: an MCAP file, rosbag2 bag or ROS 1 bag -> [`Log`][mecanum_jax.logs.Log].
 
 A pipeline whose stages are each visited once, in this order:
 
@@ -36,21 +36,22 @@ from ._wheels import read_wheels
 
 def read_log_segments(path: str | os.PathLike, options: ReadOptions | None = None,
                       **kwargs) -> list[Log]:
-    """Like :func:`read_log`, but a log with gaps gives one :class:`Log` per segment.
+    """Like [`read_log`][mecanum_jax.logs.read_log], but a log with gaps gives one [`Log`][mecanum_jax.logs.Log] per
+    segment.
 
     A gap longer than ``max_gap`` splits the log; each gap-free segment at least
-    ``min_duration`` long becomes a :class:`Log`, shorter ones are dropped with a warning.
+    ``min_duration`` long becomes a [`Log`][mecanum_jax.logs.Log], shorter ones are dropped with a warning.
 
     Args:
         path: an ``.mcap`` file, a rosbag2 bag directory or a ROS 1 ``.bag``.
-        options: a :class:`ReadOptions` (default: all defaults).
-        **kwargs: fields of :class:`ReadOptions`; they override ``options``.
+        options: a [`ReadOptions`][mecanum_jax.logs.ReadOptions] (default: all defaults).
+        **kwargs: fields of [`ReadOptions`][mecanum_jax.logs.ReadOptions]; they override ``options``.
 
     Returns:
         The segments in time order, each with uniform time from its own start.
 
     Raises:
-        LogError: as :func:`read_log`, or no segment is at least ``min_duration`` long.
+        LogError: as [`read_log`][mecanum_jax.logs.read_log], or no segment is at least ``min_duration`` long.
         OptionError: a bad option.
     """
     return read_segments(path, resolve(options, kwargs))
@@ -62,8 +63,8 @@ def read_log(path: str | os.PathLike, options: ReadOptions | None = None, **kwar
     Args:
         path: an ``.mcap`` file, or a rosbag2 bag directory (``metadata.yaml`` and one or
             several split ``.mcap`` files), read as one log.
-        options: a :class:`ReadOptions` (default: all defaults).
-        **kwargs: fields of :class:`ReadOptions` (they override ``options``): the topic and
+        options: a [`ReadOptions`][mecanum_jax.logs.ReadOptions] (default: all defaults).
+        **kwargs: fields of [`ReadOptions`][mecanum_jax.logs.ReadOptions] (they override ``options``): the topic and
             joints, signs, units (``position_unit``, ``velocity_unit``, ``counts_per_rev``,
             ``gear_ratio``, ``encoder_side``, scales), effort, clock, grid (``resample``,
             ``max_gap``, ``min_duration``), ground truth (``pose_topic``, ``pose_frames``,
@@ -71,7 +72,7 @@ def read_log(path: str | os.PathLike, options: ReadOptions | None = None, **kwar
             deprecated alias of ``pose_topic``.
 
     Returns:
-        A :class:`~mecanum_jax.logs.Log` with uniform time from 0, wheel angles in wheel
+        A [`Log`][mecanum_jax.logs.Log] with uniform time from 0, wheel angles in wheel
         radians and rates in wheel rad/s.
 
     Raises:

@@ -116,7 +116,7 @@ def sense(a: np.ndarray, o, what: str,
 
     Args:
         a: (n, 7) x, y, z and the quaternion fields x, y, z, w as written in the messages.
-        o: the :class:`~mecanum_jax.logs.ReadOptions` (``quat_order``, ``pose_unit``, ``pose_up``).
+        o: the [`ReadOptions`][mecanum_jax.logs.ReadOptions] (``quat_order``, ``pose_unit``, ``pose_up``).
         what: how messages name the ground truth (``ground truth on '/topic'``).
         warnings: the read's warnings (appended to).
 

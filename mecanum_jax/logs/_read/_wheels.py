@@ -137,7 +137,7 @@ def read_joints(files: list[McapFile], topic: str, path, joints=None) -> RawJoin
 
     Joint states are merged by joint name and time: messages that name no wheel (a passive
     joint such as a lidar's, in its own messages) are ignored, and wheels published in
-    separate messages (one per joint) are put together by time, see :func:`merge_wheels`.
+    separate messages (one per joint) are put together by time, see `merge_wheels`.
     """
     pieces = []  # per (file, channel): (log_ns of its messages, groups)
     for f in files:

@@ -1,7 +1,7 @@
 """Write an excitation plan as a rosbag2-style MCAP that ``ros2 bag play`` sends to a robot.
 
 Topics (profile ``ros2``, ``ros2msg`` schemas, CDR, zstd chunks with CRCs, as
-``ros2 bag record -s mcap`` writes them and :func:`write_log` does):
+``ros2 bag record -s mcap`` writes them and [`write_log`][mecanum_jax.logs.write_log] does):
 
 * ``/cmd_vel``: the body velocities to play, at ``rate`` Hz (linear interpolation of the plan's
   samples), as geometry_msgs/msg/TwistStamped with ``header.stamp`` zero and frame
@@ -35,7 +35,8 @@ if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
 CMD_TYPES = ("twist_stamped", "twist")
-"""The message types :func:`write_plan` can write on ``/cmd_vel``: ``geometry_msgs/TwistStamped``
+"""The message types [`write_plan`][mecanum_jax.logs.write_plan] can write on ``/cmd_vel``:
+``geometry_msgs/TwistStamped``
 (``"twist_stamped"``, header stamp zero, frame ``base_link``) or plain ``geometry_msgs/Twist``."""
 CMD_TOPIC = "/cmd_vel"
 PLAN_JOINTS_TOPIC = "/plan/joint_states"

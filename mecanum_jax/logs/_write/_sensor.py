@@ -1,7 +1,7 @@
 """Sensor realism for simulated logs: what a real robot's drivers would have published.
 
-The one sensor-noise model of the project: :func:`~mecanum_jax.logs.simulate_log` and
-:func:`~mecanum_jax.logs.write_log` apply it to a written log, ``identification.synthetic_log``
+The one sensor-noise model of the project: [`simulate_log`][mecanum_jax.logs.simulate_log] and
+[`write_log`][mecanum_jax.logs.write_log] apply it to a written log, ``identification.synthetic_log``
 to an in-memory one, and the experiment design (``identification.design_excitation``) predicts
 the fit's precision under it. All effects are seeded (``numpy.random.default_rng(seed)``) and
 off by default.

@@ -29,7 +29,7 @@ if TYPE_CHECKING:
 # (NumPy, JAX, the checks and the writer are imported where used: `mecanum-jax simulate
 # --help` reads EXCITATIONS without them)
 EXCITATIONS = ("multisine", "chirp", "paper", "turn")
-"""The excitations :func:`simulate_log` and ``mecanum-jax simulate --excitation`` know."""
+"""The excitations [`simulate_log`][mecanum_jax.logs.simulate_log] and ``mecanum-jax simulate --excitation`` know."""
 MAX_STEPS = 1e9  # integrator steps of one simulated log (memory: a few GB of float64 state)
 CHUNK = 1024  # samples per compiled integration call: a log of any duration runs the same program
 
@@ -97,7 +97,7 @@ def simulate_log(
     sensor: Sensor | None = None,
     **write_options,
 ):
-    """Simulate one excitation and write it as an MCAP log (see :func:`write_log`).
+    """Simulate one excitation and write it as an MCAP log (see [`write_log`][mecanum_jax.logs.write_log]).
 
     Args:
         path: output ``.mcap``.
@@ -106,18 +106,18 @@ def simulate_log(
         rate: log (and torque sample) rate [Hz].
         substeps: integrator steps per log sample (RK4 at ``1 / (rate * substeps)``).
         model: 'paper' or 'rolling'.
-        params: :class:`~mecanum_jax.ModelParams` (default: the paper's, Section 4).
+        params: [`ModelParams`][mecanum_jax.ModelParams] (default: the paper's, Section 4).
         seed: seeds the excitation and the sensor effects.
         amplitude: excitation amplitude [N m] (default per excitation).
         hold: 'zoh' or 'linear': how the torque samples act between samples.
         smoothing: the friction sgn approximation ('paper': sigmoid of sharpness 10, 'sign',
             or a sharpness), recorded as ``simulation.smoothing``.
-        sensor: :class:`Sensor` realism, or None.
-        **write_options: passed to :func:`write_log` (encoding, joint_names, kt, ...).
+        sensor: [`Sensor`][mecanum_jax.logs.Sensor] realism, or None.
+        **write_options: passed to [`write_log`][mecanum_jax.logs.write_log] (encoding, joint_names, kt, ...).
 
     Returns:
         ``(path, trajectory)``: the file written and the simulated
-        :class:`~mecanum_jax.Trajectory` (at the log rate).
+        [`Trajectory`][mecanum_jax.Trajectory] (at the log rate).
 
     Raises:
         OptionError: an argument outside its range (one line naming it).
@@ -159,7 +159,7 @@ def simulate_log(
 
 def _simulate_chunked(p, excitation, duration, rate, substeps, n, *, seed, amplitude, model, hold,
                       smoothing):
-    """The excitation's ``n + 1`` samples integrated in calls of :data:`CHUNK` samples each.
+    """The excitation's ``n + 1`` samples integrated in calls of `CHUNK` samples each.
 
     Shape buckets: every call has the same shapes (``CHUNK + 1`` torque samples,
     ``CHUNK * substeps`` steps), so a log of another duration runs the programs an earlier one

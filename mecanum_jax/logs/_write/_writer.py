@@ -53,7 +53,7 @@ if TYPE_CHECKING:
 
 DEFAULT_JOINTS = ("front_left_wheel_joint", "front_right_wheel_joint",
                   "rear_left_wheel_joint", "rear_right_wheel_joint")
-"""The wheel joint names :func:`write_log` uses, in wheel order 1 FL, 2 FR, 3 RL, 4 RR."""
+"""The wheel joint names [`write_log`][mecanum_jax.logs.write_log] uses, in wheel order 1 FL, 2 FR, 3 RL, 4 RR."""
 DEFAULT_START_NS = 1_700_000_000 * 1_000_000_000  # 2023-11-14T22:13:20Z: reproducible stamps
 # the integers that reach the MCAP writer: log and publish times are unsigned 64-bit ns, a ROS
 # stamp's seconds are 32-bit (builtin_interfaces/Time.sec, int32: until 2038-01-19T03:14:07Z),
@@ -130,14 +130,14 @@ def batch_paths(path: pathlib.Path, n: int) -> list[pathlib.Path]:
 
 @dataclasses.dataclass(frozen=True)
 class WriteOptions:
-    """How :func:`write_log` writes a log (every field has a default).
+    """How [`write_log`][mecanum_jax.logs.write_log] writes a log (every field has a default).
 
     Attributes:
         model: 'paper' or 'rolling', recorded in the ``simulation`` metadata.
         hold: how ``traj.tau`` acted between samples ('zoh', 'linear'), recorded likewise.
         encoding: 'cdr' (ROS 2) or 'json' (Foxglove schemas).
         joint_names: the four wheel joint names, wheel order 1 FL, 2 FR, 3 RL, 4 RR.
-        sensor: :class:`Sensor` realism (quantisation, noise, jitter, latency, drops);
+        sensor: [`Sensor`][mecanum_jax.logs.Sensor] realism (quantisation, noise, jitter, latency, drops);
             None publishes the exact samples.
         seed: seeds the sensor effects (robot ``i`` of a batch uses ``seed + i``).
         kt: if given, the effort field holds motor current ``tau / kt`` [A] instead of
@@ -195,11 +195,11 @@ def write_log(
         path: output file (its folder must exist; an existing file is replaced atomically).
             For a batch (``traj.t`` of shape (B, T)) each robot goes to its own file:
             ``path`` may contain ``{i}`` (e.g. ``run_{i:03d}.mcap``), else ``stem_<i>.mcap``.
-        traj: a :class:`~mecanum_jax.Trajectory` (time leading), sampled at the log rate.
-        params: the :class:`~mecanum_jax.ModelParams` that produced it (geometry and truth);
+        traj: a [`Trajectory`][mecanum_jax.Trajectory] (time leading), sampled at the log rate.
+        params: the [`ModelParams`][mecanum_jax.ModelParams] that produced it (geometry and truth);
             batched along with ``traj`` or shared.
-        options: a :class:`WriteOptions` (default: all defaults).
-        **kwargs: fields of :class:`WriteOptions`; they override ``options``.
+        options: a [`WriteOptions`][mecanum_jax.logs.WriteOptions] (default: all defaults).
+        **kwargs: fields of [`WriteOptions`][mecanum_jax.logs.WriteOptions]; they override ``options``.
 
     Returns:
         The path written (a list of paths for a batch).
@@ -285,7 +285,7 @@ def check_sequence(n: int) -> None:
 
 
 def compression_type(name: str):
-    """The ``mcap`` writer's compression of a :data:`COMPRESSIONS` name."""
+    """The ``mcap`` writer's compression of a `COMPRESSIONS` name."""
     from mcap.writer import CompressionType
 
     return {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
