@@ -61,7 +61,7 @@ plugins:
             docstring_style: google
             docstring_options:
               warn_missing_types: false  # signatures carry the types; see docs/contributing.md
-            docstring_section_style: table
+            docstring_section_style: list
             show_root_heading: true
             show_root_full_path: true
             show_root_members_full_path: false
@@ -79,6 +79,7 @@ plugins:
               - griffe_public_redundant_aliases
               - docs/hooks/griffe_pytree.py:PytreeDataclasses  # __init__ of @pytree dataclasses, NamedTuples
               - docs/hooks/griffe_signatures.py:PublicSignatures  # values, not private helpers, in signatures
+              - docs/hooks/griffe_attributes.py:AttributesInTable  # fields once, in the Attributes table
             show_submodules: false
             summary:  # tables of members; not of submodules (internal, cli are not API)
               attributes: true
@@ -86,7 +87,7 @@ plugins:
               classes: true
               modules: false
             show_if_no_docstring: true
-            heading_level: 1
+            heading_level: 2  # one object per directive under the page's title (docs/api/*.md)
 
 nav:
   - Getting started: index.md
@@ -105,11 +106,28 @@ nav:
       - Shape buckets: shape-buckets.md
   - Reference:
       - Command line: cli.md
-      - mecanum_jax: api/mecanum_jax.md
-      - mecanum_jax.logs: api/logs.md
-      - mecanum_jax.montecarlo: api/montecarlo.md
+      - mecanum_jax:
+          - Parameters, errors, types: api/mecanum_jax.md
+          - Models: api/models.md
+          - Dynamics: api/dynamics.md
+          - Kinematics: api/kinematics.md
+          - Simulation and integrators: api/simulation.md
+          - Trajectories: api/trajectories.md
+      - mecanum_jax.logs:
+          - Reading logs: api/logs.md
+          - Writing logs: api/logs-writing.md
+          - Simulated logs and sensors: api/logs-sensors.md
+      - mecanum_jax.montecarlo:
+          - Batched rollouts: api/montecarlo.md
+          - Monte Carlo studies: api/montecarlo-studies.md
+          - Controllers and paths: api/montecarlo-control.md
       - mecanum_jax.testing: api/testing.md
-      - identification: api/identification.md
+      - identification:
+          - The fit and its result: api/identification.md
+          - Validation: api/validation.md
+          - Calibration: api/calibration.md
+          - Experiment design: api/design.md
+          - Structure search and synthetic logs: api/structure.md
       - identification.export: api/export.md
   - Contributing: contributing.md
   - Changelog: changelog.md

@@ -254,8 +254,7 @@ class FitResult:
                 'baseline' for a given one).
 
         Returns:
-            The [`ValidationResult`][identification.ValidationResult] (also kept in
-            [`validation`][identification.FitResult.validation],
+            The [`ValidationResult`][identification.ValidationResult] (also kept in `validation`,
             and written by [`to_json`][identification.FitResult.to_json], [`summary`][identification.FitResult.summary]
             and [`plot`][identification.FitResult.plot]).
 

@@ -112,7 +112,7 @@ class StructureCandidate:
     """One row of the structure table: the base fit with one extension.
 
     Attributes:
-        name: the extension ([`Extension.name`][identification.Extension.name]; 'base' for the base fit).
+        name: the extension ([`Extension.name`][identification.Extension]; 'base' for the base fit).
         flag: the ``mecanum-jax identify`` option that fits it ('' for the base fit).
         parameters: global parameters fitted [1].
         residual_vs_noise: RMS residual over what the sensor noise explains [1].
@@ -352,8 +352,7 @@ def structure_search(
         mass: the base fit's known mass [kg] (default: read back from ``base``).
         fix: the base fit's known values (default: read back from ``base``).
         force: search even where the base fit fits and passes its residual tests.
-        extensions: the names of the extensions to try ([`Extension.name`][identification.Extension.name]; default all
-            of
+        extensions: the names of the extensions to try ([`Extension.name`][identification.Extension]; default all of
             [`EXTENSIONS`][identification.EXTENSIONS]).
 
     Returns:

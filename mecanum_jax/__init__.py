@@ -27,6 +27,7 @@ if TYPE_CHECKING:  # what type checkers and editors see; at run time, _LAZY
     from ._dynamics import kinetic_energy as kinetic_energy
     from ._dynamics import platform_dynamics as platform_dynamics
     from ._dynamics import power as power
+    from ._friction import Smoothing as Smoothing
     from ._friction import friction_torque as friction_torque
     from ._friction import sgn as sgn
     from ._kinematics import body_to_world as body_to_world
@@ -45,6 +46,7 @@ if TYPE_CHECKING:  # what type checkers and editors see; at run time, _LAZY
     from ._models._rolling import RollingModel as RollingModel
     from ._paper_check import PathSpec as PathSpec
     from ._paper_check import section5_check as section5_check
+    from ._params import ArrayLike as ArrayLike
     from ._params import ModelParams as ModelParams
     from ._params import PhysicalParams as PhysicalParams
     from ._params import effective_inertia as effective_inertia
@@ -54,6 +56,7 @@ if TYPE_CHECKING:  # what type checkers and editors see; at run time, _LAZY
     from ._regressor import THETA_NAMES as THETA_NAMES
     from ._regressor import regressor as regressor
     from ._regressor import theta_of as theta_of
+    from ._simulate import Torque as Torque
     from ._simulate import simulate as simulate
     from ._simulate import simulate_platform as simulate_platform
     from ._simulate import step as step
@@ -67,6 +70,10 @@ if TYPE_CHECKING:  # what type checkers and editors see; at run time, _LAZY
     from ._trajectories import path_wheel_kinematics as path_wheel_kinematics
     from ._trajectories import section5_path as section5_path
     from ._trajectories import speed_profile as speed_profile
+    from ._types import Body as Body
+    from ._types import Matrix4 as Matrix4
+    from ._types import Scalar as Scalar
+    from ._types import Wheels as Wheels
 
 del TYPE_CHECKING
 
@@ -118,6 +125,13 @@ _LAZY = {  # public name -> its module (tests/test_startup.py: the same names as
     "path_wheel_kinematics": "_trajectories",
     "section5_path": "_trajectories",
     "speed_profile": "_trajectories",
+    "Smoothing": "_friction",  # type aliases of the signatures
+    "ArrayLike": "_params",
+    "Torque": "_simulate",
+    "Body": "_types",
+    "Matrix4": "_types",
+    "Scalar": "_types",
+    "Wheels": "_types",
 }
 
 __getattr__, __dir__, _ = _attach(__name__, _LAZY,
@@ -132,5 +146,6 @@ __all__ = ["Chirp", "DataError", "MODELS", "MecanumError", "Model", "ModelParams
            "jacobian_pinv", "kinetic_energy", "mass_matrix", "mass_matrix_inv", "model_of", "multisine",
            "normal_force", "path_wheel_kinematics", "platform_dynamics", "platform_mass", "power",
            "regressor", "section5_check", "section5_path", "sgn", "simulate", "simulate_platform",
-           "speed_profile", "step", "theta_of", "vector_field", "world_to_body"]
+           "speed_profile", "step", "theta_of", "vector_field", "world_to_body",
+           "ArrayLike", "Body", "Matrix4", "Scalar", "Smoothing", "Torque", "Wheels"]
 __version__ = "0.1.0"

@@ -23,6 +23,9 @@ from ._types import Wheels
 PAPER_SHARPNESS = 10.0  # the constant 10 of (4.2)
 
 Smoothing = Any  # "paper" | "sign" | float | array
+"""The approximation of ``sgn(dphi)`` in the friction torques: ``"paper"`` (the sigmoid (4.2), sharpness
+10), ``"sign"`` (the exact sign) or a sharpness ``k`` [s/rad] (a float or a traced array): ``tanh(k dphi / 2)``.
+"""
 
 
 def split_smoothing(smoothing: Smoothing) -> tuple[str, Any]:

@@ -19,6 +19,7 @@ import numpy as np
 from ._checks import check_positive, check_shape
 
 ArrayLike = Any
+"""A number of the model: a Python float, a NumPy or a JAX array (a tracer under ``jit``), in the field's unit."""
 
 GEOMETRY = ("R", "r", "sx", "sy")  # the geometry fields of both classes [m], as result files store them
 _NON_NEGATIVE = ("f", "r", "b")  # may be 0 (no friction, no rollers); every other field must be > 0

@@ -54,6 +54,9 @@ from ._simulate_args import check_call, check_options, check_time, prepare
 from ._state import State, Trajectory
 
 Torque = Any  # a callable tau(t, state[, tau_args]), an (n_samples, 4) or a (4,) array [N m]
+"""The torque input of [`simulate`][mecanum_jax.simulate] [N m]: a callable ``tau(t, state)`` (or
+``tau(t, state, tau_args)``) giving the four wheel torques at each integrator stage, an ``(n_samples, 4)`` array of
+samples (held or interpolated, ``hold``), or a constant ``(4,)`` array."""
 
 _ZOH_NUDGE = 1e-3  # fraction of a step: stages at a step's end see the held value of that step
 

@@ -29,7 +29,8 @@ EAGER_NAMES = sorted("""
     mass_matrix_inv multisine normal_force path_wheel_kinematics platform_dynamics platform_mass
     power regressor section5_check section5_path sgn simulate simulate_platform speed_profile step
     theta_of vector_field world_to_body
-""".split() + "MODELS Model PaperModel RollingModel model_of".split())  # plus the models (added since)
+""".split() + "MODELS Model PaperModel RollingModel model_of".split()  # plus the models (added since)
+               + "ArrayLike Body Matrix4 Scalar Smoothing Torque Wheels".split())  # and the type aliases
 
 
 def _python(code: str, home: pathlib.Path) -> str:

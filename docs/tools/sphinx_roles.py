@@ -33,6 +33,8 @@ TOPS = ("mecanum_jax", "identification")
 PACKAGES = ("mecanum_jax", "mecanum_jax.logs", "mecanum_jax.montecarlo", "mecanum_jax.testing", "identification",
             "identification.export")
 ROLE = re.compile(r":(?:py:)?(?P<kind>func|class|meth|attr|data|mod|exc|obj|const|type|ref):`(?P<body>[^`]+)`")
+EXTENSIONS = ("docs/hooks/griffe_pytree.py:PytreeDataclasses", "docs/hooks/griffe_signatures.py:PublicSignatures",
+              "docs/hooks/griffe_attributes.py:AttributesInTable")
 EXAMPLE = re.compile(r"^(?P<indent>[ \t]*)(?P<word>Examples?)::[ \t]*$", re.M)
 
 
@@ -43,7 +45,8 @@ EXAMPLE = re.compile(r"^(?P<indent>[ \t]*)(?P<word>Examples?)::[ \t]*$", re.M)
 def _load():
     import griffe
 
-    ext = griffe.load_extensions("griffe_public_redundant_aliases")
+    # the extensions the site's build uses (mkdocs.yml), so that a name links only where a page shows it
+    ext = griffe.load_extensions("griffe_public_redundant_aliases", *(str(ROOT / e) for e in EXTENSIONS))
     loader = griffe.GriffeLoader(extensions=ext, docstring_parser=griffe.Parser.google, search_paths=[str(ROOT)])
     for top in TOPS:
         loader.load(top)
@@ -178,6 +181,11 @@ def reference(modules, public: dict[str, str], by_last: dict[str, list[str]], ch
                       key=lambda p: p.count("."))
         if hits and (len(hits) == 1 or hits[0].count(".") < hits[1].count(".")):
             path = hits[0]
+    parts = name.lstrip(".").split(".")
+    while path is None and len(parts) > 1:  # a member with no heading of its own: its class's
+        parts.pop()
+        obj = resolve(modules, chain, ".".join(parts))
+        path = public.get(obj.path) if obj is not None and obj.is_class else None
     return f"[`{shown}`][{path}]" if path else f"`{shown}`"
 
 

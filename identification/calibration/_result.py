@@ -83,8 +83,7 @@ class CalibrationResult:
     # -- validation --------------------------------------------------------------------------
     def validate(self, logs, *, horizon: float = 10.0, every: float = 1.0) -> list[dict]:
         """Dead-reckon ``logs`` with the nominal and the calibrated parameters
-        (``_validate``); the results are kept in [`validation`][identification.CalibrationResult.validation] and
-        returned."""
+        (``_validate``); the results are kept in `validation` and returned."""
         logs = list(logs) if isinstance(logs, list | tuple) else [logs]
         f = self._fit
         out = []

@@ -23,7 +23,7 @@ class Summary:
     """A per-robot outcome reduced over the instants ``t0, t0 + dt, ..., t0 + n_steps dt``.
 
     Attributes:
-        name: key in [`RolloutResult.summaries`][mecanum_jax.montecarlo.RolloutResult.summaries].
+        name: key in `RolloutResult.summaries`.
         fn: ``fn(t, state, tau) -> scalar`` for one robot (``state`` a [`State`][mecanum_jax.State] with
             (4,) wheel leaves, ``tau`` the (4,) torque of the step's first stage). It is vmapped
             over the batch; it must be a pure JAX function (it is static for ``jax.jit``: define
