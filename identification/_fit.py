@@ -160,6 +160,18 @@ def fit(
         The fit always runs in float64, inside ``jax.enable_x64(True)`` (a context: JAX's
         global configuration is left as it was). A float32 Gauss-Newton system of this
         conditioning (information spanning ten decades) loses the weak directions.
+
+    Examples:
+        A synthetic log of the paper's robot, and its parameters back:
+
+        >>> import identification as idf
+        >>> import mecanum_jax as mj
+        >>> p = mj.ModelParams.paper()
+        >>> result = idf.fit(idf.synthetic_log(p, duration=10.0, seed=0))
+        >>> abs(result.params["C"].value / float(p.C) - 1) < 0.01  # an Estimate: value, std, ci95
+        True
+        >>> result.fit["misfit"]
+        False
     """
     logs = as_logs(logs)
     opts = options_from(options, settings).checked()

@@ -263,6 +263,19 @@ class FitResult:
             DataError: a held-out log holding the same data as a training log (equal digests),
                 of another geometry, mass or effort kind, or unusable (``fit``'s checks).
             OptionError: bad horizons or baseline values.
+
+        Examples:
+            A robot that is not the nominal one, fitted on one run and judged on another:
+
+            >>> import dataclasses
+            >>> import identification as idf
+            >>> import mecanum_jax as mj
+            >>> paper = mj.ModelParams.paper()
+            >>> robot = dataclasses.replace(paper, A=paper.A * 1.25, C=paper.C * 1.1)
+            >>> result = idf.fit(idf.synthetic_log(robot, duration=10.0, seed=0))
+            >>> v = result.validate(idf.synthetic_log(robot, duration=10.0, seed=1))  # the held-out run
+            >>> v.rms(5.0, "identified") < v.rms(5.0, "baseline")  # 5 s wheel-rate error [rad/s]
+            True
         """
         logs = as_logs(logs)
         if self.context is None:

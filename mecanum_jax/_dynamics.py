@@ -60,6 +60,19 @@ def forward_dynamics(
 
     Returns:
         ddphi [rad/s^2], leading axis 4.
+
+    Examples:
+        The wheel accelerations of a robot driving and turning; the inverse dynamics gives the
+        torques back:
+
+        >>> import jax.numpy as jnp
+        >>> import mecanum_jax as mj
+        >>> p = mj.ModelParams.paper()
+        >>> dphi = mj.inverse_kinematics(p, jnp.array([0.3, 0.0, 0.5]))  # body velocity -> wheel rates
+        >>> tau = jnp.array([0.02, 0.03, 0.02, 0.03])
+        >>> ddphi = mj.forward_dynamics(p, dphi, tau, model="rolling")
+        >>> bool(jnp.allclose(mj.inverse_dynamics(p, dphi, ddphi, model="rolling"), tau))
+        True
     """
     return model_of(model).forward_dynamics(p, dphi, tau, smoothing)
 
@@ -85,6 +98,17 @@ def inverse_dynamics(
 
     Returns:
         The wheel torques tau [N m], (4,).
+
+    Examples:
+        The torques that keep a turning robot's wheel rates steady (no acceleration):
+
+        >>> import jax.numpy as jnp
+        >>> import mecanum_jax as mj
+        >>> p = mj.ModelParams.paper()
+        >>> dphi = mj.inverse_kinematics(p, jnp.array([0.3, 0.0, 0.5]))
+        >>> tau = mj.inverse_dynamics(p, dphi, jnp.zeros(4))
+        >>> bool(jnp.allclose(mj.forward_dynamics(p, dphi, tau), 0.0, atol=1e-9))
+        True
     """
     return model_of(model).inverse_dynamics(p, dphi, ddphi, smoothing)
 

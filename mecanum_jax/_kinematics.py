@@ -45,6 +45,16 @@ def jacobian(p: ModelParams) -> Float[Array, "4 3 *batch"]:
     Returns:
         J [1/m for the velocity columns, m/m for the yaw column], trailing batch axes if the
         geometry has them.
+
+    Examples:
+        >>> import jax.numpy as jnp
+        >>> import mecanum_jax as mj
+        >>> p = mj.ModelParams.paper()
+        >>> J = mj.jacobian(p)  # wheel rates = J @ body velocity
+        >>> J.shape
+        (4, 3)
+        >>> bool(jnp.allclose(mj.jacobian_pinv(p) @ J, jnp.eye(3)))
+        True
     """
     k = rolling_radius(p)
     s = half_sum(p)

@@ -161,6 +161,15 @@ def step(
     Raises:
         OptionError: a bad option, shape or concrete value (``dt`` <= 0 or NaN, a parameter out
             of range, a non-finite state or torque); traced values are not checked.
+
+    Examples:
+        >>> import jax.numpy as jnp
+        >>> import mecanum_jax as mj
+        >>> p = mj.ModelParams.paper()
+        >>> s0 = mj.State.from_body(p, jnp.array([0.3, 0.0, 0.0]))
+        >>> s1 = mj.step(p, s0, 0.0, 1e-3, jnp.full(4, 0.02))  # the state 1 ms later
+        >>> s1.dphi.shape
+        (4,)
     """
     check_options(model, integrator, "zoh")
     check_call(p, state, smoothing, "state")
@@ -251,6 +260,17 @@ def simulate(
             ``sample_dt`` not finite and > 0, ``n_steps`` not a whole number >= 1 or more steps
             than the torque samples cover, a parameter of ``p`` out of range (A, B, C > 0, ...),
             a non-finite state or torque (checked before tracing; traced values pass).
+
+    Examples:
+        One robot, constant torques, 1 s at 1 ms (every 100th step saved):
+
+        >>> import jax.numpy as jnp
+        >>> import mecanum_jax as mj
+        >>> p = mj.ModelParams.paper()
+        >>> s0 = mj.State.from_body(p, jnp.array([0.3, 0.0, 0.0]))  # 0.3 m/s forward
+        >>> traj = mj.simulate(p, s0, jnp.full(4, 0.02), 1e-3, 1000, save_every=100)
+        >>> traj.t.shape, traj.dphi.shape
+        ((11,), (11, 4))
     """
     return _run(_simulate_jit, p, state0, tau, dt, n_steps, model, integrator, smoothing, hold, sample_dt,
                 save_every, remat, tau_args, t0)

@@ -177,6 +177,19 @@ def multisine(
     Raises:
         OptionError: ``n_freqs`` not an integer >= 1, a band that is not ``0 < f_min <= f_max``,
             an amplitude that is not finite and >= 0, or an offset that is not finite, scalar or (4,).
+
+    Examples:
+        A torque signal for identification, a pure function of time:
+
+        >>> import jax
+        >>> import jax.numpy as jnp
+        >>> import mecanum_jax as mj
+        >>> p = mj.ModelParams.paper()
+        >>> tau = mj.multisine(jax.random.key(0), amplitude=0.05)
+        >>> s0 = mj.State.from_body(p, jnp.zeros(3))
+        >>> tau(0.5, s0).shape  # four wheel torques [N m] at t = 0.5 s
+        (4,)
+        >>> traj = mj.simulate(p, s0, tau, 1e-3, 2000)  # 2 s driven by it
     """
     n_freqs = check_int("n_freqs", n_freqs, minimum=1)
     check_positive("f_min", f_min)

@@ -28,7 +28,7 @@ import griffe
 _PRIVATE = re.compile(r"(?<![\w.])_[A-Za-z]\w*")
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _constants(path: str) -> dict[str, str]:
     """``{name: source of its value}`` of the module-level assignments of one file (tuples too)."""
     out: dict[str, str] = {}

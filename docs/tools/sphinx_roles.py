@@ -298,7 +298,8 @@ def docstrings(src: str):
             prev = tok.type
 
 
-def convert(path: pathlib.Path, modules, public, by_last) -> str:
+def convert(path: pathlib.Path, modules, public, by_last, module_name: str | None = None) -> str:
+    """The source of ``path`` with its docstrings' roles rewritten (``module_name``: default from the path)."""
     src = path.read_text()
     module = None
     pieces, last = [], 0
@@ -307,7 +308,7 @@ def convert(path: pathlib.Path, modules, public, by_last) -> str:
         if not (ROLE.search(text) or EXAMPLE.search(text)):
             continue
         if module is None:
-            module = modules.get_member(_module_path(path))
+            module = modules.get_member(module_name or _module_path(path))
         chain = _innermost(module, line)
         col = start - (src.rfind("\n", 0, start) + 1)
         lines = text.split("\n")
@@ -322,6 +323,28 @@ def convert(path: pathlib.Path, modules, public, by_last) -> str:
     return "".join(pieces)
 
 
+def setup():
+    """``(modules, public, by_last)``: the packages as griffe reads them, and their documented paths."""
+    sys.path.insert(0, str(ROOT))
+    modules = _load()
+    public = public_paths(modules)
+    by_last: dict[str, list[str]] = {}
+    for p in sorted(set(public.values())):
+        by_last.setdefault(p.rsplit(".", 1)[-1], []).append(p)
+    return modules, public, {k: sorted(set(v)) for k, v in by_last.items()}
+
+
+def leftovers(path: pathlib.Path) -> list[tuple[int, str]]:
+    """``(line, text)`` of each Sphinx role or ``Example::`` left in the docstrings of one file."""
+    src = path.read_text()
+    out = []
+    for start, end, line in docstrings(src):
+        text = src[start:end]
+        for m in [*ROLE.finditer(text), *EXAMPLE.finditer(text)]:
+            out.append((line + text.count("\n", 0, m.start()), m.group(0).strip()))
+    return sorted(out)
+
+
 def files(tops=TOPS):
     for top in tops:
         yield from sorted((ROOT / top).rglob("*.py"))
@@ -331,18 +354,11 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--check", action="store_true", help="change nothing; list the files that would change")
     args = ap.parse_args(argv)
-    todo = [p for p in files() if any(ROLE.search(p.read_text()[s:e]) or EXAMPLE.search(p.read_text()[s:e])
-                                      for s, e, _ in docstrings(p.read_text()))]
+    todo = [p for p in files() if leftovers(p)]
     if not todo:
         print("no Sphinx roles or Example:: blocks left")
         return 0
-    sys.path.insert(0, str(ROOT))
-    modules = _load()
-    public = public_paths(modules)
-    by_last: dict[str, list[str]] = {}
-    for p in sorted(set(public.values())):
-        by_last.setdefault(p.rsplit(".", 1)[-1], []).append(p)
-    by_last = {k: sorted(set(v)) for k, v in by_last.items()}
+    modules, public, by_last = setup()
     for path in todo:
         new = convert(path, modules, public, by_last)
         rel = path.relative_to(ROOT)

@@ -177,6 +177,15 @@ def calibrate(
             stand by its speed; an orientation that does not turn with the wheels), no motion,
             clocks further apart than the log allows to search, a wheel that never moves or
             wheels that look swapped or reversed (every one named).
+
+    Examples:
+        A simulated run with motion capture, and its kinematics back:
+
+        >>> import identification as idf
+        >>> log = idf.calibration_log(seed=0, duration=30.0)  # ground truth in log.pose
+        >>> result = idf.calibrate(log, nominal={"k": 0.07, "s": 0.369})
+        >>> sorted(result.params)[:3]
+        ['heading_offset', 'k', 'lateral']
     """
     from ._result import build_result
 

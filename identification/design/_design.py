@@ -75,6 +75,16 @@ def design_excitation(
             torque limit at or below the friction torque, a footprint that does not fit the room
             from the start pose, a start outside the room, a duration under two fit windows, a
             noise model without wheel-rate noise.
+
+    Examples:
+        >>> import identification as idf
+        >>> import mecanum_jax as mj
+        >>> plan = idf.design_excitation(mj.ModelParams.paper(), idf.DesignOptions(duration=10.0, seed=0),
+        ...                              idf.Limits(torque=0.5, room=(3.0, 2.0)), model="rolling")
+        >>> sorted(plan.predicted)  # the predicted intervals of the targets
+        ['A', 'B', 'C', 'f']
+        >>> plan.usage["torque"]["fraction"] <= 1.0  # within the torque limit
+        True
     """
     t_start = time.perf_counter()
     opts = (options or DesignOptions()).checked()

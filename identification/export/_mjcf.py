@@ -352,10 +352,12 @@ def export_mjcf(robot: RobotDescription, path: str | os.PathLike, *, check: bool
         OptionError: a bad option, or a model MuJoCo rejects.
         OutputError: the file cannot be written.
 
-    Example:
+    Examples:
         >>> import mecanum_jax as mj
-        >>> from identification.export import robot_from
-        >>> export_mjcf(robot_from(nominal=mj.ModelParams.paper()), "robot.xml")  # doctest: +SKIP
+        >>> from identification.export import export_mjcf, robot_from
+        >>> robot = robot_from(nominal=mj.ModelParams.paper(), torque=0.5)
+        >>> export_mjcf(robot, "robot.xml").name  # checked: MuJoCo loads it
+        'robot.xml'
     """
     import pathlib
 

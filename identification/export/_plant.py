@@ -71,9 +71,15 @@ def simulate_mujoco(
     Raises:
         OptionError: bad options, a torque of the wrong shape, no ``mujoco``.
 
-    Example:
-        >>> import numpy as np, mecanum_jax as mj
-        >>> traj = simulate_mujoco(mj.ModelParams.paper(), lambda t: np.full(4, 0.05), duration=1.0)  # doctest: +SKIP
+    Examples:
+        The paper's robot as MuJoCo bodies (rollers and all), driven forward for 1 s:
+
+        >>> import numpy as np
+        >>> import mecanum_jax as mj
+        >>> from identification.export import simulate_mujoco
+        >>> traj = simulate_mujoco(mj.ModelParams.paper(), lambda t: np.full(4, 0.05), duration=1.0, rate=100.0)
+        >>> traj.t.shape
+        (101,)
     """
     from mecanum_jax.internal import check_positive
 

@@ -328,11 +328,12 @@ def robot_from(
             where it is needed (the message names ``--mass``); a calibration of another robot
             (its k or s more than 15% from the fit's); a split with no positive platform.
 
-    Example:
+    Examples:
         >>> import mecanum_jax as mj
+        >>> from identification.export import robot_from
         >>> robot = robot_from(nominal=mj.ModelParams.paper(), torque=0.5)
-        >>> robot.rollers, robot.torque_limit.value
-        (12, 0.5)
+        >>> round(robot.mass.value, 3), robot.mass.source  # m_pc = 8 A / k^2, (3.9)
+        (3.6, 'nominal')
     """
     from mecanum_jax.internal import check_int, check_positive
 

@@ -212,6 +212,14 @@ def export_urdf(robot: RobotDescription, path: str | os.PathLike, **options: Any
     Raises:
         OptionError: a bad option.
         OutputError: the file cannot be written.
+
+    Examples:
+        >>> import mecanum_jax as mj
+        >>> from identification.export import export_urdf, robot_from
+        >>> robot = robot_from(nominal=mj.ModelParams.paper(), torque=0.5)
+        >>> path = export_urdf(robot, "robot.urdf", ros2_control=True)
+        >>> "<ros2_control" in path.read_text()
+        True
     """
     return write_export(path, lambda: urdf_text(robot, **options))
 

@@ -152,6 +152,19 @@ def rollout(
 
     Raises:
         OptionError: bad options or shapes (checked before tracing).
+
+    Examples:
+        Eight robots from the same start, one torque for all (for different robots, pass
+        parameters stacked with [`stack_params`][mecanum_jax.montecarlo.stack_params]):
+
+        >>> import jax.numpy as jnp
+        >>> import mecanum_jax as mj
+        >>> from mecanum_jax import montecarlo as mc
+        >>> p = mj.ModelParams.paper()
+        >>> s0 = mj.State.from_body(p, jnp.array([0.3, 0.0, 0.0]))
+        >>> res = mc.rollout(p, s0, jnp.full(4, 0.02), 1e-3, 500, n_robots=8)
+        >>> res.status.tolist()  # 0 is OK (STATUS_NAMES)
+        [0, 0, 0, 0, 0, 0, 0, 0]
     """
     save, execution = _legacy(save, execution, old) if old else (save, execution)
     check_options(model, integrator, "zoh")

@@ -191,6 +191,19 @@ def run_study(
     Raises:
         OptionError: bad options, or ``out`` holds a different study.
         OutputError: ``out`` cannot be written (checked before anything is computed).
+
+    Examples:
+        64 robots whose A, B, C, f are spread around the paper's, tracking a line for 0.5 s:
+
+        >>> import jax.numpy as jnp
+        >>> import mecanum_jax as mj
+        >>> from mecanum_jax import montecarlo as mc
+        >>> sampler = mc.parse_spread("A=10%,B=10%,C=10%,f=30%", mj.ModelParams.paper())
+        >>> ctrl = mc.ComputedTorque(None, mc.Line(), kp=5.0, kd=50.0, tau_max=0.5)
+        >>> res = mc.run_study(64, sampler, duration=0.5, controller=ctrl, plant=mc.Plant(model="rolling"),
+        ...                    save=mc.SavePaths(n=4), dtype=jnp.float32, progress=False)
+        >>> res.summary["status_counts"]
+        {'ok': 64}
     """
     plant, controller, save = _legacy(plant, controller, save, old) if old else (plant, controller, save)
     dtype = jnp.dtype(dtype)

@@ -143,6 +143,13 @@ def inspect_log(path: str | os.PathLike, options: ReadOptions | None = None, **k
 
     Raises:
         LogError: the file itself cannot be read (corrupt, truncated, not MCAP, a .db3 bag).
+
+    Examples:
+        >>> from mecanum_jax.logs import inspect_log, simulate_log
+        >>> path, _ = simulate_log("run.mcap", duration=2.0, seed=0)
+        >>> info = inspect_log(path)  # what `mecanum-jax log-info` prints
+        >>> info.usable
+        True
     """
     o = resolve(options, kwargs)
     files = open_source(path, validate_crcs=o.validate_crcs, allow_truncated=o.allow_truncated)

@@ -80,6 +80,13 @@ def read_log(path: str | os.PathLike, options: ReadOptions | None = None, **kwar
             message names the file and the problem, e.g. ``effort missing: this log cannot
             identify dynamics``.
         OptionError: a bad option (one line naming it and the allowed values).
+
+    Examples:
+        >>> from mecanum_jax.logs import read_log, simulate_log
+        >>> path, _ = simulate_log("run.mcap", duration=2.0, rate=200.0, seed=0)  # a log to read
+        >>> log = read_log(path)
+        >>> log.phi.shape, log.dt  # 401 samples of the 4 wheels, 5 ms apart
+        ((401, 4), 0.005)
     """
     segs = read_segments(path, resolve(options, kwargs))
     if len(segs) > 1:

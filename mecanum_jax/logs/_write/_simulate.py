@@ -126,6 +126,13 @@ def simulate_log(
     Note:
         Simulates in the default JAX float type: enable ``jax_enable_x64`` for float64 logs
         (the ``mecanum-jax simulate`` command does).
+
+    Examples:
+        >>> from mecanum_jax.logs import Sensor, read_log, simulate_log
+        >>> path, traj = simulate_log("run.mcap", excitation="multisine", duration=2.0, rate=200.0,
+        ...                           sensor=Sensor.realistic(), seed=0)
+        >>> read_log(path).phi.shape
+        (401, 4)
     """
     from mecanum_jax import ModelParams
     from mecanum_jax.internal import check_choice, check_int, check_output, check_positive, check_range

@@ -211,6 +211,17 @@ def write_log(
             (a message's sequence number is unsigned 32-bit). The message names the value
             and the range.
         OutputError: the output cannot be written (its folder is missing, ...).
+
+    Examples:
+        >>> import jax.numpy as jnp
+        >>> import mecanum_jax as mj
+        >>> from mecanum_jax.logs import read_log, write_log
+        >>> p = mj.ModelParams.paper()
+        >>> s0 = mj.State.from_body(p, jnp.array([0.3, 0.0, 0.0]))
+        >>> traj = mj.simulate(p, s0, jnp.full(4, 0.02), 1e-3, 2000, save_every=5)  # 2 s at 200 Hz
+        >>> path = write_log("run.mcap", traj, p)
+        >>> read_log(path).phi.shape
+        (401, 4)
     """
     names = {f.name for f in dataclasses.fields(WriteOptions)}
     unknown = sorted(set(kwargs) - names)
