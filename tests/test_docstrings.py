@@ -102,9 +102,12 @@ def test_no_signature_shows_a_private_helper_or_default(site):  # noqa: F811
     for page, sig in _signatures(site):
         plain = html.unescape(re.sub(r"<[^>]+>", "", sig))
         names = sorted(set(PRIVATE.findall(plain)))
+        # a constant the reference does not document, shown by name (the reader cannot look it up)
+        names += sorted({t for t in re.findall(r'<span title="((?:mecanum_jax|identification)\.[\w.]+)">', sig)
+                         if re.fullmatch(r"[A-Z][A-Z0-9_]+", t.rsplit(".", 1)[-1])})
         if names:
             bad.append(f"{page}: {plain.strip().split('(')[0][:60]}: {', '.join(names)}")
-    assert not bad, "private names in rendered signatures:\n" + "\n".join(bad)
+    assert not bad, "private names or undocumented constants in rendered signatures:\n" + "\n".join(bad)
 
 
 def test_signatures_are_short_enough_to_read(site):  # noqa: F811
