@@ -23,8 +23,7 @@ def baseline_values(ctx: FitContext, baseline: Any) -> tuple[dict[str, float], s
 
     ``None``: the nominal robot. A dict (``A, B, C`` [kg m^2], a friction field ``f`` [m] or
     its torque ``Nf`` [N m], ``kt``, nuisance names) or a [`mecanum_jax.ModelParams`][mecanum_jax.ModelParams] overrides
-    the nominal values
-    it names; parameters it lacks keep the nominal ones (nuisance parameters 0).
+    the nominal values it names; parameters it lacks keep the nominal ones (nuisance parameters 0).
     """
     nominal = dict(ctx.nominal)
     label = "nominal"

@@ -3,8 +3,7 @@
 What is known (model, geometry, mass, fixed values, starting values) stays an argument of
 ``fit``; how to fit goes in one frozen dataclass, as diffrax groups its step-size controller
 settings, and is handed on as a whole. [`FitOptions.checked`][identification.FitOptions.checked] checks concrete values
-at the
-Python boundary (``OptionError``, one line naming the value and the allowed range).
+at the Python boundary (``OptionError``, one line naming the value and the allowed range).
 """
 
 from __future__ import annotations

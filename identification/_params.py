@@ -14,9 +14,9 @@ A quantity's kind is a field of `Quantity`, never read from its name:
 log-normal intervals; signed ones are fitted as ``value = ref * z``.
 
 The friction terms are a table too ([`FRICTION`][identification.FRICTION], one
-[`FrictionTerm`][identification.FrictionTerm] each): the fit's
-modules read a term's keys, units and scaling from it and never spell them out, so a new term is
-its entry here (and, in the core, its ``ModelParams`` field, its torque and its regressor column).
+[`FrictionTerm`][identification.FrictionTerm] each): the fit's modules read a term's keys, units and scaling from it and
+never spell them out, so a new term is its entry here (and, in the core, its ``ModelParams`` field, its torque and its
+regressor column).
 """
 
 from __future__ import annotations

@@ -209,8 +209,7 @@ class FitResult:
         structure: the structure search of this fit (``identification.StructureSearch``:
             the extensions tried where the model misfits), or None.
         context: what [`validate`][identification.FitResult.validate] needs of the fit (model, sharpness, substeps,
-            values,
-            the nominal robot, the training logs' digests; internal, not in the JSON).
+            values, the nominal robot, the training logs' digests; internal, not in the JSON).
     """
 
     model: str

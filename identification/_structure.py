@@ -5,10 +5,9 @@ When a fit misfits (``FitResult.misfit``) or fails its residual tests
 something. The fit already has the usual cures as options: viscous friction (one for the robot
 or one per wheel), an effort delay, an effort bias per wheel, a friction torque per wheel, the
 other model of ``mecanum_jax.MODELS``, and a sharper friction sigmoid.
-[`structure_search`][identification.structure_search]
-fits each of them once (the table [`EXTENSIONS`][identification.EXTENSIONS], one [`Extension`][identification.Extension]
-each), the same
-logs, windows and settings as the base fit, started from the base fit's values, and ranks them.
+[`structure_search`][identification.structure_search] fits each of them once (the table
+[`EXTENSIONS`][identification.EXTENSIONS], one [`Extension`][identification.Extension] each), the same logs, windows and
+settings as the base fit, started from the base fit's values, and ranks them.
 
 The criterion is BIC on the effective number of observations,
 

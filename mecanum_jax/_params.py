@@ -3,8 +3,8 @@
 Both classes are JAX pytrees: every number is a data leaf, so ``jax.grad``, ``jax.vmap`` and
 optax act on any field. No validation happens in ``__init__`` (JAX rebuilds these objects from
 tracers); [`ModelParams.checked`][mecanum_jax.ModelParams.checked],
-[`PhysicalParams.checked`][mecanum_jax.PhysicalParams.checked] and `check_params`
-check concrete values where Python values enter, and let traced values pass.
+[`PhysicalParams.checked`][mecanum_jax.PhysicalParams.checked] and `check_params` check concrete values where Python
+values enter, and let traced values pass.
 """
 
 from __future__ import annotations

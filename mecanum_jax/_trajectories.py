@@ -3,8 +3,7 @@
 * [`speed_profile`][mecanum_jax.speed_profile]: the speed profile (4.1) of [HR2017].
 * [`section5_path`][mecanum_jax.section5_path]: the Section 5 check, a straight line at angle alpha with constant beta.
 * [`Multisine`][mecanum_jax.Multisine], [`Chirp`][mecanum_jax.Chirp]: exciting wheel torques for identification
-  experiments,
-  seeded by a ``jax.random`` key; each is a pytree and a pure function of time.
+  experiments, seeded by a ``jax.random`` key; each is a pytree and a pure function of time.
 
 The paper does not give the constants of (4.1); the defaults here are
 ``v_ust = 0.5 m/s``, ``c = 5 1/s``, ``t_r = 2 s``, ``t_h = 8 s`` over 10 s (README, "The paper's check").

@@ -15,7 +15,6 @@ import pathlib
 import re
 
 import pytest
-
 from test_docs import site  # noqa: F401  (the session's built site, shared with tests/test_docs.py)
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]

@@ -249,26 +249,42 @@ def _break(line: str, width: int) -> tuple[str, str] | None:
     return (line[: best - 1].rstrip(), line[best:]) if best else None
 
 
+def _joinable(line: str, indent: int) -> bool:
+    """Whether ``line`` continues the paragraph of a line cut to ``indent`` (the cut part can go before it)."""
+    if not line.strip() or len(line) - len(line.lstrip()) != indent or ITEM.match(line):
+        return False
+    text = line.strip()
+    return not (re.match(r"[-*+#>|]|\d+[.)] |>>>|```|\.\. |\"\"\"", text) or re.fullmatch(r"\w[\w ]*:", text))
+
+
 def _reflow(new: list[str], old: list[str], col: int) -> list[str]:
-    out = []
-    for i, (line, before) in enumerate(zip(new, old, strict=True)):
+    lines, changed = list(new), [a != b for a, b in zip(new, old, strict=True)]
+    out, fence, i = [], False, 0
+    while i < len(lines):
+        line = lines[i]
+        if line.lstrip().startswith("```"):
+            fence = not fence
         offset = col if i == 0 else 0
-        while line != before and offset + len(line) > WIDTH:
-            cut = _break(line, WIDTH - offset)
-            if cut is None:
-                break
+        cut = _break(line, WIDTH - offset) if changed[i] and not fence and offset + len(line) > WIDTH else None
+        if cut is not None:
             head, rest = cut
             indent = len(line) - len(line.lstrip())
-            nxt = new[i + 1] if i + 1 < len(new) else ""
+            nxt = lines[i + 1] if i + 1 < len(lines) else ""
             if i == 0:  # the summary line: what follows lines up with the closing quotes
                 indent = len(old[-1]) - len(old[-1].lstrip()) if len(old) > 1 else col
             elif nxt.strip() and len(nxt) - len(nxt.lstrip()) > indent:
                 indent = len(nxt) - len(nxt.lstrip())  # a continuation of an Args: item
             elif ITEM.match(line):
                 indent += 4
-            out.append(head)
-            line, before, offset = " " * indent + rest, None, 0
+            if i > 0 and _joinable(nxt, indent):  # the same paragraph goes on: the rest joins it
+                lines[i + 1] = " " * indent + rest + " " + nxt.lstrip()
+                changed[i + 1] = True
+            else:
+                lines.insert(i + 1, " " * indent + rest)
+                changed.insert(i + 1, True)
+            line = head
         out.append(line)
+        i += 1
     return out
 
 

@@ -4,8 +4,7 @@ This is the only public module that uses ``mcap`` (``import mecanum_jax`` does n
 and even this module imports it lazily). Its names load their modules on first use
 (``mecanum_jax/_lazy.py``), so ``mecanum-jax --help`` reads ``ReadOptions`` without NumPy and
 ``log-info`` reads a log with NumPy alone, no JAX. Bad input raises [`LogError`][mecanum_jax.logs.LogError], a
-``ValueError``
-whose one-line message names the file and the problem.
+``ValueError`` whose one-line message names the file and the problem.
 
 Examples:
     ```python

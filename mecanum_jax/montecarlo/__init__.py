@@ -1,8 +1,7 @@
 """Public API of batched rollouts, closed-loop tracking and Monte Carlo studies.
 
 ``from mecanum_jax import montecarlo as mc``; see [`run_study`][mecanum_jax.montecarlo.run_study] and
-[`rollout`][mecanum_jax.montecarlo.rollout].
-Importing this module imports neither mcap nor optax.
+[`rollout`][mecanum_jax.montecarlo.rollout]. Importing this module imports neither mcap nor optax.
 
 Modules: ``_reference`` (paths), ``_controller`` (computed torque), ``_sincos`` (vectorisable
 trigonometry and rotation), ``_options`` (settings objects), ``_summaries`` (per-robot outcomes),

@@ -15,11 +15,10 @@ With ``feedback=False`` it is the open-loop feed-forward ``inverse_dynamics(p_ha
 ddphi_r)`` along the reference (what Section 5 integrates).
 
 The controller splits into the part that depends on time only
-([`ComputedTorque.time_table`][mecanum_jax.montecarlo.ComputedTorque.time_table]:
-the reference and its body-frame derivatives, the same for every robot) and the part that
-depends on the robot's state ([`ComputedTorque.from_table`][mecanum_jax.montecarlo.ComputedTorque.from_table]).
-``rollout`` tabulates the first
-once for every stage time before the time loop, so the reference is not evaluated per robot.
+([`ComputedTorque.time_table`][mecanum_jax.montecarlo.ComputedTorque.time_table]: the reference and its body-frame
+derivatives, the same for every robot) and the part that depends on the robot's state
+([`ComputedTorque.from_table`][mecanum_jax.montecarlo.ComputedTorque.from_table]). ``rollout`` tabulates the first once
+for every stage time before the time loop, so the reference is not evaluated per robot.
 """
 
 from __future__ import annotations
@@ -68,8 +67,8 @@ class ComputedTorque:
     Attributes:
         p: the controller's model parameters (may differ from the robot's).
         reference: a reference path ([`Line`][mecanum_jax.montecarlo.Line], [`Circle`][mecanum_jax.montecarlo.Circle],
-            [`FigureEight`][mecanum_jax.montecarlo.FigureEight] or
-            any pytree with ``kinematics(t) -> (pose, vel, acc)``).
+            [`FigureEight`][mecanum_jax.montecarlo.FigureEight] or any pytree with
+            ``kinematics(t) -> (pose, vel, acc)``).
         kp: pose-error gain [1/s] (outer loop).
         kd: wheel-rate error gain [1/s] (inner loop).
         tau_max: motor torque limit [N m] (``inf``: none).

@@ -1,9 +1,8 @@
 """Batched rollouts of many robots in the structure-of-arrays layout, optionally sharded.
 
 [`rollout`][mecanum_jax.montecarlo.rollout] integrates n robots at once with the same kernels as
-[`simulate`][mecanum_jax.simulate]
-(``forward_dynamics`` (3.29) or the rolling model, ``forward_kinematics`` (2.15)-(2.18), the
-rotation (3.31)-(3.32)), but lays the batch out as the *minor* axis: each state component is one
+[`simulate`][mecanum_jax.simulate] (``forward_dynamics`` (3.29) or the rolling model, ``forward_kinematics``
+(2.15)-(2.18), the rotation (3.31)-(3.32)), but lays the batch out as the *minor* axis: each state component is one
 ``(n,)`` array (``(4, n)`` for wheel quantities), which the kernels accept by broadcasting, so
 XLA vectorises across robots (6-10x over an ``(n, 11)`` state; benchmarks/RESULTS.md).
 
@@ -15,8 +14,7 @@ leaf is shared.
 
 A torque function or summary split into a time-only part and a state part
 ([`TimeSplit`][mecanum_jax.montecarlo.TimeSplit], e.g. [`ComputedTorque`][mecanum_jax.montecarlo.ComputedTorque]) has
-its time-only
-part (the reference path and its two derivatives) tabulated once for every stage time before
+its time-only part (the reference path and its two derivatives) tabulated once for every stage time before
 the loop: it is the same for every robot.
 
 Nothing of size ``n x n_steps`` is kept: per-robot summaries are reduced on the fly in the scan
@@ -139,8 +137,7 @@ def rollout(
             (see ``benchmarks/throughput.py``).
         summaries: per-robot outcomes reduced in the scan carry ([`Summary`][mecanum_jax.montecarlo.Summary]).
         save: which poses to save ([`SavePaths`][mecanum_jax.montecarlo.SavePaths]; ``every`` must divide n_steps,
-            default
-            ``max(1, n_steps // 100)``).
+            default ``max(1, n_steps // 100)``).
         max_wheel_rate: a robot whose ``|dphi|`` exceeds this is marked ``DIVERGED``.
         execution: sharding, cache tiles and trigonometry ([`Execution`][mecanum_jax.montecarlo.Execution]).
         t0: start time [s].

@@ -1,16 +1,13 @@
 """Per-robot parameter draws for Monte Carlo studies.
 
 * Distributions: [`Normal`][mecanum_jax.montecarlo.Normal], [`Uniform`][mecanum_jax.montecarlo.Uniform],
-  [`LogNormal`][mecanum_jax.montecarlo.LogNormal]
-  (``LogNormal.spread(nominal, 0.1)``: mean ``nominal``, relative standard deviation 10%, always
-  positive), per field of [`ModelParams`][mecanum_jax.ModelParams]
+  [`LogNormal`][mecanum_jax.montecarlo.LogNormal] (``LogNormal.spread(nominal, 0.1)``: mean ``nominal``, relative
+  standard deviation 10%, always positive), per field of [`ModelParams`][mecanum_jax.ModelParams]
   ([`ParamSampler`][mecanum_jax.montecarlo.ParamSampler], [`parse_spread`][mecanum_jax.montecarlo.parse_spread]), or
   jointly from an identification fit and its covariance ([`FitSampler`][mecanum_jax.montecarlo.FitSampler], read from
-  the
-  ``identify`` JSON by ``mecanum_jax.internal.read_result_file``).
+  the ``identify`` JSON by ``mecanum_jax.internal.read_result_file``).
 * Robot i's draws use ``fold_in(key, i)`` ([`sample_params`][mecanum_jax.montecarlo.sample_params],
-  [`robot_keys`][mecanum_jax.montecarlo.robot_keys]): they do
-  not depend on the chunk size or the number of devices.
+  [`robot_keys`][mecanum_jax.montecarlo.robot_keys]): they do not depend on the chunk size or the number of devices.
 """
 
 from __future__ import annotations

@@ -3,8 +3,7 @@
 XLA:CPU lowers ``jnp.sin`` / ``jnp.cos`` to scalar libm calls that do not vectorise
 (benchmarks/RESULTS.md); in the batched rollout the rotation (3.31)-(3.32) of every robot's body
 velocity by its angle beta then costs more than the dynamics. [`sincos`][mecanum_jax.montecarlo.sincos] (Cody-Waite
-range
-reduction and the Cephes minimax polynomials) uses only multiply-adds, rounding and selects, so
+range reduction and the Cephes minimax polynomials) uses only multiply-adds, rounding and selects, so
 XLA vectorises it over the batch. Accuracy: within 1 ulp of libm for |x| up to about 1e5
 (tested to 2.3e-16 absolute in float64, 1e-7 in float32); the reduction loses accuracy for much
 larger arguments, which a platform angle never reaches.

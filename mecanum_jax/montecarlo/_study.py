@@ -1,9 +1,8 @@
 """Monte Carlo studies: sample robots, run them in memory-bounded chunks, summarise.
 
 [`run_study`][mecanum_jax.montecarlo.run_study] runs the robots in chunks of ``chunk_size`` through
-[`rollout`][mecanum_jax.montecarlo.rollout] (the
-structure-of-arrays batched integrator, sharded over all devices), writes each chunk to
-``DIR/chunks/chunk_NNNNN.npz`` when it finishes (an interrupted study resumes where it stopped;
+[`rollout`][mecanum_jax.montecarlo.rollout] (the structure-of-arrays batched integrator, sharded over all devices),
+writes each chunk to ``DIR/chunks/chunk_NNNNN.npz`` when it finishes (an interrupted study resumes where it stopped;
 ``_store.py`` keeps studies from mixing) and finally ``DIR/robots.npz`` (per-robot parameters,
 outcomes, status), ``DIR/paths.npz`` (decimated paths of the first robots) and
 ``DIR/summary.json`` (quantiles with bootstrap standard errors, ``_statistics.py``). No full
@@ -151,16 +150,15 @@ def run_study(
     Args:
         n_robots: number of robots N.
         sampler: [`ParamSampler`][mecanum_jax.montecarlo.ParamSampler],
-            [`FitSampler`][mecanum_jax.montecarlo.FitSampler] or any object with ``nominal``,
-            ``names`` and a pure ``draw(key, dtype) -> {field: scalar}``.
+            [`FitSampler`][mecanum_jax.montecarlo.FitSampler] or any object with ``nominal``, ``names`` and a pure
+            ``draw(key, dtype) -> {field: scalar}``.
         duration: simulated time [s].
         dt: RK4 step [s].
         seed: robot i's draws come from ``fold_in(key(seed), i)``; 0 .. 2**32 - 1.
         reference: the path to track (default: the controller's, else the Section 5
             [`Line`][mecanum_jax.montecarlo.Line]).
         controller: a [`ComputedTorque`][mecanum_jax.montecarlo.ComputedTorque] shared by every robot (a ``None`` ``p``
-            or
-            ``reference`` is filled with the sampler's nominal parameters and the study's
+            or ``reference`` is filled with the sampler's nominal parameters and the study's
             reference; default ``ComputedTorque(None, None)``: gains 5 and 50 1/s, no torque
             limit, the printed model), or a function ``controller(key, p_robot) -> tau`` giving
             robot i's torque, a pytree callable ``tau(t, state)`` (vmapped: its array leaves
