@@ -156,7 +156,8 @@ def test_each_main_function_shows_an_example(site, name):  # noqa: F811
 
 SLOW = ("mecanum_jax.montecarlo.run_study", "identification.fit", "identification.FitResult.validate",
         "identification.calibrate", "identification.design_excitation", "identification.export.simulate_mujoco")
-MUJOCO = ("identification.export.export_mjcf", "identification.export.simulate_mujoco")
+MUJOCO = ("identification.export.export_mjcf", "identification.export.simulate_mujoco",
+          "identification.export.load_mjcf", "identification.export.settle_sink")
 
 
 def _object(name: str):
@@ -178,7 +179,7 @@ def _run_example(name: str, tmp_path, monkeypatch):
     if name in MUJOCO:
         pytest.importorskip("mujoco", reason="the sim extra is not installed")
     monkeypatch.chdir(tmp_path)  # the examples write their files here
-    doc = _object(name).__doc__
+    doc = EXAMPLES.get(name) or _object(name).__doc__  # the docstring as the site shows it
     assert doc and ">>>" in doc, f"{name}: no example"
     test = doctest.DocTestParser().get_doctest(doc, {}, name, None, 0)
     runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
@@ -187,8 +188,37 @@ def _run_example(name: str, tmp_path, monkeypatch):
     assert runner.failures == 0, "".join(report)[-4000:]
 
 
-@pytest.mark.parametrize("name", [n for n in MAIN if n not in SLOW])
+def _with_examples() -> dict[str, str]:
+    """``{name: docstring}`` of the public objects (and members of public classes) with ``>>>`` examples."""
+    import sys
+
+    sys.path.insert(0, str(ROOT / "tests"))
+    import _api_audit
+
+    out, seen = {}, set()
+    for name, obj in sorted(_api_audit.public_objects().items()):
+        target = obj.final_target if obj.is_alias else obj
+        items = [(name, target)]
+        if target.is_class:
+            items += [(f"{name}.{m}", o) for m, o in target.members.items()
+                      if not m.startswith("_") and not o.is_alias]
+        for n, o in items:
+            if o.docstring is not None and ">>>" in o.docstring.value and o.path not in seen:
+                seen.add(o.path)
+                out[n] = o.docstring.value
+    return out
+
+
+EXAMPLES = _with_examples()
+
+
+def test_every_main_function_has_a_running_example():
+    assert set(MAIN) <= set(EXAMPLES), sorted(set(MAIN) - set(EXAMPLES))
+
+
+@pytest.mark.parametrize("name", [n for n in EXAMPLES if n not in SLOW])
 def test_docstring_example_runs(name, tmp_path, monkeypatch):
+    """Each example runs as written (its own imports, in a fresh namespace) and prints what it shows."""
     _run_example(name, tmp_path, monkeypatch)
 
 

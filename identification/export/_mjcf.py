@@ -63,6 +63,7 @@ def joint_names(prefix: str = "") -> tuple[str, str, str, str]:
         ``("wheel_fl_joint", "wheel_fr_joint", "wheel_rl_joint", "wheel_rr_joint")`` with the prefix.
 
     Example:
+        >>> from identification.export import joint_names
         >>> joint_names()[0]
         'wheel_fl_joint'
     """
@@ -84,7 +85,7 @@ def roller_layout(robot: RobotDescription, sink: float = 0.0) -> dict[str, float
 
     Example:
         >>> import mecanum_jax as mj
-        >>> from identification.export import robot_from
+        >>> from identification.export import roller_layout, robot_from
         >>> round(roller_layout(robot_from(nominal=mj.ModelParams.paper()))["half_length"], 4)
         0.0357
     """
@@ -181,7 +182,7 @@ def mjcf_text(robot: RobotDescription, *, timestep: float = DEFAULT_TIMESTEP, fr
 
     Example:
         >>> import mecanum_jax as mj
-        >>> from identification.export import robot_from
+        >>> from identification.export import mjcf_text, robot_from
         >>> "<mujoco" in mjcf_text(robot_from(nominal=mj.ModelParams.paper()))
         True
     """
@@ -281,7 +282,7 @@ def settle_sink(robot: RobotDescription, *, timestep: float = DEFAULT_TIMESTEP, 
 
     Example:
         >>> import mecanum_jax as mj
-        >>> from identification.export import robot_from
+        >>> from identification.export import settle_sink, robot_from
         >>> settle_sink(robot_from(nominal=mj.ModelParams.paper())) < 1e-3  # doctest: +SKIP
         True
     """
@@ -311,7 +312,7 @@ def load_mjcf(text_or_path: str | os.PathLike):
 
     Example:
         >>> import mecanum_jax as mj
-        >>> from identification.export import robot_from
+        >>> from identification.export import load_mjcf, mjcf_text, robot_from
         >>> model = load_mjcf(mjcf_text(robot_from(nominal=mj.ModelParams.paper())))  # doctest: +SKIP
     """
     mujoco = import_mujoco()

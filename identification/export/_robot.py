@@ -51,6 +51,7 @@ class Quantity:
         note: how it was obtained (an equation, a file), for the exported headers.
 
     Example:
+        >>> from identification.export import Quantity
         >>> Quantity(0.05, "nominal").value
         0.05
     """
@@ -111,6 +112,7 @@ class RobotDescription:
 
     Example:
         >>> import mecanum_jax as mj
+        >>> from identification.export import robot_from
         >>> robot = robot_from(nominal=mj.ModelParams.paper())
         >>> round(robot.mass.value, 6), robot.mass.source
         (3.6, 'nominal')

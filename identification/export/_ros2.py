@@ -126,7 +126,7 @@ def controller_yaml_text(robot: RobotDescription, *, controller: str = DEFAULT_C
 
     Example:
         >>> import mecanum_jax as mj
-        >>> from identification.export import robot_from
+        >>> from identification.export import controller_yaml_text, robot_from
         >>> text = controller_yaml_text(robot_from(nominal=mj.ModelParams.paper()))
         >>> "sum_of_robot_center_projection_on_X_Y_axis: 0.253" in text
         True

@@ -87,7 +87,7 @@ def sdf_text(robot: RobotDescription, *, name: str = "mecanum", prefix: str = ""
 
     Example:
         >>> import mecanum_jax as mj
-        >>> from identification.export import robot_from
+        >>> from identification.export import sdf_text, robot_from
         >>> "gz::sim::systems::MecanumDrive" in sdf_text(robot_from(nominal=mj.ModelParams.paper()))
         True
     """

@@ -145,7 +145,7 @@ def urdf_text(robot: RobotDescription, *, name: str = "mecanum", prefix: str = "
 
     Example:
         >>> import mecanum_jax as mj
-        >>> from identification.export import robot_from
+        >>> from identification.export import urdf_text, robot_from
         >>> "<robot" in urdf_text(robot_from(nominal=mj.ModelParams.paper()))
         True
     """

@@ -34,14 +34,12 @@ class Model(abc.ABC):
             None.
 
     Example:
-        ```python
         >>> import mecanum_jax as mj
         >>> m = mj.MODELS["rolling"]
         >>> m.name, m.n_dof
         ('rolling', 3)
         >>> mj.model_of("rolling") is m
         True
-        ```
     """
 
     name: str

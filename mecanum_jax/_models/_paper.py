@@ -30,13 +30,11 @@ class PaperModel(Model):
     """The printed model of [HR2017]: four degrees of freedom, (3.28)-(3.29).
 
     Example:
-        ```python
         >>> import jax.numpy as jnp
         >>> import mecanum_jax as mj
         >>> p = mj.ModelParams.paper()
         >>> mj.MODELS["paper"].forward_dynamics(p, jnp.zeros(4), jnp.ones(4)).shape
         (4,)
-        ```
     """
 
     name = "paper"

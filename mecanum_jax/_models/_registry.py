@@ -49,13 +49,11 @@ MODELS: Mapping[str, Model] = _Models()
 * ``"rolling"``: the corrected rolling-without-slip model (``RollingModel``).
 
 Example:
-    ```python
     >>> import mecanum_jax as mj
     >>> tuple(mj.MODELS)
     ('paper', 'rolling')
     >>> mj.MODELS["paper"].n_dof
     4
-    ```
 """
 
 
@@ -72,11 +70,9 @@ def model_of(model: str | Model) -> Model:
         OptionError: ``model`` is neither a ``Model`` nor a name in ``MODELS``.
 
     Example:
-        ```python
         >>> import mecanum_jax as mj
         >>> mj.model_of("rolling").n_dof
         3
-        ```
     """
     if isinstance(model, Model):
         return model

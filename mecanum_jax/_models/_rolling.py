@@ -54,13 +54,12 @@ class RollingModel(Model):
         have a fourth, free mode e4 (module docstring).
 
     Example:
-        ```python
         >>> import jax.numpy as jnp
         >>> import mecanum_jax as mj
         >>> m = mj.MODELS["rolling"]
-        >>> m.project_rates(mj.ModelParams.paper(), jnp.array([1.0, 1.0, -1.0, -1.0]))  # e4: no motion
-        Array([0., 0., 0., 0.], dtype=float32)
-        ```
+        >>> dphi = m.project_rates(mj.ModelParams.paper(), jnp.array([1.0, 1.0, -1.0, -1.0]))  # e4: no motion
+        >>> bool(jnp.allclose(dphi, 0.0))
+        True
     """
 
     name = "rolling"
