@@ -70,6 +70,15 @@ def test_the_converter_resolves_names_where_they_stand_and_is_idempotent(tmp_pat
     assert not tool.leftovers(path)
 
 
+def test_the_converter_links_only_what_the_api_pages_show():
+    on_page = _tool()._on_a_page()
+    assert on_page("mecanum_jax.simulate") and on_page("mecanum_jax.State.from_body")
+    assert on_page("mecanum_jax.testing.check_param_grads")  # a module's page shows its members
+    assert on_page("identification.RobotDescription")  # a short entry (members: false) ...
+    assert not on_page("identification.RobotDescription.k")  # ... without its members
+    assert not on_page("mecanum_jax.no_such_name") and not on_page("mecanum_jax._simulate.simulate")
+
+
 def test_the_converter_rewrites_example_blocks_and_keeps_lines_short(tmp_path):
     tool = _tool()
     text = ('def f():\n    """Do it; the long reference :class:`~mecanum_jax.logs.ReadOptions` and the other one'

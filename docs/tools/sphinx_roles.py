@@ -82,12 +82,38 @@ def public_paths(modules) -> dict[str, str]:
                     if not mname.startswith("_") and not m.is_alias:
                         candidates.setdefault(m.path, []).append(f"{pkg}.{name}.{mname}")
 
+    on_page = _on_a_page()
+    candidates = {c: kept for c, ps in candidates.items() if (kept := [p for p in ps if on_page(p)])}
+
     def home(canonical: str, public: str) -> tuple[int, int]:
         pkg = next(p for p in sorted(PACKAGES, key=len, reverse=True) if public.startswith(p + ".") or public == p)
         inside = canonical == pkg or canonical.startswith(pkg + ".")
         return (-len(pkg) if inside else 0, len(public))
 
     return {c: min(ps, key=lambda p, c=c: home(c, p)) for c, ps in candidates.items()}
+
+
+def _on_a_page():
+    """A test: is this public path rendered by the API pages (``docs/api/*.md``, ``::: name`` each)?
+
+    A name with no page yet (added to a package but not to its family's page) gets no link, so
+    that the strict build does not fail on it (``tests/test_docs.py`` asks for its page).
+    """
+    shown, members = set(), set()
+    for page in sorted((ROOT / "docs" / "api").glob("*.md")):
+        for m in re.finditer(r"^::: (\S+)[ \t]*\n((?:[ \t]+.*\n|[ \t]*\n)*)", page.read_text(), re.M):
+            shown.add(m[1])
+            if not re.search(r"^\s+members:\s*(false|\[\])", m[2], re.M):
+                members.add(m[1])
+    if not shown:  # no pages (another layout): every public name
+        return lambda path: True
+
+    def with_members(path: str) -> bool:
+        if path in members:
+            return True
+        return path not in shown and "." in path and with_members(path.rsplit(".", 1)[0])
+
+    return lambda path: path in shown or ("." in path and with_members(path.rsplit(".", 1)[0]))
 
 
 # ---------------------------------------------------------------------------------------------
