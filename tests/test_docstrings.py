@@ -166,7 +166,7 @@ def test_each_main_function_shows_an_example(site, name):  # noqa: F811
 SLOW = ("mecanum_jax.montecarlo.run_study", "identification.fit", "identification.FitResult.validate",
         "identification.calibrate", "identification.design_excitation", "identification.export.simulate_mujoco")
 MUJOCO = ("identification.export.export_mjcf", "identification.export.simulate_mujoco",
-          "identification.export.load_mjcf", "identification.export.settle_sink")
+          "identification.export.load_mjcf", "identification.export.settle_sink", "identification.export.mujoco_log")
 
 
 def _object(name: str):

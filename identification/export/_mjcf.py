@@ -283,7 +283,7 @@ def settle_sink(robot: RobotDescription, *, timestep: float = DEFAULT_TIMESTEP, 
     Example:
         >>> import mecanum_jax as mj
         >>> from identification.export import settle_sink, robot_from
-        >>> settle_sink(robot_from(nominal=mj.ModelParams.paper())) < 1e-3  # doctest: +SKIP
+        >>> settle_sink(robot_from(nominal=mj.ModelParams.paper())) < 1e-3
         True
     """
     mujoco = import_mujoco()
@@ -313,7 +313,7 @@ def load_mjcf(text_or_path: str | os.PathLike):
     Example:
         >>> import mecanum_jax as mj
         >>> from identification.export import load_mjcf, mjcf_text, robot_from
-        >>> model = load_mjcf(mjcf_text(robot_from(nominal=mj.ModelParams.paper())))  # doctest: +SKIP
+        >>> model = load_mjcf(mjcf_text(robot_from(nominal=mj.ModelParams.paper())))
     """
     mujoco = import_mujoco()
     try:

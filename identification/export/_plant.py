@@ -175,8 +175,11 @@ def mujoco_log(
 
     Example:
         >>> import mecanum_jax as mj
-        >>> from mecanum_jax.logs import Sensor
-        >>> path, traj = mujoco_log("mujoco.mcap", mj.ModelParams.paper(), sensor=Sensor.realistic())  # doctest: +SKIP
+        >>> from identification.export import mujoco_log
+        >>> from mecanum_jax.logs import Sensor, read_log
+        >>> path, traj = mujoco_log("mujoco.mcap", mj.ModelParams.paper(), duration=2.0, sensor=Sensor.realistic())
+        >>> read_log(path).phi.shape  # 2 s at 200 Hz, the four wheels
+        (401, 4)
     """
     import jax
     import jax.numpy as jnp
