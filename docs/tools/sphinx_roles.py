@@ -161,6 +161,8 @@ def _walk(obj, parts: list[str]):
 def resolve(modules, chain, name: str):
     """The object ``name`` means inside ``chain`` (innermost first), or ``None``."""
     if name.startswith("."):  # relative to the module's package
+        if not chain:
+            return None
         module = chain[-1]
         pkg = module if module.is_package else module.parent
         dots = len(name) - len(name.lstrip("."))
@@ -350,8 +352,11 @@ def convert(path: pathlib.Path, modules, public, by_last, module_name: str | Non
         if not (ROLE.search(text) or EXAMPLE.search(text)):
             continue
         if module is None:
-            module = modules.get_member(module_name or _module_path(path))
-        chain = _innermost(module, line)
+            try:
+                module = modules.get_member(module_name or _module_path(path))
+            except (KeyError, ValueError):  # a file griffe does not load: absolute names only
+                module = False
+        chain = _innermost(module, line) if module else []
         col = start - (src.rfind("\n", 0, start) + 1)
         lines = text.split("\n")
         out = [ROLE.sub(lambda m, chain=chain: reference(modules, public, by_last, chain, m["kind"], m["body"]), x)
@@ -380,7 +385,12 @@ def leftovers(path: pathlib.Path) -> list[tuple[int, str]]:
     """``(line, text)`` of each Sphinx role or ``Example::`` left in the docstrings of one file."""
     src = path.read_text()
     out = []
-    for start, end, line in docstrings(src):
+    try:
+        found = list(docstrings(src))
+    except (tokenize.TokenError, SyntaxError, IndentationError) as e:  # not Python (yet): left alone
+        print(f"skipped {path.relative_to(ROOT)}: {e}", file=sys.stderr)
+        return []
+    for start, end, line in found:
         text = src[start:end]
         for m in [*ROLE.finditer(text), *EXAMPLE.finditer(text)]:
             out.append((line + text.count("\n", 0, m.start()), m.group(0).strip()))
