@@ -1,14 +1,14 @@
 """Writing outputs without destroying anything: check the path first, write beside it, rename.
 
-Every writer of the project (MCAP logs, JSON, npz, figures) goes through :func:`atomic_write`:
+Every writer of the project (MCAP logs, JSON, npz, figures) goes through `atomic_write`:
 the data goes to a temporary file in the target's folder, which is renamed over the target only
 once complete, so a full disk, an error or Ctrl-C (``KeyboardInterrupt``) leaves the earlier
 file as it was and no temporary behind; a write that fails (``No space left on device``, a
-file-size limit) raises an ``OutputError`` naming the output. :func:`check_output` is called
+file-size limit) raises an ``OutputError`` naming the output. `check_output` is called
 before any computation: it refuses an empty path, a missing or unwritable folder, an output that
 is one of the inputs, and one that is not a regular file (a device such as ``/dev/full`` or
 ``/dev/null``, a FIFO, a socket, a folder): the rename would replace it by a file, which as
-root destroys a device node. :func:`atomic_write` refuses such a target too.
+root destroys a device node. `atomic_write` refuses such a target too.
 """
 
 from __future__ import annotations
@@ -150,12 +150,12 @@ def _failed(p: pathlib.Path, e: OSError) -> OutputError:
 
 
 def write_bytes(path: PathLike, data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically (see :func:`atomic_write`)."""
+    """Write ``data`` to ``path`` atomically (see `atomic_write`)."""
     with atomic_write(path, "wb") as fh:
         fh.write(data)
 
 
 def write_text(path: PathLike, text: str) -> None:
-    """Write ``text`` (UTF-8) to ``path`` atomically (see :func:`atomic_write`)."""
+    """Write ``text`` (UTF-8) to ``path`` atomically (see `atomic_write`)."""
     with atomic_write(path, "w") as fh:
         fh.write(text)

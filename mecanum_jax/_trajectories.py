@@ -1,9 +1,9 @@
 """Reference trajectories and excitation signals.
 
-* :func:`speed_profile`: the speed profile (4.1) of [HR2017].
-* :func:`section5_path`: the Section 5 check, a straight line at angle alpha with constant beta.
-* :class:`Multisine`, :class:`Chirp`: exciting wheel torques for identification experiments,
-  seeded by a ``jax.random`` key; each is a pytree and a pure function of time.
+* [`speed_profile`][mecanum_jax.speed_profile]: the speed profile (4.1) of [HR2017].
+* [`section5_path`][mecanum_jax.section5_path]: the Section 5 check, a straight line at angle alpha with constant beta.
+* [`Multisine`][mecanum_jax.Multisine], [`Chirp`][mecanum_jax.Chirp]: exciting wheel torques for identification
+  experiments, seeded by a ``jax.random`` key; each is a pytree and a pure function of time.
 
 The paper does not give the constants of (4.1); the defaults here are
 ``v_ust = 0.5 m/s``, ``c = 5 1/s``, ``t_r = 2 s``, ``t_h = 8 s`` over 10 s (README, "The paper's check").
@@ -116,8 +116,8 @@ def path_wheel_kinematics(p: ModelParams, point: PathPoint):
     the rotated world acceleration.
 
     Args:
-        p: lumped parameters and geometry (:class:`ModelParams`).
-        point: a point of the path (:func:`section5_path`): pose and its derivatives.
+        p: lumped parameters and geometry ([`ModelParams`][mecanum_jax.ModelParams]).
+        point: a point of the path ([`section5_path`][mecanum_jax.section5_path]): pose and its derivatives.
 
     Returns:
         ``(dphi, ddphi)``: wheel rates [rad/s] and accelerations [rad/s^2], (4,) each.
@@ -133,7 +133,7 @@ def path_wheel_kinematics(p: ModelParams, point: PathPoint):
 class Multisine:
     """Sum of sinusoids per wheel: ``tau_i(t) = offset_i + sum_j a_ij sin(2 pi f_j t + phi_ij)``.
 
-    A pytree, called as ``tau(t, state)``: a torque input of :func:`simulate`.
+    A pytree, called as ``tau(t, state)``: a torque input of [`simulate`][mecanum_jax.simulate].
 
     Attributes:
         amplitude: (4, K) amplitudes [N m].
@@ -171,11 +171,24 @@ def multisine(
         dtype: float dtype of the leaves (default: JAX's default float).
 
     Returns:
-        A :class:`Multisine`, a torque input ``tau(t, state)``.
+        A [`Multisine`][mecanum_jax.Multisine], a torque input ``tau(t, state)``.
 
     Raises:
         OptionError: ``n_freqs`` not an integer >= 1, a band that is not ``0 < f_min <= f_max``,
             an amplitude that is not finite and >= 0, or an offset that is not finite, scalar or (4,).
+
+    Examples:
+        A torque signal for identification, a pure function of time:
+
+        >>> import jax
+        >>> import jax.numpy as jnp
+        >>> import mecanum_jax as mj
+        >>> p = mj.ModelParams.paper()
+        >>> tau = mj.multisine(jax.random.key(0), amplitude=0.05)
+        >>> s0 = mj.State.from_body(p, jnp.zeros(3))
+        >>> tau(0.5, s0).shape  # four wheel torques [N m] at t = 0.5 s
+        (4,)
+        >>> traj = mj.simulate(p, s0, tau, 1e-3, 2000)  # 2 s driven by it
     """
     n_freqs = check_int("n_freqs", n_freqs, minimum=1)
     check_positive("f_min", f_min)
@@ -234,7 +247,7 @@ def chirp(
         dtype: float dtype of the leaves (default: JAX's default float).
 
     Returns:
-        A :class:`Chirp`, a torque input ``tau(t, state)``.
+        A [`Chirp`][mecanum_jax.Chirp], a torque input ``tau(t, state)``.
 
     Raises:
         OptionError: ``amplitude``, ``f0`` or ``f1`` not finite and >= 0, or ``duration`` not

@@ -148,7 +148,7 @@ def calibrate(
     """Calibrate the kinematics of a robot from logs with ground-truth poses.
 
     Args:
-        logs: a :class:`~mecanum_jax.logs.Log` or a list of them (pooled into one calibration),
+        logs: a [`Log`][mecanum_jax.logs.Log] or a list of them (pooled into one calibration),
             each with ``pose`` (ground truth) and wheel angles ``phi`` in wheel radians as read;
             or paths to logs (str or os.PathLike), read with ``read_log``'s default options but
             no effort and ground truth required (as ``mecanum-jax calibrate`` reads them).
@@ -165,7 +165,7 @@ def calibrate(
         max_iter: Levenberg-Marquardt iterations per pass.
 
     Returns:
-        A :class:`~identification.CalibrationResult`.
+        A [`CalibrationResult`][identification.CalibrationResult].
 
     Raises:
         TypeError: ``logs`` is neither logs nor paths.
@@ -177,6 +177,15 @@ def calibrate(
             stand by its speed; an orientation that does not turn with the wheels), no motion,
             clocks further apart than the log allows to search, a wheel that never moves or
             wheels that look swapped or reversed (every one named).
+
+    Examples:
+        A simulated run with motion capture, and its kinematics back:
+
+        >>> import identification as idf
+        >>> log = idf.calibration_log(seed=0, duration=30.0)  # ground truth in log.pose
+        >>> result = idf.calibrate(log, nominal={"k": 0.07, "s": 0.369})
+        >>> sorted(result.params)[:3]
+        ['heading_offset', 'k', 'lateral']
     """
     from ._result import build_result
 

@@ -17,7 +17,7 @@ in the same way (``_prediction``, the same noise and model-error terms):
   body-frame motion is the paper's, with the nominal's inverse dynamics; it identifies little (one
   direction, no rotation), and its room use is reported too.
 
-The plan's ratio is to the best of them (the smallest worst relative std): :func:`best_baseline`.
+The plan's ratio is to the best of them (the smallest worst relative std): `best_baseline`.
 """
 
 from __future__ import annotations
@@ -55,7 +55,7 @@ class Baseline:
     Attributes:
         name: 'random', 'multisine' or 'paper'.
         what: what it is, in words.
-        predicted: target -> :class:`Prediction` (for 'random': the median over its plans).
+        predicted: target -> `Prediction` (for 'random': the median over its plans).
         usage: limit -> largest fraction of the allowed value it uses (the room's: 1 at the wall).
         room_excursion: largest distance [m] of a footprint corner outside the room (0: inside).
         pose: (N, 3) world pose of S [m, m, rad] (room coordinates), for the figure.

@@ -59,8 +59,8 @@ def design_excitation(
     Args:
         nominal: the nominal robot (the paper's: ``ModelParams.paper()``; a fit's:
             ``FitResult.model_params``). Its g is used.
-        options: how to design (:class:`DesignOptions`): duration, criterion, starts, seed ...
-        limits: what the robot may do (:class:`Limits`): torque (with a feedback margin),
+        options: how to design ([`DesignOptions`][identification.DesignOptions]): duration, criterion, starts, seed ...
+        limits: what the robot may do ([`Limits`][identification.Limits]): torque (with a feedback margin),
             wheel speed, body speed, yaw rate, acceleration, room, footprint, start pose.
         model: the model that will be fitted, 'paper' or 'rolling'.
         mass: known total mass m_pc [kg] (the fit's ``mass=``; fixes A, (3.9)), or None.
@@ -73,13 +73,23 @@ def design_excitation(
             plant; ``ModelError.none()``: sensor noise only.
 
     Returns:
-        The :class:`ExcitationPlan`.
+        The [`ExcitationPlan`][identification.ExcitationPlan].
 
     Raises:
         OptionError: a bad option, or limits no plan can meet (one line naming the limit): a
             torque limit at or below the friction torque, a footprint that does not fit the room
             from the start pose, a start outside the room, a duration under two fit windows, a
             noise model without wheel-rate noise.
+
+    Examples:
+        >>> import identification as idf
+        >>> import mecanum_jax as mj
+        >>> plan = idf.design_excitation(mj.ModelParams.paper(), idf.DesignOptions(duration=10.0, seed=0),
+        ...                              idf.Limits(torque=0.5, room=(3.0, 2.0)), model="rolling")
+        >>> sorted(plan.predicted)  # the predicted intervals of the targets
+        ['A', 'B', 'C', 'f']
+        >>> plan.usage["torque"]["fraction"] <= 1.0  # within the torque limit
+        True
     """
     t_start = time.perf_counter()
     opts = (options or DesignOptions()).checked()

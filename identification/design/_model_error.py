@@ -14,7 +14,7 @@ parameters is the sandwich ``S^-1 (sum_w J~_w^T (sigma_m^2 R(rho) x I_4) J~_w) S
 profiled window sensitivities ``J~_w`` of ``_information`` and ``R(rho)_ij = rho^|i - j|``,
 added to the noise's covariance (``_prediction``).
 
-:meth:`ModelError.from_fit` takes it from an earlier fit of the robot (the ``fit`` block of
+`ModelError.from_fit` takes it from an earlier fit of the robot (the ``fit`` block of
 ``identify --json``): model-error variance = RMS residual^2 - what both noises explain,
 ``rel`` = its root over the RMS of the measured wheel rates (``RMS residual / sqrt(1 - R^2)``),
 its lag-1 autocorrelation = the residuals' less the effort noise's response (taken as smooth,

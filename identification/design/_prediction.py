@@ -1,14 +1,14 @@
 """What a plan predicts of the fit: each target's value, relative std and 95% interval.
 
-:func:`predict` turns the plan's signals into the targets' covariance (``_information``: the
+`predict` turns the plan's signals into the targets' covariance (``_information``: the
 sandwich covariance of the fit under the full noise model, the nuisance profiled out) and each
-target's :class:`Prediction`. The interval is ``value * exp(+-q sd)`` in log coordinates, with
+target's `Prediction`. The interval is ``value * exp(+-q sd)`` in log coordinates, with
 ``q`` the t quantile of the fit's cluster-robust covariance over W - 1 windows when there are
 enough windows per parameter, else the normal one (as ``identification._uncertainty`` reports).
 A model error (``_model_error.ModelError``: an AR(1) wheel-rate error scaled by the plan's RMS
 wheel rate) adds its sandwich covariance to the noise's. No target's variance is below the
 white-noise posterior's (``F^-1``, with the fit's weak prior): a direction the motion does not
-excite keeps the prior's std (the sandwich alone would give it none). :func:`predict_for` predicts the same
+excite keeps the prior's std (the sandwich alone would give it none). `predict_for` predicts the same
 path for another robot.
 """
 
@@ -121,7 +121,7 @@ def predict_for(path: FourierPath, nominal: mj.ModelParams, robot: mj.ModelParam
         model_error: the plan's model-error term (``ModelError``), or None.
 
     Returns:
-        target -> :class:`Prediction` about that robot's values.
+        target -> `Prediction` about that robot's values.
     """
     with jax.enable_x64(True):
         n_sub = build(nominal, options, limits, model, mass, noise, log_rate).st.setting.spec.n_sub

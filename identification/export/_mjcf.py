@@ -63,6 +63,7 @@ def joint_names(prefix: str = "") -> tuple[str, str, str, str]:
         ``("wheel_fl_joint", "wheel_fr_joint", "wheel_rl_joint", "wheel_rr_joint")`` with the prefix.
 
     Example:
+        >>> from identification.export import joint_names
         >>> joint_names()[0]
         'wheel_fl_joint'
     """
@@ -84,7 +85,7 @@ def roller_layout(robot: RobotDescription, sink: float = 0.0) -> dict[str, float
 
     Example:
         >>> import mecanum_jax as mj
-        >>> from identification.export import robot_from
+        >>> from identification.export import roller_layout, robot_from
         >>> round(roller_layout(robot_from(nominal=mj.ModelParams.paper()))["half_length"], 4)
         0.0357
     """
@@ -181,7 +182,7 @@ def mjcf_text(robot: RobotDescription, *, timestep: float = DEFAULT_TIMESTEP, fr
 
     Example:
         >>> import mecanum_jax as mj
-        >>> from identification.export import robot_from
+        >>> from identification.export import mjcf_text, robot_from
         >>> "<mujoco" in mjcf_text(robot_from(nominal=mj.ModelParams.paper()))
         True
     """
@@ -281,8 +282,8 @@ def settle_sink(robot: RobotDescription, *, timestep: float = DEFAULT_TIMESTEP, 
 
     Example:
         >>> import mecanum_jax as mj
-        >>> from identification.export import robot_from
-        >>> settle_sink(robot_from(nominal=mj.ModelParams.paper())) < 1e-3  # doctest: +SKIP
+        >>> from identification.export import settle_sink, robot_from
+        >>> settle_sink(robot_from(nominal=mj.ModelParams.paper())) < 1e-3
         True
     """
     mujoco = import_mujoco()
@@ -311,8 +312,8 @@ def load_mjcf(text_or_path: str | os.PathLike):
 
     Example:
         >>> import mecanum_jax as mj
-        >>> from identification.export import robot_from
-        >>> model = load_mjcf(mjcf_text(robot_from(nominal=mj.ModelParams.paper())))  # doctest: +SKIP
+        >>> from identification.export import load_mjcf, mjcf_text, robot_from
+        >>> model = load_mjcf(mjcf_text(robot_from(nominal=mj.ModelParams.paper())))
     """
     mujoco = import_mujoco()
     try:
@@ -352,10 +353,12 @@ def export_mjcf(robot: RobotDescription, path: str | os.PathLike, *, check: bool
         OptionError: a bad option, or a model MuJoCo rejects.
         OutputError: the file cannot be written.
 
-    Example:
+    Examples:
         >>> import mecanum_jax as mj
-        >>> from identification.export import robot_from
-        >>> export_mjcf(robot_from(nominal=mj.ModelParams.paper()), "robot.xml")  # doctest: +SKIP
+        >>> from identification.export import export_mjcf, robot_from
+        >>> robot = robot_from(nominal=mj.ModelParams.paper(), torque=0.5)
+        >>> export_mjcf(robot, "robot.xml").name  # checked: MuJoCo loads it
+        'robot.xml'
     """
     import pathlib
 

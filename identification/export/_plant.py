@@ -89,12 +89,15 @@ def simulate_mujoco(
         OptionError: bad options, a torque of the wrong shape, both or neither of ``torque``
             and ``plan``, a bad controller, no ``mujoco``.
 
-    Example:
-        >>> import numpy as np, mecanum_jax as mj
-        >>> traj = simulate_mujoco(mj.ModelParams.paper(), lambda t: np.full(4, 0.05), duration=1.0)  # doctest: +SKIP
-        >>> import identification
-        >>> plan = identification.design_excitation(mj.ModelParams.paper())  # doctest: +SKIP
-        >>> traj = simulate_mujoco(true_robot, plan=plan, controller=WheelPD(kp=2.0, kd=0.1))  # doctest: +SKIP
+    Examples:
+        The paper's robot as MuJoCo bodies (rollers and all), driven forward for 1 s:
+
+        >>> import numpy as np
+        >>> import mecanum_jax as mj
+        >>> from identification.export import simulate_mujoco
+        >>> traj = simulate_mujoco(mj.ModelParams.paper(), lambda t: np.full(4, 0.05), duration=1.0, rate=100.0)
+        >>> traj.t.shape
+        (101,)
     """
     from mecanum_jax.internal import check_positive
 
@@ -211,9 +214,11 @@ def mujoco_log(
 
     Example:
         >>> import mecanum_jax as mj
-        >>> from mecanum_jax.logs import Sensor
-        >>> path, traj = mujoco_log("mujoco.mcap", mj.ModelParams.paper(), sensor=Sensor.realistic())  # doctest: +SKIP
-        >>> path, traj = mujoco_log("plan.mcap", true_robot, plan=plan, sensor=Sensor.realistic())  # doctest: +SKIP
+        >>> from identification.export import mujoco_log
+        >>> from mecanum_jax.logs import Sensor, read_log
+        >>> path, traj = mujoco_log("mujoco.mcap", mj.ModelParams.paper(), duration=2.0, sensor=Sensor.realistic())
+        >>> read_log(path).phi.shape  # 2 s at 200 Hz, the four wheels
+        (401, 4)
     """
     import jax
     import jax.numpy as jnp

@@ -64,7 +64,7 @@ class WheelPD:
 
 @dataclasses.dataclass(frozen=True)
 class PlanReference:
-    """What the controller tracks, sampled at the log instants (made by :func:`plan_reference`).
+    """What the controller tracks, sampled at the log instants (made by `plan_reference`).
 
     Attributes:
         phi: (n + 1, 4) wheel angles [rad] from 0 at ``t = 0``.
@@ -95,7 +95,7 @@ def plan_reference(plan: Any, controller: WheelPD | None, t: np.ndarray) -> Plan
     Args:
         plan: an [`ExcitationPlan`][identification.ExcitationPlan] (its ``t``, ``dphi``,
             ``tau``, ``limits.torque``).
-        controller: the :class:`WheelPD` (None: the default one).
+        controller: the `WheelPD` (None: the default one).
         t: (n + 1,) log instants [s], from 0.
 
     Raises:

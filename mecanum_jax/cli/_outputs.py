@@ -11,12 +11,12 @@ One rule, checked before anything is read or computed (each a one-line error, ex
 * every file is written to a temporary beside the target and renamed when complete
   (``mecanum_jax.internal.atomic_write``): a full disk names the output that could not be
   written and leaves nothing half-written;
-* a seed is an integer in ``0 .. 2**32 - 1`` (:data:`MAX_SEED`), and the number of samples a
-  rate times a duration asks for is bounded (:func:`check_samples`), so that a mistyped
+* a seed is an integer in ``0 .. 2**32 - 1`` (`MAX_SEED`), and the number of samples a
+  rate times a duration asks for is bounded (`check_samples`), so that a mistyped
   ``--log-rate 1e6`` is refused in one line instead of running the machine out of memory.
 
-A command adds ``--overwrite`` with :func:`add_overwrite` and checks its outputs with
-:func:`check_outputs`.
+A command adds ``--overwrite`` with `add_overwrite` and checks its outputs with
+`check_outputs`.
 """
 
 from __future__ import annotations

@@ -1,8 +1,8 @@
 """Monte Carlo studies: sample robots, run them in memory-bounded chunks, summarise.
 
-:func:`run_study` runs the robots in chunks of ``chunk_size`` through :func:`rollout` (the
-structure-of-arrays batched integrator, sharded over all devices), writes each chunk to
-``DIR/chunks/chunk_NNNNN.npz`` when it finishes (an interrupted study resumes where it stopped;
+[`run_study`][mecanum_jax.montecarlo.run_study] runs the robots in chunks of ``chunk_size`` through
+[`rollout`][mecanum_jax.montecarlo.rollout] (the structure-of-arrays batched integrator, sharded over all devices),
+writes each chunk to ``DIR/chunks/chunk_NNNNN.npz`` when it finishes (an interrupted study resumes where it stopped;
 ``_store.py`` keeps studies from mixing) and finally ``DIR/robots.npz`` (per-robot parameters,
 outcomes, status), ``DIR/paths.npz`` (decimated paths of the first robots) and
 ``DIR/summary.json`` (quantiles with bootstrap standard errors, ``_statistics.py``). No full
@@ -40,7 +40,7 @@ __all__ = ["FitSampler", "StudyResult", "default_outcomes", "run_study"]
 
 @dataclasses.dataclass
 class StudyResult:
-    """What :func:`run_study` returns (and writes to ``out``).
+    """What [`run_study`][mecanum_jax.montecarlo.run_study] returns (and writes to ``out``).
 
     Attributes:
         robots: ``{name: (N,) array}``: ``robot``, the sampled parameter fields, every outcome,
@@ -63,10 +63,10 @@ def default_outcomes(reference) -> tuple[Summary, ...]:
     """Path deviation (max over time), final position and heading errors, peak torque.
 
     Args:
-        reference: the path the robots track (:class:`Line`, ...).
+        reference: the path the robots track ([`Line`][mecanum_jax.montecarlo.Line], ...).
 
     Returns:
-        The :class:`Summary` outcomes a study computes by default.
+        The [`Summary`][mecanum_jax.montecarlo.Summary] outcomes a study computes by default.
     """
     return (
         position_error(reference, "path_deviation", "max"),
@@ -149,14 +149,16 @@ def run_study(
 
     Args:
         n_robots: number of robots N.
-        sampler: :class:`ParamSampler`, :class:`FitSampler` or any object with ``nominal``,
-            ``names`` and a pure ``draw(key, dtype) -> {field: scalar}``.
+        sampler: [`ParamSampler`][mecanum_jax.montecarlo.ParamSampler],
+            [`FitSampler`][mecanum_jax.montecarlo.FitSampler] or any object with ``nominal``, ``names`` and a pure
+            ``draw(key, dtype) -> {field: scalar}``.
         duration: simulated time [s].
         dt: RK4 step [s].
         seed: robot i's draws come from ``fold_in(key(seed), i)``; 0 .. 2**32 - 1.
-        reference: the path to track (default: the controller's, else the Section 5 :class:`Line`).
-        controller: a :class:`ComputedTorque` shared by every robot (a ``None`` ``p`` or
-            ``reference`` is filled with the sampler's nominal parameters and the study's
+        reference: the path to track (default: the controller's, else the Section 5
+            [`Line`][mecanum_jax.montecarlo.Line]).
+        controller: a [`ComputedTorque`][mecanum_jax.montecarlo.ComputedTorque] shared by every robot (a ``None`` ``p``
+            or ``reference`` is filled with the sampler's nominal parameters and the study's
             reference; default ``ComputedTorque(None, None)``: gains 5 and 50 1/s, no torque
             limit, the printed model), or a function ``controller(key, p_robot) -> tau`` giving
             robot i's torque, a pytree callable ``tau(t, state)`` (vmapped: its array leaves
@@ -164,12 +166,13 @@ def run_study(
             ``tau_max`` gets status ``LIMIT``.
         initial_state: ``initial_state(key, p_robot) -> State``; default the reference's set
             state at t = 0 for the nominal model.
-        outcomes: per-robot :class:`Summary` list (default :func:`default_outcomes`).
+        outcomes: per-robot [`Summary`][mecanum_jax.montecarlo.Summary] list (default
+            [`default_outcomes`][mecanum_jax.montecarlo.default_outcomes]).
         plant: the simulated robots' model, friction smoothing, integrator and divergence
-            limit (:class:`Plant`).
+            limit ([`Plant`][mecanum_jax.montecarlo.Plant]).
         dtype: float32 (fast; enough for spreads) or float64 (needs ``jax_enable_x64``).
         chunk_size: robots per chunk (bounds memory; no robot's result depends on it).
-        save: keep decimated paths of robots 0 .. ``save.n - 1`` (:class:`SavePaths`).
+        save: keep decimated paths of robots 0 .. ``save.n - 1`` ([`SavePaths`][mecanum_jax.montecarlo.SavePaths]).
         out: output directory; chunks are written as they finish. None keeps all in memory.
         resume: reuse finished chunks of the same study found in ``out``.
         progress: print a progress bar (default: when stderr is a terminal).
@@ -181,11 +184,24 @@ def run_study(
             ``max_wheel_rate``, ``n_paths``, ``path_every``), deprecated.
 
     Returns:
-        A :class:`StudyResult`.
+        A [`StudyResult`][mecanum_jax.montecarlo.StudyResult].
 
     Raises:
         OptionError: bad options, or ``out`` holds a different study.
         OutputError: ``out`` cannot be written (checked before anything is computed).
+
+    Examples:
+        64 robots whose A, B, C, f are spread around the paper's, tracking a line for 0.5 s:
+
+        >>> import jax.numpy as jnp
+        >>> import mecanum_jax as mj
+        >>> from mecanum_jax import montecarlo as mc
+        >>> sampler = mc.parse_spread("A=10%,B=10%,C=10%,f=30%", mj.ModelParams.paper())
+        >>> ctrl = mc.ComputedTorque(None, mc.Line(), kp=5.0, kd=50.0, tau_max=0.5)
+        >>> res = mc.run_study(64, sampler, duration=0.5, controller=ctrl, plant=mc.Plant(model="rolling"),
+        ...                    save=mc.SavePaths(n=4), dtype=jnp.float32, progress=False)
+        >>> res.summary["status_counts"]
+        {'ok': 64}
     """
     plant, controller, save = _legacy(plant, controller, save, old) if old else (plant, controller, save)
     dtype = jnp.dtype(dtype)
