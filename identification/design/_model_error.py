@@ -51,7 +51,8 @@ class ModelError:
         corr_time: its correlation time [s].
         source: where the numbers come from, in words.
 
-    Example:
+    Examples:
+        >>> from identification import ModelError
         >>> ModelError(rel=0.02, corr_time=0.1).checked().rel
         0.02
     """

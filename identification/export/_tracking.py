@@ -36,7 +36,8 @@ class WheelPD:
         feedforward: add the plan's torques (the nominal robot's inverse dynamics).
         torque_limit: saturation [N m] per wheel; None: the plan's ``limits.torque``.
 
-    Example:
+    Examples:
+        >>> from identification.export import WheelPD
         >>> WheelPD(kp=2.0, kd=0.1).checked().kd
         0.1
     """
