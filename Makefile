@@ -69,6 +69,27 @@ docs/figures/study_histograms.png docs/figures/study_paths.png &:
 	cp out/docs-study/histograms.png docs/figures/study_histograms.png
 	cp out/docs-study/paths.png docs/figures/study_paths.png
 
+# The tutorial (docs/tutorial.md): examples/tutorial.py run for real, each step's output and
+# figures written to docs/recorded/tutorial/, and what `make demo` prints to docs/recorded/demo.txt
+# (docs/index.md), all committed; `make docs` makes them when missing, `make docs-tutorial`
+# remakes them (a few minutes).
+.PHONY: docs-tutorial
+TUTORIAL := docs/recorded/tutorial/10-reveal.txt
+docs: | $(TUTORIAL) docs/recorded/demo.txt
+
+docs-tutorial: $(STAMP)
+	rm -f docs/recorded/demo.txt
+	$(MAKE) docs/recorded/demo.txt
+	$(BIN)/python examples/tutorial.py
+
+$(TUTORIAL):
+	$(BIN)/python examples/tutorial.py
+
+docs/recorded/demo.txt:
+	mkdir -p out
+	$(BIN)/mecanum-jax identify data/multisine_paper_noisy.mcap --no-progress --json out/fit.json --plot out/fit.png > $@.tmp
+	mv $@.tmp $@
+
 # Recorded output of the real robot's logs (not redistributable, so not in the repository):
 # made where ../shared/real-logs exists, committed, and shown on docs/calibrate.md as recorded.
 REAL_LOGS ?= $(or $(MECANUM_REAL_LOGS),../shared/real-logs)
