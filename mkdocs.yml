@@ -88,9 +88,11 @@ plugins:
 
 nav:
   - Getting started: index.md
+  - Tutorial: tutorial.md
   - Guides:
       - The model: model.md
       - Logs: logs.md
+      - On your own robot: own-robot.md
       - Identify A, B, C, f: identify.md
       - Design an experiment: experiment-design.md
       - Validate a fit: validate.md
