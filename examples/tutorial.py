@@ -164,7 +164,8 @@ ax0.set(xlabel="t [s]", ylabel="wheel rate [rad/s]", title="first.mcap: the whee
 ax0.legend(fontsize=7, ncol=2)
 ax1.plot(first.pose.x - first.pose.x[0], first.pose.y - first.pose.y[0], "k-", lw=1)
 ax1.plot(0, 0, "go", ms=4, label="start")
-ax1.set(xlabel="x [m]", ylabel="y [m]", title="its ground-truth path", aspect="equal")
+ax1.set(xlabel="x [m]", ylabel="y [m]", title="its ground-truth path")
+ax1.set_aspect("equal", adjustable="datalim")
 ax1.legend(fontsize=7)
 rec.save(fig, "first-log")
 rec.end()
@@ -200,7 +201,8 @@ print(f"run.mcap: {plan.duration:g} s at 200 Hz; the robot ends {off[-1]:.2f} m 
 fig, (ax0, ax1) = panels()
 ax0.plot(plan.pose[:, 0] - plan.pose[0, 0], plan.pose[:, 1] - plan.pose[0, 1], "C0-", lw=1, label="plan")
 ax0.plot(driven.x_S, driven.y_S, "C3-", lw=1, label="driven (MuJoCo)")
-ax0.set(xlabel="x [m]", ylabel="y [m]", title="the path", aspect="equal")
+ax0.set(xlabel="x [m]", ylabel="y [m]", title="the path")
+ax0.set_aspect("equal", adjustable="datalim")
 ax0.legend(fontsize=7)
 ax1.plot(plan.t, plan.dphi[:, 0], "C0-", lw=1, label="plan")
 ax1.plot(driven.t, driven.dphi[:, 0], "C3-", lw=0.8, label="driven")
@@ -253,19 +255,22 @@ print(f"robot.xml: {model.nbody} bodies, {model.njnt} joints, {model.nu} motors"
 urdf = ET.parse("robot.urdf").getroot()
 print(f"robot.urdf: {len(urdf.findall('link'))} links, {len(urdf.findall('joint'))} joints, "
       f"<ros2_control>: {urdf.find('ros2_control') is not None}")
-# the identified robot and the robot itself, driven by the same torques
+# the robot, its identified model and the nominal robot in MuJoCo, driven by the same torques:
+# how well does each model predict the robot's body velocities?
 twin = simulate_mujoco(robot_from(fit="fit.json"), plan.tau, duration=plan.duration)
-gap = np.hypot(twin.x_S - driven.x_S, twin.y_S - driven.y_S)
-print(f"the identified robot and the robot, the same torques for {plan.duration:g} s: "
-      f"{100 * gap[-1]:.1f} cm apart at the end ({100 * gap.max():.1f} cm at most)")
+paper = simulate_mujoco(robot_from(nominal=nominal), plan.tau, duration=plan.duration)
+print("the same torques, open loop: RMS error of   vx [m/s]   vy [m/s]  wz [rad/s]")
+for name, tr in (("the identified robot", twin), ("the nominal robot", paper)):
+    print(f"  {name:38s}" + "".join(f"{e:11.4f}" for e in np.sqrt(np.mean((tr.v_body - driven.v_body) ** 2, axis=0))))
 # --8<-- [end:export]
-fig, (ax0, ax1) = panels()
-ax0.plot(driven.x_S, driven.y_S, "k-", lw=1.5, label="the robot")
-ax0.plot(twin.x_S, twin.y_S, "C2--", lw=1, label="its identified model")
-ax0.set(xlabel="x [m]", ylabel="y [m]", title="the same torques, open loop", aspect="equal")
-ax0.legend(fontsize=7)
-ax1.plot(twin.t, 100 * gap, "C2-", lw=1)
-ax1.set(xlabel="t [s]", ylabel="distance [cm]", title="how far apart they are")
+fig, axes = panels(3)
+for i, (ax, label) in enumerate(zip(axes, ("vx [m/s]", "vy [m/s]", "wz [rad/s]"), strict=True)):
+    ax.plot(driven.t, driven.v_body[:, i], "k-", lw=1.5, label="the robot")
+    ax.plot(twin.t, twin.v_body[:, i], "C2--", lw=1, label="identified")
+    ax.plot(paper.t, paper.v_body[:, i], "C1:", lw=1, label="nominal")
+    ax.set(xlabel="t [s]", ylabel=label)
+axes[0].legend(fontsize=7)
+fig.suptitle("body velocities under the same torques, open loop", fontsize=9)
 rec.save(fig, "export")
 rec.end()
 
@@ -281,11 +286,11 @@ rec.end()
 # 10. What the robot was
 rec.begin("reveal")
 # --8<-- [start:reveal]
-print("   the robot    fitted      95% interval              holds it  error")
+print("   the robot   nominal (off by)    fitted (off by)   its 95% interval          holds it")
 for name in ("A", "B", "C", "f"):
-    est, truth = result.params[name], float(getattr(hidden, name))
+    est, truth, nom = result.params[name], float(getattr(hidden, name)), float(getattr(nominal, name))
     lo, hi = est.ci95
-    print(f"{name}  {truth:.4e}  {est.value:.4e}  [{lo:.4e}, {hi:.4e}]  {'yes' if lo <= truth <= hi else 'no ':8s}"
-          f"  {100 * (est.value / truth - 1):+.1f}%")
+    print(f"{name}  {truth:.4e}  {nom:.4e} ({100 * (nom / truth - 1):+5.1f}%)  {est.value:.4e} "
+          f"({100 * (est.value / truth - 1):+5.1f}%)  [{lo:.4e}, {hi:.4e}]  {'yes' if lo <= truth <= hi else 'no'}")
 # --8<-- [end:reveal]
 rec.end()

@@ -57,8 +57,11 @@ def check_records(record: pathlib.Path, work: pathlib.Path, robots: int) -> dict
     assert identified_rms < 0.7 * nominal_rms  # the fit predicts the held-out run better
     assert text["08-export"].startswith("$ mecanum-jax export fit.json --mjcf robot.xml --urdf robot.urdf")
     assert "4 motors" in text["08-export"] and "<ros2_control>: True" in text["08-export"]
+    identified, nominal = (_row(text["08-export"], f"the {who} robot") for who in ("identified", "nominal"))
+    assert sum(identified) < sum(nominal)  # the identified model predicts the robot's velocities better
     assert f"status: ok: {robots}" in text["09-montecarlo"]
-    rows = re.findall(r"^([ABCf]) +[0-9.e-]+ +[0-9.e-]+ +\[", text["10-reveal"], re.M)
+    rows = re.findall(r"^([ABCf]) +[0-9.e-]+ +[0-9.e-]+ \( *[-+][0-9.]+%\) +[0-9.e-]+ \( *[-+][0-9.]+%\) +\[",
+                      text["10-reveal"], re.M)
     assert rows == ["A", "B", "C", "f"]
     for name in FIGURES:
         png = record / f"{name}.png"
