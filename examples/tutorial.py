@@ -25,26 +25,22 @@ import shlex
 import subprocess
 import sys
 import time
+
+# --8<-- [start:imports]
 import xml.etree.ElementTree as ET
 
 import jax
+import numpy as np
 
-jax.config.update("jax_enable_x64", True)
+import identification as idf
+import mecanum_jax as mj
+from identification.export import load_mjcf, mujoco_log, robot_from, simulate_mujoco
+from mecanum_jax.logs import Sensor, read_log
 
-import matplotlib  # noqa: E402
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+jax.config.update("jax_enable_x64", True)  # float64, as the fit computes
+# --8<-- [end:imports]
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))  # runs from a clone without installing
-
-import identification as idf  # noqa: E402
-import mecanum_jax as mj  # noqa: E402
-from identification.export import load_mjcf, mujoco_log, robot_from, simulate_mujoco  # noqa: E402
-from mecanum_jax.logs import Sensor, read_log  # noqa: E402
-
 SEED = 2017
 SETTINGS = {  # the lengths and the optimisers' effort of the full run, and of --quick
     "full": {"first": 10.0, "plan": 15.0, "steps": 40, "starts": 2, "baseline": 5, "robots": 50,
@@ -93,7 +89,7 @@ class Recorder:
 
         buf = io.BytesIO()
         fig.savefig(buf, format="png", dpi=100)
-        plt.close(fig)
+        pyplot().close(fig)
         small(Image.open(buf).convert("RGB"), self.figure(name))
 
 
@@ -110,15 +106,24 @@ def cli(*args: str) -> str:
     """Run ``mecanum-jax ARGS`` as a user would (in the working folder); print the command line
     and what it prints."""
     print("$ mecanum-jax " + shlex.join(args))
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])))
-    done = subprocess.run([sys.executable, "-m", "mecanum_jax.cli", *args], capture_output=True, text=True, env=env)
+    done = subprocess.run([sys.executable, "-m", "mecanum_jax.cli", *args], capture_output=True, text=True)
     if done.returncode != 0:
         sys.exit(f"mecanum-jax {shlex.join(args)} failed ({done.returncode}): {done.stderr.strip()}")
     print(done.stdout, end="")
     return done.stdout
 
 
+def pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
 def panels(n: int = 2, height: float = 3.0):
+    plt = pyplot()
     plt.rcParams.update({"font.size": 9})
     return plt.subplots(1, n, figsize=(9, height), layout="constrained")
 

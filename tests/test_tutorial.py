@@ -7,6 +7,7 @@ into a temporary folder, never into docs/. Also checked without running anything
 and code section the page includes exists, and every step the script records is on the page.
 """
 
+import os
 import pathlib
 import re
 import subprocess
@@ -26,8 +27,9 @@ FIGURES = ("01-first-log", "03-plan", "04-drive", "05-fit", "07-validate", "08-e
 
 def run_tutorial(tmp_path: pathlib.Path, *flags: str) -> tuple[pathlib.Path, pathlib.Path]:
     record, work = tmp_path / "record", tmp_path / "work"
+    env = os.environ | {"PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
     r = subprocess.run([sys.executable, str(SCRIPT), "--record", str(record), "--work", str(work), *flags],
-                       capture_output=True, text=True, cwd=tmp_path)
+                       capture_output=True, text=True, cwd=tmp_path, env=env)
     assert r.returncode == 0, f"--- stdout\n{r.stdout[-3000:]}\n--- stderr\n{r.stderr[-3000:]}"
     return record, work
 
@@ -110,3 +112,17 @@ def test_page_includes_every_record_and_section():
     assert len(sections) >= 7
     for name in sections:
         assert f"# --8<-- [start:{name}]" in script and f"# --8<-- [end:{name}]" in script, name
+
+
+def test_front_page_shows_the_recorded_demo():
+    """docs/index.md shows what ``make demo`` prints (recorded by the Makefile's rule from the
+    demo's own command) and the figure it writes, and leads to the tutorial."""
+    index = (ROOT / "docs" / "index.md").read_text()
+    assert '--8<-- "docs/recorded/demo.txt"' in index and "(figures/fit.png)" in index
+    assert "(tutorial.md)" in index and "(own-robot.md)" in index
+    assert "(experiment-design.md)" in index and "(validate.md)" in index
+    demo = (ROOT / "docs" / "recorded" / "demo.txt").read_text()
+    assert re.search(r"^verdict: model fits", demo, re.M) and demo.rstrip().endswith("wrote out/fit.png")
+    make = (ROOT / "Makefile").read_text()
+    command = re.search(r"^demo:.*\n(?:\t.*\n)*?\t\$\(BIN\)/(mecanum-jax identify [^\n]*)", make, re.M).group(1)
+    assert f"$(BIN)/{command} > $@.tmp" in make  # the recording runs the demo's command
