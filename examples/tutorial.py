@@ -22,6 +22,7 @@ import io
 import os
 import pathlib
 import shlex
+import shutil
 import subprocess
 import sys
 import time
@@ -44,7 +45,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 SEED = 2017
 SETTINGS = {  # the lengths and the optimisers' effort of the full run, and of --quick
     "full": {"first": 10.0, "plan": 15.0, "steps": 40, "starts": 2, "baseline": 5, "robots": 50,
-             "study": 5.0, "extensions": None},
+             "study": 10.0, "extensions": None},
     "quick": {"first": 3.0, "plan": 5.0, "steps": 3, "starts": 1, "baseline": 0, "robots": 4,
               "study": 1.0, "extensions": ("viscous",)},
 }
@@ -281,6 +282,7 @@ rec.end()
 
 # 9. A Monte Carlo study of the identified robot
 rec.begin("montecarlo")
+shutil.rmtree("study", ignore_errors=True)  # a study folder of another run would be resumed (or refused)
 cli("montecarlo", "--from-fit", "fit.json", "--plant-model", "rolling", "--controller-model", "rolling",
     "--robots", str(cfg["robots"]), "--duration", str(cfg["study"]), "--path", "eight", "--turn", "0.5",
     "--tau-max", "0.5", "--n-paths", "20", "--no-progress", "--out", "study")
