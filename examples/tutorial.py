@@ -148,20 +148,26 @@ os.chdir(args.work)  # the files below are named as a user in that folder names 
 rec.begin("robot")
 # --8<-- [start:robot]
 nominal = mj.ModelParams.paper()  # what you know: the paper's robot (Section 4)
-rng = np.random.default_rng(SEED)  # the robot itself: each of A, B, C, f 15-30% off, up or down
+# the robot itself: each of A, B, C, f 15-30% off the nominal, up or down
+rng = np.random.default_rng(SEED)
 scale = np.exp(rng.choice([-1.0, 1.0], 4) * rng.uniform(0.15, 0.30, 4))
-hidden = nominal.replace(A=nominal.A * scale[0], B=nominal.B * scale[1], C=nominal.C * scale[2],
-                         f=nominal.f * scale[3])
-robot = robot_from(nominal=hidden)  # as a MuJoCo robot: platform, wheels, 12 passive rollers each
+hidden = nominal.replace(A=nominal.A * scale[0], B=nominal.B * scale[1],
+                         C=nominal.C * scale[2], f=nominal.f * scale[3])
+# as a MuJoCo robot: platform, wheels, 12 passive rollers on each
+robot = robot_from(nominal=hidden)
 
-# Its first log: a torque multisine with realistic sensors (noise, quantised encoders, jitter,
-# dropped messages). Like a real robot's log it holds no A, B, C or f; it says how the effort
-# was held between samples (zoh: as a motor controller holds its command).
+# Its first log: a torque multisine with realistic sensors (noise, quantised
+# encoders, jitter, dropped messages). Like a real robot's log it holds no A, B,
+# C or f; it says how the effort was held between samples (zoh: as a motor
+# controller holds its command).
 sensor = Sensor.realistic()
-plant_log = {"sensor": sensor, "truth": False, "metadata": {"simulation": {"hold": "zoh"}}}
-mujoco_log("first.mcap", robot, duration=cfg["first"], amplitude=0.1, seed=1, **plant_log)
+plant_log = {"sensor": sensor, "truth": False,
+             "metadata": {"simulation": {"hold": "zoh"}}}
+mujoco_log("first.mcap", robot, duration=cfg["first"], amplitude=0.1, seed=1,
+           **plant_log)
 first = read_log("first.mcap")
-print(f"first.mcap: {first.t[-1]:.3g} s at {1 / first.dt:.0f} Hz; geometry {first.geometry}")
+print(f"first.mcap: {first.t[-1]:.3g} s at {1 / first.dt:.0f} Hz; "
+      f"geometry {first.geometry}")
 # --8<-- [end:robot]
 fig, (ax0, ax1) = panels()
 for w in range(4):
@@ -185,8 +191,9 @@ rec.end()
 rec.begin("design")
 # --8<-- [start:design]
 plan = idf.design_excitation(
-    nominal,  # designed for the robot you know, within the robot's and the room's limits
-    idf.DesignOptions(duration=cfg["plan"], steps=cfg["steps"], starts=cfg["starts"], baseline=cfg["baseline"]),
+    nominal,  # designed for the robot you know, within its limits and the room's
+    idf.DesignOptions(duration=cfg["plan"], steps=cfg["steps"],
+                      starts=cfg["starts"], baseline=cfg["baseline"]),
     idf.Limits(torque=0.5, room=(3.0, 2.0)),
     model="rolling", noise=sensor)
 print(plan.summary())
@@ -198,11 +205,13 @@ rec.end()
 # 4. Drive it in the test plant
 rec.begin("drive")
 # --8<-- [start:drive]
-# the robot drives the plan in MuJoCo: the plan's feed-forward wheel torques, open loop
-_, driven = mujoco_log("run.mcap", robot, torque=plan.tau, duration=plan.duration, seed=2, **plant_log)
-off = np.hypot(driven.x_S - (plan.pose[:, 0] - plan.pose[0, 0]), driven.y_S - (plan.pose[:, 1] - plan.pose[0, 1]))
-print(f"run.mcap: {plan.duration:g} s at 200 Hz; the robot ends {off[-1]:.2f} m from the plan's path "
-      f"({off.max():.2f} m at most)")
+# the robot drives the plan in MuJoCo: the plan's feed-forward torques, open loop
+_, driven = mujoco_log("run.mcap", robot, torque=plan.tau, duration=plan.duration,
+                       seed=2, **plant_log)
+x, y = (plan.pose[:, i] - plan.pose[0, i] for i in (0, 1))  # the plan's path
+off = np.hypot(driven.x_S - x, driven.y_S - y)
+print(f"run.mcap: {plan.duration:g} s at 200 Hz; the robot ends {off[-1]:.2f} m "
+      f"from the plan's path ({off.max():.2f} m at most)")
 # --8<-- [end:drive]
 fig, (ax0, ax1) = panels()
 ax0.plot(plan.pose[:, 0] - plan.pose[0, 0], plan.pose[:, 1] - plan.pose[0, 1], "C0-", lw=1, label="plan")
@@ -223,8 +232,10 @@ rec.begin("identify")
 log = read_log("run.mcap")
 result = idf.fit(log, model="rolling")
 print(result.summary())
-pathlib.Path("fit.json").write_text(result.to_json())  # what `identify --json fit.json` writes
-result.plot("fit.png")  # measured and simulated wheel rates, the residuals, the residual tests
+# what `identify --json fit.json` writes
+pathlib.Path("fit.json").write_text(result.to_json())
+# measured and simulated wheel rates, the residuals, the residual tests
+result.plot("fit.png")
 # --8<-- [end:identify]
 rec.keep("fit.png")
 rec.end()
@@ -233,11 +244,13 @@ rec.end()
 rec.begin("residuals")
 # --8<-- [start:residuals]
 tests = result.fit["residual_tests"]
-for name, test in tests.tests.items():
-    print(f"{name:15s} {test.statistic:6.2f} / {test.threshold:.2f}  {'pass' if test.passed else 'FAIL'}")
+for name, t in tests.tests.items():
+    verdict = "pass" if t.passed else "FAIL"
+    print(f"{name:15s} {t.statistic:6.2f} / {t.threshold:.2f}  {verdict}")
 for finding in tests.findings():
     print("-", finding)
-search = idf.structure_search(log, result, extensions=cfg["extensions"])  # what `identify` runs on a misfit
+# what `identify` runs where the model misfits
+search = idf.structure_search(log, result, extensions=cfg["extensions"])
 print(search.summary())
 # --8<-- [end:residuals]
 rec.end()
@@ -245,9 +258,10 @@ rec.end()
 # 7. Validate on the held-out log
 rec.begin("validate")
 # --8<-- [start:validate]
-validation = result.validate(first)  # the first log: not fitted, another kind of motion
+# the first log: not fitted, and another kind of motion
+validation = result.validate(first)
 print(validation.summary())
-result.plot("validate.png")  # the fit's figure, now with the validation at the bottom
+result.plot("validate.png")  # the fit's figure, now with the validation below
 # --8<-- [end:validate]
 rec.keep("validate.png", crop_bottom=6 / 18)  # the record keeps the validation panel
 rec.end()
@@ -259,15 +273,17 @@ cli("export", "fit.json", "--mjcf", "robot.xml", "--urdf", "robot.urdf", "--ros2
 model = load_mjcf("robot.xml")  # a mujoco.MjModel
 print(f"robot.xml: {model.nbody} bodies, {model.njnt} joints, {model.nu} motors")
 urdf = ET.parse("robot.urdf").getroot()
-print(f"robot.urdf: {len(urdf.findall('link'))} links, {len(urdf.findall('joint'))} joints, "
+print(f"robot.urdf: {len(urdf.findall('link'))} links, "
+      f"{len(urdf.findall('joint'))} joints, "
       f"<ros2_control>: {urdf.find('ros2_control') is not None}")
-# the robot, its identified model and the nominal robot in MuJoCo, driven by the same torques:
-# how well does each model predict the robot's body velocities?
+# the robot, its identified model and the nominal robot in MuJoCo, under the
+# same torques: how well does each model predict the robot's body velocities?
 twin = simulate_mujoco(robot_from(fit="fit.json"), plan.tau, duration=plan.duration)
 paper = simulate_mujoco(robot_from(nominal=nominal), plan.tau, duration=plan.duration)
 print("the same torques, open loop: RMS error of   vx [m/s]   vy [m/s]  wz [rad/s]")
 for name, tr in (("the identified robot", twin), ("the nominal robot", paper)):
-    print(f"  {name:38s}" + "".join(f"{e:11.4f}" for e in np.sqrt(np.mean((tr.v_body - driven.v_body) ** 2, axis=0))))
+    rms = np.sqrt(np.mean((tr.v_body - driven.v_body) ** 2, axis=0))
+    print(f"  {name:38s}" + "".join(f"{e:11.4f}" for e in rms))
 # --8<-- [end:export]
 fig, axes = panels(3)
 for i, (ax, label) in enumerate(zip(axes, ("vx [m/s]", "vy [m/s]", "wz [rad/s]"), strict=True)):
@@ -293,11 +309,14 @@ rec.end()
 # 10. What the robot was
 rec.begin("reveal")
 # --8<-- [start:reveal]
-print("   the robot   nominal (off by)    fitted (off by)   its 95% interval          holds it")
+print("   the robot   nominal (off by)    fitted (off by)   "
+      "its 95% interval          holds it")
 for name in ("A", "B", "C", "f"):
-    est, truth, nom = result.params[name], float(getattr(hidden, name)), float(getattr(nominal, name))
+    truth, nom = float(getattr(hidden, name)), float(getattr(nominal, name))
+    est = result.params[name]
     lo, hi = est.ci95
-    print(f"{name}  {truth:.4e}  {nom:.4e} ({100 * (nom / truth - 1):+5.1f}%)  {est.value:.4e} "
-          f"({100 * (est.value / truth - 1):+5.1f}%)  [{lo:.4e}, {hi:.4e}]  {'yes' if lo <= truth <= hi else 'no'}")
+    print(f"{name}  {truth:.4e}  {nom:.4e} ({100 * (nom / truth - 1):+5.1f}%)  "
+          f"{est.value:.4e} ({100 * (est.value / truth - 1):+5.1f}%)  "
+          f"[{lo:.4e}, {hi:.4e}]  {'yes' if lo <= truth <= hi else 'no'}")
 # --8<-- [end:reveal]
 rec.end()
