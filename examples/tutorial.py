@@ -277,9 +277,9 @@ print(f"robot.urdf: {len(urdf.findall('link'))} links, "
       f"{len(urdf.findall('joint'))} joints, "
       f"<ros2_control>: {urdf.find('ros2_control') is not None}")
 # the robot, its identified model and the nominal robot in MuJoCo, under the
-# same torques: how well does each model predict the robot's body velocities?
-twin = simulate_mujoco(robot_from(fit="fit.json"), plan.tau, duration=plan.duration)
-paper = simulate_mujoco(robot_from(nominal=nominal), plan.tau, duration=plan.duration)
+# torques the robot had: how well does each model predict its body velocities?
+twin = simulate_mujoco(robot_from(fit="fit.json"), driven.tau, duration=plan.duration)
+paper = simulate_mujoco(robot_from(nominal=nominal), driven.tau, duration=plan.duration)
 print("the same torques, open loop: RMS error of   vx [m/s]   vy [m/s]  wz [rad/s]")
 for name, tr in (("the identified robot", twin), ("the nominal robot", paper)):
     rms = np.sqrt(np.mean((tr.v_body - driven.v_body) ** 2, axis=0))
