@@ -35,7 +35,7 @@ import numpy as np
 
 import identification as idf
 import mecanum_jax as mj
-from identification.export import load_mjcf, mujoco_log, robot_from, simulate_mujoco
+from identification.export import WheelPD, load_mjcf, mujoco_log, robot_from, simulate_mujoco
 from mecanum_jax.logs import Sensor, read_log
 
 jax.config.update("jax_enable_x64", True)  # float64, as the fit computes
@@ -205,8 +205,9 @@ rec.end()
 # 4. Drive it in the test plant
 rec.begin("drive")
 # --8<-- [start:drive]
-# the robot drives the plan in MuJoCo: the plan's feed-forward torques, open loop
-_, driven = mujoco_log("run.mcap", robot, torque=plan.tau, duration=plan.duration,
+# the robot drives the plan in MuJoCo as a robot does: its own wheel PD controller tracks the
+# plan's wheel motion, on top of the plan's feed-forward torques (computed for the nominal robot)
+_, driven = mujoco_log("run.mcap", robot, plan=plan, controller=WheelPD(kp=2.0, kd=0.1),
                        seed=2, **plant_log)
 x, y = (plan.pose[:, i] - plan.pose[0, i] for i in (0, 1))  # the plan's path
 off = np.hypot(driven.x_S - x, driven.y_S - y)
