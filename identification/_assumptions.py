@@ -76,6 +76,11 @@ class Assumptions:
         added: (Q, Q) covariance the assumptions' stds add (log coordinates of positive quantities).
         notes: stds given for values the fit does not assume (ignored), one line each.
         time_s: seconds the sensitivities took.
+        misfit_share: key -> {'step': the relative change of the assumption that fits the
+            residuals best, the fit's parameters and window states following (linearised) [1],
+            'share': the fraction of the residuals' sum of squares that change removes [1]}.
+        risks: the verdict's findings (``_assumption_verdict``): the assumptions whose plausible
+            error moves a target by more than its interval, and the one that may explain a misfit.
     """
 
     assumed: dict[str, dict]
@@ -83,16 +88,18 @@ class Assumptions:
     added: np.ndarray
     notes: list[str]
     time_s: float = 0.0
+    misfit_share: dict[str, dict[str, float]] = dataclasses.field(default_factory=dict)
+    risks: dict = dataclasses.field(default_factory=dict)
 
     def to_dict(self) -> dict:
         return {"assumed": self.assumed, "sensitivity": self.sensitivity, "notes": list(self.notes),
-                "time_s": self.time_s}
+                "time_s": self.time_s, "misfit_share": self.misfit_share, "risks": self.risks}
 
 
 def assumptions(*, residuals: Callable, Jt: np.ndarray, r: np.ndarray, info: np.ndarray,
                 Jq: np.ndarray, derived: Callable, qv: np.ndarray, qnames: list[str], geo: np.ndarray,
                 fixed: np.ndarray, fixed_names: tuple[str, ...], sharp: float, geometry_source: str,
-                std: dict[str, float] | None, current: bool = False) -> Assumptions:
+                std: dict[str, float] | None, current: bool = False, Jl: np.ndarray | None = None) -> Assumptions:
     """Sensitivities of the targets to the assumed values, and the covariance their stds add.
 
     Args:
@@ -108,6 +115,8 @@ def assumptions(*, residuals: Callable, Jt: np.ndarray, r: np.ndarray, info: np.
         std: relative stds of assumptions (:data:`ASSUMPTION_KEYS`), or None.
         current: the effort is a motor current (a fixed kt is then an assumption; with a
             torque it is the unit conversion 1).
+        Jl: (W, n, nx) the residuals' Jacobian in the window start states, or None: the misfit
+            shares then hold the states (a lower bound).
 
     Returns:
         :class:`Assumptions`.
@@ -133,6 +142,15 @@ def assumptions(*, residuals: Callable, Jt: np.ndarray, r: np.ndarray, info: np.
             assumed[key] = {"value": float(fixed[j]), "source": "given", "rel_std": std.get(key, 0.0)}
             if key == "mass":
                 assumed[key]["value_of"] = "A"
+    gains = [qnames.index(f"gain{i}") for i in range(1, 5)] if "gain4" in qnames else []
+    if gains and "kt" in fixed_names:  # the per-wheel gains' common scale: a change of kt
+        j = fixed_names.index("kt")
+        df = np.zeros_like(fixed)
+        df[j] = fixed[j]
+        dirs["gain scale"] = (np.zeros_like(geo), df, 0.0)
+        spread = float(np.std(np.asarray(qv)[gains], ddof=1) / 2.0)  # log gains' std over sqrt(4)
+        std["gain scale"] = spread if np.isfinite(spread) else 0.0
+        assumed["gain scale"] = {"value": 1.0, "source": "the per-wheel gains' product", "rel_std": std["gain scale"]}
     dirs["smoothing"] = (np.zeros_like(geo), np.zeros_like(fixed), float(sharp))
     assumed["smoothing"] = {"value": float(sharp), "source": "the fit's", "rel_std": std.get("smoothing", 0.0)}
     for k in ("k", "s"):
@@ -141,12 +159,23 @@ def assumptions(*, residuals: Callable, Jt: np.ndarray, r: np.ndarray, info: np.
                           "rel_std": std[k]}
     Sinv = np.linalg.pinv(info, hermitian=True)
     col = {}
+    share = {}
+    ssq = float(np.sum(np.nan_to_num(r) ** 2))
+    if Jl is not None:  # the window states follow an assumption's change too: project them out
+        Jl = np.nan_to_num(np.asarray(Jl, float))
+        Hl = np.linalg.pinv(np.einsum("wnx,wny->wxy", Jl, Jl), hermitian=True)
+    else:
+        Hl = None
     for k, (dg, df, ds) in dirs.items():
         rp = np.asarray(residuals(geo + STEP * dg, fixed + STEP * df, sharp + STEP * ds))
         dr = np.nan_to_num((rp - r) / STEP)
         dz = -Sinv @ np.einsum("wnp,wn->p", Jt, dr)
         direct = (np.asarray(derived(fixed + STEP * df, geo + STEP * dg)) - qv) / STEP
         col[k] = Jq @ dz + np.nan_to_num(direct)
+        g = dr + np.einsum("wnp,p->wn", Jt, dz)
+        if Hl is not None:
+            g = g - np.einsum("wnx,wx->wn", Jl, np.einsum("wxy,wny,wn->wx", Hl, Jl, g))
+        share[k] = _misfit_share(np.nan_to_num(r), g, ssq)
     col["k"] = col["R"] + col["r"]
     col["s"] = col["sx"] + col["sy"]
     notes = [f"{k} std given, but the fit does not assume {ASSUMPTION_KEYS[k]}: ignored"
@@ -155,9 +184,20 @@ def assumptions(*, residuals: Callable, Jt: np.ndarray, r: np.ndarray, info: np.
     for k, s in std.items():
         if k in col and s > 0:
             added += s**2 * np.outer(col[k], col[k])
-    shown = [k for k in ("R", "r", "sx", "sy", "k", "s", "mass", "kt", "smoothing") if k in col]
+    shown = [k for k in ("R", "r", "sx", "sy", "k", "s", "mass", "kt", "gain scale", "smoothing") if k in col]
     sens = {q: {k: float(col[k][i]) for k in shown} for i, q in enumerate(qnames) if q in REPORTED}
-    return Assumptions(assumed, sens, added, notes, time.perf_counter() - t0)
+    return Assumptions(assumed, sens, added, notes, time.perf_counter() - t0, share)
+
+
+def _misfit_share(r: np.ndarray, g: np.ndarray, ssq: float) -> dict[str, float]:
+    """The least-squares step along ``g`` (the residuals' change per unit relative change of an
+    assumption, the fit's coordinates following; the window states held, so the share is a lower
+    bound) and the share of the residuals' sum of squares ``ssq`` it removes."""
+    gg = float(np.sum(g * g))
+    if not (gg > 0 and ssq > 0 and np.isfinite(gg)):
+        return {"step": 0.0, "share": 0.0}
+    rg = float(np.sum(r * g))
+    return {"step": -rg / gg, "share": min(rg * rg / gg / ssq, 1.0)}
 
 
 def assumption_lines(a: dict | None) -> list[str]:
@@ -176,13 +216,15 @@ def assumption_lines(a: dict | None) -> list[str]:
         if k in asm:
             sd = f" +-{100 * asm[k]['rel_std']:.2g}%" if asm[k]["rel_std"] else ""
             parts.append(f"{what} {asm[k]['value']:.4g}{sd}")
+    if "gain scale" in asm:
+        parts.append(f"the per-wheel gains' common scale 1 +-{100 * asm['gain scale']['rel_std']:.2g}% (their spread)")
     sm = asm["smoothing"]
     parts.append(f"smoothing {sm['value']:.3g}" + (f" +-{100 * sm['rel_std']:.2g}%" if sm["rel_std"] else ""))
     given = any(v.get("rel_std") for v in asm.values())
     lines = ["assumed" + ("" if given else " exact") + ": " + "; ".join(parts)
              + ("" if given else " (give their uncertainty with --geometry-std, --mass-std, --kt-std)")]
     first = next(iter(a["sensitivity"].values()), {})
-    keys = [k for k in ("R", "r", "sx", "sy", "mass", "kt", "smoothing") if k in first]
+    keys = [k for k in ("R", "r", "sx", "sy", "mass", "kt", "gain scale", "smoothing") if k in first]
     lines.append("sensitivity (% per 1% of):" + "".join(f"{k:>10s}" for k in keys))
     for q, s in a["sensitivity"].items():
         lines.append(f"  {q:24s}" + "".join(f"{s[k]:10.3f}" for k in keys))
@@ -191,7 +233,7 @@ def assumption_lines(a: dict | None) -> list[str]:
 
 
 def assumptions_at(solver, pr, gi: int, W: int, cv, Jq: np.ndarray, qv: np.ndarray, qnames: list[str],
-                   run, derived: Callable) -> Assumptions:
+                   run, derived: Callable, Jl: np.ndarray | None = None) -> Assumptions:
     """:func:`assumptions` of group ``gi`` of a fit (what ``_estimates`` has at hand).
 
     Args:
@@ -200,6 +242,7 @@ def assumptions_at(solver, pr, gi: int, W: int, cv, Jq: np.ndarray, qv: np.ndarr
         Jq, qv, qnames: the reported quantities' Jacobian, values and names.
         run: the fit's ``_estimates.Run`` (options, sharpness).
         derived: ``(fixed, geo) -> (Q,)`` the reported quantities at the solution's z.
+        Jl: (W, n, nx) the residuals' Jacobian in the window start states (or None).
     """
     geo0, fixed0 = np.asarray(pr.geo), np.asarray(pr.fixed)
 
@@ -215,4 +258,4 @@ def assumptions_at(solver, pr, gi: int, W: int, cv, Jq: np.ndarray, qv: np.ndarr
                        qv=qv, qnames=qnames, geo=geo0[gi], fixed=fixed0[gi], fixed_names=tuple(solver.spec.fixed),
                        sharp=float(np.asarray(pr.sharp)[gi]), geometry_source="the log's metadata or --geometry",
                        std=getattr(run.options, "assumption_std", None),
-                       current=any(d.effort_kind == "current" for d in run.groups[gi]))
+                       current=any(d.effort_kind == "current" for d in run.groups[gi]), Jl=Jl)

@@ -20,6 +20,7 @@ import numpy as np
 import mecanum_jax as mj
 
 from . import _lm
+from ._assumption_verdict import assumption_verdict
 from ._assumptions import assumptions_at
 from ._data import LogData, Windows
 from ._diagnosis import effort_channels
@@ -79,6 +80,8 @@ def _derived(z, refs, fixed, geo, spec, names_out):
         if f.shape[0] == 4:
             q.update(dict(zip(t.wheel_fields, (f[i] for i in range(4)), strict=True)))
     q.update({n: v[n] for n in v if kind(n) == "nuisance"})
+    if "gain1" in v:  # the fourth relative gain: the four multiply to 1
+        q["gain4"] = 1.0 / (v["gain1"] * v["gain2"] * v["gain3"])
     return jnp.stack([jnp.log(q[n]) if positive(n) else q[n] for n in names_out])
 
 
@@ -128,7 +131,7 @@ def _build(run: Run) -> list[FitResult]:
                           float(np.sqrt(np.mean([d.sigma**2 for d in gr])))))
         refs, fixed, geo, z = (np.asarray(a)[gi] for a in (pr.refs, pr.fixed, pr.geo, solver.z))
         extra = [k for t in FRICTION if spec.has(t.wheel_keys[0]) for k in t.wheel_fields]
-        extra += [n for n in spec.names if kind(n) == "nuisance"]
+        extra += [n for n in spec.names if kind(n) == "nuisance"] + (["gain4"] if spec.has("gain1") else [])
         if "kt" in spec.fixed and "kt" not in extra and any(d.effort_kind == "current" for d in gr):
             extra.append("kt")
         qnames = list(BASE) + extra + list(COMBINATIONS)
@@ -139,7 +142,7 @@ def _build(run: Run) -> list[FitResult]:
         covq = (Jq @ cv.cov @ Jq.T if np.all(np.isfinite(cv.cov))
                 else np.full((len(qnames), len(qnames)), np.inf))
         asm = assumptions_at(solver, pr, gi, W, cv, Jq, qv, qnames, run, functools.partial(
-            _derived_at, z, refs, spec=spec, names_out=tuple(qnames)))
+            _derived_at, z, refs, spec=spec, names_out=tuple(qnames)), Jl=J[..., P:])
         covq = covq + asm.added
         sd = np.sqrt(np.maximum(np.diag(covq), 0.0))
         truth = _truth(gr, run.options.g)
@@ -191,6 +194,7 @@ def _build(run: Run) -> list[FitResult]:
         lines = amend_verdict(verdict(est, excitation_notes(run.excitation[gi], run.model), run.model, bad,
                                       ratio_exp, channels.findings if channels else [], run.unreliable[gi]), tests)
         lines += model_error_note(cv)
+        lines += assumption_verdict(asm, est, ratio_exp, bad)
         metrics = FitMetrics(
             rms_rate_error=rms,
             r2=1.0 - float(np.sum(res**2)) / float(np.sum((y - y.reshape(-1, 4).mean(0)) ** 2)),

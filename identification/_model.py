@@ -1,7 +1,8 @@
 """What is fitted, and the residual of one shooting window (a pure, unbatched kernel).
 
 Global parameters are held as a vector ``z`` of O(1) coordinates: ``value = ref * exp(z)`` for
-positive quantities (A, B, C, N f, the torque constant: log coordinates, so they stay positive)
+positive quantities (A, B, C, N f, the torque constant, the per-wheel effort gains: log
+coordinates, so they stay positive)
 and ``value = ref * z`` for signed ones (effort biases, viscous friction). ``ref`` is the
 starting value (or a scale), so every coordinate starts near 0 or 1 whatever the robot's size.
 
@@ -78,7 +79,8 @@ def values_of(z, refs, fixed_vals, spec: Spec) -> dict[str, Any]:
 
 
 def model_of(v: dict[str, Any], geo) -> tuple[mj.ModelParams, Any, Any]:
-    """``(ModelParams, effort scale, effort bias (4,))`` from parameter values.
+    """``(ModelParams, effort scale (scalar, or (4,) with per-wheel gains), effort bias (4,))``
+    from parameter values.
 
     Args:
         v: values by name (``values_of``).
@@ -97,6 +99,9 @@ def model_of(v: dict[str, Any], geo) -> tuple[mj.ModelParams, Any, Any]:
     else:
         b = None
     kt = v.get("kt", 1.0)
+    if "gain1" in v:  # relative gains per wheel, their product 1 (the common scale is kt's)
+        g1, g2, g3 = v["gain1"], v["gain2"], v["gain3"]
+        kt = kt * jnp.stack([g1, g2, g3, 1.0 / (g1 * g2 * g3)])
     if "bias1" in v:
         bias = jnp.stack([v[f"bias{i}"] for i in range(1, 5)])
     else:

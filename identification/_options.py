@@ -38,6 +38,9 @@ class FitOptions:
         bias: fit a constant effort bias per wheel.
         viscous: None, 'scalar' or 'wheel': fit viscous friction b dphi.
         per_wheel_f: fit N f per wheel.
+        per_wheel_gain: fit a relative effort gain per wheel (a weak drive), the four gains'
+            product held at 1 (their common scale is kt's; the log cannot say which wheel is
+            right, so their spread widens the intervals of what scales with the effort).
         delay: fit a constant delay between effort and motion (0 to one sample period).
         per_log: fleet mode: one parameter set per log, all logs in one vmapped run.
         method: 'lm' (Levenberg-Marquardt, exact Jacobian), 'lbfgs' or 'adam' (optax).
@@ -58,6 +61,7 @@ class FitOptions:
     bias: bool = False
     viscous: str | None = None
     per_wheel_f: bool = False
+    per_wheel_gain: bool = False
     delay: bool = False
     per_log: bool = False
     method: str = "lm"
@@ -81,6 +85,8 @@ class FitOptions:
         check_positive("g", self.g)
         check_int("max_iter", self.max_iter, minimum=1)
         check_assumption_std(self.assumption_std)
+        if not isinstance(self.per_wheel_gain, bool):
+            raise OptionError("per_wheel_gain", self.per_wheel_gain, "must be True or False")
         s = self.smoothing
         if s is not None and s != "paper":
             if isinstance(s, str) or isinstance(s, bool):

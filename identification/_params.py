@@ -9,7 +9,8 @@ A quantity's kind is a field of :class:`Quantity`, never read from its name:
 * ``"nuisance"``: what describes the sensors or the drive, not the robot: the torque constant
   ``kt``, effort biases, viscous friction ``b``, the effort delay.
 
-``wheel`` (1-4) marks the per-wheel variants (``Nf1``.., ``f1``.., ``bias1``.., ``b1``..).
+``wheel`` (1-4) marks the per-wheel variants (``Nf1``.., ``f1``.., ``bias1``.., ``b1``..,
+``gain1``..: the relative effort gains of ``per_wheel_gain``, their product 1).
 ``positive`` quantities are fitted in log coordinates (``value = ref * exp(z)``) and get
 log-normal intervals; signed ones are fitted as ``value = ref * z``.
 
@@ -113,11 +114,13 @@ def _table() -> dict[str, Quantity]:
         q += [Quantity(t.wheel_fields[i - 1], "physical", True, t.field_unit, i) for t in FRICTION]
         q += [Quantity(t.wheel_keys[i - 1], "combination", True, t.unit, i) for t in FRICTION]
         q += [Quantity(f"bias{i}", "nuisance", False, "N m", i),
-              Quantity(f"b{i}", "nuisance", False, "N m s/rad", i)]
+              Quantity(f"b{i}", "nuisance", False, "N m s/rad", i),
+              Quantity(f"gain{i}", "nuisance", True, "1", i)]
     return {x.name: x for x in q}
 
 
 QUANTITIES: dict[str, Quantity] = _table()
+GAINS = ("gain1", "gain2", "gain3")  # the fitted relative effort gains; gain4 = 1 / (gain1 gain2 gain3)
 FIXABLE = (*INERTIAS, *FRICTION_KEYS, *FRICTION_FIELDS, "kt")
 """The quantities a fit may be told (``fit(fix=...)``, ``identify --fix NAME=VALUE``): A, B, C
 [kg m^2], the friction torque Nf [N m], its arm f [m], the torque constant kt."""

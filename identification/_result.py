@@ -5,7 +5,7 @@ JSON layout (values and intervals in physical units; read back by
 
     {"kind": "fit", "model", "geometry", "units",
      "params": {"A": {"value", "std", "ci95", "identified"}, "B", "C", "f", [nuisance: "kt",
-                "bias1".., "b".., per-wheel "f1".."f4"]},
+                "bias1".., "b".., "gain1".., per-wheel "f1".."f4"]},
      "combinations": {"2A+C", "4B+C", "Nf"},
      "covariance": {"names", "matrix"},   # identified fitted quantities only
      "fit": {metrics, verdict, truth, ...},

@@ -18,7 +18,7 @@ from mecanum_jax import DataError, OptionError
 
 from ._data import LogData
 from ._options import FitOptions
-from ._params import FRICTION, FRICTION_FIELDS, INERTIAS, ROLLING, THETA, normal_force, paper_prior, positive
+from ._params import FRICTION, FRICTION_FIELDS, GAINS, INERTIAS, ROLLING, THETA, normal_force, paper_prior, positive
 from ._regression import RegressionResult, regression
 
 REGRESSION_TRUST = 0.5  # use a regression value as start only when its rel. std is below this
@@ -122,6 +122,8 @@ def setup_group(group: list[LogData], model: str, smoothing: float, mass, fix, i
         names += [f"b{i}" for i in range(1, 5)]
     if opts.delay:
         names.append("delay")
+    if opts.per_wheel_gain:
+        names += list(GAINS)
     for t in FRICTION:
         if opts.per_wheel_f and t.key in fixed:
             v = fixed.pop(t.key)
@@ -134,6 +136,7 @@ def setup_group(group: list[LogData], model: str, smoothing: float, mass, fix, i
         fixed.setdefault("kt", 1.0)
     names = [n for n in names if n not in fixed]
     prior = paper_prior()
+    prior.update({n: 1.0 for n in GAINS})
     prior.update(given)
     for t in FRICTION:
         if t.field in given and t.key not in given:
@@ -156,7 +159,7 @@ def setup_group(group: list[LogData], model: str, smoothing: float, mass, fix, i
 def _regression_start(group, model, smoothing, names, fixed, prior, scales, start, warnings):
     """Run the closed-form regression and take its trusted values into ``start`` (in place)."""
     absolute = any(n in fixed for n in THETA)
-    reg_names = [n for n in names if not (n == "kt" and not absolute) and n != "delay"]
+    reg_names = [n for n in names if not (n == "kt" and not absolute) and n != "delay" and n not in GAINS]
     reg_fixed = dict(fixed)
     if "kt" in names and not absolute:
         reg_fixed["kt"] = prior["kt"]

@@ -3,8 +3,9 @@
 When a fit misfits (``FitResult.misfit``) or fails its residual tests
 (``FitResult.fit["residual_tests"]["passed"]``, where the fit has them), the model lacks
 something. The fit already has the usual cures as options: viscous friction (one for the robot
-or one per wheel), an effort delay, an effort bias per wheel, a friction torque per wheel, the
-other model of ``mecanum_jax.MODELS``, and a sharper friction sigmoid. :func:`structure_search`
+or one per wheel), an effort delay, an effort bias per wheel, a friction torque per wheel, a
+relative effort gain per wheel, the other model of ``mecanum_jax.MODELS``, and a sharper
+friction sigmoid. :func:`structure_search`
 fits each of them once (the table :data:`EXTENSIONS`, one :class:`Extension` each), the same
 logs, windows and settings as the base fit, started from the base fit's values, and ranks them.
 
@@ -54,6 +55,7 @@ import numpy as np
 from mecanum_jax import MODELS, MecanumError, OptionError
 from mecanum_jax.logs import Log
 
+from ._assumption_verdict import misfit_assumption
 from ._fit import fit
 from ._inputs import as_logs
 from ._options import FitOptions
@@ -96,12 +98,14 @@ EXTENSIONS = (
     Extension("delay", "delay", True, 1),
     Extension("bias", "bias", True, 4),
     Extension("per-wheel f", "per_wheel_f", True, 3),
+    Extension("per-wheel gain", "per_wheel_gain", True, 3),
     Extension("other model", "model", None, 0),
     Extension("sharper friction", "smoothing", None, 0),
 )
 """The candidate extensions :func:`structure_search` fits, in the order of its table: viscous
 friction (one ``b`` [N m s/rad], then one per wheel), an effort delay [s], an effort bias per
-wheel [N m], a friction torque per wheel [N m], the other model, a sharper friction sigmoid."""
+wheel [N m], a friction torque per wheel [N m], a relative effort gain per wheel (their product
+1), the other model, a sharper friction sigmoid."""
 
 
 @dataclasses.dataclass
@@ -253,7 +257,8 @@ def _options_of(base: FitResult) -> FitOptions:
     viscous = "wheel" if "b1" in names else "scalar" if "b" in names else None
     return FitOptions(window=float(base.fit["window_s"]), method=str(base.fit["method"]),
                       smoothing=float(base.fit["smoothing"]), viscous=viscous,
-                      bias="bias1" in names, delay="delay" in names, per_wheel_f="Nf1" in names)
+                      bias="bias1" in names, delay="delay" in names, per_wheel_f="Nf1" in names,
+                      per_wheel_gain="gain1" in names)
 
 
 def _known_of(base: FitResult) -> tuple[float | None, dict[str, float]]:
@@ -453,11 +458,13 @@ def structure_search(
         tried = [c for c in rows if c.error is None]
         closest = min(tried, key=lambda c: c.bic) if tried else None
         text = "none of the extensions tried explains it"
+        cause = misfit_assumption(base)
         if closest is not None:
             text += (f" (the closest, {closest.flag}, takes residual / noise "
-                     f"{base_row.residual_vs_noise:.3g} -> {closest.residual_vs_noise:.3g}): the model "
-                     "lacks something the fit has no option for (or an assumed value is wrong: "
-                     "the geometry, the mass, kt)")
+                     f"{base_row.residual_vs_noise:.3g} -> {closest.residual_vs_noise:.3g})")
+        text += (f": an assumed value may be wrong, {cause}" if cause is not None else
+                 ": the model lacks something the fit has no option for (or an assumed value is wrong: "
+                 "the geometry, the mass, kt)")
     adopted = mode == "auto" and chosen is not None
     search = StructureSearch(mode, True, reason, base_row, rows, chosen, adopted, n_eff,
                              time.perf_counter() - t0, text)

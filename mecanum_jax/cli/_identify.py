@@ -114,6 +114,8 @@ def add_parser(sub) -> None:
     g[MODEL].add_argument("--bias", action="store_true", help="fit a constant effort bias per wheel")
     g[MODEL].add_argument("--viscous", choices=VISCOUS, help="fit viscous friction b dphi")
     g[MODEL].add_argument("--per-wheel-f", action="store_true", help="fit N f per wheel")
+    g[MODEL].add_argument("--per-wheel-gain", action="store_true",
+                          help="fit a relative effort gain per wheel (a weak drive; the four multiply to 1)")
     g[MODEL].add_argument("--delay", action="store_true",
                           help="fit a constant delay (up to one sample) between effort and motion")
     g[MODEL].add_argument("--smoothing", type=_number_or("paper", "--smoothing"), metavar="paper|K",
@@ -123,8 +125,8 @@ def add_parser(sub) -> None:
                           help="deprecated alias of --smoothing")
     g[FIT].add_argument("--structure", choices=("off", "report", "auto"), default="report",
                         help="where the model misfits or fails its residual tests, fit the extensions it "
-                             "may lack (--viscous, --delay, --bias, --per-wheel-f, the other --model, a "
-                             "sharper --smoothing) and print the table and the flag that explains it; "
+                             "may lack (--viscous, --delay, --bias, --per-wheel-f, --per-wheel-gain, the other "
+                             "--model, a sharper --smoothing) and print the table and the flag that explains it; "
                              "auto also adopts that fit; off: no search")
     g[FIT].add_argument("--per-log", action="store_true",
                         help="fleet mode: one parameter set per log (default: one shared set)")
@@ -251,7 +253,8 @@ def run(args) -> int:
     baseline = _baseline(args.from_fit) if args.from_fit is not None else None
     opts = FitOptions(initial=args.initial, window=args.window, smoothing=args.smoothing,
                       bias=args.bias, viscous=args.viscous,
-                      per_wheel_f=args.per_wheel_f, delay=args.delay, per_log=args.per_log,
+                      per_wheel_f=args.per_wheel_f, per_wheel_gain=args.per_wheel_gain, delay=args.delay,
+                      per_log=args.per_log,
                       method=args.method, max_iter=args.max_iter, assumption_std=assumption_std(args),
                       progress=not args.no_progress and sys.stderr.isatty()).checked()
     ropts = {**read_options(args), "kt": None}  # a known --kt is applied as fix["kt"]
