@@ -8,21 +8,32 @@ Shared by ``tests/test_catalogue.py`` and ``benchmarks/catalogue.py`` (which put
 - ``covered``: every target's truth is inside its 95% interval;
 - ``flagged``: the fit says its model lacks something (a misfit or failed residual tests) and the
   structure search names the flag that explains it;
-- ``wrong, 'model fits'; assumption listed`` (``flagged; assumption listed`` where the fit
-  misfits and no flag explains it): a value given wrong, a target outside its interval, and the
-  value listed among those the fit assumed exact with the targets' sensitivities to it (the
-  cure: its ``assumption_std``; a wrong radius or kt is a change of units of the parameters that
-  no residual can show);
+- ``'model fits'; assumption named`` (``flagged; assumption named`` where the fit misfits and no
+  flag explains it): a value given wrong, a target outside its interval, and the verdict names
+  that value (its plausible error moves the targets beyond their intervals, or it may explain
+  the misfit; ``identification._assumption_verdict``); the cure: its ``assumption_std`` (a wrong
+  radius or kt is a change of units of the parameters that no residual can show);
+- ``wrong, 'model fits'; assumption listed`` (``flagged; assumption listed``): the same, but
+  the value is only listed among those assumed exact, not named by the verdict;
 - ``flagged, no cure``: the fit says its model lacks something but no candidate explains it;
 - ``confident wrong``: a target's truth outside its interval, and the fit says nothing is missing.
 
 A flagged case is fitted again with its cure, and whether every target is then covered recorded.
+
+Coverage is judged per target on its 95% interval (``outside``) and, for the case as a whole, on
+Bonferroni simultaneous intervals (``outside(..., family=True)``): with 6-7 targets per case,
+95% intervals that are exactly right miss some target in about a quarter of the cases, so "every
+target inside" is a test of family-wise level only when each interval is widened to
+``z(1 - 0.025 / m)`` (m the case's targets; x1.37 for 7). ``excess`` records each target's error
+over its interval's half-width, so that either criterion can be read off over seeds.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
+from statistics import NormalDist
 
 import numpy as np
 
@@ -92,30 +103,74 @@ def plant(kind: str, model: str = "paper", duration: float = 20.0, seed: int = 0
     return lg, fit_kw
 
 
-def outside(r) -> list[str]:
-    """The targets whose truth is outside their 95% interval."""
+def _targets(r) -> dict:
+    """The fit's targets with a truth and an interval (fixed, given values are not targets)."""
     est = {**r.params, **r.combinations}
-    return [n for n in TARGETS if n in est and not getattr(est[n], "fixed", False) and est[n].covers_truth() is False]
+    return {n: est[n] for n in TARGETS if n in est and not getattr(est[n], "fixed", False)
+            and est[n].truth is not None and est[n].ci95 is not None and est[n].value > 0}
 
 
-def _errors(r) -> str:
+def simultaneous(m: int) -> float:
+    """How much wider than a 95% interval a Bonferroni interval of family-wise 95% over ``m``
+    targets is: z(1 - 0.025 / m) / z(0.975) (1.37 for 7 targets)."""
+    nd = NormalDist()
+    return nd.inv_cdf(1 - 0.025 / max(m, 1)) / nd.inv_cdf(0.975)
+
+
+def excess(r) -> dict[str, float]:
+    """Per target, the truth's distance from the estimate over the 95% interval's half-width on
+    its side, in log coordinates (the intervals are log-normal): above 1, outside."""
+    out = {}
+    for n, e in _targets(r).items():
+        lo, hi = e.ci95
+        d = math.log(e.truth / e.value)
+        half = math.log(hi / e.value) if d > 0 else math.log(e.value / lo)
+        out[n] = abs(d) / half if half > 0 else math.inf
+    return out
+
+
+def outside(r, family: bool = False) -> list[str]:
+    """The targets whose truth is outside their 95% interval (``family``: outside the case's
+    Bonferroni simultaneous intervals, :func:`simultaneous` of its targets)."""
+    x = excess(r)
+    k = simultaneous(len(x)) if family else 1.0
+    return [n for n, v in x.items() if v > k]
+
+
+def _errors(r, family: bool = False) -> str:
     est = {**r.params, **r.combinations}
     out = []
-    for n in outside(r):  # fixed (given) values are not targets
+    for n in outside(r, family):
         e = est[n]
         out.append(f"{n} {100 * (e.value / e.truth - 1):+.1f}%")
     return ", ".join(out)
 
 
-def run_case(kind: str, model: str, duration: float = 20.0, seed: int = 0, rate: float = 200.0) -> dict:
+def names_assumption(r, key: str) -> bool:
+    """Whether the fit's verdict names the assumed value ``key`` (its plausible error moves a
+    target beyond its interval, or it may explain the misfit)."""
+    risks = (r.fit.get("assumptions") or {}).get("risks") or {}
+    return key in risks.get("moves", {}) or (risks.get("misfit") or {}).get("assumption") == key
+
+
+def run_case(kind: str, model: str, duration: float = 20.0, seed: int = 0, rate: float = 200.0,
+             extra: dict | None = None) -> dict:
     """Fit plant ``kind`` of ``model`` and classify it (module docstring).
+
+    Args:
+        kind, model, duration, seed, rate: the plant (:func:`plant`).
+        extra: more keywords of the fit (e.g. ``per_wheel_gain=True``).
 
     Returns:
         A dict: outcome, cure, covered_with_cure, ratio (residual / noise), tests_passed, failing
-        (the residual tests that failed), outside and outside_with_cure (targets with errors), time_s.
+        (the residual tests that failed), outside and outside_with_cure (targets with errors),
+        the same for the Bonferroni intervals (``*_family``), excess and excess_with_cure (per
+        target, the error over the interval's half-width), cure_ratio, cure_tests_passed,
+        assumption_named, time_s.
     """
     t0 = time.perf_counter()
     lg, fit_kw = plant(kind, model, duration, seed, rate)
+    fit_kw.update(extra or {})
     base = idf.fit(lg, progress=False, **fit_kw)
     rt = base.fit.get("residual_tests") if hasattr(base.fit, "get") else None
     failing = []
@@ -126,10 +181,13 @@ def run_case(kind: str, model: str, duration: float = 20.0, seed: int = 0, rate:
             if passed is False:
                 failing.append(name)
     passed = None if rt is None else bool(rt["passed"] if isinstance(rt, dict) else rt.passed)
-    out = outside(base)
+    out = outside(base, family=True)  # the case's verdict: Bonferroni simultaneous intervals
     row = dict(plant=kind, model=model, seed=seed, duration=duration, ratio=float(base.fit["residual_vs_expected"]),
                misfit=bool(base.misfit), tests_passed=passed, failing=failing, outside=_errors(base),
-               cure=None, covered_with_cure=None, outside_with_cure="", verdict=list(base.verdict), named=False)
+               cure=None, covered_with_cure=None, outside_with_cure="", verdict=list(base.verdict), named=False,
+               outside_family=_errors(base, True), excess=excess(base), covered_with_cure_family=None,
+               outside_with_cure_family="", excess_with_cure=None, cure_ratio=None, cure_tests_passed=None,
+               assumption_named=None)
     lacks = base.misfit or passed is False
     cure_fit = None
     if lacks:
@@ -139,6 +197,8 @@ def run_case(kind: str, model: str, duration: float = 20.0, seed: int = 0, rate:
             row["cure"] = s.chosen.flag
             row["named"] = True
             cure_fit = s.chosen.result
+    if kind in ASSUMED:
+        row["assumption_named"] = all(names_assumption(base, k) for k in ASSUMED[kind])
     if kind in ASSUMED and row["cure"] is None:
         std = ASSUMED[kind]
         row["cure"] = "assumption_std=" + ",".join(f"{k}:{v:g}" for k, v in std.items())
@@ -146,10 +206,18 @@ def run_case(kind: str, model: str, duration: float = 20.0, seed: int = 0, rate:
     if cure_fit is not None:
         row["covered_with_cure"] = outside(cure_fit) == []
         row["outside_with_cure"] = _errors(cure_fit)
+        row["covered_with_cure_family"] = outside(cure_fit, True) == []
+        row["outside_with_cure_family"] = _errors(cure_fit, True)
+        row["excess_with_cure"] = excess(cure_fit)
+        row["cure_ratio"] = float(cure_fit.fit["residual_vs_expected"])
+        rc = cure_fit.fit.get("residual_tests") if hasattr(cure_fit.fit, "get") else None
+        row["cure_tests_passed"] = None if rc is None else bool(rc["passed"])
     if not out:
         row["outcome"] = "covered"
     elif row["named"]:
         row["outcome"] = "flagged"
+    elif kind in ASSUMED and row["assumption_named"]:
+        row["outcome"] = "flagged; assumption named" if lacks else "'model fits'; assumption named"
     elif kind in ASSUMED and "assumed exact" in base.summary():
         row["outcome"] = "flagged; assumption listed" if lacks else "wrong, 'model fits'; assumption listed"
     elif lacks:

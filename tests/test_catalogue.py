@@ -2,10 +2,15 @@
 
 Each plant of ``tests/_catalogue.py`` (a realistic 20 s multisine log of a robot with one thing
 the default fit lacks, or one value given to it wrong), on the paper and the rolling model:
-either every target's truth is inside its 95% interval, or the fit says its model lacks something
-and the structure search names the flag that explains it (or, for a value given wrong, the fit
-lists it among its assumptions), and with that cure every target's truth is inside its interval.
-The table: ``benchmarks/catalogue.py`` (``benchmarks/RESULTS.md``).
+either every target's truth is inside its interval, or the fit says its model lacks something
+and the structure search names the flag that explains it (or, for a value given wrong, the
+verdict names that value), and with that cure every target's truth is inside its interval.
+
+"Every target inside" is judged on the case's simultaneous intervals: each target's 95% interval
+widened by Bonferroni over the case's m targets (``z(1 - 0.025 / m) / z(0.975)``, x1.37 for 7):
+a case with intervals exactly right then fails with probability at most 5%, where "every 95%
+interval covers" would fail in about a quarter of the cases by chance alone. The table and the
+coverage over seeds: ``benchmarks/catalogue.py`` (``benchmarks/RESULTS.md``).
 """
 
 from __future__ import annotations
@@ -26,12 +31,14 @@ SHORT, RATE = 10.0, 125.0  # the fast twin's log: test_structure.py's shapes (th
 
 
 def _check(row: dict) -> None:
-    """No confident wrong answer; a named cure covers every target."""
-    why = f"{row['outcome']}: outside {row['outside']!r}; {row.get('structure_verdict') or row['verdict']}"
+    """No confident wrong answer; a value given wrong is named; a named cure covers every target
+    (the case's simultaneous intervals)."""
+    why = f"{row['outcome']}: outside {row['outside_family']!r}; {row.get('structure_verdict') or row['verdict']}"
     assert row["outcome"] != "CONFIDENT WRONG", why
     assert row["outcome"] != "flagged, no cure", why
+    assert "assumption listed" not in row["outcome"], why
     if row["cure"] is not None:
-        assert row["covered_with_cure"], f"with {row['cure']}: outside {row['outside_with_cure']!r}"
+        assert row["covered_with_cure_family"], f"with {row['cure']}: outside {row['outside_with_cure_family']!r}"
 
 
 # Known gaps, measured on seed 0 (benchmarks/RESULTS.md, the catalogue): strict, so that a fix
@@ -58,10 +65,13 @@ def test_catalogue(plant, model):
 @pytest.mark.parametrize(("plant", "model"), [("right", "paper"), ("R+3", "rolling")])
 def test_catalogue_short(plant, model):
     """The fast twin: a 10 s log at 125 Hz of the right model (covered) and of a wheel radius 3%
-    off the geometry given (its assumption listed; with ``assumption_std={"R": 0.03}`` covered)."""
+    off the geometry given ("model fits", the verdict naming R; with ``assumption_std={"R": 0.03}``
+    covered)."""
     row = run_case(plant, model, duration=SHORT, rate=RATE)
     _check(row)
     if plant == "right":
         assert row["outcome"] == "covered" and row["cure"] is None
     else:
+        assert row["outcome"] == "'model fits'; assumption named", row["verdict"]
+        assert any(ln.startswith("ASSUMED EXACT: a 2% error in R moves") for ln in row["verdict"]), row["verdict"]
         assert row["cure"] == "assumption_std=R:0.03"
