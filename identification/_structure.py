@@ -65,6 +65,9 @@ from ._verdict import MISFIT_HINT
 
 MODES = ("off", "report", "auto")  # --structure: no search, report only, adopt the best
 SHARPER = 4.0  # the sharper-friction candidate's sigmoid: this many times the base's
+# a sharper sigmoid that passes the tests is a guess of the sharpness (one e-fold either way):
+# the verdict's advice to put its uncertainty in the intervals
+SMOOTHING_STD_FLAG = "--smoothing-std 100%"
 SEARCH_RTOL = 1e-6  # the candidates' stopping rule (ranking needs the cost to ~1e-3); the chosen one is refined
 PARTIAL = 0.1  # an extension containing another is fitted only when that one took 10% off the misfit
 RHO_MAX = 0.99  # lag-1 autocorrelation clip of the effective number of observations
@@ -454,6 +457,9 @@ def structure_search(
         if not misfit:
             text = (f"the failed residual tests are explained by {chosen.flag} (residual / noise "
                     f"{base_row.residual_vs_noise:.3g} -> {chosen.residual_vs_noise:.3g})")
+        if chosen.name == "sharper friction":
+            text += (f"; a sigmoid only approximates a friction that switches this fast (exact Coulomb?): add "
+                     f"{SMOOTHING_STD_FLAG} to hold the sharpness's uncertainty in the intervals")
     else:
         tried = [c for c in rows if c.error is None]
         closest = min(tried, key=lambda c: c.bic) if tried else None

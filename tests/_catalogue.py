@@ -197,6 +197,11 @@ def run_case(kind: str, model: str, duration: float = 20.0, seed: int = 0, rate:
             row["cure"] = s.chosen.flag
             row["named"] = True
             cure_fit = s.chosen.result
+            if "--smoothing-std 100%" in s.verdict:  # the verdict's advice: the sharpness's uncertainty too
+                row["cure"] += " --smoothing-std 100%"
+                cure_fit = idf.fit(lg, progress=False, smoothing=float(cure_fit.fit["smoothing"]),
+                                   assumption_std={"smoothing": 1.0},
+                                   **{k: v for k, v in fit_kw.items() if k != "smoothing"})
     if kind in ASSUMED:
         row["assumption_named"] = all(names_assumption(base, k) for k in ASSUMED[kind])
     if kind in ASSUMED and row["cure"] is None:
