@@ -19,6 +19,17 @@ Given relative standard deviations of the assumptions (``FitOptions.assumption_s
 :data:`ASSUMPTION_KEYS`, each independent), the targets' covariance (log coordinates) gains
 ``sum_a std_a^2 s_a s_a^T`` (``s_a`` the column of sensitivities): the printed intervals then
 hold the assumption's uncertainty as well as the noise's.
+
+With per-wheel effort gains (``per_wheel_gain``: their product 1) the gains' common scale is one
+more assumption: the log cannot say which wheel's drive is right, so the spread of the four log
+gains over sqrt(4) is taken as its std, along the direction of kt (a common effort scale), and
+always added ("gain scale").
+
+For the verdict (``_assumption_verdict``), each assumption's residual change ``dr/da`` with the
+fit's coordinates and the window states following (``g = P_l (dr + J~ dz)``, ``P_l`` projecting
+out the window states) gives the least-squares change of that assumption alone,
+``-(r . g) / (g . g)``, and the share of the residuals' sum of squares it removes,
+``(r . g)^2 / (g . g) / (r . r)`` (``Assumptions.misfit_share``).
 """
 
 from __future__ import annotations
