@@ -9,6 +9,11 @@ as it finishes; ``table`` prints the Markdown table of a results file.
 
     python benchmarks/catalogue.py run --models paper --out /tmp/cat.jsonl [--seeds 0,1] [--plants delay2,bias]
     python benchmarks/catalogue.py table /tmp/cat.jsonl [more.jsonl ...]
+    python benchmarks/catalogue.py coverage /tmp/cat.jsonl [more.jsonl ...]
+
+``coverage`` counts, per plant and model over the seeds run, the outcomes, the cures, how often
+the cure covers every target (on the case's Bonferroni simultaneous intervals and on plain 95%
+intervals), and the largest error of a target over its interval's half-width with the cure.
 """
 
 from __future__ import annotations
@@ -25,16 +30,43 @@ from _catalogue import MODELS, PLANTS, run_case  # noqa: E402 (tests/_catalogue.
 
 
 def table(rows: list[dict]) -> str:
-    """The Markdown table of the catalogue's rows."""
-    lines = ["| plant | model | outcome | resid/noise | failing tests | outside (default fit) | cure named "
-             "| with the cure | outside with the cure |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    """The Markdown table of the catalogue's rows (the case's verdict on its simultaneous
+    intervals; the columns "outside 95%" list the targets outside their plain 95% intervals)."""
+    lines = ["| plant | model | seed | outcome | resid/noise | failing tests | outside 95% (default fit) | cure named "
+             "| with the cure (simultaneous) | outside 95% with the cure |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        cov = "" if r["covered_with_cure"] is None else ("all covered" if r["covered_with_cure"] else "NOT covered")
+        c = r.get("covered_with_cure_family", r["covered_with_cure"])
+        miss = r.get("outside_with_cure_family") or r["outside_with_cure"] or "?"
+        cov = "" if c is None else ("all covered" if c else "NOT covered: " + miss)
         failing = ", ".join(r["failing"]) or ("-" if r["tests_passed"] is not None else "n/a")
-        lines.append(f"| {r['plant']} | {r['model']} | {r['outcome']} | {r['ratio']:.2f}"
+        lines.append(f"| {r['plant']} | {r['model']} | {r.get('seed', 0)} | {r['outcome']} | {r['ratio']:.2f}"
                      f"{' misfit' if r['misfit'] else ''} | {failing} | {r['outside'] or '-'} | "
                      f"{r['cure'] or '-'} | {cov or '-'} | {r['outside_with_cure'] or '-'} |")
+    return "\n".join(lines)
+
+
+def coverage(rows: list[dict]) -> str:
+    """The Markdown table of the catalogue's coverage over seeds, per plant and model."""
+    groups: dict[tuple[str, str], list[dict]] = {}
+    for r in rows:
+        groups.setdefault((r["plant"], r["model"]), []).append(r)
+    lines = ["| plant | model | seeds | outcomes | cures named | cure covers all (simultaneous) "
+             "| cure covers all (95% each) | largest error / half-width with the cure |",
+             "|---|---|---|---|---|---|---|---|"]
+    for (plant, model), rs in groups.items():
+        outs: dict[str, int] = {}
+        for r in rs:
+            outs[r["outcome"]] = outs.get(r["outcome"], 0) + 1
+        cured = [r for r in rs if r.get("covered_with_cure") is not None]
+        cures = sorted({r["cure"] for r in cured})
+        fam = sum(bool(r.get("covered_with_cure_family")) for r in cured)
+        each = sum(bool(r["covered_with_cure"]) for r in cured)
+        worst = [max((r.get("excess_with_cure") or {}).values(), default=float("nan")) for r in cured]
+        lines.append(f"| {plant} | {model} | {len(rs)} | " + ", ".join(f"{k} {v}" for k, v in outs.items())
+                     + f" | {', '.join(cures) or '-'} | " + (f"{fam}/{len(cured)}" if cured else "-")
+                     + " | " + (f"{each}/{len(cured)}" if cured else "-") + " | "
+                     + (", ".join(f"{w:.2f}" for w in worst) if cured else "-") + " |")
     return "\n".join(lines)
 
 
@@ -47,14 +79,14 @@ def main() -> None:
     run.add_argument("--seeds", default="0")
     run.add_argument("--duration", type=float, default=20.0)
     run.add_argument("--out", required=True)
-    tab = sub.add_parser("table")
-    tab.add_argument("files", nargs="+")
+    for name in ("table", "coverage"):
+        sub.add_parser(name).add_argument("files", nargs="+")
     a = ap.parse_args()
-    if a.what == "table":
+    if a.what in ("table", "coverage"):
         rows = [json.loads(line) for f in a.files for line in open(f) if line.strip()]
         order = {p: i for i, p in enumerate(PLANTS)}
         rows.sort(key=lambda r: (order.get(r["plant"], 99), r["model"], r["seed"]))
-        print(table(rows))
+        print(table(rows) if a.what == "table" else coverage(rows))
         return
     jax.config.update("jax_enable_x64", True)
     for seed in [int(s) for s in a.seeds.split(",")]:
