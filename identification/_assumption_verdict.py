@@ -54,6 +54,11 @@ def _half_width(e) -> float | None:
     return half if half > 0 and math.isfinite(half) else None
 
 
+def _times(x: float) -> str:
+    """A multiple of an interval: 2 digits, whole numbers from 10 on (x23, x120)."""
+    return f"{x:.2g}" if x < 10 else f"{x:.0f}"
+
+
 def _pct(x: float) -> str:
     return f"{100 * x:.2g}%"
 
@@ -137,7 +142,7 @@ def assumption_verdict(a, est: dict, ratio: float, bad: bool) -> list[str]:
             names = list(hits)
             xs = sorted(h["times_interval"] for h in hits.values())
             move = max(h["move"] for h in hits.values())
-            x = f"x{xs[0]:.2g}" if len(xs) == 1 or xs[-1] < 1.5 * xs[0] else f"x{xs[0]:.2g}-{xs[-1]:.2g}"
+            x = f"x{_times(xs[0])}" if len(xs) == 1 or xs[-1] < 1.5 * xs[0] else f"x{_times(xs[0])}-{_times(xs[-1])}"
             it = "its interval" if len(names) == 1 else "their intervals"
             upto = "up to " if len(names) > 1 else ""
             if parts:  # the later ones shorter
