@@ -10,6 +10,10 @@ as it finishes; ``table`` prints the Markdown table of a results file.
     python benchmarks/catalogue.py run --models paper --out /tmp/cat.jsonl [--seeds 0,1] [--plants delay2,bias]
     python benchmarks/catalogue.py table /tmp/cat.jsonl [more.jsonl ...]
     python benchmarks/catalogue.py coverage /tmp/cat.jsonl [more.jsonl ...]
+    python benchmarks/catalogue.py cures --seeds 1,2,3 --out /tmp/cures.jsonl [--cases coulomb:paper,bias:paper]
+
+``cures`` fits the plants whose cure once left a target outside (and the weak wheel) with that
+cure directly (no structure search: one fit per seed), for the coverage over seeds.
 
 ``coverage`` counts, per plant and model over the seeds run, the outcomes, the cures, how often
 the cure covers every target (on the case's Bonferroni simultaneous intervals and on plain 95%
@@ -26,7 +30,9 @@ import sys
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "tests"))
 
 import jax  # noqa: E402
-from _catalogue import MODELS, PLANTS, run_case  # noqa: E402 (tests/_catalogue.py)
+from _catalogue import MODELS, PLANTS, excess, outside, plant, run_case  # noqa: E402 (tests/_catalogue.py)
+
+import identification as idf  # noqa: E402
 
 
 def table(rows: list[dict]) -> str:
@@ -54,7 +60,7 @@ def coverage(rows: list[dict]) -> str:
     lines = ["| plant | model | seeds | outcomes | cures named | cure covers all (simultaneous) "
              "| cure covers all (95% each) | largest error / half-width with the cure |",
              "|---|---|---|---|---|---|---|---|"]
-    for (plant, model), rs in groups.items():
+    for (kind, model), rs in groups.items():
         outs: dict[str, int] = {}
         for r in rs:
             outs[r["outcome"]] = outs.get(r["outcome"], 0) + 1
@@ -63,11 +69,31 @@ def coverage(rows: list[dict]) -> str:
         fam = sum(bool(r.get("covered_with_cure_family")) for r in cured)
         each = sum(bool(r["covered_with_cure"]) for r in cured)
         worst = [max((r.get("excess_with_cure") or {}).values(), default=float("nan")) for r in cured]
-        lines.append(f"| {plant} | {model} | {len(rs)} | " + ", ".join(f"{k} {v}" for k, v in outs.items())
+        lines.append(f"| {kind} | {model} | {len(rs)} | " + ", ".join(f"{k} {v}" for k, v in outs.items())
                      + f" | {', '.join(cures) or '-'} | " + (f"{fam}/{len(cured)}" if cured else "-")
                      + " | " + (f"{each}/{len(cured)}" if cured else "-") + " | "
                      + (", ".join(f"{w:.2f}" for w in worst) if cured else "-") + " |")
     return "\n".join(lines)
+
+
+# plant, model -> the cure's keywords of identification.fit (what the structure search names)
+CURES = {
+    ("weak20", "paper"): {"per_wheel_gain": True}, ("weak20", "rolling"): {"per_wheel_gain": True},
+    ("viscous500", "paper"): {"viscous": "scalar"}, ("bias", "paper"): {"bias": True},
+    ("coulomb", "paper"): {"smoothing": 40.0, "assumption_std": {"smoothing": 1.0}},
+    ("coulomb", "rolling"): {"smoothing": 40.0, "assumption_std": {"smoothing": 1.0}},
+}
+
+
+def cure_row(kind: str, model: str, seed: int, duration: float = 20.0) -> dict:
+    """One fit of plant ``kind`` with its cure (:data:`CURES`): each target's error over its
+    interval's half-width, and whether every target is inside (95% each; simultaneous)."""
+    lg, kw = plant(kind, model, duration, seed)
+    kw.update(CURES[kind, model])
+    r = idf.fit(lg, progress=False, **kw)
+    return dict(plant=kind, model=model, seed=seed, cure=CURES[kind, model], excess=excess(r),
+                covered=outside(r) == [], covered_family=outside(r, True) == [],
+                ratio=float(r.fit["residual_vs_expected"]), tests_passed=bool(r.fit["residual_tests"]["passed"]))
 
 
 def main() -> None:
@@ -81,7 +107,20 @@ def main() -> None:
     run.add_argument("--out", required=True)
     for name in ("table", "coverage"):
         sub.add_parser(name).add_argument("files", nargs="+")
+    cu = sub.add_parser("cures")
+    cu.add_argument("--cases", default=",".join(f"{p}:{m}" for p, m in CURES))
+    cu.add_argument("--seeds", default="1,2,3")
+    cu.add_argument("--out", required=True)
     a = ap.parse_args()
+    if a.what == "cures":
+        jax.config.update("jax_enable_x64", True)
+        for seed in [int(s) for s in a.seeds.split(",")]:
+            for case in a.cases.split(","):
+                row = cure_row(*case.split(":"), seed)
+                print(json.dumps(row), flush=True)
+                with open(a.out, "a") as f:
+                    f.write(json.dumps(row) + "\n")
+        return
     if a.what in ("table", "coverage"):
         rows = [json.loads(line) for f in a.files for line in open(f) if line.strip()]
         order = {p: i for i, p in enumerate(PLANTS)}
