@@ -41,16 +41,13 @@ def _check(row: dict) -> None:
         assert row["covered_with_cure_family"], f"with {row['cure']}: outside {row['outside_with_cure_family']!r}"
 
 
-# Known gaps, measured on seed 0 (benchmarks/RESULTS.md, the catalogue): strict, so that a fix
-# shows up as an unexpected pass
-GAPS = {
-    ("weak20", "paper"): "a wheel 20% weak misfits, but no extension explains it (no per-wheel kt)",
-    ("weak20", "rolling"): "a wheel 20% weak misfits, but no extension explains it (no per-wheel kt)",
-    ("viscous500", "paper"): "with --viscous scalar, B stays 0.3% off, outside its interval",
-    ("bias", "paper"): "with --bias, N f stays 0.1% off, outside its interval",
-    ("coulomb", "paper"): "with --smoothing 40, f stays 0.2% off, outside its interval",
-    ("coulomb", "rolling"): "with --smoothing 40, N f stays 0.2% off, outside its interval",
-}
+# Known gaps (strict xfail, so that a fix shows up as an unexpected pass): none at seed 0. The
+# former ones were a weak wheel (no extension explained it: now --per-wheel-gain), two exact-model
+# cures with one target just outside its 95% interval (viscous 500% on the paper model, B at 1.06
+# half-widths; the bias, N f at 1.08: chance, inside the simultaneous intervals, and covered at
+# seeds 1-3) and exact Coulomb friction (--smoothing 40 is not sgn: biases of 0.1-0.9% in 3 of 7
+# seeds, which the sharpness's uncertainty the verdict advises, --smoothing-std 100%, holds).
+GAPS: dict[tuple[str, str], str] = {}
 CASES = [pytest.param(p, m, marks=pytest.mark.xfail(strict=True, reason=GAPS[p, m])) if (p, m) in GAPS
          else (p, m) for p in PLANTS for m in MODELS]
 
