@@ -11,8 +11,8 @@ datasheet's kt 10%, the smoothing 25%), and where that error moves a target by m
 half-width of its 95% interval it says so, naming the value and the option that puts its
 uncertainty into the intervals::
 
-    ASSUMED EXACT: a 10% error in kt moves A, B, C, 2A+C, 4B+C, Nf 10% (x47-x71 their intervals):
-    not in the intervals (give --kt-std 10%, or measure kt)
+    ASSUMED EXACT: a 10% error in kt moves A, B, C, 2A+C, 4B+C, Nf up to 10% (x47-130 their
+    intervals): not in the intervals (give --kt-std 10%, or measure kt)
 
 Where the fit misfits, the residuals' change along each assumption (``Assumptions.misfit_share``,
 linearised, the fit's parameters following) says how much of the misfit a change of that value
@@ -20,8 +20,8 @@ alone would remove. An assumption is named as the possible cause when its best c
 ``STEP_MAX`` plausible standard deviations and would bring the residual / noise under the
 misfit threshold (``_verdict.MISFIT_RATIO``)::
 
-    ASSUMED EXACT: the misfit may be the given mass's: moving it -9.7% would explain it (correct
-    it, or give --mass-std 10%, or drop --mass); it takes residual / noise 4.34 -> ~0.76
+    ASSUMED EXACT: the misfit may be the given mass's: moving it -9.8% would explain it (correct
+    it, or give --mass-std 10%, or drop --mass); it takes residual / noise 4.94 -> ~0.75
 """
 
 from __future__ import annotations
@@ -173,7 +173,7 @@ def misfit_assumption(result) -> str | None:
 
 
 def _misfit_text(ex: dict) -> str:
-    """'the given mass's: moving it -9.7% ... (correct it, or give --mass-std 10%)'."""
+    """'the given mass's: moving it -9.8% ... (correct it, or give --mass-std 10%)'."""
     k, step = ex["assumption"], ex["step"]
     std = math.ceil(100 * abs(step)) / 100
     return (f"{WHAT[k]}'s: moving it {100 * step:+.2g}% would explain it (correct it, or give "
