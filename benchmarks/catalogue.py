@@ -86,7 +86,7 @@ CURES = {
 
 
 def cure_row(kind: str, model: str, seed: int, duration: float = 20.0) -> dict:
-    """One fit of plant ``kind`` with its cure (:data:`CURES`): each target's error over its
+    """One fit of plant ``kind`` with its cure (`CURES`): each target's error over its
     interval's half-width, and whether every target is inside (95% each; simultaneous)."""
     lg, kw = plant(kind, model, duration, seed)
     kw.update(CURES[kind, model])

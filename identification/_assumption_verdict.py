@@ -5,7 +5,7 @@ The fit holds the geometry, a given mass, a given kt and the friction smoothing 
 (``_assumptions``). A wheel radius a few percent off the drawing, or a datasheet's kt, is a
 change of units of the fitted parameters that no residual can show: the fit fits, and its
 targets are off by the sensitivity times the error. So, for each value assumed exact (no
-``assumption_std`` given for it), the verdict takes a plausible error, :data:`PLAUSIBLE`
+``assumption_std`` given for it), the verdict takes a plausible error, `PLAUSIBLE`
 (relative standard deviations: R and r 2%, the wheelbase and track 1%, a given mass 5%, a
 datasheet's kt 10%, the smoothing 25%), and where that error moves a target by more than the
 half-width of its 95% interval it says so, naming the value and the option that puts its
@@ -64,7 +64,7 @@ def _pct(x: float) -> str:
 
 
 def _flag(keys: list[str], std: dict[str, float] | None = None) -> str:
-    """The options that put the uncertainty of ``keys`` (``std``, default :data:`PLAUSIBLE`)
+    """The options that put the uncertainty of ``keys`` (``std``, default `PLAUSIBLE`)
     into the intervals."""
     std = {**PLAUSIBLE, **(std or {})}
     geo = [k for k in keys if k in GEOMETRY]
@@ -87,7 +87,7 @@ def risks(asm: dict, est: dict) -> dict:
     Returns:
         ``{"moves": {key: {"plausible_std", "targets": {target: {"move", "times_interval"}}}}}``
         (relative moves [1]), with ``"misfit"``: ``{"assumption", "step", "share"}`` where the
-        caller adds it (:func:`explaining`).
+        caller adds it (`explaining`).
     """
     sens, assumed = asm.get("sensitivity", {}), asm.get("assumed", {})
     out: dict = {"moves": {}}

@@ -16,7 +16,7 @@ program to compile). A target ``q`` then moves by ``d log q = Jq dz* + (d log q 
 ``d log q / d log a``, "C moves -4.5% per 1% of R".
 
 Given relative standard deviations of the assumptions (``FitOptions.assumption_std``: keys of
-:data:`ASSUMPTION_KEYS`, each independent), the targets' covariance (log coordinates) gains
+`ASSUMPTION_KEYS`, each independent), the targets' covariance (log coordinates) gains
 ``sum_a std_a^2 s_a s_a^T`` (``s_a`` the column of sensitivities): the printed intervals then
 hold the assumption's uncertainty as well as the noise's.
 
@@ -54,7 +54,7 @@ REPORTED = ("A", "B", "C", "f", "2A+C", "4B+C", "Nf")
 
 
 def check_assumption_std(std) -> dict[str, float] | None:
-    """``assumption_std`` checked: a dict of :data:`ASSUMPTION_KEYS` to relative stds >= 0.
+    """``assumption_std`` checked: a dict of `ASSUMPTION_KEYS` to relative stds >= 0.
 
     Raises:
         OptionError: not a dict, an unknown key, or a std that is not a finite number >= 0.
@@ -123,14 +123,14 @@ def assumptions(*, residuals: Callable, Jt: np.ndarray, r: np.ndarray, info: np.
         qv: (Q,) their values. qnames: their names.
         geo: (5,) R, r, sx, sy [m], g. fixed: (F,) fixed values. fixed_names: their names.
         sharp: the friction sharpness. geometry_source: where the geometry came from.
-        std: relative stds of assumptions (:data:`ASSUMPTION_KEYS`), or None.
+        std: relative stds of assumptions (`ASSUMPTION_KEYS`), or None.
         current: the effort is a motor current (a fixed kt is then an assumption; with a
             torque it is the unit conversion 1).
         Jl: (W, n, nx) the residuals' Jacobian in the window start states, or None: the misfit
             shares then hold the states (a lower bound).
 
     Returns:
-        :class:`Assumptions`.
+        `Assumptions`.
     """
     import time
 
@@ -212,7 +212,7 @@ def _misfit_share(r: np.ndarray, g: np.ndarray, ssq: float) -> dict[str, float]:
 
 
 def assumption_lines(a: dict | None) -> list[str]:
-    """The text block of :meth:`FitResult.summary`: what was assumed and each target's
+    """The text block of [`FitResult.summary`][identification.FitResult.summary]: what was assumed and each target's
     sensitivity to it (% per 1%)."""
     if not a:
         return []
@@ -245,7 +245,7 @@ def assumption_lines(a: dict | None) -> list[str]:
 
 def assumptions_at(solver, pr, gi: int, W: int, cv, Jq: np.ndarray, qv: np.ndarray, qnames: list[str],
                    run, derived: Callable, Jl: np.ndarray | None = None) -> Assumptions:
-    """:func:`assumptions` of group ``gi`` of a fit (what ``_estimates`` has at hand).
+    """`assumptions` of group ``gi`` of a fit (what ``_estimates`` has at hand).
 
     Args:
         solver: the ``Solver`` at the solution. pr: its stacked ``_lm.Problem`` (NumPy).

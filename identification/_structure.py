@@ -3,9 +3,8 @@
 When a fit misfits (``FitResult.misfit``) or fails its residual tests
 (``FitResult.fit["residual_tests"]["passed"]``, where the fit has them), the model lacks
 something. The fit already has the usual cures as options: viscous friction (one for the robot
-or one per wheel), an effort delay, an effort bias per wheel, a friction torque per wheel, a
-relative effort gain per wheel, the other model of ``mecanum_jax.MODELS``, and a sharper
-friction sigmoid. :func:`structure_search`
+or one per wheel), an effort delay, an effort bias per wheel, a friction torque per wheel, the
+other model of ``mecanum_jax.MODELS``, and a sharper friction sigmoid. :func:`structure_search`
 fits each of them once (the table :data:`EXTENSIONS`, one :class:`Extension` each), the same
 logs, windows and settings as the base fit, started from the base fit's values, and ranks them.
 

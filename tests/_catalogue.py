@@ -131,7 +131,7 @@ def excess(r) -> dict[str, float]:
 
 def outside(r, family: bool = False) -> list[str]:
     """The targets whose truth is outside their 95% interval (``family``: outside the case's
-    Bonferroni simultaneous intervals, :func:`simultaneous` of its targets)."""
+    Bonferroni simultaneous intervals, `simultaneous` of its targets)."""
     x = excess(r)
     k = simultaneous(len(x)) if family else 1.0
     return [n for n, v in x.items() if v > k]
@@ -158,7 +158,7 @@ def run_case(kind: str, model: str, duration: float = 20.0, seed: int = 0, rate:
     """Fit plant ``kind`` of ``model`` and classify it (module docstring).
 
     Args:
-        kind, model, duration, seed, rate: the plant (:func:`plant`).
+        kind, model, duration, seed, rate: the plant (`plant`).
         extra: more keywords of the fit (e.g. ``per_wheel_gain=True``).
 
     Returns:
