@@ -55,6 +55,7 @@ import numpy as np
 from mecanum_jax import MODELS, MecanumError, OptionError
 from mecanum_jax.logs import Log
 
+from ._assumption_verdict import misfit_assumption
 from ._fit import fit
 from ._inputs import as_logs
 from ._options import FitOptions
@@ -64,6 +65,9 @@ from ._verdict import MISFIT_HINT
 
 MODES = ("off", "report", "auto")  # --structure: no search, report only, adopt the best
 SHARPER = 4.0  # the sharper-friction candidate's sigmoid: this many times the base's
+# a sharper sigmoid that passes the tests is a guess of the sharpness (one e-fold either way):
+# the verdict's advice to put its uncertainty in the intervals
+SMOOTHING_STD_FLAG = "--smoothing-std 100%"
 SEARCH_RTOL = 1e-6  # the candidates' stopping rule (ranking needs the cost to ~1e-3); the chosen one is refined
 PARTIAL = 0.1  # an extension containing another is fitted only when that one took 10% off the misfit
 RHO_MAX = 0.99  # lag-1 autocorrelation clip of the effective number of observations
@@ -97,13 +101,15 @@ EXTENSIONS = (
     Extension("delay", "delay", True, 1),
     Extension("bias", "bias", True, 4),
     Extension("per-wheel f", "per_wheel_f", True, 3),
+    Extension("per-wheel gain", "per_wheel_gain", True, 3),
     Extension("other model", "model", None, 0),
     Extension("sharper friction", "smoothing", None, 0),
 )
 """The candidate extensions [`structure_search`][identification.structure_search] fits, in the order of its table:
 viscous
 friction (one ``b`` [N m s/rad], then one per wheel), an effort delay [s], an effort bias per
-wheel [N m], a friction torque per wheel [N m], the other model, a sharper friction sigmoid."""
+wheel [N m], a friction torque per wheel [N m], a relative effort gain per wheel (their product
+1), the other model, a sharper friction sigmoid."""
 
 
 @dataclasses.dataclass
@@ -255,7 +261,8 @@ def _options_of(base: FitResult) -> FitOptions:
     viscous = "wheel" if "b1" in names else "scalar" if "b" in names else None
     return FitOptions(window=float(base.fit["window_s"]), method=str(base.fit["method"]),
                       smoothing=float(base.fit["smoothing"]), viscous=viscous,
-                      bias="bias1" in names, delay="delay" in names, per_wheel_f="Nf1" in names)
+                      bias="bias1" in names, delay="delay" in names, per_wheel_f="Nf1" in names,
+                      per_wheel_gain="gain1" in names)
 
 
 def _known_of(base: FitResult) -> tuple[float | None, dict[str, float]]:
@@ -451,15 +458,20 @@ def structure_search(
         if not misfit:
             text = (f"the failed residual tests are explained by {chosen.flag} (residual / noise "
                     f"{base_row.residual_vs_noise:.3g} -> {chosen.residual_vs_noise:.3g})")
+        if chosen.name == "sharper friction":
+            text += (f"; a sigmoid only approximates a friction that switches this fast (exact Coulomb?): add "
+                     f"{SMOOTHING_STD_FLAG} to hold the sharpness's uncertainty in the intervals")
     else:
         tried = [c for c in rows if c.error is None]
         closest = min(tried, key=lambda c: c.bic) if tried else None
         text = "none of the extensions tried explains it"
+        cause = misfit_assumption(base)
         if closest is not None:
             text += (f" (the closest, {closest.flag}, takes residual / noise "
-                     f"{base_row.residual_vs_noise:.3g} -> {closest.residual_vs_noise:.3g}): the model "
-                     "lacks something the fit has no option for (or an assumed value is wrong: "
-                     "the geometry, the mass, kt)")
+                     f"{base_row.residual_vs_noise:.3g} -> {closest.residual_vs_noise:.3g})")
+        text += (f": an assumed value may be wrong, {cause}" if cause is not None else
+                 ": the model lacks something the fit has no option for (or an assumed value is wrong: "
+                 "the geometry, the mass, kt)")
     adopted = mode == "auto" and chosen is not None
     search = StructureSearch(mode, True, reason, base_row, rows, chosen, adopted, n_eff,
                              time.perf_counter() - t0, text)
