@@ -25,6 +25,7 @@ handing the next a dataclass:
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import time
 from collections.abc import Sequence
@@ -185,12 +186,60 @@ def _fit(logs, opts: FitOptions, model, geometry, mass, fix, init):
     logs = [logs] if isinstance(logs, Log) else list(logs)
     if not logs:
         raise OptionError("logs", [], "must hold at least one log")
-    chosen, reason = choose_model(logs, model)
-    warnings: list[str] = []
+    choose_model(logs, model)  # a bad --model before the logs' errors
+    return finish(solve(prepare(logs, opts, geometry), opts, model, geometry, mass, fix, init, t_start))
+
+
+@dataclasses.dataclass
+class Prepared:
+    """The logs of a fit, validated, checked and grouped, and their windows once cut: what every
+    fit of the same logs with the same grouping shares (the structure search's candidates).
+
+    Attributes:
+        logs: the logs. data: each one validated (``_data.validate_log``). check: the logs'
+            checks (``_checks.check_logs``). groups: the validated logs per fitted group.
+        per_log: the grouping. geometry: the geometry override the logs were validated with
+            (R, r, sx, sy [m]) or None.
+        cut: window length [s] -> the groups' shooting windows (:meth:`windows`).
+    """
+
+    logs: list[Log]
+    data: list
+    check: Any
+    groups: list
+    per_log: bool
+    geometry: dict[str, float] | None
+    cut: dict = dataclasses.field(default_factory=dict)
+
+    def windows(self, window: float) -> list:
+        """The groups' shooting windows of ``window`` seconds (cut once per length)."""
+        if window not in self.cut:
+            self.cut[window] = [make_windows(gr, window) for gr in self.groups]
+        return self.cut[window]
+
+
+@dataclasses.dataclass(frozen=True)
+class Solved:
+    """A fit's solution before its result is built (:func:`finish` builds it).
+
+    Attributes:
+        run: the stages' output (``_estimates.Run``). prepared: the logs it fitted.
+        geometry: the fit's geometry override. mass: its known-mass argument.
+    """
+
+    run: Run
+    prepared: Prepared
+    geometry: dict[str, float] | None
+    mass: Any
+
+
+def prepare(logs: Sequence[Log], opts: FitOptions, geometry) -> Prepared:
+    """Validate, check and group the logs (the fit's per-log work, done once)."""
+    logs = [logs] if isinstance(logs, Log) else list(logs)
+    if not logs:
+        raise OptionError("logs", [], "must hold at least one log")
     data = [validate_log(lg, geometry) for lg in logs]
     check = check_logs(logs, per_log=opts.per_log)
-    warnings += check.warnings
-    sharp = resolve_smoothing(logs, opts.smoothing, warnings)
     groups = [[d] for d in data] if opts.per_log else [data]
     if not opts.per_log:
         g0 = data[0].geometry
@@ -198,12 +247,32 @@ def _fit(logs, opts: FitOptions, model, geometry, mass, fix, init):
             if any(abs(d.geometry[k] - g0[k]) > 1e-9 for k in g0):
                 raise DataError(f"{d.name}: geometry differs from {data[0].name}'s; fit them "
                                 "with per_log=True (--per-log) or pass --geometry")
+    return Prepared(logs, data, check, groups, opts.per_log, dict(geometry) if geometry else None)
+
+
+def solve_prepared(prep: Prepared, options: FitOptions, *, model, geometry, mass, fix, init) -> Solved:
+    """:func:`fit`'s checks and refinement of prepared logs, the result not built (:func:`finish`
+    builds it; call both inside ``jax.enable_x64(True)``)."""
+    opts = options_from(options, {}).checked()
+    check_known(geometry, mass, fix, init)
+    return solve(prep, opts, model, geometry, mass, fix, init)
+
+
+def solve(prep: Prepared, opts: FitOptions, model, geometry, mass, fix, init,
+          t_start: float | None = None) -> Solved:
+    """The fit's setup and refinement on prepared logs (``opts`` checked, inside x64)."""
+    t_start = time.perf_counter() if t_start is None else t_start
+    logs, data, check, groups = prep.logs, prep.data, prep.check, prep.groups
+    chosen, reason = choose_model(logs, model)
+    warnings: list[str] = []
+    warnings += check.warnings
+    sharp = resolve_smoothing(logs, opts.smoothing, warnings)
     setups = [setup_group(gr, chosen, sharp, mass, fix, init, opts, warnings) for gr in groups]
     names, fixed_names = setups[0].names, setups[0].fixed_names
     if any(s.names != names or s.fixed_names != fixed_names for s in setups):
         raise DataError("per-log fits need the same free parameters in every log "
                         "(e.g. all logs torque or all current)")
-    win = [make_windows(gr, opts.window) for gr in groups]
+    win = prep.windows(opts.window)
     dt = data[0].dt
     n_sub = max(n_substeps(s.start, dt, sharp, chosen) for s in setups)
     hold = "zoh" if all(d.hold == "zoh" for d in data) else "linear"
@@ -238,6 +307,14 @@ def _fit(logs, opts: FitOptions, model, geometry, mass, fix, init):
         history=history, options=opts, elapsed=time.perf_counter() - t_start,
         excitation=[modal_excitation(np.concatenate([d.dphi for d in gr])) for gr in groups],
     )
+    return Solved(run, prep, geometry, mass)
+
+
+def finish(solved: Solved) -> FitResult | list[FitResult]:
+    """The fit's results (``_estimates.build_results``) with the context they keep."""
+    run, prep, geometry, mass = solved.run, solved.prepared, solved.geometry, solved.mass
+    logs, opts, chosen, sharp, solver = prep.logs, run.options, run.model, run.sharpness, run.solver
+    dt, setups = prep.data[0].dt, run.setups
     results = build_results(run)
     log_groups = [[lg] for lg in logs] if opts.per_log else [logs]
     for r, st, lgs, v in zip(results, setups, log_groups, solver.values(), strict=True):

@@ -50,16 +50,18 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
+import jax
 import numpy as np
 
 from mecanum_jax import MODELS, MecanumError, OptionError
 from mecanum_jax.logs import Log
 
 from ._assumption_verdict import misfit_assumption
-from ._fit import fit
+from ._fit import finish, prepare, solve_prepared
 from ._inputs import as_logs
 from ._options import FitOptions
 from ._params import COMBINATIONS, PHYSICAL
+from ._ranking import Ranking, ranking
 from ._result import FitResult, jsonable
 from ._verdict import MISFIT_HINT
 
@@ -300,17 +302,29 @@ def _applies(ext: Extension, opts: FitOptions) -> bool:
 
 
 def _row(name: str, flag: str, r: FitResult, base: FitResult | None, t: float) -> StructureCandidate:
+    """The table row of a whole fit (the base's, the chosen candidate's)."""
     k = len(r.fit["interval_inflation"])
-    c = StructureCandidate(name, flag, k, float(r.fit["residual_vs_expected"]), r.misfit, tests_passed(r),
-                  time_s=t, result=r)
+    now = {key: e.value for key, e in {**r.params, **r.combinations}.items()}
+    return _moved(StructureCandidate(name, flag, k, float(r.fit["residual_vs_expected"]), r.misfit,
+                                     tests_passed(r), time_s=t, result=r), now, base)
+
+
+def _ranked_row(name: str, flag: str, rk: Ranking, base: FitResult, t: float) -> StructureCandidate:
+    """The table row of a candidate fitted only as far as the ranking needs (``_ranking``)."""
+    return _moved(StructureCandidate(name, flag, rk.parameters, rk.residual_vs_expected, rk.misfit,
+                                     rk.tests_passed, time_s=t), rk.values, base)
+
+
+def _moved(c: StructureCandidate, now: dict[str, float], base: FitResult | None) -> StructureCandidate:
+    """``c`` with how far it moves each target from ``base`` (values ``now``)."""
     if base is not None:
-        now = {**r.params, **r.combinations}
+        was = {**base.params, **base.combinations}
         for key in TARGETS:
-            b, e = {**base.params, **base.combinations}.get(key), now.get(key)
+            b, e = was.get(key), now.get(key)
             if b is None or e is None or b.fixed or not b.identified or b.value == 0:
                 continue
-            c.moves[key] = (e.value - b.value) / abs(b.value)
-            c.sigmas[key] = (e.value - b.value) / b.std if b.std else None
+            c.moves[key] = (e - b.value) / abs(b.value)
+            c.sigmas[key] = (e - b.value) / b.std if b.std else None
     return c
 
 
@@ -322,8 +336,8 @@ def _worth_extending(name: str, rows: list[StructureCandidate], base: StructureC
             and c.residual_vs_noise <= (1.0 - PARTIAL) * base.residual_vs_noise)
 
 
-def _rho(r: FitResult) -> float:
-    rho = float(r.fit["residual_autocorrelation"])
+def _rho(rho: float) -> float:
+    rho = float(rho)
     return min(max(rho, 0.0), RHO_MAX) if math.isfinite(rho) else RHO_MAX
 
 
@@ -394,64 +408,8 @@ def structure_search(
               f"{base_row.residual_vs_noise:.3g}" if misfit else
               "the base fit fails its residual tests" if failed else "asked for")
     start = _start(base, fix)
-    rows: list[StructureCandidate] = []
-    jobs: dict[str, tuple] = {}  # flag -> the candidate's options, model and start (to refine it)
-    for ext in EXTENSIONS:
-        if extensions is not None and ext.name not in extensions:
-            continue
-        if not _applies(ext, opts):
-            continue
-        if ext.after is not None and not _worth_extending(ext.after, rows, base_row):
-            continue
-        model, init = base.model, start
-        changes = {"initial": "given", "continuation": False, "rtol": max(opts.rtol, SEARCH_RTOL)}
-        if ext.option == "model":  # its own closed-form start: the base's values are another model's
-            others = [m for m in MODELS if m != base.model]
-            if not others:
-                continue
-            value = model = others[0]
-            changes, init = {"initial": "regression", "rtol": changes["rtol"]}, None
-        elif ext.option == "smoothing":
-            value = float(SHARPER * base.fit["smoothing"])
-            changes["smoothing"] = value
-        else:
-            value = ext.value
-            changes[ext.option] = value
-        flag = flag_of(ext, value)
-        t = time.perf_counter()
-        job = (opts.replace(**changes), model, init)
-        try:
-            r = fit(logs, job[0], model=model, geometry=geometry, mass=mass, fix=fix or None, init=init)
-        except (MecanumError, ArithmeticError, ValueError, np.linalg.LinAlgError) as e:
-            rows.append(StructureCandidate(ext.name, flag, len(base.fit["interval_inflation"]) + ext.added,
-                                           time_s=time.perf_counter() - t,
-                                           error=f"{type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}"))
-            continue
-        rows.append(_row(ext.name, flag, r, base, time.perf_counter() - t))
-        jobs[flag] = job
-    fitted = [c for c in [base_row, *rows] if c.error is None]
-    n = 4 * float(base.fit["samples"])
-    best = min(fitted, key=lambda c: c.residual_vs_noise)
-    rho = _rho(best.result)
-    n_eff = max(n * (1.0 - rho) / (1.0 + rho), 2.0)
-
-    def bic(c: StructureCandidate) -> float:
-        s2 = max(c.residual_vs_noise, 1e-300) ** 2
-        return n_eff * math.log(s2) + c.parameters * math.log(n_eff)
-
-    b0 = bic(base_row)
-    for c in fitted:
-        c.bic = bic(c) - b0
-    explaining = [c for c in rows if c.explains]
-    chosen = min(explaining, key=lambda c: c.bic) if explaining else None
-    if chosen is not None and max(opts.rtol, SEARCH_RTOL) > opts.rtol:  # converge it as the base was
-        o, model, init = jobs[chosen.flag]
-        t = time.perf_counter()
-        r = fit(logs, o.replace(rtol=opts.rtol), model=model, geometry=geometry, mass=mass,
-                fix=fix or None, init=init)
-        refined = _row(chosen.name, chosen.flag, r, base, chosen.time_s + time.perf_counter() - t)
-        refined.bic = bic(refined) - b0
-        rows[rows.index(chosen)] = chosen = refined
+    with jax.enable_x64(True):
+        rows, chosen, n_eff = _search(logs, base, base_row, opts, geometry, mass, fix, start, extensions)
     if chosen is not None:
         text = (f"the misfit is explained by {chosen.flag} (residual / noise "
                 f"{base_row.residual_vs_noise:.3g} -> {chosen.residual_vs_noise:.3g})")
@@ -482,6 +440,76 @@ def structure_search(
         chosen.result.verdict.append(f"structure: adopted {chosen.flag} (--structure auto): the "
                                      f"base fit misfit at residual / noise {base_row.residual_vs_noise:.3g}")
     return search
+
+
+def _search(logs, base, base_row, opts, geometry, mass, fix, start, extensions):
+    """Fit the candidates (each as far as its row needs), rank them, give the chosen one its whole
+    fit. The logs are validated and cut once; every candidate reuses them, and the compiled
+    programs of its structure where an earlier fit compiled them."""
+    prep = prepare(logs, opts, geometry)
+    rows: list[StructureCandidate] = []
+    rho = {id(base_row): base.fit["residual_autocorrelation"]}
+    jobs: dict[str, tuple] = {}  # flag -> the candidate's options, model, start and solution
+    for ext in EXTENSIONS:
+        if extensions is not None and ext.name not in extensions:
+            continue
+        if not _applies(ext, opts):
+            continue
+        if ext.after is not None and not _worth_extending(ext.after, rows, base_row):
+            continue
+        model, init = base.model, start
+        changes = {"initial": "given", "continuation": False, "rtol": max(opts.rtol, SEARCH_RTOL)}
+        if ext.option == "model":  # its own closed-form start: the base's values are another model's
+            others = [m for m in MODELS if m != base.model]
+            if not others:
+                continue
+            value = model = others[0]
+            changes, init = {"initial": "regression", "rtol": changes["rtol"]}, None
+        elif ext.option == "smoothing":
+            value = float(SHARPER * base.fit["smoothing"])
+            changes["smoothing"] = value
+        else:
+            value = ext.value
+            changes[ext.option] = value
+        flag = flag_of(ext, value)
+        t = time.perf_counter()
+        o = opts.replace(**changes)
+        try:
+            solved = solve_prepared(prep, o, model=model, geometry=geometry, mass=mass, fix=fix or None, init=init)
+            rk = ranking(solved.run)
+        except (MecanumError, ArithmeticError, ValueError, np.linalg.LinAlgError) as e:
+            rows.append(StructureCandidate(ext.name, flag, len(base.fit["interval_inflation"]) + ext.added,
+                                           time_s=time.perf_counter() - t,
+                                           error=f"{type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}"))
+            continue
+        rows.append(_ranked_row(ext.name, flag, rk, base, time.perf_counter() - t))
+        rho[id(rows[-1])] = rk.rho1
+        jobs[flag] = (o, model, init, solved)
+    fitted = [c for c in [base_row, *rows] if c.error is None]
+    n = 4 * float(base.fit["samples"])
+    best = min(fitted, key=lambda c: c.residual_vs_noise)
+    r1 = _rho(rho[id(best)])
+    n_eff = max(n * (1.0 - r1) / (1.0 + r1), 2.0)
+
+    def bic(c: StructureCandidate) -> float:
+        s2 = max(c.residual_vs_noise, 1e-300) ** 2
+        return n_eff * math.log(s2) + c.parameters * math.log(n_eff)
+
+    b0 = bic(base_row)
+    for c in fitted:
+        c.bic = bic(c) - b0
+    explaining = [c for c in rows if c.explains]
+    chosen = min(explaining, key=lambda c: c.bic) if explaining else None
+    if chosen is not None:  # its whole fit: converged as the base was, or built from its solution
+        o, model, init, solved = jobs[chosen.flag]
+        t = time.perf_counter()
+        if max(opts.rtol, SEARCH_RTOL) > opts.rtol:
+            solved = solve_prepared(prep, o.replace(rtol=opts.rtol), model=model, geometry=geometry,
+                                    mass=mass, fix=fix or None, init=init)
+        refined = _row(chosen.name, chosen.flag, finish(solved), base, chosen.time_s + time.perf_counter() - t)
+        refined.bic = bic(refined) - b0
+        rows[rows.index(chosen)] = chosen = refined
+    return rows, chosen, n_eff
 
 
 def _complete_verdict(base: FitResult, text: str) -> None:
