@@ -225,12 +225,17 @@ class Solved:
     Attributes:
         run: the stages' output (``_estimates.Run``). prepared: the logs it fitted.
         geometry: the fit's geometry override. mass: its known-mass argument.
+        context: what :func:`resume` needs of the fit's setup.
+        paused: the solver, warnings, cost history and substeps where its final stage paused
+            (before the substeps' re-check), or None.
     """
 
     run: Run
     prepared: Prepared
     geometry: dict[str, float] | None
     mass: Any
+    context: tuple = ()
+    paused: tuple | None = None
 
 
 def prepare(logs: Sequence[Log], opts: FitOptions, geometry) -> Prepared:
@@ -250,17 +255,20 @@ def prepare(logs: Sequence[Log], opts: FitOptions, geometry) -> Prepared:
     return Prepared(logs, data, check, groups, opts.per_log, dict(geometry) if geometry else None)
 
 
-def solve_prepared(prep: Prepared, options: FitOptions, *, model, geometry, mass, fix, init) -> Solved:
+def solve_prepared(prep: Prepared, options: FitOptions, *, model, geometry, mass, fix, init,
+                   pause: float | None = None) -> Solved:
     """:func:`fit`'s checks and refinement of prepared logs, the result not built (:func:`finish`
-    builds it; call both inside ``jax.enable_x64(True)``)."""
+    builds it; call both inside ``jax.enable_x64(True)``); ``pause``: as :func:`solve`."""
     opts = options_from(options, {}).checked()
     check_known(geometry, mass, fix, init)
-    return solve(prep, opts, model, geometry, mass, fix, init)
+    return solve(prep, opts, model, geometry, mass, fix, init, pause=pause)
 
 
 def solve(prep: Prepared, opts: FitOptions, model, geometry, mass, fix, init,
-          t_start: float | None = None) -> Solved:
-    """The fit's setup and refinement on prepared logs (``opts`` checked, inside x64)."""
+          t_start: float | None = None, pause: float | None = None) -> Solved:
+    """The fit's setup and refinement on prepared logs (``opts`` checked, inside x64); with
+    ``pause``, the final stage stops at a relative cost decrease below it (:func:`resume`
+    goes on to ``opts.rtol``)."""
     t_start = time.perf_counter() if t_start is None else t_start
     logs, data, check, groups = prep.logs, prep.data, prep.check, prep.groups
     chosen, reason = choose_model(logs, model)
@@ -292,13 +300,37 @@ def solve(prep: Prepared, opts: FitOptions, model, geometry, mass, fix, init,
     for i, s in enumerate(stages):
         last = i == len(stages) - 1
         solver.run(s, opts.max_iter if last else STAGE_MAX_ITER, opts.rtol if last else STAGE_RTOL,
-                   prog, f"stage {i + 1}/{len(stages)} smoothing {s:.3g}", history)
+                   prog, f"stage {i + 1}/{len(stages)} smoothing {s:.3g}", history, pause=pause if last else None)
+    context = (prep, opts, geometry, mass, groups, setups, win, chosen, reason, sharp, hold, check, t_start)
+    paused = None
+    if solver.paused is not None:  # where a resumed run goes on from: before the substeps' re-check
+        paused = (dataclasses.replace(solver), list(warnings), list(history), n_sub)
+    return _tail(solver, warnings, history, n_sub, context, prog, pause, paused)
+
+
+def resume(solved: Solved) -> Solved:
+    """The fit that :func:`solve` paused (``pause``), run on to its ``rtol``: the same fit, to
+    the last bit, as one run to ``rtol`` (None where it did not pause: then it is that fit)."""
+    if solved.paused is None:
+        return None
+    solver, warnings, history, n_sub = solved.paused
+    solver, context = dataclasses.replace(solver), solved.context
+    opts, sharp = context[1], context[9]
+    prog = Progress(opts.progress)
+    solver.resume(sharp, opts.max_iter, opts.rtol, prog, "resumed", history)
+    return _tail(solver, list(warnings), list(history), n_sub, context, prog, None, None)
+
+
+def _tail(solver, warnings, history, n_sub, context, prog, pause, paused) -> Solved:
+    """The fit's substep re-check at the solution, and its :class:`Solved`."""
+    prep, opts, geometry, mass, groups, setups, win, chosen, reason, sharp, hold, check, t_start = context
+    dt = prep.data[0].dt
     # re-check the substeps at the solution (C may have moved a lot from the start)
     need = max(n_substeps(v, dt, sharp, chosen) for v in solver.values())
     if need > n_sub:
         warnings.append(f"substeps raised from {n_sub} to {need} for the fitted stiffness")
         solver = solver.with_substeps(need)
-        solver.run(sharp, opts.max_iter, opts.rtol, prog, "refine (more substeps)", history)
+        solver.run(sharp, opts.max_iter, opts.rtol, prog, "refine (more substeps)", history, pause=pause)
     prog.done()
     run = Run(
         solver=solver, groups=groups, setups=setups, windows=win, model=chosen, reason=reason,
@@ -307,7 +339,7 @@ def solve(prep: Prepared, opts: FitOptions, model, geometry, mass, fix, init,
         history=history, options=opts, elapsed=time.perf_counter() - t_start,
         excitation=[modal_excitation(np.concatenate([d.dphi for d in gr])) for gr in groups],
     )
-    return Solved(run, prep, geometry, mass)
+    return Solved(run, prep, geometry, mass, context, paused)
 
 
 def finish(solved: Solved) -> FitResult | list[FitResult]:

@@ -186,7 +186,7 @@ def _lm_accept(z, glob, z_t, glob_t, dz, pred, lam, done, rtol, prior_prec, z_pr
     lam = jnp.where(ok, jnp.maximum(lam * shrink, 1e-12), jnp.where(done, lam, lam * 4.0))
     step_small = jnp.max(jnp.abs(dz), axis=1) < 1e-12
     done = done | (ok & (rel < rtol)) | (lam > 1e10) | (~ok & step_small)
-    return ok, z, glob, lam, done, (jnp.sum(c), jnp.max(lam), jnp.all(done))
+    return ok, z, glob, lam, done, (jnp.sum(c), jnp.max(lam), jnp.all(done), jnp.max(jnp.where(ok, rel, jnp.inf)))
 
 
 @cached_jit
@@ -239,6 +239,8 @@ class Solver:
         z: (G, P) fit coordinates. X0c: the window start states, one (G, chunk, nx) array per
             chunk of windows (``X0``: all of them, (G, W, nx), NumPy). chunk: windows per chunk.
         iterations: iterations run so far. converged: whether the last stage converged.
+        paused: where a run stopped at its ``pause`` (the damping and the run's iterations), so
+            that :meth:`resume` goes on as if it had not stopped; None otherwise.
     """
 
     fields: dict[str, list]
@@ -250,6 +252,7 @@ class Solver:
     chunk: int
     iterations: int = 0
     converged: bool = False
+    paused: tuple | None = None
 
     @classmethod
     def create(cls, fields, X0s, spec: Spec, method: str, dt: float, chunk: int) -> Solver:
@@ -329,25 +332,38 @@ class Solver:
         return out
 
     def run(self, sharp: float, max_iter: int, rtol: float, prog: Progress, label: str,
-            history: list[float]) -> None:
-        """Iterate at sharpness ``sharp`` until converged or ``max_iter``."""
+            history: list[float], pause: float | None = None) -> None:
+        """Iterate at sharpness ``sharp`` until converged or ``max_iter``; with ``pause``
+        (Levenberg-Marquardt, one group), stop early at an accepted step that lowers the cost by
+        less than that fraction, keeping what :meth:`resume` needs to go on to ``rtol``."""
+        self.paused = None
         if self.method == "lm":
-            self._run_lm(sharp, max_iter, rtol, prog, label, history)
+            self._run_lm(sharp, max_iter, rtol, prog, label, history, pause=pause)
         else:
-            self._run_optax(sharp, max_iter, rtol, prog, label, history)
+            self._run_optax(sharp, max_iter, max(rtol, pause or 0.0), prog, label, history)
 
-    def _run_lm(self, sharp, max_iter, rtol, prog, label, history):
+    def resume(self, sharp: float, max_iter: int, rtol: float, prog: Progress, label: str,
+               history: list[float]) -> None:
+        """Go on with a run that stopped at its ``pause``: the iterates of one run to ``rtol``
+        (the same run, to the last bit); nothing where it did not pause."""
+        if self.paused is not None:
+            lam, it = self.paused
+            self.paused = None
+            self._run_lm(sharp, max_iter, rtol, prog, label, history, lam=lam, first=it + 1)
+
+    def _run_lm(self, sharp, max_iter, rtol, prog, label, history, pause=None, lam=None, first=1):
         chunks = _chunks(self.problem(sharp), self.chunk)
         prior_prec, z_prior = chunks[0].prior_prec, chunks[0].z_prior
         G, P = self.z.shape
         z, X0c = self.z, list(self.X0c)
-        lam = jax.device_put(np.full((G,), LAMBDA0, z.dtype))  # not weakly typed: one trace
+        if lam is None:
+            lam = jax.device_put(np.full((G,), LAMBDA0, z.dtype))  # not weakly typed: one trace
         done = jax.device_put(np.zeros((G,), bool))
         red0 = jax.device_put((np.zeros((G, P, P), z.dtype), np.zeros((G, P), z.dtype)))
         glob, local, _, _ = self._linearize(z, X0c, chunks)
         rtol = jax.device_put(np.asarray(rtol, z.dtype))
         self.converged = False
-        for it in range(1, max_iter + 1):
+        for it in range(first, max_iter + 1):
             red, aux = red0, []
             for loc in local:
                 red, a = _lm_reduce(loc, lam, red)
@@ -363,13 +379,16 @@ class Solver:
             kept = [_lm_keep(ok, (xt, lt), (x, lo))
                     for xt, lt, x, lo in zip(X0_t, local_t, X0c, local, strict=True)]
             X0c, local = [k[0] for k in kept], [k[1] for k in kept]
-            c, lam_max, all_done = (float(v) for v in numbers)
+            c, lam_max, all_done, rel = (float(v) for v in numbers)
             self.iterations += 1
             history.append(c)
             prog.update(it / max_iter, f"{label} iter {it:3d}  loss {c:.6e}  lambda "
                         f"{lam_max:.1e}", eta=False)
             if all_done:
                 self.converged = True
+                break
+            if pause is not None and G == 1 and rel < pause:  # what a run to ``pause`` stops at
+                self.converged, self.paused = True, (lam, it)
                 break
         self.z, self.X0c = z, tuple(X0c)
 

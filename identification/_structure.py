@@ -57,7 +57,7 @@ from mecanum_jax import MODELS, MecanumError, OptionError
 from mecanum_jax.logs import Log
 
 from ._assumption_verdict import misfit_assumption
-from ._fit import finish, prepare, solve_prepared
+from ._fit import finish, prepare, resume, solve_prepared
 from ._inputs import as_logs
 from ._options import FitOptions
 from ._params import COMBINATIONS, PHYSICAL
@@ -447,6 +447,7 @@ def _search(logs, base, base_row, opts, geometry, mass, fix, start, extensions):
     fit. The logs are validated and cut once; every candidate reuses them, and the compiled
     programs of its structure where an earlier fit compiled them."""
     prep = prepare(logs, opts, geometry)
+    pause = SEARCH_RTOL if SEARCH_RTOL > opts.rtol else None  # the candidates stop there; the chosen goes on
     rows: list[StructureCandidate] = []
     rho = {id(base_row): base.fit["residual_autocorrelation"]}
     jobs: dict[str, tuple] = {}  # flag -> the candidate's options, model, start and solution
@@ -458,13 +459,13 @@ def _search(logs, base, base_row, opts, geometry, mass, fix, start, extensions):
         if ext.after is not None and not _worth_extending(ext.after, rows, base_row):
             continue
         model, init = base.model, start
-        changes = {"initial": "given", "continuation": False, "rtol": max(opts.rtol, SEARCH_RTOL)}
+        changes = {"initial": "given", "continuation": False}
         if ext.option == "model":  # its own closed-form start: the base's values are another model's
             others = [m for m in MODELS if m != base.model]
             if not others:
                 continue
             value = model = others[0]
-            changes, init = {"initial": "regression", "rtol": changes["rtol"]}, None
+            changes, init = {"initial": "regression"}, None
         elif ext.option == "smoothing":
             value = float(SHARPER * base.fit["smoothing"])
             changes["smoothing"] = value
@@ -475,7 +476,8 @@ def _search(logs, base, base_row, opts, geometry, mass, fix, start, extensions):
         t = time.perf_counter()
         o = opts.replace(**changes)
         try:
-            solved = solve_prepared(prep, o, model=model, geometry=geometry, mass=mass, fix=fix or None, init=init)
+            solved = solve_prepared(prep, o, model=model, geometry=geometry, mass=mass, fix=fix or None,
+                                    init=init, pause=pause)
             rk = ranking(solved.run)
         except (MecanumError, ArithmeticError, ValueError, np.linalg.LinAlgError) as e:
             rows.append(StructureCandidate(ext.name, flag, len(base.fit["interval_inflation"]) + ext.added,
@@ -503,9 +505,9 @@ def _search(logs, base, base_row, opts, geometry, mass, fix, start, extensions):
     if chosen is not None:  # its whole fit: converged as the base was, or built from its solution
         o, model, init, solved = jobs[chosen.flag]
         t = time.perf_counter()
-        if max(opts.rtol, SEARCH_RTOL) > opts.rtol:
-            solved = solve_prepared(prep, o.replace(rtol=opts.rtol), model=model, geometry=geometry,
-                                    mass=mass, fix=fix or None, init=init)
+        if pause is not None:  # on from where it paused, else (optax) again to the base's tolerance
+            solved = resume(solved) or solve_prepared(prep, o, model=model, geometry=geometry, mass=mass,
+                                                      fix=fix or None, init=init)
         refined = _row(chosen.name, chosen.flag, finish(solved), base, chosen.time_s + time.perf_counter() - t)
         refined.bic = bic(refined) - b0
         rows[rows.index(chosen)] = chosen = refined
