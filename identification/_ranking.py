@@ -5,23 +5,24 @@ the residual over what the noise explains (the misfit test), the residual tests,
 autocorrelation of the residuals (the BIC's effective observations), the number of free
 parameters and the targets' values (how far they move). :func:`ranking` computes exactly these,
 the way ``_estimates.build_results`` does (the same residuals at the solution, the same effort
-noise draw, the same tests, the same extreme-value rule), and none of the rest: no covariance,
+noise draw, the same tests, the same extreme-value rule; the targets op by op, not compiled
+for each structure), and none of the rest: no covariance,
 no noise-model intervals, no sensitivities to the assumed values, no identifiability, no
-per-wheel diagnosis. That takes two residual evaluations of the log where the whole result takes
-about forty. The chosen candidate gets its whole result (``_fit.finish`` or a refined fit).
+per-wheel diagnosis. The residuals at the solution are the solver's own (its last accepted
+iterate's), so that takes one residual evaluation of the log (the effort-noise response), where
+the whole result takes about forty. The chosen candidate gets its whole result (``_fit.finish`` or a refined fit).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._extremes import extreme_quantities
+from ._extremes import extreme_coordinates, extreme_quantities
 from ._model import model_of, values_of
 from ._params import COMBINATIONS, FRICTION, PHYSICAL, normal_force, positive
 from ._residuals import residual_tests
@@ -67,10 +68,15 @@ def _targets(z, refs, fixed, geo, spec):
     return jnp.stack([jnp.log(q[n]) if positive(n) else q[n] for n in TARGETS])
 
 
-@functools.partial(jax.jit, static_argnames=("spec",))
 def _targets_and_jacobian(z, refs, fixed, geo, spec):
+    """The targets and, where the extreme-value rule reads it, their Jacobian (zeros elsewhere:
+    with no coordinate at an extreme and finite values the rule reads only its finiteness).
+    Evaluated op by op: no program to compile for each candidate's structure."""
     f = lambda zz: _targets(zz, refs, fixed, geo, spec)  # noqa: E731
-    return f(z), jax.jacfwd(f)(z)
+    qv = np.asarray(f(z))
+    if extreme_coordinates(z, list(spec.names), spec.is_log) or not np.all(np.isfinite(qv)):
+        return qv, np.asarray(jax.jacfwd(f)(z))
+    return qv, np.zeros((len(TARGETS), len(spec.names)))
 
 
 def _fixed_targets(fixed: tuple[str, ...]) -> set[str]:
@@ -111,7 +117,11 @@ def ranking(run, gi: int = 0) -> Ranking:
 def _ranking(run, gi: int) -> Ranking:
     solver = run.solver
     pr = solver.problem(run.sharpness)
-    r_all = np.nan_to_num(np.asarray(solver.linearize(pr)[0]), nan=0.0, posinf=0.0, neginf=0.0)
+    if solver.residuals is not None:  # what the run evaluated at its iterate
+        r_all = np.concatenate([np.asarray(r) for r in solver.residuals], axis=1)
+    else:
+        r_all = np.asarray(solver.linearize(pr)[0])
+    r_all = np.nan_to_num(r_all, nan=0.0, posinf=0.0, neginf=0.0)
     noise_r = _noise_residuals(solver, pr, run.groups, run.windows)
     gr, win = run.groups[gi], run.windows[gi]
     W = win.y.shape[0]
@@ -133,7 +143,7 @@ def _ranking(run, gi: int) -> Ranking:
     tests = residual_tests(res, y, win.tau, gr[0].dt, noise, noise_res, run.sharpness)
     spec = solver.spec
     refs, fixed, geo, z = (np.asarray(a)[gi] for a in (pr.refs, pr.fixed, pr.geo, solver.z))
-    qv, Jq = (np.asarray(a) for a in _targets_and_jacobian(z, refs, fixed, geo, spec=spec))
+    qv, Jq = _targets_and_jacobian(z, refs, fixed, geo, spec)
     held = _fixed_targets(spec.fixed)
     ext = extreme_quantities(list(TARGETS), qv, Jq, z, list(spec.names), spec.is_log, positive)
     values = {}

@@ -241,6 +241,9 @@ class Solver:
         iterations: iterations run so far. converged: whether the last stage converged.
         paused: where a run stopped at its ``pause`` (the damping and the run's iterations), so
             that :meth:`resume` goes on as if it had not stopped; None otherwise.
+        residuals: after a Levenberg-Marquardt run, the residuals at its iterate, one
+            (G, chunk, n) array per chunk (what :meth:`linearize` gives, without evaluating
+            them again); None otherwise.
     """
 
     fields: dict[str, list]
@@ -253,6 +256,7 @@ class Solver:
     iterations: int = 0
     converged: bool = False
     paused: tuple | None = None
+    residuals: tuple | None = None
 
     @classmethod
     def create(cls, fields, X0s, spec: Spec, method: str, dt: float, chunk: int) -> Solver:
@@ -276,7 +280,7 @@ class Solver:
         dtype = pr["y"].dtype
         return _lm.Problem(dt=np.full((G,), self.dt, dtype), sharp=np.full((G,), sharp, dtype), **pr)
 
-    def _linearize(self, z, X0c, chunks, keep: bool = False):
+    def _linearize(self, z, X0c, chunks, keep: bool = False, keep_r: bool = False):
         """Summed global blocks and per-chunk window blocks (and residuals, Jacobians)."""
         G, P = z.shape
         acc = _zeros_like_glob(G, P, z.dtype)
@@ -284,8 +288,9 @@ class Solver:
         for X0, pr in zip(X0c, chunks, strict=True):
             acc, loc, r, J = _ne_batched(z, X0, pr, acc, spec=self.spec)
             local.append(loc)
-            if keep:
+            if keep or keep_r:
                 rs.append(r)
+            if keep:
                 Js.append(J)
         return acc, local, rs, Js
 
@@ -336,7 +341,7 @@ class Solver:
         """Iterate at sharpness ``sharp`` until converged or ``max_iter``; with ``pause``
         (Levenberg-Marquardt, one group), stop early at an accepted step that lowers the cost by
         less than that fraction, keeping what :meth:`resume` needs to go on to ``rtol``."""
-        self.paused = None
+        self.paused = self.residuals = None
         if self.method == "lm":
             self._run_lm(sharp, max_iter, rtol, prog, label, history, pause=pause)
         else:
@@ -348,7 +353,7 @@ class Solver:
         (the same run, to the last bit); nothing where it did not pause."""
         if self.paused is not None:
             lam, it = self.paused
-            self.paused = None
+            self.paused = self.residuals = None
             self._run_lm(sharp, max_iter, rtol, prog, label, history, lam=lam, first=it + 1)
 
     def _run_lm(self, sharp, max_iter, rtol, prog, label, history, pause=None, lam=None, first=1):
@@ -360,7 +365,7 @@ class Solver:
             lam = jax.device_put(np.full((G,), LAMBDA0, z.dtype))  # not weakly typed: one trace
         done = jax.device_put(np.zeros((G,), bool))
         red0 = jax.device_put((np.zeros((G, P, P), z.dtype), np.zeros((G, P), z.dtype)))
-        glob, local, _, _ = self._linearize(z, X0c, chunks)
+        glob, local, rs, _ = self._linearize(z, X0c, chunks, keep_r=True)
         rtol = jax.device_put(np.asarray(rtol, z.dtype))
         self.converged = False
         for it in range(first, max_iter + 1):
@@ -373,12 +378,12 @@ class Solver:
             for a, loc, X0 in zip(aux, local, X0c, strict=True):
                 x, pred = _lm_back(a, loc, dz, X0, pred)
                 X0_t.append(x)
-            glob_t, local_t, _, _ = self._linearize(z_t, X0_t, chunks)
+            glob_t, local_t, rs_t, _ = self._linearize(z_t, X0_t, chunks, keep_r=True)
             ok, z, glob, lam, done, numbers = _lm_accept(z, glob, z_t, glob_t, dz, pred, lam,
                                                          done, rtol, prior_prec, z_prior)
-            kept = [_lm_keep(ok, (xt, lt), (x, lo))
-                    for xt, lt, x, lo in zip(X0_t, local_t, X0c, local, strict=True)]
-            X0c, local = [k[0] for k in kept], [k[1] for k in kept]
+            kept = [_lm_keep(ok, (xt, lt, rt), (x, lo, r))
+                    for xt, lt, rt, x, lo, r in zip(X0_t, local_t, rs_t, X0c, local, rs, strict=True)]
+            X0c, local, rs = [k[0] for k in kept], [k[1] for k in kept], [k[2] for k in kept]
             c, lam_max, all_done, rel = (float(v) for v in numbers)
             self.iterations += 1
             history.append(c)
@@ -390,7 +395,7 @@ class Solver:
             if pause is not None and G == 1 and rel < pause:  # what a run to ``pause`` stops at
                 self.converged, self.paused = True, (lam, it)
                 break
-        self.z, self.X0c = z, tuple(X0c)
+        self.z, self.X0c, self.residuals = z, tuple(X0c), tuple(rs)
 
     def _run_optax(self, sharp, max_iter, rtol, prog, label, history):
         # the optax methods see all windows at once (programs keyed by the padded window count)

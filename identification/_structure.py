@@ -31,15 +31,28 @@ of those, the one of lowest BIC is named (``StructureSearch.chosen``), with its 
 ``mecanum-jax identify``. With ``mode="auto"`` its fit is adopted (and the verdict says so);
 ``mode="report"`` only reports: a fit never changes its model behind the user's back.
 
-Cheap candidates: every candidate is a fit of the same logs (the same windows, so the same
-shape buckets and, for the structures an earlier fit compiled, the same compiled programs),
-started from the base fit's values without the regression or the sharpness continuation (the
-other model from its own closed-form estimate, without the continuation: the base's values are
-another model's, and a start there can end in another minimum), each stopped at a relative cost
-decrease of ``SEARCH_RTOL`` (the ranking needs the cost to about 1e-3), and the chosen one fitted
-again to the base fit's tolerance (its numbers are those of the plain fit with its flag); the
-per-wheel viscous candidate (which contains the scalar one) is fitted only when the scalar one
-took at least 10% off the misfit without explaining it.
+Cheap candidates: the logs are validated, checked and cut into windows once
+(``_fit.prepare``) and every candidate fits the same windows (so the same shape buckets and,
+for the structures an earlier fit compiled, the same compiled programs), started from the base
+fit's values without the regression or the sharpness continuation (the other model from its
+own closed-form estimate, with the base fit's continuation: the base's values are another
+model's, and a start there can end in another minimum). Each candidate's final stage pauses at a relative cost
+decrease of ``SEARCH_RTOL`` (the ranking needs the cost to about 1e-3), and its row is computed
+from its solution alone (``_ranking``: the residuals, the effort-noise response, the residual
+tests, the targets' values; one residual evaluation of the log, where the whole result, with
+its covariance, noise-model intervals and sensitivities, takes about forty). Only the chosen
+one is finished: its paused run goes on to the base fit's tolerance (the same iterates, to the
+last bit, as one fit to that tolerance from the same start: its numbers are those of the plain
+fit with its flag) and its whole result is built. The per-wheel viscous candidate (which
+contains the scalar one) is fitted only when the scalar one took at least 10% off the misfit
+without explaining it.
+
+Cost (``benchmarks/structure_cost.py``, ``benchmarks/RESULTS.md``): on a 20 s log at 200 Hz
+the search of six candidates takes about 3-3.5 times one default fit in a fresh process (each
+candidate compiles its structure's programs once) and about 3 times in a process that fitted
+and searched a log of those shapes before. A candidate whose substep count differs from the
+one compiled before (the sharper sigmoid, a wheel's friction, the other model on another log)
+compiles again: a search of another log can cost up to about 12 fits.
 """
 
 from __future__ import annotations
@@ -70,7 +83,7 @@ SHARPER = 4.0  # the sharper-friction candidate's sigmoid: this many times the b
 # a sharper sigmoid that passes the tests is a guess of the sharpness (one e-fold either way):
 # the verdict's advice to put its uncertainty in the intervals
 SMOOTHING_STD_FLAG = "--smoothing-std 100%"
-SEARCH_RTOL = 1e-6  # the candidates' stopping rule (ranking needs the cost to ~1e-3); the chosen one is refined
+SEARCH_RTOL = 1e-6  # where the candidates pause (ranking needs the cost to ~1e-3); the chosen one goes on
 PARTIAL = 0.1  # an extension containing another is fitted only when that one took 10% off the misfit
 RHO_MAX = 0.99  # lag-1 autocorrelation clip of the effective number of observations
 TARGETS = (*PHYSICAL, *COMBINATIONS)
@@ -128,9 +141,10 @@ class StructureCandidate:
         bic: BIC on the effective observations minus the base fit's [1] (module docstring).
         moves: per target, ``(value - base) / base`` [1].
         sigmas: per target, ``(value - base) / base std`` [1] (None where the base has none).
-        time_s: wall time of its fit [s].
+        time_s: wall time of its fit [s] (the chosen one's: with going on to the base's tolerance).
         error: why the fit failed, or None.
-        result: its [`FitResult`][identification.FitResult] (not in the JSON).
+        result: its [`FitResult`][identification.FitResult] (not in the JSON): the base's and the
+            chosen candidate's only; None for the others (fitted only as far as their row needs).
     """
 
     name: str
