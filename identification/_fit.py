@@ -308,17 +308,22 @@ def solve(prep: Prepared, opts: FitOptions, model, geometry, mass, fix, init,
     return _tail(solver, warnings, history, n_sub, context, prog, pause, paused)
 
 
-def resume(solved: Solved) -> Solved:
-    """The fit that :func:`solve` paused (``pause``), run on to its ``rtol``: the same fit, to
-    the last bit, as one run to ``rtol`` (None where it did not pause: then it is that fit)."""
+def resume(solved: Solved, pause: float | None = None) -> Solved | None:
+    """The fit that :func:`solve` paused, run on to its ``rtol`` (or to a tighter ``pause``):
+    the same fit, to the last bit, as one run to ``rtol`` (or ``pause``) from the start (None
+    where it did not pause: then it is that fit)."""
     if solved.paused is None:
         return None
     solver, warnings, history, n_sub = solved.paused
+    if pause is not None and solver.paused[2] < pause:  # it paused where that would have
+        return solved
     solver, context = dataclasses.replace(solver), solved.context
     opts, sharp = context[1], context[9]
     prog = Progress(opts.progress)
-    solver.resume(sharp, opts.max_iter, opts.rtol, prog, "resumed", history)
-    return _tail(solver, list(warnings), list(history), n_sub, context, prog, None, None)
+    history, warnings = list(history), list(warnings)
+    solver.resume(sharp, opts.max_iter, opts.rtol, prog, "resumed", history, pause=pause)
+    paused = (dataclasses.replace(solver), list(warnings), list(history), n_sub) if solver.paused else None
+    return _tail(solver, warnings, history, n_sub, context, prog, pause, paused)
 
 
 def _tail(solver, warnings, history, n_sub, context, prog, pause, paused) -> Solved:

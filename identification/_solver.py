@@ -239,7 +239,8 @@ class Solver:
         z: (G, P) fit coordinates. X0c: the window start states, one (G, chunk, nx) array per
             chunk of windows (``X0``: all of them, (G, W, nx), NumPy). chunk: windows per chunk.
         iterations: iterations run so far. converged: whether the last stage converged.
-        paused: where a run stopped at its ``pause`` (the damping and the run's iterations), so
+        paused: where a run stopped at its ``pause`` (the damping, the run's iterations and the
+            relative cost decrease of its last step), so
             that :meth:`resume` goes on as if it had not stopped; None otherwise.
         residuals: after a Levenberg-Marquardt run, the residuals at its iterate, one
             (G, chunk, n) array per chunk (what :meth:`linearize` gives, without evaluating
@@ -348,13 +349,16 @@ class Solver:
             self._run_optax(sharp, max_iter, max(rtol, pause or 0.0), prog, label, history)
 
     def resume(self, sharp: float, max_iter: int, rtol: float, prog: Progress, label: str,
-               history: list[float]) -> None:
+               history: list[float], pause: float | None = None) -> None:
         """Go on with a run that stopped at its ``pause``: the iterates of one run to ``rtol``
-        (the same run, to the last bit); nothing where it did not pause."""
+        (the same run, to the last bit), pausing again at ``pause``; nothing where it did not
+        pause, or where the step it paused at already lowered the cost by less than ``pause``."""
         if self.paused is not None:
-            lam, it = self.paused
+            lam, it, rel = self.paused
+            if pause is not None and rel < pause:
+                return
             self.paused = self.residuals = None
-            self._run_lm(sharp, max_iter, rtol, prog, label, history, lam=lam, first=it + 1)
+            self._run_lm(sharp, max_iter, rtol, prog, label, history, pause=pause, lam=lam, first=it + 1)
 
     def _run_lm(self, sharp, max_iter, rtol, prog, label, history, pause=None, lam=None, first=1):
         chunks = _chunks(self.problem(sharp), self.chunk)
@@ -393,7 +397,7 @@ class Solver:
                 self.converged = True
                 break
             if pause is not None and G == 1 and rel < pause:  # what a run to ``pause`` stops at
-                self.converged, self.paused = True, (lam, it)
+                self.converged, self.paused = True, (lam, it, rel)
                 break
         self.z, self.X0c, self.residuals = z, tuple(X0c), tuple(rs)
 

@@ -37,8 +37,11 @@ for the structures an earlier fit compiled, the same compiled programs), started
 fit's values without the regression or the sharpness continuation (the other model from its
 own closed-form estimate, with the base fit's continuation: the base's values are another
 model's, and a start there can end in another minimum). Each candidate's final stage pauses at a relative cost
-decrease of ``SEARCH_RTOL`` (the ranking needs the cost to about 1e-3), and its row is computed
-from its solution alone (``_ranking``: the residuals, the effort-noise response, the residual
+decrease of ``DECIDED_RTOL`` (1e-4); a candidate that then misfits at more than ``DECIDED``
+(twice) the misfit threshold is decided (it explains nothing, so it cannot be chosen, and more
+iterations would move its row by about that fraction of its cost) and stops there; the others go
+on to ``SEARCH_RTOL`` (1e-6; the ranking needs the cost to about 1e-3). A row is computed
+from its fit's solution alone (``_ranking``: the residuals, the effort-noise response, the residual
 tests, the targets' values; one residual evaluation of the log, where the whole result, with
 its covariance, noise-model intervals and sensitivities, takes about forty). Only the chosen
 one is finished: its paused run goes on to the base fit's tolerance (the same iterates, to the
@@ -76,7 +79,7 @@ from ._options import FitOptions
 from ._params import COMBINATIONS, PHYSICAL
 from ._ranking import Ranking, ranking
 from ._result import FitResult, jsonable
-from ._verdict import MISFIT_HINT
+from ._verdict import MISFIT_HINT, MISFIT_RATIO
 
 MODES = ("off", "report", "auto")  # --structure: no search, report only, adopt the best
 SHARPER = 4.0  # the sharper-friction candidate's sigmoid: this many times the base's
@@ -84,6 +87,8 @@ SHARPER = 4.0  # the sharper-friction candidate's sigmoid: this many times the b
 # the verdict's advice to put its uncertainty in the intervals
 SMOOTHING_STD_FLAG = "--smoothing-std 100%"
 SEARCH_RTOL = 1e-6  # where the candidates pause (ranking needs the cost to ~1e-3); the chosen one goes on
+DECIDED_RTOL = 1e-4  # where a candidate is first looked at: one misfitting by DECIDED x the threshold stops
+DECIDED = 2.0  # ... (it explains nothing and cannot be chosen); the others go on to SEARCH_RTOL
 PARTIAL = 0.1  # an extension containing another is fitted only when that one took 10% off the misfit
 RHO_MAX = 0.99  # lag-1 autocorrelation clip of the effective number of observations
 TARGETS = (*PHYSICAL, *COMBINATIONS)
@@ -350,6 +355,12 @@ def _worth_extending(name: str, rows: list[StructureCandidate], base: StructureC
             and c.residual_vs_noise <= (1.0 - PARTIAL) * base.residual_vs_noise)
 
 
+def _decided(rk: Ranking) -> bool:
+    """Whether a candidate's fit misfits so far beyond the threshold (``DECIDED`` times) that no
+    more iterations would make it explain the misfit: its row is read where it is."""
+    return rk.misfit and rk.residual_vs_expected > DECIDED * MISFIT_RATIO
+
+
 def _rho(rho: float) -> float:
     rho = float(rho)
     return min(max(rho, 0.0), RHO_MAX) if math.isfinite(rho) else RHO_MAX
@@ -462,6 +473,7 @@ def _search(logs, base, base_row, opts, geometry, mass, fix, start, extensions):
     programs of its structure where an earlier fit compiled them."""
     prep = prepare(logs, opts, geometry)
     pause = SEARCH_RTOL if SEARCH_RTOL > opts.rtol else None  # the candidates stop there; the chosen goes on
+    first = DECIDED_RTOL if pause is not None and opts.method == "lm" else pause  # where each is first ranked
     rows: list[StructureCandidate] = []
     rho = {id(base_row): base.fit["residual_autocorrelation"]}
     jobs: dict[str, tuple] = {}  # flag -> the candidate's options, model, start and solution
@@ -491,8 +503,12 @@ def _search(logs, base, base_row, opts, geometry, mass, fix, start, extensions):
         o = opts.replace(**changes)
         try:
             solved = solve_prepared(prep, o, model=model, geometry=geometry, mass=mass, fix=fix or None,
-                                    init=init, pause=pause)
+                                    init=init, pause=first)
             rk = ranking(solved.run)
+            if first != pause and not _decided(rk):  # on to where the ranking is read
+                solved = resume(solved, pause) or solve_prepared(
+                    prep, o, model=model, geometry=geometry, mass=mass, fix=fix or None, init=init, pause=pause)
+                rk = ranking(solved.run)
         except (MecanumError, ArithmeticError, ValueError, np.linalg.LinAlgError) as e:
             rows.append(StructureCandidate(ext.name, flag, len(base.fit["interval_inflation"]) + ext.added,
                                            time_s=time.perf_counter() - t,

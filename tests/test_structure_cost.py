@@ -66,16 +66,18 @@ def test_candidates_share_the_prepared_logs_and_programs(viscous, monkeypatch):
 
 
 def test_rows_and_chosen_fit_are_the_whole_fits(viscous):
-    """A candidate's row (ranked without its whole result) is the row of its whole fit to
-    ``SEARCH_RTOL``, and the chosen fit (resumed from its pause) is one fit to the base's
-    tolerance from the same start, to the last bit."""
+    """A candidate's row (ranked without its whole result) is the row of its whole fit to where
+    it stopped (``DECIDED_RTOL`` where decided, else ``SEARCH_RTOL``), and the chosen fit (resumed
+    from its pause) is one fit to the base's tolerance from the same start, to the last bit."""
     lg, base = viscous
     s = idf.structure_search(lg, base, extensions=("viscous", "delay"))
     start = _structure._start(base, {})
     given = idf.FitOptions(initial="given", continuation=False, progress=False)
-    delay = idf.fit(lg, given.replace(delay=True, rtol=_structure.SEARCH_RTOL), init=start)
-    whole = _structure._row("delay", "--delay", delay, base, 0.0)
     row = s.candidates[1]
+    decided = row.misfit and row.residual_vs_noise > _structure.DECIDED * 3.0
+    rtol = _structure.DECIDED_RTOL if decided else _structure.SEARCH_RTOL  # where its fit stopped
+    delay = idf.fit(lg, given.replace(delay=True, rtol=rtol), init=start)
+    whole = _structure._row("delay", "--delay", delay, base, 0.0)
     assert row.flag == "--delay" and row.result is None
     assert (row.parameters, row.residual_vs_noise, row.misfit, row.tests_passed) == (
         whole.parameters, whole.residual_vs_noise, whole.misfit, whole.tests_passed)
@@ -88,7 +90,8 @@ def test_rows_and_chosen_fit_are_the_whole_fits(viscous):
 
 
 def test_a_paused_run_resumes_as_one_run(viscous):
-    """``Solver.run(..., pause=)`` then ``resume`` iterates exactly as one run to ``rtol``."""
+    """``Solver.run(..., pause=)`` then ``resume`` iterates exactly as one run to ``rtol`` (or as
+    one run paused at a finer ``pause``)."""
     lg, _ = viscous
     opts = idf.FitOptions(initial="given", continuation=False, progress=False, viscous="scalar")
     with jax.enable_x64(True):
@@ -97,5 +100,9 @@ def test_a_paused_run_resumes_as_one_run(viscous):
         paused = _fit.solve(prep, opts.checked(), None, None, None, None, None, pause=1e-3)
         assert paused.paused is not None and paused.run.solver.iterations < one.run.solver.iterations
         went_on = _fit.resume(paused)
+        finer = _fit.solve(prep, opts.checked(), None, None, None, None, None, pause=1e-6)
+        on_to_finer = _fit.resume(paused, 1e-6)
     assert went_on.run.history == one.run.history
     assert np.array_equal(np.asarray(went_on.run.solver.z), np.asarray(one.run.solver.z))
+    assert on_to_finer.run.history == finer.run.history  # paused again where one run to 1e-6 pauses
+    assert np.array_equal(np.asarray(on_to_finer.run.solver.z), np.asarray(finer.run.solver.z))
