@@ -50,12 +50,14 @@ fit with its flag) and its whole result is built. The per-wheel viscous candidat
 contains the scalar one) is fitted only when the scalar one took at least 10% off the misfit
 without explaining it.
 
-Cost (``benchmarks/structure_cost.py``, ``benchmarks/RESULTS.md``): on a 20 s log at 200 Hz
-the search of six candidates takes about 3-3.5 times one default fit in a fresh process (each
-candidate compiles its structure's programs once) and about 3 times in a process that fitted
-and searched a log of those shapes before. A candidate whose substep count differs from the
-one compiled before (the sharper sigmoid, a wheel's friction, the other model on another log)
-compiles again: a search of another log can cost up to about 12 fits.
+Cost (``benchmarks/structure_cost.py``, ``benchmarks/RESULTS.md``), on 20 s logs at 200 Hz of
+a viscous and a delayed plant, each model, side by side with one default fit in one process:
+the search of six candidates takes 3.5-3.7 times a warm fit (a process that fitted and searched
+a log of those shapes before), and 2.7-4.7 times a cold one in a fresh process, where each
+candidate compiles its structure's programs once (most of the cold cost). A candidate whose
+substep count differs from the one compiled before (the sharper sigmoid, a wheel's friction,
+the other model, on another log) compiles again: a search of another log in the same process
+took 4-14 fits.
 """
 
 from __future__ import annotations
