@@ -200,7 +200,7 @@ class Prepared:
             checks (``_checks.check_logs``). groups: the validated logs per fitted group.
         per_log: the grouping. geometry: the geometry override the logs were validated with
             (R, r, sx, sy [m]) or None.
-        cut: window length [s] -> the groups' shooting windows (:meth:`windows`).
+        cut: window length [s] -> the groups' shooting windows (`windows`).
     """
 
     logs: list[Log]
@@ -220,12 +220,12 @@ class Prepared:
 
 @dataclasses.dataclass(frozen=True)
 class Solved:
-    """A fit's solution before its result is built (:func:`finish` builds it).
+    """A fit's solution before its result is built (`finish` builds it).
 
     Attributes:
         run: the stages' output (``_estimates.Run``). prepared: the logs it fitted.
         geometry: the fit's geometry override. mass: its known-mass argument.
-        context: what :func:`resume` needs of the fit's setup.
+        context: what `resume` needs of the fit's setup.
         paused: the solver, warnings, cost history and substeps where its final stage paused
             (before the substeps' re-check), or None.
     """
@@ -257,8 +257,8 @@ def prepare(logs: Sequence[Log], opts: FitOptions, geometry) -> Prepared:
 
 def solve_prepared(prep: Prepared, options: FitOptions, *, model, geometry, mass, fix, init,
                    pause: float | None = None) -> Solved:
-    """:func:`fit`'s checks and refinement of prepared logs, the result not built (:func:`finish`
-    builds it; call both inside ``jax.enable_x64(True)``); ``pause``: as :func:`solve`."""
+    """`fit`'s checks and refinement of prepared logs, the result not built (`finish`
+    builds it; call both inside ``jax.enable_x64(True)``); ``pause``: as `solve`."""
     opts = options_from(options, {}).checked()
     check_known(geometry, mass, fix, init)
     return solve(prep, opts, model, geometry, mass, fix, init, pause=pause)
@@ -267,7 +267,7 @@ def solve_prepared(prep: Prepared, options: FitOptions, *, model, geometry, mass
 def solve(prep: Prepared, opts: FitOptions, model, geometry, mass, fix, init,
           t_start: float | None = None, pause: float | None = None) -> Solved:
     """The fit's setup and refinement on prepared logs (``opts`` checked, inside x64); with
-    ``pause``, the final stage stops at a relative cost decrease below it (:func:`resume`
+    ``pause``, the final stage stops at a relative cost decrease below it (`resume`
     goes on to ``opts.rtol``)."""
     t_start = time.perf_counter() if t_start is None else t_start
     logs, data, check, groups = prep.logs, prep.data, prep.check, prep.groups
@@ -309,7 +309,7 @@ def solve(prep: Prepared, opts: FitOptions, model, geometry, mass, fix, init,
 
 
 def resume(solved: Solved, pause: float | None = None) -> Solved | None:
-    """The fit that :func:`solve` paused, run on to its ``rtol`` (or to a tighter ``pause``):
+    """The fit that `solve` paused, run on to its ``rtol`` (or to a tighter ``pause``):
     the same fit, to the last bit, as one run to ``rtol`` (or ``pause``) from the start (None
     where it did not pause: then it is that fit)."""
     if solved.paused is None:
@@ -327,7 +327,7 @@ def resume(solved: Solved, pause: float | None = None) -> Solved | None:
 
 
 def _tail(solver, warnings, history, n_sub, context, prog, pause, paused) -> Solved:
-    """The fit's substep re-check at the solution, and its :class:`Solved`."""
+    """The fit's substep re-check at the solution, and its `Solved`."""
     prep, opts, geometry, mass, groups, setups, win, chosen, reason, sharp, hold, check, t_start = context
     dt = prep.data[0].dt
     # re-check the substeps at the solution (C may have moved a lot from the start)

@@ -3,7 +3,7 @@
 A structure-search candidate (``_structure``) needs of its fit only what its table row shows:
 the residual over what the noise explains (the misfit test), the residual tests, the lag-1
 autocorrelation of the residuals (the BIC's effective observations), the number of free
-parameters and the targets' values (how far they move). :func:`ranking` computes exactly these,
+parameters and the targets' values (how far they move). `ranking` computes exactly these,
 the way ``_estimates.build_results`` does (the same residuals at the solution, the same effort
 noise draw, the same tests, the same extreme-value rule; the targets op by op, not compiled
 for each structure), and none of the rest: no covariance,
@@ -109,7 +109,7 @@ def _noise_residuals(solver, pr, groups, windows) -> np.ndarray | None:
 
 
 def ranking(run, gi: int = 0) -> Ranking:
-    """The :class:`Ranking` of group ``gi`` of a solved fit (an ``_estimates.Run``)."""
+    """The `Ranking` of group ``gi`` of a solved fit (an ``_estimates.Run``)."""
     with np.errstate(all="ignore"):
         return _ranking(run, gi)
 

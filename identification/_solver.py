@@ -241,9 +241,9 @@ class Solver:
         iterations: iterations run so far. converged: whether the last stage converged.
         paused: where a run stopped at its ``pause`` (the damping, the run's iterations and the
             relative cost decrease of its last step), so
-            that :meth:`resume` goes on as if it had not stopped; None otherwise.
+            that `resume` goes on as if it had not stopped; None otherwise.
         residuals: after a Levenberg-Marquardt run, the residuals at its iterate, one
-            (G, chunk, n) array per chunk (what :meth:`linearize` gives, without evaluating
+            (G, chunk, n) array per chunk (what `linearize` gives, without evaluating
             them again); None otherwise.
     """
 
@@ -341,7 +341,7 @@ class Solver:
             history: list[float], pause: float | None = None) -> None:
         """Iterate at sharpness ``sharp`` until converged or ``max_iter``; with ``pause``
         (Levenberg-Marquardt, one group), stop early at an accepted step that lowers the cost by
-        less than that fraction, keeping what :meth:`resume` needs to go on to ``rtol``."""
+        less than that fraction, keeping what `resume` needs to go on to ``rtol``."""
         self.paused = self.residuals = None
         if self.method == "lm":
             self._run_lm(sharp, max_iter, rtol, prog, label, history, pause=pause)
