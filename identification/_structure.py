@@ -52,12 +52,12 @@ without explaining it.
 
 Cost (``benchmarks/structure_cost.py``, ``benchmarks/RESULTS.md``), on 20 s logs at 200 Hz of
 a viscous and a delayed plant, each model, side by side with one default fit in one process:
-the search of six candidates takes 3.5-3.7 times a warm fit (a process that fitted and searched
-a log of those shapes before), and 2.7-4.7 times a cold one in a fresh process, where each
-candidate compiles its structure's programs once (most of the cold cost). A candidate whose
-substep count differs from the one compiled before (the sharper sigmoid, a wheel's friction,
-the other model, on another log) compiles again: a search of another log in the same process
-took 4-14 fits.
+the search of seven candidates takes 3.8-4.5 times a warm fit (a process that fitted and
+searched a log of those shapes before; six candidates took 3.1-4.2), and 3-5.6 times a cold one
+in a fresh process, where each candidate compiles its structure's programs once (most of the
+cold cost). A candidate whose substep count differs from the one compiled before (the sharper
+sigmoid, a wheel's friction, the other model, on another log) compiles again: a search of
+another log in the same process took 4-14 fits.
 """
 
 from __future__ import annotations
