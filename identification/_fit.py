@@ -25,6 +25,7 @@ handing the next a dataclass:
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import time
 from collections.abc import Sequence
@@ -185,12 +186,65 @@ def _fit(logs, opts: FitOptions, model, geometry, mass, fix, init):
     logs = [logs] if isinstance(logs, Log) else list(logs)
     if not logs:
         raise OptionError("logs", [], "must hold at least one log")
-    chosen, reason = choose_model(logs, model)
-    warnings: list[str] = []
+    choose_model(logs, model)  # a bad --model before the logs' errors
+    return finish(solve(prepare(logs, opts, geometry), opts, model, geometry, mass, fix, init, t_start))
+
+
+@dataclasses.dataclass
+class Prepared:
+    """The logs of a fit, validated, checked and grouped, and their windows once cut: what every
+    fit of the same logs with the same grouping shares (the structure search's candidates).
+
+    Attributes:
+        logs: the logs. data: each one validated (``_data.validate_log``). check: the logs'
+            checks (``_checks.check_logs``). groups: the validated logs per fitted group.
+        per_log: the grouping. geometry: the geometry override the logs were validated with
+            (R, r, sx, sy [m]) or None.
+        cut: window length [s] -> the groups' shooting windows (`windows`).
+    """
+
+    logs: list[Log]
+    data: list
+    check: Any
+    groups: list
+    per_log: bool
+    geometry: dict[str, float] | None
+    cut: dict = dataclasses.field(default_factory=dict)
+
+    def windows(self, window: float) -> list:
+        """The groups' shooting windows of ``window`` seconds (cut once per length)."""
+        if window not in self.cut:
+            self.cut[window] = [make_windows(gr, window) for gr in self.groups]
+        return self.cut[window]
+
+
+@dataclasses.dataclass(frozen=True)
+class Solved:
+    """A fit's solution before its result is built (`finish` builds it).
+
+    Attributes:
+        run: the stages' output (``_estimates.Run``). prepared: the logs it fitted.
+        geometry: the fit's geometry override. mass: its known-mass argument.
+        context: what `resume` needs of the fit's setup.
+        paused: the solver, warnings, cost history and substeps where its final stage paused
+            (before the substeps' re-check), or None.
+    """
+
+    run: Run
+    prepared: Prepared
+    geometry: dict[str, float] | None
+    mass: Any
+    context: tuple = ()
+    paused: tuple | None = None
+
+
+def prepare(logs: Sequence[Log], opts: FitOptions, geometry) -> Prepared:
+    """Validate, check and group the logs (the fit's per-log work, done once)."""
+    logs = [logs] if isinstance(logs, Log) else list(logs)
+    if not logs:
+        raise OptionError("logs", [], "must hold at least one log")
     data = [validate_log(lg, geometry) for lg in logs]
     check = check_logs(logs, per_log=opts.per_log)
-    warnings += check.warnings
-    sharp = resolve_smoothing(logs, opts.smoothing, warnings)
     groups = [[d] for d in data] if opts.per_log else [data]
     if not opts.per_log:
         g0 = data[0].geometry
@@ -198,12 +252,35 @@ def _fit(logs, opts: FitOptions, model, geometry, mass, fix, init):
             if any(abs(d.geometry[k] - g0[k]) > 1e-9 for k in g0):
                 raise DataError(f"{d.name}: geometry differs from {data[0].name}'s; fit them "
                                 "with per_log=True (--per-log) or pass --geometry")
+    return Prepared(logs, data, check, groups, opts.per_log, dict(geometry) if geometry else None)
+
+
+def solve_prepared(prep: Prepared, options: FitOptions, *, model, geometry, mass, fix, init,
+                   pause: float | None = None) -> Solved:
+    """`fit`'s checks and refinement of prepared logs, the result not built (`finish`
+    builds it; call both inside ``jax.enable_x64(True)``); ``pause``: as `solve`."""
+    opts = options_from(options, {}).checked()
+    check_known(geometry, mass, fix, init)
+    return solve(prep, opts, model, geometry, mass, fix, init, pause=pause)
+
+
+def solve(prep: Prepared, opts: FitOptions, model, geometry, mass, fix, init,
+          t_start: float | None = None, pause: float | None = None) -> Solved:
+    """The fit's setup and refinement on prepared logs (``opts`` checked, inside x64); with
+    ``pause``, the final stage stops at a relative cost decrease below it (`resume`
+    goes on to ``opts.rtol``)."""
+    t_start = time.perf_counter() if t_start is None else t_start
+    logs, data, check, groups = prep.logs, prep.data, prep.check, prep.groups
+    chosen, reason = choose_model(logs, model)
+    warnings: list[str] = []
+    warnings += check.warnings
+    sharp = resolve_smoothing(logs, opts.smoothing, warnings)
     setups = [setup_group(gr, chosen, sharp, mass, fix, init, opts, warnings) for gr in groups]
     names, fixed_names = setups[0].names, setups[0].fixed_names
     if any(s.names != names or s.fixed_names != fixed_names for s in setups):
         raise DataError("per-log fits need the same free parameters in every log "
                         "(e.g. all logs torque or all current)")
-    win = [make_windows(gr, opts.window) for gr in groups]
+    win = prep.windows(opts.window)
     dt = data[0].dt
     n_sub = max(n_substeps(s.start, dt, sharp, chosen) for s in setups)
     hold = "zoh" if all(d.hold == "zoh" for d in data) else "linear"
@@ -223,13 +300,42 @@ def _fit(logs, opts: FitOptions, model, geometry, mass, fix, init):
     for i, s in enumerate(stages):
         last = i == len(stages) - 1
         solver.run(s, opts.max_iter if last else STAGE_MAX_ITER, opts.rtol if last else STAGE_RTOL,
-                   prog, f"stage {i + 1}/{len(stages)} smoothing {s:.3g}", history)
+                   prog, f"stage {i + 1}/{len(stages)} smoothing {s:.3g}", history, pause=pause if last else None)
+    context = (prep, opts, geometry, mass, groups, setups, win, chosen, reason, sharp, hold, check, t_start)
+    paused = None
+    if solver.paused is not None:  # where a resumed run goes on from: before the substeps' re-check
+        paused = (dataclasses.replace(solver), list(warnings), list(history), n_sub)
+    return _tail(solver, warnings, history, n_sub, context, prog, pause, paused)
+
+
+def resume(solved: Solved, pause: float | None = None) -> Solved | None:
+    """The fit that `solve` paused, run on to its ``rtol`` (or to a tighter ``pause``):
+    the same fit, to the last bit, as one run to ``rtol`` (or ``pause``) from the start (None
+    where it did not pause: then it is that fit)."""
+    if solved.paused is None:
+        return None
+    solver, warnings, history, n_sub = solved.paused
+    if pause is not None and solver.paused[2] < pause:  # it paused where that would have
+        return solved
+    solver, context = dataclasses.replace(solver), solved.context
+    opts, sharp = context[1], context[9]
+    prog = Progress(opts.progress)
+    history, warnings = list(history), list(warnings)
+    solver.resume(sharp, opts.max_iter, opts.rtol, prog, "resumed", history, pause=pause)
+    paused = (dataclasses.replace(solver), list(warnings), list(history), n_sub) if solver.paused else None
+    return _tail(solver, warnings, history, n_sub, context, prog, pause, paused)
+
+
+def _tail(solver, warnings, history, n_sub, context, prog, pause, paused) -> Solved:
+    """The fit's substep re-check at the solution, and its `Solved`."""
+    prep, opts, geometry, mass, groups, setups, win, chosen, reason, sharp, hold, check, t_start = context
+    dt = prep.data[0].dt
     # re-check the substeps at the solution (C may have moved a lot from the start)
     need = max(n_substeps(v, dt, sharp, chosen) for v in solver.values())
     if need > n_sub:
         warnings.append(f"substeps raised from {n_sub} to {need} for the fitted stiffness")
         solver = solver.with_substeps(need)
-        solver.run(sharp, opts.max_iter, opts.rtol, prog, "refine (more substeps)", history)
+        solver.run(sharp, opts.max_iter, opts.rtol, prog, "refine (more substeps)", history, pause=pause)
     prog.done()
     run = Run(
         solver=solver, groups=groups, setups=setups, windows=win, model=chosen, reason=reason,
@@ -238,6 +344,14 @@ def _fit(logs, opts: FitOptions, model, geometry, mass, fix, init):
         history=history, options=opts, elapsed=time.perf_counter() - t_start,
         excitation=[modal_excitation(np.concatenate([d.dphi for d in gr])) for gr in groups],
     )
+    return Solved(run, prep, geometry, mass, context, paused)
+
+
+def finish(solved: Solved) -> FitResult | list[FitResult]:
+    """The fit's results (``_estimates.build_results``) with the context they keep."""
+    run, prep, geometry, mass = solved.run, solved.prepared, solved.geometry, solved.mass
+    logs, opts, chosen, sharp, solver = prep.logs, run.options, run.model, run.sharpness, run.solver
+    dt, setups = prep.data[0].dt, run.setups
     results = build_results(run)
     log_groups = [[lg] for lg in logs] if opts.per_log else [logs]
     for r, st, lgs, v in zip(results, setups, log_groups, solver.values(), strict=True):

@@ -186,7 +186,7 @@ def _lm_accept(z, glob, z_t, glob_t, dz, pred, lam, done, rtol, prior_prec, z_pr
     lam = jnp.where(ok, jnp.maximum(lam * shrink, 1e-12), jnp.where(done, lam, lam * 4.0))
     step_small = jnp.max(jnp.abs(dz), axis=1) < 1e-12
     done = done | (ok & (rel < rtol)) | (lam > 1e10) | (~ok & step_small)
-    return ok, z, glob, lam, done, (jnp.sum(c), jnp.max(lam), jnp.all(done))
+    return ok, z, glob, lam, done, (jnp.sum(c), jnp.max(lam), jnp.all(done), jnp.max(jnp.where(ok, rel, jnp.inf)))
 
 
 @cached_jit
@@ -239,6 +239,12 @@ class Solver:
         z: (G, P) fit coordinates. X0c: the window start states, one (G, chunk, nx) array per
             chunk of windows (``X0``: all of them, (G, W, nx), NumPy). chunk: windows per chunk.
         iterations: iterations run so far. converged: whether the last stage converged.
+        paused: where a run stopped at its ``pause`` (the damping, the run's iterations and the
+            relative cost decrease of its last step), so
+            that `resume` goes on as if it had not stopped; None otherwise.
+        residuals: after a Levenberg-Marquardt run, the residuals at its iterate, one
+            (G, chunk, n) array per chunk (what `linearize` gives, without evaluating
+            them again); None otherwise.
     """
 
     fields: dict[str, list]
@@ -250,6 +256,8 @@ class Solver:
     chunk: int
     iterations: int = 0
     converged: bool = False
+    paused: tuple | None = None
+    residuals: tuple | None = None
 
     @classmethod
     def create(cls, fields, X0s, spec: Spec, method: str, dt: float, chunk: int) -> Solver:
@@ -273,7 +281,7 @@ class Solver:
         dtype = pr["y"].dtype
         return _lm.Problem(dt=np.full((G,), self.dt, dtype), sharp=np.full((G,), sharp, dtype), **pr)
 
-    def _linearize(self, z, X0c, chunks, keep: bool = False):
+    def _linearize(self, z, X0c, chunks, keep: bool = False, keep_r: bool = False):
         """Summed global blocks and per-chunk window blocks (and residuals, Jacobians)."""
         G, P = z.shape
         acc = _zeros_like_glob(G, P, z.dtype)
@@ -281,8 +289,9 @@ class Solver:
         for X0, pr in zip(X0c, chunks, strict=True):
             acc, loc, r, J = _ne_batched(z, X0, pr, acc, spec=self.spec)
             local.append(loc)
-            if keep:
+            if keep or keep_r:
                 rs.append(r)
+            if keep:
                 Js.append(J)
         return acc, local, rs, Js
 
@@ -329,25 +338,41 @@ class Solver:
         return out
 
     def run(self, sharp: float, max_iter: int, rtol: float, prog: Progress, label: str,
-            history: list[float]) -> None:
-        """Iterate at sharpness ``sharp`` until converged or ``max_iter``."""
+            history: list[float], pause: float | None = None) -> None:
+        """Iterate at sharpness ``sharp`` until converged or ``max_iter``; with ``pause``
+        (Levenberg-Marquardt, one group), stop early at an accepted step that lowers the cost by
+        less than that fraction, keeping what `resume` needs to go on to ``rtol``."""
+        self.paused = self.residuals = None
         if self.method == "lm":
-            self._run_lm(sharp, max_iter, rtol, prog, label, history)
+            self._run_lm(sharp, max_iter, rtol, prog, label, history, pause=pause)
         else:
-            self._run_optax(sharp, max_iter, rtol, prog, label, history)
+            self._run_optax(sharp, max_iter, max(rtol, pause or 0.0), prog, label, history)
 
-    def _run_lm(self, sharp, max_iter, rtol, prog, label, history):
+    def resume(self, sharp: float, max_iter: int, rtol: float, prog: Progress, label: str,
+               history: list[float], pause: float | None = None) -> None:
+        """Go on with a run that stopped at its ``pause``: the iterates of one run to ``rtol``
+        (the same run, to the last bit), pausing again at ``pause``; nothing where it did not
+        pause, or where the step it paused at already lowered the cost by less than ``pause``."""
+        if self.paused is not None:
+            lam, it, rel = self.paused
+            if pause is not None and rel < pause:
+                return
+            self.paused = self.residuals = None
+            self._run_lm(sharp, max_iter, rtol, prog, label, history, pause=pause, lam=lam, first=it + 1)
+
+    def _run_lm(self, sharp, max_iter, rtol, prog, label, history, pause=None, lam=None, first=1):
         chunks = _chunks(self.problem(sharp), self.chunk)
         prior_prec, z_prior = chunks[0].prior_prec, chunks[0].z_prior
         G, P = self.z.shape
         z, X0c = self.z, list(self.X0c)
-        lam = jax.device_put(np.full((G,), LAMBDA0, z.dtype))  # not weakly typed: one trace
+        if lam is None:
+            lam = jax.device_put(np.full((G,), LAMBDA0, z.dtype))  # not weakly typed: one trace
         done = jax.device_put(np.zeros((G,), bool))
         red0 = jax.device_put((np.zeros((G, P, P), z.dtype), np.zeros((G, P), z.dtype)))
-        glob, local, _, _ = self._linearize(z, X0c, chunks)
+        glob, local, rs, _ = self._linearize(z, X0c, chunks, keep_r=True)
         rtol = jax.device_put(np.asarray(rtol, z.dtype))
         self.converged = False
-        for it in range(1, max_iter + 1):
+        for it in range(first, max_iter + 1):
             red, aux = red0, []
             for loc in local:
                 red, a = _lm_reduce(loc, lam, red)
@@ -357,13 +382,13 @@ class Solver:
             for a, loc, X0 in zip(aux, local, X0c, strict=True):
                 x, pred = _lm_back(a, loc, dz, X0, pred)
                 X0_t.append(x)
-            glob_t, local_t, _, _ = self._linearize(z_t, X0_t, chunks)
+            glob_t, local_t, rs_t, _ = self._linearize(z_t, X0_t, chunks, keep_r=True)
             ok, z, glob, lam, done, numbers = _lm_accept(z, glob, z_t, glob_t, dz, pred, lam,
                                                          done, rtol, prior_prec, z_prior)
-            kept = [_lm_keep(ok, (xt, lt), (x, lo))
-                    for xt, lt, x, lo in zip(X0_t, local_t, X0c, local, strict=True)]
-            X0c, local = [k[0] for k in kept], [k[1] for k in kept]
-            c, lam_max, all_done = (float(v) for v in numbers)
+            kept = [_lm_keep(ok, (xt, lt, rt), (x, lo, r))
+                    for xt, lt, rt, x, lo, r in zip(X0_t, local_t, rs_t, X0c, local, rs, strict=True)]
+            X0c, local, rs = [k[0] for k in kept], [k[1] for k in kept], [k[2] for k in kept]
+            c, lam_max, all_done, rel = (float(v) for v in numbers)
             self.iterations += 1
             history.append(c)
             prog.update(it / max_iter, f"{label} iter {it:3d}  loss {c:.6e}  lambda "
@@ -371,7 +396,10 @@ class Solver:
             if all_done:
                 self.converged = True
                 break
-        self.z, self.X0c = z, tuple(X0c)
+            if pause is not None and G == 1 and rel < pause:  # what a run to ``pause`` stops at
+                self.converged, self.paused = True, (lam, it, rel)
+                break
+        self.z, self.X0c, self.residuals = z, tuple(X0c), tuple(rs)
 
     def _run_optax(self, sharp, max_iter, rtol, prog, label, history):
         # the optax methods see all windows at once (programs keyed by the padded window count)

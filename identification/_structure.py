@@ -31,15 +31,33 @@ of those, the one of lowest BIC is named (``StructureSearch.chosen``), with its 
 ``mecanum-jax identify``. With ``mode="auto"`` its fit is adopted (and the verdict says so);
 ``mode="report"`` only reports: a fit never changes its model behind the user's back.
 
-Cheap candidates: every candidate is a fit of the same logs (the same windows, so the same
-shape buckets and, for the structures an earlier fit compiled, the same compiled programs),
-started from the base fit's values without the regression or the sharpness continuation (the
-other model from its own closed-form estimate, without the continuation: the base's values are
-another model's, and a start there can end in another minimum), each stopped at a relative cost
-decrease of ``SEARCH_RTOL`` (the ranking needs the cost to about 1e-3), and the chosen one fitted
-again to the base fit's tolerance (its numbers are those of the plain fit with its flag); the
-per-wheel viscous candidate (which contains the scalar one) is fitted only when the scalar one
-took at least 10% off the misfit without explaining it.
+Cheap candidates: the logs are validated, checked and cut into windows once
+(``_fit.prepare``) and every candidate fits the same windows (so the same shape buckets and,
+for the structures an earlier fit compiled, the same compiled programs), started from the base
+fit's values without the regression or the sharpness continuation (the other model from its
+own closed-form estimate, with the base fit's continuation: the base's values are another
+model's, and a start there can end in another minimum). Each candidate's final stage pauses at a relative cost
+decrease of ``DECIDED_RTOL`` (1e-4); a candidate that then misfits at more than ``DECIDED``
+(twice) the misfit threshold is decided (it explains nothing, so it cannot be chosen, and more
+iterations would move its row by about that fraction of its cost) and stops there; the others go
+on to ``SEARCH_RTOL`` (1e-6; the ranking needs the cost to about 1e-3). A row is computed
+from its fit's solution alone (``_ranking``: the residuals, the effort-noise response, the residual
+tests, the targets' values; one residual evaluation of the log, where the whole result, with
+its covariance, noise-model intervals and sensitivities, takes about forty). Only the chosen
+one is finished: its paused run goes on to the base fit's tolerance (the same iterates, to the
+last bit, as one fit to that tolerance from the same start: its numbers are those of the plain
+fit with its flag) and its whole result is built. The per-wheel viscous candidate (which
+contains the scalar one) is fitted only when the scalar one took at least 10% off the misfit
+without explaining it.
+
+Cost (``benchmarks/structure_cost.py``, ``benchmarks/RESULTS.md``), on 20 s logs at 200 Hz of
+a viscous and a delayed plant, each model, side by side with one default fit in one process:
+the search of seven candidates takes 3.8-4.5 times a warm fit (a process that fitted and
+searched a log of those shapes before; six candidates took 3.1-4.2), and 3-5.6 times a cold one
+in a fresh process, where each candidate compiles its structure's programs once (most of the
+cold cost). A candidate whose substep count differs from the one compiled before (the sharper
+sigmoid, a wheel's friction, the other model, on another log) compiles again: a search of
+another log in the same process took 4-14 fits.
 """
 
 from __future__ import annotations
@@ -50,25 +68,29 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
+import jax
 import numpy as np
 
 from mecanum_jax import MODELS, MecanumError, OptionError
 from mecanum_jax.logs import Log
 
 from ._assumption_verdict import misfit_assumption
-from ._fit import fit
+from ._fit import finish, prepare, resume, solve_prepared
 from ._inputs import as_logs
 from ._options import FitOptions
 from ._params import COMBINATIONS, PHYSICAL
+from ._ranking import Ranking, ranking
 from ._result import FitResult, jsonable
-from ._verdict import MISFIT_HINT
+from ._verdict import MISFIT_HINT, MISFIT_RATIO
 
 MODES = ("off", "report", "auto")  # --structure: no search, report only, adopt the best
 SHARPER = 4.0  # the sharper-friction candidate's sigmoid: this many times the base's
 # a sharper sigmoid that passes the tests is a guess of the sharpness (one e-fold either way):
 # the verdict's advice to put its uncertainty in the intervals
 SMOOTHING_STD_FLAG = "--smoothing-std 100%"
-SEARCH_RTOL = 1e-6  # the candidates' stopping rule (ranking needs the cost to ~1e-3); the chosen one is refined
+SEARCH_RTOL = 1e-6  # where the candidates pause (ranking needs the cost to ~1e-3); the chosen one goes on
+DECIDED_RTOL = 1e-4  # where a candidate is first looked at: one misfitting by DECIDED x the threshold stops
+DECIDED = 2.0  # ... (it explains nothing and cannot be chosen); the others go on to SEARCH_RTOL
 PARTIAL = 0.1  # an extension containing another is fitted only when that one took 10% off the misfit
 RHO_MAX = 0.99  # lag-1 autocorrelation clip of the effective number of observations
 TARGETS = (*PHYSICAL, *COMBINATIONS)
@@ -126,9 +148,10 @@ class StructureCandidate:
         bic: BIC on the effective observations minus the base fit's [1] (module docstring).
         moves: per target, ``(value - base) / base`` [1].
         sigmas: per target, ``(value - base) / base std`` [1] (None where the base has none).
-        time_s: wall time of its fit [s].
+        time_s: wall time of its fit [s] (the chosen one's: with going on to the base's tolerance).
         error: why the fit failed, or None.
-        result: its [`FitResult`][identification.FitResult] (not in the JSON).
+        result: its [`FitResult`][identification.FitResult] (not in the JSON): the base's and the
+            chosen candidate's only; None for the others (fitted only as far as their row needs).
     """
 
     name: str
@@ -300,17 +323,29 @@ def _applies(ext: Extension, opts: FitOptions) -> bool:
 
 
 def _row(name: str, flag: str, r: FitResult, base: FitResult | None, t: float) -> StructureCandidate:
+    """The table row of a whole fit (the base's, the chosen candidate's)."""
     k = len(r.fit["interval_inflation"])
-    c = StructureCandidate(name, flag, k, float(r.fit["residual_vs_expected"]), r.misfit, tests_passed(r),
-                  time_s=t, result=r)
+    now = {key: e.value for key, e in {**r.params, **r.combinations}.items()}
+    return _moved(StructureCandidate(name, flag, k, float(r.fit["residual_vs_expected"]), r.misfit,
+                                     tests_passed(r), time_s=t, result=r), now, base)
+
+
+def _ranked_row(name: str, flag: str, rk: Ranking, base: FitResult, t: float) -> StructureCandidate:
+    """The table row of a candidate fitted only as far as the ranking needs (``_ranking``)."""
+    return _moved(StructureCandidate(name, flag, rk.parameters, rk.residual_vs_expected, rk.misfit,
+                                     rk.tests_passed, time_s=t), rk.values, base)
+
+
+def _moved(c: StructureCandidate, now: dict[str, float], base: FitResult | None) -> StructureCandidate:
+    """``c`` with how far it moves each target from ``base`` (values ``now``)."""
     if base is not None:
-        now = {**r.params, **r.combinations}
+        was = {**base.params, **base.combinations}
         for key in TARGETS:
-            b, e = {**base.params, **base.combinations}.get(key), now.get(key)
+            b, e = was.get(key), now.get(key)
             if b is None or e is None or b.fixed or not b.identified or b.value == 0:
                 continue
-            c.moves[key] = (e.value - b.value) / abs(b.value)
-            c.sigmas[key] = (e.value - b.value) / b.std if b.std else None
+            c.moves[key] = (e - b.value) / abs(b.value)
+            c.sigmas[key] = (e - b.value) / b.std if b.std else None
     return c
 
 
@@ -322,8 +357,14 @@ def _worth_extending(name: str, rows: list[StructureCandidate], base: StructureC
             and c.residual_vs_noise <= (1.0 - PARTIAL) * base.residual_vs_noise)
 
 
-def _rho(r: FitResult) -> float:
-    rho = float(r.fit["residual_autocorrelation"])
+def _decided(rk: Ranking) -> bool:
+    """Whether a candidate's fit misfits so far beyond the threshold (``DECIDED`` times) that no
+    more iterations would make it explain the misfit: its row is read where it is."""
+    return rk.misfit and rk.residual_vs_expected > DECIDED * MISFIT_RATIO
+
+
+def _rho(rho: float) -> float:
+    rho = float(rho)
     return min(max(rho, 0.0), RHO_MAX) if math.isfinite(rho) else RHO_MAX
 
 
@@ -394,64 +435,8 @@ def structure_search(
               f"{base_row.residual_vs_noise:.3g}" if misfit else
               "the base fit fails its residual tests" if failed else "asked for")
     start = _start(base, fix)
-    rows: list[StructureCandidate] = []
-    jobs: dict[str, tuple] = {}  # flag -> the candidate's options, model and start (to refine it)
-    for ext in EXTENSIONS:
-        if extensions is not None and ext.name not in extensions:
-            continue
-        if not _applies(ext, opts):
-            continue
-        if ext.after is not None and not _worth_extending(ext.after, rows, base_row):
-            continue
-        model, init = base.model, start
-        changes = {"initial": "given", "continuation": False, "rtol": max(opts.rtol, SEARCH_RTOL)}
-        if ext.option == "model":  # its own closed-form start: the base's values are another model's
-            others = [m for m in MODELS if m != base.model]
-            if not others:
-                continue
-            value = model = others[0]
-            changes, init = {"initial": "regression", "rtol": changes["rtol"]}, None
-        elif ext.option == "smoothing":
-            value = float(SHARPER * base.fit["smoothing"])
-            changes["smoothing"] = value
-        else:
-            value = ext.value
-            changes[ext.option] = value
-        flag = flag_of(ext, value)
-        t = time.perf_counter()
-        job = (opts.replace(**changes), model, init)
-        try:
-            r = fit(logs, job[0], model=model, geometry=geometry, mass=mass, fix=fix or None, init=init)
-        except (MecanumError, ArithmeticError, ValueError, np.linalg.LinAlgError) as e:
-            rows.append(StructureCandidate(ext.name, flag, len(base.fit["interval_inflation"]) + ext.added,
-                                           time_s=time.perf_counter() - t,
-                                           error=f"{type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}"))
-            continue
-        rows.append(_row(ext.name, flag, r, base, time.perf_counter() - t))
-        jobs[flag] = job
-    fitted = [c for c in [base_row, *rows] if c.error is None]
-    n = 4 * float(base.fit["samples"])
-    best = min(fitted, key=lambda c: c.residual_vs_noise)
-    rho = _rho(best.result)
-    n_eff = max(n * (1.0 - rho) / (1.0 + rho), 2.0)
-
-    def bic(c: StructureCandidate) -> float:
-        s2 = max(c.residual_vs_noise, 1e-300) ** 2
-        return n_eff * math.log(s2) + c.parameters * math.log(n_eff)
-
-    b0 = bic(base_row)
-    for c in fitted:
-        c.bic = bic(c) - b0
-    explaining = [c for c in rows if c.explains]
-    chosen = min(explaining, key=lambda c: c.bic) if explaining else None
-    if chosen is not None and max(opts.rtol, SEARCH_RTOL) > opts.rtol:  # converge it as the base was
-        o, model, init = jobs[chosen.flag]
-        t = time.perf_counter()
-        r = fit(logs, o.replace(rtol=opts.rtol), model=model, geometry=geometry, mass=mass,
-                fix=fix or None, init=init)
-        refined = _row(chosen.name, chosen.flag, r, base, chosen.time_s + time.perf_counter() - t)
-        refined.bic = bic(refined) - b0
-        rows[rows.index(chosen)] = chosen = refined
+    with jax.enable_x64(True):
+        rows, chosen, n_eff = _search(logs, base, base_row, opts, geometry, mass, fix, start, extensions)
     if chosen is not None:
         text = (f"the misfit is explained by {chosen.flag} (residual / noise "
                 f"{base_row.residual_vs_noise:.3g} -> {chosen.residual_vs_noise:.3g})")
@@ -482,6 +467,83 @@ def structure_search(
         chosen.result.verdict.append(f"structure: adopted {chosen.flag} (--structure auto): the "
                                      f"base fit misfit at residual / noise {base_row.residual_vs_noise:.3g}")
     return search
+
+
+def _search(logs, base, base_row, opts, geometry, mass, fix, start, extensions):
+    """Fit the candidates (each as far as its row needs), rank them, give the chosen one its whole
+    fit. The logs are validated and cut once; every candidate reuses them, and the compiled
+    programs of its structure where an earlier fit compiled them."""
+    prep = prepare(logs, opts, geometry)
+    pause = SEARCH_RTOL if SEARCH_RTOL > opts.rtol else None  # the candidates stop there; the chosen goes on
+    first = DECIDED_RTOL if pause is not None and opts.method == "lm" else pause  # where each is first ranked
+    rows: list[StructureCandidate] = []
+    rho = {id(base_row): base.fit["residual_autocorrelation"]}
+    jobs: dict[str, tuple] = {}  # flag -> the candidate's options, model, start and solution
+    for ext in EXTENSIONS:
+        if extensions is not None and ext.name not in extensions:
+            continue
+        if not _applies(ext, opts):
+            continue
+        if ext.after is not None and not _worth_extending(ext.after, rows, base_row):
+            continue
+        model, init = base.model, start
+        changes = {"initial": "given", "continuation": False}
+        if ext.option == "model":  # its own closed-form start: the base's values are another model's
+            others = [m for m in MODELS if m != base.model]
+            if not others:
+                continue
+            value = model = others[0]
+            changes, init = {"initial": "regression"}, None
+        elif ext.option == "smoothing":
+            value = float(SHARPER * base.fit["smoothing"])
+            changes["smoothing"] = value
+        else:
+            value = ext.value
+            changes[ext.option] = value
+        flag = flag_of(ext, value)
+        t = time.perf_counter()
+        o = opts.replace(**changes)
+        try:
+            solved = solve_prepared(prep, o, model=model, geometry=geometry, mass=mass, fix=fix or None,
+                                    init=init, pause=first)
+            rk = ranking(solved.run)
+            if first != pause and not _decided(rk):  # on to where the ranking is read
+                solved = resume(solved, pause) or solve_prepared(
+                    prep, o, model=model, geometry=geometry, mass=mass, fix=fix or None, init=init, pause=pause)
+                rk = ranking(solved.run)
+        except (MecanumError, ArithmeticError, ValueError, np.linalg.LinAlgError) as e:
+            rows.append(StructureCandidate(ext.name, flag, len(base.fit["interval_inflation"]) + ext.added,
+                                           time_s=time.perf_counter() - t,
+                                           error=f"{type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}"))
+            continue
+        rows.append(_ranked_row(ext.name, flag, rk, base, time.perf_counter() - t))
+        rho[id(rows[-1])] = rk.rho1
+        jobs[flag] = (o, model, init, solved)
+    fitted = [c for c in [base_row, *rows] if c.error is None]
+    n = 4 * float(base.fit["samples"])
+    best = min(fitted, key=lambda c: c.residual_vs_noise)
+    r1 = _rho(rho[id(best)])
+    n_eff = max(n * (1.0 - r1) / (1.0 + r1), 2.0)
+
+    def bic(c: StructureCandidate) -> float:
+        s2 = max(c.residual_vs_noise, 1e-300) ** 2
+        return n_eff * math.log(s2) + c.parameters * math.log(n_eff)
+
+    b0 = bic(base_row)
+    for c in fitted:
+        c.bic = bic(c) - b0
+    explaining = [c for c in rows if c.explains]
+    chosen = min(explaining, key=lambda c: c.bic) if explaining else None
+    if chosen is not None:  # its whole fit: converged as the base was, or built from its solution
+        o, model, init, solved = jobs[chosen.flag]
+        t = time.perf_counter()
+        if pause is not None:  # on from where it paused, else (optax) again to the base's tolerance
+            solved = resume(solved) or solve_prepared(prep, o, model=model, geometry=geometry, mass=mass,
+                                                      fix=fix or None, init=init)
+        refined = _row(chosen.name, chosen.flag, finish(solved), base, chosen.time_s + time.perf_counter() - t)
+        refined.bic = bic(refined) - b0
+        rows[rows.index(chosen)] = chosen = refined
+    return rows, chosen, n_eff
 
 
 def _complete_verdict(base: FitResult, text: str) -> None:
