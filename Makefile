@@ -120,7 +120,7 @@ $(TUTORIAL):
 docs/recorded/demo.txt:
 	mkdir -p out
 	$(BIN)/mecanum-jax identify data/multisine_paper_noisy.mcap --no-progress --json out/fit.json --plot out/fit.png --overwrite > $@.tmp
-	mv $@.tmp $@
+	{ echo "# recorded $$(date -u '+%Y-%m-%d') by make docs-outputs"; cat $@.tmp; } > $@ && rm $@.tmp
 
 # Recorded output of the real robot's logs (not redistributable, so not in the repository):
 # made where ../shared/real-logs exists, committed, and shown on docs/calibrate.md as recorded.

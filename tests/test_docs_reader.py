@@ -106,9 +106,9 @@ def test_no_escaped_bar_in_a_rendered_table(site):  # noqa: F811
 
 READER_PAGES = ("index.html", "identify.html", "validate.html", "montecarlo.html", "model.html",
                 "glossary.html", "performance.html")
-# pages whose every code block and table fits the column at 1400 px (elsewhere a command's
-# printed lines are longer than any column: they scroll in their box)
-FIT_AT_1400 = ("index.html", "validate.html", "model.html", "glossary.html", "performance.html")
+# pages whose every code block and table fits the column at 1400 px (elsewhere, the front page
+# included, a command's printed lines are longer than any column: they scroll in their box)
+FIT_AT_1400 = ("validate.html", "model.html", "glossary.html", "performance.html")
 _ROLE = re.compile(r":(func|class|meth|mod|attr|data|exc|obj|ref):`|Example::")
 
 
