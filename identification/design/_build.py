@@ -22,8 +22,8 @@ from .._model import Spec
 from .._params import FRICTION, FRICTION_KEYS
 from ._information import Setting, target_transform
 from ._options import DesignOptions, Limits
-from ._path import basis, coefficient_scale
-from ._problem import Data, Static, decimation
+from ._path import basis, coefficient_scale, family_width
+from ._problem import Data, Static, bounds_of, decimation
 from ._targets import Targets, choose_targets
 
 
@@ -118,13 +118,13 @@ def build(nominal, opts: DesignOptions, lim: Limits, model, mass, noise, rate, n
     fixed = jnp.asarray([nominal_v[n] for n in fixed_names])
     geo = jnp.asarray([float(p.R), float(p.r), float(p.sx), float(p.sy), float(p.g)])
     sharp = jnp.asarray(opts.smoothing)
-    K = opts.n_harmonics()
+    Kmax = family_width(opts.n_harmonics())  # every family up to Kmax: one program (_problem)
     T = float(opts.duration)
-    scale = coefficient_scale(K, T, (lim.speed, lim.speed, lim.yaw_rate))
+    scale = coefficient_scale(Kmax, T, jnp.asarray([lim.speed, lim.speed, lim.yaw_rate]))
     Tmat = target_transform(nominal_v, targets)
     pose0 = jnp.asarray(lim.start_pose())
     t = jnp.arange(N) * dt
     d = Data(p, t, scale, pose0, jnp.asarray(T), (refs, fixed, geo, sharp), Tmat, sharp,
-             basis(t, K, T))
-    st = Static(setting, lim, footprint, noise, opts.criterion, model, decimation(rate, L))
+             basis(t, Kmax, T), bounds_of(lim), jnp.asarray(footprint))
+    st = Static(setting, noise, opts.criterion, model, decimation(rate, L))
     return Problem(p, d, st, nominal_v, targets, footprint)

@@ -4,7 +4,8 @@ Pipeline (check -> problem -> optimise -> predict -> baseline -> plan), each sta
 
 * ``_options``: the settings, checked;
 * ``_build``: the design problem of the robot (the targets of ``_targets``, the feasibility);
-* ``_optimize``: random starts, Adam on a criterion of ``_criteria``, limits made exact;
+* ``_optimize``: random starts, L-BFGS on a criterion of ``_criteria`` with continuation over
+  harmonics, limits made exact;
 * ``_prediction``: each target's predicted precision (from ``_information``);
 * ``_baseline``: random plans of the same family;
 * ``_plan``: the result.
@@ -29,8 +30,9 @@ from ._build import build
 from ._criteria import criterion
 from ._limits import NAMES, UNITS, allowed
 from ._limits import usage as limit_usage
-from ._optimize import GRID, START_FRACTION, optimize, scale_to_limits
+from ._optimize import GRID, START_FRACTION, levels, optimize, scale_to_limits
 from ._options import DesignOptions, Limits
+from ._path import FourierPath
 from ._plan import ExcitationPlan
 from ._prediction import predict
 from ._problem import jitted_signals, scaled_max_usage
@@ -105,20 +107,20 @@ def _design(nominal, opts: DesignOptions, lim: Limits, model, mass, noise, rate,
         raise OptionError("start", lim.start_pose(), f"puts the footprint {footprint[0]:g} x "
                           f"{footprint[1]:g} m outside the room {lim.room[0]:g} x {lim.room[1]:g} m")
     rng = np.random.default_rng(opts.seed)
-    u0 = rng.standard_normal((opts.starts, 3, 2, K))
+    u0 = rng.standard_normal((opts.starts, 3, 2, levels(K)[0]))
     c = scale_to_limits(u0, d, st)
-    cand = optimize(u0 * (START_FRACTION * c)[:, None, None, None], d, st, opts.steps,
-                    opts.learning_rate)
-    # each start's best and last iterates, inside the limits, judged by the full prediction
-    scored = []
-    for u in cand:
-        path, sig = jitted_signals(jnp.asarray(u), d, st)
-        pred, cov_t = predict(sig, prob)
-        scored.append((float(criterion(jnp.asarray(cov_t), opts.criterion)), path, sig, pred))
-    crits = [x[0] for x in scored]
-    crits_start = [min(a, b) for a, b in zip(crits[: opts.starts], crits[opts.starts :], strict=True)]
+    u0 = u0 * (START_FRACTION * c)[:, None, None, None]
+
+    def judge(u):  # the criterion of the full prediction, on the log-rate grid
+        return criterion(jnp.asarray(predict(jitted_signals(u, d, st)[1], prob)[1]), opts.criterion)
+
+    cand = optimize(u0, K, d, st, opts.steps, judge)
+    crits = [c for c, *_ in cand]
+    crits_start = [min(c for c, _, i, _ in cand if i == s) for s in range(opts.starts)]
     best = int(np.argmin(crits))
-    _, path, sig, pred = scored[best]
+    full, sig = jitted_signals(cand[best][1], d, st)
+    pred, _ = predict(sig, prob)
+    path = FourierPath(full.a[:, :K], full.b[:, :K], full.pose0, full.T)  # the rest are zero
     base = None
     if opts.baseline:
         base = baseline(rng_seed=opts.seed + 1, n=opts.baseline, K=K, d=d, st=st,

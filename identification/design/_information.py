@@ -193,6 +193,23 @@ def predicted_covariance(sig, consts, setting: Setting, noise) -> np.ndarray:
 
 @functools.partial(jax.jit, static_argnames=("setting", "noise"))
 def _predicted_covariance(sig, consts, setting: Setting, noise):
+    return sandwich(sig, consts, setting, noise)
+
+
+def sandwich(sig, consts, setting: Setting, noise, weight=1.0):
+    """The sandwich covariance of z (P, P) (module docstring), traced: what
+    :func:`predicted_covariance` returns, and what the optimiser minimises a criterion of.
+
+    Args:
+        sig: the plan's signals on the grid of ``setting``.
+        consts: the fit kernel's constants.
+        setting: the structure.
+        noise: the sensor-noise model.
+        weight: samples of the log each grid sample stands for (``q`` on every ``q``-th
+            sample): the information and the meat are sums over samples, so each is ``q`` times
+            the coarse grid's (the effort noise of a coarse step, ``q`` log samples held, moves
+            the wheel rates as ``q`` independent ones do on average).
+    """
     L, W = setting.L, setting.W
     Phi, Gam, D = _step_maps(sig, consts, setting)
     X0 = _start_map(setting.spec.model, Phi.dtype)
@@ -218,7 +235,7 @@ def _predicted_covariance(sig, consts, setting: Setting, noise):
         return Jt.T @ Jt, meat
 
     S, meat = jax.vmap(one)(_cut(Phi, L, W), _cut(Gam, L, W), _cut(D, L, W), jit2)
-    S, meat = S.sum(0), meat.sum(0)
+    S, meat = weight * S.sum(0), weight * meat.sum(0)
     s2 = white_variance(sig, noise)
     Sp = S + s2 * jnp.eye(P, dtype=S.dtype) / PRIOR_LOG_STD**2
     Si = jnp.linalg.inv(Sp)

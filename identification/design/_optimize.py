@@ -1,13 +1,21 @@
-"""The optimiser: several random starts, Adam (optax) on exact gradients, limits made exact.
+"""The optimiser: L-BFGS on exact gradients with continuation over harmonics, limits made exact.
 
-1. Starts: ``u ~ N(0, 1)`` (the path family's O(1) coordinates) from ``numpy``'s generator
-   seeded with ``seed``, each scaled (:func:`scale_to_limits`) to 90% of its first active limit.
-2. All starts run together for ``steps`` Adam steps on criterion + limit penalty
-   (``_problem.loss``, on the optimisation grid), gradients by reverse-mode AD through the
-   sensitivities of the fit's simulation, in one compiled loop (``_problem.adam``). The best
-   iterate of each start that keeps every limit is kept, beside its last iterate.
-3. Each of those is shrunk until no limit is exceeded at any sample of the log-rate grid (the
-   penalty keeps it near, not inside), and the caller picks the best by the full prediction.
+1. Starts: ``starts`` draws ``u ~ N(0, 1)`` of the first ``LEVELS[0]`` harmonics (the path
+   family's O(1) coordinates) from ``numpy``'s generator seeded with ``seed``, each scaled
+   (:func:`scale_to_limits`) to ``START_FRACTION`` of its first active limit.
+2. Each start runs ``steps`` L-BFGS iterations (optax, zoom line search) on criterion + limit
+   penalty (``_problem.loss``, on the optimisation grid), gradients by reverse-mode AD through
+   the sensitivities of the fit's simulation, in one compiled loop (``_problem.lbfgs``); the last
+   iterate is put on the rest planes and scaled until a limit is active at some sample of the
+   log-rate grid and none exceeded (:func:`scale_to_limits`, up or down), and judged by the
+   caller's criterion (the full prediction).
+3. Continuation over harmonics (:func:`levels`: ``LEVELS[0]``, then 12, 24, 48, ... below the
+   family's K, then K): the best plan so far, padded with zeros, starts the next family, which
+   contains it, so what the next level finds is judged beside what it started from. Every
+   level's plan is a candidate, and the caller keeps the best; since a family's levels are the
+   smaller families' levels plus its own, and every family up to the width is computed by the
+   same programs (``_problem``), a design with more harmonics considers every plan a design with
+   fewer would, and its criterion is never worse.
 
 :func:`scale_to_limits` is also the baseline's "scaled until one limit is active": the path is
 linear in ``u``, so scaling ``u`` scales the pose excursion; the largest scale keeping every
@@ -27,13 +35,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._problem import Data, Static, adam, scaled_max_usage
+from ._path import project
+from ._problem import Data, Static, lbfgs, scaled_max_usage
 
 GRID = 8  # factors evaluated per plan and call
 ROUNDS = 3  # refinement rounds inside the bracket
 FINAL_SPAN = 0.02  # the full grid's factor is looked for within 2% below the coarse grid's
 BRACKET_TRIES = 40  # geometric grids tried (each moves the bracket by a factor of 4)
 START_FRACTION = 0.9  # random starts begin at this fraction of their largest feasible scale
+LEVELS = (4, 12)  # the continuation's first families; then doubling (:func:`levels`)
 _RATIOS = 2.0 ** ((np.arange(GRID) - GRID // 2) / 4.0)  # 2^-1 .. 2^0.75 about the estimate
 
 
@@ -124,13 +134,62 @@ def scale_to_limits(us: np.ndarray, d: Data, st: Static, *, grow: bool = True) -
     return np.array([_largest_ok(np.asarray(u), d, st, grow) for u in us])
 
 
-def optimize(u0: np.ndarray, d: Data, st: Static, steps: int, learning_rate: float):
-    """Adam from every start in ``u0`` (B, 3, 2, K); returns the candidates (2B, 3, 2, K):
-    each start's best iterate that kept the limits on the optimisation grid (its last if none
-    did) and its last iterate, each shrunk inside every limit at every sample of the log-rate
-    grid (the penalty leaves the last iterate near the limits, at times just outside)."""
-    best_u, best_c, last = (np.asarray(a) for a in adam(u0, d, st, steps, learning_rate))
-    best_u = np.where(np.isfinite(best_c)[:, None, None, None], best_u, last)
-    cand = np.concatenate([best_u, last])
-    c = scale_to_limits(cand, d, st, grow=False)
-    return cand * c[:, None, None, None]
+def levels(K: int) -> list[int]:
+    """The continuation's families for ``K`` harmonics: ``LEVELS[0]``, then ``LEVELS[1]`` doubled
+    and doubled again, each below ``K``, then ``K`` (``[K]`` for ``K <= LEVELS[0]``)."""
+    out, k = [], LEVELS[0]
+    while k < K:
+        out.append(k)
+        k = LEVELS[1] if k == LEVELS[0] else 2 * k
+    return out + [K]
+
+
+def on_rest_planes(u: np.ndarray, d: Data) -> np.ndarray:
+    """The coordinates (3, 2, K) of the same path whose coefficients are on the rest planes
+    (``_path.project``): padded with zeros, they give the same path in a larger family."""
+    K = u.shape[-1]
+    scale = np.asarray(d.scale)[:, :K]
+    a, b = project(scale * u[:, 0], scale * u[:, 1])
+    return np.stack([np.asarray(a) / scale, np.asarray(b) / scale], axis=1)
+
+
+def pad(u: np.ndarray, K: int) -> np.ndarray:
+    """``u`` (3, 2, k) padded with zeros to (3, 2, K)."""
+    return np.pad(u, [(0, 0), (0, 0), (0, K - u.shape[-1])])
+
+
+def _polish(u, d: Data, st: Static, steps: int) -> np.ndarray:
+    """L-BFGS from ``u``, then on the rest planes and scaled to the limits on every sample."""
+    u = on_rest_planes(lbfgs(u, d, st, steps)[0], d)
+    return u * scale_to_limits(u[None], d, st)[0]
+
+
+def optimize(u0: np.ndarray, K: int, d: Data, st: Static, steps: int, judge) -> list:
+    """The candidates of a design (module docstring).
+
+    Args:
+        u0: (B, 3, 2, k) the starts, ``k = levels(K)[0]`` harmonics.
+        K: the family's harmonics.
+        d: the problem's traced part.
+        st: its static part.
+        steps: L-BFGS iterations per start and level.
+        judge: coordinates (3, 2, k) -> the criterion (minimised) of the plan they give.
+
+    Returns:
+        ``[(criterion, u (3, 2, K), start, harmonics)]``, one per start at the first level, then one
+        per further level (the best start's continuation); every plan keeps every limit at every
+        sample of the log-rate grid.
+    """
+    lv = levels(K)
+    out = []
+    for i, u in enumerate(np.asarray(u0)):
+        v = _polish(u, d, st, steps)
+        out.append((float(judge(v)), v, i, lv[0]))
+    crit, chain, start, _ = min(out, key=lambda c: c[0])
+    for k in lv[1:]:
+        v = _polish(pad(chain, k), d, st, steps)
+        c = float(judge(v))
+        out.append((c, v, start, k))
+        if c < crit:
+            crit, chain = c, v
+    return [(c, pad(v, K), i, k) for c, v, i, k in out]

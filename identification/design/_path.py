@@ -7,9 +7,15 @@ With ``s = t / T`` over a plan of duration T, each pose coordinate ``q`` (x, y [
 which starts and ends at ``q_0``. Velocity and acceleration vanish at both ends when
 ``sum_k k b_k = 0`` and ``sum_k k^2 a_k = 0`` (the series is periodic, so one end's conditions
 are the other's); :func:`project` puts any coefficients on those two planes by the orthogonal
-projection. The free coordinates ``u`` of the optimiser are O(1): ``a_k = u_k v T / (2 pi k
-sqrt K)`` with ``v`` the coordinate's speed limit, so ``u ~ N(0, 1)`` gives a path of about that
-speed whatever the duration and the number of harmonics.
+projection. The free coordinates ``u`` of the optimiser are O(1): ``a_k = u_k v T / (2 pi k)``
+with ``v`` the coordinate's speed limit, so ``u_k = 1`` alone moves that coordinate at about its
+speed limit whatever the duration, and harmonic k's coordinate means the same in a family of any
+size (a smaller family's coordinates, padded with zeros, are a larger family's: the optimiser's
+continuation over harmonics, ``_optimize``).
+
+A family of K harmonics is computed on a wider array of ``Kmax`` columns (:func:`family_width`)
+with the first K active (``mask``): the coefficients beyond K are zero and the projection acts on
+the active ones only, so families of different sizes share one compiled program.
 
 :class:`FourierPath` is a pytree with ``kinematics(t) -> (pose, vel, acc)``, the protocol of the
 references of ``mecanum_jax.montecarlo`` (a computed-torque controller can track it).
@@ -95,6 +101,18 @@ def basis(t, K: int, T):
     return jnp.cos(wt), jnp.sin(wt)
 
 
+FAMILY_WIDTH = 64  # the narrowest array of harmonics a family is computed on (module docstring)
+
+
+def family_width(K: int) -> int:
+    """The array width ``Kmax`` a family of ``K`` harmonics is computed on: ``FAMILY_WIDTH``, or
+    the next power of two above it."""
+    w = FAMILY_WIDTH
+    while w < K:
+        w *= 2
+    return w
+
+
 def coefficient_scale(K: int, T: float, speeds, dtype=jnp.float64):
     """(3, K) scale from the optimiser's O(1) coordinates to the coefficients (module docstring).
 
@@ -104,21 +122,31 @@ def coefficient_scale(K: int, T: float, speeds, dtype=jnp.float64):
         speeds: (3,) speed scale of x, y [m/s] and yaw [rad/s].
     """
     k = jnp.arange(1, K + 1, dtype=dtype)
-    return jnp.asarray(speeds, dtype)[:, None] * T / (2.0 * math.pi * k[None, :] * math.sqrt(K))
+    return jnp.asarray(speeds, dtype)[:, None] * T / (2.0 * math.pi * k[None, :])
 
 
-def project(a, b):
-    """``(a, b)`` projected on ``sum k^2 a_k = 0`` and ``sum k b_k = 0`` (rest at both ends)."""
+def project(a, b, mask=None):
+    """``(a, b)`` projected on ``sum k^2 a_k = 0`` and ``sum k b_k = 0`` (rest at both ends).
+
+    Args:
+        a: (..., K) cosine coefficients.
+        b: (..., K) sine coefficients.
+        mask: (K,) 1 for the active harmonics, 0 for the others (kept at zero); None: all.
+    """
     K = a.shape[-1]
     k = jnp.arange(1, K + 1, dtype=a.dtype)
     ca, cb = k**2, k
+    if mask is not None:
+        ca, cb = ca * mask, cb * mask
     a = a - (a @ ca)[..., None] * ca / (ca @ ca)
     b = b - (b @ cb)[..., None] * cb / (cb @ cb)
     return a, b
 
 
-def path_of(u, scale, pose0, T) -> FourierPath:
+def path_of(u, scale, pose0, T, mask=None) -> FourierPath:
     """The path of optimiser coordinates ``u`` (3, 2, K): ``a = scale u[:, 0]``, ``b = scale
-    u[:, 1]``, projected (:func:`project`)."""
-    a, b = project(scale * u[:, 0], scale * u[:, 1])
+    u[:, 1]``, projected (:func:`project`); with ``mask`` (K,), only the active harmonics."""
+    if mask is not None:
+        u = u * mask
+    a, b = project(scale * u[:, 0], scale * u[:, 1], mask)
     return FourierPath(a, b, jnp.asarray(pose0, a.dtype), jnp.asarray(T, a.dtype))

@@ -1,11 +1,14 @@
 """One design problem: the nominal robot, the limits and the noise, and the jitted functions of
 a plan's optimiser coordinates ``u`` (3, 2, K) that the optimiser and the baseline call.
 
-Everything that fixes a program's structure (the fit's ``Spec``, the targets, the limits, the
-noise model, the criterion, the optimisation grid's decimation) is a static, hashable
-:class:`Static`; the numbers (the nominal parameters, the grid and its Fourier basis, the
-coefficient scale) are traced arguments, so a second design of the same structure reuses the
-compiled programs.
+Everything that fixes a program's structure (the fit's ``Spec``, the targets, the noise model,
+the criterion, the optimisation grid's decimation) is a static, hashable :class:`Static`; the
+numbers (the nominal parameters, every limit, the footprint, the start pose, the grid and its
+Fourier basis, the coefficient scale) are traced arguments (:class:`Data`), so a second design of
+the same structure, with other limits, reuses the compiled programs. The harmonics are too: a
+family of K harmonics is computed on ``_path.family_width(K)`` columns with the first K active,
+so every family up to that width is one program (the functions below take ``u`` of any K up to
+the width, and pad it).
 
 Two grids: the log-rate grid (every sample: the limits that are enforced, the prediction) and,
 while optimising, every ``q``-th sample of it (``QUADRATURE_RATE``, about 40 Hz): the
@@ -20,21 +23,23 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-from typing import Any
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 import mecanum_jax as mj
 
 from ._criteria import criterion
-from ._information import Setting, information, target_covariance
+from ._information import Setting, sandwich, target_covariance
 from ._limits import NAMES, usage
 from ._path import path_of
 from ._signals import signals_of_samples
 
 PENALTY_WEIGHT = 1e3  # limit penalty weight: a 3% overshoot costs about as much as a factor e^1 in det
 PENALTY_START = 0.97  # the penalty starts below the limit, so the optimiser stays inside
+LBFGS_MEMORY = 10  # L-BFGS's stored curvature pairs
 QUADRATURE_RATE = 40.0  # [Hz] lowest rate of the information's grid while optimising
 
 
@@ -48,14 +53,39 @@ def decimation(rate: float, L: int) -> int:
     return best
 
 
+class Bounds(NamedTuple):
+    """The limits as traced numbers (what ``_limits.usage`` reads of a ``Limits``).
+
+    Attributes:
+        torque: torque limit [N m].
+        torque_margin: the feedback margin (fraction).
+        wheel_speed: [rad/s].
+        speed: [m/s].
+        yaw_rate: [rad/s].
+        acceleration: [m/s^2].
+        room: (2,) length, width [m].
+    """
+
+    torque: Any
+    torque_margin: Any
+    wheel_speed: Any
+    speed: Any
+    yaw_rate: Any
+    acceleration: Any
+    room: Any
+
+
+def bounds_of(lim) -> Bounds:
+    """The checked ``Limits`` as :class:`Bounds` of float64 arrays."""
+    return Bounds(*(jnp.asarray(getattr(lim, f), jnp.float64) for f in Bounds._fields))
+
+
 @dataclasses.dataclass(frozen=True)
 class Static:
     """The static part of a design problem (hashable: part of the jit cache key).
 
     Attributes:
         setting: the information computation's structure.
-        limits: the checked limits.
-        footprint: (length, width) [m].
         noise: the sensor-noise model.
         criterion: the design criterion's name (``_criteria``).
         model: 'paper' or 'rolling'.
@@ -63,8 +93,6 @@ class Static:
     """
 
     setting: Setting
-    limits: Any
-    footprint: tuple[float, float]
     noise: Any
     criterion: str
     model: str
@@ -85,13 +113,15 @@ class Data:
     Attributes:
         p: nominal ModelParams.
         t: (N,) grid [s].
-        scale: (3, K) coefficient scale.
+        scale: (3, Kmax) coefficient scale.
         pose0: (3,) start pose.
         T: duration [s].
         consts: the fit kernel's (refs, fixed, geo, sharp).
         Tmat: the targets' coordinate Jacobian.
         sharp: friction sharpness.
-        basis: the grid's Fourier basis ``(cos, sin)``, each (N, K) (``_path.basis``).
+        basis: the grid's Fourier basis ``(cos, sin)``, each (N, Kmax) (``_path.basis``).
+        bounds: the limits (:class:`Bounds`).
+        footprint: (2,) the robot's outline, length and width [m].
     """
 
     p: mj.ModelParams
@@ -103,92 +133,122 @@ class Data:
     Tmat: Any
     sharp: Any
     basis: tuple
+    bounds: Any = None
+    footprint: Any = None
 
 
 jax.tree_util.register_dataclass(Data, data_fields=[f.name for f in dataclasses.fields(Data)],
                                  meta_fields=[])
 
 
-def plan_signals(u, d: Data, st: Static, q: int = 1):
-    """The path and the nominal robot's signals of coordinates ``u`` on every ``q``-th sample."""
-    path = path_of(u, d.scale, d.pose0, d.T)
+def width(d: Data) -> int:
+    """The family's array width ``Kmax`` of a problem."""
+    return int(d.scale.shape[-1])
+
+
+def padded(u, d: Data):
+    """``u`` (..., 3, 2, K) padded with zeros to (..., 3, 2, Kmax), and the (Kmax,) mask of its K
+    harmonics."""
+    u = np.asarray(u, dtype=np.float64)
+    K, Kmax = u.shape[-1], width(d)
+    if K > Kmax:
+        raise ValueError(f"{K} harmonics on a family of width {Kmax}")
+    pad = [(0, 0)] * (u.ndim - 1) + [(0, Kmax - K)]
+    return np.pad(u, pad), (np.arange(Kmax) < K).astype(np.float64)
+
+
+def _signals(u, mask, d: Data, st: Static, q: int = 1):
+    path = path_of(u, d.scale, d.pose0, d.T, mask)
     cs = (d.basis[0][::q], d.basis[1][::q])
     return path, signals_of_samples(d.t[::q], *path.sample_basis(cs), d.p, st.model, d.sharp)
 
 
-def loss(u, d: Data, st: Static):
+def loss(u, mask, d: Data, st: Static):
     """Criterion plus the limit penalty (minimised), and the criterion alone, on the
-    optimisation grid (module docstring)."""
-    _, sig = plan_signals(u, d, st, st.q)
-    F, _ = information(sig, d.consts, st.coarse, st.noise, weight=st.q)
-    cov_t = target_covariance(jnp.linalg.inv(F), d.Tmat, len(st.setting.targets.names))
+    optimisation grid (module docstring), of ``u`` (3, 2, Kmax) with the harmonics of ``mask``."""
+    _, sig = _signals(u, mask, d, st, st.q)
+    cov_z = sandwich(sig, d.consts, st.coarse, st.noise, weight=st.q)
+    cov_t = target_covariance(cov_z, d.Tmat, len(st.setting.targets.names))
     crit = criterion(cov_t, st.criterion)
-    use = usage(sig, st.limits, st.footprint)
+    use = usage(sig, d.bounds, d.footprint)
     pen = sum(jnp.mean(jax.nn.relu(use[n] - PENALTY_START) ** 2) + jax.nn.relu(jnp.max(use[n]) - 1.0) ** 2
               for n in NAMES)
     peak = jnp.stack([jnp.max(use[n]) for n in NAMES])
     return crit + PENALTY_WEIGHT * pen, (crit, peak)
 
 
-jitted_signals = jax.jit(plan_signals, static_argnames=("st", "q"))
+_jitted_signals = jax.jit(_signals, static_argnames=("st", "q"))
+
+
+def jitted_signals(u, d: Data, st: Static, q: int = 1):
+    """The path (on ``Kmax`` harmonics, the last zero) and the nominal robot's signals of
+    coordinates ``u`` (3, 2, K) on every ``q``-th sample (one compiled program per structure)."""
+    u, mask = padded(u, d)
+    return _jitted_signals(u, mask, d, st, q)
+
+
+def plan_signals(u, d: Data, st: Static, q: int = 1):
+    """:func:`jitted_signals`'s path and signals (the same)."""
+    return jitted_signals(u, d, st, q)
 
 
 @functools.partial(jax.jit, static_argnames=("st", "q"))
-def scaled_max_usage(u, cs, d: Data, st: Static, q: int = 1):
-    """(G, len(NAMES)): the largest used / allowed of each limit over every ``q``-th sample of
-    the plan ``c u``, for each factor ``c`` of ``cs`` (G,).
-
-    The path is linear in ``u``, so the pose excursion, the velocity and the acceleration of
-    ``c u`` are ``c`` times those of ``u``: one sampling of the path serves every factor.
-    """
-    path = path_of(u, d.scale, d.pose0, d.T)
+def _scaled_max_usage(u, mask, cs, d: Data, st: Static, q: int = 1):
+    path = path_of(u, d.scale, d.pose0, d.T, mask)
     pose, vel, acc = path.sample_basis((d.basis[0][::q], d.basis[1][::q]))
     dpose = pose - d.pose0
 
     def one(c):
         sig = signals_of_samples(d.t[::q], d.pose0 + c * dpose, c * vel, c * acc, d.p, st.model,
                                  d.sharp)
-        use = usage(sig, st.limits, st.footprint)
+        use = usage(sig, d.bounds, d.footprint)
         return jnp.stack([jnp.max(use[n]) for n in NAMES])
 
     return jax.vmap(one)(cs)
 
 
-@functools.partial(jax.jit, static_argnames=("st",))
-def adam(u0, d: Data, st: Static, steps, learning_rate):
-    """Adam (optax) from every start of ``u0`` (B, 3, 2, K) on :func:`loss`, all starts in one
-    vmapped step and every step in one compiled loop.
+def scaled_max_usage(u, cs, d: Data, st: Static, q: int = 1):
+    """(G, len(NAMES)): the largest used / allowed of each limit over every ``q``-th sample of
+    the plan ``c u`` (``u``: (3, 2, K)), for each factor ``c`` of ``cs`` (G,).
 
-    Args:
-        u0: the starts.
-        d: the problem's traced part.
-        st: its static part.
-        steps: Adam steps (traced).
-        learning_rate: Adam's step size (traced).
-
-    Returns:
-        ``(best_u, best_crit, last_u)``: each start's best iterate that kept every limit on the
-        optimisation grid (criterion inf if none did), and its last iterate.
+    The path is linear in ``u``, so the pose excursion, the velocity and the acceleration of
+    ``c u`` are ``c`` times those of ``u``: one sampling of the path serves every factor.
     """
+    u, mask = padded(u, d)
+    return _scaled_max_usage(u, mask, jnp.asarray(cs, jnp.float64), d, st, q)
+
+
+@functools.partial(jax.jit, static_argnames=("st",))
+def _lbfgs(u0, mask, d: Data, st: Static, steps):
     import optax
 
-    opt = optax.adam(learning_rate)
+    def f(u):
+        val = loss(u, mask, d, st)[0]
+        return jnp.where(jnp.isfinite(val), val, jnp.inf)
 
-    def one(u):
-        (val, (crit, peak)), g = jax.value_and_grad(loss, has_aux=True)(u, d, st)
-        return crit, peak, g
+    opt = optax.lbfgs(memory_size=LBFGS_MEMORY)
+    value_and_grad = optax.value_and_grad_from_state(f)
 
     def body(_, carry):
-        u, state, best_u, best_c = carry
-        crit, peak, g = jax.vmap(one)(u)
-        better = jnp.all(peak <= 1.0, axis=1) & (crit < best_c)
-        best_u = jnp.where(better[:, None, None, None], u, best_u)
-        best_c = jnp.where(better, crit, best_c)
-        g = jnp.where(jnp.isfinite(g), g, 0.0)
-        upd, state = opt.update(g, state, u)
-        return optax.apply_updates(u, upd), state, best_u, best_c
+        u, state = carry
+        val, g = value_and_grad(u, state=state)
+        g = jnp.where(jnp.isfinite(g), g, 0.0) * mask
+        upd, state = opt.update(g, state, u, value=val, grad=g, value_fn=f)
+        return optax.apply_updates(u, upd * mask), state
 
-    u0 = jnp.asarray(u0)
-    carry = (u0, opt.init(u0), u0, jnp.full(u0.shape[0], jnp.inf, u0.dtype))
-    u, _, best_u, best_c = jax.lax.fori_loop(0, steps, body, carry)
-    return best_u, best_c, u
+    u, state = jax.lax.fori_loop(0, steps, body, (u0, opt.init(u0)))
+    return u, loss(u, mask, d, st)
+
+
+def lbfgs(u0, d: Data, st: Static, steps: int):
+    """L-BFGS (optax, zoom line search) on :func:`loss` from ``u0`` (3, 2, K), ``steps``
+    iterations in one compiled loop (traced: one program for any count, any K up to the width).
+
+    Returns:
+        ``(u, value, crit, peak)``: the last iterate (3, 2, K), its penalised loss, its criterion
+        and its largest usage of each limit on the optimisation grid.
+    """
+    K = np.shape(u0)[-1]
+    up, mask = padded(u0, d)
+    u, (val, (crit, peak)) = _lbfgs(up, mask, d, st, jnp.asarray(steps))
+    return np.asarray(u)[..., :K], float(val), float(crit), np.asarray(peak)
