@@ -126,5 +126,5 @@ def build(nominal, opts: DesignOptions, lim: Limits, model, mass, noise, rate, n
     t = jnp.arange(N) * dt
     d = Data(p, t, scale, pose0, jnp.asarray(T), (refs, fixed, geo, sharp), Tmat, sharp,
              basis(t, Kmax, T), bounds_of(lim), jnp.asarray(footprint))
-    st = Static(setting, noise, opts.criterion, model, decimation(rate, L))
+    st = Static(setting, noise, opts.criterion, model, decimation(rate, L), float(opts.disturbance))
     return Problem(p, d, st, nominal_v, targets, footprint)

@@ -28,6 +28,7 @@ from .._verdict import IDENTIFIED_REL_STD
 from ._baseline import baseline
 from ._build import build
 from ._criteria import criterion
+from ._information import predicted_covariance, target_covariance
 from ._limits import NAMES, UNITS, allowed
 from ._limits import usage as limit_usage
 from ._optimize import GRID, START_FRACTION, levels, optimize, scale_to_limits
@@ -112,7 +113,12 @@ def _design(nominal, opts: DesignOptions, lim: Limits, model, mass, noise, rate,
     u0 = u0 * (START_FRACTION * c)[:, None, None, None]
 
     def judge(u):  # the criterion of the full prediction, on the log-rate grid
-        return criterion(jnp.asarray(predict(jitted_signals(u, d, st)[1], prob)[1]), opts.criterion)
+        sig = jitted_signals(u, d, st)[1]
+        if not st.disturbance:
+            return criterion(jnp.asarray(predict(sig, prob)[1]), opts.criterion)
+        cov_z = predicted_covariance(sig, d.consts, st.setting, st.criterion_noise)
+        return criterion(target_covariance(jnp.asarray(cov_z), d.Tmat, len(targets.names)),
+                         opts.criterion)
 
     cand = optimize(u0, K, d, st, opts.steps, judge)
     crits = [c for c, *_ in cand]
@@ -120,7 +126,7 @@ def _design(nominal, opts: DesignOptions, lim: Limits, model, mass, noise, rate,
     best = int(np.argmin(crits))
     full, sig = jitted_signals(cand[best][1], d, st)
     pred, _ = predict(sig, prob)
-    path = FourierPath(full.a[:, :K], full.b[:, :K], full.pose0, full.T)  # the rest are zero
+    path = FourierPath(*(np.asarray(x)[:, :K] for x in (full.a, full.b)), full.pose0, full.T)  # the rest: 0
     base = None
     if opts.baseline:
         base = baseline(rng_seed=opts.seed + 1, n=opts.baseline, K=K, d=d, st=st,

@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._path import project
 from ._problem import Data, Static, lbfgs, scaled_max_usage
 
 GRID = 8  # factors evaluated per plan and call
@@ -149,8 +148,11 @@ def on_rest_planes(u: np.ndarray, d: Data) -> np.ndarray:
     (``_path.project``): padded with zeros, they give the same path in a larger family."""
     K = u.shape[-1]
     scale = np.asarray(d.scale)[:, :K]
-    a, b = project(scale * u[:, 0], scale * u[:, 1])
-    return np.stack([np.asarray(a) / scale, np.asarray(b) / scale], axis=1)
+    k = np.arange(1, K + 1, dtype=np.float64)
+    out = []
+    for x, c in ((scale * u[:, 0], k**2), (scale * u[:, 1], k)):  # _path.project, in NumPy (any K)
+        out.append((x - (x @ c)[:, None] * c / (c @ c)) / scale)
+    return np.stack(out, axis=1)
 
 
 def pad(u: np.ndarray, K: int) -> np.ndarray:

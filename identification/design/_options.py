@@ -103,17 +103,22 @@ class DesignOptions:
             information.
         harmonics: Fourier harmonics of the path per coordinate; None: one per
             ``1 / max_frequency`` s (at least 3).
-        max_frequency: highest harmonic's frequency when ``harmonics`` is None [Hz]. 0.2 Hz
-            (one harmonic per 5 s): the optimiser found more precise 30 s plans with 6
-            harmonics than with 12 (``benchmarks/RESULTS.md``).
-        starts: random starts of the optimiser.
-        steps: optimiser (Adam) steps per start.
-        learning_rate: Adam's step size (coordinates are O(1)).
+        max_frequency: highest harmonic's frequency when ``harmonics`` is None [Hz] (the
+            default chosen on the MuJoCo plant, ``benchmarks/RESULTS.md``).
+        starts: random starts of the optimiser (on its first family of harmonics).
+        steps: L-BFGS iterations per start and per family of the continuation over harmonics.
+        learning_rate: unused (the step size of the Adam optimiser this one replaced; L-BFGS's
+            steps come from its line search); kept so that existing calls still work.
         seed: seeds the random starts (and the baseline's random plans).
         window: shooting window of the fit the prediction is for [s] (``FitOptions.window``).
         smoothing: friction sigmoid sharpness (the paper's 10 by default).
         baseline: random plans of the baseline (0: none).
         g: gravity [m/s^2].
+        disturbance: std of a white torque per wheel and log sample that the model does not
+            explain (roller contacts, unmodelled friction) [N m], which the optimiser's
+            criterion counts as effort noise beside the sensor's (the reported prediction does
+            not): with it, larger torques and accelerations buy precision, as they do on a
+            plant unlike the model (``benchmarks/RESULTS.md``); 0: sensor noise only.
     """
 
     duration: float = 30.0
@@ -128,6 +133,7 @@ class DesignOptions:
     smoothing: float = 10.0
     baseline: int = 20
     g: float = 9.81
+    disturbance: float = 0.0
 
     def replace(self, **changes: Any) -> DesignOptions:
         """A copy with some settings changed."""
@@ -148,6 +154,9 @@ class DesignOptions:
         check_positive("smoothing", self.smoothing)
         check_int("baseline", self.baseline, minimum=0)
         check_positive("g", self.g)
+        check_finite("disturbance", self.disturbance)
+        if self.disturbance < 0:
+            raise OptionError("disturbance", self.disturbance, "must be >= 0 [N m]")
         if self.duration < 2 * self.window:
             raise OptionError("duration", self.duration, f"must hold at least two fit windows "
                               f"(2 x {self.window:g} s) for the path to excite and be measured")

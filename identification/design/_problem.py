@@ -90,6 +90,7 @@ class Static:
         criterion: the design criterion's name (``_criteria``).
         model: 'paper' or 'rolling'.
         q: the optimisation grid's decimation (module docstring).
+        disturbance: the criterion's unexplained torque [N m] (``DesignOptions.disturbance``).
     """
 
     setting: Setting
@@ -97,6 +98,14 @@ class Static:
     criterion: str
     model: str
     q: int = 1
+    disturbance: float = 0.0
+
+    @property
+    def criterion_noise(self):
+        """The noise model of the criterion: the sensor's, with the disturbance as effort noise."""
+        if not self.disturbance:
+            return self.noise
+        return dataclasses.replace(self.noise, effort_std=self.noise.effort_std + self.disturbance)
 
     @property
     def coarse(self) -> Setting:
@@ -167,7 +176,7 @@ def loss(u, mask, d: Data, st: Static):
     """Criterion plus the limit penalty (minimised), and the criterion alone, on the
     optimisation grid (module docstring), of ``u`` (3, 2, Kmax) with the harmonics of ``mask``."""
     _, sig = _signals(u, mask, d, st, st.q)
-    cov_z = sandwich(sig, d.consts, st.coarse, st.noise, weight=st.q)
+    cov_z = sandwich(sig, d.consts, st.coarse, st.criterion_noise, weight=st.q)
     cov_t = target_covariance(cov_z, d.Tmat, len(st.setting.targets.names))
     crit = criterion(cov_t, st.criterion)
     use = usage(sig, d.bounds, d.footprint)
