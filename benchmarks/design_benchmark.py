@@ -13,7 +13,12 @@
    same length (a multisine ``synthetic_log`` at 200 Hz, realistic noise), cold (the first call
    in this fresh process, JAX's persistent cache off: compile + run) and warm (a second call of
    the same structure, another seed / log: run only), with the absolute times beside the ratios;
-   the target is a ratio <= 10 both ways.
+   the target is a ratio <= 10 both ways. A third warm design with every limit changed (torque,
+margin, speeds, acceleration, room, start) is timed beside them, with the programs JAX traced
+and compiled for it (counted by ``jax.monitoring`` events; the limits are traced values, so 0).
+3. With ``--sweep K1 K2 ...``: the criterion against the harmonics, ``--sweep-duration`` s plans
+   (rolling model, mass known, a 3 m x 3 m room) of each family, with the fraction of each limit
+   the plan uses (the continuation over harmonics makes the criterion non-increasing in K).
 
 The baseline is of the design's own family (its harmonics); the baseline of the 12-harmonic
 family (``--other-harmonics``, the default before one harmonic per 5 s) is printed beside, so
@@ -57,6 +62,9 @@ def main() -> None:
     ap.add_argument("--starts", type=int, default=None, help="default: DesignOptions'")
     ap.add_argument("--baseline", type=int, default=20)
     ap.add_argument("--criterion", default="d-optimal")
+    ap.add_argument("--sweep", type=int, nargs="*", default=[], metavar="K",
+                    help="also the criterion against these harmonics (e.g. 4 12 24 40)")
+    ap.add_argument("--sweep-duration", type=float, default=20.0)
     ap.add_argument("--other-harmonics", type=int, default=None,
                     help="a second baseline of this many harmonics (default: duration x 0.4 Hz)")
     args = ap.parse_args()
@@ -82,6 +90,22 @@ def main() -> None:
     t0 = time.perf_counter()
     plan_warm = idf.design_excitation(p, opts.replace(seed=1), model=args.model)
     times["design warm"] = time.perf_counter() - t0
+    from jax._src import dispatch, monitoring
+
+    counts = {"traces": 0, "compiles": 0}
+
+    def on_event(event, duration, **_):
+        key = {dispatch.JAXPR_TRACE_EVENT: "traces", dispatch.BACKEND_COMPILE_EVENT: "compiles"}.get(event)
+        if key:
+            counts[key] += 1
+
+    other_lim = idf.Limits(torque=0.42, torque_margin=0.25, wheel_speed=18.0, speed=0.55, yaw_rate=1.8,
+                           acceleration=0.9, room=(3.2, 2.5), start=(1.4, 1.2, 0.3))
+    monitoring.register_event_duration_secs_listener(on_event)
+    t0 = time.perf_counter()
+    idf.design_excitation(p, opts.replace(seed=2), other_lim, model=args.model)
+    times["design warm, other limits"] = time.perf_counter() - t0
+    monitoring.unregister_event_duration_listener(on_event)
     logs = [idf.synthetic_log(p, duration=args.duration, model=args.model, seed=s,
                               sensor=Sensor.realistic()) for s in (0, 1)]
     t0 = time.perf_counter()
@@ -97,7 +121,7 @@ def main() -> None:
                                   model=args.model)  # its baseline only
 
     print(f"plan: {args.duration:g} s, model {args.model!r}, {opts.criterion}, {opts.starts} "
-          f"starts x {opts.steps} Adam steps, {opts.n_harmonics()} harmonics, baseline "
+          f"starts x {opts.steps} L-BFGS steps per level, {opts.n_harmonics()} harmonics, baseline "
           f"{args.baseline} random plans")
     print(plan.summary())
     base = plan.worst_rel_std("baseline")
@@ -123,7 +147,25 @@ def main() -> None:
     for k, v in times.items():
         print(f"  {k:>14}: {v:8.2f} s")
     print(f"  design / identify: cold {times['design cold'] / times['identify cold']:.3g}x, warm "
-          f"{times['design warm'] / times['identify warm']:.3g}x (target <= 10x)")
+          f"{times['design warm'] / times['identify warm']:.3g}x (target <= 10x); other limits, warm "
+          f"{times['design warm, other limits'] / times['identify warm']:.3g}x, {counts['traces']} "
+          f"traces and {counts['compiles']} compilations")
+    if args.sweep:
+        mass = float(p.A) * 8.0 / (float(p.R) + float(p.r)) ** 2  # (3.9)
+        lim = idf.Limits(room=(3.0, 3.0))
+        print(f"\ncriterion against harmonics ({args.sweep_duration:g} s, {args.model}, mass known, "
+              "room 3 x 3 m, other limits Limits' defaults):")
+        print("| harmonics | criterion | worst predicted rel. std | " + " | ".join(
+            ("torque", "acceleration", "speed", "wheel speed", "yaw rate", "room")) + " | design [s] |")
+        print("|---" * 10 + "|")
+        for K in args.sweep:
+            t0 = time.perf_counter()
+            pl = idf.design_excitation(p, opts.replace(duration=args.sweep_duration, harmonics=K, baseline=0),
+                                       lim, model=args.model, mass=mass)
+            u = {k: v["fraction"] for k, v in pl.usage.items()}
+            print(f"| {K} | {pl.criterion_value:.4f} | {pl.worst_rel_std():.4g} | " + " | ".join(
+                f"{u[k]:.3f}" for k in ("torque", "acceleration", "speed", "wheel_speed", "yaw_rate", "room"))
+                + f" | {time.perf_counter() - t0:.1f} |", flush=True)
     print(f"load average at the end {load()}")
 
 

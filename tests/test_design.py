@@ -95,7 +95,8 @@ def test_information_matches_the_fit_kernel():
 
     @jax.jit  # one program for both (eagerly, each small operation compiles one of its own)
     def both(u):
-        path = path_of(u, coefficient_scale(K, 10.0, (0.4, 0.4, 1.5)), jnp.zeros(3), 10.0)
+        speeds = jnp.asarray([0.4, 0.4, 1.5]) / np.sqrt(K)  # about 0.4 m/s and 1.5 rad/s in all
+        path = path_of(u, coefficient_scale(K, 10.0, speeds), jnp.zeros(3), 10.0)
         t = 3.0 + jnp.arange(L) / rate  # a stretch in motion
         sig = signals(path, p, t, model, 10.0)
         tau_w, x0, _ = info.windows(sig.tau, sig.dphi, L, 1, model)
