@@ -19,7 +19,6 @@ Run: ``.venv/bin/python benchmarks/design_family.py [--duration 20] [--harmonics
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import os
 import pathlib
 import tempfile
@@ -38,8 +37,8 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=None, help="default: DesignOptions'")
     ap.add_argument("--torque", type=float, default=0.29,
                     help="the torque limit [N m], and the peak the multisine is scaled to")
-    ap.add_argument("--effort-std", type=float, nargs="+", default=[0.0],
-                    help="absolute effort noise the design assumes [N m] (the log's sensor stays realistic)")
+    ap.add_argument("--disturbance", type=float, nargs="+", default=[None],
+                    help="DesignOptions.disturbance values to try [N m] (default: its default)")
     args = ap.parse_args()
 
     import jax
@@ -47,13 +46,12 @@ def main() -> None:
     jax.config.update("jax_enable_x64", True)
     import jax.numpy as jnp
     import numpy as np
+    from design_benchmark import cpu_model, load  # noqa: I001 (benchmarks/ is the script's folder)
 
     import identification as idf
     import mecanum_jax as mj
     from identification.export import mujoco_log
     from mecanum_jax.logs import Sensor, read_log
-
-    from design_benchmark import cpu_model, load  # noqa: I001 (benchmarks/ is the script's folder)
 
     p = mj.ModelParams.paper()
     mass = float(p.A) * 8.0 / (float(p.R) + float(p.r)) ** 2  # (3.9)
@@ -84,22 +82,24 @@ def main() -> None:
     ms, exc = fit_worst(ms_tau, "ms")
     rows.append(("multisine (open loop, the same peak)", None, ms, exc, None, time.perf_counter() - t0))
     print(rows[-1], flush=True)
-    for K, e_std in ((K, e) for e in args.effort_std for K in args.harmonics):
+    for K, dist in ((K, e) for e in args.disturbance for K in args.harmonics):
         opts = idf.DesignOptions(duration=args.duration, harmonics=K, baseline=0)
         if args.steps is not None:
             opts = opts.replace(steps=args.steps)
         t0 = time.perf_counter()
-        noise = dataclasses.replace(Sensor.realistic(), effort_std=e_std)
-        plan = idf.design_excitation(p, opts, lim, model="rolling", mass=mass, noise=noise)
+        if dist is not None:
+            opts = opts.replace(disturbance=dist)
+        plan = idf.design_excitation(p, opts, lim, model="rolling", mass=mass)
         t_design = time.perf_counter() - t0
         got, exc = fit_worst(plan.tau, f"k{K}")
         use = {k: v["fraction"] for k, v in plan.usage.items()}
-        rows.append((f"{K} harmonics ({K / args.duration:.2g} Hz), effort std {e_std:g}", plan, got, exc, use, t_design))
+        name = f"{K} harmonics ({K / args.duration:.2g} Hz), disturbance {opts.disturbance:g} N m"
+        rows.append((name, plan, got, exc, use, t_design))
         print(rows[-1][0], plan.worst_rel_std(), got, use, t_design, flush=True)
 
-    print(f"\n| plan | predicted worst | achieved worst (per seed) | achieved B, C, f (seed 0) | "
-          "torque | acceleration | speed | wheel speed | yaw rate | room | design [s] |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("\n| plan | predicted worst | achieved worst (per seed) | achieved B, C, f (seed 0) | "
+          "torque | acceleration | speed | wheel speed | yaw rate | room | open-loop excursion [m] | design [s] |")
+    print("|---" * 12 + "|")
     for name, plan, got, exc, use, t in rows:
         worst = ", ".join(f"{100 * max(g.values()):.3g}%" for g in got)
         per = ", ".join(f"{100 * got[0][k]:.3g}%" for k in TARGETS)
@@ -107,7 +107,7 @@ def main() -> None:
         lims = (" | ".join(f"{use[k]:.2f}" for k in ("torque", "acceleration", "speed", "wheel_speed",
                                                     "yaw_rate", "room")) if use else
                 " | ".join(["-"] * 6))
-        print(f"| {name} | {pred} | {worst} | {per} | {lims} | {t:.1f} |")
+        print(f"| {name} | {pred} | {worst} | {per} | {lims} | {exc:.2f} | {t:.1f} |")
     print(f"load average at the end {load()}")
 
 

@@ -258,12 +258,14 @@ def test_each_lazy_name_of_the_design_is_its_module_object():
 
 
 def test_worst_std_criterion():
-    """``criterion='worst-std'``: the plan's criterion is the smooth maximum (16-norm) of its
-    targets' predicted relative stds, and every limit holds at every sample."""
+    """``criterion='worst-std'``: the plan's criterion is a smooth maximum (16-norm) of its
+    targets' relative stds, and every limit holds at every sample."""
     plan = idf.design_excitation(mj.ModelParams.paper(), SMALL.replace(criterion="worst-std",
                                                                        baseline=0), model="paper")
     sd = np.array([p.rel_std for p in plan.predicted.values()])
-    np.testing.assert_allclose(np.exp(plan.criterion_value), np.sum(sd**16) ** (1 / 16), rtol=1e-9)
+    # the criterion counts DesignOptions.disturbance as effort noise beside the sensor's, which the
+    # prediction does not: more noise, so at least the prediction's smooth maximum
+    assert np.exp(plan.criterion_value) >= np.sum(sd**16) ** (1 / 16) * (1 - 1e-9)
     assert plan.criterion_value == min(plan.start_criteria)
     assert plan.to_dict()["criterion"] == "worst-std" and plan.baseline is None
     for name, frac in _independent_usage(plan).items():

@@ -114,3 +114,19 @@ def test_criterion_never_worse_with_more_harmonics():
     for pl in plans:
         worst = max(u["fraction"] for u in pl.usage.values())
         assert 0.97 <= worst <= 1.0 + 1e-9
+
+
+def test_disturbance_is_checked_and_counted_by_the_criterion_only():
+    """``DesignOptions.disturbance``: a bad value is one line naming it; with it, the optimiser's
+    criterion counts a torque the model does not explain as effort noise, while the reported
+    prediction stays the sensor's."""
+    for bad in (-0.01, float("nan")):
+        with pytest.raises(mj.OptionError) as e:
+            SMALL.replace(disturbance=bad).checked()
+        assert "disturbance" in str(e.value) and "\n" not in str(e.value)
+    with jax.enable_x64(True):
+        prob = build(mj.ModelParams.paper(), SMALL.replace(disturbance=0.01).checked(),
+                     Limits().checked(), "paper", None, Sensor.realistic().checked(), 200.0)
+    assert prob.st.noise == Sensor.realistic()
+    assert prob.st.criterion_noise.effort_std == pytest.approx(0.01)
+    assert prob.st.criterion_noise.effort_rel == Sensor.realistic().effort_rel

@@ -18,7 +18,7 @@ Modules, one concept each:
   simulation kernel;
 * ``_problem``: the jitted functions of a plan;
 * ``_build``: the design problem of a robot;
-* ``_optimize``: random starts, Adam;
+* ``_optimize``: random starts, L-BFGS with continuation over harmonics;
 * ``_prediction``: each target's predicted precision;
 * ``_baseline``: random plans of the same family;
 * ``_plan``: the result;

@@ -103,8 +103,10 @@ class DesignOptions:
             information.
         harmonics: Fourier harmonics of the path per coordinate; None: one per
             ``1 / max_frequency`` s (at least 3).
-        max_frequency: highest harmonic's frequency when ``harmonics`` is None [Hz] (the
-            default chosen on the MuJoCo plant, ``benchmarks/RESULTS.md``).
+        max_frequency: highest harmonic's frequency when ``harmonics`` is None [Hz]. 1 Hz (one
+            harmonic per second): of 0.2, 0.5, 1 and 2 Hz, the family whose 20 s plans gave the
+            smallest worst std of B, C, f fitted on the MuJoCo plant with rollers
+            (``benchmarks/RESULTS.md``).
         starts: random starts of the optimiser (on its first family of harmonics).
         steps: L-BFGS iterations per start and per family of the continuation over harmonics.
         learning_rate: unused (the step size of the Adam optimiser this one replaced; L-BFGS's
@@ -118,13 +120,15 @@ class DesignOptions:
             explain (roller contacts, unmodelled friction) [N m], which the optimiser's
             criterion counts as effort noise beside the sensor's (the reported prediction does
             not): with it, larger torques and accelerations buy precision, as they do on a
-            plant unlike the model (``benchmarks/RESULTS.md``); 0: sensor noise only.
+            plant unlike the model; 0.01 N m (5% of a 0.2 N m torque limit) gave the MuJoCo
+            plant's best plans of the values tried (``benchmarks/RESULTS.md``); 0: sensor noise
+            only.
     """
 
     duration: float = 30.0
     criterion: str = "d-optimal"
     harmonics: int | None = None
-    max_frequency: float = 0.2
+    max_frequency: float = 1.0
     starts: int = 4
     steps: int = 60
     learning_rate: float = 0.08
@@ -133,7 +137,7 @@ class DesignOptions:
     smoothing: float = 10.0
     baseline: int = 20
     g: float = 9.81
-    disturbance: float = 0.0
+    disturbance: float = 0.01
 
     def replace(self, **changes: Any) -> DesignOptions:
         """A copy with some settings changed."""

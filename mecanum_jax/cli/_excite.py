@@ -117,7 +117,7 @@ def add_parser(sub) -> None:
     d.add_argument("--steps", type=_int_at_least("--steps", 0), default=60, metavar="N",
                    help="L-BFGS iterations per start and per family of harmonics")
     d.add_argument("--harmonics", type=_int_at_least("--harmonics", 2), metavar="N",
-                   help="Fourier harmonics (default: duration x 0.2 Hz, at least 3)")
+                   help="Fourier harmonics (default: one per second of plan, at least 3)")
     d.add_argument("--baseline", type=_int_at_least("--baseline", 0), default=20, metavar="N",
                    help="random plans of the baseline (0: none)")
     lim = g[LIMITS]  # each enforced on the nominal robot at every sample
