@@ -39,6 +39,7 @@ def main() -> None:
                     help="the torque limit [N m], and the peak the multisine is scaled to")
     ap.add_argument("--disturbance", type=float, nargs="+", default=[None],
                     help="DesignOptions.disturbance values to try [N m] (default: its default)")
+    ap.add_argument("--no-multisine", action="store_true", help="skip the multisine's row")
     args = ap.parse_args()
 
     import jax
@@ -78,10 +79,11 @@ def main() -> None:
         return out, exc
 
     rows = []
-    t0 = time.perf_counter()
-    ms, exc = fit_worst(ms_tau, "ms")
-    rows.append(("multisine (open loop, the same peak)", None, ms, exc, None, time.perf_counter() - t0))
-    print(rows[-1], flush=True)
+    if not args.no_multisine:
+        t0 = time.perf_counter()
+        ms, exc = fit_worst(ms_tau, "ms")
+        rows.append(("multisine (open loop, the same peak)", None, ms, exc, None, time.perf_counter() - t0))
+        print(rows[-1], flush=True)
     for K, dist in ((K, e) for e in args.disturbance for K in args.harmonics):
         opts = idf.DesignOptions(duration=args.duration, harmonics=K, baseline=0)
         if args.steps is not None:

@@ -106,7 +106,8 @@ def test_criterion_never_worse_with_more_harmonics_fast():
 def test_criterion_never_worse_with_more_harmonics():
     """20 s plans of 4, 12, 24 and 40 harmonics (rolling model, mass known, 3 m x 3 m room): the
     criterion (the log-det of the targets' covariance) never increases, i.e. the information's
-    log-det never decreases, as harmonics are added."""
+    log-det never decreases, as harmonics are added; each plan has a limit active, and the plans
+    of 24 and 40 harmonics use the torque or the acceleration limit to at least 90%."""
     plans = _criteria(20.0, (4, 12, 24, 40), steps=idf.DesignOptions().steps, starts=idf.DesignOptions().starts)
     crit = [pl.criterion_value for pl in plans]
     assert all(b <= a for a, b in zip(crit, crit[1:], strict=False)), crit
@@ -114,6 +115,8 @@ def test_criterion_never_worse_with_more_harmonics():
     for pl in plans:
         worst = max(u["fraction"] for u in pl.usage.values())
         assert 0.97 <= worst <= 1.0 + 1e-9
+    for pl in plans[2:]:  # the families of 1 Hz and above use the torque or the acceleration limit
+        assert max(pl.usage[n]["fraction"] for n in ("torque", "acceleration")) >= 0.9, pl.usage
 
 
 def test_disturbance_is_checked_and_counted_by_the_criterion_only():

@@ -120,7 +120,7 @@ class DesignOptions:
             explain (roller contacts, unmodelled friction) [N m], which the optimiser's
             criterion counts as effort noise beside the sensor's (the reported prediction does
             not): with it, larger torques and accelerations buy precision, as they do on a
-            plant unlike the model; 0.01 N m (5% of a 0.2 N m torque limit) gave the MuJoCo
+            plant unlike the model; 0.02 N m (10% of a 0.2 N m torque limit) gave the MuJoCo
             plant's best plans of the values tried (``benchmarks/RESULTS.md``); 0: sensor noise
             only.
     """
@@ -130,14 +130,14 @@ class DesignOptions:
     harmonics: int | None = None
     max_frequency: float = 1.0
     starts: int = 4
-    steps: int = 60
+    steps: int = 30
     learning_rate: float = 0.08
     seed: int = 0
     window: float = 1.0
     smoothing: float = 10.0
     baseline: int = 20
     g: float = 9.81
-    disturbance: float = 0.01
+    disturbance: float = 0.02
 
     def replace(self, **changes: Any) -> DesignOptions:
         """A copy with some settings changed."""

@@ -114,7 +114,7 @@ def add_parser(sub) -> None:
                    help="log-det of the targets' information, or their worst relative std")
     d.add_argument("--starts", type=_int_at_least("--starts", 1), default=4, metavar="N",
                    help="random starts of the optimiser")
-    d.add_argument("--steps", type=_int_at_least("--steps", 0), default=60, metavar="N",
+    d.add_argument("--steps", type=_int_at_least("--steps", 0), default=30, metavar="N",
                    help="L-BFGS iterations per start and per family of harmonics")
     d.add_argument("--harmonics", type=_int_at_least("--harmonics", 2), metavar="N",
                    help="Fourier harmonics (default: one per second of plan, at least 3)")
