@@ -62,6 +62,8 @@ def main() -> None:
     ap.add_argument("--starts", type=int, default=None, help="default: DesignOptions'")
     ap.add_argument("--baseline", type=int, default=20)
     ap.add_argument("--criterion", default="d-optimal")
+    ap.add_argument("--repeats", type=int, default=1,
+                    help="warm designs and warm fits timed alternately this many times (medians)")
     ap.add_argument("--sweep", type=int, nargs="*", default=[], metavar="K",
                     help="also the criterion against these harmonics (e.g. 4 12 24 40)")
     ap.add_argument("--sweep-duration", type=float, default=20.0)
@@ -114,6 +116,20 @@ def main() -> None:
     t0 = time.perf_counter()
     idf.fit(logs[1], model=args.model)
     times["identify warm"] = time.perf_counter() - t0
+    if args.repeats > 1:  # alternately, so that both see the same load: medians
+        import statistics
+
+        warm = {"design warm": [times["design warm"]], "identify warm": [times["identify warm"]]}
+        for r in range(1, args.repeats):
+            t0 = time.perf_counter()
+            idf.design_excitation(p, opts.replace(seed=10 + r), model=args.model)
+            warm["design warm"].append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            idf.fit(logs[r % 2], model=args.model)
+            warm["identify warm"].append(time.perf_counter() - t0)
+        for k, v in warm.items():
+            times[k] = statistics.median(v)
+            print(f"{k}: {', '.join(f'{x:.2f}' for x in v)} s (median {times[k]:.2f} s)", flush=True)
     third = opts.replace(duration=args.duration / 3.0, baseline=0)
     plan_third = idf.design_excitation(p, third, model=args.model)
     k_other = args.other_harmonics or max(3, round(args.duration * 0.4))
