@@ -3,7 +3,9 @@
 1. Starts: ``starts`` draws ``u ~ N(0, 1)`` of the first ``LEVELS[0]`` harmonics (the path
    family's O(1) coordinates) from ``numpy``'s generator seeded with ``seed``, each scaled
    (:func:`scale_to_limits`) to ``START_FRACTION`` of its first active limit.
-2. Each start runs ``steps`` L-BFGS iterations (optax, zoom line search) on criterion + limit
+2. Each start runs ``FIRST_STEPS x steps`` L-BFGS iterations (optax, zoom line search; each
+   later family ``LATER_STEPS x steps``: the continuation, not the starts, finds the fast plans
+   that use the acceleration limit) on criterion + limit
    penalty (``_problem.loss``, on the optimisation grid), gradients by reverse-mode AD through
    the sensitivities of the fit's simulation, in one compiled loop (``_problem.lbfgs``); the last
    iterate is put on the rest planes and scaled until a limit is active at some sample of the
@@ -43,6 +45,8 @@ FINAL_SPAN = 0.02  # the full grid's factor is looked for within 2% below the co
 BRACKET_TRIES = 40  # geometric grids tried (each moves the bracket by a factor of 4)
 START_FRACTION = 0.9  # random starts begin at this fraction of their largest feasible scale
 LEVELS = (4, 12)  # the continuation's first families; then doubling (:func:`levels`)
+FIRST_STEPS = 0.5  # the starts' iterations on the first family, a fraction of ``steps``
+LATER_STEPS = 1.5  # the continuation's iterations on each later family, a multiple of ``steps``
 _RATIOS = 2.0 ** ((np.arange(GRID) - GRID // 2) / 4.0)  # 2^-1 .. 2^0.75 about the estimate
 
 
@@ -174,7 +178,8 @@ def optimize(u0: np.ndarray, K: int, d: Data, st: Static, steps: int, judge) -> 
         K: the family's harmonics.
         d: the problem's traced part.
         st: its static part.
-        steps: L-BFGS iterations per start and level.
+        steps: L-BFGS iterations (``FIRST_STEPS x steps`` per start on the first family,
+            ``LATER_STEPS x steps`` on each later one).
         judge: coordinates (3, 2, k) -> the criterion (minimised) of the plan they give.
 
     Returns:
@@ -184,12 +189,15 @@ def optimize(u0: np.ndarray, K: int, d: Data, st: Static, steps: int, judge) -> 
     """
     lv = levels(K)
     out = []
+    first, later = max(1, round(FIRST_STEPS * steps)), round(LATER_STEPS * steps)
+    if steps == 0:
+        first = later = 0
     for i, u in enumerate(np.asarray(u0)):
-        v = _polish(u, d, st, steps)
+        v = _polish(u, d, st, first)
         out.append((float(judge(v)), v, i, lv[0]))
     crit, chain, start, _ = min(out, key=lambda c: c[0])
     for k in lv[1:]:
-        v = _polish(pad(chain, k), d, st, steps)
+        v = _polish(pad(chain, k), d, st, later)
         c = float(judge(v))
         out.append((c, v, start, k))
         if c < crit:

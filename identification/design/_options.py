@@ -108,7 +108,8 @@ class DesignOptions:
             smallest worst std of B, C, f fitted on the MuJoCo plant with rollers
             (``benchmarks/RESULTS.md``).
         starts: random starts of the optimiser (on its first family of harmonics).
-        steps: L-BFGS iterations per start and per family of the continuation over harmonics.
+        steps: L-BFGS iterations: half of it per start on the first family of the
+            continuation over harmonics, 1.5 times it on each later family.
         learning_rate: unused (the step size of the Adam optimiser this one replaced; L-BFGS's
             steps come from its line search); kept so that existing calls still work.
         seed: seeds the random starts (and the baseline's random plans).

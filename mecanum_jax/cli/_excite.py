@@ -115,7 +115,7 @@ def add_parser(sub) -> None:
     d.add_argument("--starts", type=_int_at_least("--starts", 1), default=4, metavar="N",
                    help="random starts of the optimiser")
     d.add_argument("--steps", type=_int_at_least("--steps", 0), default=30, metavar="N",
-                   help="L-BFGS iterations per start and per family of harmonics")
+                   help="L-BFGS iterations (half per start on the first family, 1.5x on each later one)")
     d.add_argument("--harmonics", type=_int_at_least("--harmonics", 2), metavar="N",
                    help="Fourier harmonics (default: one per second of plan, at least 3)")
     d.add_argument("--baseline", type=_int_at_least("--baseline", 0), default=20, metavar="N",
