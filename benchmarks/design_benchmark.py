@@ -137,7 +137,8 @@ def main() -> None:
                                   model=args.model)  # its baseline only
 
     print(f"plan: {args.duration:g} s, model {args.model!r}, {opts.criterion}, {opts.starts} "
-          f"starts x {opts.steps} L-BFGS steps per level, {opts.n_harmonics()} harmonics, baseline "
+          f"starts, {opts.steps} L-BFGS steps (half per start on the first family, 1.5x per later one), "
+          f"{opts.n_harmonics()} harmonics, baseline "
           f"{args.baseline} random plans")
     print(plan.summary())
     base = plan.worst_rel_std("baseline")
