@@ -1,5 +1,5 @@
 """The design problem of one robot: from its nominal parameters, the options, the limits and the
-noise to the :class:`Problem` that the optimiser, the baseline and the prediction work on.
+noise to the `Problem` that the optimiser, the baseline and the prediction work on.
 
 The nominal values are those the fit reports (A, B, C, N f, f; A from the mass (3.9) when it is
 known); the problem is refused (``OptionError``) when no plan can meet the limits: a torque
@@ -28,7 +28,7 @@ from ._targets import Targets, choose_targets
 
 
 class Problem(NamedTuple):
-    """One design problem (what :func:`build` returns).
+    """One design problem (what `build` returns).
 
     Attributes:
         p: the nominal ModelParams in float64 (f averaged over the wheels; A from a known mass).

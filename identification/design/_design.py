@@ -60,8 +60,8 @@ def design_excitation(
     Args:
         nominal: the nominal robot (the paper's: ``ModelParams.paper()``; a fit's:
             ``FitResult.model_params``). Its g is used.
-        options: how to design (:class:`DesignOptions`): duration, criterion, starts, seed ...
-        limits: what the robot may do (:class:`Limits`): torque (with a feedback margin),
+        options: how to design (`DesignOptions`): duration, criterion, starts, seed ...
+        limits: what the robot may do (`Limits`): torque (with a feedback margin),
             wheel speed, body speed, yaw rate, acceleration, room, footprint, start pose.
         model: the model that will be fitted, 'paper' or 'rolling'.
         mass: known total mass m_pc [kg] (the fit's ``mass=``; fixes A, (3.9)), or None.
@@ -71,7 +71,7 @@ def design_excitation(
             (default: the deprecated ``SensorNoise``'s ``log_rate``, else 200).
 
     Returns:
-        The :class:`ExcitationPlan`.
+        The `ExcitationPlan`.
 
     Raises:
         OptionError: a bad option, or limits no plan can meet (one line naming the limit): a

@@ -12,7 +12,7 @@ torques and wheel rates sampled at the log rate:
 * white wheel-rate noise of variance ``sigma^2 = velocity_std^2 + stamp_jitter^2 mean(ddphi^2)``
   (a sample taken ``e`` late reads ``dphi + ddphi e``) gives ``cov_z = sigma^2 S^-1``: the
   information the optimiser works on (a criterion of ``_criteria``);
-* the reported prediction (:func:`predicted_covariance`) is the sandwich of the same
+* the reported prediction (`predicted_covariance`) is the sandwich of the same
   least-squares estimator under the full noise model, ``S^-1 (sum_w J~_w^T Sigma_w J~_w) S^-1``
   with ``Sigma_w = sigma_r^2 I + jitter^2 diag(ddphi^2) + sigma_e^2 G_w G_w^T``, where
   ``G_w = d sim_w / d tau_w`` carries white effort noise (``sigma_e`` = ``effort_std`` +
@@ -49,7 +49,7 @@ class Setting:
 
     Attributes:
         spec: the fit's static structure (``identification._model.Spec``).
-        targets: the :class:`~identification.design._targets.Targets`.
+        targets: the `Targets`.
         rate: log rate [Hz].
         W: windows.
     """
@@ -198,7 +198,7 @@ def _predicted_covariance(sig, consts, setting: Setting, noise):
 
 def sandwich(sig, consts, setting: Setting, noise, weight=1.0):
     """The sandwich covariance of z (P, P) (module docstring), traced: what
-    :func:`predicted_covariance` returns, and what the optimiser minimises a criterion of.
+    `predicted_covariance` returns, and what the optimiser minimises a criterion of.
 
     Args:
         sig: the plan's signals on the grid of ``setting``.

@@ -2,16 +2,16 @@
 
 1. Starts: ``starts`` draws ``u ~ N(0, 1)`` of the first ``LEVELS[0]`` harmonics (the path
    family's O(1) coordinates) from ``numpy``'s generator seeded with ``seed``, each scaled
-   (:func:`scale_to_limits`) to ``START_FRACTION`` of its first active limit.
+   (`scale_to_limits`) to ``START_FRACTION`` of its first active limit.
 2. Each start runs ``FIRST_STEPS x steps`` L-BFGS iterations (optax, zoom line search; each
    later family ``LATER_STEPS x steps``: the continuation, not the starts, finds the fast plans
    that use the acceleration limit) on criterion + limit
    penalty (``_problem.loss``, on the optimisation grid), gradients by reverse-mode AD through
    the sensitivities of the fit's simulation, in one compiled loop (``_problem.lbfgs``); the last
    iterate is put on the rest planes and scaled until a limit is active at some sample of the
-   log-rate grid and none exceeded (:func:`scale_to_limits`, up or down), and judged by the
+   log-rate grid and none exceeded (`scale_to_limits`, up or down), and judged by the
    caller's criterion (the full prediction).
-3. Continuation over harmonics (:func:`levels`: ``LEVELS[0]``, then 12, 24, 48, ... below the
+3. Continuation over harmonics (`levels`: ``LEVELS[0]``, then 12, 24, 48, ... below the
    family's K, then K): the best plan so far, padded with zeros, starts the next family, which
    contains it, so what the next level finds is judged beside what it started from. Every
    level's plan is a candidate, and the caller keeps the best; since a family's levels are the
@@ -19,7 +19,7 @@
    same programs (``_problem``), a design with more harmonics considers every plan a design with
    fewer would, and its criterion is never worse.
 
-:func:`scale_to_limits` is also the baseline's "scaled until one limit is active": the path is
+`scale_to_limits` is also the baseline's "scaled until one limit is active": the path is
 linear in ``u``, so scaling ``u`` scales the pose excursion; the largest scale keeping every
 limit is found on a grid of ``GRID`` factors at a time (one compiled call per plan and round):
 a geometric grid about 1, or else about the linear estimate ``c / usage(c u)``, brackets it
@@ -44,7 +44,7 @@ ROUNDS = 3  # refinement rounds inside the bracket
 FINAL_SPAN = 0.02  # the full grid's factor is looked for within 2% below the coarse grid's
 BRACKET_TRIES = 40  # geometric grids tried (each moves the bracket by a factor of 4)
 START_FRACTION = 0.9  # random starts begin at this fraction of their largest feasible scale
-LEVELS = (4, 12)  # the continuation's first families; then doubling (:func:`levels`)
+LEVELS = (4, 12)  # the continuation's first families; then doubling (`levels`)
 FIRST_STEPS = 0.5  # the starts' iterations on the first family, a fraction of ``steps``
 LATER_STEPS = 1.5  # the continuation's iterations on each later family, a multiple of ``steps``
 _RATIOS = 2.0 ** ((np.arange(GRID) - GRID // 2) / 4.0)  # 2^-1 .. 2^0.75 about the estimate

@@ -1,9 +1,9 @@
 """``Limits`` and ``DesignOptions``: what the robot may do, and how to design its excitation.
 
-Both are frozen dataclasses, as :class:`identification.FitOptions` is, with a ``checked()``
+Both are frozen dataclasses, as `identification.FitOptions` is, with a ``checked()``
 that checks concrete values at the Python boundary (``OptionError``, one line naming the value
 and the allowed range). What is known of the robot (the nominal parameters, the model, a known
-mass) stays an argument of :func:`identification.design_excitation`.
+mass) stays an argument of `identification.design_excitation`.
 """
 
 from __future__ import annotations
@@ -55,7 +55,7 @@ class Limits:
         """These limits, their values checked (``OptionError`` naming the first bad one).
 
         The room and the footprint are checked against each other by
-        :func:`identification.design_excitation`, which knows the geometry.
+        `identification.design_excitation`, which knows the geometry.
         """
         for name in ("torque", "wheel_speed", "speed", "yaw_rate", "acceleration"):
             check_positive(name, getattr(self, name))

@@ -6,18 +6,18 @@ With ``s = t / T`` over a plan of duration T, each pose coordinate ``q`` (x, y [
 
 which starts and ends at ``q_0``. Velocity and acceleration vanish at both ends when
 ``sum_k k b_k = 0`` and ``sum_k k^2 a_k = 0`` (the series is periodic, so one end's conditions
-are the other's); :func:`project` puts any coefficients on those two planes by the orthogonal
+are the other's); `project` puts any coefficients on those two planes by the orthogonal
 projection. The free coordinates ``u`` of the optimiser are O(1): ``a_k = u_k v T / (2 pi k)``
 with ``v`` the coordinate's speed limit, so ``u_k = 1`` alone moves that coordinate at about its
 speed limit whatever the duration, and harmonic k's coordinate means the same in a family of any
 size (a smaller family's coordinates, padded with zeros, are a larger family's: the optimiser's
 continuation over harmonics, ``_optimize``).
 
-A family of K harmonics is computed on a wider array of ``Kmax`` columns (:func:`family_width`)
+A family of K harmonics is computed on a wider array of ``Kmax`` columns (`family_width`)
 with the first K active (``mask``): the coefficients beyond K are zero and the projection acts on
 the active ones only, so families of different sizes share one compiled program.
 
-:class:`FourierPath` is a pytree with ``kinematics(t) -> (pose, vel, acc)``, the protocol of the
+`FourierPath` is a pytree with ``kinematics(t) -> (pose, vel, acc)``, the protocol of the
 references of ``mecanum_jax.montecarlo`` (a computed-torque controller can track it).
 """
 
@@ -77,7 +77,7 @@ class FourierPath:
         return self.sample_basis(basis(t, self.a.shape[-1], self.T))
 
     def sample_basis(self, cs):
-        """:meth:`sample` from a grid's Fourier basis (the same three (N, 3) arrays).
+        """`sample` from a grid's Fourier basis (the same three (N, 3) arrays).
 
         Args:
             cs: ``(cos, sin)`` of ``2 pi k t / T`` on the grid, each (N, K) (``_path.basis``).
@@ -94,7 +94,7 @@ def basis(t, K: int, T):
     """``(cos, sin)`` of ``2 pi k t / T``, k = 1..K, on a grid ``t`` (N,): each (N, K).
 
     It does not depend on the coefficients: a design computes it once per grid, and every
-    path of the family is then sampled by matrix products (:meth:`FourierPath.sample_basis`).
+    path of the family is then sampled by matrix products (`FourierPath.sample_basis`).
     """
     t = jnp.asarray(t)
     wt = t[:, None] * (2.0 * math.pi * jnp.arange(1, K + 1, dtype=t.dtype) / T)[None, :]
@@ -145,7 +145,7 @@ def project(a, b, mask=None):
 
 def path_of(u, scale, pose0, T, mask=None) -> FourierPath:
     """The path of optimiser coordinates ``u`` (3, 2, K): ``a = scale u[:, 0]``, ``b = scale
-    u[:, 1]``, projected (:func:`project`); with ``mask`` (K,), only the active harmonics."""
+    u[:, 1]``, projected (`project`); with ``mask`` (K,), only the active harmonics."""
     if mask is not None:
         u = u * mask
     a, b = project(scale * u[:, 0], scale * u[:, 1], mask)

@@ -2,9 +2,9 @@
 a plan's optimiser coordinates ``u`` (3, 2, K) that the optimiser and the baseline call.
 
 Everything that fixes a program's structure (the fit's ``Spec``, the targets, the noise model,
-the criterion, the optimisation grid's decimation) is a static, hashable :class:`Static`; the
+the criterion, the optimisation grid's decimation) is a static, hashable `Static`; the
 numbers (the nominal parameters, every limit, the footprint, the start pose, the grid and its
-Fourier basis, the coefficient scale) are traced arguments (:class:`Data`), so a second design of
+Fourier basis, the coefficient scale) are traced arguments (`Data`), so a second design of
 the same structure, with other limits, reuses the compiled programs. The harmonics are too: a
 family of K harmonics is computed on ``_path.family_width(K)`` columns with the first K active,
 so every family up to that width is one program (the functions below take ``u`` of any K up to
@@ -76,7 +76,7 @@ class Bounds(NamedTuple):
 
 
 def bounds_of(lim) -> Bounds:
-    """The checked ``Limits`` as :class:`Bounds` of float64 arrays."""
+    """The checked ``Limits`` as `Bounds` of float64 arrays."""
     return Bounds(*(jnp.asarray(getattr(lim, f), jnp.float64) for f in Bounds._fields))
 
 
@@ -129,7 +129,7 @@ class Data:
         Tmat: the targets' coordinate Jacobian.
         sharp: friction sharpness.
         basis: the grid's Fourier basis ``(cos, sin)``, each (N, Kmax) (``_path.basis``).
-        bounds: the limits (:class:`Bounds`).
+        bounds: the limits (`Bounds`).
         footprint: (2,) the robot's outline, length and width [m].
     """
 
@@ -197,7 +197,7 @@ def jitted_signals(u, d: Data, st: Static, q: int = 1):
 
 
 def plan_signals(u, d: Data, st: Static, q: int = 1):
-    """:func:`jitted_signals`'s path and signals (the same)."""
+    """`jitted_signals`'s path and signals (the same)."""
     return jitted_signals(u, d, st, q)
 
 
@@ -250,7 +250,7 @@ def _lbfgs(u0, mask, d: Data, st: Static, steps):
 
 
 def lbfgs(u0, d: Data, st: Static, steps: int):
-    """L-BFGS (optax, zoom line search) on :func:`loss` from ``u0`` (3, 2, K), ``steps``
+    """L-BFGS (optax, zoom line search) on `loss` from ``u0`` (3, 2, K), ``steps``
     iterations in one compiled loop (traced: one program for any count, any K up to the width).
 
     Returns:
