@@ -18,7 +18,7 @@ Modules, one concept each:
   simulation kernel;
 * ``_problem``: the jitted functions of a plan;
 * ``_build``: the design problem of a robot;
-* ``_optimize``: random starts, Adam;
+* ``_optimize``: random starts, L-BFGS with continuation over harmonics;
 * ``_model_error``: the model-error term of a prediction (from an earlier fit, or the default);
 * ``_prediction``: each target's predicted precision;
 * ``_baseline``: what a user would drive instead (random plans of a rich family, a torque

@@ -1,9 +1,9 @@
 """``Limits`` and ``DesignOptions``: what the robot may do, and how to design its excitation.
 
-Both are frozen dataclasses, as [`identification.FitOptions`][identification.FitOptions] is, with a ``checked()``
+Both are frozen dataclasses, as `identification.FitOptions` is, with a ``checked()``
 that checks concrete values at the Python boundary (``OptionError``, one line naming the value
 and the allowed range). What is known of the robot (the nominal parameters, the model, a known
-mass) stays an argument of [`identification.design_excitation`][identification.design_excitation].
+mass) stays an argument of `identification.design_excitation`.
 """
 
 from __future__ import annotations
@@ -55,7 +55,7 @@ class Limits:
         """These limits, their values checked (``OptionError`` naming the first bad one).
 
         The room and the footprint are checked against each other by
-        [`identification.design_excitation`][identification.design_excitation], which knows the geometry.
+        `identification.design_excitation`, which knows the geometry.
         """
         for name in ("torque", "wheel_speed", "speed", "yaw_rate", "acceleration"):
             check_positive(name, getattr(self, name))
@@ -103,31 +103,42 @@ class DesignOptions:
             information.
         harmonics: Fourier harmonics of the path per coordinate; None: one per
             ``1 / max_frequency`` s (at least 3).
-        max_frequency: highest harmonic's frequency when ``harmonics`` is None [Hz]. 0.2 Hz
-            (one harmonic per 5 s): the optimiser found more precise 30 s plans with 6
-            harmonics than with 12 (``benchmarks/RESULTS.md``).
-        starts: random starts of the optimiser.
-        steps: optimiser (Adam) steps per start.
-        learning_rate: Adam's step size (coordinates are O(1)).
+        max_frequency: highest harmonic's frequency when ``harmonics`` is None [Hz]. 1 Hz (one
+            harmonic per second): of 0.2, 0.5, 1 and 2 Hz, the family whose 20 s plans gave the
+            smallest worst std of B, C, f fitted on the MuJoCo plant with rollers
+            (``benchmarks/RESULTS.md``).
+        starts: random starts of the optimiser (on its first family of harmonics).
+        steps: L-BFGS iterations: half of it per start on the first family of the
+            continuation over harmonics, 1.5 times it on each later family.
+        learning_rate: unused (the step size of the Adam optimiser this one replaced; L-BFGS's
+            steps come from its line search); kept so that existing calls still work.
         seed: seeds the random starts (and the baseline's random plans).
         window: shooting window of the fit the prediction is for [s] (``FitOptions.window``).
         smoothing: friction sigmoid sharpness (the paper's 10 by default).
         baseline: random plans of the baseline (0: none).
         g: gravity [m/s^2].
+        disturbance: std of a white torque per wheel and log sample that the model does not
+            explain (roller contacts, unmodelled friction) [N m], which the optimiser's
+            criterion counts as effort noise beside the sensor's (the reported prediction does
+            not): with it, larger torques and accelerations buy precision, as they do on a
+            plant unlike the model; 0.02 N m (10% of a 0.2 N m torque limit) gave the MuJoCo
+            plant's best plans of the values tried (``benchmarks/RESULTS.md``); 0: sensor noise
+            only.
     """
 
     duration: float = 30.0
     criterion: str = "d-optimal"
     harmonics: int | None = None
-    max_frequency: float = 0.2
+    max_frequency: float = 1.0
     starts: int = 4
-    steps: int = 60
+    steps: int = 30
     learning_rate: float = 0.08
     seed: int = 0
     window: float = 1.0
     smoothing: float = 10.0
     baseline: int = 20
     g: float = 9.81
+    disturbance: float = 0.02
 
     def replace(self, **changes: Any) -> DesignOptions:
         """A copy with some settings changed."""
@@ -148,6 +159,9 @@ class DesignOptions:
         check_positive("smoothing", self.smoothing)
         check_int("baseline", self.baseline, minimum=0)
         check_positive("g", self.g)
+        check_finite("disturbance", self.disturbance)
+        if self.disturbance < 0:
+            raise OptionError("disturbance", self.disturbance, "must be >= 0 [N m]")
         if self.duration < 2 * self.window:
             raise OptionError("duration", self.duration, f"must hold at least two fit windows "
                               f"(2 x {self.window:g} s) for the path to excite and be measured")

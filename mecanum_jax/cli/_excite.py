@@ -118,10 +118,10 @@ def add_parser(sub) -> None:
                    help="log-det of the targets' information, or their worst relative std")
     d.add_argument("--starts", type=_int_at_least("--starts", 1), default=4, metavar="N",
                    help="random starts of the optimiser")
-    d.add_argument("--steps", type=_int_at_least("--steps", 0), default=60, metavar="N",
-                   help="Adam steps per start")
+    d.add_argument("--steps", type=_int_at_least("--steps", 0), default=30, metavar="N",
+                   help="L-BFGS iterations (half per start on the first family, 1.5x on each later one)")
     d.add_argument("--harmonics", type=_int_at_least("--harmonics", 2), metavar="N",
-                   help="Fourier harmonics (default: duration x 0.2 Hz, at least 3)")
+                   help="Fourier harmonics (default: one per second of plan, at least 3)")
     d.add_argument("--baseline", type=_int_at_least("--baseline", 0), default=20, metavar="N",
                    help="random plans of the baseline (0: none)")
     lim = g[LIMITS]  # each enforced on the nominal robot at every sample
