@@ -34,9 +34,11 @@ import mecanum_jax as mj
 from mecanum_jax.internal import BETA_SECTION5
 
 from ._limits import corners, usage
-from ._path import coefficient_scale, path_of
+from ._optimize import scale_to_limits
+from ._path import family_width
 from ._prediction import Prediction
-from ._signals import Signals, signals, signals_of_samples
+from ._problem import jitted_signals
+from ._signals import Signals, signals_of_samples
 
 RICH_HARMONICS_PER_20S = 12  # the random baseline's family: at least 12 harmonics per 20 s
 MULTISINE = {"f_min": 0.1, "f_max": 2.0, "n_freqs": 8}  # mecanum_jax.multisine's defaults (mujoco_log's input)
@@ -113,40 +115,23 @@ def _median(preds: list[dict[str, Prediction]]) -> dict[str, Prediction]:
     return out
 
 
-def random_rich(prob, opts, model: str, predict, n: int, seed: int) -> Baseline:
-    """``n`` random plans of the rich family, each at its first active limit (module docstring)."""
-    lim, footprint, p, t = prob.st.limits, prob.footprint, prob.p, prob.d.t
+def random_rich(prob, opts, model: str, predict, n: int, seed: int) -> Baseline:  # noqa: ARG001
+    """``n`` random plans of the rich family, each at its first active limit (module docstring).
+
+    The plans are coordinates of the design's own family (the plan's compiled programs, every
+    limit a traced value), so a second design compiles nothing for them either."""
+    lim, footprint = prob.limits, prob.footprint
     T = float(opts.duration)
     K = max(opts.n_harmonics(), math.ceil(RICH_HARMONICS_PER_20S * T / 20.0))
-    scale = coefficient_scale(K, T, (lim.speed, lim.speed, lim.yaw_rate))
-    pose0 = jnp.asarray(lim.start_pose())
-    sharp = prob.d.sharp
-
-    @jax.jit
-    def worst(u, cs):  # the largest usage over limits and samples at each factor in cs
-        def one(c):
-            sig = signals(path_of(c * u, scale, pose0, T), p, t, model, sharp)
-            return jnp.max(jnp.stack([jnp.max(v) for v in usage(sig, lim, footprint).values()]))
-
-        return jax.vmap(one)(cs)
-
-    sig_of = jax.jit(lambda u: signals(path_of(u, scale, pose0, T), p, t, model, sharp))
+    K = min(K, family_width(opts.n_harmonics()))  # the design's programs' width
     rng = np.random.default_rng(seed)
+    us = rng.standard_normal((max(n, 1), 3, 2, K))
+    cs = scale_to_limits(us, prob.d, prob.st)
     preds, sigs = [], []
-    grid = np.geomspace(1.0 / 64.0, 64.0, 73)
-    for _ in range(max(n, 1)):
-        u = jnp.asarray(rng.standard_normal((3, 2, K)))
-        w = np.asarray(worst(u, jnp.asarray(grid)))
-        bad = np.flatnonzero(w > 1.0)
-        j = int(bad[0]) if bad.size else grid.size
-        if j == 0:
+    for u, c in zip(us, cs, strict=True):
+        if not c > 0:
             continue  # not even the smallest factor keeps the limits: not a plan
-        lo = grid[j - 1]
-        hi = grid[j] if j < grid.size else lo
-        fine = np.linspace(lo, hi, 33)
-        wf = np.asarray(worst(u, jnp.asarray(fine)))
-        c = float(fine[np.flatnonzero(wf <= 1.0)[-1]]) if np.any(wf <= 1.0) else lo
-        sig = sig_of(c * u)
+        _, sig = jitted_signals(c * u, prob.d, prob.st)
         preds.append(predict(sig))
         sigs.append(sig)
     if not preds:
@@ -166,7 +151,7 @@ def multisine_signals(prob, model: str, seed: int, peak: float) -> Signals:
     ms = mj.multisine(jax.random.key(seed), amplitude=1.0, dtype=jnp.float64, **MULTISINE)
     tau = jax.vmap(ms)(t)
     tau = tau * (peak / jnp.max(jnp.abs(tau)))
-    x0, y0, yaw0 = (float(v) for v in prob.st.limits.start_pose())
+    x0, y0, yaw0 = (float(v) for v in prob.limits.start_pose())
     state0 = mj.State(jnp.zeros(4), jnp.zeros(4), jnp.asarray(x0), jnp.asarray(y0), jnp.asarray(yaw0))
     n_sub = int(prob.st.setting.spec.n_sub)
     traj = mj.simulate(p, state0, tau, 1.0 / rate / n_sub, (N - 1) * n_sub, model=model,
@@ -186,7 +171,7 @@ def paper_signals(prob, model: str) -> Signals:
     the nominal's inverse dynamics, on the plan's grid."""
     p, t = prob.p, prob.d.t
     pt = jax.vmap(mj.section5_path)(t)
-    x0, y0, yaw0 = (float(v) for v in prob.st.limits.start_pose())
+    x0, y0, yaw0 = (float(v) for v in prob.limits.start_pose())
     rot = yaw0 - float(BETA_SECTION5)
     c, s = math.cos(rot), math.sin(rot)
 
@@ -212,7 +197,7 @@ def baselines(prob, opts, model: str, predict, seed: int) -> dict[str, Baseline]
         seed: seeds the random plans (the multisine's phases: ``opts.seed``, as
             ``identification.export.mujoco_log(seed=)`` seeds its multisine).
     """
-    lim, footprint = prob.st.limits, prob.footprint
+    lim, footprint = prob.limits, prob.footprint
     out = {"random": random_rich(prob, opts, model, predict, int(opts.baseline), seed)}
     sig = multisine_signals(prob, model, opts.seed, float(lim.torque))
     out["multisine"] = _make("multisine", DESCRIPTIONS["multisine"], predict(sig), sig, lim, footprint)

@@ -38,6 +38,7 @@ class Problem(NamedTuple):
         nominal: the nominal values, name -> value (A, B, C, Nf, f).
         targets: what the plan makes identifiable (``_targets.Targets``).
         footprint: the robot's outline (length, width) [m].
+        limits: the checked ``Limits`` (as numbers: ``d.bounds``).
     """
 
     p: mj.ModelParams
@@ -46,6 +47,7 @@ class Problem(NamedTuple):
     nominal: dict[str, float]
     targets: Targets
     footprint: tuple[float, float]
+    limits: Limits
 
 
 def default_footprint(p: mj.ModelParams) -> tuple[float, float]:
@@ -137,4 +139,4 @@ def build(nominal, opts: DesignOptions, lim: Limits, model, mass, noise, rate, n
     d = Data(p, t, scale, pose0, jnp.asarray(T), (refs, fixed, geo, sharp), Tmat, sharp,
              basis(t, Kmax, T), bounds_of(lim), jnp.asarray(footprint))
     st = Static(setting, noise, opts.criterion, model, decimation(rate, L), float(opts.disturbance))
-    return Problem(p, d, st, nominal_v, targets, footprint)
+    return Problem(p, d, st, nominal_v, targets, footprint, lim)
