@@ -51,7 +51,7 @@ def check_records(record: pathlib.Path, work: pathlib.Path, robots: int) -> dict
     assert re.search(r"run\.mcap: [0-9.]+ s at 200 Hz", text["04-drive"])
     # the identify step's verdict: what it identifies, and whether the model fits
     assert re.search(r"^verdict: identified: A \(", text["05-identify"], re.M)
-    assert re.search(r"^verdict: (model fits|MISFIT)", text["05-identify"], re.M)
+    assert re.search(r"^verdict: (model fits|MISFIT|RESIDUAL STRUCTURE)", text["05-identify"], re.M)
     assert re.search(r"^autocorrelation +[0-9.]+ / [0-9.]+ +(pass|FAIL)$", text["06-residuals"], re.M)
     assert "structure search" in text["06-residuals"] and "--viscous scalar" in text["06-residuals"]
     assert "validation on 1 held-out log(s): first.mcap" in text["07-validate"]

@@ -17,7 +17,8 @@ in the same way (``_prediction``, the same noise and model-error terms):
   body-frame motion is the paper's, with the nominal's inverse dynamics; it identifies little (one
   direction, no rotation), and its room use is reported too.
 
-The plan's ratio is to the best of them (the smallest worst relative std): `best_baseline`.
+The plan's ratio is to the best of them (the smallest worst relative std) among those that keep
+every limit and the room: `best_baseline`.
 """
 
 from __future__ import annotations
@@ -50,6 +51,8 @@ DESCRIPTIONS = {
 }
 
 
+LIMIT_SLACK = 1e-6  # a baseline at a limit keeps it (the random plans are scaled to one)
+
 @dataclasses.dataclass(frozen=True)
 class Baseline:
     """One baseline motion and what it predicts of the fit.
@@ -81,10 +84,19 @@ class Baseline:
                 "room_excursion_m": self.room_excursion, "inside_room": self.room_excursion <= 0.0}
 
 
+def keeps_limits(b: Baseline) -> bool:
+    """Whether a baseline keeps every limit (the room included): a motion the robot may drive."""
+    return b.room_excursion <= 0.0 and all(u <= 1.0 + LIMIT_SLACK for u in b.usage.values())
+
+
 def best_baseline(bases: dict[str, Baseline]) -> str | None:
-    """The name of the baseline with the smallest worst relative std (None if none)."""
+    """The name of the baseline with the smallest worst relative std among those that keep every
+    limit (a motion that leaves the room or breaks a limit cannot be driven instead; it is shown
+    beside the plan all the same), or among all where none does; None if none has a finite one."""
     ok = {k: b.worst_rel_std() for k, b in bases.items() if math.isfinite(b.worst_rel_std())}
-    return min(ok, key=ok.get) if ok else None
+    kept = {k: v for k, v in ok.items() if keeps_limits(bases[k])}
+    pool = kept or ok
+    return min(pool, key=pool.get) if pool else None
 
 
 def room_excursion(pose, room, footprint) -> float:

@@ -23,7 +23,7 @@ from mecanum_jax.internal import write_text
 from mecanum_jax.logs import Sensor
 
 from .._uncertainty import Z95
-from ._baseline import Baseline, best_baseline
+from ._baseline import Baseline, best_baseline, keeps_limits
 from ._model_error import ModelError
 from ._options import DesignOptions, Limits
 from ._path import FourierPath
@@ -222,6 +222,8 @@ class ExcitationPlan:
             name = best_baseline(bases) if bases else "baseline"
             how = (f"the plan's is {ratio:.3g}x smaller" if ratio >= 1 else
                    f"the plan's is {1 / ratio:.3g}x LARGER: the baseline identifies better")
+            if bases and name in bases:
+                name += ", the best that keeps the limits" if keeps_limits(bases[name]) else ", none keeps the limits"
             lines.append(f"  worst relative std: plan {self.worst_rel_std():.3g}, best baseline ({name}) "
                          f"{self.worst_rel_std('baseline'):.3g}: {how}")
         lines.append("limits (used / allowed, largest over the plan):")
