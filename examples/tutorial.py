@@ -141,6 +141,8 @@ for folder in (args.record, args.work):
     folder.mkdir(parents=True, exist_ok=True)
 for old in args.record.glob("[0-9][0-9]-*"):
     old.unlink()
+for name in ("robot.xml", "robot.urdf"):  # the export's files of an earlier run (export refuses to replace them)
+    (args.work / name).unlink(missing_ok=True)
 rec = Recorder(args.record.resolve())
 os.chdir(args.work)  # the files below are named as a user in that folder names them
 
