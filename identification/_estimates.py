@@ -28,7 +28,16 @@ from ._extremes import extreme_quantities, extreme_warning, not_determined
 from ._model import model_of, values_of
 from ._noise_scores import excess, meat_for, wheel_effort_noise
 from ._options import FitOptions
-from ._params import COMBINATIONS, FRICTION, FRICTION_KEYS, INERTIAS, PHYSICAL, kind, normal_force, positive
+from ._params import (
+    COMBINATIONS,
+    FRICTION,
+    FRICTION_KEYS,
+    PHYSICAL,
+    fixed_quantities,
+    kind,
+    normal_force,
+    positive,
+)
 from ._residuals import amend_verdict, residual_tests
 from ._result import Estimate, FitMetrics, FitResult
 from ._setup import Setup
@@ -146,7 +155,7 @@ def _build(run: Run) -> list[FitResult]:
         covq = covq + asm.added
         sd = np.sqrt(np.maximum(np.diag(covq), 0.0))
         truth = _truth(gr, run.options.g)
-        fixed_q = _fixed_quantities(spec.fixed)
+        fixed_q = fixed_quantities(spec.fixed)
         rel_ids = _identifiability(cv, Jq, qnames, spec, refs)
         q95 = t_quantile(0.975, cv.t_dof)
         est = {}
@@ -302,19 +311,5 @@ def _truth(group: list[LogData], g: float) -> dict[str, float]:
             gt = t0.get("g", g)
             gt = float(gt) if not isinstance(gt, str) else g
             out[t.key] = t.torque(out[t.field], float(normal_force(out["A"], gm["R"], gm["r"], gt)))
-    return out
-
-
-def _fixed_quantities(fixed: tuple[str, ...]) -> set[str]:
-    out = {n for n in fixed if n in (*INERTIAS, "kt")}
-    for t in FRICTION:
-        if t.key in fixed or t.wheel_keys[0] in fixed:
-            out.add(t.key)
-            if "A" in fixed:
-                out.add(t.field)
-    if "A" in fixed and "C" in fixed:
-        out.add("2A+C")
-    if "B" in fixed and "C" in fixed:
-        out.add("4B+C")
     return out
 

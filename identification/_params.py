@@ -160,3 +160,20 @@ def paper_prior() -> dict[str, float]:
     out.update({t.key: float(t.torque(getattr(p, t.field), mj.normal_force(p))) for t in FRICTION})
     out["kt"] = 1.0
     return out
+
+
+def fixed_quantities(fixed: tuple[str, ...]) -> set[str]:
+    """The reported quantities a fit holds at known values, given its fixed parameters: the
+    fixed inertias and kt, a friction term whose coefficient is fixed (and its coefficient where
+    A is fixed too), and a combination whose both parts are fixed."""
+    out = {n for n in fixed if n in (*INERTIAS, "kt")}
+    for t in FRICTION:
+        if t.key in fixed or t.wheel_keys[0] in fixed:
+            out.add(t.key)
+            if "A" in fixed:
+                out.add(t.field)
+    if "A" in fixed and "C" in fixed:
+        out.add("2A+C")
+    if "B" in fixed and "C" in fixed:
+        out.add("4B+C")
+    return out

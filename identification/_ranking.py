@@ -24,7 +24,7 @@ import numpy as np
 
 from ._extremes import extreme_coordinates, extreme_quantities
 from ._model import model_of, values_of
-from ._params import COMBINATIONS, FRICTION, PHYSICAL, normal_force, positive
+from ._params import COMBINATIONS, FRICTION, PHYSICAL, fixed_quantities, normal_force, positive
 from ._residuals import residual_tests
 from ._verdict import misfit
 
@@ -79,21 +79,6 @@ def _targets_and_jacobian(z, refs, fixed, geo, spec):
     return qv, np.zeros((len(TARGETS), len(spec.names)))
 
 
-def _fixed_targets(fixed: tuple[str, ...]) -> set[str]:
-    """The targets a fit holds at known values (as ``_estimates`` marks them)."""
-    out = {n for n in fixed if n in ("A", "B", "C")}
-    for t in FRICTION:
-        if t.key in fixed or t.wheel_keys[0] in fixed:
-            out.add(t.key)
-            if "A" in fixed:
-                out.add(t.field)
-    if "A" in fixed and "C" in fixed:
-        out.add("2A+C")
-    if "B" in fixed and "C" in fixed:
-        out.add("4B+C")
-    return out
-
-
 def _noise_residuals(solver, pr, groups, windows) -> np.ndarray | None:
     """The residuals with the estimated effort noise added (the draw ``_estimates`` makes)."""
     sig = [np.array([gr[i].tau_sigma for i in win.log_index], float)
@@ -144,7 +129,7 @@ def _ranking(run, gi: int) -> Ranking:
     spec = solver.spec
     refs, fixed, geo, z = (np.asarray(a)[gi] for a in (pr.refs, pr.fixed, pr.geo, solver.z))
     qv, Jq = _targets_and_jacobian(z, refs, fixed, geo, spec)
-    held = _fixed_targets(spec.fixed)
+    held = fixed_quantities(spec.fixed) & set(TARGETS)  # the targets held at known values
     ext = extreme_quantities(list(TARGETS), qv, Jq, z, list(spec.names), spec.is_log, positive)
     values = {}
     for i, n in enumerate(TARGETS):
