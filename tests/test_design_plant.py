@@ -317,8 +317,8 @@ def test_plan_on_the_mujoco_plant_acceptance(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="on the MuJoCo plant the fits' std of f is 4-6.6x the predicted one and "
-                   "the closed-loop fits are biased beyond their intervals (B -3%, C +6%, f +5%): "
+@pytest.mark.xfail(strict=True, reason="on the MuJoCo plant the fits' std of f is about 3x the predicted one and "
+                   "the closed-loop fits are biased beyond their intervals (B -2%, C +5%, f +5%): "
                    "benchmarks/RESULTS.md, 'Experiment design on the MuJoCo plant'")
 def test_prediction_holds_on_the_mujoco_plant(tmp_path):
     """Robots 10-30% off the nominal drive the acceptance's plan: the fit's std within
