@@ -26,7 +26,7 @@ from ._data import LogData, Windows
 from ._diagnosis import effort_channels
 from ._extremes import extreme_quantities, extreme_warning, not_determined
 from ._model import model_of, values_of
-from ._noise_scores import excess, meat_for, wheel_effort_noise
+from ._noise_scores import effort_noise_residuals, excess, meat_for, wheel_effort_noise
 from ._options import FitOptions
 from ._params import (
     COMBINATIONS,
@@ -126,7 +126,7 @@ def _build(run: Run) -> list[FitResult]:
                         "values): its non-finite entries count as no information")
         J_all = np.nan_to_num(J_all, nan=0.0, posinf=0.0, neginf=0.0)
     r_all = np.nan_to_num(r_all, nan=0.0, posinf=0.0, neginf=0.0)
-    noise_r = _effort_noise_residuals(solver, pr, run)
+    noise_r = effort_noise_residuals(solver, pr, run.groups, run.windows)
     spec = solver.spec
     P = len(spec.names)
     values_all = solver.values()
@@ -240,21 +240,6 @@ def _build(run: Run) -> list[FitResult]:
                        "measured": y, "simulated": y + res},
         ))
     return out
-
-
-def _effort_noise_residuals(solver: Solver, pr: _lm.Problem, run: Run) -> np.ndarray | None:
-    """Residuals of every group with white noise of the estimated effort-noise level
-    (``LogData.tau_sigma``) added to the effort (None when no log has effort noise)."""
-    sig = [np.array([gr[i].tau_sigma for i in win.log_index], float)
-           for gr, win in zip(run.groups, run.windows, strict=True)]
-    if not any(np.any(s > 0) for s in sig):
-        return None
-    rng = np.random.default_rng(0)
-    tau = np.array(pr.tau)
-    e = np.zeros_like(tau)
-    for gi, s in enumerate(sig):
-        e[gi, : len(s)] = rng.normal(size=(len(s),) + tau.shape[2:]) * s[:, None, None]
-    return np.asarray(solver.linearize(pr._replace(tau=tau + e))[0])
 
 
 def _noise_response(noise_r, r_all, gi, W, win) -> float:

@@ -81,3 +81,26 @@ def excess(r: np.ndarray, noisy: np.ndarray | None, weight: np.ndarray, sigma: f
         proc = float(np.sqrt(np.mean(((noisy - r).reshape(W, -1, 4) / weight[:, :, None]) ** 2)))
     expected = float(np.hypot(sigma, proc))
     return rms / expected if expected > 0 else 1.0
+
+
+def effort_noise_residuals(solver, pr, groups, windows) -> np.ndarray | None:
+    """Residuals of every group with white noise of the estimated effort-noise level
+    (``LogData.tau_sigma``) added to the effort, drawn with a fixed seed (None when no log has
+    effort noise).
+
+    Args:
+        solver: the fit's solver (its ``linearize`` gives the residuals of a problem).
+        pr: the fit's problem (``_lm.Problem``), whose ``tau`` gets the noise.
+        groups: the fit's log groups (``LogData`` per log).
+        windows: each group's windows (their ``log_index``).
+    """
+    sig = [np.array([gr[i].tau_sigma for i in win.log_index], float)
+           for gr, win in zip(groups, windows, strict=True)]
+    if not any(np.any(s > 0) for s in sig):
+        return None
+    rng = np.random.default_rng(0)
+    tau = np.array(pr.tau)
+    e = np.zeros_like(tau)
+    for gi, s in enumerate(sig):
+        e[gi, : len(s)] = rng.normal(size=(len(s),) + tau.shape[2:]) * s[:, None, None]
+    return np.asarray(solver.linearize(pr._replace(tau=tau + e))[0])

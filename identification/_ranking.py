@@ -24,6 +24,7 @@ import numpy as np
 
 from ._extremes import extreme_coordinates, extreme_quantities
 from ._model import model_of, values_of
+from ._noise_scores import effort_noise_residuals
 from ._params import COMBINATIONS, FRICTION, PHYSICAL, fixed_quantities, normal_force, positive
 from ._residuals import residual_tests
 from ._verdict import misfit
@@ -79,20 +80,6 @@ def _targets_and_jacobian(z, refs, fixed, geo, spec):
     return qv, np.zeros((len(TARGETS), len(spec.names)))
 
 
-def _noise_residuals(solver, pr, groups, windows) -> np.ndarray | None:
-    """The residuals with the estimated effort noise added (the draw ``_estimates`` makes)."""
-    sig = [np.array([gr[i].tau_sigma for i in win.log_index], float)
-           for gr, win in zip(groups, windows, strict=True)]
-    if not any(np.any(s > 0) for s in sig):
-        return None
-    rng = np.random.default_rng(0)
-    tau = np.array(pr.tau)
-    e = np.zeros_like(tau)
-    for gi, s in enumerate(sig):
-        e[gi, : len(s)] = rng.normal(size=(len(s),) + tau.shape[2:]) * s[:, None, None]
-    return np.asarray(solver.linearize(pr._replace(tau=tau + e))[0])
-
-
 def ranking(run, gi: int = 0) -> Ranking:
     """The `Ranking` of group ``gi`` of a solved fit (an ``_estimates.Run``)."""
     with np.errstate(all="ignore"):
@@ -107,7 +94,7 @@ def _ranking(run, gi: int) -> Ranking:
     else:
         r_all = np.asarray(solver.linearize(pr)[0])
     r_all = np.nan_to_num(r_all, nan=0.0, posinf=0.0, neginf=0.0)
-    noise_r = _noise_residuals(solver, pr, run.groups, run.windows)
+    noise_r = effort_noise_residuals(solver, pr, run.groups, run.windows)
     gr, win = run.groups[gi], run.windows[gi]
     W = win.y.shape[0]
     r = r_all[gi, :W]
